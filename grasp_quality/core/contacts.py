@@ -1,0 +1,187 @@
+"""
+Validated contact sets.
+
+:func:`make_grasp` turns whatever the caller passed (lists, arrays, outward or inward
+normals) into a :class:`Grasp`: float64 arrays, unit *inward* normals and one friction
+coefficient per contact.  Everything downstream trusts a :class:`Grasp` and checks nothing.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .results import InvalidGraspError
+
+NORMAL_DIRECTIONS = ('outward', 'inward')
+
+#: A normal shorter than this is a zero vector, not a direction.
+_ZERO_NORMAL = 1e-12
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """
+    A validated grasp, ready for the force-closure tests.
+
+    Attributes
+    ----------
+    points : (n, d) ndarray
+        Contact points in the object frame, d = 2 (planar) or 3 (spatial).
+    normals : (n, d) ndarray
+        Unit *inward* surface normals (friction-cone axes).
+    friction : (n,) ndarray
+        Coulomb friction coefficient of each contact; 0 means frictionless.
+    cone_edges : int
+        Edges m of each spatial friction cone (planar cones always have 2).
+    torque_origin : (d,) ndarray
+        Point o about which torques are taken.
+    object_radius : float
+        Torque scale r > 0.
+
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    friction: np.ndarray
+    cone_edges: int
+    torque_origin: np.ndarray
+    object_radius: float
+
+    @property
+    def n_contacts(self) -> int:
+        """Return the number of contacts n."""
+        return self.points.shape[0]
+
+    @property
+    def dimension(self) -> int:
+        """Return 2 for planar grasps, 3 for spatial ones."""
+        return self.points.shape[1]
+
+
+def _finite_array(value: ArrayLike, name: str) -> np.ndarray:
+    try:
+        array = np.array(value, dtype=np.float64)  # a copy: flags are set below
+    except (TypeError, ValueError) as error:
+        raise InvalidGraspError(f'{name} must be numeric: {error}') from None
+    bad = ~np.isfinite(array)
+    if bad.any():
+        where = np.argwhere(bad)[0]
+        kind = 'NaN' if np.isnan(array[tuple(where)]) else 'an infinite value'
+        position = f' (contact {where[0]})' if array.ndim == 2 else ''
+        raise InvalidGraspError(f'{name} contain {kind}{position}')
+    return array
+
+
+def validate_cone_edges(cone_edges: int) -> int:
+    """
+    Check the number of cone edges is a positive integer.
+
+    Returns
+    -------
+    int
+        ``cone_edges`` as an int.
+
+    """
+    if isinstance(cone_edges, bool) or not float(cone_edges).is_integer() or cone_edges < 1:
+        raise InvalidGraspError(f'cone_edges must be a positive integer, got {cone_edges!r}')
+    return int(cone_edges)
+
+
+def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
+               cone_edges: int = 12, normal_direction: str = 'outward',
+               torque_origin: Optional[ArrayLike] = None,
+               object_radius: Optional[float] = None) -> Grasp:
+    """
+    Validate and normalise one grasp.
+
+    Parameters
+    ----------
+    points : (n, d) array_like
+        Contact points, d = 2 or 3.
+    normals : (n, d) array_like
+        Surface normals; any non-zero length, normalised here.
+    friction : float or (n,) array_like
+        Friction coefficient, one for all contacts or one per contact, >= 0.
+    cone_edges : int
+        Edges of each linearised spatial friction cone; >= 3 when any friction > 0.
+    normal_direction : {'outward', 'inward'}
+        Whether ``normals`` point out of the object (default) or into it.
+    torque_origin : (d,) array_like, optional
+        Torque reference point; the object-frame origin by default.
+    object_radius : float, optional
+        Torque scale r; None or 0 selects the largest contact distance from the origin.
+
+    Returns
+    -------
+    Grasp
+        The validated grasp.
+
+    Raises
+    ------
+    InvalidGraspError
+        For NaN/inf, zero normals, mismatched shapes, negative friction, too few cone
+        edges or a dimension other than 2 or 3, with a message saying which.
+
+    """
+    if normal_direction not in NORMAL_DIRECTIONS:
+        raise InvalidGraspError(
+            f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
+    points = _finite_array(points, 'points')
+    normals = _finite_array(normals, 'normals')
+    if points.ndim != 2 or points.shape[1] not in (2, 3):
+        raise InvalidGraspError(
+            f'points must have shape (n, 2) or (n, 3), got {points.shape}')
+    if points.shape[0] == 0:
+        raise InvalidGraspError('a grasp needs at least one contact, got none')
+    if normals.shape != points.shape:
+        raise InvalidGraspError(
+            f'points and normals must have the same shape, got {points.shape} '
+            f'and {normals.shape}')
+    n, dimension = points.shape
+
+    lengths = np.linalg.norm(normals, axis=1)
+    zero = np.flatnonzero(lengths < _ZERO_NORMAL)
+    if zero.size:
+        raise InvalidGraspError(
+            f'normal of contact {zero[0]} is zero (length {lengths[zero[0]]:.3g})')
+    unit_normals = normals / lengths[:, None]
+    if normal_direction == 'outward':
+        unit_normals = -unit_normals
+
+    friction = _finite_array(friction, 'friction')
+    if friction.ndim == 0:
+        friction = np.full(n, float(friction))
+    elif friction.shape != (n,):
+        raise InvalidGraspError(
+            f'friction must be a scalar or have shape ({n},), got {friction.shape}')
+    if (friction < 0).any():
+        raise InvalidGraspError(f'friction must be >= 0, got {friction.min():g}')
+
+    cone_edges = validate_cone_edges(cone_edges)
+    if dimension == 3 and cone_edges < 3 and (friction > 0).any():
+        raise InvalidGraspError(
+            f'cone_edges must be >= 3 for frictional contacts, got {cone_edges}')
+
+    if torque_origin is None:
+        origin = np.zeros(dimension)
+    else:
+        origin = _finite_array(torque_origin, 'torque_origin')
+        if origin.shape != (dimension,):
+            raise InvalidGraspError(
+                f'torque_origin must have shape ({dimension},), got {origin.shape}')
+
+    if object_radius is None or object_radius == 0:
+        radius = float(np.linalg.norm(points - origin, axis=1).max())
+        # All contacts at the origin: any scale gives the same verdicts; use 1.
+        radius = radius if radius > 0 else 1.0
+    else:
+        radius = float(_finite_array(object_radius, 'object_radius'))
+        if radius < 0:
+            raise InvalidGraspError(f'object_radius must be >= 0, got {radius:g}')
+
+    for array in (points, unit_normals, friction, origin):
+        array.setflags(write=False)
+    return Grasp(points=points, normals=unit_normals, friction=friction,
+                 cone_edges=cone_edges, torque_origin=origin, object_radius=radius)

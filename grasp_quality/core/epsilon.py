@@ -1,0 +1,52 @@
+"""
+Ferrari-Canny epsilon from qhull: the paper's convex-hull baseline.
+
+epsilon is the radius of the largest origin-centred ball inside the convex hull of the
+primitive wrenches (the L1 grasp wrench space), from the facet equations of
+``scipy.spatial.ConvexHull``.  A hull qhull cannot build (flat, rank-deficient input) is
+the answer "not force closure", reported with qhull's reason, never an exception; the
+input is not jittered.
+"""
+
+from .central_axis import too_few_wrenches
+from .positive_span import ball_radius, rank
+from .results import MethodOutcome
+from .tolerances import MARGIN_TOL
+from .wrenches import WrenchSet
+
+
+def epsilon(wrenches: WrenchSet) -> MethodOutcome:
+    """
+    Compute Ferrari-Canny epsilon.
+
+    Parameters
+    ----------
+    wrenches : WrenchSet
+        The grasp's primitive wrenches.
+
+    Returns
+    -------
+    MethodOutcome
+        ``value`` is epsilon (0.0 when not force closure); force closure iff epsilon
+        exceeds ``MARGIN_TOL`` times the largest wrench norm.
+
+    """
+    trivial = too_few_wrenches(wrenches)
+    if trivial:
+        return MethodOutcome(False, 0.0, False, trivial)
+    matrix = wrenches.matrix
+    wrench_rank = rank(matrix)
+    if wrench_rank < wrenches.wrench_dimension:
+        return MethodOutcome(False, 0.0, False, f'rank(W) = {wrench_rank} < '
+                             f'{wrenches.wrench_dimension}: the wrench hull is flat')
+    radius, why = ball_radius(matrix.T)
+    if why:
+        # Full rank yet qhull failed: numerically on the edge, so flag it.
+        return MethodOutcome(False, 0.0, True, why)
+    scale = float(abs(matrix).max())
+    tolerance = MARGIN_TOL * scale
+    if radius > tolerance:
+        return MethodOutcome(True, radius, False, f'epsilon = {radius:.6g}')
+    return MethodOutcome(False, 0.0, abs(radius) <= tolerance,
+                         f'origin not strictly inside the wrench hull (distance '
+                         f'{radius:.3g})')

@@ -1,0 +1,69 @@
+"""
+Liu's ray-shooting force-closure test (the paper's qualitative baseline [13]).
+
+With P the centroid of the primitive wrenches (an interior point of their hull when the
+grasp is force closure), the LP::
+
+    z* = max (-P)'y  s.t.  (w_ij - P)'y <= 1
+
+shoots a ray from P through the origin; the origin is strictly inside the hull iff
+``z* < 1`` (and W has full rank).  An unbounded LP means the origin is outside.  By LP
+duality ``z* = 1 - N t*`` with t* the exact test's margin.
+"""
+
+import math
+
+import numpy as np
+
+from .central_axis import too_few_wrenches
+from .linprog import solve_lp
+from .positive_span import rank
+from .results import MethodOutcome
+from .tolerances import MARGIN_TOL
+from .wrenches import WrenchSet
+
+
+def ray_shooting(wrenches: WrenchSet) -> MethodOutcome:
+    """
+    Decide force closure by ray shooting.
+
+    Parameters
+    ----------
+    wrenches : WrenchSet
+        The grasp's primitive wrenches.
+
+    Returns
+    -------
+    MethodOutcome
+        ``value`` is z* (``math.inf`` when unbounded); force closure iff rank(W) = D and
+        ``1 - z* > MARGIN_TOL``; marginal iff ``|1 - z*| <= MARGIN_TOL``.
+
+    """
+    matrix = wrenches.matrix
+    centroid = matrix.mean(axis=1)
+    solution = solve_lp(centroid, a_ub=(matrix - centroid[:, None]).T,
+                        b_ub=np.ones(wrenches.count), bounds=(None, None))
+    # y = 0 is always feasible, so HiGHS's "infeasible" (its presolve does not always tell
+    # primal from dual infeasibility) can only mean the LP is unbounded.
+    if solution.status in ('unbounded', 'infeasible'):
+        z_star = math.inf
+    elif solution.status == 'optimal':
+        z_star = -solution.objective
+    else:
+        return MethodOutcome(False, math.nan, True,
+                             f'ray-shooting LP ended {solution.status}: {solution.message}')
+    gap = 1.0 - z_star
+    marginal = abs(gap) <= MARGIN_TOL
+    trivial = too_few_wrenches(wrenches)
+    if trivial:
+        return MethodOutcome(False, z_star, False, trivial)
+    wrench_rank = rank(matrix)
+    if wrench_rank < wrenches.wrench_dimension:
+        return MethodOutcome(False, z_star, False,
+                             f'rank(W) = {wrench_rank} < {wrenches.wrench_dimension}')
+    if z_star == math.inf:
+        return MethodOutcome(False, z_star, False, 'ray-shooting LP unbounded: origin '
+                             'outside the wrench hull')
+    if gap > MARGIN_TOL:
+        return MethodOutcome(True, z_star, False, f'z* = {z_star:.6g} < 1')
+    return MethodOutcome(False, z_star, marginal, f'z* = {z_star:.6g} >= 1')

@@ -1,0 +1,22 @@
+"""
+Numerical tolerances of the force-closure tests, kept in one place.
+
+Every decision the core takes near zero goes through one of these values, so the
+documentation (README, section *Tolerances*) and the tests refer to the same numbers.
+"""
+
+#: Relative singular-value threshold for rank decisions: a singular value below
+#: ``RANK_TOL * max(1, largest singular value)`` counts as zero.
+RANK_TOL = 1e-9
+
+#: Half-width of the band around the force-closure boundary in which a verdict is
+#: *marginal*.  It is applied to dimensionless margins: ``N * t*`` for the exact test
+#: (``N`` primitive wrenches, so ``N * t*`` is 1 for the best possible grasp),
+#: ``1 - z*`` for ray shooting, ``epsilon`` for Ferrari-Canny and the normalised
+#: decisive quantity of the central-axis completion step for P3/P4.
+#: Marginal grasps are reported as *not* force closure.
+MARGIN_TOL = 1e-7
+
+#: An LP coefficient counts as *positive* (part of the support used by Prop. 5) when it
+#: exceeds ``SUPPORT_TOL`` times the largest coefficient of the solution.
+SUPPORT_TOL = 1e-9

@@ -1,0 +1,151 @@
+"""Every method agrees with the exact LP test, the ground truth, on non-marginal grasps."""
+
+import collections
+import math
+import re
+
+from grasp_strategies import grasps
+from hypothesis import given, settings
+import numpy as np
+import pytest
+
+from grasp_quality import evaluate
+from grasp_quality.core import make_grasp, primitive_wrenches
+from grasp_quality.core.central_axis import central_axis_lp
+from grasp_quality.core.positive_span import rank
+from grasp_quality.random_grasps import spheroid_grasps
+
+QUALITATIVE = ('p3', 'p4', 'ray_shooting', 'epsilon')
+
+
+def _evaluate_all(grasp):
+    return evaluate(grasp.points, grasp.normals, friction=grasp.friction,
+                    cone_edges=grasp.cone_edges, method=('exact',) + QUALITATIVE)
+
+
+def _check_agreement(result):
+    exact_says = result.verdicts['exact']
+    for method in QUALITATIVE:
+        assert result.verdicts[method] == exact_says, (method, result.reasons)
+    if exact_says:
+        assert result.epsilon > 0 and math.isfinite(result.q_p3)
+        assert math.isfinite(result.q_p4) and result.z_star < 1
+    else:
+        assert result.epsilon == 0 and result.q_p3 == math.inf and result.q_p4 == math.inf
+
+
+@settings(max_examples=300)
+@given(grasps())
+def test_methods_agree_with_exact(grasp):
+    result = _evaluate_all(grasp)
+    if not result.marginal:
+        _check_agreement(result)
+
+
+@settings(max_examples=150)
+@given(grasps(planar=True))
+def test_planar_methods_agree_with_exact(grasp):
+    result = _evaluate_all(grasp)
+    if not result.marginal:
+        _check_agreement(result)
+
+
+@settings(max_examples=100)
+@given(grasps(frictionless=True))
+def test_frictionless_methods_agree_with_exact(grasp):
+    result = _evaluate_all(grasp)
+    if not result.marginal:
+        _check_agreement(result)
+
+
+@settings(max_examples=200)
+@given(grasps())
+def test_ray_shooting_is_dual_of_exact(grasp):
+    result = evaluate(grasp.points, grasp.normals, friction=grasp.friction,
+                      cone_edges=grasp.cone_edges, method='exact,ray_shooting')
+    count = primitive_wrenches(make_grasp(grasp.points, grasp.normals, grasp.friction,
+                                          grasp.cone_edges)).count
+    if result.margin == -math.inf:
+        assert result.z_star == math.inf
+    else:
+        assert result.z_star == pytest.approx(1.0 - count * result.margin, abs=1e-6)
+
+
+def test_spheroid_data_set_has_both_verdicts_and_full_agreement():
+    """Fig. 3's data set: a fixed sample must contain both classes and agree everywhere."""
+    points, normals = spheroid_grasps(np.random.default_rng(2008), 200)
+    verdicts = collections.Counter()
+    for p, n in zip(points, normals):
+        result = evaluate(p, n, friction=0.4, cone_edges=12,
+                          method=('exact',) + QUALITATIVE)
+        assert not result.marginal
+        _check_agreement(result)
+        verdicts[result.force_closure] += 1
+    assert verdicts[True] >= 40 and verdicts[False] >= 40, verdicts
+
+
+def _antipodal_grasp(third_point, third_normal):
+    points = [(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0), third_point]
+    normals = [(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0), third_normal]
+    return points, normals
+
+
+@pytest.mark.parametrize('third_point, third_normal', [
+    ((0.0, 1.0, 0.0), (0.0, 1.0, 0.0)),      # third finger on the side: force closure
+    ((0.0, 0.6, 0.8), (0.0, 0.6, 0.8)),
+    ((0.6, 0.8, 0.0), (0.6, 0.8, 0.0)),
+    ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0)),      # normal along the antipodal axis
+    ((0.9, 0.0, 0.4359), (0.9, 0.0, 0.4359)),  # near contact 0: weak about the axis
+])
+@pytest.mark.parametrize('friction', [0.3, 0.5, 1.0])
+def test_m_ball_branch_decides_antipodal_grasps(third_point, third_normal, friction):
+    """Contact 1 pushes straight at contact 0: the LP support torques have rank < 2."""
+    points, normals = _antipodal_grasp(third_point, third_normal)
+    result = evaluate(points, normals, friction=friction, cone_edges=12,
+                      method='p3,exact,p4,ray_shooting,epsilon')
+    torque_rank = int(re.search(r'rank\(M\) = (\d)', result.reasons['p3']).group(1))
+    assert torque_rank < 2
+    assert not result.marginal
+    _check_agreement(result)
+
+
+def test_m_ball_branch_covers_both_verdicts():
+    verdicts = set()
+    for point, normal in [((0.0, 1.0, 0.0), (0.0, 1.0, 0.0)),
+                          ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0))]:
+        points, normals = _antipodal_grasp(point, normal)
+        verdicts.add(evaluate(points, normals, friction=0.5, method='p3').force_closure)
+    assert verdicts == {True, False}
+
+
+def _naive_p3(points, normals, friction):
+    """Alg. 1 with M built from all torques, the variant CONVENTIONS.md warns against."""
+    wrenches = primitive_wrenches(make_grasp(points, normals, friction, 12))
+    matrix, solution = central_axis_lp(wrenches, 0)
+    return solution.status == 'optimal' and rank(matrix[3:]) == 3
+
+
+def test_support_torques_avoid_the_false_positives_of_all_torques():
+    """With 3 contacts, ranking all torques accepts non-FC grasps; our P3 does not."""
+    points, normals = spheroid_grasps(np.random.default_rng(5), 600, count=3)
+    naive_false_positives = 0
+    for p, n in zip(points, normals):
+        result = evaluate(p, n, friction=0.4, method='p3,exact')
+        if result.marginal:
+            continue
+        assert result.verdicts['p3'] == result.verdicts['exact']
+        naive_false_positives += _naive_p3(p, n, 0.4) and not result.verdicts['exact']
+    assert naive_false_positives > 0
+
+
+def test_rank_two_branch_is_exercised():
+    """Prop. 5's rank-2 case (moments about N_P) must occur and agree with exact."""
+    points, normals = spheroid_grasps(np.random.default_rng(11), 400)
+    seen = collections.Counter()
+    for p, n in zip(points, normals):
+        result = evaluate(p, n, friction=0.4, method='p3,exact')
+        match = re.search(r'rank\(M\) = (\d)', result.reasons['p3'])
+        if match and not result.marginal:
+            seen[(match.group(1), result.force_closure)] += 1
+            assert result.verdicts['p3'] == result.verdicts['exact']
+    assert seen[('2', True)] + seen[('2', False)] > 0, seen
