@@ -2,10 +2,9 @@
 
 from dataclasses import dataclass
 
+from grasp_quality.random_grasps import box_contacts, ellipsoid_contacts
 from hypothesis import strategies as st
 import numpy as np
-
-from grasp_quality.random_grasps import box_contacts, ellipsoid_contacts
 
 
 @dataclass(frozen=True)

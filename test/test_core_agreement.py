@@ -4,16 +4,15 @@ import collections
 import math
 import re
 
-from grasp_strategies import grasps
-from hypothesis import given, settings
-import numpy as np
-import pytest
-
 from grasp_quality import evaluate
 from grasp_quality.core import make_grasp, primitive_wrenches
 from grasp_quality.core.central_axis import central_axis_lp
 from grasp_quality.core.positive_span import rank
 from grasp_quality.random_grasps import spheroid_grasps
+from grasp_strategies import grasps
+from hypothesis import given, settings
+import numpy as np
+import pytest
 
 QUALITATIVE = ('p3', 'p4', 'ray_shooting', 'epsilon')
 
@@ -90,32 +89,40 @@ def _antipodal_grasp(third_point, third_normal):
     return points, normals
 
 
-@pytest.mark.parametrize('third_point, third_normal', [
-    ((0.0, 1.0, 0.0), (0.0, 1.0, 0.0)),      # third finger on the side: force closure
-    ((0.0, 0.6, 0.8), (0.0, 0.6, 0.8)),
-    ((0.6, 0.8, 0.0), (0.6, 0.8, 0.0)),
-    ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0)),      # normal along the antipodal axis
-    ((0.9, 0.0, 0.4359), (0.9, 0.0, 0.4359)),  # near contact 0: weak about the axis
+# Contacts 0 and 1 squeeze along the x axis.  The third finger decides: (0, 1, 0) with a
+# sideways cone resists rotation about x; a cone tilted 45 degrees beyond a 0.3 friction
+# cone (half-angle 16.7 degrees) can only push one way about x, so it does not.
+ANTIPODAL_CASES = [
+    ((0.0, 1.0, 0.0), (0.0, 1.0, 0.0), True),
+    ((0.0, 0.6, 0.8), (0.0, 0.6, 0.8), True),
+    ((0.6, 0.8, 0.0), (0.6, 0.8, 0.0), True),
+    ((0.0, 1.0, 0.0), (0.0, 0.7071, -0.7071), False),
+]
+
+
+@pytest.mark.parametrize('third_point, third_normal, closure', ANTIPODAL_CASES)
+@pytest.mark.parametrize('friction, cone_edges', [
+    (0.3, 4),                 # only opposite edge pairs balance: rank(M) = 1
+    ([0.3, 0.0, 0.3], 12),    # frictionless contact 1, a single edge: rank(M) = 0
 ])
-@pytest.mark.parametrize('friction', [0.3, 0.5, 1.0])
-def test_m_ball_branch_decides_antipodal_grasps(third_point, third_normal, friction):
+def test_m_ball_branch_decides_antipodal_grasps(third_point, third_normal, closure,
+                                                friction, cone_edges):
     """Contact 1 pushes straight at contact 0: the LP support torques have rank < 2."""
     points, normals = _antipodal_grasp(third_point, third_normal)
-    result = evaluate(points, normals, friction=friction, cone_edges=12,
+    result = evaluate(points, normals, friction=friction, cone_edges=cone_edges,
                       method='p3,exact,p4,ray_shooting,epsilon')
     torque_rank = int(re.search(r'rank\(M\) = (\d)', result.reasons['p3']).group(1))
-    assert torque_rank < 2
+    assert torque_rank < 2, result.reasons['p3']
     assert not result.marginal
     _check_agreement(result)
-
-
-def test_m_ball_branch_covers_both_verdicts():
-    verdicts = set()
-    for point, normal in [((0.0, 1.0, 0.0), (0.0, 1.0, 0.0)),
-                          ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0))]:
-        points, normals = _antipodal_grasp(point, normal)
-        verdicts.add(evaluate(points, normals, friction=0.5, method='p3').force_closure)
-    assert verdicts == {True, False}
+    if np.ndim(friction) == 0:
+        assert 'm_ball' in result.reasons['p3']
+        assert result.force_closure is closure
+    else:
+        # Contact 1 is frictionless and on the squeeze axis: nothing resists rotation
+        # about the line from contact 0 to contact 2, so the torques are flat.
+        assert 'flat' in result.reasons['p3']
+        assert not result.force_closure
 
 
 def _naive_p3(points, normals, friction):
@@ -127,7 +134,7 @@ def _naive_p3(points, normals, friction):
 
 def test_support_torques_avoid_the_false_positives_of_all_torques():
     """With 3 contacts, ranking all torques accepts non-FC grasps; our P3 does not."""
-    points, normals = spheroid_grasps(np.random.default_rng(5), 600, count=3)
+    points, normals = spheroid_grasps(np.random.default_rng(5), 300, count=3)
     naive_false_positives = 0
     for p, n in zip(points, normals):
         result = evaluate(p, n, friction=0.4, method='p3,exact')

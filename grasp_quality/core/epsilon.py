@@ -9,7 +9,7 @@ input is not jittered.
 """
 
 from .central_axis import too_few_wrenches
-from .positive_span import ball_radius, rank
+from .positive_span import ball_radius, boundary_is_marginal, rank, robustly_not_closure
 from .results import MethodOutcome
 from .tolerances import MARGIN_TOL
 from .wrenches import WrenchSet
@@ -41,12 +41,17 @@ def epsilon(wrenches: WrenchSet) -> MethodOutcome:
                              f'{wrenches.wrench_dimension}: the wrench hull is flat')
     radius, why = ball_radius(matrix.T)
     if why:
-        # Full rank yet qhull failed: numerically on the edge, so flag it.
-        return MethodOutcome(False, 0.0, True, why)
+        # Full rank yet qhull found the input flat: the exact margin tells whether the
+        # grasp is near the boundary or the wrenches are simply all on one side.
+        return MethodOutcome(False, 0.0, boundary_is_marginal(matrix), why)
     scale = float(abs(matrix).max())
     tolerance = MARGIN_TOL * scale
     if radius > tolerance:
         return MethodOutcome(True, radius, False, f'epsilon = {radius:.6g}')
-    return MethodOutcome(False, 0.0, abs(radius) <= tolerance,
-                         f'origin not strictly inside the wrench hull (distance '
-                         f'{radius:.3g})')
+    reason = f'origin not strictly inside the wrench hull (distance {radius:.3g})'
+    marginal = abs(radius) <= tolerance
+    if marginal:
+        robust = robustly_not_closure(matrix)
+        if robust:
+            return MethodOutcome(False, 0.0, False, f'{reason}; {robust}')
+    return MethodOutcome(False, 0.0, marginal, reason)

@@ -157,7 +157,10 @@ def evaluate(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
 
 def _per_grasp(value, count: int, name: str) -> list:
     """Broadcast a batch argument to one entry per grasp."""
-    if np.ndim(value) == 0 and not isinstance(value, (list, tuple)):
+    # Test for sequences first: np.ndim cannot look at a ragged list of arrays.
+    if not isinstance(value, (list, tuple, np.ndarray)):
+        return [value] * count
+    if isinstance(value, np.ndarray) and value.ndim == 0:
         return [value] * count
     if len(value) != count:
         raise ValueError(f'{name} has {len(value)} entries for {count} grasps')
@@ -205,7 +208,7 @@ def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
     if normal_direction not in NORMAL_DIRECTIONS:
         raise ValueError(
             f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
-    point_list = list(points) if not isinstance(points, np.ndarray) else list(points)
+    point_list = list(points)
     count = len(point_list)
     normal_list = _per_grasp(list(normals), count, 'normals')
     friction_list = _per_grasp(friction, count, 'friction')

@@ -13,48 +13,11 @@ null vector exists.  ``t* = -inf`` when no null vector sums to one at all.
 
 import math
 
-import numpy as np
-
 from .central_axis import too_few_wrenches
-from .linprog import solve_lp
-from .positive_span import rank
+from .positive_span import margin_lp, rank, robustly_not_closure
 from .results import MethodOutcome
 from .tolerances import MARGIN_TOL
 from .wrenches import WrenchSet
-
-
-def margin_lp(matrix: np.ndarray):
-    """
-    Solve the exact test's LP for a wrench matrix.
-
-    Parameters
-    ----------
-    matrix : (D, N) ndarray
-        Wrench matrix W.
-
-    Returns
-    -------
-    float
-        t*, or ``-inf`` when the LP is infeasible, NaN on solver failure.
-    LPSolution
-        The raw LP outcome.
-
-    """
-    dimension, count = matrix.shape
-    cost = np.zeros(count + 1)
-    cost[-1] = -1.0
-    a_eq = np.zeros((dimension + 1, count + 1))
-    a_eq[:dimension, :count] = matrix
-    a_eq[dimension, :count] = 1.0
-    b_eq = np.zeros(dimension + 1)
-    b_eq[dimension] = 1.0
-    a_ub = np.hstack([-np.eye(count), np.ones((count, 1))])
-    solution = solve_lp(cost, a_eq, b_eq, a_ub, np.zeros(count), bounds=(None, None))
-    if solution.status == 'optimal':
-        return -solution.objective, solution
-    if solution.status == 'infeasible':
-        return -math.inf, solution
-    return math.nan, solution
 
 
 def exact(wrenches: WrenchSet) -> MethodOutcome:
@@ -92,5 +55,9 @@ def exact(wrenches: WrenchSet) -> MethodOutcome:
     if normalised > MARGIN_TOL:
         return MethodOutcome(True, t_star, False,
                              f'strictly positive null vector, N t* = {normalised:.6g}')
-    return MethodOutcome(False, t_star, marginal,
-                         f'no strictly positive null vector, N t* = {normalised:.3g}')
+    reason = f'no strictly positive null vector, N t* = {normalised:.3g}'
+    if marginal:
+        robust = robustly_not_closure(wrenches.matrix)
+        if robust:
+            return MethodOutcome(False, t_star, False, robust)
+    return MethodOutcome(False, t_star, marginal, reason)

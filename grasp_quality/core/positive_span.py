@@ -8,11 +8,13 @@ answers it in general, and the cases of Prop. 5 are its dimensions 0, 1 and >= 2
 """
 
 from dataclasses import dataclass
+import math
 from typing import Optional
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from .linprog import solve_lp
 from .tolerances import MARGIN_TOL, RANK_TOL
 
 
@@ -56,6 +58,10 @@ def orthogonal_complement(vectors: np.ndarray) -> np.ndarray:
     left, values, _ = np.linalg.svd(vectors, full_matrices=True)
     span_rank = int(np.count_nonzero(values > RANK_TOL * max(1.0, values[0])))
     return left[:, span_rank:]
+
+
+# Every vector lies in a proper subspace: robustly not spanning, not a marginal case.
+_ALL_IN_SUBSPACE = 'all wrenches lie in a proper subspace'
 
 
 @dataclass(frozen=True)
@@ -142,22 +148,32 @@ def positively_span(vectors: np.ndarray, scale: Optional[float] = None) -> SpanT
     if scale is None:
         scale = float(np.linalg.norm(vectors, axis=0).max()) if count else 0.0
     if scale == 0.0:
-        return SpanTest(False, dimension, 0.0, True, 'all vectors vanish')
+        return SpanTest(False, dimension, 0.0, False, _ALL_IN_SUBSPACE)
     vectors = np.where(np.abs(vectors) > RANK_TOL * scale, vectors, 0.0)
     if dimension == 1:
-        components = vectors[0] / scale
-        value = float(min(components.max(), -components.min()))
+        # Zero components lie in the subspace already spanned: they decide nothing.
+        components = vectors[0][vectors[0] != 0] / scale
+        if components.size == 0:
+            return SpanTest(False, 1, 0.0, False, _ALL_IN_SUBSPACE)
+        largest, smallest = float(components.max()), float(components.min())
+        if largest > 0 > smallest:
+            value = min(largest, -smallest)
+            reason = 'moments of both signs about N_P'
+        else:
+            # All on one side: how far the nearest one is from crossing over.
+            value = -min(abs(largest), abs(smallest))
+            reason = 'all moments about N_P of one sign'
         spans = value > MARGIN_TOL
-        reason = ('both signs present' if spans
-                  else 'all components on one side of the plane')
         return SpanTest(spans, 1, value, abs(value) <= MARGIN_TOL, reason)
-    radius, why = ball_radius((vectors / scale).T)
+    normalised = vectors / scale
+    radius, why = ball_radius(normalised.T)
     if why:
-        return SpanTest(False, dimension, radius, False, why)
+        return SpanTest(False, dimension, radius, boundary_is_marginal(normalised), why)
     spans = radius > MARGIN_TOL
     reason = (f'm_ball = {radius:.6g} > 0' if spans
               else f'origin not strictly inside the hull (m_ball = {radius:.3g})')
-    return SpanTest(spans, dimension, radius, abs(radius) <= MARGIN_TOL, reason)
+    marginal = abs(radius) <= MARGIN_TOL and (spans or boundary_is_marginal(normalised))
+    return SpanTest(spans, dimension, radius, marginal, reason)
 
 
 def positively_span_quotient(vectors: np.ndarray, subspace: np.ndarray) -> SpanTest:
@@ -184,3 +200,133 @@ def positively_span_quotient(vectors: np.ndarray, subspace: np.ndarray) -> SpanT
     complement = orthogonal_complement(subspace)
     scale = float(np.linalg.norm(vectors, axis=0).max()) if vectors.size else 0.0
     return positively_span(complement.T @ vectors, scale)
+
+
+def margin_lp(matrix: np.ndarray):
+    """
+    Solve the exact test's LP for a wrench matrix.
+
+    Parameters
+    ----------
+    matrix : (D, N) ndarray
+        Wrench matrix W.
+
+    Returns
+    -------
+    float
+        t*, or ``-inf`` when the LP is infeasible, NaN on solver failure.
+    LPSolution
+        The raw LP outcome.
+
+    """
+    dimension, count = matrix.shape
+    cost = np.zeros(count + 1)
+    cost[-1] = -1.0
+    a_eq = np.zeros((dimension + 1, count + 1))
+    a_eq[:dimension, :count] = matrix
+    a_eq[dimension, :count] = 1.0
+    b_eq = np.zeros(dimension + 1)
+    b_eq[dimension] = 1.0
+    a_ub = np.hstack([-np.eye(count), np.ones((count, 1))])
+    solution = solve_lp(cost, a_eq, b_eq, a_ub, np.zeros(count), bounds=(None, None))
+    if solution.status == 'optimal':
+        return -solution.objective, solution
+    if solution.status == 'infeasible':
+        return -math.inf, solution
+    return math.nan, solution
+
+
+def lineality_support(matrix: np.ndarray) -> np.ndarray:
+    """
+    Find the wrenches that take part in some non-negative balancing combination.
+
+    Solves ``max 1's  s.t.  W lambda = 0,  0 <= s <= 1,  s <= lambda`` (lambda >= 0 is
+    unbounded above, so every wrench that can carry weight in a balancing combination
+    gets ``s_j = 1``).  Their span is the lineality space of the wrench cone.
+
+    Parameters
+    ----------
+    matrix : (D, N) ndarray
+        Wrench matrix W.
+
+    Returns
+    -------
+    (N,) ndarray of bool
+        Membership of each wrench in the lineality space's support.
+
+    """
+    dimension, count = matrix.shape
+    cost = np.concatenate([np.zeros(count), -np.ones(count)])
+    a_eq = np.hstack([matrix, np.zeros((dimension, count))])
+    a_ub = np.hstack([-np.eye(count), np.eye(count)])
+    bounds = [(0, None)] * count + [(0, 1)] * count
+    solution = solve_lp(cost, a_eq, np.zeros(dimension), a_ub, np.zeros(count), bounds)
+    if solution.status != 'optimal':
+        return np.zeros(count, dtype=bool)
+    return solution.x[count:] > 0.5
+
+
+def robustly_not_closure(matrix: np.ndarray) -> str:
+    """
+    Tell whether a grasp whose margin is ~0 is nonetheless robustly not force closure.
+
+    A margin of zero has two causes: the origin is near the boundary of the wrench hull
+    (a marginal grasp), or the wrench cone contains a proper linear subspace L - two
+    fingers squeezing each other, say - so the grasp is in equilibrium, t* = 0 exactly,
+    but the remaining wrenches, seen modulo L, are far from positively spanning.  Only
+    the first is marginal.
+
+    Parameters
+    ----------
+    matrix : (D, N) ndarray
+        Wrench matrix W.
+
+    Returns
+    -------
+    str
+        Why the grasp is robustly not force closure, or '' if it is marginal.
+
+    """
+    support = lineality_support(matrix)
+    if not support.any():
+        return ''
+    complement = orthogonal_complement(matrix[:, support])
+    if complement.shape[1] == 0:
+        return ''
+    balanced = matrix.shape[0] - complement.shape[1]
+    if support.all():
+        return (f'equilibrium only: the wrenches span just a {balanced}-dimensional '
+                'subspace')
+    projected = complement.T @ matrix[:, ~support]
+    scale = float(np.linalg.norm(matrix, axis=0).max())
+    quotient_margin, _ = margin_lp(projected / scale)
+    normalised = projected.shape[1] * quotient_margin
+    if normalised < -MARGIN_TOL:
+        return (f'equilibrium only: the wrenches balance within a {balanced}-dimensional '
+                f'subspace, and the others lie on one side of it (quotient N t* = '
+                f'{normalised:.3g})')
+    return ''
+
+
+def boundary_is_marginal(matrix: np.ndarray) -> bool:
+    """
+    Tell whether the grasp with wrench matrix W lies within tolerance of the boundary.
+
+    Parameters
+    ----------
+    matrix : (D, N) ndarray
+        Wrench matrix W.
+
+    Returns
+    -------
+    bool
+        True when ``|N t*| <= MARGIN_TOL`` and the grasp is not robustly outside force
+        closure (see :func:`robustly_not_closure`), or when the LP fails.
+
+    """
+    t_star, _ = margin_lp(matrix)
+    if math.isnan(t_star):
+        return True
+    if abs(matrix.shape[1] * t_star) > MARGIN_TOL:
+        return False
+    return not robustly_not_closure(matrix)

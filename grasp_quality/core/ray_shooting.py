@@ -17,7 +17,7 @@ import numpy as np
 
 from .central_axis import too_few_wrenches
 from .linprog import solve_lp
-from .positive_span import rank
+from .positive_span import rank, robustly_not_closure
 from .results import MethodOutcome
 from .tolerances import MARGIN_TOL
 from .wrenches import WrenchSet
@@ -66,4 +66,8 @@ def ray_shooting(wrenches: WrenchSet) -> MethodOutcome:
                              'outside the wrench hull')
     if gap > MARGIN_TOL:
         return MethodOutcome(True, z_star, False, f'z* = {z_star:.6g} < 1')
+    if marginal:
+        robust = robustly_not_closure(matrix)
+        if robust:
+            return MethodOutcome(False, z_star, False, f'z* = {z_star:.6g}: {robust}')
     return MethodOutcome(False, z_star, marginal, f'z* = {z_star:.6g} >= 1')

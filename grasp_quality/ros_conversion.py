@@ -1,0 +1,1143 @@
+"""
+Conversion between ROS 2 messages and the numpy arrays and results of the core.
+
+This is the only module that knows the message layouts of the node interface:
+
+- ``sensor_msgs/msg/PointCloud2`` contact clouds (:func:`parse_contact_cloud`,
+  :func:`group_contacts`, and the builders :func:`make_contact_cloud` and
+  :func:`make_batch_cloud`);
+- ``diagnostic_msgs/msg/DiagnosticArray`` results (:func:`results_to_diagnostic_array`,
+  :func:`query_error_to_diagnostic_array` and the inverse
+  :func:`diagnostic_array_to_statuses`);
+- ``visualization_msgs/msg/MarkerArray`` markers (:func:`results_to_marker_array`).
+
+Cloud conversion is vectorised numpy: a structured dtype built from the ``PointField`` list
+(offsets, ``itemsize = point_step``, byte order from ``is_bigendian``) is laid over the
+message buffer with strides ``(row_step, point_step)``, so padded rows and points cost no
+copy and no per-point Python loop.  ``sensor_msgs_py`` is not needed.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point
+import numpy as np
+from sensor_msgs.msg import PointCloud2, PointField
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from .core import wrenches
+from .core.results import BatchResult, GraspResult
+
+__all__ = [
+    'CloudFormatError', 'ContactCloud', 'GroupedContacts', 'GraspStatus',
+    'DEFAULT_MAX_POINTS', 'GRASP_STATUS_PREFIX', 'QUERY_STATUS_NAME', 'VALUE_KEYS',
+    'REQUIRED_FIELDS', 'OPTIONAL_FIELDS', 'make_header', 'parse_contact_cloud', 'group_contacts',
+    'make_contact_cloud', 'make_batch_cloud', 'results_to_diagnostic_array',
+    'query_error_to_diagnostic_array', 'diagnostic_array_to_statuses',
+    'results_to_marker_array',
+]
+
+#: Default cap on ``height * width`` (the node's ``max_points_per_message``).
+DEFAULT_MAX_POINTS = 1_000_000
+
+#: Fields every contact cloud must carry, FLOAT32 or FLOAT64, count 1.
+REQUIRED_FIELDS: Tuple[str, ...] = ('x', 'y', 'z', 'normal_x', 'normal_y', 'normal_z')
+
+#: Optional fields: ``grasp_id`` (an integer type) and ``friction`` (FLOAT32 or FLOAT64).
+OPTIONAL_FIELDS: Tuple[str, ...] = ('grasp_id', 'friction')
+
+#: Status name of one grasp is this prefix followed by its id.
+GRASP_STATUS_PREFIX = 'grasp_quality/grasp/'
+
+#: Status name of a whole query whose cloud could not be parsed.
+QUERY_STATUS_NAME = 'grasp_quality/query'
+
+#: Keys of every status' ``values``, in this order.
+VALUE_KEYS: Tuple[str, ...] = (
+    'grasp_id', 'force_closure', 'method', 'quality', 'q_p3', 'q_p4', 'epsilon', 'margin',
+    'marginal', 'n_contacts', 'friction', 'cone_edges', 'eval_time_us', 'error')
+
+_DATATYPE_NAMES: Mapping[int, str] = {
+    PointField.INT8: 'INT8', PointField.UINT8: 'UINT8', PointField.INT16: 'INT16',
+    PointField.UINT16: 'UINT16', PointField.INT32: 'INT32', PointField.UINT32: 'UINT32',
+    PointField.FLOAT32: 'FLOAT32', PointField.FLOAT64: 'FLOAT64'}
+
+# numpy type codes without byte order; the order is added from ``is_bigendian``.
+_DATATYPE_CODES: Mapping[int, str] = {
+    PointField.INT8: 'i1', PointField.UINT8: 'u1', PointField.INT16: 'i2',
+    PointField.UINT16: 'u2', PointField.INT32: 'i4', PointField.UINT32: 'u4',
+    PointField.FLOAT32: 'f4', PointField.FLOAT64: 'f8'}
+
+_FLOAT_TYPES = frozenset((PointField.FLOAT32, PointField.FLOAT64))
+_INT_TYPES = frozenset((PointField.INT8, PointField.UINT8, PointField.INT16,
+                        PointField.UINT16, PointField.INT32, PointField.UINT32))
+
+# The label of each method's value in the human status message.
+_VALUE_LABELS: Mapping[str, str] = {
+    'p3': 'Q_P3', 'p4': 'Q_P4', 'exact': 't*', 'ray_shooting': 'z*', 'epsilon': 'epsilon'}
+
+_FORCE_CLOSURE_PREFIX = 'force closure'
+_NOT_FORCE_CLOSURE_PREFIX = 'not force closure'
+_INVALID_PREFIX = 'invalid input: '
+
+_GREEN = (0.1, 0.8, 0.1)
+_RED = (0.9, 0.15, 0.1)
+_GREY = (0.55, 0.55, 0.55)
+
+# Marker sizes as fractions of the grasp size (the largest contact distance from the
+# contacts' centroid); the fallback size is used when that is zero or undefined.
+_MARKER_FALLBACK_SIZE = 0.05
+_MARKER_LENGTH = 0.3
+_MARKER_SPHERE = 0.08
+_MARKER_LINE = 0.01
+_MARKER_SHAFT = 0.02
+_MARKER_HEAD = 0.05
+
+StampLike = Union[Time, Tuple[int, int], None]
+ResultsLike = Union[BatchResult, Sequence[GraspResult]]
+
+
+class CloudFormatError(ValueError):
+    """Raised when a PointCloud2 is not a valid contact cloud; the message says why."""
+
+
+@dataclass(frozen=True)
+class ContactCloud:
+    """
+    The contacts of one PointCloud2 query, as arrays.
+
+    Attributes
+    ----------
+    points : (P, 3) ndarray of float64
+        Contact points ``x, y, z``, object frame, row-major over ``height x width``.
+    normals : (P, 3) ndarray of float64
+        Normals ``normal_x, normal_y, normal_z`` as carried (not normalised or checked).
+    grasp_ids : (P,) ndarray of int64
+        Grasp of each contact; all zero when the cloud has no ``grasp_id`` field.
+    friction : (P,) ndarray of float64 or None
+        Per-contact friction coefficient, None when the cloud has no ``friction`` field.
+    frame_id : str
+        ``header.frame_id``, the object frame.
+    stamp : tuple of int
+        ``header.stamp`` as ``(sec, nanosec)``; it identifies the query.
+    has_grasp_ids : bool
+        Whether the cloud had a ``grasp_id`` field.
+
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    grasp_ids: np.ndarray
+    friction: Optional[np.ndarray]
+    frame_id: str
+    stamp: Tuple[int, int]
+    has_grasp_ids: bool = False
+
+    def __len__(self) -> int:
+        return int(self.points.shape[0])
+
+
+@dataclass(frozen=True)
+class GroupedContacts:
+    """
+    The contacts of a cloud split into grasps, in increasing grasp id order.
+
+    Within a grasp, contacts keep their order in the cloud.
+
+    Attributes
+    ----------
+    ids : (G,) ndarray of int64
+        Sorted unique grasp ids.
+    counts : (G,) ndarray of int64
+        Contacts per grasp.
+    points : list of (n_g, 3) ndarray of float64
+        Contact points of each grasp (views into one sorted array).
+    normals : list of (n_g, 3) ndarray of float64
+        Contact normals of each grasp.
+    friction : list of (n_g,) ndarray of float64, or None
+        Per-contact friction of each grasp, None when the cloud had none.
+    frame_id : str
+        The object frame.
+    stamp : tuple of int
+        ``(sec, nanosec)`` of the query.
+
+    """
+
+    ids: np.ndarray
+    counts: np.ndarray
+    points: List[np.ndarray]
+    normals: List[np.ndarray]
+    friction: Optional[List[np.ndarray]]
+    frame_id: str
+    stamp: Tuple[int, int]
+
+    def __len__(self) -> int:
+        return int(self.ids.shape[0])
+
+    @property
+    def uniform(self) -> bool:
+        """Whether every grasp has the same number of contacts."""
+        return bool(self.counts.size) and bool(np.all(self.counts == self.counts[0]))
+
+    def stacked(self) -> Optional[Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]]:
+        """
+        Return the grasps as (B, n, 3) arrays when they all have n contacts.
+
+        Returns
+        -------
+        tuple or None
+            ``(points, normals, friction)`` with shapes (B, n, 3), (B, n, 3) and (B, n)
+            (friction None when the cloud had none); None when the grasps differ in size.
+
+        """
+        if not self.uniform:
+            return None
+        points = np.stack(self.points)
+        normals = np.stack(self.normals)
+        friction = None if self.friction is None else np.stack(self.friction)
+        return points, normals, friction
+
+
+@dataclass(frozen=True)
+class GraspStatus:
+    """
+    One status of a result DiagnosticArray, read back.
+
+    Attributes
+    ----------
+    name : str
+        ``grasp_quality/grasp/<id>`` or, for an unparseable cloud, ``grasp_quality/query``.
+    level : int
+        0 (OK, force closure), 1 (WARN, not force closure) or 2 (ERROR, invalid input).
+    message : str
+        The human message.
+    hardware_id : str
+        The object frame.
+    grasp_id : int or None
+        The grasp id; None for a query-level error.
+    values : dict of str to object
+        The parsed values: floats (``inf``/``nan`` included), ints, bools, str, a tuple of
+        floats for per-contact friction, None for empty (absent) values.
+    result : GraspResult
+        The values as a core result (``reasons`` holds the reason given in the message;
+        values the message does not carry keep their defaults).
+
+    """
+
+    name: str
+    level: int
+    message: str
+    hardware_id: str
+    grasp_id: Optional[int]
+    values: Mapping[str, Any]
+    result: GraspResult
+
+    @property
+    def is_query_error(self) -> bool:
+        """Whether this status reports a cloud that could not be parsed at all."""
+        return self.name == QUERY_STATUS_NAME
+
+
+# ---------------------------------------------------------------------------------------------
+# Headers
+
+
+def _stamp_tuple(stamp: Any) -> Tuple[int, int]:
+    return int(stamp.sec), int(stamp.nanosec)
+
+
+def make_header(frame_id: str = 'object', stamp: StampLike = None) -> Header:
+    """
+    Build a ``std_msgs/msg/Header``.
+
+    Parameters
+    ----------
+    frame_id : str
+        The object frame.
+    stamp : builtin_interfaces.msg.Time or (sec, nanosec) tuple, optional
+        The query stamp; zero when omitted.
+
+    Returns
+    -------
+    std_msgs.msg.Header
+
+    """
+    if stamp is None:
+        time = Time()
+    elif isinstance(stamp, Time):
+        time = Time(sec=stamp.sec, nanosec=stamp.nanosec)
+    else:
+        sec, nanosec = stamp
+        time = Time(sec=int(sec), nanosec=int(nanosec))
+    return Header(frame_id=str(frame_id), stamp=time)
+
+
+# ---------------------------------------------------------------------------------------------
+# PointCloud2 -> contacts
+
+
+def _datatype_name(datatype: int) -> str:
+    name = _DATATYPE_NAMES.get(datatype)
+    return f'{name} ({datatype})' if name else f'{datatype} (unknown)'
+
+
+def _check_fields(msg: PointCloud2) -> Dict[str, Any]:
+    """Return the used PointFields by name, raising CloudFormatError on any defect."""
+    wanted = REQUIRED_FIELDS + OPTIONAL_FIELDS
+    found: Dict[str, Any] = {}
+    for pf in msg.fields:
+        if pf.name not in wanted:
+            continue
+        if pf.name in found:
+            n = sum(1 for other in msg.fields if other.name == pf.name)
+            raise CloudFormatError(f"field '{pf.name}' appears {n} times; expected once")
+        found[pf.name] = pf
+    missing = [name for name in REQUIRED_FIELDS if name not in found]
+    if missing:
+        present = ', '.join(pf.name for pf in msg.fields) or 'none'
+        names = ', '.join(f"'{name}'" for name in missing)
+        plural = 's' if len(missing) > 1 else ''
+        raise CloudFormatError(
+            f'missing required field{plural} {names} (fields present: {present})')
+    for name, pf in found.items():
+        if pf.count != 1:
+            raise CloudFormatError(f"field '{name}' has count {pf.count}; expected 1")
+        if name == 'grasp_id':
+            if pf.datatype not in _INT_TYPES:
+                raise CloudFormatError(
+                    f"field 'grasp_id' has datatype {_datatype_name(pf.datatype)}; expected "
+                    'an integer type (INT8, UINT8, INT16, UINT16, INT32 or UINT32)')
+        elif pf.datatype not in _FLOAT_TYPES:
+            raise CloudFormatError(
+                f"field '{name}' has datatype {_datatype_name(pf.datatype)}; "
+                'expected FLOAT32 or FLOAT64')
+    return found
+
+
+def _check_layout(msg: PointCloud2, fields: Mapping[str, Any]) -> None:
+    """Check point_step, field placement, row_step and the data length."""
+    sizes = {name: np.dtype(_DATATYPE_CODES[pf.datatype]).itemsize
+             for name, pf in fields.items()}
+    point_step, row_step = int(msg.point_step), int(msg.row_step)
+    height, width = int(msg.height), int(msg.width)
+    needed = sum(sizes.values())
+    if point_step < needed:
+        raise CloudFormatError(
+            f'point_step {point_step} is smaller than the {needed} bytes the fields '
+            f"{', '.join(fields)} need")
+    placed = sorted(fields.items(), key=lambda item: (item[1].offset, item[0]))
+    for name, pf in placed:
+        end = pf.offset + sizes[name]
+        if end > point_step:
+            raise CloudFormatError(
+                f"field '{name}' (offset {pf.offset}, {sizes[name]} bytes) ends at byte "
+                f'{end}, beyond point_step {point_step}')
+    for (name_a, pf_a), (name_b, pf_b) in zip(placed, placed[1:]):
+        end_a = pf_a.offset + sizes[name_a]
+        if pf_b.offset < end_a:
+            raise CloudFormatError(
+                f"fields '{name_a}' (bytes {pf_a.offset}-{end_a - 1}) and '{name_b}' "
+                f'(bytes {pf_b.offset}-{pf_b.offset + sizes[name_b] - 1}) overlap')
+    if row_step < width * point_step:
+        raise CloudFormatError(
+            f'row_step {row_step} is smaller than width*point_step = '
+            f'{width}*{point_step} = {width * point_step}')
+    length = len(msg.data)
+    expected = height * row_step
+    if length < expected:
+        raise CloudFormatError(
+            f'data has {length} bytes; height*row_step needs {expected} (truncated?)')
+    if length > expected:
+        raise CloudFormatError(
+            f'data has {length} bytes; height*row_step is {expected} (inconsistent: '
+            f'{length - expected} bytes too many)')
+
+
+def _as_buffer(data: Any) -> Any:
+    try:
+        return memoryview(data).cast('B')
+    except TypeError:
+        return np.asarray(data, dtype=np.uint8)
+
+
+def parse_contact_cloud(msg: PointCloud2,
+                        max_points: Optional[int] = DEFAULT_MAX_POINTS) -> ContactCloud:
+    """
+    Convert a contact PointCloud2 into arrays.
+
+    The conversion lays a structured dtype over the buffer (no per-point Python code).
+    Fields other than the required and optional ones are ignored.  Values are passed
+    through unchanged: NaN or zero normals are for the core to reject, per grasp.
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.PointCloud2
+        Fields ``x, y, z, normal_x, normal_y, normal_z`` (FLOAT32 or FLOAT64, count 1, any
+        offsets and order), optional ``grasp_id`` (an integer type) and ``friction`` (FLOAT32
+        or FLOAT64).  ``height * width`` points, rows ``row_step`` bytes apart (padding
+        allowed), points ``point_step`` bytes apart, byte order from ``is_bigendian``.
+    max_points : int or None
+        Largest accepted ``height * width``; None for no limit.
+
+    Returns
+    -------
+    ContactCloud
+        P = height * width contacts, row-major.
+
+    Raises
+    ------
+    CloudFormatError
+        The cloud has no points or too many; a field is missing, duplicated, mistyped, has
+        count other than 1, overlaps another or lies beyond ``point_step``; ``point_step`` is
+        smaller than the fields need; ``row_step < width * point_step``; or the data length
+        is not ``height * row_step``.
+
+    """
+    height, width = int(msg.height), int(msg.width)
+    n_points = height * width
+    if n_points == 0:
+        raise CloudFormatError(f'cloud has no points (height={height}, width={width})')
+    if max_points is not None and n_points > max_points:
+        raise CloudFormatError(
+            f'cloud has {n_points} points (height*width = {height}*{width}); '
+            f'at most {max_points} are accepted')
+    fields = _check_fields(msg)
+    _check_layout(msg, fields)
+
+    order = '>' if msg.is_bigendian else '<'
+    names = list(fields)
+    dtype = np.dtype({
+        'names': names,
+        'formats': [order + _DATATYPE_CODES[fields[n].datatype] for n in names],
+        'offsets': [int(fields[n].offset) for n in names],
+        'itemsize': int(msg.point_step)})
+    view = np.ndarray(shape=(height, width), dtype=dtype, buffer=_as_buffer(msg.data),
+                      strides=(int(msg.row_step), int(msg.point_step)))
+
+    def gather(keys: Sequence[str]) -> np.ndarray:
+        out = np.empty((height, width, len(keys)), dtype=np.float64)
+        with np.errstate(invalid='ignore'):  # signalling NaNs are passed through quietly
+            for k, key in enumerate(keys):
+                out[..., k] = view[key]
+        return out.reshape(n_points, len(keys))
+
+    points = gather(('x', 'y', 'z'))
+    normals = gather(('normal_x', 'normal_y', 'normal_z'))
+    if 'grasp_id' in fields:
+        grasp_ids = view['grasp_id'].astype(np.int64).reshape(n_points)
+    else:
+        grasp_ids = np.zeros(n_points, dtype=np.int64)
+    friction = None
+    if 'friction' in fields:
+        with np.errstate(invalid='ignore'):
+            friction = view['friction'].astype(np.float64).reshape(n_points)
+    return ContactCloud(points=points, normals=normals, grasp_ids=grasp_ids,
+                        friction=friction, frame_id=str(msg.header.frame_id),
+                        stamp=_stamp_tuple(msg.header.stamp),
+                        has_grasp_ids='grasp_id' in fields)
+
+
+def _stable_order(ids: np.ndarray) -> np.ndarray:
+    """
+    Return the stable argsort of integer ids.
+
+    When it cannot overflow, the ids are combined with the positions into one unique key
+    (``(id - min) * P + position``), whose plain argsort is the stable order and is
+    several times faster than a stable sort of int64.
+
+    Parameters
+    ----------
+    ids : (P,) ndarray of int64
+        Grasp ids.
+
+    Returns
+    -------
+    (P,) ndarray of intp
+
+    """
+    low = int(ids.min())
+    if (int(ids.max()) - low + 1) * ids.size < 2 ** 62:
+        return np.argsort((ids - low) * ids.size + np.arange(ids.size))
+    return np.argsort(ids, kind='stable')
+
+
+def group_contacts(cloud: ContactCloud) -> GroupedContacts:
+    """
+    Split a contact cloud into grasps by grasp id.
+
+    A stable argsort by id keeps each grasp's contacts in cloud order (skipped when the ids
+    are already sorted); the arrays are then sliced at the id boundaries (a loop over grasps,
+    not over points; a reshape when all grasps have the same size).
+
+    Parameters
+    ----------
+    cloud : ContactCloud
+        P contacts.
+
+    Returns
+    -------
+    GroupedContacts
+        G grasps in increasing id order.
+
+    """
+    ids_all = cloud.grasp_ids
+    if ids_all.size == 0:
+        empty = np.empty(0, dtype=np.int64)
+        return GroupedContacts(ids=empty, counts=empty, points=[], normals=[],
+                               friction=None if cloud.friction is None else [],
+                               frame_id=cloud.frame_id, stamp=cloud.stamp)
+    if np.all(ids_all[1:] >= ids_all[:-1]):
+        order = None
+        sorted_ids = ids_all
+    else:
+        order = _stable_order(ids_all)
+        sorted_ids = ids_all[order]
+    starts = np.flatnonzero(np.r_[True, sorted_ids[1:] != sorted_ids[:-1]])
+    counts = np.diff(np.r_[starts, sorted_ids.size]).astype(np.int64)
+    ids = sorted_ids[starts].astype(np.int64)
+
+    def split(array: Optional[np.ndarray]) -> Optional[List[np.ndarray]]:
+        if array is None:
+            return None
+        if order is not None:
+            array = np.take(array, order, axis=0)
+        if counts.size and np.all(counts == counts[0]):
+            return list(array.reshape((counts.size, int(counts[0])) + array.shape[1:]))
+        bounds = np.r_[starts, array.shape[0]].tolist()
+        return [array[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+
+    return GroupedContacts(ids=ids, counts=counts, points=split(cloud.points),
+                           normals=split(cloud.normals), friction=split(cloud.friction),
+                           frame_id=cloud.frame_id, stamp=cloud.stamp)
+
+
+# ---------------------------------------------------------------------------------------------
+# numpy -> PointCloud2
+
+
+def _float_code(dtype: Any) -> Tuple[str, int]:
+    dt = np.dtype(dtype)
+    if dt == np.float32:
+        return 'f4', PointField.FLOAT32
+    if dt == np.float64:
+        return 'f8', PointField.FLOAT64
+    raise ValueError(f'dtype must be float32 or float64, not {dt}')
+
+
+def make_contact_cloud(points: Any, normals: Any, grasp_ids: Any = None,
+                       friction: Any = None, frame_id: str = 'object',
+                       stamp: StampLike = None, dtype: Any = np.float32,
+                       big_endian: bool = False) -> PointCloud2:
+    """
+    Build a contact PointCloud2 from arrays.
+
+    The fields are packed in the order ``x, y, z, normal_x, normal_y, normal_z``, then
+    ``grasp_id`` (UINT32, or INT32 when an id is negative) and ``friction`` when given;
+    ``height`` is 1 and ``row_step = width * point_step``.
+
+    Parameters
+    ----------
+    points : (P, 3) array_like
+        Contact points.
+    normals : (P, 3) array_like
+        Contact normals.
+    grasp_ids : (P,) array_like of int, optional
+        Grasp of each contact; no ``grasp_id`` field when omitted.
+    friction : float or (P,) array_like, optional
+        Per-contact friction coefficient; no ``friction`` field when omitted.
+    frame_id : str
+        The object frame.
+    stamp : builtin_interfaces.msg.Time or (sec, nanosec) tuple, optional
+        The query stamp; zero when omitted.
+    dtype : numpy dtype
+        ``np.float32`` or ``np.float64``, for the coordinates, normals and friction.
+    big_endian : bool
+        Write big-endian data (``is_bigendian`` true).
+
+    Returns
+    -------
+    sensor_msgs.msg.PointCloud2
+
+    Raises
+    ------
+    ValueError
+        Shapes disagree, ``dtype`` is not a float type, or ids are not integers that fit
+        in 32 bits.
+
+    """
+    code, datatype = _float_code(dtype)
+    pts = np.asarray(points, dtype=np.float64)
+    nrm = np.asarray(normals, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f'points must have shape (P, 3), not {pts.shape}')
+    if nrm.shape != pts.shape:
+        raise ValueError(f'normals must have shape {pts.shape}, not {nrm.shape}')
+    n_points = pts.shape[0]
+    order = '>' if big_endian else '<'
+    names = list(REQUIRED_FIELDS)
+    formats = [order + code] * len(REQUIRED_FIELDS)
+    types = [datatype] * len(REQUIRED_FIELDS)
+
+    ids = None
+    if grasp_ids is not None:
+        ids = np.asarray(grasp_ids)
+        if ids.shape != (n_points,):
+            raise ValueError(f'grasp_ids must have shape ({n_points},), not {ids.shape}')
+        if ids.size and not np.issubdtype(ids.dtype, np.integer):
+            raise ValueError(f'grasp_ids must be integers, not {ids.dtype}')
+        ids = ids.astype(np.int64)
+        negative = bool(ids.size) and int(ids.min()) < 0
+        info = np.iinfo(np.int32 if negative else np.uint32)
+        if ids.size and (int(ids.min()) < info.min or int(ids.max()) > info.max):
+            raise ValueError(f'grasp_ids must fit in {info.dtype}')
+        names.append('grasp_id')
+        formats.append(order + ('i4' if negative else 'u4'))
+        types.append(PointField.INT32 if negative else PointField.UINT32)
+
+    mu = None
+    if friction is not None:
+        mu = np.asarray(friction, dtype=np.float64)
+        if mu.shape not in ((), (n_points,)):
+            raise ValueError(f'friction must be a scalar or have shape ({n_points},), '
+                             f'not {mu.shape}')
+        mu = np.broadcast_to(mu, (n_points,))
+        names.append('friction')
+        formats.append(order + code)
+        types.append(datatype)
+
+    packed = np.dtype({'names': names, 'formats': formats})
+    array = np.empty(n_points, dtype=packed)
+    for k, name in enumerate(('x', 'y', 'z')):
+        array[name] = pts[:, k]
+    for k, name in enumerate(('normal_x', 'normal_y', 'normal_z')):
+        array[name] = nrm[:, k]
+    if ids is not None:
+        array['grasp_id'] = ids
+    if mu is not None:
+        array['friction'] = mu
+
+    msg = PointCloud2()
+    msg.header = make_header(frame_id, stamp)
+    msg.height = 1
+    msg.width = n_points
+    msg.fields = [
+        PointField(name=name, offset=packed.fields[name][1], datatype=t, count=1)
+        for name, t in zip(names, types)]
+    msg.is_bigendian = bool(big_endian)
+    msg.point_step = packed.itemsize
+    msg.row_step = packed.itemsize * n_points
+    msg.is_dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
+    msg.data = array.tobytes()
+    return msg
+
+
+def _flatten_grasps(value: Any, name: str) -> Tuple[np.ndarray, np.ndarray]:
+    """Return (P, 3) rows and (B,) counts of a (B, n, 3) array or a list of (n_b, 3)."""
+    if isinstance(value, np.ndarray):
+        if value.ndim != 3 or value.shape[2] != 3:
+            raise ValueError(f'{name} must be a (B, n, 3) array or a list of (n_b, 3) '
+                             f'arrays, not an array of shape {value.shape}')
+        rows = np.asarray(value, dtype=np.float64).reshape(-1, 3)
+        return rows, np.full(value.shape[0], value.shape[1], dtype=np.int64)
+    parts = [np.asarray(v, dtype=np.float64) for v in value]
+    for b, part in enumerate(parts):
+        if part.ndim != 2 or part.shape[1] != 3:
+            raise ValueError(f'grasp {b}: {name} must have shape (n_b, 3), not {part.shape}')
+    counts = np.array([part.shape[0] for part in parts], dtype=np.int64)
+    rows = np.concatenate(parts) if parts else np.empty((0, 3))
+    return rows, counts
+
+
+def make_batch_cloud(points: Any, normals: Any, friction: Any = None,
+                     grasp_ids: Any = None, frame_id: str = 'object',
+                     stamp: StampLike = None, dtype: Any = np.float32,
+                     big_endian: bool = False) -> PointCloud2:
+    """
+    Build one contact PointCloud2 carrying many grasps.
+
+    Parameters
+    ----------
+    points : (B, n, 3) array_like or list of (n_b, 3) array_like
+        Contact points of each grasp.
+    normals : (B, n, 3) array_like or list of (n_b, 3) array_like
+        Contact normals of each grasp, shaped like ``points``.
+    friction : float, (B,) array_like, (B, n) array_like or list of (n_b,) array_like, optional
+        Friction per cloud, per grasp or per contact; no ``friction`` field when omitted.
+    grasp_ids : (B,) array_like of int, optional
+        Id of each grasp; ``0 .. B-1`` when omitted.
+    frame_id : str
+        The object frame.
+    stamp : builtin_interfaces.msg.Time or (sec, nanosec) tuple, optional
+        The query stamp; zero when omitted.
+    dtype : numpy dtype
+        ``np.float32`` or ``np.float64``.
+    big_endian : bool
+        Write big-endian data.
+
+    Returns
+    -------
+    sensor_msgs.msg.PointCloud2
+        ``sum(n_b)`` points, grasp after grasp, with a ``grasp_id`` field.
+
+    Raises
+    ------
+    ValueError
+        Shapes disagree.
+
+    """
+    all_pts, counts = _flatten_grasps(points, 'points')
+    all_nrm, normal_counts = _flatten_grasps(normals, 'normals')
+    n_grasps = counts.size
+    if normal_counts.size != n_grasps:
+        raise ValueError(f'{n_grasps} grasps of points but {normal_counts.size} of normals')
+    if np.any(counts != normal_counts):
+        b = int(np.flatnonzero(counts != normal_counts)[0])
+        raise ValueError(f'grasp {b}: {normal_counts[b]} normals for {counts[b]} points')
+    if grasp_ids is None:
+        ids = np.arange(n_grasps, dtype=np.int64)
+    else:
+        ids = np.asarray(grasp_ids)
+        if ids.shape != (n_grasps,):
+            raise ValueError(f'grasp_ids must have shape ({n_grasps},), not {ids.shape}')
+    point_ids = np.repeat(ids, counts)
+    total = int(counts.sum())
+
+    mu = None
+    if friction is not None:
+        if isinstance(friction, (list, tuple)) and len(friction) == n_grasps and any(
+                np.ndim(f) > 0 for f in friction):
+            parts = [np.asarray(f, dtype=np.float64) for f in friction]
+            for b, (part, c) in enumerate(zip(parts, counts.tolist())):
+                if part.shape not in ((), (c,)):
+                    raise ValueError(f'grasp {b}: friction of shape {part.shape} does not '
+                                     f'fit {c} contacts')
+            mu = np.concatenate([np.broadcast_to(part, (c,))
+                                 for part, c in zip(parts, counts.tolist())])
+        else:
+            fr = np.asarray(friction, dtype=np.float64)
+            if fr.ndim == 0:
+                mu = np.full(total, float(fr))
+            elif fr.shape == (n_grasps,):
+                mu = np.repeat(fr, counts)
+            elif fr.ndim == 2 and fr.shape[0] == n_grasps and np.all(counts == fr.shape[1]):
+                mu = fr.reshape(-1)
+            else:
+                raise ValueError(f'friction of shape {fr.shape} does not fit {n_grasps} '
+                                 'grasps')
+    return make_contact_cloud(all_pts, all_nrm, grasp_ids=point_ids, friction=mu,
+                              frame_id=frame_id, stamp=stamp, dtype=dtype,
+                              big_endian=big_endian)
+
+
+# ---------------------------------------------------------------------------------------------
+# Results -> DiagnosticArray
+
+
+def _fmt_float(value: Optional[float]) -> str:
+    return '' if value is None else repr(float(value))
+
+
+def _fmt_bool(value: bool) -> str:
+    return 'true' if value else 'false'
+
+
+def _fmt_friction(friction: Any) -> str:
+    if isinstance(friction, (tuple, list, np.ndarray)):
+        return '[' + ', '.join(repr(float(f)) for f in friction) + ']'
+    if friction is None or math.isnan(float(friction)):
+        return ''
+    return repr(float(friction))
+
+
+def _status_message(result: GraspResult) -> str:
+    if result.error is not None:
+        return _INVALID_PREFIX + result.error
+    if result.force_closure:
+        label = _VALUE_LABELS.get(result.method, result.method)
+        return f'{_FORCE_CLOSURE_PREFIX} ({result.method}, {label}={result.quality:.4g})'
+    reason = result.reasons.get(result.method, '')
+    marginal = ' (marginal)' if result.marginal else ''
+    if reason:
+        return f'{_NOT_FORCE_CLOSURE_PREFIX}{marginal}: {reason}'
+    return f'{_NOT_FORCE_CLOSURE_PREFIX}{marginal} ({result.method})'
+
+
+def _result_status(grasp_id: int, result: GraspResult, frame_id: str) -> DiagnosticStatus:
+    valid = result.error is None
+    if not valid:
+        level = DiagnosticStatus.ERROR
+    elif result.force_closure:
+        level = DiagnosticStatus.OK
+    else:
+        level = DiagnosticStatus.WARN
+    texts = (
+        str(int(grasp_id)),
+        _fmt_bool(result.force_closure),
+        result.method,
+        _fmt_float(result.quality) if valid else '',
+        _fmt_float(result.q_p3),
+        _fmt_float(result.q_p4),
+        _fmt_float(result.epsilon),
+        _fmt_float(result.margin),
+        _fmt_bool(result.marginal),
+        str(int(result.n_contacts)),
+        _fmt_friction(result.friction),
+        str(int(result.cone_edges)) if result.cone_edges > 0 else '',
+        _fmt_float(result.eval_time_us),
+        result.error or '',
+    )
+    return DiagnosticStatus(
+        level=level, name=f'{GRASP_STATUS_PREFIX}{int(grasp_id)}',
+        message=_status_message(result), hardware_id=frame_id,
+        values=[KeyValue(key=k, value=v) for k, v in zip(VALUE_KEYS, texts)])
+
+
+def results_to_diagnostic_array(results: ResultsLike, grasp_ids: Any,
+                                header: Header) -> DiagnosticArray:
+    """
+    Build the result message of one query: one DiagnosticStatus per grasp.
+
+    Level OK is force closure, WARN not force closure, ERROR invalid input.  Each status is
+    named ``grasp_quality/grasp/<id>``, has ``hardware_id = header.frame_id`` and the
+    :data:`VALUE_KEYS` values in that order: floats as ``repr`` (``'inf'``, ``'nan'``),
+    booleans ``'true'``/``'false'``, per-contact friction as ``'[0.5, 0.6, ...]'``, and
+    ``''`` for values not computed (also ``quality`` of an invalid grasp).
+
+    Parameters
+    ----------
+    results : BatchResult or sequence of GraspResult
+        B results.
+    grasp_ids : (B,) array_like of int
+        The id of each grasp, e.g. ``GroupedContacts.ids``.
+    header : std_msgs.msg.Header
+        The query's header (stamp and object frame).
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticArray
+
+    Raises
+    ------
+    ValueError
+        ``results`` and ``grasp_ids`` differ in length.
+
+    """
+    results = list(results)
+    ids = np.asarray(grasp_ids, dtype=np.int64).reshape(-1).tolist()
+    if len(ids) != len(results):
+        raise ValueError(f'{len(results)} results but {len(ids)} grasp ids')
+    frame_id = str(header.frame_id)
+    msg = DiagnosticArray(header=header)
+    msg.status = [_result_status(g, r, frame_id) for g, r in zip(ids, results)]
+    return msg
+
+
+def query_error_to_diagnostic_array(error: Union[str, BaseException], header: Header,
+                                    method: str = '') -> DiagnosticArray:
+    """
+    Build the result message of a query whose cloud could not be parsed.
+
+    Parameters
+    ----------
+    error : str or exception
+        What was wrong, typically the :class:`CloudFormatError`.
+    header : std_msgs.msg.Header
+        The query's header.
+    method : str
+        The method the node would have run, for the ``method`` value.
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticArray
+        One ERROR status named ``grasp_quality/query`` with the usual value keys, all
+        empty except ``force_closure`` (``'false'``), ``marginal`` (``'false'``),
+        ``method`` and ``error``.
+
+    """
+    text = str(error)
+    texts = dict.fromkeys(VALUE_KEYS, '')
+    texts.update(force_closure='false', marginal='false', method=method, error=text)
+    status = DiagnosticStatus(
+        level=DiagnosticStatus.ERROR, name=QUERY_STATUS_NAME,
+        message=_INVALID_PREFIX + text, hardware_id=str(header.frame_id),
+        values=[KeyValue(key=k, value=texts[k]) for k in VALUE_KEYS])
+    return DiagnosticArray(header=header, status=[status])
+
+
+_INT_KEYS = frozenset(('grasp_id', 'n_contacts', 'cone_edges'))
+_BOOL_KEYS = frozenset(('force_closure', 'marginal'))
+_FLOAT_KEYS = frozenset(('quality', 'q_p3', 'q_p4', 'epsilon', 'margin', 'eval_time_us'))
+
+
+def _parse_value(key: str, text: str) -> Any:
+    if text == '':
+        return None
+    if key in _BOOL_KEYS:
+        if text not in ('true', 'false'):
+            raise ValueError(f"value '{key}' is {text!r}; expected 'true' or 'false'")
+        return text == 'true'
+    if key in _INT_KEYS:
+        return int(text)
+    if key in _FLOAT_KEYS:
+        return float(text)
+    if key == 'friction':
+        if text.startswith('['):
+            inner = text.strip('[]').strip()
+            return tuple(float(f) for f in inner.split(',')) if inner else ()
+        return float(text)
+    return text
+
+
+def _or(values: Mapping[str, Any], key: str, default: Any) -> Any:
+    value = values.get(key)
+    return default if value is None else value
+
+
+def _level_int(level: Any) -> int:
+    if isinstance(level, (bytes, bytearray)):
+        return level[0] if level else 0
+    return int(level)
+
+
+def diagnostic_array_to_statuses(msg: DiagnosticArray) -> List[GraspStatus]:
+    """
+    Read a result DiagnosticArray back (the inverse of :func:`results_to_diagnostic_array`).
+
+    Statuses whose name is neither ``grasp_quality/grasp/<id>`` nor ``grasp_quality/query``
+    are skipped.  Values are parsed back exactly (``repr`` round-trips a float64).
+
+    Parameters
+    ----------
+    msg : diagnostic_msgs.msg.DiagnosticArray
+        A message published on ``~/result``.
+
+    Returns
+    -------
+    list of GraspStatus
+        In message order.
+
+    Raises
+    ------
+    ValueError
+        A value cannot be parsed.
+
+    """
+    statuses = []
+    for status in msg.status:
+        name = str(status.name)
+        if name == QUERY_STATUS_NAME:
+            grasp_id = None
+        elif name.startswith(GRASP_STATUS_PREFIX):
+            grasp_id = int(name[len(GRASP_STATUS_PREFIX):])
+        else:
+            continue
+        values: Dict[str, Any] = dict.fromkeys(VALUE_KEYS)
+        for kv in status.values:
+            values[str(kv.key)] = _parse_value(str(kv.key), str(kv.value))
+        message = str(status.message)
+        method = values.get('method') or ''
+        error = values.get('error')
+        force_closure = bool(values.get('force_closure'))
+        reasons: Dict[str, str] = {}
+        prefix = f'{_NOT_FORCE_CLOSURE_PREFIX}: '
+        if error is None and message.startswith(prefix):
+            reasons[method] = message[len(prefix):]
+        elif error is None and message.startswith(f'{_NOT_FORCE_CLOSURE_PREFIX} (marginal): '):
+            reasons[method] = message[len(f'{_NOT_FORCE_CLOSURE_PREFIX} (marginal): '):]
+
+        result = GraspResult(
+            method=method, force_closure=force_closure,
+            quality=_or(values, 'quality', math.nan), marginal=bool(values.get('marginal')),
+            verdicts={} if error is not None or not method else {method: force_closure},
+            reasons=reasons, q_p3=values.get('q_p3'), q_p4=values.get('q_p4'),
+            margin=values.get('margin'), epsilon=values.get('epsilon'),
+            n_contacts=int(_or(values, 'n_contacts', 0)),
+            friction=_or(values, 'friction', math.nan),
+            cone_edges=int(_or(values, 'cone_edges', 0)),
+            eval_time_us=float(_or(values, 'eval_time_us', 0.0)), error=error)
+        statuses.append(GraspStatus(
+            name=name, level=_level_int(status.level), message=message,
+            hardware_id=str(status.hardware_id), grasp_id=grasp_id, values=values,
+            result=result))
+    return statuses
+
+
+# ---------------------------------------------------------------------------------------------
+# Results -> MarkerArray
+
+
+def _points(array: np.ndarray) -> List[Point]:
+    return [Point(x=a, y=b, z=c) for a, b, c in array.tolist()]
+
+
+def _marker(header: Header, ns: str, marker_id: int, kind: int,
+            rgb: Tuple[float, float, float], alpha: float = 1.0) -> Marker:
+    mk = Marker(header=header, ns=ns, id=marker_id, type=kind, action=Marker.ADD,
+                color=ColorRGBA(r=rgb[0], g=rgb[1], b=rgb[2], a=alpha),
+                lifetime=Duration(), frame_locked=False)
+    mk.pose.orientation.w = 1.0
+    return mk
+
+
+def _contact_friction(result: GraspResult, cloud_friction: Optional[np.ndarray], n: int,
+                      default: float) -> np.ndarray:
+    fr = result.friction
+    if isinstance(fr, tuple) and len(fr) == n:
+        return np.asarray(fr, dtype=np.float64)
+    if not isinstance(fr, tuple) and fr is not None and math.isfinite(fr):
+        return np.full(n, float(fr))
+    if cloud_friction is not None:
+        return np.asarray(cloud_friction, dtype=np.float64)
+    return np.full(n, float(default))
+
+
+def _grasp_markers(header: Header, ns: str, rgb: Tuple[float, float, float],
+                   points: np.ndarray, normals: np.ndarray, mu: np.ndarray, m: int,
+                   sign: float) -> List[Marker]:
+    """
+    Draw one grasp: contact spheres, friction cones and normal arrows.
+
+    Parameters
+    ----------
+    header : std_msgs.msg.Header
+        Frame and stamp of the markers.
+    ns : str
+        The grasp's namespace.
+    rgb : tuple of float
+        Colour.
+    points : (n, 3) ndarray
+        Contact points.
+    normals : (n, 3) ndarray
+        Normals as carried by the cloud.
+    mu : (n,) ndarray
+        Friction coefficients.
+    m : int
+        Edges per cone.
+    sign : float
+        -1 when the normals are outward, 1 when inward.
+
+    Returns
+    -------
+    list of visualization_msgs.msg.Marker
+
+    """
+    finite = np.all(np.isfinite(points), axis=1)
+    size = 0.0
+    if finite.any():
+        centre = points[finite].mean(axis=0)
+        size = float(np.max(np.linalg.norm(points[finite] - centre, axis=1)))
+    if not (math.isfinite(size) and size > 0.0):
+        size = _MARKER_FALLBACK_SIZE
+    h = _MARKER_LENGTH * size
+
+    spheres = _marker(header, ns, 0, Marker.SPHERE_LIST, rgb)
+    spheres.scale.x = spheres.scale.y = spheres.scale.z = _MARKER_SPHERE * size
+    spheres.points = _points(points[finite])
+
+    length = np.linalg.norm(normals, axis=1)
+    usable = finite & np.isfinite(length) & (length > 0.0)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        z = sign * normals / length[:, None]
+    cones = _marker(header, ns, 1, Marker.LINE_LIST, rgb, 0.6)
+    cones.scale.x = _MARKER_LINE * size
+    coned = usable & np.isfinite(mu) & (mu >= 0.0)
+    segments = np.empty((0, 2, 3))
+    if coned.any() and m > 0:
+        cc, mm = points[coned], mu[coned]
+        edges, index = wrenches.cone_edges(z[coned], mm, m)  # (N, 3), (N,)
+        tails = cc[index] - h * edges
+        segments = np.stack([tails, cc[index]], axis=1)  # (N, 2, 3)
+        rough = mm[index] > 0.0
+        if rough.any():
+            rim = tails[rough].reshape(-1, m, 3)  # one block of m edges per contact
+            rims = np.stack([rim, np.roll(rim, -1, axis=1)], axis=2).reshape(-1, 2, 3)
+            segments = np.concatenate([segments, rims])
+    cones.points = _points(segments.reshape(-1, 3))
+
+    markers = [spheres, cones]
+    for i in np.flatnonzero(usable).tolist():
+        arrow = _marker(header, ns, 2 + i, Marker.ARROW, rgb)
+        arrow.scale.x = _MARKER_SHAFT * size
+        arrow.scale.y = arrow.scale.z = _MARKER_HEAD * size
+        arrow.points = _points(np.stack([points[i] - 1.2 * h * z[i], points[i]]))
+        markers.append(arrow)
+    return markers
+
+
+def results_to_marker_array(grasps: GroupedContacts, results: ResultsLike,
+                            header: Optional[Header] = None, max_grasps: int = 50,
+                            normal_direction: str = 'outward', friction: float = 0.5,
+                            cone_edges: int = 12) -> MarkerArray:
+    """
+    Draw a query's grasps for RViz or Foxglove.
+
+    The first marker is a DELETEALL, so markers of earlier queries vanish.  Then, for each
+    of the first ``max_grasps`` grasps, in namespace ``grasp_quality/grasp/<id>``:
+    id 0, a SPHERE_LIST of the contact points; id 1, a LINE_LIST of the friction-cone edges
+    and their rims; id 2 + i, an ARROW along the inward normal of contact i, ending at the
+    contact.  Cones and arrows are drawn outside the object, as the forces a finger
+    applies: each edge ``v_ij`` (from :func:`grasp_quality.core.wrenches.cone_edges`, the
+    tangent frame of CONVENTIONS.md about the inward normal) is the segment from
+    ``c_i - h v_ij`` to ``c_i``; a frictionless contact has the single edge ``z_i``.  Green
+    is force closure, red not force closure, grey invalid input.  Sizes scale with the
+    grasp (h is 0.3 times the largest distance of a contact from the contacts' centroid).
+    Contacts with non-finite points are not drawn; the cones and arrows of contacts with
+    zero or non-finite normals or friction neither.
+
+    Parameters
+    ----------
+    grasps : GroupedContacts
+        G grasps.
+    results : BatchResult or sequence of GraspResult
+        G results, in the order of ``grasps.ids``.
+    header : std_msgs.msg.Header, optional
+        Frame and stamp of the markers; the query's when omitted.
+    max_grasps : int
+        Draw at most this many grasps (the first ones).
+    normal_direction : {'outward', 'inward'}
+        Direction of the normals carried by the cloud.
+    friction : float
+        Friction used for cones when neither the result nor the cloud gives one.
+    cone_edges : int
+        Edges per cone when the result does not say.
+
+    Returns
+    -------
+    visualization_msgs.msg.MarkerArray
+
+    Raises
+    ------
+    ValueError
+        ``results`` and ``grasps`` differ in length, or a bad ``normal_direction``.
+
+    """
+    results = list(results)
+    if len(results) != len(grasps):
+        raise ValueError(f'{len(results)} results but {len(grasps)} grasps')
+    if normal_direction not in ('outward', 'inward'):
+        raise ValueError(
+            f"normal_direction must be 'outward' or 'inward', not {normal_direction!r}")
+    if header is None:
+        header = make_header(grasps.frame_id, grasps.stamp)
+    sign = -1.0 if normal_direction == 'outward' else 1.0
+    markers = [Marker(header=header, action=Marker.DELETEALL)]
+    for g in range(min(max(int(max_grasps), 0), len(grasps))):
+        result = results[g]
+        if result.error is not None:
+            rgb = _GREY
+        elif result.force_closure:
+            rgb = _GREEN
+        else:
+            rgb = _RED
+        points = np.asarray(grasps.points[g], dtype=np.float64)
+        cloud_mu = None if grasps.friction is None else grasps.friction[g]
+        mu = _contact_friction(result, cloud_mu, points.shape[0], friction)
+        m = int(result.cone_edges) if result.cone_edges > 0 else int(cone_edges)
+        markers.extend(_grasp_markers(
+            header, f'{GRASP_STATUS_PREFIX}{int(grasps.ids[g])}', rgb, points,
+            np.asarray(grasps.normals[g], dtype=np.float64), mu, m, sign))
+    return MarkerArray(markers=markers)

@@ -1,0 +1,19 @@
+"""Session-wide test set-up: ROS 2 discovery confined to this machine, Hypothesis profiles."""
+
+import os
+
+# Before any test module imports rclpy: discovery stays on localhost, and a run started outside
+# make or .ci/run still gets a domain of its own (ROS_DOMAIN_ID 0-101), so that parallel runs
+# never see each other.
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))
+
+from hypothesis import settings  # noqa: E402
+
+# 'ci' (the default) is deterministic: the same examples on every run, no example database,
+# and a failure prints the blob that reproduces it. 'dev' explores more and differently each
+# run: HYPOTHESIS_PROFILE=dev make test
+settings.register_profile('ci', deadline=None, derandomize=True, database=None, print_blob=True)
+settings.register_profile('dev', deadline=None, derandomize=False, max_examples=500,
+                          print_blob=True)
+settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'ci'))

@@ -1,0 +1,284 @@
+"""The core's public API: Fig. 2, invariances, batches, validation, purity."""
+
+import math
+import subprocess
+import sys
+
+from grasp_quality import evaluate, evaluate_batch, InvalidGraspError, METHODS
+from grasp_quality.core import make_grasp, primitive_wrenches
+from grasp_quality.core.wrenches import tangent_frames
+from grasp_strategies import grasps
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
+
+FIG2_POINTS = [(2.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.0, 0.0, 2.0), (1.2, -2.0, 0.0)]
+FIG2_INWARD = [(-1.0, 0.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0)]
+VALUES = ('q_p3', 'q_p4', 'margin', 'z_star', 'epsilon')
+
+
+@pytest.mark.parametrize('cone_edges', [4, 8, 12, 20])
+@pytest.mark.parametrize('friction, closure', [(0.5, True), (0.4, True), (1.0, True),
+                                               (0.3, False)])
+@pytest.mark.parametrize('method', METHODS)
+def test_fig2_grasp(method, friction, closure, cone_edges):
+    result = evaluate(FIG2_POINTS, FIG2_INWARD, friction=friction, cone_edges=cone_edges,
+                      method=method, normal_direction='inward')
+    assert result.force_closure is closure
+    assert not result.marginal
+    assert result.method == method
+
+
+def test_fig2_values_are_consistent():
+    result = evaluate(FIG2_POINTS, FIG2_INWARD, friction=0.5, method='all',
+                      normal_direction='inward')
+    assert set(result.verdicts) == set(METHODS)
+    assert 0 < result.q_p3 < math.inf and 0 < result.q_p4 < math.inf
+    assert result.quality == result.q_p3
+    # 4 contacts x 12 edges: z* = 1 - 48 t*.
+    assert result.z_star == pytest.approx(1 - 48 * result.margin, abs=1e-9)
+    assert result.epsilon > 0
+
+
+def test_edges_follow_the_conventions():
+    grasp = make_grasp(FIG2_POINTS, FIG2_INWARD, friction=0.5, cone_edges=12,
+                       normal_direction='inward')
+    wrenches = primitive_wrenches(grasp)
+    frames = tangent_frames(grasp.normals)
+    for j in range(12):
+        angle = 2 * math.pi * j / 12
+        local = np.array([0.5 * math.cos(angle), 0.5 * math.sin(angle), 1.0])
+        expected = frames[0] @ local
+        np.testing.assert_allclose(wrenches.edges[j], expected, atol=1e-15)
+        # s_j' z = 1: edges are not unit vectors.
+        assert wrenches.edges[j] @ grasp.normals[0] == pytest.approx(1.0)
+    radius = max(np.linalg.norm(FIG2_POINTS, axis=1))
+    np.testing.assert_allclose(wrenches.matrix[3:, 0],
+                               np.cross(FIG2_POINTS[0], wrenches.edges[0]) / radius)
+
+
+def _all_values(grasp, **overrides):
+    arguments = {'friction': grasp.friction, 'cone_edges': grasp.cone_edges, 'method': 'all'}
+    arguments.update(overrides)
+    points = arguments.pop('points', grasp.points)
+    normals = arguments.pop('normals', grasp.normals)
+    return evaluate(points, normals, **arguments)
+
+
+def _assert_same(first, second, fields=VALUES, rel=1e-7):
+    assert dict(first.verdicts) == dict(second.verdicts)
+    for name in fields:
+        a, b = getattr(first, name), getattr(second, name)
+        if math.isfinite(a):
+            assert b == pytest.approx(a, rel=rel, abs=1e-9), name
+        else:
+            assert a == b, name
+
+
+def _rotation_about_x(angle):
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _random_rotation(rng, dimension):
+    q, r = np.linalg.qr(rng.standard_normal((dimension, dimension)))
+    q = q * np.sign(np.diag(r))
+    if np.linalg.det(q) < 0:
+        q[:, 0] = -q[:, 0]
+    return q
+
+
+@settings(max_examples=60)
+@given(grasps(), st.integers(0, 2 ** 32 - 1))
+def test_rigid_motion_leaves_everything_unchanged(grasp, seed):
+    """
+    Move contacts and torque origin together: verdicts and qualities stay.
+
+    The tangent frame is fixed in the object frame (CONVENTIONS.md), so a general 3-D
+    rotation turns each polyhedral cone about its axis and changes finite-m qualities.
+    Exact invariance holds for translations, for rotations about x of contacts that all
+    use e_x as helper, for frictionless grasps (no frame) and for planar grasps.
+    """
+    rng = np.random.default_rng(seed)
+    dimension = grasp.points.shape[1]
+    frame_free = dimension == 2 or grasp.friction == 0
+    if frame_free:
+        rotation = _random_rotation(rng, dimension)
+    elif np.all(np.abs(grasp.normals[:, 0]) < 0.9):
+        rotation = _rotation_about_x(rng.uniform(0, 2 * math.pi))
+    else:
+        rotation = np.eye(3)
+    origin = rng.uniform(-0.3, 0.3, dimension)
+    shift = rng.uniform(-5, 5, dimension)
+    before = _all_values(grasp, torque_origin=origin)
+    after = _all_values(grasp, points=grasp.points @ rotation.T + shift,
+                        normals=grasp.normals @ rotation.T,
+                        torque_origin=rotation @ origin + shift)
+    if not before.marginal:
+        _assert_same(before, after)
+
+
+@settings(max_examples=60)
+@given(grasps(), st.randoms(use_true_random=False))
+def test_permuting_contacts_keeps_the_verdict(grasp, random):
+    order = list(range(len(grasp.points)))
+    random.shuffle(order)
+    before = _all_values(grasp)
+    after = _all_values(grasp, points=grasp.points[order], normals=grasp.normals[order])
+    if not before.marginal:
+        # Q_P3 depends on which contact plays c_1; the others are symmetric.
+        _assert_same(before, after, fields=('q_p4', 'margin', 'z_star', 'epsilon'))
+
+
+@settings(max_examples=60)
+@given(grasps(), st.floats(0.1, 10.0))
+def test_inward_normals_give_identical_results(grasp, length):
+    outward = _all_values(grasp)
+    inward = _all_values(grasp, normals=-length * grasp.normals, normal_direction='inward')
+    _assert_same(outward, inward, rel=1e-12)
+    assert outward.marginal == inward.marginal
+
+
+def test_scaling_the_object_leaves_qualities_unchanged():
+    """Torques are divided by the object radius, so qualities are scale-free."""
+    result = evaluate(FIG2_POINTS, FIG2_INWARD, 0.5, method='all', normal_direction='inward')
+    scaled = evaluate(np.multiply(FIG2_POINTS, 7.5), FIG2_INWARD, 0.5, method='all',
+                      normal_direction='inward')
+    _assert_same(result, scaled, rel=1e-9)
+
+
+def test_torque_origin_changes_qualities_not_verdicts():
+    base = evaluate(FIG2_POINTS, FIG2_INWARD, 0.5, method='all', normal_direction='inward')
+    moved = evaluate(FIG2_POINTS, FIG2_INWARD, 0.5, method='all', normal_direction='inward',
+                     torque_origin=[0.5, 0.2, -0.1], object_radius=3.0)
+    assert dict(base.verdicts) == dict(moved.verdicts)
+    assert moved.object_radius == 3.0 and moved.torque_origin == (0.5, 0.2, -0.1)
+    assert moved.epsilon != pytest.approx(base.epsilon)
+
+
+def test_batch_equals_single_including_invalid_grasps():
+    rng = np.random.default_rng(3)
+    from grasp_quality.random_grasps import spheroid_grasps
+    points, normals = spheroid_grasps(rng, 12)
+    points, normals = list(points), list(normals)
+    friction = [0.4] * 12
+    normals[2] = normals[2].copy()
+    normals[2][1] = 0.0 * normals[2][1]
+    normals[2][:] = 0.0                       # zero normal
+    points[5] = points[5].copy()
+    points[5][0, 0] = math.nan                # NaN point
+    friction[7] = -0.1                        # negative friction
+    points[9] = points[9][:, :2]              # shape mismatch
+    batch = evaluate_batch(points, normals, friction=friction, method='p3,exact,epsilon')
+    assert len(batch) == 12
+    assert batch.valid.tolist() == [i not in (2, 5, 7, 9) for i in range(12)]
+    for index in range(12):
+        try:
+            single = evaluate(points[index], normals[index], friction=friction[index],
+                              method='p3,exact,epsilon')
+        except InvalidGraspError as error:
+            assert batch.errors[index] == str(error)
+            assert not batch.force_closure[index] and math.isnan(batch.quality[index])
+            assert batch[index].error == str(error)
+            continue
+        assert batch.errors[index] is None
+        assert batch.force_closure[index] == single.force_closure
+        assert batch.quality[index] == single.quality
+        assert batch.verdicts['exact'][index] == single.verdicts['exact']
+        for name in ('q_p3', 'margin', 'epsilon'):
+            assert getattr(batch, name)[index] == getattr(single, name)
+        assert math.isnan(batch.q_p4[index])   # not computed
+
+
+def test_batch_accepts_ragged_grasps():
+    points = [np.array(FIG2_POINTS), np.array([(1.0, 0.0), (-1.0, 0.0)])]
+    normals = [-np.array(FIG2_INWARD), np.array([(1.0, 0.0), (-1.0, 0.0)])]
+    batch = evaluate_batch(points, normals, friction=[0.5, [0.3, 0.3]], method='exact')
+    assert batch.valid.all() and batch.force_closure.tolist() == [True, True]
+    assert [r.dimension for r in batch] == [3, 2]
+
+
+def test_batch_accepts_arrays_and_reports_progress():
+    rng = np.random.default_rng(4)
+    from grasp_quality.random_grasps import spheroid_grasps
+    points, normals = spheroid_grasps(rng, 30)
+    calls = []
+    batch = evaluate_batch(points, normals, friction=np.full(30, 0.4),
+                           progress=lambda done, total: calls.append((done, total)))
+    assert batch.force_closure.shape == (30,) and batch.quality.dtype == np.float64
+    assert calls[-1] == (30, 30)
+    assert [done for done, _ in calls] == sorted(done for done, _ in calls)
+    per_contact = evaluate_batch(points, normals, friction=np.full((30, 4), 0.4))
+    np.testing.assert_array_equal(per_contact.quality, batch.quality)
+
+
+def _arguments(points, normals, **others):
+    return {'points': points, 'normals': normals, **others}
+
+
+@pytest.mark.parametrize('arguments, message', [
+    (_arguments(points=[[0, 0, math.nan]], normals=[[1, 0, 0]]), 'points contain NaN'),
+    (_arguments(points=[[0, 0, 0]], normals=[[math.inf, 0, 0]]), 'normals contain an infinite'),
+    (_arguments(points=[[0, 0, 0], [1, 0, 0]], normals=[[1, 0, 0], [0, 0, 0]]),
+     'normal of contact 1 is zero'),
+    (_arguments(points=[[0, 0, 0]], normals=[[1, 0]]), 'same shape'),
+    (_arguments(points=[[0, 0, 0, 0]], normals=[[1, 0, 0, 0]]), 'shape (n, 2) or (n, 3)'),
+    (_arguments(points=np.zeros((0, 3)), normals=np.zeros((0, 3))), 'at least one contact'),
+    (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], friction=-0.5), 'friction must be >= 0'),
+    (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], friction=[0.5, 0.5]), 'shape (1,)'),
+    (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], cone_edges=2), 'cone_edges must be >= 3'),
+    (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], cone_edges=2.5), 'positive integer'),
+    (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], normal_direction='up'),
+     'normal_direction'),
+    (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], torque_origin=[0, 0]), 'torque_origin'),
+    (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], object_radius=-1.0), 'object_radius'),
+    (_arguments(points=[['a', 0, 0]], normals=[[1, 0, 0]]), 'numeric'),
+])
+def test_invalid_input_raises_a_specific_error(arguments, message):
+    with pytest.raises(InvalidGraspError, match=None) as info:
+        evaluate(**arguments)
+    assert isinstance(info.value, ValueError)
+    assert message in str(info.value)
+
+
+def test_unknown_method_is_a_value_error():
+    with pytest.raises(ValueError, match='unknown method'):
+        evaluate(FIG2_POINTS, FIG2_INWARD, method='p5')
+
+
+def test_frictionless_cone_edges_are_not_checked():
+    result = evaluate(FIG2_POINTS, FIG2_INWARD, friction=0.0, cone_edges=1,
+                      normal_direction='inward', method='all')
+    assert not result.force_closure     # 4 frictionless contacts: 4 wrenches < 7
+
+
+@pytest.mark.parametrize('count', [1, 2])
+@pytest.mark.parametrize('method', METHODS)
+def test_too_few_contacts_is_a_verdict(count, method):
+    points = [(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0)][:count]
+    normals = [(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0)][:count]
+    result = evaluate(points, normals, friction=0.5, method=method)
+    assert result.valid and not result.force_closure and not result.marginal
+
+
+def test_planar_two_finger_antipodal_grasp_is_force_closure():
+    """In the plane, two opposed frictional fingers suffice (paper, Sec. II-B)."""
+    result = evaluate([(1.0, 0.0), (-1.0, 0.0)], [(1.0, 0.0), (-1.0, 0.0)], friction=0.3,
+                      method='all')
+    assert all(result.verdicts.values()), result.reasons
+
+
+def test_collinear_spatial_contacts_are_not_force_closure():
+    points = [(-1.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)]
+    normals = [(-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (1.0, 0.0, 0.0)]
+    result = evaluate(points, normals, friction=1.0, method='all')
+    assert not any(result.verdicts.values())
+    assert 'rank(W) = 5' in result.reasons['exact']
+
+
+def test_core_imports_no_ros():
+    code = ('import sys, grasp_quality, grasp_quality.core, grasp_quality.random_grasps; '
+            'bad = [m for m in sys.modules if m.split(".")[0] in '
+            '("rclpy", "rosidl_runtime_py", "sensor_msgs", "std_msgs")]; '
+            'assert not bad, bad')
+    subprocess.run([sys.executable, '-c', code], check=True)

@@ -1,0 +1,932 @@
+"""Tests of grasp_quality.ros_conversion: PointCloud2, DiagnosticArray and MarkerArray."""
+
+import math
+import re
+import struct
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from grasp_quality.core.results import BatchResult, GraspResult
+from grasp_quality.ros_conversion import (
+    CloudFormatError, ContactCloud, diagnostic_array_to_statuses, GRASP_STATUS_PREFIX,
+    group_contacts, make_batch_cloud, make_contact_cloud, make_header, parse_contact_cloud,
+    query_error_to_diagnostic_array, QUERY_STATUS_NAME, REQUIRED_FIELDS,
+    results_to_diagnostic_array, results_to_marker_array, VALUE_KEYS)
+from hypothesis import given, HealthCheck, settings, strategies as st
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import PointCloud2, PointField
+from visualization_msgs.msg import Marker, MarkerArray
+
+FLOAT32, FLOAT64 = PointField.FLOAT32, PointField.FLOAT64
+INT_TYPES = (PointField.INT8, PointField.UINT8, PointField.INT16, PointField.UINT16,
+             PointField.INT32, PointField.UINT32)
+SIZES = {1: 1, 2: 1, 3: 2, 4: 2, 5: 4, 6: 4, 7: 4, 8: 8}
+NUMPY_CODES = {1: 'i1', 2: 'u1', 3: 'i2', 4: 'u2', 5: 'i4', 6: 'u4', 7: 'f4', 8: 'f8'}
+STRUCT_CODES = {1: 'b', 2: 'B', 3: 'h', 4: 'H', 5: 'i', 6: 'I', 7: 'f', 8: 'd'}
+USED = REQUIRED_FIELDS + ('grasp_id', 'friction')
+
+
+# ---------------------------------------------------------------------------------------------
+# Helpers
+
+
+def _random_contacts(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+
+
+def _layout_cloud(layout, values, height, width, point_step, row_step, big_endian=False,
+                  extra_bytes=0, frame_id='object', stamp=(0, 0)):
+    """
+    Build a cloud with an arbitrary layout, independently of the module under test.
+
+    ``layout`` is a list of (name, datatype, offset); ``values`` maps names to (P,) arrays.
+    """
+    order = '>' if big_endian else '<'
+    dtype = np.dtype({'names': [f[0] for f in layout],
+                      'formats': [order + NUMPY_CODES[f[1]] for f in layout],
+                      'offsets': [f[2] for f in layout], 'itemsize': point_step})
+    rows = np.zeros((height, row_step), dtype=np.uint8)
+    points = np.zeros(height * width, dtype=dtype)
+    for name, _, _ in layout:
+        points[name] = values[name]
+    raw = np.frombuffer(points.tobytes(), dtype=np.uint8).reshape(height, width * point_step)
+    rows[:, :width * point_step] = raw
+    msg = PointCloud2()
+    msg.header = make_header(frame_id, stamp)
+    msg.height, msg.width = height, width
+    msg.fields = [PointField(name=n, datatype=t, offset=o, count=1) for n, t, o in layout]
+    msg.is_bigendian = big_endian
+    msg.point_step, msg.row_step = point_step, row_step
+    msg.data = rows.tobytes() + bytes(extra_bytes)
+    return msg
+
+
+def _raw_cloud(fields, data, height, width, point_step, row_step, big_endian=False):
+    """Build a cloud from raw parts; ``fields`` holds (name, datatype, offset, count)."""
+    msg = PointCloud2()
+    msg.height, msg.width = height, width
+    msg.fields = [PointField(name=n, datatype=t, offset=o, count=c) for n, t, o, c in fields]
+    msg.is_bigendian = big_endian
+    msg.point_step, msg.row_step = point_step, row_step
+    msg.data = bytes(data)
+    return msg
+
+
+def _reference_valid(msg, max_points):
+    """Decide independently (no shared code) whether a cloud is a valid contact cloud."""
+    n = msg.height * msg.width
+    if n == 0 or (max_points is not None and n > max_points):
+        return False
+    used = [f for f in msg.fields if f.name in USED]
+    names = [f.name for f in used]
+    if len(set(names)) != len(names) or not set(REQUIRED_FIELDS) <= set(names):
+        return False
+    for f in used:
+        if f.count != 1:
+            return False
+        allowed = INT_TYPES if f.name == 'grasp_id' else (FLOAT32, FLOAT64)
+        if f.datatype not in allowed:
+            return False
+        if f.offset + SIZES[f.datatype] > msg.point_step:
+            return False
+    for i, a in enumerate(used):
+        for b in used[i + 1:]:
+            if (a.offset < b.offset + SIZES[b.datatype]
+                    and b.offset < a.offset + SIZES[a.datatype]):
+                return False
+    if msg.row_step < msg.width * msg.point_step:
+        return False
+    return len(msg.data) == msg.height * msg.row_step
+
+
+def _reference_decode(msg):
+    """Decode a valid cloud point by point with struct (slow, obviously correct)."""
+    data = bytes(msg.data)
+    order = '>' if msg.is_bigendian else '<'
+    fields = {f.name: f for f in msg.fields if f.name in USED}
+    out = {name: [] for name in fields}
+    for r in range(msg.height):
+        for c in range(msg.width):
+            base = r * msg.row_step + c * msg.point_step
+            for name, f in fields.items():
+                fmt = order + STRUCT_CODES[f.datatype]
+                out[name].append(struct.unpack_from(fmt, data, base + f.offset)[0])
+    return {name: np.array(v, dtype=np.float64 if name != 'grasp_id' else np.int64)
+            for name, v in out.items()}
+
+
+def _check_against_reference(msg, cloud):
+    ref = _reference_decode(msg)
+    n = msg.height * msg.width
+    assert cloud.points.shape == (n, 3) and cloud.points.dtype == np.float64
+    assert cloud.normals.shape == (n, 3) and cloud.normals.dtype == np.float64
+    assert cloud.grasp_ids.shape == (n,) and cloud.grasp_ids.dtype == np.int64
+    for k, name in enumerate(('x', 'y', 'z')):
+        np.testing.assert_array_equal(cloud.points[:, k], ref[name])
+    for k, name in enumerate(('normal_x', 'normal_y', 'normal_z')):
+        np.testing.assert_array_equal(cloud.normals[:, k], ref[name])
+    if 'grasp_id' in ref:
+        np.testing.assert_array_equal(cloud.grasp_ids, ref['grasp_id'])
+    else:
+        assert not cloud.grasp_ids.any()
+    if 'friction' in ref:
+        assert cloud.friction.shape == (n,) and cloud.friction.dtype == np.float64
+        np.testing.assert_array_equal(cloud.friction, ref['friction'])
+    else:
+        assert cloud.friction is None
+
+
+def _values(status):
+    return [(kv.key, kv.value) for kv in status.values]
+
+
+def _value(status, key):
+    return dict(_values(status))[key]
+
+
+# ---------------------------------------------------------------------------------------------
+# PointCloud2 round trips
+
+
+@pytest.mark.parametrize('dtype', [np.float32, np.float64])
+@pytest.mark.parametrize('big_endian', [False, True])
+def test_round_trip(dtype, big_endian):
+    points, normals = _random_contacts(17)
+    ids = np.arange(17) // 4
+    friction = np.linspace(0.1, 0.9, 17)
+    msg = make_contact_cloud(points, normals, grasp_ids=ids, friction=friction,
+                             frame_id='mug', stamp=(12, 345), dtype=dtype,
+                             big_endian=big_endian)
+    assert msg.is_bigendian == big_endian
+    assert (msg.height, msg.width) == (1, 17)
+    assert [f.name for f in msg.fields] == list(REQUIRED_FIELDS) + ['grasp_id', 'friction']
+    assert len(msg.data) == msg.row_step == 17 * msg.point_step
+    cloud = parse_contact_cloud(msg)
+    _check_against_reference(msg, cloud)
+    np.testing.assert_array_equal(cloud.points, points.astype(dtype))
+    np.testing.assert_array_equal(cloud.normals, normals.astype(dtype))
+    np.testing.assert_array_equal(cloud.friction, friction.astype(dtype))
+    np.testing.assert_array_equal(cloud.grasp_ids, ids)
+    assert cloud.frame_id == 'mug' and cloud.stamp == (12, 345)
+    assert cloud.has_grasp_ids and len(cloud) == 17
+
+
+def test_round_trip_minimal_fields():
+    points, normals = _random_contacts(5)
+    msg = make_contact_cloud(points, normals, dtype=np.float64)
+    assert [f.name for f in msg.fields] == list(REQUIRED_FIELDS)
+    assert msg.point_step == 48 and msg.is_dense
+    cloud = parse_contact_cloud(msg)
+    np.testing.assert_array_equal(cloud.points, points)
+    np.testing.assert_array_equal(cloud.normals, normals)
+    np.testing.assert_array_equal(cloud.grasp_ids, np.zeros(5, dtype=np.int64))
+    assert cloud.friction is None and not cloud.has_grasp_ids
+    assert cloud.stamp == (0, 0) and cloud.frame_id == 'object'
+
+
+def test_round_trip_through_cdr():
+    points, normals = _random_contacts(9)
+    msg = make_contact_cloud(points, normals, grasp_ids=[0, 0, 0, 1, 1, 1, 2, 2, 2],
+                             friction=0.3, big_endian=True)
+    again = deserialize_message(serialize_message(msg), PointCloud2)
+    cloud = parse_contact_cloud(again)
+    np.testing.assert_array_equal(cloud.points, points.astype(np.float32))
+    np.testing.assert_array_equal(cloud.grasp_ids, [0, 0, 0, 1, 1, 1, 2, 2, 2])
+    np.testing.assert_array_equal(cloud.friction, np.full(9, np.float32(0.3)))
+
+
+def test_non_finite_values_pass_through():
+    points = np.array([[np.nan, 0.0, 1.0], [np.inf, -np.inf, 0.0]])
+    normals = np.array([[0.0, 0.0, 0.0], [np.nan, 1.0, 0.0]])
+    msg = make_contact_cloud(points, normals, dtype=np.float64)
+    assert not msg.is_dense
+    cloud = parse_contact_cloud(msg)
+    np.testing.assert_array_equal(cloud.points, points)
+    np.testing.assert_array_equal(cloud.normals, normals)
+
+
+@pytest.mark.parametrize('big_endian', [False, True])
+def test_shuffled_fields_with_padding(big_endian):
+    points, normals = _random_contacts(6, seed=3)
+    values = {'x': points[:, 0], 'y': points[:, 1], 'z': points[:, 2],
+              'normal_x': normals[:, 0], 'normal_y': normals[:, 1], 'normal_z': normals[:, 2],
+              'grasp_id': np.array([7, 7, 3, 3, 3, 9]),
+              'friction': np.array([0.2, 0.3, 0.4, 0.5, 0.6, 0.7]),
+              'rgb': np.arange(6)}
+    layout = [('normal_z', FLOAT64, 1), ('friction', FLOAT32, 10), ('rgb', PointField.UINT32, 14),
+              ('y', FLOAT32, 19), ('grasp_id', PointField.INT16, 23), ('x', FLOAT64, 27),
+              ('normal_x', FLOAT32, 36), ('z', FLOAT64, 41), ('normal_y', FLOAT64, 50)]
+    msg = _layout_cloud(layout, values, 1, 6, point_step=61, row_step=6 * 61,
+                        big_endian=big_endian)
+    cloud = parse_contact_cloud(msg)
+    _check_against_reference(msg, cloud)
+    np.testing.assert_array_equal(cloud.points[:, 0], points[:, 0])
+    np.testing.assert_array_equal(cloud.points[:, 1], points[:, 1].astype(np.float32))
+    np.testing.assert_array_equal(cloud.normals[:, 1], normals[:, 1])
+    np.testing.assert_array_equal(cloud.grasp_ids, [7, 7, 3, 3, 3, 9])
+    np.testing.assert_allclose(cloud.friction, values['friction'], rtol=1e-7)
+
+
+def test_height_greater_than_one_with_padded_rows():
+    height, width = 3, 5
+    points, normals = _random_contacts(height * width, seed=4)
+    values = {'x': points[:, 0], 'y': points[:, 1], 'z': points[:, 2],
+              'normal_x': normals[:, 0], 'normal_y': normals[:, 1], 'normal_z': normals[:, 2],
+              'grasp_id': np.repeat(np.arange(height), width)}
+    layout = [(name, FLOAT32, 4 * k) for k, name in enumerate(REQUIRED_FIELDS)]
+    layout.append(('grasp_id', PointField.UINT8, 24))
+    msg = _layout_cloud(layout, values, height, width, point_step=28, row_step=5 * 28 + 13)
+    cloud = parse_contact_cloud(msg)
+    _check_against_reference(msg, cloud)
+    np.testing.assert_array_equal(cloud.points, points.astype(np.float32))
+    np.testing.assert_array_equal(cloud.grasp_ids, values['grasp_id'])
+    assert len(group_contacts(cloud)) == height
+
+
+@pytest.mark.parametrize('datatype', INT_TYPES)
+@pytest.mark.parametrize('big_endian', [False, True])
+def test_grasp_id_integer_types(datatype, big_endian):
+    info = np.iinfo(np.dtype(NUMPY_CODES[datatype]))
+    ids = np.array([info.min, 0, 1, info.max, info.max - 1, info.min + 1])
+    points, normals = _random_contacts(ids.size)
+    values = {'x': points[:, 0], 'y': points[:, 1], 'z': points[:, 2],
+              'normal_x': normals[:, 0], 'normal_y': normals[:, 1], 'normal_z': normals[:, 2],
+              'grasp_id': ids}
+    layout = [('grasp_id', datatype, 0)]
+    layout += [(n, FLOAT64, 8 + 8 * k) for k, n in enumerate(REQUIRED_FIELDS)]
+    msg = _layout_cloud(layout, values, 1, ids.size, point_step=56, row_step=56 * ids.size,
+                        big_endian=big_endian)
+    cloud = parse_contact_cloud(msg)
+    np.testing.assert_array_equal(cloud.grasp_ids, ids.astype(np.int64))
+    grouped = group_contacts(cloud)
+    np.testing.assert_array_equal(grouped.ids, np.unique(ids))
+
+
+def test_builder_grasp_id_types():
+    points, normals = _random_contacts(4)
+    unsigned = make_contact_cloud(points, normals, grasp_ids=[0, 1, 2, 4294967295])
+    assert unsigned.fields[6].datatype == PointField.UINT32
+    assert parse_contact_cloud(unsigned).grasp_ids[-1] == 4294967295
+    signed = make_contact_cloud(points, normals, grasp_ids=[-5, 1, 2, 2147483647])
+    assert signed.fields[6].datatype == PointField.INT32
+    np.testing.assert_array_equal(parse_contact_cloud(signed).grasp_ids,
+                                  [-5, 1, 2, 2147483647])
+
+
+@pytest.mark.parametrize('kwargs, match', [
+    ({'points': np.zeros((3, 2))}, r'points must have shape \(P, 3\)'),
+    ({'normals': np.zeros((2, 3))}, r'normals must have shape \(3, 3\)'),
+    ({'grasp_ids': [0.5, 1.0, 2.0]}, 'grasp_ids must be integers'),
+    ({'grasp_ids': [0, 1]}, r'grasp_ids must have shape \(3,\)'),
+    ({'grasp_ids': [0, 1, 2 ** 32]}, 'grasp_ids must fit in uint32'),
+    ({'grasp_ids': [-1, 1, 2 ** 31]}, 'grasp_ids must fit in int32'),
+    ({'dtype': np.float16}, 'dtype must be float32 or float64'),
+    ({'friction': [0.1, 0.2]}, r'friction must be a scalar or have shape \(3,\)'),
+])
+def test_builder_rejects_bad_input(kwargs, match):
+    args = {'points': np.zeros((3, 3)), 'normals': np.ones((3, 3))}
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        make_contact_cloud(**args)
+
+
+def test_empty_builder_cloud_is_rejected_by_parser():
+    msg = make_contact_cloud(np.empty((0, 3)), np.empty((0, 3)))
+    with pytest.raises(CloudFormatError, match=r'cloud has no points \(height=1, width=0\)'):
+        parse_contact_cloud(msg)
+
+
+# ---------------------------------------------------------------------------------------------
+# Rejections
+
+
+def _base_fields(datatype=FLOAT32):
+    size = SIZES[datatype]
+    return [(name, datatype, size * k, 1) for k, name in enumerate(REQUIRED_FIELDS)]
+
+
+def _with(fields, name, **changes):
+    out = []
+    for n, t, o, c in fields:
+        if n == name:
+            t, o, c = changes.get('datatype', t), changes.get('offset', o), changes.get('count', c)
+        out.append((n, t, o, c))
+    return out
+
+
+def _cloud_from(fields, width=4, height=1, point_step=24, row_step=None, length=None):
+    row_step = width * point_step if row_step is None else row_step
+    length = height * row_step if length is None else length
+    return _raw_cloud(fields, bytes(length), height, width, point_step, row_step)
+
+
+REJECTIONS = [
+    (lambda: _cloud_from(_base_fields(), width=0), None,
+     r'^cloud has no points \(height=1, width=0\)$'),
+    (lambda: _cloud_from(_base_fields(), height=0, width=3), None,
+     r'^cloud has no points \(height=0, width=3\)$'),
+    (lambda: _cloud_from(_base_fields(), width=5, height=3), 14,
+     r'^cloud has 15 points \(height\*width = 3\*5\); at most 14 are accepted$'),
+    (lambda: _cloud_from(_base_fields()[:5]), None,
+     r"^missing required field 'normal_z' \(fields present: x, y, z, normal_x, normal_y\)$"),
+    (lambda: _cloud_from(_base_fields()[:3]), None,
+     r"^missing required fields 'normal_x', 'normal_y', 'normal_z' "
+     r'\(fields present: x, y, z\)$'),
+    (lambda: _cloud_from([]), None,
+     r"^missing required fields 'x', .*'normal_z' \(fields present: none\)$"),
+    (lambda: _cloud_from(_with(_base_fields(), 'normal_y', datatype=PointField.INT16)), None,
+     r"^field 'normal_y' has datatype INT16 \(3\); expected FLOAT32 or FLOAT64$"),
+    (lambda: _cloud_from(_with(_base_fields(), 'x', datatype=0)), None,
+     r"^field 'x' has datatype 0 \(unknown\); expected FLOAT32 or FLOAT64$"),
+    (lambda: _cloud_from(_with(_base_fields(), 'z', datatype=9)), None,
+     r"^field 'z' has datatype 9 \(unknown\); expected FLOAT32 or FLOAT64$"),
+    (lambda: _cloud_from(_with(_base_fields(), 'y', count=3)), None,
+     r"^field 'y' has count 3; expected 1$"),
+    (lambda: _cloud_from(_with(_base_fields(), 'y', count=0)), None,
+     r"^field 'y' has count 0; expected 1$"),
+    (lambda: _cloud_from(_base_fields() + [('x', FLOAT32, 24, 1)], point_step=28), None,
+     r"^field 'x' appears 2 times; expected once$"),
+    (lambda: _cloud_from(_base_fields() + [('grasp_id', FLOAT32, 24, 1)], point_step=28),
+     None, r"^field 'grasp_id' has datatype FLOAT32 \(7\); expected an integer type "
+     r'\(INT8, UINT8, INT16, UINT16, INT32 or UINT32\)$'),
+    (lambda: _cloud_from(_base_fields() + [('friction', PointField.UINT8, 24, 1)],
+                         point_step=28), None,
+     r"^field 'friction' has datatype UINT8 \(2\); expected FLOAT32 or FLOAT64$"),
+    (lambda: _cloud_from(_base_fields(), point_step=20), None,
+     r'^point_step 20 is smaller than the 24 bytes the fields x, y, z, normal_x, normal_y, '
+     r'normal_z need$'),
+    (lambda: _cloud_from(_base_fields(), point_step=0), None,
+     r'^point_step 0 is smaller than the 24 bytes'),
+    (lambda: _cloud_from(_with(_base_fields(), 'normal_z', offset=28), point_step=30), None,
+     r"^field 'normal_z' \(offset 28, 4 bytes\) ends at byte 32, beyond point_step 30$"),
+    (lambda: _cloud_from(_with(_base_fields(), 'y', offset=2), point_step=24), None,
+     r"^fields 'x' \(bytes 0-3\) and 'y' \(bytes 2-5\) overlap$"),
+    (lambda: _cloud_from(_with(_base_fields(FLOAT64), 'normal_x', datatype=FLOAT32,
+                               offset=20), point_step=48), None,
+     r"^fields 'z' \(bytes 16-23\) and 'normal_x' \(bytes 20-23\) overlap$"),
+    (lambda: _cloud_from(_base_fields(), width=5, row_step=100), None,
+     r'^row_step 100 is smaller than width\*point_step = 5\*24 = 120$'),
+    (lambda: _cloud_from(_base_fields(), height=2, width=5, row_step=120, length=200), None,
+     r'^data has 200 bytes; height\*row_step needs 240 \(truncated\?\)$'),
+    (lambda: _cloud_from(_base_fields(), height=1, width=5, length=0), None,
+     r'^data has 0 bytes; height\*row_step needs 120 \(truncated\?\)$'),
+    (lambda: _cloud_from(_base_fields(), height=2, width=5, row_step=130, length=261), None,
+     r'^data has 261 bytes; height\*row_step is 260 \(inconsistent: 1 bytes too many\)$'),
+]
+
+
+@pytest.mark.parametrize('build, max_points, pattern', REJECTIONS)
+def test_rejections_have_specific_messages(build, max_points, pattern):
+    msg = build()
+    kwargs = {} if max_points is None else {'max_points': max_points}
+    with pytest.raises(CloudFormatError) as info:
+        parse_contact_cloud(msg, **kwargs)
+    assert re.search(pattern, str(info.value)), str(info.value)
+    assert isinstance(info.value, ValueError)
+    assert not _reference_valid(msg, max_points)
+
+
+def test_overlap_message_exact():
+    fields = _with(_base_fields(FLOAT64), 'normal_x', datatype=FLOAT32, offset=20)
+    msg = _cloud_from(fields, point_step=48)
+    with pytest.raises(CloudFormatError, match=r"fields 'z' \(bytes 16-23\) and 'normal_x' "
+                                               r'\(bytes 20-23\) overlap'):
+        parse_contact_cloud(msg)
+
+
+def test_unknown_fields_are_ignored():
+    fields = _base_fields() + [('rgb', 42, 2, 7), ('rgb', 42, 2, 7)]
+    cloud = parse_contact_cloud(_cloud_from(fields))
+    assert cloud.points.shape == (4, 3)
+
+
+def test_max_points_none_and_boundary():
+    msg = _cloud_from(_base_fields(), width=5, height=3)
+    assert len(parse_contact_cloud(msg, max_points=15)) == 15
+    assert len(parse_contact_cloud(msg, max_points=None)) == 15
+
+
+# ---------------------------------------------------------------------------------------------
+# Hypothesis: malformed clouds either parse correctly or raise CloudFormatError
+
+MUTATIONS = ('drop', 'retype', 'recount', 'duplicate', 'shift', 'point_step', 'row_step',
+             'truncate', 'extend', 'empty', 'max_points', 'endian')
+
+
+@st.composite
+def mutated_clouds(draw):
+    names = list(REQUIRED_FIELDS)
+    if draw(st.booleans()):
+        names.append('grasp_id')
+    if draw(st.booleans()):
+        names.append('friction')
+    if draw(st.booleans()):
+        names.append('rgb')
+    names = draw(st.permutations(names))
+    fields, offset = [], 0
+    for name in names:
+        if name == 'grasp_id':
+            datatype = draw(st.sampled_from(INT_TYPES))
+        elif name == 'rgb':
+            datatype = draw(st.integers(1, 8))
+        else:
+            datatype = draw(st.sampled_from((FLOAT32, FLOAT64)))
+        offset += draw(st.integers(0, 3))
+        fields.append([name, datatype, offset, 1])
+        offset += SIZES[datatype]
+    point_step = offset + draw(st.integers(0, 4))
+    height, width = draw(st.integers(1, 3)), draw(st.integers(1, 4))
+    row_step = width * point_step + draw(st.integers(0, 5))
+    length = height * row_step
+    big_endian = draw(st.booleans())
+    max_points = draw(st.sampled_from((None, 12)))
+    for mutation in draw(st.lists(st.sampled_from(MUTATIONS), max_size=3)):
+        k = draw(st.integers(0, len(fields) - 1)) if fields else None
+        if mutation == 'drop' and fields:
+            fields.pop(k)
+        elif mutation == 'retype' and fields:
+            fields[k][1] = draw(st.integers(0, 12))
+        elif mutation == 'recount' and fields:
+            fields[k][3] = draw(st.integers(0, 3))
+        elif mutation == 'duplicate' and fields:
+            fields.append(list(fields[k]))
+        elif mutation == 'shift' and fields:
+            fields[k][2] = max(0, fields[k][2] + draw(st.integers(-6, 6)))
+        elif mutation == 'point_step':
+            point_step = max(0, point_step + draw(st.integers(-8, 8)))
+        elif mutation == 'row_step':
+            row_step = max(0, row_step + draw(st.integers(-10, 10)))
+        elif mutation == 'truncate':
+            length = max(0, length - draw(st.integers(1, 10)))
+        elif mutation == 'extend':
+            length += draw(st.integers(1, 10))
+        elif mutation == 'empty':
+            height, width = draw(st.sampled_from(((0, width), (height, 0), (0, 0))))
+        elif mutation == 'max_points':
+            max_points = draw(st.integers(1, 12))
+        elif mutation == 'endian':
+            big_endian = not big_endian
+    data = draw(st.binary(min_size=length, max_size=length))
+    msg = _raw_cloud([tuple(f) for f in fields], data, height, width, point_step, row_step,
+                     big_endian)
+    return msg, max_points
+
+
+@st.composite
+def random_clouds(draw):
+    names = USED + ('rgb', 'intensity')
+    fields = draw(st.lists(st.tuples(st.sampled_from(names), st.integers(0, 10),
+                                     st.integers(0, 60), st.integers(0, 2)), max_size=10))
+    height, width = draw(st.integers(0, 3)), draw(st.integers(0, 4))
+    point_step, row_step = draw(st.integers(0, 64)), draw(st.integers(0, 300))
+    length = draw(st.one_of(st.just(height * row_step), st.integers(0, 400)))
+    data = draw(st.binary(min_size=length, max_size=length))
+    msg = _raw_cloud(fields, data, height, width, point_step, row_step, draw(st.booleans()))
+    return msg, draw(st.sampled_from((None, 5, 12)))
+
+
+def _check_malformed(msg, max_points):
+    valid = _reference_valid(msg, max_points)
+    try:
+        cloud = parse_contact_cloud(msg, max_points=max_points)
+    except CloudFormatError as error:
+        assert str(error)
+        assert not valid, f'valid cloud rejected: {error}'
+        return
+    assert valid, 'invalid cloud accepted'
+    _check_against_reference(msg, cloud)
+    grouped = group_contacts(cloud)
+    assert int(grouped.counts.sum()) == len(cloud)
+    assert np.all(np.diff(grouped.ids) > 0)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mutated_clouds())
+def test_mutated_clouds_parse_or_raise(case):
+    _check_malformed(*case)
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_clouds())
+def test_random_clouds_parse_or_raise(case):
+    _check_malformed(*case)
+
+
+# ---------------------------------------------------------------------------------------------
+# Grouping
+
+
+def test_group_unsorted_ids_keeps_contact_order():
+    points = np.arange(21, dtype=np.float64).reshape(7, 3)
+    normals = -points
+    ids = np.array([5, -2, 5, 0, -2, 5, 0])
+    friction = np.arange(7) / 10
+    cloud = parse_contact_cloud(make_contact_cloud(points, normals, grasp_ids=ids,
+                                                   friction=friction, dtype=np.float64))
+    grouped = group_contacts(cloud)
+    np.testing.assert_array_equal(grouped.ids, [-2, 0, 5])
+    np.testing.assert_array_equal(grouped.counts, [2, 2, 3])
+    for g, gid in enumerate(grouped.ids):
+        rows = np.flatnonzero(ids == gid)
+        np.testing.assert_array_equal(grouped.points[g], points[rows])
+        np.testing.assert_array_equal(grouped.normals[g], normals[rows])
+        np.testing.assert_array_equal(grouped.friction[g], friction[rows])
+    assert not grouped.uniform and grouped.stacked() is None
+    assert grouped.frame_id == 'object' and len(grouped) == 3
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.sampled_from([-2 ** 61, -7, 0, 1, 2, 3, 2 ** 31, 2 ** 61]), min_size=1,
+                max_size=30), st.booleans())
+def test_group_matches_masks(ids, huge):
+    ids = np.array(ids if huge else [i % 5 for i in ids], dtype=np.int64)
+    points = np.arange(ids.size * 3, dtype=np.float64).reshape(-1, 3)
+    cloud = ContactCloud(
+        points=points, normals=points + 0.5, grasp_ids=ids, friction=points[:, 0] / 7,
+        frame_id='o', stamp=(0, 0))
+    grouped = group_contacts(cloud)
+    np.testing.assert_array_equal(grouped.ids, np.unique(ids))
+    for g, gid in enumerate(grouped.ids):
+        rows = np.flatnonzero(ids == gid)
+        assert grouped.counts[g] == rows.size
+        np.testing.assert_array_equal(grouped.points[g], points[rows])
+        np.testing.assert_array_equal(grouped.normals[g], points[rows] + 0.5)
+        np.testing.assert_array_equal(grouped.friction[g], points[rows, 0] / 7)
+
+
+def test_group_without_ids_is_one_grasp():
+    points, normals = _random_contacts(4)
+    grouped = group_contacts(parse_contact_cloud(make_contact_cloud(points, normals)))
+    np.testing.assert_array_equal(grouped.ids, [0])
+    assert grouped.points[0].shape == (4, 3) and grouped.friction is None
+
+
+def test_group_uniform_stacks():
+    rng = np.random.default_rng(1)
+    points, normals = rng.normal(size=(6, 4, 3)), rng.normal(size=(6, 4, 3))
+    cloud = parse_contact_cloud(make_batch_cloud(points, normals, friction=np.arange(6) / 10,
+                                                 dtype=np.float64))
+    grouped = group_contacts(cloud)
+    assert grouped.uniform
+    stacked_points, stacked_normals, stacked_friction = grouped.stacked()
+    np.testing.assert_array_equal(stacked_points, points)
+    np.testing.assert_array_equal(stacked_normals, normals)
+    np.testing.assert_array_equal(stacked_friction, np.repeat(np.arange(6) / 10, 4)
+                                  .reshape(6, 4))
+
+
+def test_group_empty_cloud():
+    empty = ContactCloud(points=np.empty((0, 3)), normals=np.empty((0, 3)),
+                         grasp_ids=np.empty(0, dtype=np.int64), friction=None,
+                         frame_id='o', stamp=(0, 0))
+    grouped = group_contacts(empty)
+    assert len(grouped) == 0 and grouped.points == [] and not grouped.uniform
+
+
+def test_batch_cloud_ragged_list_and_friction_forms():
+    rng = np.random.default_rng(2)
+    sizes = [3, 5, 4]
+    points = [rng.normal(size=(n, 3)) for n in sizes]
+    normals = [rng.normal(size=(n, 3)) for n in sizes]
+    frictions = {
+        'scalar': (0.7, [np.full(n, 0.7) for n in sizes]),
+        'per grasp': (np.array([0.1, 0.2, 0.3]), [np.full(n, f) for n, f in
+                                                  zip(sizes, (0.1, 0.2, 0.3))]),
+        'per contact': ([np.linspace(0, 1, n) for n in sizes],
+                        [np.linspace(0, 1, n) for n in sizes]),
+        'mixed list': ([0.4, np.array([0.1, 0.2, 0.3, 0.4, 0.5]), 0.6],
+                       [np.full(3, 0.4), np.array([0.1, 0.2, 0.3, 0.4, 0.5]), np.full(4, 0.6)]),
+    }
+    for given_friction, expected in frictions.values():
+        msg = make_batch_cloud(points, normals, friction=given_friction,
+                               grasp_ids=[10, 20, 30], dtype=np.float64)
+        grouped = group_contacts(parse_contact_cloud(msg))
+        np.testing.assert_array_equal(grouped.ids, [10, 20, 30])
+        for g in range(3):
+            np.testing.assert_array_equal(grouped.points[g], points[g])
+            np.testing.assert_array_equal(grouped.normals[g], normals[g])
+            np.testing.assert_array_equal(grouped.friction[g], expected[g])
+    grouped = group_contacts(parse_contact_cloud(make_batch_cloud(points, normals)))
+    np.testing.assert_array_equal(grouped.ids, [0, 1, 2])
+    assert grouped.friction is None
+
+
+def test_batch_cloud_per_contact_array():
+    points, normals = np.ones((2, 3, 3)), np.ones((2, 3, 3))
+    friction = np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]])
+    cloud = parse_contact_cloud(make_batch_cloud(points, normals, friction=friction,
+                                                 dtype=np.float64))
+    np.testing.assert_array_equal(cloud.friction, friction.ravel())
+
+
+@pytest.mark.parametrize('kwargs, match', [
+    ({'points': np.zeros((4, 3))}, r'points must be a \(B, n, 3\) array'),
+    ({'normals': np.zeros((3, 3, 3))}, '2 grasps of points but 3 of normals'),
+    ({'normals': [np.zeros((3, 3)), np.zeros((2, 3))]}, 'grasp 1: 2 normals for 3 points'),
+    ({'points': [np.zeros((3, 3)), np.zeros((3, 2))]},
+     r'grasp 1: points must have shape \(n_b, 3\), not \(3, 2\)'),
+    ({'grasp_ids': [1, 2, 3]}, r'grasp_ids must have shape \(2,\)'),
+    ({'friction': np.zeros(5)}, r'friction of shape \(5,\) does not fit 2 grasps'),
+    ({'friction': [np.zeros(3), np.zeros(2)]},
+     r'grasp 1: friction of shape \(2,\) does not fit 3 contacts'),
+])
+def test_batch_cloud_rejects_bad_input(kwargs, match):
+    args = {'points': np.zeros((2, 3, 3)), 'normals': np.ones((2, 3, 3))}
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        make_batch_cloud(**args)
+
+
+def test_large_cloud_is_vectorised():
+    """Parse and group 100,000 contacts (25,000 grasps): only runs, no timing assertion."""
+    rng = np.random.default_rng(5)
+    points, normals = rng.normal(size=(25_000, 4, 3)), rng.normal(size=(25_000, 4, 3))
+    msg = make_batch_cloud(points, normals, friction=0.5)
+    cloud = parse_contact_cloud(msg)
+    assert cloud.points.shape == (100_000, 3)
+    grouped = group_contacts(cloud)
+    assert len(grouped) == 25_000 and grouped.uniform
+    np.testing.assert_array_equal(grouped.points[-1], points[-1].astype(np.float32))
+
+
+# ---------------------------------------------------------------------------------------------
+# DiagnosticArray
+
+Q = 0.8312345678901234
+
+
+def _results():
+    closure = GraspResult(
+        method='p3', force_closure=True, quality=Q, verdicts={'p3': True, 'exact': True},
+        reasons={'p3': 'rank 3 support'}, q_p3=Q, q_p4=1 / 3, margin=0.012345678901234568,
+        epsilon=None, n_contacts=4, dimension=3, friction=0.5, cone_edges=12,
+        eval_time_us=123.456789)
+    open_grasp = GraspResult(
+        method='p3', force_closure=False, quality=math.inf, marginal=True,
+        verdicts={'p3': False}, reasons={'p3': 'torques do not positively span R^3'},
+        q_p3=math.inf, q_p4=math.nan, margin=-math.inf, epsilon=0.0, n_contacts=3,
+        dimension=3, friction=(0.5, 0.25, 0.1), cone_edges=8, eval_time_us=7.0)
+    invalid = GraspResult.invalid('p3', 'contact 2: zero normal', n_contacts=4, dimension=3)
+    return [closure, open_grasp, invalid]
+
+
+def test_diagnostic_array_content():
+    header = make_header('mug', (7, 8))
+    msg = results_to_diagnostic_array(_results(), [4, 9, -1], header)
+    assert isinstance(msg, DiagnosticArray)
+    assert msg.header.frame_id == 'mug' and (msg.header.stamp.sec,
+                                             msg.header.stamp.nanosec) == (7, 8)
+    ok, warn, error = msg.status
+    assert [s.level for s in msg.status] == [b'\x00', b'\x01', b'\x02']
+    assert (ok.level, warn.level, error.level) == (DiagnosticStatus.OK, DiagnosticStatus.WARN,
+                                                   DiagnosticStatus.ERROR)
+    assert [s.name for s in msg.status] == ['grasp_quality/grasp/4', 'grasp_quality/grasp/9',
+                                            'grasp_quality/grasp/-1']
+    assert all(s.hardware_id == 'mug' for s in msg.status)
+    for status in msg.status:
+        assert [kv.key for kv in status.values] == list(VALUE_KEYS)
+    assert VALUE_KEYS == ('grasp_id', 'force_closure', 'method', 'quality', 'q_p3', 'q_p4',
+                          'epsilon', 'margin', 'marginal', 'n_contacts', 'friction',
+                          'cone_edges', 'eval_time_us', 'error')
+    assert ok.message == 'force closure (p3, Q_P3=0.8312)'
+    assert _values(ok) == [
+        ('grasp_id', '4'), ('force_closure', 'true'), ('method', 'p3'),
+        ('quality', '0.8312345678901234'), ('q_p3', '0.8312345678901234'),
+        ('q_p4', '0.3333333333333333'), ('epsilon', ''), ('margin', '0.012345678901234568'),
+        ('marginal', 'false'), ('n_contacts', '4'), ('friction', '0.5'), ('cone_edges', '12'),
+        ('eval_time_us', '123.456789'), ('error', '')]
+    assert warn.message == 'not force closure (marginal): torques do not positively span R^3'
+    assert _values(warn) == [
+        ('grasp_id', '9'), ('force_closure', 'false'), ('method', 'p3'), ('quality', 'inf'),
+        ('q_p3', 'inf'), ('q_p4', 'nan'), ('epsilon', '0.0'), ('margin', '-inf'),
+        ('marginal', 'true'), ('n_contacts', '3'), ('friction', '[0.5, 0.25, 0.1]'),
+        ('cone_edges', '8'), ('eval_time_us', '7.0'), ('error', '')]
+    assert error.message == 'invalid input: contact 2: zero normal'
+    assert _values(error) == [
+        ('grasp_id', '-1'), ('force_closure', 'false'), ('method', 'p3'), ('quality', ''),
+        ('q_p3', ''), ('q_p4', ''), ('epsilon', ''), ('margin', ''), ('marginal', 'false'),
+        ('n_contacts', '4'), ('friction', ''), ('cone_edges', ''), ('eval_time_us', '0.0'),
+        ('error', 'contact 2: zero normal')]
+
+
+def test_diagnostic_messages_for_other_methods():
+    header = make_header()
+    results = [GraspResult(method='exact', force_closure=True, quality=0.01, margin=0.01),
+               GraspResult(method='epsilon', force_closure=False, quality=0.0, epsilon=0.0)]
+    ok, warn = results_to_diagnostic_array(results, [0, 1], header).status
+    assert ok.message == 'force closure (exact, t*=0.01)'
+    assert warn.message == 'not force closure (epsilon)'
+
+
+def test_diagnostic_array_accepts_batch_result_and_checks_lengths():
+    results = _results()
+    batch = BatchResult.from_results('p3', ['p3'], results)
+    msg = results_to_diagnostic_array(batch, np.array([1, 2, 3]), make_header())
+    assert len(msg.status) == 3
+    with pytest.raises(ValueError, match='3 results but 2 grasp ids'):
+        results_to_diagnostic_array(results, [1, 2], make_header())
+
+
+def test_diagnostic_array_round_trip():
+    results = _results()
+    msg = results_to_diagnostic_array(results, [4, 9, -1], make_header('mug', (1, 2)))
+    msg = deserialize_message(serialize_message(msg), DiagnosticArray)
+    statuses = diagnostic_array_to_statuses(msg)
+    assert [s.grasp_id for s in statuses] == [4, 9, -1]
+    assert [s.level for s in statuses] == [0, 1, 2]
+    assert all(s.hardware_id == 'mug' and not s.is_query_error for s in statuses)
+    for status, original in zip(statuses, results):
+        back = status.result
+        assert back.method == original.method
+        assert back.force_closure == original.force_closure
+        assert back.marginal == original.marginal
+        assert back.n_contacts == original.n_contacts
+        assert back.cone_edges == original.cone_edges
+        assert back.eval_time_us == original.eval_time_us
+        assert back.error == original.error
+        assert back.valid == original.valid
+        for name in ('quality', 'q_p3', 'q_p4', 'epsilon', 'margin', 'friction'):
+            a, b = getattr(back, name), getattr(original, name)
+            if isinstance(b, float) and math.isnan(b):
+                assert isinstance(a, float) and math.isnan(a), name
+            else:
+                assert a == b, name
+    assert statuses[0].values['quality'] == Q
+    assert statuses[0].values['epsilon'] is None
+    assert statuses[0].values['force_closure'] is True
+    assert statuses[0].result.verdicts == {'p3': True}
+    assert statuses[1].result.reasons == {'p3': 'torques do not positively span R^3'}
+    assert statuses[1].values['friction'] == (0.5, 0.25, 0.1)
+    assert statuses[2].values['quality'] is None and statuses[2].result.verdicts == {}
+
+
+def test_query_error_array_and_inverse():
+    header = make_header('bin', (3, 0))
+    error = CloudFormatError("field 'x' has count 3; expected 1")
+    msg = query_error_to_diagnostic_array(error, header, method='p4')
+    assert msg.header.frame_id == 'bin'
+    (status,) = msg.status
+    assert status.level == DiagnosticStatus.ERROR and status.name == QUERY_STATUS_NAME
+    assert status.message == "invalid input: field 'x' has count 3; expected 1"
+    assert status.hardware_id == 'bin'
+    assert [kv.key for kv in status.values] == list(VALUE_KEYS)
+    assert _value(status, 'error') == "field 'x' has count 3; expected 1"
+    assert _value(status, 'method') == 'p4' and _value(status, 'grasp_id') == ''
+    (back,) = diagnostic_array_to_statuses(msg)
+    assert back.is_query_error and back.grasp_id is None and back.level == 2
+    assert back.result.error == "field 'x' has count 3; expected 1"
+    assert not back.result.valid and not back.result.force_closure
+
+
+def test_inverse_skips_foreign_statuses_and_rejects_bad_values():
+    foreign = DiagnosticStatus(name='other/thing', level=DiagnosticStatus.OK)
+    msg = results_to_diagnostic_array(_results()[:1], [0], make_header())
+    msg.status = [foreign] + list(msg.status)
+    assert [s.grasp_id for s in diagnostic_array_to_statuses(msg)] == [0]
+    msg.status[1].values[1] = KeyValue(key='force_closure', value='yes')
+    with pytest.raises(ValueError, match="'force_closure' is 'yes'"):
+        diagnostic_array_to_statuses(msg)
+
+
+# ---------------------------------------------------------------------------------------------
+# MarkerArray
+
+
+def _marker_query():
+    points = [np.array([[0.1, 0.0, 0.0], [-0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]]),
+              np.array([[0.2, 0.0, 0.0], [-0.2, 0.0, 0.0], [0.0, 0.2, 0.0]]),
+              np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])]
+    normals = [p / np.linalg.norm(p, axis=1, keepdims=True) for p in points]
+    normals[2] = normals[2].copy()
+    normals[2][1] = 0.0  # a zero normal: drawn as a point only
+    msg = make_batch_cloud(points, normals, grasp_ids=[3, 5, 8], frame_id='box',
+                           stamp=(5, 6), dtype=np.float64)
+    grouped = group_contacts(parse_contact_cloud(msg))
+    results = [
+        GraspResult(method='p3', force_closure=True, quality=0.5, friction=0.5,
+                    cone_edges=6, n_contacts=4),
+        GraspResult(method='p3', force_closure=False, quality=math.inf,
+                    friction=(0.5, 0.0, 0.5), cone_edges=4, n_contacts=3),
+        GraspResult.invalid('p3', 'contact 1: zero normal', n_contacts=4),
+    ]
+    return points, normals, grouped, results
+
+
+def test_marker_array_structure_and_colours():
+    points, normals, grouped, results = _marker_query()
+    msg = results_to_marker_array(grouped, results, friction=0.3, cone_edges=5)
+    assert isinstance(msg, MarkerArray)
+    first = msg.markers[0]
+    assert first.action == Marker.DELETEALL
+    assert all(m.header.frame_id == 'box' and m.header.stamp.sec == 5 for m in msg.markers)
+    rest = msg.markers[1:]
+    assert all(m.action == Marker.ADD for m in rest)
+    by_ns = {}
+    for m in rest:
+        by_ns.setdefault(m.ns, []).append(m)
+    assert list(by_ns) == ['grasp_quality/grasp/3', 'grasp_quality/grasp/5',
+                           'grasp_quality/grasp/8']
+    colours = {'grasp_quality/grasp/3': (0.1, 0.8, 0.1), 'grasp_quality/grasp/5': (0.9, 0.15, 0.1),
+               'grasp_quality/grasp/8': (0.55, 0.55, 0.55)}
+    for ns, markers in by_ns.items():
+        assert len({(m.ns, m.id) for m in markers}) == len(markers)
+        for m in markers:
+            assert (m.color.r, m.color.g, m.color.b) == pytest.approx(colours[ns], abs=1e-6)
+            assert m.color.a > 0
+            assert m.pose.orientation.w == 1.0
+    green, red, grey = by_ns.values()
+    # grasp 3: spheres, cones (4 contacts x 6 edges, edges + rims), 4 arrows
+    assert [m.type for m in green] == [Marker.SPHERE_LIST, Marker.LINE_LIST] + [Marker.ARROW] * 4
+    assert len(green[0].points) == 4
+    assert len(green[1].points) == 2 * (4 * 6 + 4 * 6)
+    assert [m.id for m in green] == [0, 1, 2, 3, 4, 5]
+    # grasp 5: contact 1 frictionless -> one edge, no rim; m = 4
+    assert len(red[1].points) == 2 * (2 * 4 + 1 + 2 * 4)
+    # grasp 8: invalid, contact 1 has a zero normal: no arrow, no cone; default friction and m
+    assert [m.id for m in grey] == [0, 1, 2, 4, 5]
+    assert len(grey[0].points) == 4
+    assert len(grey[1].points) == 2 * (3 * 5 + 3 * 5)
+    for m in rest:
+        if m.type == Marker.LINE_LIST:
+            assert len(m.points) % 2 == 0
+        if m.type == Marker.ARROW:
+            assert len(m.points) == 2
+
+
+def test_marker_scale_follows_grasp_size():
+    points, normals, grouped, results = _marker_query()
+    msg = results_to_marker_array(grouped, results)
+    spheres = [m for m in msg.markers if m.type == Marker.SPHERE_LIST]
+    small, large = spheres[0].scale.x, spheres[1].scale.x
+    assert small > 0 and large > 0
+    # grasp 5's contacts lie about twice as far from their centroid as grasp 3's
+    size_3 = np.max(np.linalg.norm(points[0] - points[0].mean(0), axis=1))
+    size_5 = np.max(np.linalg.norm(points[1] - points[1].mean(0), axis=1))
+    assert large / small == pytest.approx(size_5 / size_3)
+
+
+@pytest.mark.parametrize('direction', ['outward', 'inward'])
+def test_cone_edges_follow_conventions(direction):
+    c = np.array([[0.0, 0.0, 0.1], [0.1, 0.0, 0.0], [0.0, -0.1, 0.0]])
+    outward = c / np.linalg.norm(c, axis=1, keepdims=True)
+    given_normals = outward if direction == 'outward' else -outward
+    grouped = group_contacts(parse_contact_cloud(
+        make_contact_cloud(c, given_normals, dtype=np.float64)))
+    mu, m = 0.4, 6
+    result = GraspResult(method='p3', force_closure=True, quality=1.0, friction=mu,
+                         cone_edges=m)
+    msg = results_to_marker_array(grouped, [result], normal_direction=direction)
+    cones = [mk for mk in msg.markers if mk.type == Marker.LINE_LIST][0]
+    segs = np.array([[p.x, p.y, p.z] for p in cones.points]).reshape(-1, 2, 3)
+    edges = segs[:3 * m]  # the edges come first, contact by contact, then the rims
+    for i in range(3):
+        z = -outward[i]  # inward normal
+        a = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
+        x = np.cross(a, z)
+        x /= np.linalg.norm(x)
+        y = np.cross(z, x)
+        for j in range(m):
+            tail, head = edges[i * m + j]
+            np.testing.assert_allclose(head, c[i], atol=1e-12)
+            v = head - tail
+            v /= v @ z  # edges are scaled so that v . z = 1
+            angle = 2 * np.pi * j / m
+            expected = mu * np.cos(angle) * x + mu * np.sin(angle) * y + z
+            np.testing.assert_allclose(v, expected, atol=1e-12)
+            assert (tail - c[i]) @ outward[i] > 0  # drawn outside the object
+    arrows = [mk for mk in msg.markers[1:] if mk.type == Marker.ARROW]
+    for i, arrow in enumerate(arrows):
+        tail, head = (np.array([p.x, p.y, p.z]) for p in arrow.points)
+        np.testing.assert_allclose(head, c[i], atol=1e-12)
+        direction_vector = (head - tail) / np.linalg.norm(head - tail)
+        np.testing.assert_allclose(direction_vector, -outward[i], atol=1e-12)
+
+
+def test_marker_cap_and_errors():
+    _, _, grouped, results = _marker_query()
+    capped = results_to_marker_array(grouped, results, max_grasps=1)
+    assert {m.ns for m in capped.markers[1:]} == {GRASP_STATUS_PREFIX + '3'}
+    only_delete = results_to_marker_array(grouped, results, max_grasps=0)
+    assert [m.action for m in only_delete.markers] == [Marker.DELETEALL]
+    header = make_header('other', (9, 9))
+    assert results_to_marker_array(grouped, results, header=header).markers[1].header \
+        .frame_id == 'other'
+    with pytest.raises(ValueError, match='2 results but 3 grasps'):
+        results_to_marker_array(grouped, results[:2])
+    with pytest.raises(ValueError, match='normal_direction'):
+        results_to_marker_array(grouped, results, normal_direction='sideways')
+    serialize_message(results_to_marker_array(grouped, results))
+
+
+def test_marker_non_finite_points_are_skipped():
+    points = np.array([[np.nan, 0, 0], [0.1, 0, 0], [0, 0.1, 0]])
+    normals = np.array([[1.0, 0, 0], [1.0, 0, 0], [np.nan, 1, 0]])
+    grouped = group_contacts(parse_contact_cloud(make_contact_cloud(points, normals)))
+    msg = results_to_marker_array(grouped, [GraspResult.invalid('p3', 'nan point')])
+    spheres, cones, *arrows = msg.markers[1:]
+    assert len(spheres.points) == 2
+    assert [a.id for a in arrows] == [3]
+    assert len(cones.points) == 2 * (12 + 12)
+    assert all(math.isfinite(v) for p in cones.points for v in (p.x, p.y, p.z))
