@@ -1,0 +1,322 @@
+"""In-process tests of the node: topics, service, parameters and bad input."""
+
+import json
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from grasp_quality import evaluate
+from grasp_quality.node import GraspQualityNode
+from grasp_quality.random_grasps import spheroid_grasps
+from grasp_quality.ros_conversion import (diagnostic_array_to_statuses, make_batch_cloud,
+                                          make_contact_cloud, make_header)
+from hypothesis import given, HealthCheck, settings, strategies as st
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import PointCloud2, PointField
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker, MarkerArray
+
+pytestmark = pytest.mark.ros
+
+# Levels as GraspStatus reports them (ints); raw DiagnosticStatus levels are bytes.
+OK, WARN, ERROR = (int.from_bytes(level, 'little') for level in (
+    DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR))
+FIG2_POINTS = np.array([(2.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.0, 0.0, 2.0), (1.2, -2.0, 0.0)])
+FIG2_OUTWARD = np.array([(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, -1.0, 0.0)])
+
+
+class Harness:
+    """The node and a test peer in one private context and executor."""
+
+    def __init__(self, parameters=()):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = GraspQualityNode(context=self.context,
+                                     parameter_overrides=list(parameters))
+        self.peer = rclpy.create_node('grasp_quality_test_peer', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.executor.add_node(self.peer)
+        qos = QoSProfile(depth=10)
+        self.results, self.markers, self.health = [], [], []
+        self.peer.create_subscription(DiagnosticArray, '/grasp_quality/result',
+                                      self.results.append, qos)
+        self.peer.create_subscription(MarkerArray, '/grasp_quality/markers',
+                                      self.markers.append, qos)
+        self.peer.create_subscription(DiagnosticArray, '/diagnostics', self.health.append, qos)
+        self.publisher = self.peer.create_publisher(PointCloud2, '/grasp_quality/contacts',
+                                                    qos)
+        self.trigger_client = self.peer.create_client(Trigger, '/grasp_quality/evaluate')
+        self.stamp = 1
+
+    def spin_until(self, condition, timeout=5.0):
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > deadline:
+                raise TimeoutError('condition not met in time')
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def query(self, cloud: PointCloud2) -> DiagnosticArray:
+        self.stamp += 1
+        cloud.header.stamp.sec = self.stamp
+        self.spin_until(lambda: self.publisher.get_subscription_count() > 0)
+        count = len(self.results)
+        self.publisher.publish(cloud)
+        self.spin_until(lambda: any(r.header.stamp.sec == self.stamp
+                                    for r in self.results[count:]))
+        return next(r for r in self.results[count:] if r.header.stamp.sec == self.stamp)
+
+    def trigger(self):
+        self.spin_until(lambda: self.trigger_client.service_is_ready())
+        future = self.trigger_client.call_async(Trigger.Request())
+        self.spin_until(future.done)
+        response = future.result()
+        return response.success, json.loads(response.message)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.peer.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def harness():
+    instance = Harness()
+    yield instance
+    instance.close()
+
+
+def _values(status: DiagnosticStatus) -> dict:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def test_fig2_query_gets_ok_status_with_all_values(harness):
+    cloud = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
+                               frame_id='mug', dtype=np.float64)
+    result = harness.query(cloud)
+    assert result.header.frame_id == 'mug'
+    (status,) = result.status
+    assert status.level == DiagnosticStatus.OK and status.name == 'grasp_quality/grasp/0'
+    assert status.hardware_id == 'mug'
+    values = _values(status)
+    assert list(values) == ['grasp_id', 'force_closure', 'method', 'quality', 'q_p3', 'q_p4',
+                            'epsilon', 'margin', 'marginal', 'n_contacts', 'friction',
+                            'cone_edges', 'eval_time_us', 'error']
+    expected = evaluate(FIG2_POINTS, FIG2_OUTWARD, friction=0.5)
+    assert float(values['quality']) == expected.quality
+    assert values['force_closure'] == 'true' and values['method'] == 'p3'
+    assert values['q_p4'] == '' and values['error'] == ''
+
+
+def test_not_force_closure_is_warn_and_batch_ids_are_kept(harness):
+    points = np.stack([FIG2_POINTS, FIG2_POINTS])
+    normals = np.stack([FIG2_OUTWARD, FIG2_OUTWARD])
+    cloud = make_batch_cloud(points, normals, friction=[0.5, 0.3], grasp_ids=[7, 3],
+                             dtype=np.float64)
+    statuses = diagnostic_array_to_statuses(harness.query(cloud))
+    assert [s.grasp_id for s in statuses] == [3, 7]
+    assert [s.level for s in statuses] == [WARN, OK]
+    assert statuses[0].result.force_closure is False
+    assert statuses[1].result.force_closure is True
+
+
+def test_markers_follow_the_verdict(harness):
+    harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+    harness.spin_until(lambda: harness.markers)
+    markers = harness.markers[-1].markers
+    assert markers[0].action == Marker.DELETEALL
+    drawn = markers[1:]
+    assert drawn and all(m.color.g > m.color.r for m in drawn)   # green: force closure
+
+
+def test_service_before_any_query_says_so(harness):
+    success, answer = harness.trigger()
+    assert success is False
+    assert 'no contacts query' in answer['error']
+
+
+def test_service_answers_latest_query_and_reevaluates_on_parameter_change(harness):
+    harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+    success, answer = harness.trigger()
+    assert success is True and answer['sequence'] == 1
+    assert answer['results'][0]['force_closure'] is True
+    assert answer['results'][0]['id'] == 0
+    assert answer['parameters']['friction'] == 0.5
+    count = len(harness.results)
+    harness.node.set_parameters([Parameter('friction_coefficient', value=0.3)])
+    success, answer = harness.trigger()
+    assert success is False and answer['results'][0]['force_closure'] is False
+    assert answer['parameters']['friction'] == 0.3
+    harness.spin_until(lambda: len(harness.results) > count)   # re-evaluation published
+    assert harness.results[-1].status[0].level == DiagnosticStatus.WARN
+
+
+@pytest.mark.parametrize('name, value, reason', [
+    ('method', 'p5', 'method must be one of'),
+    ('normal_direction', 'sideways', 'normal_direction'),
+    ('torque_origin', [0.0, 1.0], 'torque_origin must be 3'),
+    ('friction_coefficient', -0.1, ''),
+    ('cone_edges', 2, ''),
+    ('qos_depth', 5, ''),
+])
+def test_bad_parameter_is_refused_and_changes_nothing(harness, name, value, reason):
+    before = harness.node.get_parameter(name).value
+    (outcome,) = harness.node.set_parameters([Parameter(name, value=value)])
+    assert not outcome.successful
+    assert reason in outcome.reason
+    assert harness.node.get_parameter(name).value == before
+
+
+def test_method_and_epsilon_parameters_apply(harness):
+    harness.node.set_parameters([Parameter('method', value='exact'),
+                                 Parameter('compute_epsilon', value=True)])
+    statuses = diagnostic_array_to_statuses(
+        harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)))
+    result = statuses[0].result
+    assert result.method == 'exact' and result.epsilon > 0
+    assert result.quality == pytest.approx(
+        evaluate(FIG2_POINTS, FIG2_OUTWARD, method='exact').margin, rel=1e-12)
+
+
+def test_inward_normal_parameter(harness):
+    harness.node.set_parameters([Parameter('normal_direction', value='inward')])
+    statuses = diagnostic_array_to_statuses(
+        harness.query(make_contact_cloud(FIG2_POINTS, -FIG2_OUTWARD, dtype=np.float64)))
+    assert statuses[0].result.force_closure
+
+
+def test_health_is_published_on_diagnostics(harness):
+    harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+    harness.spin_until(lambda: any(a.status and a.status[0].name == 'grasp_quality: node'
+                                   and _values(a.status[0])['queries'] == '1'
+                                   for a in harness.health), timeout=3.0)
+    values = _values(harness.health[-1].status[0])
+    assert values['grasps'] == '1' and float(values['max_eval_time_us']) > 0
+
+
+def test_invalid_grasps_get_error_and_valid_ones_still_answered(harness):
+    points = np.stack([FIG2_POINTS] * 3)
+    normals = np.stack([FIG2_OUTWARD] * 3)
+    normals[0, 1] = 0.0                      # zero normal
+    points[1, 2, 0] = math.nan               # NaN point
+    statuses = diagnostic_array_to_statuses(
+        harness.query(make_batch_cloud(points, normals, dtype=np.float64)))
+    assert [s.level for s in statuses] == [ERROR, ERROR, OK]
+    assert 'zero' in statuses[0].values['error'] and 'NaN' in statuses[1].values['error']
+
+
+def test_too_many_points_is_an_error(harness):
+    harness.node.set_parameters([Parameter('max_points_per_message', value=3)])
+    (status,) = harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)).status
+    assert status.level == DiagnosticStatus.ERROR and 'at most 3' in status.message
+
+
+def _malformed_clouds():
+    valid = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)
+
+    def mutate(kind, amount):
+        cloud = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)
+        if kind == 'truncate':
+            cloud.data = bytes(valid.data)[:max(0, len(valid.data) - 1 - amount)]
+        elif kind == 'drop_field':
+            cloud.fields = [f for i, f in enumerate(valid.fields) if i != amount % 6]
+        elif kind == 'retype':
+            field = cloud.fields[amount % 6]
+            cloud.fields[amount % 6] = PointField(name=field.name, offset=field.offset,
+                                                  datatype=PointField.INT16, count=1)
+        elif kind == 'step':
+            cloud.point_step = max(0, valid.point_step - 1 - amount % valid.point_step)
+        elif kind == 'row_step':
+            cloud.row_step = max(0, valid.row_step - 1 - amount)
+        elif kind == 'count':
+            field = cloud.fields[amount % 6]
+            cloud.fields[amount % 6] = PointField(name=field.name, offset=field.offset,
+                                                  datatype=field.datatype, count=2)
+        elif kind == 'empty':
+            cloud.width = 0
+            cloud.row_step = 0
+            cloud.data = b''
+        elif kind == 'nan_normals':
+            cloud = make_contact_cloud(FIG2_POINTS, np.full((4, 3), math.nan))
+        return cloud
+
+    kinds = ['truncate', 'drop_field', 'retype', 'step', 'row_step', 'count', 'empty',
+             'nan_normals']
+    return st.builds(mutate, st.sampled_from(kinds), st.integers(0, 50))
+
+
+@pytest.fixture(scope='module')
+def shared_harness():
+    instance = Harness()
+    yield instance
+    instance.close()
+
+
+@settings(max_examples=40, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cloud=_malformed_clouds())
+def test_malformed_clouds_get_error_and_node_keeps_answering(shared_harness, cloud):
+    statuses = diagnostic_array_to_statuses(shared_harness.query(cloud))
+    assert statuses and all(s.level == ERROR for s in statuses)
+    assert all(s.message for s in statuses)
+    good = diagnostic_array_to_statuses(
+        shared_harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)))
+    assert good[0].level == OK
+
+
+def test_undecodable_bytes_are_answered(harness):
+    harness.spin_until(lambda: harness.node.count_publishers('/grasp_quality/contacts') >= 0)
+    raw_publisher = harness.peer.create_publisher(
+        PointCloud2, '/grasp_quality/contacts', QoSProfile(depth=10))
+    harness.spin_until(lambda: raw_publisher.get_subscription_count() > 0)
+    count = len(harness.results)
+    raw_publisher.publish(b'\x00\x01\x00\x00garbage')
+    harness.spin_until(lambda: len(harness.results) > count)
+    (status,) = harness.results[-1].status
+    assert status.level == DiagnosticStatus.ERROR and 'decode' in status.message
+    success, answer = harness.trigger()
+    assert success is False and 'decode' in answer['error']
+
+
+def test_many_grasps_in_one_message(harness):
+    points, normals = spheroid_grasps(np.random.default_rng(1), 50)
+    statuses = diagnostic_array_to_statuses(
+        harness.query(make_batch_cloud(points, normals, friction=0.4, dtype=np.float64)))
+    assert [s.grasp_id for s in statuses] == list(range(50))
+    for status, p, n in zip(statuses[:10], points, normals):
+        assert status.result.force_closure == evaluate(p, n, friction=0.4).force_closure
+
+
+def test_params_file_is_accepted(tmp_path):
+    from grasp_quality.node import main  # noqa: F401 - the entry point exists
+    params = tmp_path / 'params.yaml'
+    params.write_text('grasp_quality:\n  ros__parameters:\n    method: p4\n    cone_edges: 8\n')
+    context = Context()
+    rclpy.init(context=context, args=['node', '--ros-args', '--params-file', str(params)])
+    try:
+        node = GraspQualityNode(context=context)
+        assert node.get_parameter('method').value == 'p4'
+        assert node.get_parameter('cone_edges').value == 8
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_shipped_params_file_matches_the_declared_defaults():
+    import pathlib
+    import yaml
+    from grasp_quality.node import PARAMETERS
+    path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'grasp_quality.yaml'
+    shipped = yaml.safe_load(path.read_text())['grasp_quality']['ros__parameters']
+    assert shipped == {name: default for name, (default, _) in PARAMETERS.items()}
+
+
+def test_header_helper_round_trip():
+    header = make_header('obj', (5, 7))
+    assert (header.frame_id, header.stamp.sec, header.stamp.nanosec) == ('obj', 5, 7)
