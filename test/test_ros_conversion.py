@@ -5,7 +5,9 @@ import re
 import struct
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from grasp_quality.core.results import BatchResult, GraspResult
+from grasp_quality.core import evaluate_batch
+from grasp_quality.core.results import GraspResult
+from grasp_quality.random_grasps import spheroid_grasps
 from grasp_quality.ros_conversion import (
     CloudFormatError, ContactCloud, diagnostic_array_to_statuses, GRASP_STATUS_PREFIX,
     group_contacts, make_batch_cloud, make_contact_cloud, make_header, parse_contact_cloud,
@@ -722,9 +724,12 @@ def test_diagnostic_messages_for_other_methods():
 
 def test_diagnostic_array_accepts_batch_result_and_checks_lengths():
     results = _results()
-    batch = BatchResult.from_results('p3', ['p3'], results)
+    points, normals = spheroid_grasps(np.random.default_rng(0), 3)
+    batch = evaluate_batch(points, normals, friction=0.4)
     msg = results_to_diagnostic_array(batch, np.array([1, 2, 3]), make_header())
-    assert len(msg.status) == 3
+    assert [s.name for s in msg.status] == [f'grasp_quality/grasp/{i}' for i in (1, 2, 3)]
+    assert [s.level for s in msg.status] == [
+        DiagnosticStatus.OK if fc else DiagnosticStatus.WARN for fc in batch.force_closure]
     with pytest.raises(ValueError, match='3 results but 2 grasp ids'):
         results_to_diagnostic_array(results, [1, 2], make_header())
 

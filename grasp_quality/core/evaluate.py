@@ -1,8 +1,17 @@
 """
 The public entry points: :func:`evaluate` (one grasp) and :func:`evaluate_batch` (many).
 
-Data flows one way: arguments -> :func:`~.contacts.make_grasp` (validation) ->
-:func:`~.wrenches.primitive_wrenches` -> the requested methods -> a result.
+Data flows one way: arguments -> validation -> primitive wrenches -> the requested
+methods -> a result.  Two engines compute the same verdicts:
+
+* ``engine='fast'`` (default): grasps are grouped by shape, validated and turned into
+  wrenches with vectorised numpy, and their LPs solved by the compiled kernels of
+  :mod:`.batched`, in chunks of ``chunk_size`` grasps so memory stays bounded.  Grasps the
+  kernels leave undecided (near a boundary, Prop. 5's m_ball case, mixed frictional and
+  frictionless contacts) and epsilon go through the reference functions.
+* ``engine='reference'``: one :func:`~.contacts.make_grasp` and one
+  ``scipy.optimize.linprog`` call per LP, per grasp - the straightforward implementation
+  the tests compare the fast engine against.
 """
 
 import time
@@ -11,6 +20,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import batched
 from .central_axis import p3, p4
 from .contacts import Grasp, InvalidGraspError, make_grasp, NORMAL_DIRECTIONS
 from .epsilon import epsilon
@@ -108,10 +118,417 @@ def evaluate_grasp(grasp: Grasp, methods: Tuple[str, ...]) -> GraspResult:
     return _result(grasp, methods, outcomes, time.perf_counter() - start)
 
 
+ENGINES = ('fast', 'reference')
+DEFAULT_CHUNK = 2048
+
+#: Reasons of the compiled decisions, by method and outcome code.
+_FAST_REASONS = {
+    'p3': {
+        batched.CLOSURE: 'LP (11) feasible, rank(M) = {detail}; torques positively span',
+        batched.ONE_SIDED: 'LP (11) feasible, rank(M) = {detail}; all moments about N_P '
+                           'of one sign: torques do not positively span',
+        batched.IN_SUBSPACE: 'LP (11) feasible, rank(M) = {detail}; all wrenches lie in a '
+                             'proper subspace: torques do not positively span',
+        batched.LP_INFEASIBLE: 'LP (11) infeasible: no pure force -z through contact 0',
+    },
+    'p4': {
+        batched.CLOSURE: 'all LPs feasible, rank(W) = {detail}',
+        batched.LP_INFEASIBLE: 'LP (11) infeasible at contact {detail}',
+        batched.RANK_DEFICIENT: 'all LPs feasible but rank(W) = {detail} < D (contacts '
+                                'collinear or degenerate)',
+    },
+    'exact': {
+        batched.CLOSURE: 'strictly positive null vector, N t* = {gap:.6g}',
+        batched.NOT_CLOSURE: 'no strictly positive null vector, N t* = {gap:.3g}',
+        batched.RANK_DEFICIENT: 'rank(W) = {detail} < D',
+    },
+    'ray_shooting': {
+        batched.CLOSURE: 'z* = {z:.6g} < 1',
+        batched.NOT_CLOSURE: 'z* = {z:.6g} >= 1',
+        batched.RANK_DEFICIENT: 'rank(W) = {detail} < D',
+    },
+}
+_TOO_FEW_REASON = 'too few primitive wrenches to positively span wrench space'
+
+
+class _Columns:
+    """Output columns of a batch, filled group by group."""
+
+    def __init__(self, count: int, methods: Tuple[str, ...]) -> None:
+        self.methods = methods
+        nan = np.full(count, np.nan)
+        self.values = {VALUE_FIELDS[m]: nan.copy() for m in METHODS}
+        self.verdicts = {m: np.zeros(count, dtype=bool) for m in methods}
+        self.reasons: Dict[str, List[str]] = {m: [''] * count for m in methods}
+        self.marginal = np.zeros(count, dtype=bool)
+        self.valid = np.zeros(count, dtype=bool)
+        self.object_radius = nan.copy()
+        self.eval_time_us = np.zeros(count)
+        self.n_contacts = np.zeros(count, dtype=np.int64)
+        self.dimension = np.zeros(count, dtype=np.int64)
+        self.friction: List = [np.nan] * count
+        self.errors: List[Optional[str]] = [None] * count
+
+    def put_result(self, index: int, result: GraspResult) -> None:
+        """Store a reference-path result (valid or not) at ``index``."""
+        self.n_contacts[index] = result.n_contacts
+        self.dimension[index] = result.dimension
+        self.eval_time_us[index] = result.eval_time_us
+        if not result.valid:
+            self.errors[index] = result.error
+            return
+        self.valid[index] = True
+        self.marginal[index] = result.marginal
+        self.object_radius[index] = result.object_radius
+        self.friction[index] = result.friction
+        for method in self.methods:
+            self.put_outcome(index, method, MethodOutcome(
+                result.verdicts[method], result.value(method), False,
+                result.reasons[method]))
+
+    def put_outcome(self, index: int, method: str, outcome: MethodOutcome) -> None:
+        """Store one method's reference outcome for grasp ``index``."""
+        self.verdicts[method][index] = outcome.force_closure
+        self.values[VALUE_FIELDS[method]][index] = outcome.value
+        self.reasons[method][index] = outcome.reason
+        self.marginal[index] |= outcome.marginal
+
+    def result(self, cone_edges: int, torque_origin) -> BatchResult:
+        primary = self.methods[0]
+        quality = self.values[VALUE_FIELDS[primary]].copy()
+        quality[~self.valid] = np.nan
+        origin = () if torque_origin is None else tuple(
+            float(c) for c in np.asarray(torque_origin, dtype=np.float64).reshape(-1))
+        return BatchResult(
+            method=primary, methods=self.methods,
+            force_closure=self.verdicts[primary] & self.valid, quality=quality,
+            marginal=self.marginal, valid=self.valid, object_radius=self.object_radius,
+            eval_time_us=self.eval_time_us, n_contacts=self.n_contacts,
+            dimension=self.dimension, friction=self.friction,
+            verdicts=self.verdicts, reasons=self.reasons, errors=self.errors,
+            cone_edges=int(cone_edges) if np.ndim(cone_edges) == 0 else 0,
+            torque_origin=origin, **self.values)
+
+
+class _Settings:
+    """The batch-wide arguments, and the reference evaluation of one grasp."""
+
+    def __init__(self, cone_edges, normal_direction, torque_origin, object_radius,
+                 methods) -> None:
+        self.cone_edges = cone_edges
+        self.normal_direction = normal_direction
+        self.torque_origin = torque_origin
+        self.object_radius = object_radius
+        self.methods = methods
+
+    def grasp(self, points, normals, friction) -> Grasp:
+        return make_grasp(points, normals, friction, self.cone_edges,
+                          self.normal_direction, self.torque_origin, self.object_radius)
+
+    def reference(self, points, normals, friction) -> GraspResult:
+        try:
+            grasp = self.grasp(points, normals, friction)
+        except InvalidGraspError as error:
+            shape = np.shape(points)
+            return GraspResult.invalid(
+                self.methods[0], str(error), n_contacts=shape[0] if len(shape) else 0,
+                dimension=shape[1] if len(shape) == 2 else 0)
+        return evaluate_grasp(grasp, self.methods)
+
+    def settings_error(self, dimension: int) -> bool:
+        """Tell whether the shared arguments are invalid for grasps of this dimension."""
+        try:
+            self.grasp(np.eye(dimension)[:1], np.eye(dimension)[:1], 0.0)
+        except InvalidGraspError:
+            return True
+        return False
+
+
+def _regular_groups(points, normals, friction, count: int):
+    """
+    Split the batch into groups of equal shape, and grasps that fit no array.
+
+    Returns
+    -------
+    groups : list of (indices, points, normals, friction)
+        ``(G,)`` indices into the batch and float64 arrays (G, n, d), (G, n, d), (G, n).
+    irregular : list of int
+        Grasps whose arrays could not be formed (the reference path explains why).
+
+    """
+    if isinstance(points, np.ndarray) and points.ndim == 3 and \
+            isinstance(normals, np.ndarray) and normals.shape == points.shape and \
+            points.shape[1] > 0 and points.shape[2] in (2, 3):
+        shape = points.shape[:2]
+        try:
+            friction_array = np.asarray(friction, dtype=np.float64)
+            if friction_array.ndim == 1 and friction_array.shape[0] == count:
+                friction_array = friction_array[:, None]
+            friction_array = np.broadcast_to(friction_array, shape)
+        except (TypeError, ValueError):
+            pass
+        else:
+            return [(np.arange(count), points.astype(np.float64, copy=False),
+                     normals.astype(np.float64, copy=False), friction_array)], []
+    friction_list = _per_grasp(friction, count, 'friction')
+    normal_list = _per_grasp(normals, count, 'normals')
+    by_shape: Dict[tuple, List[int]] = {}
+    arrays = []
+    irregular = []
+    for index in range(count):
+        try:
+            p = np.asarray(points[index], dtype=np.float64)
+            q = np.asarray(normal_list[index], dtype=np.float64)
+            f = np.asarray(friction_list[index], dtype=np.float64)
+        except (TypeError, ValueError):
+            irregular.append(index)
+            arrays.append(None)
+            continue
+        if (p.ndim != 2 or p.shape != q.shape or p.shape[0] == 0
+                or p.shape[1] not in (2, 3) or f.shape not in ((), (p.shape[0],))):
+            irregular.append(index)
+            arrays.append(None)
+            continue
+        arrays.append((p, q, np.broadcast_to(f, p.shape[:1])))
+        by_shape.setdefault(p.shape, []).append(index)
+    groups = []
+    for indices in by_shape.values():
+        groups.append((np.array(indices), np.stack([arrays[i][0] for i in indices]),
+                       np.stack([arrays[i][1] for i in indices]),
+                       np.stack([arrays[i][2] for i in indices])))
+    return groups, irregular
+
+
+def _per_grasp(value, count: int, name: str) -> list:
+    """Broadcast a batch argument to one entry per grasp."""
+    # Test for sequences first: np.ndim cannot look at a ragged list of arrays.
+    if not isinstance(value, (list, tuple, np.ndarray)):
+        return [value] * count
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        return [value] * count
+    if len(value) != count:
+        raise ValueError(f'{name} has {len(value)} entries for {count} grasps')
+    return list(value)
+
+
+def _valid_rows(points, normals, friction, settings: _Settings) -> np.ndarray:
+    """Mirror make_grasp's checks, vectorised; True where a grasp passes them all."""
+    dimension = points.shape[2]
+    if settings.settings_error(dimension):
+        return np.zeros(points.shape[0], dtype=bool)
+    finite = (np.isfinite(points).all(axis=(1, 2)) & np.isfinite(normals).all(axis=(1, 2))
+              & np.isfinite(friction).all(axis=1))
+    with np.errstate(invalid='ignore'):
+        lengths = np.linalg.norm(normals, axis=2)
+        good = finite & (lengths >= 1e-12).all(axis=1) & (friction >= 0).all(axis=1)
+    if dimension == 3 and settings.cone_edges < 3:
+        good &= ~(friction > 0).any(axis=1)
+    return good
+
+
+def _fill_fast(columns: _Columns, indices, method: str, code, value, detail, gap, z_star):
+    """Store the compiled decisions of one method for a chunk."""
+    decided = code != batched.NEEDS_REFERENCE
+    rows = indices[decided]
+    columns.verdicts[method][rows] = code[decided] == batched.CLOSURE
+    columns.values[VALUE_FIELDS[method]][rows] = value[decided]
+    templates = _FAST_REASONS[method]
+    reasons = columns.reasons[method]
+    cache: Dict[tuple, str] = {}
+    for row, c, d, g, z in zip(rows.tolist(), code[decided].tolist(),
+                               detail[decided].tolist(), gap[decided].tolist(),
+                               z_star[decided].tolist()):
+        if method in ('exact', 'ray_shooting') and c != batched.RANK_DEFICIENT \
+                and c != batched.TOO_FEW:
+            reasons[row] = templates[c].format(gap=g, z=z)
+            continue
+        key = (c, d)
+        text = cache.get(key)
+        if text is None:
+            text = (_TOO_FEW_REASON if c == batched.TOO_FEW
+                    else templates[c].format(detail=d))
+            cache[key] = text
+        reasons[row] = text
+    return indices[~decided]
+
+
+def _evaluate_chunk(columns: _Columns, indices, points, unit_normals, friction,
+                    settings: _Settings, raw) -> None:
+    """Evaluate a chunk of valid grasps sharing shape and cone layout."""
+    start = time.perf_counter()
+    count = points.shape[0]
+    dimension = points.shape[2]
+    origin = (np.zeros(dimension) if settings.torque_origin is None
+              else np.asarray(settings.torque_origin, dtype=np.float64))
+    if settings.object_radius:
+        radius = np.full(count, float(settings.object_radius))
+    else:
+        radius = np.linalg.norm(points - origin, axis=2).max(axis=1)
+        radius[radius == 0] = 1.0
+    edges, contact_index, matrix = batched.group_wrenches(
+        points, unit_normals, friction, int(settings.cone_edges), origin, radius)
+    zeros = np.zeros(count)
+    pending: Dict[int, List[str]] = {}
+    margin_outcome = None
+    for method in settings.methods:
+        if method == 'epsilon':
+            undecided = np.arange(count)
+        elif method == 'p3':
+            code, value, detail = batched.p3_group(points, unit_normals, edges,
+                                                   contact_index, matrix, radius)
+            undecided = _fill_fast(columns, indices, method, code, value, detail, zeros,
+                                   zeros)
+        elif method == 'p4':
+            code, value, detail = batched.p4_group(points, unit_normals, edges,
+                                                   contact_index, matrix, radius)
+            undecided = _fill_fast(columns, indices, method, code, value, detail, zeros,
+                                   zeros)
+        else:
+            if margin_outcome is None:
+                margin_outcome = batched.margin_group(matrix)
+            code, z_star, t_star, wrench_rank = margin_outcome
+            value = t_star if method == 'exact' else z_star
+            undecided = _fill_fast(columns, indices, method, code, value, wrench_rank,
+                                   1.0 - z_star, z_star)
+        if method == 'epsilon':
+            rows = range(count)
+        else:
+            rows = np.searchsorted(indices, undecided) if undecided.size else []
+        for row in rows:
+            pending.setdefault(int(row), []).append(method)
+    elapsed = time.perf_counter() - start
+    columns.eval_time_us[indices] = elapsed / count * 1e6
+    columns.valid[indices] = True
+    columns.object_radius[indices] = radius
+    uniform = (friction == friction[:, :1]).all(axis=1)
+    first = friction[:, 0].tolist()
+    for row, index in enumerate(indices.tolist()):
+        columns.friction[index] = (first[row] if uniform[row]
+                                   else tuple(friction[row].tolist()))
+    for row, methods in pending.items():
+        started = time.perf_counter()
+        p, q, f = raw[0][row], raw[1][row], raw[2][row]
+        wrenches = primitive_wrenches(settings.grasp(p, q, f))
+        for method in methods:
+            columns.put_outcome(int(indices[row]), method, _METHOD_FUNCTIONS[method](wrenches))
+        columns.eval_time_us[indices[row]] += (time.perf_counter() - started) * 1e6
+
+
+def _evaluate_group(columns: _Columns, indices, points, normals, friction,
+                    settings: _Settings, chunk_size: int, report) -> None:
+    count, n, dimension = points.shape
+    columns.n_contacts[indices] = n
+    columns.dimension[indices] = dimension
+    good = _valid_rows(points, normals, friction, settings)
+    for row in np.flatnonzero(~good):
+        columns.put_result(int(indices[row]),
+                           settings.reference(points[row], normals[row], friction[row]))
+    report(int((~good).sum()))
+    lengths = np.linalg.norm(np.where(good[:, None, None], normals, 1.0), axis=2)
+    sign = -1.0 if settings.normal_direction == 'outward' else 1.0
+    unit = sign * normals / lengths[:, :, None]
+    frictional = (friction > 0).all(axis=1)
+    frictionless = (friction == 0).all(axis=1)
+    for row in np.flatnonzero(good & ~frictional & ~frictionless):
+        columns.put_result(int(indices[row]),
+                           settings.reference(points[row], normals[row], friction[row]))
+    for layout in (good & frictional, good & frictionless):
+        rows = np.flatnonzero(layout)
+        for start in range(0, rows.size, chunk_size):
+            chunk = rows[start:start + chunk_size]
+            _evaluate_chunk(columns, indices[chunk], points[chunk], unit[chunk],
+                            np.ascontiguousarray(friction[chunk]), settings,
+                            (points[chunk], normals[chunk], friction[chunk]))
+            report(chunk.size)
+    report(int((good & ~frictional & ~frictionless).sum()))
+
+
+def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
+                   normals: Union[ArrayLike, Sequence[ArrayLike]],
+                   friction: Union[ArrayLike, Sequence[ArrayLike]] = 0.5,
+                   cone_edges: int = 12, method: MethodSpec = 'p3',
+                   normal_direction: str = 'outward',
+                   torque_origin: Optional[ArrayLike] = None,
+                   object_radius: Optional[float] = None,
+                   progress: Optional[ProgressCallback] = None, engine: str = 'fast',
+                   chunk_size: int = DEFAULT_CHUNK) -> BatchResult:
+    """
+    Evaluate many grasps; invalid ones are marked, the rest evaluated.
+
+    Parameters
+    ----------
+    points : (B, n, d) array_like or sequence of (n_b, d) array_like
+        Contact points of each grasp (grasps may differ in n and d).
+    normals : like ``points``
+        Surface normals of each grasp.
+    friction : float, (B,) array_like, (B, n) array_like or sequence
+        One coefficient for all, one per grasp, or one per contact of each grasp.
+    cone_edges, method, normal_direction, torque_origin, object_radius
+        As for :func:`evaluate`, shared by all grasps.
+    progress : callable(done, total), optional
+        Called after each chunk with the number of grasps evaluated so far.
+    engine : {'fast', 'reference'}
+        The compiled batched engine (default) or the per-grasp scipy reference.
+    chunk_size : int
+        Grasps per chunk on the fast engine; bounds memory.
+
+    Returns
+    -------
+    BatchResult
+        Column-wise results; ``valid[b]`` is False and ``errors[b]`` says why for each
+        rejected grasp.
+
+    Raises
+    ------
+    ValueError
+        Only for an unknown method, normal direction or engine, or batch arguments whose
+        lengths do not match; per-grasp problems are reported in the result instead.
+
+    """
+    methods = resolve_methods(method)
+    if normal_direction not in NORMAL_DIRECTIONS:
+        raise InvalidGraspError(
+            f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be 'fast' or 'reference', got {engine!r}")
+    count = len(points)
+    if len(normals) != count:
+        raise ValueError(f'normals has {len(normals)} entries for {count} grasps')
+    settings = _Settings(cone_edges, normal_direction, torque_origin, object_radius, methods)
+    columns = _Columns(count, methods)
+    done = [0]
+
+    def report(amount: int) -> None:
+        done[0] += amount
+        if progress is not None and amount:
+            progress(done[0], count)
+
+    if engine == 'reference':
+        friction_list = _per_grasp(friction, count, 'friction')
+        for index in range(count):
+            columns.put_result(index, settings.reference(points[index], normals[index],
+                                                         friction_list[index]))
+            if (index + 1) % 256 == 0 or index + 1 == count:
+                report((index + 1) - done[0])
+        return columns.result(cone_edges, torque_origin)
+    groups, irregular = _regular_groups(points, normals, friction, count)
+    friction_list = None
+    for index in irregular:
+        if friction_list is None:
+            friction_list = _per_grasp(friction, count, 'friction')
+        columns.put_result(index, settings.reference(points[index], normals[index],
+                                                     friction_list[index]))
+    report(len(irregular))
+    for indices, group_points, group_normals, group_friction in groups:
+        _evaluate_group(columns, indices, group_points, group_normals, group_friction,
+                        settings, max(1, int(chunk_size)), report)
+    return columns.result(cone_edges, torque_origin)
+
+
 def evaluate(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
              cone_edges: int = 12, method: MethodSpec = 'p3',
              normal_direction: str = 'outward', torque_origin: Optional[ArrayLike] = None,
-             object_radius: Optional[float] = None) -> GraspResult:
+             object_radius: Optional[float] = None, engine: str = 'fast') -> GraspResult:
     """
     Decide whether one grasp is force closure and how good it is.
 
@@ -134,6 +551,8 @@ def evaluate(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
         Torque reference point (default: the object-frame origin).
     object_radius : float, optional
         Torque scale r (default or 0: largest contact distance from the torque origin).
+    engine : {'fast', 'reference'}
+        The compiled engine (default) or the scipy reference implementation.
 
     Returns
     -------
@@ -146,85 +565,11 @@ def evaluate(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
     InvalidGraspError
         (a ValueError) for invalid contacts or parameters, saying what was wrong.
     ValueError
-        For an unknown method.
+        For an unknown method or engine.
 
     """
-    methods = resolve_methods(method)
-    grasp = make_grasp(points, normals, friction, cone_edges, normal_direction,
-                       torque_origin, object_radius)
-    return evaluate_grasp(grasp, methods)
-
-
-def _per_grasp(value, count: int, name: str) -> list:
-    """Broadcast a batch argument to one entry per grasp."""
-    # Test for sequences first: np.ndim cannot look at a ragged list of arrays.
-    if not isinstance(value, (list, tuple, np.ndarray)):
-        return [value] * count
-    if isinstance(value, np.ndarray) and value.ndim == 0:
-        return [value] * count
-    if len(value) != count:
-        raise ValueError(f'{name} has {len(value)} entries for {count} grasps')
-    return list(value)
-
-
-def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
-                   normals: Union[ArrayLike, Sequence[ArrayLike]],
-                   friction: Union[ArrayLike, Sequence[ArrayLike]] = 0.5,
-                   cone_edges: int = 12, method: MethodSpec = 'p3',
-                   normal_direction: str = 'outward',
-                   torque_origin: Optional[ArrayLike] = None,
-                   object_radius: Optional[float] = None,
-                   progress: Optional[ProgressCallback] = None) -> BatchResult:
-    """
-    Evaluate many grasps; invalid ones are marked, the rest evaluated.
-
-    Parameters
-    ----------
-    points : (B, n, d) array_like or sequence of (n_b, d) array_like
-        Contact points of each grasp (grasps may differ in n).
-    normals : like ``points``
-        Surface normals of each grasp.
-    friction : float, (B,) array_like, (B, n) array_like or sequence
-        One coefficient for all, one per grasp, or one per contact of each grasp.
-    cone_edges, method, normal_direction, torque_origin, object_radius
-        As for :func:`evaluate`, shared by all grasps.
-    progress : callable(done, total), optional
-        Called from time to time with the number of grasps evaluated so far.
-
-    Returns
-    -------
-    BatchResult
-        Column-wise results; ``valid[b]`` is False and ``errors[b]`` says why for each
-        rejected grasp.
-
-    Raises
-    ------
-    ValueError
-        Only for an unknown method or normal direction, or batch arguments whose lengths
-        do not match; per-grasp problems are reported in the result instead.
-
-    """
-    methods = resolve_methods(method)
-    if normal_direction not in NORMAL_DIRECTIONS:
-        raise ValueError(
-            f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
-    point_list = list(points)
-    count = len(point_list)
-    normal_list = _per_grasp(list(normals), count, 'normals')
-    friction_list = _per_grasp(friction, count, 'friction')
-    results: List[GraspResult] = []
-    report_every = max(1, min(256, count // 100))
-    for index in range(count):
-        try:
-            grasp = make_grasp(point_list[index], normal_list[index], friction_list[index],
-                               cone_edges, normal_direction, torque_origin, object_radius)
-        except InvalidGraspError as error:
-            shape = np.shape(point_list[index])
-            results.append(GraspResult.invalid(
-                methods[0], str(error), n_contacts=shape[0] if len(shape) else 0,
-                dimension=shape[1] if len(shape) == 2 else 0))
-        else:
-            results.append(evaluate_grasp(grasp, methods))
-        if progress is not None and ((index + 1) % report_every == 0 or index + 1 == count):
-            progress(index + 1, count)
-    return BatchResult.from_results(methods[0], methods, results)
+    batch = evaluate_batch([points], [normals], [friction], cone_edges, method,
+                           normal_direction, torque_origin, object_radius, engine=engine)
+    if not batch.valid[0]:
+        raise InvalidGraspError(batch.errors[0])
+    return batch[0]

@@ -9,7 +9,7 @@ grasps.
 
 from dataclasses import dataclass, field
 import math
-from typing import Dict, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Dict, Iterator, List, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
@@ -134,14 +134,10 @@ class GraspResult:
                    n_contacts=n_contacts, dimension=dimension)
 
 
-_FLOAT_COLUMNS = ('quality', 'q_p3', 'q_p4', 'margin', 'z_star', 'epsilon', 'object_radius',
-                  'eval_time_us')
-
-
 @dataclass(frozen=True)
 class BatchResult:
     """
-    Results of many grasps, column-wise.
+    Results of many grasps, column-wise; ``batch[i]`` is grasp i's :class:`GraspResult`.
 
     Float columns hold NaN where a value was not computed or the grasp was invalid.
 
@@ -151,13 +147,18 @@ class BatchResult:
         The primary method.
     methods : tuple of str
         Every method computed.
-    force_closure : (B,) ndarray of bool
-    quality : (B,) ndarray of float
-    marginal : (B,) ndarray of bool
-    valid : (B,) ndarray of bool
-    q_p3, q_p4, margin, z_star, epsilon : (B,) ndarray of float
+    force_closure, marginal, valid : (B,) ndarray of bool
+    quality, q_p3, q_p4, margin, z_star, epsilon : (B,) ndarray of float
+    object_radius, eval_time_us : (B,) ndarray of float
+        Torque scale used, and evaluation time (per grasp; amortised over a chunk on the
+        batched engine).
+    n_contacts, dimension : (B,) ndarray of int
+    friction : list of (float or tuple of float), length B
     verdicts : dict of str to (B,) ndarray of bool
+    reasons : dict of str to list of str
     errors : list of (str or None), length B
+    cone_edges : int
+    torque_origin : tuple of float
 
     """
 
@@ -174,39 +175,41 @@ class BatchResult:
     epsilon: np.ndarray
     object_radius: np.ndarray
     eval_time_us: np.ndarray
+    n_contacts: np.ndarray
+    dimension: np.ndarray
+    friction: List[Union[float, Tuple[float, ...]]]
     verdicts: Mapping[str, np.ndarray]
+    reasons: Mapping[str, List[str]]
     errors: List[Optional[str]]
-    results: Sequence[GraspResult] = field(repr=False)
-
-    @classmethod
-    def from_results(cls, method: str, methods: Sequence[str],
-                     results: Sequence[GraspResult]) -> 'BatchResult':
-        """Assemble the columns from per-grasp results."""
-        def column(name: str) -> np.ndarray:
-            values = (getattr(r, name) for r in results)
-            return np.fromiter((math.nan if v is None else v for v in values),
-                               dtype=np.float64, count=len(results))
-
-        columns: Dict[str, np.ndarray] = {name: column(name) for name in _FLOAT_COLUMNS}
-        verdicts = {
-            m: np.fromiter((bool(r.verdicts.get(m, False)) for r in results),
-                           dtype=bool, count=len(results))
-            for m in methods}
-        return cls(
-            method=method, methods=tuple(methods),
-            force_closure=np.fromiter((r.force_closure for r in results), dtype=bool,
-                                      count=len(results)),
-            marginal=np.fromiter((r.marginal for r in results), dtype=bool,
-                                 count=len(results)),
-            valid=np.fromiter((r.valid for r in results), dtype=bool, count=len(results)),
-            verdicts=verdicts, errors=[r.error for r in results], results=tuple(results),
-            **columns)
+    cone_edges: int = 0
+    torque_origin: Tuple[float, ...] = ()
 
     def __len__(self) -> int:
-        return len(self.results)
+        return int(self.force_closure.shape[0])
 
     def __getitem__(self, index: int) -> GraspResult:
-        return self.results[index]
+        if not -len(self) <= index < len(self):
+            raise IndexError(f'grasp {index} out of range for {len(self)} grasps')
+        index = index % len(self)
+        if not self.valid[index]:
+            return GraspResult.invalid(self.method, self.errors[index],
+                                       int(self.n_contacts[index]),
+                                       int(self.dimension[index]))
+        values: Dict[str, Optional[float]] = {}
+        for method in METHODS:
+            column = VALUE_FIELDS[method]
+            values[column] = (float(getattr(self, column)[index]) if method in self.methods
+                              else None)
+        origin = self.torque_origin or (0.0,) * int(self.dimension[index])
+        return GraspResult(
+            method=self.method, force_closure=bool(self.force_closure[index]),
+            quality=float(self.quality[index]), marginal=bool(self.marginal[index]),
+            verdicts={m: bool(self.verdicts[m][index]) for m in self.methods},
+            reasons={m: self.reasons[m][index] for m in self.methods},
+            n_contacts=int(self.n_contacts[index]), dimension=int(self.dimension[index]),
+            friction=self.friction[index], cone_edges=self.cone_edges,
+            torque_origin=tuple(origin), object_radius=float(self.object_radius[index]),
+            eval_time_us=float(self.eval_time_us[index]), **values)
 
     def __iter__(self) -> Iterator[GraspResult]:
-        return iter(self.results)
+        return (self[i] for i in range(len(self)))

@@ -20,3 +20,15 @@ MARGIN_TOL = 1e-7
 #: An LP coefficient counts as *positive* (part of the support used by Prop. 5) when it
 #: exceeds ``SUPPORT_TOL`` times the largest coefficient of the solution.
 SUPPORT_TOL = 1e-9
+
+# The compiled simplex of the batched engine (grasp_quality.core.simplex).
+
+#: Phase-1 optimum (sum of artificials) above which an LP is infeasible, relative to
+#: ``max(1, |b|_inf)``.
+FEASIBILITY_TOL = 1e-9
+
+#: Smallest tableau entry accepted as a pivot in the ratio test.
+PIVOT_TOL = 1e-11
+
+#: A reduced cost below ``-REDUCED_COST_TOL`` lets its column enter the basis.
+REDUCED_COST_TOL = 1e-10

@@ -1,0 +1,169 @@
+"""
+A compiled dense simplex for the many tiny LPs of grasp analysis.
+
+Every LP the batched engine solves has the standard form::
+
+    min 1'x  s.t.  A x = b,  x >= 0,      A: (D, N), D <= 6, N = n m
+
+(LP (11) of the central-axis tests, and the exact test after the substitution
+``mu = lambda - t 1``, see :mod:`.batched`).  Each is so small that
+``scipy.optimize.linprog`` spends almost all of its ~1 ms in set-up; this kernel solves
+one in a few microseconds with a two-phase tableau method:
+
+* phase 1 minimises the sum of D artificial variables (rows are sign-flipped so that
+  ``b >= 0``); a phase-1 optimum above ``FEASIBILITY_TOL`` means infeasible;
+* artificials still basic at zero are pivoted out where possible; a row where that is
+  impossible is redundant (rank-deficient A) and is left alone, its artificial barred
+  from re-entering;
+* phase 2 minimises ``1'x``.
+
+Pricing is Dantzig's (most negative reduced cost); after ``DEGENERATE_RUN`` consecutive
+degenerate pivots the kernel switches to Bland's rule (smallest entering index, ties in
+the ratio test broken by the smallest basic index), which cannot cycle.  An iteration
+cap turns a pathological LP into status ``ITERATION_LIMIT``; the batched engine then
+hands that grasp to the reference scipy path.
+"""
+
+import numba
+import numpy as np
+
+from .tolerances import (FEASIBILITY_TOL, PIVOT_TOL, REDUCED_COST_TOL)
+
+OPTIMAL, INFEASIBLE, UNBOUNDED, ITERATION_LIMIT = 0, 2, 3, 1
+
+#: Consecutive degenerate pivots after which Bland's rule takes over.
+DEGENERATE_RUN = 8
+
+
+@numba.njit(cache=True, nogil=True)
+def _pivot(tableau, basis, row, column):
+    rows, width = tableau.shape
+    scale = 1.0 / tableau[row, column]
+    for j in range(width):
+        tableau[row, j] *= scale
+    tableau[row, column] = 1.0
+    for i in range(rows):
+        if i != row:
+            factor = tableau[i, column]
+            if factor != 0.0:
+                for j in range(width):
+                    tableau[i, j] -= factor * tableau[row, j]
+                tableau[i, column] = 0.0
+    basis[row] = column
+
+
+@numba.njit(cache=True, nogil=True)
+def _iterate(tableau, basis, allowed, max_iterations):
+    """Pivot until optimal; return a status."""
+    rows = tableau.shape[0] - 1
+    rhs = tableau.shape[1] - 1
+    degenerate = 0
+    for _ in range(max_iterations):
+        bland = degenerate >= DEGENERATE_RUN
+        entering = -1
+        best = -REDUCED_COST_TOL
+        for j in range(allowed):
+            reduced = tableau[rows, j]
+            if reduced < best:
+                entering = j
+                if bland:
+                    break
+                best = reduced
+        if entering < 0:
+            return OPTIMAL
+        leaving = -1
+        ratio = np.inf
+        for i in range(rows):
+            coefficient = tableau[i, entering]
+            if coefficient > PIVOT_TOL:
+                candidate = tableau[i, rhs] / coefficient
+                if candidate < ratio - 1e-12 or (
+                        candidate <= ratio + 1e-12 and leaving >= 0
+                        and basis[i] < basis[leaving]):
+                    ratio = candidate
+                    leaving = i
+        if leaving < 0:
+            return UNBOUNDED
+        degenerate = degenerate + 1 if ratio <= 1e-12 else 0
+        _pivot(tableau, basis, leaving, entering)
+    return ITERATION_LIMIT
+
+
+@numba.njit(cache=True, nogil=True)
+def solve_standard_lp(matrix, target, tableau, basis, solution):
+    """
+    Solve ``min 1'x  s.t.  matrix x = target,  x >= 0``.
+
+    Parameters
+    ----------
+    matrix : (D, N) float64 ndarray
+        Constraint matrix A.
+    target : (D,) float64 ndarray
+        Right-hand side b.
+    tableau : (D + 1, N + D + 1) float64 ndarray
+        Workspace, overwritten.
+    basis : (D,) int64 ndarray
+        Workspace, overwritten: the final basis (indices >= N are artificials).
+    solution : (N,) float64 ndarray
+        Output: the optimal x (zeros unless the status is OPTIMAL).
+
+    Returns
+    -------
+    status : int
+        OPTIMAL, INFEASIBLE, UNBOUNDED or ITERATION_LIMIT.
+    objective : float
+        ``1'x*`` when OPTIMAL, else inf.
+
+    """
+    rows, columns = matrix.shape
+    rhs = columns + rows
+    tableau[:, :] = 0.0
+    for i in range(rows):
+        sign = 1.0 if target[i] >= 0.0 else -1.0
+        for j in range(columns):
+            tableau[i, j] = sign * matrix[i, j]
+        tableau[i, columns + i] = 1.0
+        tableau[i, rhs] = sign * target[i]
+        basis[i] = columns + i
+        # Phase-1 reduced costs: minus the column sums of the original columns.
+        for j in range(columns):
+            tableau[rows, j] -= tableau[i, j]
+        tableau[rows, rhs] -= tableau[i, rhs]
+    max_iterations = 50 * (columns + rows)
+    status = _iterate(tableau, basis, columns, max_iterations)
+    solution[:] = 0.0
+    if status != OPTIMAL:
+        return status, np.inf
+    scale = 1.0
+    for i in range(rows):
+        scale = max(scale, abs(target[i]))
+    if -tableau[rows, rhs] > FEASIBILITY_TOL * scale:
+        return INFEASIBLE, np.inf
+    # Pivot artificials out of the basis where a real column can replace them.
+    for i in range(rows):
+        if basis[i] >= columns:
+            best = -1
+            size = PIVOT_TOL
+            for j in range(columns):
+                if abs(tableau[i, j]) > size:
+                    size = abs(tableau[i, j])
+                    best = j
+            if best >= 0:
+                _pivot(tableau, basis, i, best)
+    # Phase 2: reduced costs of min 1'x for the current basis.
+    for j in range(rhs + 1):
+        tableau[rows, j] = 1.0 if j < columns else 0.0
+    for i in range(rows):
+        if basis[i] < columns:
+            for j in range(rhs + 1):
+                tableau[rows, j] -= tableau[i, j]
+    status = _iterate(tableau, basis, columns, max_iterations)
+    if status != OPTIMAL:
+        return status, np.inf
+    objective = 0.0
+    for i in range(rows):
+        if basis[i] < columns:
+            value = max(tableau[i, rhs], 0.0)
+            solution[basis[i]] = value
+            objective += value
+    return OPTIMAL, objective

@@ -1,0 +1,151 @@
+"""The compiled batched engine gives the reference path's answers."""
+
+import math
+
+from grasp_quality import evaluate, evaluate_batch
+from grasp_quality.core import make_grasp, primitive_wrenches
+from grasp_quality.core.central_axis import central_axis_lp
+from grasp_quality.core.linprog import solve_lp
+from grasp_quality.core.simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
+from grasp_quality.random_grasps import box_contacts, spheroid_grasps
+from grasp_strategies import grasps
+from hypothesis import given, settings, strategies as st
+import numpy as np
+import pytest
+
+LP_METHODS = ('p3', 'p4', 'exact', 'ray_shooting')
+VALUES = {'p3': 'q_p3', 'p4': 'q_p4', 'exact': 'margin', 'ray_shooting': 'z_star'}
+
+
+def _solve(matrix, target):
+    rows, columns = matrix.shape
+    tableau = np.empty((rows + 1, columns + rows + 1))
+    basis = np.empty(rows, dtype=np.int64)
+    x = np.empty(columns)
+    status, objective = solve_standard_lp(np.ascontiguousarray(matrix),
+                                          np.ascontiguousarray(target), tableau, basis, x)
+    return status, objective, x
+
+
+@settings(max_examples=300)
+@given(st.integers(1, 6), st.integers(1, 40), st.integers(0, 2 ** 32 - 1),
+       st.sampled_from(['random', 'duplicate_columns', 'redundant_rows', 'degenerate']))
+def test_simplex_matches_highs(rows, columns, seed, kind):
+    rng = np.random.default_rng(seed)
+    matrix = rng.standard_normal((rows, columns))
+    if kind == 'duplicate_columns' and columns > 1:
+        matrix[:, columns // 2:] = matrix[:, :columns - columns // 2]
+    if kind == 'redundant_rows' and rows > 1:
+        matrix[-1] = matrix[0] * 2.0
+    x_feasible = rng.uniform(0, 1, columns) * (rng.random(columns) < 0.5)
+    target = matrix @ x_feasible if rng.random() < 0.7 else rng.standard_normal(rows)
+    if kind == 'degenerate':
+        target = np.zeros(rows)
+    status, objective, x = _solve(matrix, target)
+    reference = solve_lp(np.ones(columns), matrix, target)
+    if reference.status == 'optimal':
+        assert status == OPTIMAL
+        assert objective == pytest.approx(reference.objective, rel=1e-7, abs=1e-9)
+        assert (x >= 0).all()
+        np.testing.assert_allclose(matrix @ x, target, atol=1e-8)
+    else:
+        assert reference.status == 'infeasible'
+        assert status == INFEASIBLE
+
+
+def test_simplex_matches_highs_on_grasp_lps():
+    points, normals = spheroid_grasps(np.random.default_rng(9), 300)
+    for p, n in zip(points, normals):
+        wrenches = primitive_wrenches(make_grasp(p, n, 0.4, 12))
+        matrix, reference = central_axis_lp(wrenches, 0)
+        target = np.zeros(6)
+        target[:3] = -wrenches.grasp.normals[0]
+        status, objective, _ = _solve(matrix, target)
+        assert (status == OPTIMAL) == (reference.status == 'optimal')
+        if status == OPTIMAL:
+            assert objective == pytest.approx(reference.objective, rel=1e-9)
+
+
+def _assert_engines_agree(points, normals, friction, cone_edges, methods=LP_METHODS):
+    fast = evaluate_batch(points, normals, friction=friction, cone_edges=cone_edges,
+                          method=methods)
+    reference = evaluate_batch(points, normals, friction=friction, cone_edges=cone_edges,
+                               method=methods + ('exact',), engine='reference')
+    assert fast.errors == reference.errors
+    for index in range(len(fast)):
+        if not reference.valid[index]:
+            continue
+        marginal = reference.marginal[index]
+        for method in methods:
+            if not marginal:
+                assert fast.verdicts[method][index] == reference.verdicts[method][index], (
+                    index, method, fast.reasons[method][index],
+                    reference.reasons[method][index])
+            a = getattr(fast, VALUES[method])[index]
+            b = getattr(reference, VALUES[method])[index]
+            if math.isfinite(b) and not marginal:
+                assert a == pytest.approx(b, rel=1e-6, abs=1e-9), (index, method)
+        assert fast.marginal[index] == marginal
+    return fast
+
+
+@settings(max_examples=80)
+@given(grasps())
+def test_fast_engine_matches_reference_on_random_grasps(grasp):
+    _assert_engines_agree(grasp.points[None], grasp.normals[None], grasp.friction,
+                          grasp.cone_edges)
+
+
+def test_fast_engine_matches_reference_on_spheroid_batch():
+    points, normals = spheroid_grasps(np.random.default_rng(2008), 400)
+    fast = _assert_engines_agree(points, normals, 0.4, 12)
+    assert 50 < fast.force_closure.sum() < 350
+
+
+def test_fast_engine_matches_reference_on_marginal_box_grasps():
+    """Box grasps often sit exactly on the boundary (t* = 0): the flags must agree too."""
+    points, normals = box_contacts(np.random.default_rng(4), 4, batch=300)
+    fast = _assert_engines_agree(points, normals, 0.5, 6)
+    reference = evaluate_batch(points, normals, friction=0.5, cone_edges=6, method='exact',
+                               engine='reference')
+    boundary = np.abs(reference.margin * 24) <= 1e-7
+    assert boundary.any()            # the data set does exercise the boundary
+    np.testing.assert_array_equal(fast.marginal, reference.marginal)
+
+
+def test_mixed_friction_and_invalid_grasps_in_one_batch():
+    points, normals = spheroid_grasps(np.random.default_rng(6), 6)
+    friction = np.full((6, 4), 0.4)
+    friction[1, 2] = 0.0                     # mixed cone layout: reference path
+    normals = normals.copy()
+    normals[3, 0] = 0.0                      # invalid
+    fast = _assert_engines_agree(points, normals, friction, 12)
+    assert not fast.valid[3] and 'zero' in fast.errors[3]
+
+
+def test_chunks_do_not_change_results():
+    points, normals = spheroid_grasps(np.random.default_rng(7), 100)
+    whole = evaluate_batch(points, normals, friction=0.4, method='p3,exact')
+    calls = []
+    chunked = evaluate_batch(points, normals, friction=0.4, method='p3,exact', chunk_size=7,
+                             progress=lambda done, total: calls.append(done))
+    np.testing.assert_array_equal(whole.quality, chunked.quality)
+    np.testing.assert_array_equal(whole.margin, chunked.margin)
+    assert calls[-1] == 100 and len(calls) >= 15
+
+
+def test_single_evaluate_equals_reference_engine():
+    points, normals = spheroid_grasps(np.random.default_rng(8), 30)
+    for p, n in zip(points, normals):
+        fast = evaluate(p, n, friction=0.4, method='all')
+        reference = evaluate(p, n, friction=0.4, method='all', engine='reference')
+        assert dict(fast.verdicts) == dict(reference.verdicts)
+        assert fast.epsilon == reference.epsilon
+        for name in ('q_p3', 'q_p4', 'margin', 'z_star'):
+            a, b = getattr(fast, name), getattr(reference, name)
+            assert a == b or a == pytest.approx(b, rel=1e-7)
+
+
+def test_unknown_engine_is_refused():
+    with pytest.raises(ValueError, match='engine'):
+        evaluate([[1.0, 0.0, 0.0]], [[1.0, 0.0, 0.0]], engine='gpu')
