@@ -1,9 +1,11 @@
 """
 The batched engine: thousands of grasps per call, same verdicts as the reference path.
 
-For a group of grasps with the same shape (B, n, d) and the same cone layout, wrenches
-are built with vectorised numpy and every LP is solved by the compiled simplex of
-:mod:`.simplex`.  Each method reduces to the standard form ``min 1'x, A x = b, x >= 0``:
+For a group of grasps with the same shape (B, n, d) and the same cone layout, one
+compiled loop per method builds each grasp's wrenches (the formulas of
+:mod:`.wrenches`), solves its LPs with the simplex of :mod:`.simplex` and takes the
+decisions that follow, with no numpy temporaries per grasp.  Each method reduces to
+the standard form ``min 1'x, A x = b, x >= 0``:
 
 * **p3 / p4**: LP (11) as it stands, ``A = [v ; (c_i - c_k) x v / r]``, ``b = [-z_k ; 0]``.
 * **exact / ray_shooting**: substituting ``mu = lambda - t 1`` in Trinkle's LP gives
@@ -25,118 +27,10 @@ import numpy as np
 
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .tolerances import MARGIN_TOL, RANK_TOL, SUPPORT_TOL
-from .wrenches import tangent_frames
 
 #: Outcome codes of the compiled decisions; the reference path redoes NEEDS_REFERENCE.
 (NOT_CLOSURE, CLOSURE, NEEDS_REFERENCE, LP_INFEASIBLE, RANK_DEFICIENT, ONE_SIDED,
- IN_SUBSPACE, TOO_FEW) = range(8)
-
-
-def group_wrenches(points: np.ndarray, normals: np.ndarray, friction: np.ndarray,
-                   cone_edges: int, origin: np.ndarray, radius: np.ndarray):
-    """
-    Build the primitive wrenches of a group of grasps with one cone layout.
-
-    Parameters
-    ----------
-    points : (B, n, d) ndarray
-        Contact points.
-    normals : (B, n, d) ndarray
-        Unit inward normals.
-    friction : (B, n) ndarray
-        Friction coefficients, all positive or all zero.
-    cone_edges : int
-        Edges of a spatial frictional cone.
-    origin : (d,) ndarray
-        Torque origin.
-    radius : (B,) ndarray
-        Torque scale of each grasp.
-
-    Returns
-    -------
-    edges : (B, N, d) ndarray
-        Cone edges, contact by contact.
-    contact_index : (N,) ndarray of int
-        Contact of each edge.
-    matrix : (B, D, N) ndarray
-        Wrench matrices W.
-
-    """
-    batch, count, dimension = points.shape
-    if not friction.any():
-        edges = normals[:, :, None, :]
-    elif dimension == 3:
-        angles = 2.0 * np.pi * np.arange(cone_edges) / cone_edges
-        frames = tangent_frames(normals.reshape(-1, 3)).reshape(batch, count, 3, 3)
-        tangential = (np.cos(angles)[:, None] * frames[:, :, None, :, 0]
-                      + np.sin(angles)[:, None] * frames[:, :, None, :, 1])
-        edges = friction[:, :, None, None] * tangential + normals[:, :, None, :]
-    else:
-        tangents = np.stack([-normals[..., 1], normals[..., 0]], axis=-1)
-        signs = np.array([1.0, -1.0])[:, None]
-        edges = (normals[:, :, None, :]
-                 + friction[:, :, None, None] * signs * tangents[:, :, None, :])
-    per_contact = edges.shape[2]
-    edges = edges.reshape(batch, count * per_contact, dimension)
-    contact_index = np.repeat(np.arange(count), per_contact)
-    offsets = (points[:, contact_index] - origin) / radius[:, None, None]
-    matrix = np.concatenate([edges, _moments(offsets, edges)], axis=2).transpose(0, 2, 1)
-    return edges, contact_index, np.ascontiguousarray(matrix)
-
-
-def _moments(offsets: np.ndarray, forces: np.ndarray) -> np.ndarray:
-    if offsets.shape[-1] == 3:
-        return np.cross(offsets, forces)
-    return (offsets[..., 0] * forces[..., 1] - offsets[..., 1] * forces[..., 0])[..., None]
-
-
-def about_contact(points: np.ndarray, edges: np.ndarray, contact_index: np.ndarray,
-                  radius: np.ndarray, k: int) -> np.ndarray:
-    """
-    Return LP (11)'s matrices, torques about contact k, for a group.
-
-    Returns
-    -------
-    (B, D, N) ndarray
-        ``[v_ij ; (c_i - c_k) x v_ij / r]``.
-
-    """
-    offsets = (points[:, contact_index] - points[:, k:k + 1]) / radius[:, None, None]
-    moments = _moments(offsets, edges)
-    return np.ascontiguousarray(np.concatenate([edges, moments], axis=2).transpose(0, 2, 1))
-
-
-@numba.njit(cache=True, nogil=True)
-def solve_batch(matrices, targets):
-    """
-    Solve ``min 1'x, A_b x = t_b, x >= 0`` for every b.
-
-    Parameters
-    ----------
-    matrices : (B, D, N) float64 ndarray
-        Constraint matrices.
-    targets : (B, D) float64 ndarray
-        Right-hand sides.
-
-    Returns
-    -------
-    status : (B,) int64 ndarray
-    objective : (B,) float64 ndarray
-    solution : (B, N) float64 ndarray
-
-    """
-    batch, rows, columns = matrices.shape
-    status = np.empty(batch, dtype=np.int64)
-    objective = np.empty(batch)
-    solution = np.zeros((batch, columns))
-    tableau = np.empty((rows + 1, columns + rows + 1))
-    basis = np.empty(rows, dtype=np.int64)
-    x = np.empty(columns)
-    for b in range(batch):
-        status[b], objective[b] = solve_standard_lp(matrices[b], targets[b], tableau,
-                                                    basis, x)
-        solution[b] = x
-    return status, objective, solution
+ IN_SUBSPACE, TOO_FEW, EQUILIBRIUM) = range(9)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -153,201 +47,450 @@ def _rank(matrix):
 
 
 @numba.njit(cache=True, nogil=True)
-def ranks(matrices):
-    """Return the numerical rank of each (D, N) matrix, as :func:`.positive_span.rank`."""
-    result = np.empty(matrices.shape[0], dtype=np.int64)
-    for b in range(matrices.shape[0]):
-        result[b] = _rank(matrices[b])
-    return result
+def _grasp_wrenches(points, normals, friction, cone_edges, origin, radius, edges, matrix,
+                    contact_of):
+    """Fill one grasp's cone edges (N, d) and wrench matrix W (D, N), as wrenches.py."""
+    count, dimension = points.shape
+    column = 0
+    for i in range(count):
+        z = normals[i]
+        mu = friction[i]
+        if dimension == 3:
+            if mu == 0.0:
+                per_contact = 1
+            else:
+                per_contact = cone_edges
+            if abs(z[0]) < 0.9:
+                ax, ay, az = 1.0, 0.0, 0.0
+            else:
+                ax, ay, az = 0.0, 1.0, 0.0
+            # x = normalize(a x z), y = z x x
+            xx = ay * z[2] - az * z[1]
+            xy = az * z[0] - ax * z[2]
+            xz = ax * z[1] - ay * z[0]
+            length = np.sqrt(xx * xx + xy * xy + xz * xz)
+            xx, xy, xz = xx / length, xy / length, xz / length
+            yx = z[1] * xz - z[2] * xy
+            yy = z[2] * xx - z[0] * xz
+            yz = z[0] * xy - z[1] * xx
+            for j in range(per_contact):
+                if mu == 0.0:
+                    c, s = 0.0, 0.0
+                else:
+                    angle = 2.0 * np.pi * j / cone_edges
+                    c, s = mu * np.cos(angle), mu * np.sin(angle)
+                edges[column, 0] = c * xx + s * yx + z[0]
+                edges[column, 1] = c * xy + s * yy + z[1]
+                edges[column, 2] = c * xz + s * yz + z[2]
+                contact_of[column] = i
+                column += 1
+        else:
+            per_contact = 1 if mu == 0.0 else 2
+            for j in range(per_contact):
+                sign = 1.0 if j == 0 else -1.0
+                edges[column, 0] = z[0] - sign * mu * z[1]
+                edges[column, 1] = z[1] + sign * mu * z[0]
+                contact_of[column] = i
+                column += 1
+    _moments_about(points, edges, contact_of, origin, radius, matrix, -1)
 
 
 @numba.njit(cache=True, nogil=True)
-def p3_completion(matrices, status, solution, reference_columns, force_rows):
+def _moments_about(points, edges, contact_of, reference, radius, matrix, skip):
+    """Fill ``matrix = [v ; (c - reference) x v / r]``; columns of contact ``skip`` get 0."""
+    columns, dimension = edges.shape
+    for j in range(columns):
+        i = contact_of[j]
+        for a in range(dimension):
+            matrix[a, j] = edges[j, a]
+        if i == skip:
+            for a in range(dimension, matrix.shape[0]):
+                matrix[a, j] = 0.0
+            continue
+        if dimension == 3:
+            dx = (points[i, 0] - reference[0]) / radius
+            dy = (points[i, 1] - reference[1]) / radius
+            dz = (points[i, 2] - reference[2]) / radius
+            matrix[3, j] = dy * edges[j, 2] - dz * edges[j, 1]
+            matrix[4, j] = dz * edges[j, 0] - dx * edges[j, 2]
+            matrix[5, j] = dx * edges[j, 1] - dy * edges[j, 0]
+        else:
+            dx = (points[i, 0] - reference[0]) / radius
+            dy = (points[i, 1] - reference[1]) / radius
+            matrix[2, j] = dx * edges[j, 1] - dy * edges[j, 0]
+
+
+@numba.njit(cache=True, nogil=True)
+def _fast_rank(matrix):
+    """Numerical rank as :func:`.positive_span.rank`: singular values via QR of W'."""
+    rows, columns = matrix.shape
+    if columns == 0:
+        return 0
+    if columns <= rows:
+        return _rank(np.ascontiguousarray(matrix))
+    _, triangular = np.linalg.qr(np.ascontiguousarray(matrix.T))
+    return _rank(np.ascontiguousarray(triangular))
+
+
+@numba.njit(cache=True, nogil=True)
+def _complete(matrix, x, reference, contact_of, force_rows, frictional):
+    """Prop. 5 on one solved LP (11); return (code, rank(M))."""
+    rows, columns = matrix.shape
+    limit = SUPPORT_TOL * max(x.max(), 1.0)
+    span = np.empty(columns, dtype=np.bool_)
+    support = np.empty(columns, dtype=np.bool_)
+    count = 0
+    for j in range(columns):
+        support[j] = x[j] > limit
+        span[j] = support[j] or contact_of[j] == reference
+        if span[j]:
+            count += 1
+    spanned = np.empty((rows, count))
+    k = 0
+    for j in range(columns):
+        if span[j]:
+            spanned[:, k] = matrix[:, j]
+            k += 1
+    left, values, _ = np.linalg.svd(spanned)
+    limit = RANK_TOL * max(1.0, values[0])
+    span_rank = 0
+    for value in values:
+        if value > limit:
+            span_rank += 1
+    if frictional:
+        # The reference contact's edges span every force: U = F + span(support torques).
+        torque_rank = span_rank - force_rows
+    else:
+        torque_rank = _fast_rank(np.ascontiguousarray(matrix[force_rows:][:, support]))
+    remaining = rows - span_rank
+    if remaining == 0:
+        return CLOSURE, torque_rank
+    if remaining > 1:
+        return NEEDS_REFERENCE, torque_rank      # m_ball: a qhull hull
+    scale = 0.0
+    for j in range(columns):
+        total = 0.0
+        for a in range(rows):
+            total += matrix[a, j] ** 2
+        scale = max(scale, np.sqrt(total))
+    largest, smallest, seen = -np.inf, np.inf, False
+    for j in range(columns):
+        moment = 0.0
+        for a in range(rows):
+            moment += left[a, span_rank] * matrix[a, j]
+        if abs(moment) > RANK_TOL * scale:
+            seen = True
+            largest = max(largest, moment / scale)
+            smallest = min(smallest, moment / scale)
+    if not seen:
+        return IN_SUBSPACE, torque_rank
+    if largest > 0.0 > smallest:
+        value = min(largest, -smallest)
+    else:
+        value = -min(abs(largest), abs(smallest))
+    if abs(value) <= MARGIN_TOL:
+        return NEEDS_REFERENCE, torque_rank
+    if value > 0:
+        return CLOSURE, torque_rank
+    return ONE_SIDED, torque_rank
+
+
+@numba.njit(cache=True, nogil=True)
+def _workspace(rows, columns, dimension):
+    return (np.empty((columns, dimension)), np.empty((rows, columns)),
+            np.empty((rows, columns)), np.empty(columns, dtype=np.int64),
+            np.empty((rows + 1, columns + rows + 1)), np.empty(rows, dtype=np.int64),
+            np.empty(columns), np.empty(rows))
+
+
+@numba.njit(cache=True, nogil=True)
+def p3_kernel(points, normals, friction, cone_edges, origin, radius, columns):
     """
-    Decide Prop. 5 for every grasp whose LP (11) was solved.
+    Run Alg. 1 (contact 0 as c_1) on every grasp of a group.
 
     Parameters
     ----------
-    matrices : (B, D, N) ndarray
-        LP (11) matrices (torques about the reference contact).
-    status, solution : (B,) and (B, N) ndarray
-        Outcome of :func:`solve_batch`.
-    reference_columns : (N,) ndarray of bool
-        The reference contact's own edges.
-    force_rows : int
-        d, the number of force rows.
+    points, normals : (B, n, d) float64 ndarray
+        Contact points and unit inward normals.
+    friction : (B, n) float64 ndarray
+        Friction, all positive or all zero within the group.
+    cone_edges : int
+        Edges of a spatial frictional cone.
+    origin : (d,) float64 ndarray
+        Torque origin.
+    radius : (B,) float64 ndarray
+        Torque scale of each grasp.
+    columns : int
+        N, the number of primitive wrenches of each grasp.
 
     Returns
     -------
-    code : (B,) int64 ndarray
-        CLOSURE, ONE_SIDED, IN_SUBSPACE, LP_INFEASIBLE or NEEDS_REFERENCE.
-    torque_rank : (B,) int64 ndarray
-        rank(M) of the support torques (for the explanation).
+    code, value, torque_rank : (B,) ndarrays
+        Outcome code, Q_P3 (inf unless CLOSURE) and rank(M).
 
     """
-    batch, rows, columns = matrices.shape
+    batch, count, dimension = points.shape
+    rows = 6 if dimension == 3 else 3
+    edges, matrix, lp, contact_of, tableau, basis, x, target = _workspace(rows, columns,
+                                                                          dimension)
     code = np.empty(batch, dtype=np.int64)
+    value = np.full(batch, np.inf)
     torque_rank = np.zeros(batch, dtype=np.int64)
     for b in range(batch):
-        if status[b] == INFEASIBLE:
+        _grasp_wrenches(points[b], normals[b], friction[b], cone_edges, origin, radius[b],
+                        edges, matrix, contact_of)
+        _moments_about(points[b], edges, contact_of, points[b, 0], radius[b], lp, 0)
+        target[:] = 0.0
+        for a in range(dimension):
+            target[a] = -normals[b, 0, a]
+        status, objective = solve_standard_lp(lp, target, tableau, basis, x)
+        if status == INFEASIBLE:
             code[b] = LP_INFEASIBLE
             continue
-        if status[b] != OPTIMAL:
+        if status != OPTIMAL:
             code[b] = NEEDS_REFERENCE
             continue
-        x = solution[b]
-        limit = SUPPORT_TOL * max(x.max(), 1.0)
-        support = x > limit
-        matrix = matrices[b]
-        torque_rank[b] = _rank(np.ascontiguousarray(matrix[force_rows:][:, support]))
-        spanned = np.ascontiguousarray(matrix[:, support | reference_columns])
-        left, values, _ = np.linalg.svd(spanned)
-        limit = RANK_TOL * max(1.0, values[0])
-        span_rank = 0
-        for value in values:
-            if value > limit:
-                span_rank += 1
-        remaining = rows - span_rank
-        if remaining == 0:
-            code[b] = CLOSURE
-            continue
-        if remaining > 1:
-            code[b] = NEEDS_REFERENCE      # m_ball: a qhull hull on the reference path
-            continue
-        scale = 0.0
-        for j in range(columns):
-            scale = max(scale, np.sqrt((matrix[:, j] ** 2).sum()))
-        moments = left[:, span_rank] @ matrix
-        largest, smallest, seen = -np.inf, np.inf, False
-        for j in range(columns):
-            if abs(moments[j]) > RANK_TOL * scale:
-                seen = True
-                largest = max(largest, moments[j] / scale)
-                smallest = min(smallest, moments[j] / scale)
-        if not seen:
-            code[b] = IN_SUBSPACE
-            continue
-        if largest > 0.0 > smallest:
-            value = min(largest, -smallest)
-        else:
-            value = -min(abs(largest), abs(smallest))
-        if abs(value) <= MARGIN_TOL:
-            code[b] = NEEDS_REFERENCE
-        elif value > 0:
-            code[b] = CLOSURE
-        else:
-            code[b] = ONE_SIDED
-    return code, torque_rank
-
-
-def _too_few(matrix: np.ndarray) -> bool:
-    return matrix.shape[2] < matrix.shape[1] + 1
-
-
-def p3_group(points: np.ndarray, normals: np.ndarray, edges: np.ndarray,
-             contact_index: np.ndarray, matrix: np.ndarray, radius: np.ndarray):
-    """
-    Run Alg. 1 on a group; contact 0 plays c_1.
-
-    Returns
-    -------
-    code : (B,) int64 ndarray
-        Outcome code (CLOSURE means force closure).
-    value : (B,) float64 ndarray
-        Q_P3 where force closure, inf elsewhere.
-    torque_rank : (B,) int64 ndarray
-        rank(M) of the LP support torques.
-
-    """
-    batch, rows, _ = matrix.shape
-    dimension = points.shape[2]
-    lp_matrices = about_contact(points, edges, contact_index, radius, 0)
-    targets = np.zeros((batch, rows))
-    targets[:, :dimension] = -normals[:, 0]
-    status, objective, solution = solve_batch(lp_matrices, targets)
-    code, torque_rank = p3_completion(lp_matrices, status, solution, contact_index == 0,
-                                      dimension)
-    if _too_few(matrix):
-        code[:] = TOO_FEW
-    value = np.where(code == CLOSURE, objective, np.inf)
+        code[b], torque_rank[b] = _complete(lp, x, 0, contact_of, dimension,
+                                            friction[b, 0] > 0.0)
+        if code[b] == CLOSURE:
+            value[b] = objective
     return code, value, torque_rank
 
 
-def p4_group(points: np.ndarray, normals: np.ndarray, edges: np.ndarray,
-             contact_index: np.ndarray, matrix: np.ndarray, radius: np.ndarray):
+@numba.njit(cache=True, nogil=True)
+def p4_kernel(points, normals, friction, cone_edges, origin, radius, columns):
     """
-    Run Alg. 2 on a group: LP (11) at every contact, then rank(W) = D.
+    Run Alg. 2 on every grasp of a group: LP (11) at each contact, then rank(W) = D.
+
+    Parameters are those of :func:`p3_kernel`.
 
     Returns
     -------
-    code : (B,) int64 ndarray
-        CLOSURE, LP_INFEASIBLE, RANK_DEFICIENT, TOO_FEW or NEEDS_REFERENCE.
-    value : (B,) float64 ndarray
-        Q_P4 where force closure, inf elsewhere.
-    detail : (B,) int64 ndarray
-        The contact whose LP was infeasible, or rank(W).
+    code, value, detail : (B,) ndarrays
+        Outcome code, Q_P4 (inf unless CLOSURE), and the infeasible contact or rank(W).
 
     """
-    batch, rows, _ = matrix.shape
-    count, dimension = points.shape[1], points.shape[2]
+    batch, count, dimension = points.shape
+    rows = 6 if dimension == 3 else 3
+    edges, matrix, lp, contact_of, tableau, basis, x, target = _workspace(rows, columns,
+                                                                          dimension)
     code = np.full(batch, CLOSURE, dtype=np.int64)
+    value = np.full(batch, np.inf)
     detail = np.zeros(batch, dtype=np.int64)
-    total = np.zeros(batch)
-    if _too_few(matrix):
-        code[:] = TOO_FEW
-        return code, np.full(batch, np.inf), detail
-    for k in range(count):
-        alive = np.flatnonzero(code == CLOSURE)
-        if alive.size == 0:
-            break
-        lp_matrices = about_contact(points[alive], edges[alive], contact_index,
-                                    radius[alive], k)
-        targets = np.zeros((alive.size, rows))
-        targets[:, :dimension] = -normals[alive, k]
-        status, objective, _ = solve_batch(lp_matrices, targets)
-        infeasible = status == INFEASIBLE
-        code[alive[infeasible]] = LP_INFEASIBLE
-        detail[alive[infeasible]] = k
-        code[alive[(status != OPTIMAL) & ~infeasible]] = NEEDS_REFERENCE
-        total[alive] += np.where(status == OPTIMAL, objective, 0.0)
-    alive = np.flatnonzero(code == CLOSURE)
-    wrench_rank = ranks(matrix[alive])
-    detail[alive] = wrench_rank
-    code[alive[wrench_rank < rows]] = RANK_DEFICIENT
-    value = np.where(code == CLOSURE, total / count, np.inf)
+    for b in range(batch):
+        _grasp_wrenches(points[b], normals[b], friction[b], cone_edges, origin, radius[b],
+                        edges, matrix, contact_of)
+        total = 0.0
+        for k in range(count):
+            _moments_about(points[b], edges, contact_of, points[b, k], radius[b], lp, k)
+            target[:] = 0.0
+            for a in range(dimension):
+                target[a] = -normals[b, k, a]
+            status, objective = solve_standard_lp(lp, target, tableau, basis, x)
+            if status == INFEASIBLE:
+                code[b] = LP_INFEASIBLE
+                detail[b] = k
+                break
+            if status != OPTIMAL:
+                code[b] = NEEDS_REFERENCE
+                break
+            total += objective
+        if code[b] != CLOSURE:
+            continue
+        detail[b] = _fast_rank(matrix)
+        if detail[b] < rows:
+            code[b] = RANK_DEFICIENT
+        else:
+            value[b] = total / count
     return code, value, detail
 
 
-def margin_group(matrix: np.ndarray):
+@numba.njit(cache=True, nogil=True)
+def _equilibrium_dimension(matrix, lp, tableau, basis, x, target):
     """
-    Solve the exact test (and ray shooting, its dual) for a group.
+    Classify a grasp whose exact margin is ~0, as :func:`.positive_span.robustly_not_closure`.
+
+    Wrench j lies in the cone's lineality space L iff ``W x = -w_j, x >= 0`` is feasible,
+    and then so does every wrench in the support of x.  If the other wrenches, projected
+    off L, lie strictly on one side (their own margin below ``-MARGIN_TOL``), the grasp is
+    robustly in equilibrium only: return dim L.  Otherwise it is marginal: return -1.
+    """
+    rows, columns = matrix.shape
+    member = np.zeros(columns, dtype=np.int64)   # 0 unknown, 1 in L, -1 not in L
+    for j in range(columns):
+        if member[j] != 0:
+            continue
+        for a in range(rows):
+            target[a] = -matrix[a, j]
+        status, _ = solve_standard_lp(matrix, target, tableau, basis, x)
+        if status == OPTIMAL:
+            member[j] = 1
+            limit = SUPPORT_TOL * max(x.max(), 1.0)
+            for k in range(columns):
+                if x[k] > limit:
+                    member[k] = 1
+        elif status == INFEASIBLE:
+            member[j] = -1
+        else:
+            return -1
+    inside = 0
+    for j in range(columns):
+        if member[j] == 1:
+            inside += 1
+    if inside == 0 or inside == columns:
+        return -1
+    spanned = np.empty((rows, inside))
+    others = np.empty((rows, columns - inside))
+    p, q = 0, 0
+    scale = 0.0
+    for j in range(columns):
+        scale = max(scale, np.sqrt((matrix[:, j] ** 2).sum()))
+        if member[j] == 1:
+            spanned[:, p] = matrix[:, j]
+            p += 1
+        else:
+            others[:, q] = matrix[:, j]
+            q += 1
+    left, values, _ = np.linalg.svd(spanned)
+    limit = RANK_TOL * max(1.0, values[0])
+    span_rank = 0
+    for value in values:
+        if value > limit:
+            span_rank += 1
+    if span_rank == rows:
+        return -1
+    projected = (np.ascontiguousarray(left[:, span_rank:].T) @ others) / scale
+    reduced_rows, reduced_columns = projected.shape
+    centred = np.empty((reduced_rows, reduced_columns))
+    centre = np.empty(reduced_rows)
+    for a in range(reduced_rows):
+        mean = projected[a].mean()
+        centre[a] = -mean
+        for j in range(reduced_columns):
+            centred[a, j] = projected[a, j] - mean
+    status, objective = solve_standard_lp(
+        centred, centre, np.empty((reduced_rows + 1, reduced_columns + reduced_rows + 1)),
+        np.empty(reduced_rows, dtype=np.int64), np.empty(reduced_columns))
+    if status == INFEASIBLE or (status == OPTIMAL and 1.0 - objective < -MARGIN_TOL):
+        return span_rank
+    return -1
+
+
+@numba.njit(cache=True, nogil=True)
+def margin_kernel(points, normals, friction, cone_edges, origin, radius, columns):
+    """
+    Solve the exact test (and ray shooting, its dual) on every grasp of a group.
+
+    Parameters are those of :func:`p3_kernel`.
 
     Returns
     -------
     code : (B,) int64 ndarray
-        CLOSURE, NOT_CLOSURE, RANK_DEFICIENT, TOO_FEW or NEEDS_REFERENCE.
-    z_star : (B,) float64 ndarray
-        Liu's z* (inf when the exact LP is infeasible).
-    t_star : (B,) float64 ndarray
-        The exact test's margin, ``(1 - z*) / N``.
+        CLOSURE, NOT_CLOSURE, RANK_DEFICIENT, EQUILIBRIUM (robustly not force closure,
+        margin 0) or NEEDS_REFERENCE (TOO_FEW is the caller's).
+    z_star, t_star : (B,) float64 ndarrays
+        Liu's z* (inf when infeasible) and the margin ``t* = (1 - z*) / N``.
     wrench_rank : (B,) int64 ndarray
-        rank(W) where it was needed, else -1.
+        rank(W) where it was needed (dim L for EQUILIBRIUM), else -1.
 
     """
-    batch, rows, columns = matrix.shape
-    centroid = matrix.mean(axis=2)
-    status, objective, _ = solve_batch(
-        np.ascontiguousarray(matrix - centroid[:, :, None]), -centroid)
-    z_star = np.where(status == OPTIMAL, objective, np.inf)
-    t_star = np.where(status == OPTIMAL, (1.0 - objective) / columns, -np.inf)
-    gap = 1.0 - z_star
-    code = np.where(gap > MARGIN_TOL, CLOSURE, NOT_CLOSURE).astype(np.int64)
+    batch, count, dimension = points.shape
+    rows = 6 if dimension == 3 else 3
+    edges, matrix, lp, contact_of, tableau, basis, x, target = _workspace(rows, columns,
+                                                                          dimension)
+    code = np.empty(batch, dtype=np.int64)
+    z_star = np.full(batch, np.inf)
+    t_star = np.full(batch, -np.inf)
     wrench_rank = np.full(batch, -1, dtype=np.int64)
-    candidates = np.flatnonzero(gap >= -MARGIN_TOL)
-    wrench_rank[candidates] = ranks(matrix[candidates])
-    code[np.abs(gap) <= MARGIN_TOL] = NEEDS_REFERENCE
-    code[(status != OPTIMAL) & (status != INFEASIBLE)] = NEEDS_REFERENCE
-    code[(wrench_rank >= 0) & (wrench_rank < rows)] = RANK_DEFICIENT
-    if _too_few(matrix):
-        code[:] = TOO_FEW
+    for b in range(batch):
+        _grasp_wrenches(points[b], normals[b], friction[b], cone_edges, origin, radius[b],
+                        edges, matrix, contact_of)
+        for a in range(rows):
+            centroid = matrix[a].mean()
+            target[a] = -centroid
+            for j in range(columns):
+                lp[a, j] = matrix[a, j] - centroid
+        status, objective = solve_standard_lp(lp, target, tableau, basis, x)
+        if status == OPTIMAL:
+            z_star[b] = objective
+            t_star[b] = (1.0 - objective) / columns
+        elif status != INFEASIBLE:
+            code[b] = NEEDS_REFERENCE
+            continue
+        gap = 1.0 - z_star[b]
+        if gap < -MARGIN_TOL:
+            code[b] = NOT_CLOSURE
+            continue
+        wrench_rank[b] = _fast_rank(matrix)
+        if wrench_rank[b] < rows:
+            code[b] = RANK_DEFICIENT
+        elif gap > MARGIN_TOL:
+            code[b] = CLOSURE
+        else:
+            balanced = _equilibrium_dimension(matrix, lp, tableau, basis, x, target)
+            if balanced >= 0:
+                code[b] = EQUILIBRIUM
+                wrench_rank[b] = balanced
+            else:
+                code[b] = NEEDS_REFERENCE
     return code, z_star, t_star, wrench_rank
+
+
+def edge_count(count: int, dimension: int, frictional: bool, cone_edges: int) -> int:
+    """Return N, the primitive wrenches of a grasp of ``count`` contacts."""
+    if not frictional:
+        return count
+    return count * (cone_edges if dimension == 3 else 2)
+
+
+def run_group(method: str, points: np.ndarray, normals: np.ndarray, friction: np.ndarray,
+              cone_edges: int, origin: np.ndarray, radius: np.ndarray):
+    """
+    Run one method's kernel on a group of grasps with one cone layout.
+
+    Parameters
+    ----------
+    method : {'p3', 'p4', 'exact', 'ray_shooting'}
+        The method.
+    points, normals : (B, n, d) ndarray
+        Contact points and unit inward normals.
+    friction : (B, n) ndarray
+        Friction, all positive or all zero.
+    cone_edges : int
+        Edges of a spatial frictional cone.
+    origin : (d,) ndarray
+        Torque origin.
+    radius : (B,) ndarray
+        Torque scale of each grasp.
+
+    Returns
+    -------
+    code : (B,) int64 ndarray
+        Outcome codes; NEEDS_REFERENCE rows are the caller's to redo.
+    value : (B,) float64 ndarray
+        The method's own value.
+    detail : (B,) int64 ndarray
+        rank(M), the infeasible contact, or rank(W), for the explanation.
+    z_star : (B,) float64 ndarray
+        z* (exact and ray shooting), else zeros.
+
+    """
+    batch, count, dimension = points.shape
+    frictional = bool(friction.size) and bool(friction[0, 0] > 0)
+    columns = edge_count(count, dimension, frictional, cone_edges)
+    arguments = (np.ascontiguousarray(points), np.ascontiguousarray(normals),
+                 np.ascontiguousarray(friction), int(cone_edges),
+                 np.ascontiguousarray(origin, dtype=np.float64), radius, columns)
+    rows = 6 if dimension == 3 else 3
+    if method in ('exact', 'ray_shooting'):
+        code, z_star, t_star, detail = margin_kernel(*arguments)
+        value = t_star if method == 'exact' else z_star
+    else:
+        kernel = p3_kernel if method == 'p3' else p4_kernel
+        code, value, detail = kernel(*arguments)
+        z_star = np.zeros(batch)
+    if columns < rows + 1:
+        code[:] = TOO_FEW
+        if method in ('p3', 'p4'):
+            value[:] = np.inf
+    return code, value, detail, z_star

@@ -121,6 +121,8 @@ def evaluate_grasp(grasp: Grasp, methods: Tuple[str, ...]) -> GraspResult:
 ENGINES = ('fast', 'reference')
 DEFAULT_CHUNK = 2048
 
+_EQUILIBRIUM_REASON = ('equilibrium only: the wrenches balance within a '
+                       '{detail}-dimensional subspace, and the others lie on one side of it')
 #: Reasons of the compiled decisions, by method and outcome code.
 _FAST_REASONS = {
     'p3': {
@@ -141,11 +143,13 @@ _FAST_REASONS = {
         batched.CLOSURE: 'strictly positive null vector, N t* = {gap:.6g}',
         batched.NOT_CLOSURE: 'no strictly positive null vector, N t* = {gap:.3g}',
         batched.RANK_DEFICIENT: 'rank(W) = {detail} < D',
+        batched.EQUILIBRIUM: _EQUILIBRIUM_REASON,
     },
     'ray_shooting': {
         batched.CLOSURE: 'z* = {z:.6g} < 1',
         batched.NOT_CLOSURE: 'z* = {z:.6g} >= 1',
         batched.RANK_DEFICIENT: 'rank(W) = {detail} < D',
+        batched.EQUILIBRIUM: 'z* = 1: ' + _EQUILIBRIUM_REASON,
     },
 }
 _TOO_FEW_REASON = 'too few primitive wrenches to positively span wrench space'
@@ -327,7 +331,7 @@ def _valid_rows(points, normals, friction, settings: _Settings) -> np.ndarray:
 
 
 def _fill_fast(columns: _Columns, indices, method: str, code, value, detail, gap, z_star):
-    """Store the compiled decisions of one method for a chunk."""
+    """Store the compiled decisions of one method; return the chunk rows left undecided."""
     decided = code != batched.NEEDS_REFERENCE
     rows = indices[decided]
     columns.verdicts[method][rows] = code[decided] == batched.CLOSURE
@@ -338,8 +342,8 @@ def _fill_fast(columns: _Columns, indices, method: str, code, value, detail, gap
     for row, c, d, g, z in zip(rows.tolist(), code[decided].tolist(),
                                detail[decided].tolist(), gap[decided].tolist(),
                                z_star[decided].tolist()):
-        if method in ('exact', 'ray_shooting') and c != batched.RANK_DEFICIENT \
-                and c != batched.TOO_FEW:
+        if c in (batched.CLOSURE, batched.NOT_CLOSURE) and method in ('exact',
+                                                                     'ray_shooting'):
             reasons[row] = templates[c].format(gap=g, z=z)
             continue
         key = (c, d)
@@ -349,7 +353,7 @@ def _fill_fast(columns: _Columns, indices, method: str, code, value, detail, gap
                     else templates[c].format(detail=d))
             cache[key] = text
         reasons[row] = text
-    return indices[~decided]
+    return np.flatnonzero(~decided)
 
 
 def _evaluate_chunk(columns: _Columns, indices, points, unit_normals, friction,
@@ -365,37 +369,20 @@ def _evaluate_chunk(columns: _Columns, indices, points, unit_normals, friction,
     else:
         radius = np.linalg.norm(points - origin, axis=2).max(axis=1)
         radius[radius == 0] = 1.0
-    edges, contact_index, matrix = batched.group_wrenches(
-        points, unit_normals, friction, int(settings.cone_edges), origin, radius)
     zeros = np.zeros(count)
     pending: Dict[int, List[str]] = {}
-    margin_outcome = None
     for method in settings.methods:
         if method == 'epsilon':
             undecided = np.arange(count)
-        elif method == 'p3':
-            code, value, detail = batched.p3_group(points, unit_normals, edges,
-                                                   contact_index, matrix, radius)
-            undecided = _fill_fast(columns, indices, method, code, value, detail, zeros,
-                                   zeros)
-        elif method == 'p4':
-            code, value, detail = batched.p4_group(points, unit_normals, edges,
-                                                   contact_index, matrix, radius)
-            undecided = _fill_fast(columns, indices, method, code, value, detail, zeros,
-                                   zeros)
         else:
-            if margin_outcome is None:
-                margin_outcome = batched.margin_group(matrix)
-            code, z_star, t_star, wrench_rank = margin_outcome
-            value = t_star if method == 'exact' else z_star
-            undecided = _fill_fast(columns, indices, method, code, value, wrench_rank,
-                                   1.0 - z_star, z_star)
-        if method == 'epsilon':
-            rows = range(count)
-        else:
-            rows = np.searchsorted(indices, undecided) if undecided.size else []
-        for row in rows:
-            pending.setdefault(int(row), []).append(method)
+            code, value, detail, z_star = batched.run_group(
+                method, points, unit_normals, friction, int(settings.cone_edges), origin,
+                radius)
+            gap = 1.0 - z_star if method in ('exact', 'ray_shooting') else zeros
+            undecided = _fill_fast(columns, indices, method, code, value, detail, gap,
+                                   z_star)
+        for row in undecided.tolist():
+            pending.setdefault(row, []).append(method)
     elapsed = time.perf_counter() - start
     columns.eval_time_us[indices] = elapsed / count * 1e6
     columns.valid[indices] = True
