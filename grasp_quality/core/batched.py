@@ -436,6 +436,72 @@ def margin_kernel(points, normals, friction, cone_edges, origin, radius, columns
     return code, z_star, t_star, wrench_rank
 
 
+@numba.njit(cache=True, nogil=True)
+def prepare_group(points, normals, friction, cone_edges, sign, origin, object_radius):
+    """
+    Validate, normalise and scale a group of grasps, as :func:`.contacts.make_grasp` does.
+
+    Parameters
+    ----------
+    points, normals : (B, n, d) float64 ndarray
+        Contact points and normals as given.
+    friction : (B, n) float64 ndarray
+        Friction coefficients.
+    cone_edges : int
+        Edges of a spatial frictional cone.
+    sign : float
+        -1 for outward normals (they are flipped), +1 for inward ones.
+    origin : (d,) float64 ndarray
+        Torque origin (already validated).
+    object_radius : float
+        Torque scale, or 0 for the largest contact distance from the origin.
+
+    Returns
+    -------
+    valid : (B,) bool ndarray
+        Whether each grasp passes every check of make_grasp.
+    unit : (B, n, d) float64 ndarray
+        Unit inward normals.
+    radius : (B,) float64 ndarray
+        Torque scale of each grasp.
+
+    """
+    batch, count, dimension = points.shape
+    valid = np.ones(batch, dtype=np.bool_)
+    unit = np.empty_like(normals)
+    radius = np.empty(batch)
+    for b in range(batch):
+        largest = 0.0
+        frictional = False
+        for i in range(count):
+            length = 0.0
+            distance = 0.0
+            for a in range(dimension):
+                if not (np.isfinite(points[b, i, a]) and np.isfinite(normals[b, i, a])):
+                    valid[b] = False
+                length += normals[b, i, a] * normals[b, i, a]
+                offset = points[b, i, a] - origin[a]
+                distance += offset * offset
+            length = np.sqrt(length)
+            if not length >= 1e-12:
+                valid[b] = False
+                length = 1.0         # the row is rejected; avoid dividing by zero
+            mu = friction[b, i]
+            if not (np.isfinite(mu) and mu >= 0.0):
+                valid[b] = False
+            frictional = frictional or mu > 0.0
+            for a in range(dimension):
+                unit[b, i, a] = sign * (normals[b, i, a] / length)
+            largest = max(largest, distance)
+        if dimension == 3 and cone_edges < 3 and frictional:
+            valid[b] = False
+        if object_radius > 0.0:
+            radius[b] = object_radius
+        else:
+            radius[b] = np.sqrt(largest) if largest > 0.0 else 1.0
+    return valid, unit, radius
+
+
 def edge_count(count: int, dimension: int, frictional: bool, cone_edges: int) -> int:
     """Return N, the primitive wrenches of a grasp of ``count`` contacts."""
     if not frictional:

@@ -7,6 +7,7 @@ coefficient per contact.  Everything downstream trusts a :class:`Grasp` and chec
 """
 
 from dataclasses import dataclass
+import math
 from typing import Optional
 
 import numpy as np
@@ -65,9 +66,8 @@ def _finite_array(value: ArrayLike, name: str) -> np.ndarray:
         array = np.array(value, dtype=np.float64)  # a copy: flags are set below
     except (TypeError, ValueError) as error:
         raise InvalidGraspError(f'{name} must be numeric: {error}') from None
-    bad = ~np.isfinite(array)
-    if bad.any():
-        where = np.argwhere(bad)[0]
+    if not np.isfinite(array).all():
+        where = np.argwhere(~np.isfinite(array))[0]
         kind = 'NaN' if np.isnan(array[tuple(where)]) else 'an infinite value'
         position = f' (contact {where[0]})' if array.ndim == 2 else ''
         raise InvalidGraspError(f'{name} contain {kind}{position}')
@@ -141,7 +141,7 @@ def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
             f'and {normals.shape}')
     n, dimension = points.shape
 
-    lengths = np.linalg.norm(normals, axis=1)
+    lengths = np.sqrt((normals * normals).sum(axis=1))
     zero = np.flatnonzero(lengths < _ZERO_NORMAL)
     if zero.size:
         raise InvalidGraspError(
@@ -150,7 +150,10 @@ def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
     if normal_direction == 'outward':
         unit_normals = -unit_normals
 
-    friction = _finite_array(friction, 'friction')
+    if isinstance(friction, (float, int)) and math.isfinite(friction):
+        friction = np.full(n, float(friction))
+    else:
+        friction = _finite_array(friction, 'friction')
     if friction.ndim == 0:
         friction = np.full(n, float(friction))
     elif friction.shape != (n,):
@@ -173,7 +176,8 @@ def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
                 f'torque_origin must have shape ({dimension},), got {origin.shape}')
 
     if object_radius is None or object_radius == 0:
-        radius = float(np.linalg.norm(points - origin, axis=1).max())
+        offsets = points - origin
+        radius = math.sqrt(float(np.einsum('ij,ij->i', offsets, offsets).max()))
         # All contacts at the origin: any scale gives the same verdicts; use 1.
         radius = radius if radius > 0 else 1.0
     else:

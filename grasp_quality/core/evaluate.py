@@ -14,6 +14,7 @@ methods -> a result.  Two engines compute the same verdicts:
   the tests compare the fast engine against.
 """
 
+import math
 import time
 from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
@@ -79,8 +80,8 @@ def resolve_methods(method: MethodSpec) -> Tuple[str, ...]:
 def _result(grasp: Grasp, methods: Tuple[str, ...],
             outcomes: Dict[str, MethodOutcome], elapsed_s: float) -> GraspResult:
     primary = outcomes[methods[0]]
-    friction = grasp.friction
-    uniform = bool(np.all(friction == friction[0]))
+    friction = grasp.friction.tolist()
+    uniform = friction.count(friction[0]) == len(friction)
     values = {VALUE_FIELDS[m]: float(o.value) for m, o in outcomes.items()}
     return GraspResult(
         method=methods[0], force_closure=primary.force_closure,
@@ -89,9 +90,8 @@ def _result(grasp: Grasp, methods: Tuple[str, ...],
         verdicts={m: o.force_closure for m, o in outcomes.items()},
         reasons={m: o.reason for m, o in outcomes.items()},
         n_contacts=grasp.n_contacts, dimension=grasp.dimension,
-        friction=float(friction[0]) if uniform else tuple(float(f) for f in friction),
-        cone_edges=grasp.cone_edges,
-        torque_origin=tuple(float(c) for c in grasp.torque_origin),
+        friction=friction[0] if uniform else tuple(friction),
+        cone_edges=grasp.cone_edges, torque_origin=tuple(grasp.torque_origin.tolist()),
         object_radius=grasp.object_radius, eval_time_us=elapsed_s * 1e6, **values)
 
 
@@ -315,19 +315,15 @@ def _per_grasp(value, count: int, name: str) -> list:
     return list(value)
 
 
-def _valid_rows(points, normals, friction, settings: _Settings) -> np.ndarray:
-    """Mirror make_grasp's checks, vectorised; True where a grasp passes them all."""
-    dimension = points.shape[2]
-    if settings.settings_error(dimension):
-        return np.zeros(points.shape[0], dtype=bool)
-    finite = (np.isfinite(points).all(axis=(1, 2)) & np.isfinite(normals).all(axis=(1, 2))
-              & np.isfinite(friction).all(axis=1))
-    with np.errstate(invalid='ignore'):
-        lengths = np.linalg.norm(normals, axis=2)
-        good = finite & (lengths >= 1e-12).all(axis=1) & (friction >= 0).all(axis=1)
-    if dimension == 3 and settings.cone_edges < 3:
-        good &= ~(friction > 0).any(axis=1)
-    return good
+def _fast_reason(method: str, code: int, detail: int, gap: float, z_star: float) -> str:
+    """Explain a compiled decision."""
+    if code == batched.TOO_FEW:
+        return _TOO_FEW_REASON
+    template = _FAST_REASONS[method][code]
+    if code in (batched.CLOSURE, batched.NOT_CLOSURE) and method in ('exact',
+                                                                     'ray_shooting'):
+        return template.format(gap=gap, z=z_star)
+    return template.format(detail=detail)
 
 
 def _fill_fast(columns: _Columns, indices, method: str, code, value, detail, gap, z_star):
@@ -336,39 +332,27 @@ def _fill_fast(columns: _Columns, indices, method: str, code, value, detail, gap
     rows = indices[decided]
     columns.verdicts[method][rows] = code[decided] == batched.CLOSURE
     columns.values[VALUE_FIELDS[method]][rows] = value[decided]
-    templates = _FAST_REASONS[method]
     reasons = columns.reasons[method]
     cache: Dict[tuple, str] = {}
+    exact_like = method in ('exact', 'ray_shooting')
     for row, c, d, g, z in zip(rows.tolist(), code[decided].tolist(),
                                detail[decided].tolist(), gap[decided].tolist(),
                                z_star[decided].tolist()):
-        if c in (batched.CLOSURE, batched.NOT_CLOSURE) and method in ('exact',
-                                                                     'ray_shooting'):
-            reasons[row] = templates[c].format(gap=g, z=z)
+        if exact_like and c in (batched.CLOSURE, batched.NOT_CLOSURE):
+            reasons[row] = _fast_reason(method, c, d, g, z)
             continue
-        key = (c, d)
-        text = cache.get(key)
+        text = cache.get((c, d))
         if text is None:
-            text = (_TOO_FEW_REASON if c == batched.TOO_FEW
-                    else templates[c].format(detail=d))
-            cache[key] = text
+            text = cache[(c, d)] = _fast_reason(method, c, d, g, z)
         reasons[row] = text
     return np.flatnonzero(~decided)
 
 
-def _evaluate_chunk(columns: _Columns, indices, points, unit_normals, friction,
-                    settings: _Settings, raw) -> None:
-    """Evaluate a chunk of valid grasps sharing shape and cone layout."""
+def _evaluate_chunk(columns: _Columns, indices, points, unit_normals, friction, radius,
+                    origin, settings: _Settings) -> None:
+    """Evaluate a chunk of valid, prepared grasps sharing shape and cone layout."""
     start = time.perf_counter()
     count = points.shape[0]
-    dimension = points.shape[2]
-    origin = (np.zeros(dimension) if settings.torque_origin is None
-              else np.asarray(settings.torque_origin, dtype=np.float64))
-    if settings.object_radius:
-        radius = np.full(count, float(settings.object_radius))
-    else:
-        radius = np.linalg.norm(points - origin, axis=2).max(axis=1)
-        radius[radius == 0] = 1.0
     zeros = np.zeros(count)
     pending: Dict[int, List[str]] = {}
     for method in settings.methods:
@@ -394,8 +378,9 @@ def _evaluate_chunk(columns: _Columns, indices, points, unit_normals, friction,
                                    else tuple(friction[row].tolist()))
     for row, methods in pending.items():
         started = time.perf_counter()
-        p, q, f = raw[0][row], raw[1][row], raw[2][row]
-        wrenches = primitive_wrenches(settings.grasp(p, q, f))
+        wrenches = primitive_wrenches(_prepared_grasp(
+            points[row], unit_normals[row], friction[row], settings.cone_edges, origin,
+            radius[row]))
         for method in methods:
             columns.put_outcome(int(indices[row]), method, _METHOD_FUNCTIONS[method](wrenches))
         columns.eval_time_us[indices[row]] += (time.perf_counter() - started) * 1e6
@@ -406,14 +391,21 @@ def _evaluate_group(columns: _Columns, indices, points, normals, friction,
     count, n, dimension = points.shape
     columns.n_contacts[indices] = n
     columns.dimension[indices] = dimension
-    good = _valid_rows(points, normals, friction, settings)
+    if settings.settings_error(dimension):
+        for row in range(count):
+            columns.put_result(int(indices[row]), settings.reference(
+                points[row], normals[row], friction[row]))
+        report(count)
+        return
+    origin = _origin(settings.torque_origin, dimension)
+    sign = -1.0 if settings.normal_direction == 'outward' else 1.0
+    good, unit, radius = batched.prepare_group(
+        points, normals, np.ascontiguousarray(friction), int(settings.cone_edges), sign,
+        origin, float(settings.object_radius or 0.0))
     for row in np.flatnonzero(~good):
         columns.put_result(int(indices[row]),
                            settings.reference(points[row], normals[row], friction[row]))
     report(int((~good).sum()))
-    lengths = np.linalg.norm(np.where(good[:, None, None], normals, 1.0), axis=2)
-    sign = -1.0 if settings.normal_direction == 'outward' else 1.0
-    unit = sign * normals / lengths[:, :, None]
     frictional = (friction > 0).all(axis=1)
     frictionless = (friction == 0).all(axis=1)
     for row in np.flatnonzero(good & ~frictional & ~frictionless):
@@ -424,10 +416,76 @@ def _evaluate_group(columns: _Columns, indices, points, normals, friction,
         for start in range(0, rows.size, chunk_size):
             chunk = rows[start:start + chunk_size]
             _evaluate_chunk(columns, indices[chunk], points[chunk], unit[chunk],
-                            np.ascontiguousarray(friction[chunk]), settings,
-                            (points[chunk], normals[chunk], friction[chunk]))
+                            np.ascontiguousarray(friction[chunk]), radius[chunk], origin,
+                            settings)
             report(chunk.size)
     report(int((good & ~frictional & ~frictionless).sum()))
+
+
+def _origin(torque_origin, dimension: int) -> np.ndarray:
+    if torque_origin is None:
+        return np.zeros(dimension)
+    return np.ascontiguousarray(torque_origin, dtype=np.float64)
+
+
+def _prepared_grasp(points, unit_normals, friction, cone_edges, origin, radius) -> Grasp:
+    """Wrap arrays already validated and normalised by :func:`.batched.prepare_group`."""
+    arrays = [np.array(a, dtype=np.float64)
+              for a in (points, unit_normals, friction, origin)]
+    for array in arrays:
+        array.setflags(write=False)
+    return Grasp(points=arrays[0], normals=arrays[1], friction=arrays[2],
+                 cone_edges=int(cone_edges), torque_origin=arrays[3],
+                 object_radius=float(radius))
+
+
+def _fast_grasp(points, normals, friction, cone_edges, normal_direction, torque_origin,
+                object_radius) -> Grasp:
+    """
+    Validate one grasp with the compiled checks; make_grasp explains any failure.
+
+    Returns
+    -------
+    Grasp
+        The same grasp make_grasp would build, normalised by the compiled code.
+
+    Raises
+    ------
+    InvalidGraspError
+        From make_grasp, whenever anything is unusual or invalid.
+
+    """
+    def explain() -> Grasp:
+        return make_grasp(points, normals, friction, cone_edges, normal_direction,
+                          torque_origin, object_radius)
+
+    try:
+        p = np.array(points, dtype=np.float64)
+        q = np.array(normals, dtype=np.float64)
+        if isinstance(friction, (float, int)):
+            f = np.full(p.shape[0] if p.ndim else 0, float(friction))
+        else:
+            f = np.array(friction, dtype=np.float64)
+            if f.ndim == 0:
+                f = np.full(p.shape[0] if p.ndim else 0, float(f))
+        radius = 0.0 if object_radius is None else float(object_radius)
+    except (TypeError, ValueError):
+        return explain()
+    if (p.ndim != 2 or p.shape != q.shape or p.shape[0] == 0 or p.shape[1] not in (2, 3)
+            or f.shape != p.shape[:1] or normal_direction not in NORMAL_DIRECTIONS
+            or isinstance(cone_edges, bool) or not isinstance(cone_edges, (int, np.integer))
+            or cone_edges < 1 or not (radius >= 0.0 and math.isfinite(radius))):
+        return explain()
+    dimension = p.shape[1]
+    origin = _origin(torque_origin, dimension)
+    if origin.shape != (dimension,) or not np.isfinite(origin).all():
+        return explain()
+    sign = -1.0 if normal_direction == 'outward' else 1.0
+    good, unit, scale = batched.prepare_group(p[None], q[None], f[None], int(cone_edges),
+                                              sign, origin, radius)
+    if not good[0]:
+        return explain()
+    return _prepared_grasp(p, unit[0], f, cone_edges, origin, scale[0])
 
 
 def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
@@ -555,8 +613,39 @@ def evaluate(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
         For an unknown method or engine.
 
     """
-    batch = evaluate_batch([points], [normals], [friction], cone_edges, method,
-                           normal_direction, torque_origin, object_radius, engine=engine)
-    if not batch.valid[0]:
-        raise InvalidGraspError(batch.errors[0])
-    return batch[0]
+    methods = resolve_methods(method)
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be 'fast' or 'reference', got {engine!r}")
+    if engine == 'reference':
+        return evaluate_grasp(make_grasp(points, normals, friction, cone_edges,
+                                         normal_direction, torque_origin, object_radius),
+                              methods)
+    return _evaluate_fast(_fast_grasp(points, normals, friction, cone_edges,
+                                      normal_direction, torque_origin, object_radius),
+                          methods)
+
+
+def _evaluate_fast(grasp: Grasp, methods: Tuple[str, ...]) -> GraspResult:
+    """Run the batched kernels on one validated grasp (a batch of one)."""
+    start = time.perf_counter()
+    friction = grasp.friction
+    if not ((friction > 0).all() or (friction == 0).all()):
+        return evaluate_grasp(grasp, methods)
+    arguments = (grasp.points[None], grasp.normals[None], friction[None],
+                 grasp.cone_edges, grasp.torque_origin,
+                 np.array([grasp.object_radius]))
+    outcomes: Dict[str, MethodOutcome] = {}
+    wrenches = None
+    for method in methods:
+        if method != 'epsilon':
+            code, value, detail, z_star = batched.run_group(method, *arguments)
+            code, detail, z = int(code[0]), int(detail[0]), float(z_star[0])
+            if code != batched.NEEDS_REFERENCE:
+                outcomes[method] = MethodOutcome(
+                    code == batched.CLOSURE, float(value[0]), False,
+                    _fast_reason(method, code, detail, 1.0 - z, z))
+                continue
+        if wrenches is None:
+            wrenches = primitive_wrenches(grasp)
+        outcomes[method] = _METHOD_FUNCTIONS[method](wrenches)
+    return _result(grasp, methods, outcomes, time.perf_counter() - start)
