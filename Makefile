@@ -3,7 +3,7 @@
 #   make install   # .venv with every runtime and development dependency, package editable
 #   make test      # the whole test suite          (PYTEST_ARGS='-k p3' to select)
 #   make lint      # only the linter tests (flake8, pep257)
-#   make demo      # evaluate the example grasps in msg_examples/
+#   make demo      # start the node, send it every msg_examples query, stop it
 #   make clean     # remove .venv and colcon's build/, install/, log/
 
 SHELL := /bin/bash
@@ -65,8 +65,11 @@ test: install
 lint: install
 	$(VENV_PYTHON) -m pytest -q -ra -m linter $(PYTEST_ARGS)
 
+# The node runs in the background with this Makefile's ROS environment; grasp-quality demo
+# stops it with SIGINT (and waits for it) whatever happens to the sends.
 demo: install
-	$(VENV)/bin/grasp-quality evaluate msg_examples/*.yaml
+	@echo "ROS_DOMAIN_ID=$(ROS_DOMAIN_ID) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST"
+	$(VENV)/bin/grasp-quality demo msg_examples/*.yaml
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

@@ -19,6 +19,7 @@ copy and no per-point Python loop.  ``sensor_msgs_py`` is not needed.
 
 from dataclasses import dataclass
 import math
+import struct
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 from builtin_interfaces.msg import Duration, Time
@@ -1141,3 +1142,125 @@ def results_to_marker_array(grasps: GroupedContacts, results: ResultsLike,
             header, f'{GRASP_STATUS_PREFIX}{int(grasps.ids[g])}', rgb, points,
             np.asarray(grasps.normals[g], dtype=np.float64), mu, m, sign))
     return MarkerArray(markers=markers)
+
+
+# ---------------------------------------------------------------------------------------------
+# Results -> serialized DiagnosticArray, column-wise
+
+_UINT32 = struct.Struct('<I')
+_CDR_HEADER = b'\x00\x01\x00\x00'          # XCDR1, little endian
+# Each key as CDR writes it (length, then the text and its terminator); it always starts
+# 4-aligned, so only the padding before it varies.
+_KEY_CHUNKS = [struct.pack('<I', len(k) + 1) + k.encode() + b'\x00' for k in VALUE_KEYS]
+_PADDING = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
+_LEVEL_BYTES = {0: b'\x00', 1: b'\x01', 2: b'\x02'}
+
+
+def _column_texts(results: BatchResult, grasp_ids: List[int]) -> List[List[str]]:
+    """Return the 14 value texts of every status, as :func:`_result_status` writes them."""
+    count = len(results)
+    valid = results.valid.tolist()
+
+    def floats(column: np.ndarray, computed: bool = True) -> List[str]:
+        if not computed:
+            return [''] * count
+        return ['' if not ok else repr(v) for v, ok in zip(column.tolist(), valid)]
+
+    methods = results.methods
+    friction = [_fmt_friction(f) if ok else '' for f, ok in zip(results.friction, valid)]
+    cone_edges = str(int(results.cone_edges)) if results.cone_edges > 0 else ''
+    return [
+        [str(g) for g in grasp_ids],
+        ['true' if f else 'false' for f in results.force_closure.tolist()],
+        [results.method] * count,
+        floats(results.quality),
+        floats(results.q_p3, 'p3' in methods),
+        floats(results.q_p4, 'p4' in methods),
+        floats(results.epsilon, 'epsilon' in methods),
+        floats(results.margin, 'exact' in methods),
+        ['true' if m else 'false' for m in results.marginal.tolist()],
+        [str(n) for n in results.n_contacts.tolist()],
+        friction,
+        [cone_edges if ok else '' for ok in valid],
+        [repr(t) for t in results.eval_time_us.tolist()],
+        [e or '' for e in results.errors],
+    ]
+
+
+def _messages(results: BatchResult) -> List[str]:
+    label = _VALUE_LABELS.get(results.method, results.method)
+    reasons = results.reasons[results.method]
+    out = []
+    for index, (ok, closure, quality, marginal) in enumerate(zip(
+            results.valid.tolist(), results.force_closure.tolist(),
+            results.quality.tolist(), results.marginal.tolist())):
+        if not ok:
+            out.append(_INVALID_PREFIX + results.errors[index])
+        elif closure:
+            out.append(f'{_FORCE_CLOSURE_PREFIX} ({results.method}, {label}={quality:.4g})')
+        else:
+            reason = reasons[index]
+            flag = ' (marginal)' if marginal else ''
+            out.append(f'{_NOT_FORCE_CLOSURE_PREFIX}{flag}: {reason}' if reason
+                       else f'{_NOT_FORCE_CLOSURE_PREFIX}{flag} ({results.method})')
+    return out
+
+
+def results_to_diagnostic_cdr(results: BatchResult, grasp_ids: Any, header: Header) -> bytes:
+    """
+    Serialize a query's result message directly, without building message objects.
+
+    The bytes decode (``rclpy.serialization.deserialize_message``) to exactly the message
+    :func:`results_to_diagnostic_array` builds; the node publishes them as they are, which
+    costs a few microseconds per grasp instead of tens.
+
+    Parameters
+    ----------
+    results : BatchResult
+        B results.
+    grasp_ids : (B,) array_like of int
+        The id of each grasp.
+    header : std_msgs.msg.Header
+        The query's header.
+
+    Returns
+    -------
+    bytes
+        A CDR-serialized ``diagnostic_msgs/msg/DiagnosticArray``.
+
+    """
+    ids = np.asarray(grasp_ids, dtype=np.int64).reshape(-1).tolist()
+    if len(ids) != len(results):
+        raise ValueError(f'{len(results)} results but {len(ids)} grasp ids')
+    frame = str(header.frame_id).encode() + b'\x00'
+    parts = [_CDR_HEADER, struct.pack('<iI', int(header.stamp.sec), int(header.stamp.nanosec)),
+             _UINT32.pack(len(frame)), frame]
+    offset = 12 + len(frame)                 # payload offset, after the 4-byte header
+    pad = (-offset) % 4
+    parts.append(b'\x00' * pad + _UINT32.pack(len(ids)))
+    offset += pad + 4
+    columns = _column_texts(results, ids)
+    messages = _messages(results)
+    levels = np.where(~results.valid, 2, np.where(results.force_closure, 0, 1)).tolist()
+    pack = _UINT32.pack
+    append = parts.append
+    frame_text = header.frame_id
+    for index, grasp_id in enumerate(ids):
+        append(_LEVEL_BYTES[levels[index]])
+        offset += 1
+        for text in (f'{GRASP_STATUS_PREFIX}{grasp_id}', messages[index], frame_text):
+            data = text.encode() + b'\x00'
+            pad = (-offset) % 4
+            append(b'\x00' * pad + pack(len(data)) + data)
+            offset += pad + 4 + len(data)
+        padding = _PADDING[offset & 3]
+        append(padding + pack(len(_KEY_CHUNKS)))
+        offset += len(padding) + 4
+        for key, column in zip(_KEY_CHUNKS, columns):
+            padding = _PADDING[offset & 3]
+            data = column[index].encode()
+            after_key = offset + len(padding) + len(key)
+            value_padding = _PADDING[after_key & 3]
+            append(padding + key + value_padding + pack(len(data) + 1) + data + b'\x00')
+            offset = after_key + len(value_padding) + 5 + len(data)
+    return b''.join(parts)

@@ -1,0 +1,1 @@
+"""Benchmarks of grasp_quality: the core, the node and its clients."""

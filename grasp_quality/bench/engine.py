@@ -1,0 +1,387 @@
+"""
+Benchmark the batched engine against the straightforward scipy implementation.
+
+``grasp-quality bench [--out DIR] [--quick]`` measures, in one run on one core
+(``OMP_NUM_THREADS=1`` and friends are set before numpy loads), each figure beside its
+reference measured in the same run:
+
+* ``evaluate_batch`` throughput for p3, p4, exact and ray_shooting on 100,000 random
+  spheroid grasps (4 contacts, m = 12, mu = 0.4), against the per-grasp scipy path
+  (``engine='reference'``) on a sample;
+* ``evaluate`` latency for one grasp (median of many calls), fast against reference;
+* whether the verdicts agree with the reference on every non-marginal grasp of the sample;
+* peak resident memory of a 1,000,000-grasp batch (in a fresh subprocess);
+* how the cost grows with the cone edges m (4 to 64) and the contacts n (3 to 20);
+* optionally the node (``--node``): client round trip against an empty Trigger round
+  trip, and throughput for 1,000-grasp messages (from :mod:`.roundtrip`).
+
+It writes ``bench.json`` (every number and the environment), ``bench.md`` (a table of
+medians and ratios) and ``growth_m.png`` / ``growth_n.png`` to ``--out`` (default
+``bench-out/``).  Benchmarks are not tests: nothing here asserts a time.
+"""
+
+import argparse
+import json
+import os
+from pathlib import Path
+import platform
+import resource
+import subprocess
+import sys
+import time
+from typing import Any, Callable, Dict, List, Optional, Sequence
+
+THREAD_VARIABLES = ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS',
+                    'NUMEXPR_NUM_THREADS', 'NUMBA_NUM_THREADS')
+
+#: The issue's targets: (figure key, comparison, threshold, unit).
+TARGETS = [
+    ('p3_grasps_per_s', '>=', 100_000, 'grasps/s'),
+    ('p3_speedup', '>=', 100, 'x reference'),
+    ('exact_grasps_per_s', '>=', 50_000, 'grasps/s'),
+    ('ray_shooting_grasps_per_s', '>=', 50_000, 'grasps/s'),
+    ('p4_grasps_per_s', '>=', 25_000, 'grasps/s'),
+    ('single_p3_median_us', '<=', 50, 'us'),
+    ('million_peak_rss_mb', '<', 2048, 'MB'),
+    ('verdict_mismatches', '==', 0, 'grasps'),
+]
+
+
+def pin_threads() -> bool:
+    """
+    Set every thread-count variable to 1; return True when the process must re-execute.
+
+    The variables only take effect before numpy and its BLAS load, so the command line
+    re-runs itself once with them set.
+    """
+    missing = [v for v in THREAD_VARIABLES if os.environ.get(v) != '1']
+    for variable in THREAD_VARIABLES:
+        os.environ[variable] = '1'
+    return bool(missing)
+
+
+def _rate(function: Callable[[], Any], count: int, repeats: int) -> Dict[str, float]:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    times.sort()
+    median = times[len(times) // 2]
+    return {'median_s': median, 'best_s': times[0], 'grasps_per_s': count / median,
+            'grasps': count, 'repeats': repeats}
+
+
+def _latency(function: Callable[[int], Any], calls: int) -> Dict[str, float]:
+    samples = []
+    for index in range(calls):
+        start = time.perf_counter()
+        function(index)
+        samples.append(time.perf_counter() - start)
+    samples.sort()
+    return {'median_us': samples[len(samples) // 2] * 1e6,
+            'p99_us': samples[int(0.99 * (len(samples) - 1))] * 1e6, 'calls': calls}
+
+
+def measure_engine(batch: int, sample: int, repeats: int, seed: int,
+                   progress: Callable[[str], None]) -> Dict[str, Any]:
+    """
+    Measure batched throughput and single-grasp latency against the reference.
+
+    Returns
+    -------
+    dict
+        Per method: fast and reference rates, speed-up, verdict mismatches.
+
+    """
+    import numpy as np
+
+    from ..core import evaluate, evaluate_batch
+    from ..random_grasps import spheroid_grasps
+
+    rng = np.random.default_rng(seed)
+    points, normals = spheroid_grasps(rng, batch)
+    evaluate_batch(points[:64], normals[:64], friction=0.4, method='p3,p4,exact,ray_shooting')
+    results: Dict[str, Any] = {}
+    for method in ('p3', 'p4', 'exact', 'ray_shooting'):
+        progress(f'{method}: fast engine, {batch:,} grasps')
+        fast = _rate(lambda: evaluate_batch(points, normals, friction=0.4, method=method),
+                     batch, repeats)
+        progress(f'{method}: scipy reference, {sample:,} grasps')
+        reference = _rate(lambda: evaluate_batch(points[:sample], normals[:sample],
+                                                 friction=0.4, method=method,
+                                                 engine='reference'), sample, 1)
+        fast_sample = evaluate_batch(points[:sample], normals[:sample], friction=0.4,
+                                     method=(method, 'exact'))
+        reference_sample = evaluate_batch(points[:sample], normals[:sample], friction=0.4,
+                                          method=(method, 'exact'), engine='reference')
+        decided = ~reference_sample.marginal
+        mismatches = int((fast_sample.force_closure[decided]
+                          != reference_sample.force_closure[decided]).sum())
+        results[method] = {
+            'fast': fast, 'reference': reference,
+            'speedup': fast['grasps_per_s'] / reference['grasps_per_s'],
+            'verdict_mismatches': mismatches, 'compared': int(decided.sum()),
+            'marginal': int((~decided).sum()),
+            'force_closure': int(fast_sample.force_closure.sum())}
+    progress('single-grasp latency')
+    evaluate(points[0], normals[0], friction=0.4)
+    calls = min(batch, 3000)
+    results['single_p3'] = {
+        'fast': _latency(lambda i: evaluate(points[i], normals[i], friction=0.4), calls),
+        'reference': _latency(lambda i: evaluate(points[i], normals[i], friction=0.4,
+                                                 engine='reference'), min(calls, 300))}
+    results['single_p3']['speedup'] = (results['single_p3']['reference']['median_us']
+                                       / results['single_p3']['fast']['median_us'])
+    return results
+
+
+def measure_growth(counts: Sequence[int], edges: Sequence[int], grasps: int, sample: int,
+                   seed: int, progress: Callable[[str], None]) -> Dict[str, List[Dict]]:
+    """
+    Measure per-grasp p3 cost against m (n = 4) and against n (m = 12), fast and reference.
+
+    Returns
+    -------
+    dict
+        ``{'m': [...], 'n': [...]}``, each row with the fast and reference microseconds.
+
+    """
+    import numpy as np
+
+    from ..core import evaluate_batch
+    from ..random_grasps import spheroid_grasps
+
+    def row(count: int, cone_edges: int) -> Dict[str, float]:
+        points, normals = spheroid_grasps(np.random.default_rng(seed), grasps, count)
+        evaluate_batch(points[:8], normals[:8], friction=0.4, cone_edges=cone_edges)
+        fast = _rate(lambda: evaluate_batch(points, normals, friction=0.4,
+                                            cone_edges=cone_edges), grasps, 3)
+        reference = _rate(lambda: evaluate_batch(points[:sample], normals[:sample],
+                                                 friction=0.4, cone_edges=cone_edges,
+                                                 engine='reference'), sample, 1)
+        return {'n': count, 'm': cone_edges, 'fast_us': 1e6 / fast['grasps_per_s'],
+                'reference_us': 1e6 / reference['grasps_per_s']}
+
+    growth: Dict[str, List[Dict]] = {'m': [], 'n': []}
+    for cone_edges in edges:
+        progress(f'growth: m = {cone_edges}')
+        growth['m'].append(row(4, cone_edges))
+    for count in counts:
+        progress(f'growth: n = {count}')
+        growth['n'].append(row(count, 12))
+    return growth
+
+
+def measure_peak_memory(batch: int) -> Dict[str, float]:
+    """Evaluate a ``batch``-grasp p3 batch in a fresh process and report its peak RSS."""
+    code = (
+        'import resource, sys, time, numpy as np\n'
+        'from grasp_quality import evaluate_batch\n'
+        'from grasp_quality.random_grasps import spheroid_grasps\n'
+        f'points, normals = spheroid_grasps(np.random.default_rng(1), {batch})\n'
+        'before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n'
+        'start = time.perf_counter()\n'
+        'result = evaluate_batch(points, normals, friction=0.4)\n'
+        'elapsed = time.perf_counter() - start\n'
+        'peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n'
+        'print(before / 1024, peak / 1024, elapsed, int(result.force_closure.sum()))\n')
+    output = subprocess.run([sys.executable, '-c', code], check=True, capture_output=True,
+                            text=True, env=os.environ).stdout.split()
+    before, peak, elapsed, closure = (float(v) for v in output)
+    return {'grasps': batch, 'rss_before_mb': before, 'peak_rss_mb': peak,
+            'seconds': elapsed, 'grasps_per_s': batch / elapsed,
+            'force_closure': int(closure)}
+
+
+def _plot(growth: Dict[str, List[Dict]], out: Path) -> List[str]:
+    try:
+        import matplotlib
+        matplotlib.use('Agg')
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return []
+    written = []
+    for key, label in (('m', 'cone edges m (n = 4)'), ('n', 'contacts n (m = 12)')):
+        rows = growth[key]
+        figure, axes = plt.subplots(figsize=(6, 4))
+        axes.plot([r[key] for r in rows], [r['fast_us'] for r in rows], 'o-',
+                  label='batched engine')
+        axes.plot([r[key] for r in rows], [r['reference_us'] for r in rows], 's--',
+                  label='scipy reference')
+        axes.set_xlabel(label)
+        axes.set_ylabel('time per grasp, p3 [µs]')
+        axes.set_yscale('log')
+        axes.grid(True, which='both', alpha=0.3)
+        axes.legend()
+        figure.tight_layout()
+        path = out / f'growth_{key}.png'
+        figure.savefig(path, dpi=120)
+        plt.close(figure)
+        written.append(path.name)
+    return written
+
+
+def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
+    """Extract the figures the targets are stated in."""
+    engine = report['engine']
+    figures = {f'{m}_grasps_per_s': engine[m]['fast']['grasps_per_s']
+               for m in ('p3', 'p4', 'exact', 'ray_shooting')}
+    figures['p3_speedup'] = engine['p3']['speedup']
+    figures['single_p3_median_us'] = engine['single_p3']['fast']['median_us']
+    figures['million_peak_rss_mb'] = report['memory']['peak_rss_mb']
+    figures['verdict_mismatches'] = sum(engine[m]['verdict_mismatches']
+                                        for m in ('p3', 'p4', 'exact', 'ray_shooting'))
+    return figures
+
+
+def markdown(report: Dict[str, Any]) -> str:
+    """Render the report as a markdown table of medians and ratios."""
+    engine = report['engine']
+    lines = ['# grasp_quality benchmark', '',
+             f"{report['environment']['cpu']}, Python {report['environment']['python']}, "
+             f"one thread; {report['parameters']['batch']:,} random spheroid grasps "
+             '(n = 4, m = 12, mu = 0.4); reference = per-grasp scipy/HiGHS, same run.', '',
+             '| measure | batched engine | scipy reference | ratio |', '| --- | --- | --- | --- |']
+    for method in ('p3', 'p4', 'exact', 'ray_shooting'):
+        row = engine[method]
+        lines.append(f"| `evaluate_batch` {method} | {row['fast']['grasps_per_s']:,.0f} grasps/s"
+                     f" | {row['reference']['grasps_per_s']:,.0f} grasps/s"
+                     f" | {row['speedup']:,.0f}x |")
+    single = engine['single_p3']
+    lines.append(f"| `evaluate` one grasp, p3 (median) | {single['fast']['median_us']:.1f} us"
+                 f" | {single['reference']['median_us']:.0f} us | {single['speedup']:.0f}x |")
+    memory = report['memory']
+    lines.append(f"| {memory['grasps']:,}-grasp batch, peak RSS | "
+                 f"{memory['peak_rss_mb']:,.0f} MB ({memory['grasps_per_s']:,.0f} grasps/s) "
+                 '| | |')
+    for method in ('p3', 'p4', 'exact', 'ray_shooting'):
+        row = engine[method]
+        lines.append(f"| verdicts {method} vs reference | {row['verdict_mismatches']} "
+                     f"mismatches of {row['compared']} ({row['marginal']} marginal skipped)"
+                     ' | | |')
+    for node_row in report.get('node', {}).get('rows', []):
+        lines.append(node_row)
+    lines += ['', '## Targets', '', '| target | measured | met |', '| --- | --- | --- |']
+    figures = summary_figures(report)
+    checks = {'>=': lambda a, b: a >= b, '<=': lambda a, b: a <= b,
+              '<': lambda a, b: a < b, '==': lambda a, b: a == b}
+    for key, comparison, threshold, unit in TARGETS:
+        value = figures[key]
+        lines.append(f'| {key} {comparison} {threshold:,} {unit} | {value:,.1f} | '
+                     f"{'yes' if checks[comparison](value, threshold) else 'NO'} |")
+    lines += ['', '## Growth (p3, per grasp)', '', '| n | m | batched [us] | reference [us] |',
+              '| --- | --- | --- | --- |']
+    for key in ('m', 'n'):
+        for row in report['growth'][key]:
+            lines.append(f"| {row['n']} | {row['m']} | {row['fast_us']:.1f} | "
+                         f"{row['reference_us']:.0f} |")
+    return '\n'.join(lines) + '\n'
+
+
+def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
+        progress: Optional[Callable[[str], None]] = None) -> Dict[str, Any]:
+    """
+    Run every measurement and write bench.json, bench.md and the growth plots.
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        Output directory (created).
+    quick : bool
+        Smaller batches and samples (a smoke run, not for reporting).
+    node : bool
+        Also measure the ROS node (starts it in subprocesses).
+    seed : int
+        Seed of the random grasps.
+    progress : callable(str), optional
+        Receives a line per step.
+
+    Returns
+    -------
+    dict
+        The report written to bench.json.
+
+    """
+    progress = progress or (lambda text: print(text, file=sys.stderr, flush=True))
+    out.mkdir(parents=True, exist_ok=True)
+    batch, sample, memory_batch = ((5_000, 100, 50_000) if quick
+                                   else (100_000, 500, 1_000_000))
+    started = time.perf_counter()
+    report: Dict[str, Any] = {
+        'parameters': {'batch': batch, 'reference_sample': sample, 'seed': seed,
+                       'contacts': 4, 'cone_edges': 12, 'friction': 0.4, 'quick': quick},
+        'environment': {'cpu': platform.processor() or platform.machine(),
+                        'python': platform.python_version(),
+                        'threads': {v: os.environ.get(v) for v in THREAD_VARIABLES}},
+    }
+    report['engine'] = measure_engine(batch, sample, 1 if quick else 3, seed, progress)
+    progress(f'peak memory of a {memory_batch:,}-grasp batch (subprocess)')
+    report['memory'] = measure_peak_memory(memory_batch)
+    report['growth'] = measure_growth(
+        (3, 4, 6, 8, 12, 16, 20), (4, 8, 12, 16, 24, 32, 48, 64),
+        500 if quick else 4000, 20 if quick else 60, seed, progress)
+    if node:
+        report['node'] = _measure_node(progress)
+    report['plots'] = _plot(report['growth'], out)
+    report['figures'] = summary_figures(report)
+    report['seconds'] = time.perf_counter() - started
+    report['self_peak_rss_mb'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    (out / 'bench.json').write_text(json.dumps(report, indent=2) + '\n')
+    (out / 'bench.md').write_text(markdown(report))
+    return report
+
+
+def _measure_node(progress: Callable[[str], None]) -> Dict[str, Any]:
+    """Measure the node through :mod:`.roundtrip`, if it is available."""
+    try:
+        from . import roundtrip
+    except ImportError as error:  # pragma: no cover - the module ships with the package
+        return {'error': str(error), 'rows': []}
+    progress('node: round trip and throughput (subprocesses)')
+    path = Path(os.environ.get('TMPDIR', '/tmp')) / f'gq-roundtrip-{os.getpid()}.json'
+    status = roundtrip.main(['--out', str(path)])
+    if status != 0 or not path.exists():
+        return {'error': f'roundtrip exited {status}', 'rows': []}
+    data = json.loads(path.read_text())
+    return {'roundtrip': data, 'rows': []}
+
+
+def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentParser:
+    """Register ``grasp-quality bench``."""
+    parser = subparsers.add_parser(
+        'bench', help='benchmarks: the batched engine (default) or the paper experiments',
+        description='engine: the batched engine against the scipy reference (issue 5);\n'
+                    "paper: the paper's Fig. 2, Fig. 3 and Table I (issue 6).",
+        formatter_class=argparse.RawTextHelpFormatter)
+    parser.add_argument('suite', nargs='?', choices=('engine', 'paper'), default='engine',
+                        help='what to measure (default: engine)')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='output directory (default: bench-out/ for engine, '
+                             'docs/results/ for paper)')
+    parser.add_argument('--quick', action='store_true',
+                        help='small batches: a smoke run, not figures to report')
+    parser.add_argument('--node', action='store_true',
+                        help='also measure the ROS node (starts it in subprocesses)')
+    parser.add_argument('--seed', type=int, default=2008, help='seed of the random grasps')
+    parser.set_defaults(handler=run_command)
+    return parser
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Run the benchmark from the command line; re-execute once with threads pinned."""
+    if pin_threads():
+        os.execv(sys.executable, [sys.executable, '-m', 'grasp_quality.cli'] + sys.argv[1:])
+    if args.suite == 'paper':
+        from . import paper
+        out = args.out or Path('docs/results')
+        paper.run(out, quick=args.quick)
+        print(f"wrote {out / 'paper.md'} and its figures")
+        return 0
+    args.out = args.out or Path('bench-out')
+    report = run(args.out, quick=args.quick, node=args.node, seed=args.seed)
+    print(markdown(report))
+    print(f"wrote {args.out / 'bench.json'}, {args.out / 'bench.md'} and "
+          f"{', '.join(report['plots']) or 'no plots (matplotlib missing)'} "
+          f"in {report['seconds']:.0f} s")
+    return 0

@@ -1,0 +1,721 @@
+"""
+Planner-side client of the grasp_quality node: publish a query, wait for its result.
+
+:class:`GraspQualityClient` turns the node's topic interface into synchronous calls::
+
+    with GraspQualityClient(timeout=2.0) as client:
+        result = client.evaluate(points, normals)           # (n, 3) arrays -> GraspResult
+        pairs = client.evaluate_batch(points_b, normals_b)  # (B, n, 3) -> [(id, result)]
+        success, answer = client.trigger()                  # the ~/evaluate service
+
+A query is a ``sensor_msgs/PointCloud2`` published on ``<namespace>/contacts`` with a header
+stamp unique in this process; the answer is the ``diagnostic_msgs/DiagnosticArray`` on
+``<namespace>/result`` whose header has that stamp and frame id.  Waiting spins the client's
+executor (the callback only hands the message over), so the node and the client may share
+one executor, e.g. in a test.  Do not call the client from a callback of its own executor,
+nor from two threads at once.
+
+Clouds are FLOAT64 by default, so the node evaluates exactly the numbers given and its
+results equal :func:`grasp_quality.evaluate` on the same arrays.  Normals must follow the
+node's ``normal_direction`` parameter (outward by default).
+
+Errors: :class:`NodeNotFoundError` (no node matched the topics in time) and
+:class:`ResultTimeoutError` (no result in time) are :class:`ClientTimeoutError`, a
+``TimeoutError``; a cloud the node could not parse raises :class:`QueryError`, a
+``ValueError`` carrying the node's message.
+"""
+
+import itertools
+import json
+import struct
+import threading
+import time
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+import uuid
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+from rcl_interfaces.srv import GetParameters
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Header
+from std_srvs.srv import Trigger
+
+from .core.results import GraspResult
+from .ros_conversion import (diagnostic_array_to_statuses, GraspStatus, make_batch_cloud,
+                             make_contact_cloud)
+
+__all__ = ['GraspQualityClient', 'ClientTimeoutError', 'NodeNotFoundError',
+           'ResultTimeoutError', 'QueryError', 'ResponseError', 'DEFAULT_NAMESPACE',
+           'DEFAULT_TIMEOUT']
+
+#: Namespace of the node's topics and services (the node's fully qualified name).
+DEFAULT_NAMESPACE = '/grasp_quality'
+#: Seconds a call waits, unless the constructor or the call says otherwise.
+DEFAULT_TIMEOUT = 5.0
+
+# Longest single executor wait while polling for discovery, seconds.
+_POLL_S = 0.01
+# Once the topics have matched, give the node's side of the match this long to complete
+# before the first query goes out (DDS matches each direction separately, and the node's
+# result writer drops a volatile sample for a reader it has not matched yet).
+_SETTLE_S = 0.1
+
+# Stamps are unique within the process, over every client.
+_stamp_lock = threading.Lock()
+_last_stamp_ns = 0
+
+
+def _unique_stamp(now_ns: int) -> Time:
+    global _last_stamp_ns
+    with _stamp_lock:
+        ns = max(int(now_ns), _last_stamp_ns + 1)
+        _last_stamp_ns = ns
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+class ClientTimeoutError(TimeoutError):
+    """
+    Raised when the node does not answer within the timeout.
+
+    Attributes
+    ----------
+    topic : str
+        The topic or service that was waited on.
+    timeout : float
+        The timeout, seconds.
+
+    """
+
+    def __init__(self, message: str, topic: str, timeout: float) -> None:
+        super().__init__(message)
+        self.topic = topic
+        self.timeout = timeout
+
+
+class NodeNotFoundError(ClientTimeoutError):
+    """Raised when no grasp_quality node matched the client's topics within the timeout."""
+
+
+class ResultTimeoutError(ClientTimeoutError):
+    """Raised when a query was sent but its result did not arrive within the timeout."""
+
+
+class QueryError(ValueError):
+    """
+    Raised when the node could not use a query at all (an unparseable cloud).
+
+    The message is the node's.
+
+    Attributes
+    ----------
+    status : GraspStatus
+        The node's ``grasp_quality/query`` ERROR status.
+    stamp : tuple of int
+        ``(sec, nanosec)`` of the query.
+
+    """
+
+    def __init__(self, message: str, status: GraspStatus, stamp: Tuple[int, int]) -> None:
+        super().__init__(message)
+        self.status = status
+        self.stamp = stamp
+
+
+class ResponseError(RuntimeError):
+    """Raised when a result does not fit its query (a grasp is missing or extra)."""
+
+
+def _stamp_tuple(stamp: Any) -> Tuple[int, int]:
+    return int(stamp.sec), int(stamp.nanosec)
+
+
+# CDR encapsulation identifiers (big / little endian plain CDR), and the header's layout
+# after them: int32 sec, uint32 nanosec, uint32 length of frame_id (with its NUL), chars.
+_CDR_ORDER = {b'\x00\x00': '>', b'\x00\x01': '<'}
+
+
+def _peek_header(data: bytes) -> Optional[Tuple[int, int, str]]:
+    """
+    Read ``(sec, nanosec, frame_id)`` from a serialized message that starts with a Header.
+
+    Parameters
+    ----------
+    data : bytes
+        The CDR bytes of a ``DiagnosticArray`` (any message whose first field is a Header).
+
+    Returns
+    -------
+    tuple or None
+        The stamp and frame id, or None when the bytes are not plain CDR.
+
+    """
+    order = _CDR_ORDER.get(bytes(data[:2]))
+    if order is None or len(data) < 16:
+        return None
+    sec, nanosec, length = struct.unpack_from(order + 'iII', data, 4)
+    if length == 0 or 16 + length > len(data):
+        return None
+    try:
+        frame_id = bytes(data[16:16 + length - 1]).decode('utf-8')
+    except UnicodeDecodeError:
+        return None
+    return sec, nanosec, frame_id
+
+
+class GraspQualityClient:
+    """
+    Send contact queries to a grasp_quality node and wait for the results.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node, optional
+        A node to create the publisher, subscription and service client on.  When omitted
+        the client creates its own node ``grasp_quality_client_<hex>`` (and, if ``context``
+        is not initialised yet, initialises it without signal handlers and shuts it down
+        in :meth:`close`).
+    executor : rclpy.executors.Executor, optional
+        The executor the client spins while it waits; ``node`` is added to it if it is not
+        there.  Pass the executor that also spins the grasp_quality node to run both in one
+        process and one thread.  When omitted: the executor ``node`` belongs to, if any
+        (call the client from the thread that spins it, between spins), else a private
+        SingleThreadedExecutor.
+    namespace : str
+        The node's topics and services are ``<namespace>/contacts``, ``/result`` and
+        ``/evaluate`` (the node's fully qualified name).
+    timeout : float
+        Default seconds each call may take, discovery included.
+    context : rclpy.context.Context, optional
+        Context of the client's own node (ignored when ``node`` is given); the default
+        context when omitted.
+    dtype : numpy dtype
+        Float type of the clouds built from arrays: ``np.float64`` (default, exact) or
+        ``np.float32`` (smaller messages, results differ from the core's in float32
+        rounding).
+    qos_depth : int
+        Keep-last depth of the contacts publisher and the result subscription (reliable,
+        volatile, as the node).
+
+    Attributes
+    ----------
+    node : rclpy.node.Node
+        The node the client's endpoints live on.
+    last_stamp : tuple of int or None
+        ``(sec, nanosec)`` of the most recent query sent.
+
+    """
+
+    def __init__(self, node: Optional[Node] = None, executor: Optional[Executor] = None,
+                 namespace: str = DEFAULT_NAMESPACE, timeout: float = DEFAULT_TIMEOUT,
+                 context: Optional[Context] = None, dtype: Any = np.float64,
+                 qos_depth: int = 10) -> None:
+        self.timeout = float(timeout)
+        self.dtype = np.dtype(dtype)
+        self.namespace = '/' + namespace.strip('/')
+        self.contacts_topic = f'{self.namespace}/contacts'
+        self.result_topic = f'{self.namespace}/result'
+        self.evaluate_service = f'{self.namespace}/evaluate'
+        self.last_stamp: Optional[Tuple[int, int]] = None
+        self._owned_context: Optional[Context] = None
+        self._owns_node = node is None
+        if executor is None and node is not None:
+            executor = node.executor
+        self._owns_executor = executor is None
+        self._added_to_executor = False
+        self._closed = False
+        self._pending: Dict[Tuple[int, int, str], Future] = {}
+        self._lock = threading.Lock()
+        self._settled = False
+        self._parameter_client = None
+
+        if node is None:
+            if context is None:
+                context = rclpy.get_default_context()
+            if not context.ok():
+                rclpy.init(args=[], context=context,
+                           signal_handler_options=SignalHandlerOptions.NO)
+                self._owned_context = context
+            node = Node(f'grasp_quality_client_{uuid.uuid4().hex[:12]}', context=context,
+                        start_parameter_services=False)
+        self.node = node
+        try:
+            if executor is None:
+                executor = SingleThreadedExecutor(context=node.context)
+            self._executor = executor
+            if node not in executor.get_nodes():
+                executor.add_node(node)
+                self._added_to_executor = True
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(qos_depth),
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+            self._publisher = node.create_publisher(PointCloud2, self.contacts_topic, qos)
+            self._subscription = node.create_subscription(
+                DiagnosticArray, self.result_topic, self._on_result, qos, raw=True)
+            self._trigger = node.create_client(Trigger, self.evaluate_service)
+        except BaseException:
+            self.close()
+            raise
+
+    # Context manager -------------------------------------------------------------------
+
+    def __enter__(self) -> 'GraspQualityClient':
+        return self
+
+    def __exit__(self, *exc_info: Any) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Destroy what the client created (node, executor, context init); idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        with self._lock:
+            for future in self._pending.values():
+                future.cancel()
+            self._pending.clear()
+        node = getattr(self, 'node', None)
+        executor = getattr(self, '_executor', None)
+        if node is not None:
+            if self._added_to_executor and executor is not None:
+                executor.remove_node(node)
+            if self._owns_node:
+                node.destroy_node()
+            else:
+                for name, destroy in (('_publisher', node.destroy_publisher),
+                                      ('_subscription', node.destroy_subscription),
+                                      ('_trigger', node.destroy_client),
+                                      ('_parameter_client', node.destroy_client)):
+                    handle = getattr(self, name, None)
+                    if handle is not None:
+                        destroy(handle)
+        if self._owns_executor and executor is not None:
+            executor.shutdown()
+        if self._owned_context is not None:
+            rclpy.try_shutdown(context=self._owned_context)
+
+    # Discovery -------------------------------------------------------------------------
+
+    def _timeout(self, timeout: Optional[float]) -> float:
+        return self.timeout if timeout is None else float(timeout)
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError('the GraspQualityClient is closed')
+
+    def _spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while True:
+            remaining = end - time.monotonic()
+            if remaining <= 0:
+                return
+            self._executor.spin_once(timeout_sec=min(_POLL_S, remaining))
+
+    @property
+    def connected(self) -> bool:
+        """Tell whether a node subscribes to the contacts and publishes the results."""
+        return (self._publisher.get_subscription_count() > 0
+                and self._subscription.get_publisher_count() > 0)
+
+    def _wait_connected(self, deadline: float) -> bool:
+        if self.connected:
+            return True
+        self._settled = False
+        while not self.connected:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return False
+            self._executor.spin_once(timeout_sec=min(_POLL_S, remaining))
+        return True
+
+    def wait_for_node(self, timeout: Optional[float] = None) -> bool:
+        """
+        Wait until a node subscribes to the contacts topic and publishes results.
+
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds; the client's default when omitted.
+
+        Returns
+        -------
+        bool
+            True once connected, False when the timeout passed first.
+
+        """
+        self._check_open()
+        deadline = time.monotonic() + self._timeout(timeout)
+        if not self._wait_connected(deadline):
+            return False
+        self._settle(deadline)
+        return True
+
+    def _settle(self, deadline: float) -> None:
+        if not self._settled:
+            self._spin_for(max(0.0, min(_SETTLE_S, deadline - time.monotonic())))
+            self._settled = True
+
+    def _not_found(self, timeout: float) -> NodeNotFoundError:
+        missing = []
+        if self._publisher.get_subscription_count() == 0:
+            missing.append(f'nothing subscribes to {self.contacts_topic}')
+        if self._subscription.get_publisher_count() == 0:
+            missing.append(f'nothing publishes {self.result_topic}')
+        return NodeNotFoundError(
+            f'no grasp_quality node answered on {self.contacts_topic} within {timeout:g} s '
+            f"— is it running? ({' and '.join(missing)}; the node and this client need the "
+            'same ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE)', self.contacts_topic,
+            timeout)
+
+    # Results ---------------------------------------------------------------------------
+
+    def _on_result(self, data: bytes) -> None:
+        # Raw bytes: only the header is read here, so results of other clients' queries
+        # cost nothing, and the caller deserializes its own result outside the callback.
+        key = _peek_header(data)
+        if key is None:  # not plain CDR: decode it all to find the header
+            header = deserialize_message(data, DiagnosticArray).header
+            key = _stamp_tuple(header.stamp) + (str(header.frame_id),)
+        with self._lock:
+            future = self._pending.pop(key, None)
+        if future is not None and not future.done():
+            future.set_result(data)
+
+    def _new_stamp(self) -> Time:
+        now = self.node.get_clock().now().nanoseconds
+        if now <= 0:  # simulated time before the first /clock message
+            now = time.time_ns()
+        return _unique_stamp(now)
+
+    def send_cloud(self, msg: PointCloud2, timeout: Optional[float] = None,
+                   restamp: bool = True, raw: bool = False) -> Union[DiagnosticArray, bytes]:
+        """
+        Publish a contacts cloud and return the node's result message, unparsed.
+
+        Parameters
+        ----------
+        msg : sensor_msgs.msg.PointCloud2
+            The query; not modified.
+        timeout : float, optional
+            Seconds for discovery and answer together; the client's default when omitted.
+        restamp : bool
+            Send the cloud with a new stamp unique in this process (default).  With False
+            the cloud's own stamp is kept: the caller must make it unique.
+        raw : bool
+            Return the result's serialized (CDR) bytes instead of the message.
+
+        Returns
+        -------
+        diagnostic_msgs.msg.DiagnosticArray or bytes
+            The result whose header stamp and frame id are the query's.
+
+        Raises
+        ------
+        NodeNotFoundError
+            No node matched the topics within the timeout (nothing was sent).
+        ResultTimeoutError
+            The query was sent but no result came within the timeout.
+
+        """
+        self._check_open()
+        timeout = self._timeout(timeout)
+        deadline = time.monotonic() + timeout
+        if not self._wait_connected(deadline):
+            raise self._not_found(timeout)
+        self._settle(deadline)
+        if restamp:
+            header = Header(stamp=self._new_stamp(), frame_id=msg.header.frame_id)
+            msg = PointCloud2(header=header, height=msg.height, width=msg.width,
+                              fields=msg.fields, is_bigendian=msg.is_bigendian,
+                              point_step=msg.point_step, row_step=msg.row_step,
+                              data=msg.data, is_dense=msg.is_dense)
+        stamp = _stamp_tuple(msg.header.stamp)
+        key = stamp + (str(msg.header.frame_id),)
+        future = Future()
+        with self._lock:
+            if key in self._pending:
+                raise ValueError(f'a query with stamp {stamp} and frame '
+                                 f'{msg.header.frame_id!r} is already waiting')
+            self._pending[key] = future
+        try:
+            self.last_stamp = stamp
+            self._publisher.publish(msg)
+            remaining = deadline - time.monotonic()
+            if remaining > 0:
+                self._executor.spin_until_future_complete(future, timeout_sec=remaining)
+        finally:
+            with self._lock:
+                self._pending.pop(key, None)
+        if not future.done() or future.cancelled():
+            raise ResultTimeoutError(
+                f'no grasp_quality node answered on {self.result_topic} within {timeout:g} s '
+                f'(query stamp {stamp[0]}.{stamp[1]:09d} sent on {self.contacts_topic}) — '
+                'is it running, and not overloaded?', self.result_topic, timeout)
+        data = future.result()
+        return data if raw else deserialize_message(data, DiagnosticArray)
+
+    def evaluate_cloud(self, msg: PointCloud2, timeout: Optional[float] = None,
+                       restamp: bool = True) -> List[Tuple[int, GraspResult]]:
+        """
+        Evaluate a prebuilt contacts cloud.
+
+        Parameters
+        ----------
+        msg : sensor_msgs.msg.PointCloud2
+            The query (any layout the node accepts); not modified.
+        timeout : float, optional
+            Seconds; the client's default when omitted.
+        restamp : bool
+            As for :meth:`send_cloud`.
+
+        Returns
+        -------
+        list of (int, GraspResult)
+            One entry per grasp, in the node's order (increasing grasp id).  The results
+            carry what the node sends: the primary method's verdict and value, the values
+            ``q_p3, q_p4, margin, epsilon`` it computed (``z_star`` is not sent), the reason
+            of a verdict that is not force closure, friction, cone edges and timing.
+
+        Raises
+        ------
+        QueryError
+            The node could not use the cloud at all; the message says why.
+        ClientTimeoutError
+            See :meth:`send_cloud`.
+
+        """
+        answer = self.send_cloud(msg, timeout=timeout, restamp=restamp)
+        statuses = diagnostic_array_to_statuses(answer)
+        for status in statuses:
+            if status.is_query_error:
+                error = status.values.get('error') or status.message
+                raise QueryError(str(error), status, _stamp_tuple(answer.header.stamp))
+        return [(int(status.grasp_id), status.result) for status in statuses]
+
+    def evaluate(self, points: Any, normals: Any, friction: Any = None, grasp_ids: Any = None,
+                 frame_id: str = 'object', timeout: Optional[float] = None) -> GraspResult:
+        """
+        Evaluate one grasp.
+
+        Parameters
+        ----------
+        points : (n, 3) array_like
+            Contact points in ``frame_id``.
+        normals : (n, 3) array_like
+            Contact normals, in the node's ``normal_direction`` (outward by default).
+        friction : float or (n,) array_like, optional
+            Friction coefficient, sent per contact in the cloud's ``friction`` field; the
+            node's ``friction_coefficient`` parameter when omitted.
+        grasp_ids : int or (n,) array_like of int, optional
+            The grasp's id in the cloud's ``grasp_id`` field (one value for every contact);
+            no ``grasp_id`` field when omitted (the node then calls the grasp 0).
+        frame_id : str
+            The object frame.
+        timeout : float, optional
+            Seconds; the client's default when omitted.
+
+        Returns
+        -------
+        GraspResult
+            The node's result (see :meth:`evaluate_cloud` for what it carries).  Invalid
+            values (NaN, a zero normal, negative friction) give a result with ``error`` set.
+
+        Raises
+        ------
+        ValueError
+            Bad shapes, or ``grasp_ids`` naming more than one grasp.
+        QueryError
+            The node could not use the cloud (e.g. no contacts, too many points).
+        ClientTimeoutError
+            See :meth:`send_cloud`.
+
+        """
+        pts = np.asarray(points, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise ValueError(f'points must have shape (n, 3), not {pts.shape} '
+                             '(contacts over ROS are spatial; use evaluate_batch for many '
+                             'grasps)')
+        ids = None
+        if grasp_ids is not None:
+            ids = np.broadcast_to(np.asarray(grasp_ids), (pts.shape[0],))
+            if ids.size and np.unique(ids).size > 1:
+                raise ValueError('grasp_ids name more than one grasp; use evaluate_batch')
+        cloud = make_contact_cloud(pts, normals, grasp_ids=ids, friction=friction,
+                                   frame_id=frame_id, dtype=self.dtype)
+        pairs = self.evaluate_cloud(cloud, timeout=timeout)
+        if len(pairs) != 1:
+            raise ResponseError(f'expected one result for one grasp, got {len(pairs)}')
+        return pairs[0][1]
+
+    def evaluate_batch(self, points: Any, normals: Any, friction: Any = None,
+                       grasp_ids: Any = None, frame_id: str = 'object',
+                       timeout: Optional[float] = None) -> List[Tuple[int, GraspResult]]:
+        """
+        Evaluate many grasps with one message.
+
+        Parameters
+        ----------
+        points : (B, n, 3) array_like or list of (n_b, 3) array_like
+            Contact points of each grasp (every grasp needs at least one contact).
+        normals : like ``points``
+            Contact normals, in the node's ``normal_direction``.
+        friction : float, (B,), (B, n) array_like or list of (n_b,) array_like, optional
+            Friction per query, grasp or contact, sent per contact; the node's parameter
+            when omitted.
+        grasp_ids : (B,) array_like of int, optional
+            Distinct ids of the grasps (32-bit); ``0 .. B-1`` when omitted.
+        frame_id : str
+            The object frame.
+        timeout : float, optional
+            Seconds; the client's default when omitted.
+
+        Returns
+        -------
+        list of (int, GraspResult)
+            ``(grasp_id, result)`` for each grasp, in the order given (not the node's
+            increasing-id order); empty for B = 0 (nothing is sent).
+
+        Raises
+        ------
+        ValueError
+            Bad shapes, repeated ids or a grasp without contacts.
+        QueryError
+            The node could not use the cloud (e.g. too many points).
+        ResponseError
+            The node's answer lacks a grasp or has one that was not sent.
+        ClientTimeoutError
+            See :meth:`send_cloud`.
+
+        """
+        if isinstance(points, np.ndarray) or not isinstance(points, (list, tuple)):
+            points = np.asarray(points, dtype=np.float64)
+            count = points.shape[0] if points.ndim == 3 else -1
+            sizes = [points.shape[1]] * count if count > 0 else []
+        else:
+            count = len(points)
+            sizes = [np.shape(p)[0] if np.ndim(p) == 2 else -1 for p in points]
+        if count == 0:
+            return []
+        if 0 in sizes:
+            raise ValueError(f'grasp {sizes.index(0)} has no contacts (a PointCloud2 cannot '
+                             'carry an empty grasp)')
+        if grasp_ids is None:
+            ids = list(range(count)) if count > 0 else []
+        else:
+            ids = [int(g) for g in np.asarray(grasp_ids).reshape(-1).tolist()]
+            if len(set(ids)) != len(ids):
+                repeated = sorted({g for g in ids if ids.count(g) > 1})
+                raise ValueError(f'grasp_ids must be distinct; repeated: {repeated[:5]}')
+        cloud = make_batch_cloud(points, normals, friction=friction,
+                                 grasp_ids=np.asarray(ids, dtype=np.int64) if ids else None,
+                                 frame_id=frame_id, dtype=self.dtype)
+        answer = dict(self.evaluate_cloud(cloud, timeout=timeout))
+        if not ids:
+            ids = list(range(len(answer)))
+        missing = [g for g in ids if g not in answer]
+        extra = sorted(set(answer) - set(ids))
+        if missing or extra:
+            raise ResponseError(f'the result does not fit the query: missing grasps '
+                                f'{missing[:5]}, unexpected grasps {extra[:5]}')
+        return [(g, answer[g]) for g in ids]
+
+    # Services --------------------------------------------------------------------------
+
+    def _call(self, client: Any, request: Any, timeout: float, what: str) -> Any:
+        deadline = time.monotonic() + timeout
+        while not client.service_is_ready():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise NodeNotFoundError(
+                    f'no grasp_quality node answered on {what} within {timeout:g} s '
+                    '(service not available) — is it running?', what, timeout)
+            self._executor.spin_once(timeout_sec=min(_POLL_S, remaining))
+        future = client.call_async(request)
+        remaining = deadline - time.monotonic()
+        if remaining > 0:
+            self._executor.spin_until_future_complete(future, timeout_sec=remaining)
+        if not future.done():
+            client.remove_pending_request(future)
+            raise ResultTimeoutError(
+                f'no grasp_quality node answered on {what} within {timeout:g} s '
+                '(request sent, no response) — is it running, and not overloaded?',
+                what, timeout)
+        return future.result()
+
+    def trigger(self, timeout: Optional[float] = None) -> Tuple[bool, Dict[str, Any]]:
+        """
+        Call the node's ``~/evaluate`` service (std_srvs/Trigger).
+
+        Parameters
+        ----------
+        timeout : float, optional
+            Seconds for discovery and answer; the client's default when omitted.
+
+        Returns
+        -------
+        success : bool
+            True iff the node's most recent query was valid and all its grasps are force
+            closure.
+        answer : dict
+            The parsed JSON message: ``stamp``, ``frame_id``, ``sequence``, ``error`` and
+            ``results`` (entries as ``grasp-quality evaluate --json``); a message that is
+            not a JSON object is returned as ``{'message': text}``.
+
+        Raises
+        ------
+        ClientTimeoutError
+            The service is not available, or did not answer, within the timeout.
+
+        """
+        self._check_open()
+        timeout = self._timeout(timeout)
+        response = self._call(self._trigger, Trigger.Request(), timeout,
+                              self.evaluate_service)
+        try:
+            answer = json.loads(response.message)
+        except ValueError:
+            answer = None
+        if not isinstance(answer, dict):
+            answer = {'message': response.message}
+        return bool(response.success), answer
+
+    def get_parameters(self, names: Sequence[str],
+                       timeout: Optional[float] = None) -> Mapping[str, Any]:
+        """
+        Read parameters of the node (its ``get_parameters`` service).
+
+        Parameters
+        ----------
+        names : sequence of str
+            Parameter names, e.g. ``['cone_edges', 'method']``.
+        timeout : float, optional
+            Seconds; the client's default when omitted.
+
+        Returns
+        -------
+        dict of str to object
+            Python values; None for a parameter the node does not have.
+
+        Raises
+        ------
+        ClientTimeoutError
+            The service is not available, or did not answer, within the timeout.
+
+        """
+        self._check_open()
+        if self._parameter_client is None:
+            self._parameter_client = self.node.create_client(
+                GetParameters, f'{self.namespace}/get_parameters')
+        request = GetParameters.Request(names=list(names))
+        response = self._call(self._parameter_client, request, self._timeout(timeout),
+                              f'{self.namespace}/get_parameters')
+        values = [parameter_value_to_python(v) for v in response.values]
+        return dict(itertools.zip_longest(names, values[:len(names)]))

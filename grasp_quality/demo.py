@@ -1,0 +1,209 @@
+"""
+``grasp-quality demo``: run the node, send it every example query, stop it.
+
+The demo starts ``grasp_quality_node`` (from the directory of the running interpreter, as
+``make install`` puts it in ``.venv/bin``) in the background, waits until it subscribes to
+``/grasp_quality/contacts`` and publishes ``/grasp_quality/result``, runs
+``grasp-quality send FILE`` for each contact file (``msg_examples/*.yaml`` by default) and
+finally stops the node with SIGINT and waits for it, also when a send failed or the demo
+was interrupted.  Discovery stays on this machine: ``ROS_AUTOMATIC_DISCOVERY_RANGE``
+defaults to ``LOCALHOST`` and ``ROS_DOMAIN_ID`` to one derived from the process id.
+"""
+
+import argparse
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+from typing import List, Optional, Sequence
+
+__all__ = ['add_demo_parser', 'run_demo', 'example_files', 'node_command', 'cli_command',
+           'stop_process']
+
+#: Seconds the demo waits for the node to come up.
+START_TIMEOUT_S = 30.0
+#: Seconds the node gets to exit after SIGINT before it is killed.
+STOP_TIMEOUT_S = 10.0
+
+
+def _bin_dir() -> Path:
+    return Path(sys.executable).parent
+
+
+def example_files() -> List[Path]:
+    """
+    Find the example contact files: the source tree's, else the installed share copy.
+
+    Returns
+    -------
+    list of pathlib.Path
+        ``msg_examples/*.yaml``, sorted; empty when none is found.
+
+    """
+    candidates = [Path(__file__).resolve().parent.parent / 'msg_examples',
+                  Path(sys.prefix) / 'share' / 'grasp_quality' / 'msg_examples']
+    for directory in candidates:
+        files = sorted(directory.glob('*.yaml'))
+        if files:
+            return files
+    return []
+
+
+def node_command() -> List[str]:
+    """
+    Return the command that starts the node: ``grasp_quality_node`` beside the interpreter.
+
+    Returns
+    -------
+    list of str
+        The console script, or ``python -m grasp_quality.node`` when it is not installed.
+
+    """
+    script = _bin_dir() / 'grasp_quality_node'
+    if script.exists():
+        return [str(script)]
+    return [sys.executable, '-m', 'grasp_quality.node']
+
+
+def cli_command() -> List[str]:
+    """
+    Return the command that runs ``grasp-quality``, beside the interpreter if installed.
+
+    Returns
+    -------
+    list of str
+        The console script, or ``python -m grasp_quality.cli``.
+
+    """
+    script = _bin_dir() / 'grasp-quality'
+    if script.exists():
+        return [str(script)]
+    return [sys.executable, '-m', 'grasp_quality.cli']
+
+
+def stop_process(process: 'subprocess.Popen', timeout: float = STOP_TIMEOUT_S) -> int:
+    """
+    Stop a process with SIGINT, as Ctrl-C would; kill it if it does not exit in time.
+
+    Parameters
+    ----------
+    process : subprocess.Popen
+        The process (already exited is fine).
+    timeout : float
+        Seconds to wait after SIGINT before SIGKILL.
+
+    Returns
+    -------
+    int
+        Its exit status (negative: killed by that signal).
+
+    """
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            return process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            process.kill()
+    return process.wait()
+
+
+def _ros_environment() -> None:
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))
+
+
+def _wait_for_node(process: 'subprocess.Popen', timeout: float) -> Optional[str]:
+    """Wait until the node is up; return None, or why it is not."""
+    from .client import GraspQualityClient
+    deadline = time.monotonic() + timeout
+    with GraspQualityClient() as probe:
+        while time.monotonic() < deadline:
+            if process.poll() is not None:
+                return f'the node exited with status {process.returncode} before it was up'
+            if probe.wait_for_node(timeout=0.2):
+                return None
+    return f'the node did not come up within {timeout:g} s'
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """
+    Run ``grasp-quality demo``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments: ``files`` (list of str, empty for the examples), ``timeout``.
+
+    Returns
+    -------
+    int
+        0 when the node came up, every send succeeded and the node stopped cleanly, else 1.
+
+    """
+    _ros_environment()
+    files: Sequence[str] = [str(f) for f in (args.files or example_files())]
+    if not files:
+        print('grasp-quality demo: no contact files given and no msg_examples found',
+              file=sys.stderr)
+        return 1
+    env = dict(os.environ)
+    command = node_command()
+    print(f"$ {' '.join(command)} &   # ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
+          f"ROS_AUTOMATIC_DISCOVERY_RANGE={env['ROS_AUTOMATIC_DISCOVERY_RANGE']}", flush=True)
+    failures: List[str] = []
+    process = subprocess.Popen(command, env=env)
+    try:
+        problem = _wait_for_node(process, args.timeout)
+        if problem is not None:
+            print(f'grasp-quality demo: {problem}', file=sys.stderr)
+            failures.append('node start')
+        else:
+            for path in files:
+                send = cli_command() + ['send', path]
+                print(f'\n$ grasp-quality send {path}', flush=True)
+                done = subprocess.run(send, env=env)
+                if done.returncode != 0:
+                    failures.append(f'send {path} (exit status {done.returncode})')
+    finally:
+        print('\n$ kill -INT %1   # stop the node', flush=True)
+        status = stop_process(process)
+    if status != 0:
+        failures.append(f'node exit status {status}')
+    if failures:
+        print(f"grasp-quality demo: failed: {'; '.join(failures)}", file=sys.stderr)
+        return 1
+    print(f'demo done: grasp-quality send ran on {len(files)} files, node stopped cleanly',
+          flush=True)
+    return 0
+
+
+def add_demo_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentParser:
+    """
+    Declare the ``demo`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        From ``ArgumentParser.add_subparsers``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The subcommand's parser (its ``handler`` default is :func:`run_demo`).
+
+    """
+    parser = subparsers.add_parser(
+        'demo', help='start the node, send it the example queries, stop it',
+        description='Start grasp_quality_node in the background, wait until it is up, run '
+                    '"grasp-quality send FILE" for each file, then stop the node with SIGINT '
+                    'and wait for it (also when a send fails).',
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('files', nargs='*', metavar='FILE',
+                        help='contact files to send (default: msg_examples/*.yaml)')
+    parser.add_argument('--timeout', type=float, default=START_TIMEOUT_S, metavar='S',
+                        help=f'seconds to wait for the node to start (default '
+                             f'{START_TIMEOUT_S:g})')
+    parser.set_defaults(handler=run_demo)
+    return parser

@@ -1,0 +1,31 @@
+"""The engine benchmark runs and reports every figure (no timing is asserted)."""
+
+import json
+
+from grasp_quality.bench import engine
+import pytest
+
+
+@pytest.mark.slow
+def test_quick_benchmark_writes_every_figure(tmp_path):
+    report = engine.run(tmp_path, quick=True, progress=lambda text: None)
+    data = json.loads((tmp_path / 'bench.json').read_text())
+    assert data['figures'] == pytest.approx(report['figures'])
+    for key, _, _, _ in engine.TARGETS:
+        assert key in data['figures']
+    for method in ('p3', 'p4', 'exact', 'ray_shooting'):
+        row = data['engine'][method]
+        assert row['fast']['grasps_per_s'] > 0 and row['reference']['grasps_per_s'] > 0
+        assert row['verdict_mismatches'] == 0 and row['compared'] > 0
+    assert data['memory']['grasps'] == 50_000 and data['memory']['peak_rss_mb'] > 0
+    assert [row['m'] for row in data['growth']['m']] == [4, 8, 12, 16, 24, 32, 48, 64]
+    assert [row['n'] for row in data['growth']['n']] == [3, 4, 6, 8, 12, 16, 20]
+    text = (tmp_path / 'bench.md').read_text()
+    assert '## Targets' in text and '| `evaluate_batch` p3 |' in text
+
+
+def test_threads_are_pinned(monkeypatch):
+    for variable in engine.THREAD_VARIABLES:
+        monkeypatch.delenv(variable, raising=False)
+    assert engine.pin_threads() is True
+    assert engine.pin_threads() is False
