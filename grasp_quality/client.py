@@ -27,7 +27,6 @@ Errors: :class:`NodeNotFoundError` (no node matched the topics in time) and
 
 import itertools
 import json
-import struct
 import threading
 import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
@@ -52,7 +51,7 @@ from std_srvs.srv import Trigger
 
 from .core.results import GraspResult
 from .ros_conversion import (diagnostic_array_to_statuses, GraspStatus, make_batch_cloud,
-                             make_contact_cloud)
+                             make_contact_cloud, peek_header)
 
 __all__ = ['GraspQualityClient', 'ClientTimeoutError', 'NodeNotFoundError',
            'ResultTimeoutError', 'QueryError', 'ResponseError', 'DEFAULT_NAMESPACE',
@@ -141,37 +140,6 @@ def _stamp_tuple(stamp: Any) -> Tuple[int, int]:
 
 # CDR encapsulation identifiers (big / little endian plain CDR), and the header's layout
 # after them: int32 sec, uint32 nanosec, uint32 length of frame_id (with its NUL), chars.
-_CDR_ORDER = {b'\x00\x00': '>', b'\x00\x01': '<'}
-
-
-def _peek_header(data: bytes) -> Optional[Tuple[int, int, str]]:
-    """
-    Read ``(sec, nanosec, frame_id)`` from a serialized message that starts with a Header.
-
-    Parameters
-    ----------
-    data : bytes
-        The CDR bytes of a ``DiagnosticArray`` (any message whose first field is a Header).
-
-    Returns
-    -------
-    tuple or None
-        The stamp and frame id, or None when the bytes are not plain CDR.
-
-    """
-    order = _CDR_ORDER.get(bytes(data[:2]))
-    if order is None or len(data) < 16:
-        return None
-    sec, nanosec, length = struct.unpack_from(order + 'iII', data, 4)
-    if length == 0 or 16 + length > len(data):
-        return None
-    try:
-        frame_id = bytes(data[16:16 + length - 1]).decode('utf-8')
-    except UnicodeDecodeError:
-        return None
-    return sec, nanosec, frame_id
-
-
 class GraspQualityClient:
     """
     Send contact queries to a grasp_quality node and wait for the results.
@@ -380,7 +348,7 @@ class GraspQualityClient:
     def _on_result(self, data: bytes) -> None:
         # Raw bytes: only the header is read here, so results of other clients' queries
         # cost nothing, and the caller deserializes its own result outside the callback.
-        key = _peek_header(data)
+        key = peek_header(data)
         if key is None:  # not plain CDR: decode it all to find the header
             header = deserialize_message(data, DiagnosticArray).header
             key = _stamp_tuple(header.stamp) + (str(header.frame_id),)

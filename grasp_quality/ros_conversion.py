@@ -1264,3 +1264,37 @@ def results_to_diagnostic_cdr(results: BatchResult, grasp_ids: Any, header: Head
             append(padding + key + value_padding + pack(len(data) + 1) + data + b'\x00')
             offset = after_key + len(value_padding) + 5 + len(data)
     return b''.join(parts)
+
+
+# ---------------------------------------------------------------------------------------------
+# Serialized messages
+
+_CDR_BYTE_ORDER = {b'\x00\x00': '>', b'\x00\x01': '<'}
+
+
+def peek_header(data: bytes) -> Optional[Tuple[int, int, str]]:
+    """
+    Read ``(sec, nanosec, frame_id)`` from a serialized message that starts with a Header.
+
+    Parameters
+    ----------
+    data : bytes
+        The CDR bytes of a ``DiagnosticArray`` (any message whose first field is a Header).
+
+    Returns
+    -------
+    tuple or None
+        The stamp and frame id, or None when the bytes are not plain CDR.
+
+    """
+    order = _CDR_BYTE_ORDER.get(bytes(data[:2]))
+    if order is None or len(data) < 16:
+        return None
+    sec, nanosec, length = struct.unpack_from(order + 'iII', data, 4)
+    if length == 0 or 16 + length > len(data):
+        return None
+    try:
+        frame_id = bytes(data[16:16 + length - 1]).decode('utf-8')
+    except UnicodeDecodeError:
+        return None
+    return sec, nanosec, frame_id

@@ -198,11 +198,11 @@ def test_examples_through_the_node_equal_evaluate(path, client, capsys):
 
 @pytest.mark.parametrize('frame_id', ['object', '', 'tool0/Becher_ü', 'x' * 300])
 def test_result_header_is_read_from_the_raw_bytes(frame_id):
-    from grasp_quality.client import _peek_header
+    from grasp_quality.ros_conversion import peek_header
     header = make_header(frame_id, (1797000000, 999999999))
     data = serialize_message(DiagnosticArray(header=header))
-    assert _peek_header(data) == (1797000000, 999999999, frame_id)
-    assert _peek_header(b'\x00\x07junk') is None
+    assert peek_header(data) == (1797000000, 999999999, frame_id)
+    assert peek_header(b'\x00\x07junk') is None
 
 
 def test_planar_grasps_cannot_be_sent(client):
