@@ -34,16 +34,29 @@ from .tolerances import MARGIN_TOL, RANK_TOL, SUPPORT_TOL
 
 
 @numba.njit(cache=True, nogil=True)
-def _rank(matrix):
-    if matrix.shape[1] == 0:
-        return 0
-    _, values, _ = np.linalg.svd(matrix, full_matrices=False)
+def _count_nonzero(values):
+    """Count singular values above ``RANK_TOL * max(1, largest)``, as positive_span.rank."""
     limit = RANK_TOL * max(1.0, values[0])
     count = 0
     for value in values:
         if value > limit:
             count += 1
     return count
+
+
+@numba.njit(cache=True, nogil=True)
+def _rank(matrix):
+    if matrix.shape[1] == 0:
+        return 0
+    _, values, _ = np.linalg.svd(matrix, full_matrices=False)
+    return _count_nonzero(values)
+
+
+@numba.njit(cache=True, nogil=True)
+def _span_basis(vectors):
+    """Return (U, r): left singular vectors of ``vectors`` (full) and the rank of its span."""
+    left, values, _ = np.linalg.svd(vectors)
+    return left, _count_nonzero(values)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -151,12 +164,7 @@ def _complete(matrix, x, reference, contact_of, force_rows, frictional):
         if span[j]:
             spanned[:, k] = matrix[:, j]
             k += 1
-    left, values, _ = np.linalg.svd(spanned)
-    limit = RANK_TOL * max(1.0, values[0])
-    span_rank = 0
-    for value in values:
-        if value > limit:
-            span_rank += 1
+    left, span_rank = _span_basis(spanned)
     if frictional:
         # The reference contact's edges span every force: U = F + span(support torques).
         torque_rank = span_rank - force_rows
@@ -351,12 +359,7 @@ def _equilibrium_dimension(matrix, lp, tableau, basis, x, target):
         else:
             others[:, q] = matrix[:, j]
             q += 1
-    left, values, _ = np.linalg.svd(spanned)
-    limit = RANK_TOL * max(1.0, values[0])
-    span_rank = 0
-    for value in values:
-        if value > limit:
-            span_rank += 1
+    left, span_rank = _span_basis(spanned)
     if span_rank == rows:
         return -1
     projected = (np.ascontiguousarray(left[:, span_rank:].T) @ others) / scale
