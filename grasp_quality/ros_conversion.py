@@ -1153,6 +1153,9 @@ _CDR_HEADER = b'\x00\x01\x00\x00'          # XCDR1, little endian
 # 4-aligned, so only the padding before it varies.
 _KEY_CHUNKS = [struct.pack('<I', len(k) + 1) + k.encode() + b'\x00' for k in VALUE_KEYS]
 _PADDING = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
+# A string's terminator plus the padding that re-aligns what follows, by (length + 1) % 4.
+_CHUNK_END = (b'\x00', b'\x00\x00\x00\x00', b'\x00\x00\x00', b'\x00\x00')
+_KEY_PADDED = [c + _PADDING[len(c) & 3] for c in _KEY_CHUNKS]
 _LEVEL_BYTES = {0: b'\x00', 1: b'\x01', 2: b'\x02'}
 
 
@@ -1232,37 +1235,53 @@ def results_to_diagnostic_cdr(results: BatchResult, grasp_ids: Any, header: Head
     ids = np.asarray(grasp_ids, dtype=np.int64).reshape(-1).tolist()
     if len(ids) != len(results):
         raise ValueError(f'{len(results)} results but {len(ids)} grasp ids')
-    frame = str(header.frame_id).encode() + b'\x00'
+    frame_text = str(header.frame_id)
+    frame = frame_text.encode() + b'\x00'
     parts = [_CDR_HEADER, struct.pack('<iI', int(header.stamp.sec), int(header.stamp.nanosec)),
              _UINT32.pack(len(frame)), frame]
     offset = 12 + len(frame)                 # payload offset, after the 4-byte header
-    pad = (-offset) % 4
-    parts.append(b'\x00' * pad + _UINT32.pack(len(ids)))
-    offset += pad + 4
+    parts.append(_PADDING[offset & 3] + _UINT32.pack(len(ids)))
+    offset += len(_PADDING[offset & 3]) + 4
     columns = _column_texts(results, ids)
     messages = _messages(results)
     levels = np.where(~results.valid, 2, np.where(results.force_closure, 0, 1)).tolist()
+    # Inside a status every string but the last starts 4-aligned, so each can be written as
+    # a self-padded chunk; texts that repeat (booleans, method, counts) are encoded once.
     pack = _UINT32.pack
+    chunks: Dict[str, bytes] = {}
+
+    def chunk(text: str) -> bytes:
+        data = text.encode()
+        size = len(data) + 1
+        return pack(size) + data + _CHUNK_END[size & 3]
+
+    frame_chunk = chunk(frame_text)
+    count_chunk = pack(len(_KEY_CHUNKS))
+    # force_closure, method, marginal, n_contacts, friction, cone_edges repeat across grasps.
+    repeated = [position in (1, 2, 8, 9, 10, 11) for position in range(len(columns) - 1)]
+    layout = list(zip(_KEY_PADDED, columns, repeated))
     append = parts.append
-    frame_text = header.frame_id
     for index, grasp_id in enumerate(ids):
-        append(_LEVEL_BYTES[levels[index]])
-        offset += 1
-        for text in (f'{GRASP_STATUS_PREFIX}{grasp_id}', messages[index], frame_text):
-            data = text.encode() + b'\x00'
-            pad = (-offset) % 4
-            append(b'\x00' * pad + pack(len(data)) + data)
-            offset += pad + 4 + len(data)
-        padding = _PADDING[offset & 3]
-        append(padding + pack(len(_KEY_CHUNKS)))
-        offset += len(padding) + 4
-        for key, column in zip(_KEY_CHUNKS, columns):
-            padding = _PADDING[offset & 3]
-            data = column[index].encode()
-            after_key = offset + len(padding) + len(key)
-            value_padding = _PADDING[after_key & 3]
-            append(padding + key + value_padding + pack(len(data) + 1) + data + b'\x00')
-            offset = after_key + len(value_padding) + 5 + len(data)
+        body = [chunk(f'{GRASP_STATUS_PREFIX}{grasp_id}'), chunk(messages[index]), frame_chunk,
+                count_chunk]
+        for key, column, cached in layout:
+            text = column[index]
+            if cached:
+                value = chunks.get(text)
+                if value is None:
+                    value = chunks[text] = chunk(text)
+            else:
+                value = chunk(text)
+            body.append(key)
+            body.append(value)
+        body.append(_KEY_PADDED[-1])
+        last = columns[-1][index].encode() + b'\x00'
+        body.append(pack(len(last)) + last)
+        # The level byte follows the previous status directly; then pad to 4.
+        lead = _PADDING[(offset + 1) & 3]
+        status = _LEVEL_BYTES[levels[index]] + lead + b''.join(body)
+        append(status)
+        offset += len(status)
     return b''.join(parts)
 
 
