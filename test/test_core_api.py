@@ -282,3 +282,14 @@ def test_core_imports_no_ros():
             '("rclpy", "rosidl_runtime_py", "sensor_msgs", "std_msgs")]; '
             'assert not bad, bad')
     subprocess.run([sys.executable, '-c', code], check=True)
+
+
+def test_epsilon_survives_qhull_duplicate_ridges():
+    """A Table I cube grasp on which plain qhull stops with QH6271 (dupridge)."""
+    points = [[-0.03499999999991151, 0.015308691108188596, -0.035],
+              [-0.034999999999847806, 0.035, 0.027102010828256112],
+              [-0.03499999999973487, -0.035, 0.014025650575592276]]
+    normals = [[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0]]
+    result = evaluate(points, normals, friction=1.0, method='epsilon,exact')
+    assert result.verdicts == {'epsilon': True, 'exact': True}, result.reasons
+    assert result.epsilon == pytest.approx(0.2010335054255239, rel=1e-6)

@@ -118,8 +118,14 @@ def ball_radius(points: np.ndarray) -> tuple:
     try:
         hull = ConvexHull(points)
     except QhullError as error:
-        first_line = str(error).strip().splitlines()[0] if str(error).strip() else 'error'
-        return -np.inf, f'qhull found the wrenches flat ({first_line})'
+        # Symmetric grasps (parallel faces of a box, say) can make qhull merge duplicate
+        # ridges and stop with a topology error (QH6271) on a full-dimensional hull; its
+        # documented remedy is option Q12.  The input is never jittered or rescaled.
+        try:
+            hull = ConvexHull(points, qhull_options='Qx Q12')
+        except QhullError:
+            first_line = str(error).strip().splitlines()[0] if str(error).strip() else 'error'
+            return -np.inf, f'qhull found the wrenches flat ({first_line})'
     # Facet equations are n.x + offset <= 0 inside, with unit normals n.
     return float(np.min(-hull.equations[:, -1])), ''
 
