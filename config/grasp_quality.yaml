@@ -27,3 +27,15 @@ grasp_quality:
     publish_markers: true
     # Largest number of grasps drawn on ~/markers.
     max_marker_grasps: 50
+    # Record queries, results, service calls and parameters into this bag directory
+    # (rosbag2, MCAP storage); empty = off. An existing path is kept: <path>_1 is used.
+    # Read-only: set it at start.
+    record_bag: ''
+    # Start the next .mcap file of the bag when the current one reaches this size (bytes);
+    # 0 = never. Read-only.
+    record_split_bytes: 0
+    # Chunk compression of the bag: none, zstd or lz4. Read-only.
+    record_compression: none
+    # Messages waiting for the bag writer at most; more are dropped, counted in
+    # /diagnostics and logged. Read-only.
+    record_queue_size: 1000

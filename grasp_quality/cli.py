@@ -23,6 +23,7 @@ from typing import Any, Callable, List, Optional, Sequence, TextIO, Tuple
 
 import numpy as np
 
+from .bag_cli import add_bag_parser, add_replay_parser
 from .bench.engine import add_parser as add_bench_parser
 from .contact_file import (ContactFile, ContactFileError, DEFAULT_CONE_EDGES,
                            DEFAULT_FRICTION, evaluate_contact_file, GraspSpec,
@@ -273,6 +274,8 @@ SUBCOMMANDS: List[Callable[['argparse._SubParsersAction'], argparse.ArgumentPars
     add_node_parser,
     add_demo_parser,
     add_bench_parser,
+    add_replay_parser,
+    add_bag_parser,
 ]
 
 

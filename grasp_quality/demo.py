@@ -6,8 +6,11 @@ The demo starts ``grasp_quality_node`` (from the directory of the running interp
 ``/grasp_quality/contacts`` and publishes ``/grasp_quality/result``, runs
 ``grasp-quality send FILE`` for each contact file (``msg_examples/*.yaml`` by default) and
 finally stops the node with SIGINT and waits for it, also when a send failed or the demo
-was interrupted.  Discovery stays on this machine: ``ROS_AUTOMATIC_DISCOVERY_RANGE``
-defaults to ``LOCALHOST`` and ``ROS_DOMAIN_ID`` to one derived from the process id.
+was interrupted.  The node records everything into a bag (``--bag``, default
+:data:`DEFAULT_BAG`, or ``<bag>_1``, ``_2``, ... when that exists), which the demo replays
+(:func:`grasp_quality.replay.replay_bag`) once the node has stopped, printing the summary.
+Discovery stays on this machine: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to
+``LOCALHOST`` and ``ROS_DOMAIN_ID`` to one derived from the process id.
 """
 
 import argparse
@@ -24,6 +27,8 @@ __all__ = ['add_demo_parser', 'run_demo', 'example_files', 'node_command', 'cli_
 
 #: Seconds the demo waits for the node to come up.
 START_TIMEOUT_S = 30.0
+#: Bag directory the demo's node records into (a fresh name is chosen if it exists).
+DEFAULT_BAG = os.path.join('bench-out', 'demo_bag')
 #: Seconds the node gets to exit after SIGINT before it is killed.
 STOP_TIMEOUT_S = 10.0
 
@@ -127,6 +132,29 @@ def _wait_for_node(process: 'subprocess.Popen', timeout: float) -> Optional[str]
     return f'the node did not come up within {timeout:g} s'
 
 
+def _fresh_bag_path(directory: str) -> str:
+    """Return ``directory``, or ``<directory>_1``, ``_2``, ... if it exists (as the node)."""
+    base = os.path.abspath(directory)
+    candidate, index = base, 0
+    while os.path.exists(candidate):
+        index += 1
+        candidate = f'{base}_{index}'
+    return candidate
+
+
+def _replay_demo_bag(bag: str) -> List[str]:
+    """Replay the bag the demo's node recorded; return the failures (none if it matches)."""
+    from .replay import replay_bag, UnreadableBagError
+    print(f'\n$ grasp-quality replay {bag}', flush=True)
+    try:
+        report = replay_bag(bag)
+    except UnreadableBagError as error:
+        print(f'grasp-quality demo: {error}', file=sys.stderr)
+        return [f'replay {bag} (unreadable)']
+    print(report.to_text(), flush=True)
+    return [] if report.ok else [f'replay {bag} ({len(report.mismatches)} mismatches)']
+
+
 def run_demo(args: argparse.Namespace) -> int:
     """
     Run ``grasp-quality demo``.
@@ -134,12 +162,14 @@ def run_demo(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed arguments: ``files`` (list of str, empty for the examples), ``timeout``.
+        Parsed arguments: ``files`` (list of str, empty for the examples), ``timeout``,
+        ``bag`` (the bag directory to record into).
 
     Returns
     -------
     int
-        0 when the node came up, every send succeeded and the node stopped cleanly, else 1.
+        0 when the node came up, every send succeeded, the node stopped cleanly and its bag
+        replays without a mismatch, else 1.
 
     """
     _ros_environment()
@@ -149,7 +179,8 @@ def run_demo(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     env = dict(os.environ)
-    command = node_command()
+    bag = _fresh_bag_path(args.bag)
+    command = node_command() + ['--ros-args', '-p', f'record_bag:={bag}']
     print(f"$ {' '.join(command)} &   # ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
           f"ROS_AUTOMATIC_DISCOVERY_RANGE={env['ROS_AUTOMATIC_DISCOVERY_RANGE']}", flush=True)
     failures: List[str] = []
@@ -171,11 +202,15 @@ def run_demo(args: argparse.Namespace) -> int:
         status = stop_process(process)
     if status != 0:
         failures.append(f'node exit status {status}')
+    if os.path.isdir(bag):
+        failures.extend(_replay_demo_bag(bag))
+    elif not failures:
+        failures.append(f'the node recorded no bag at {bag}')
     if failures:
         print(f"grasp-quality demo: failed: {'; '.join(failures)}", file=sys.stderr)
         return 1
-    print(f'demo done: grasp-quality send ran on {len(files)} files, node stopped cleanly',
-          flush=True)
+    print(f'demo done: grasp-quality send ran on {len(files)} files, node stopped cleanly, '
+          f'its bag {bag} replays', flush=True)
     return 0
 
 
@@ -198,10 +233,14 @@ def add_demo_parser(subparsers: 'argparse._SubParsersAction') -> argparse.Argume
         'demo', help='start the node, send it the example queries, stop it',
         description='Start grasp_quality_node in the background, wait until it is up, run '
                     '"grasp-quality send FILE" for each file, then stop the node with SIGINT '
-                    'and wait for it (also when a send fails).',
+                    'and wait for it (also when a send fails); the node records a bag, '
+                    'which is then replayed.',
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('files', nargs='*', metavar='FILE',
                         help='contact files to send (default: msg_examples/*.yaml)')
+    parser.add_argument('--bag', default=DEFAULT_BAG, metavar='DIR',
+                        help=f'bag directory the node records into, then replayed (default '
+                             f'{DEFAULT_BAG}; DIR_1, DIR_2, ... if it exists)')
     parser.add_argument('--timeout', type=float, default=START_TIMEOUT_S, metavar='S',
                         help=f'seconds to wait for the node to start (default '
                              f'{START_TIMEOUT_S:g})')

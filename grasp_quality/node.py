@@ -8,40 +8,80 @@ Interface (names relative to the node, ``/grasp_quality/...`` by default):
 * ``~/result`` (diagnostic_msgs/DiagnosticArray): one per query, one status per grasp.
 * ``~/evaluate`` (std_srvs/Trigger): the verdict on the most recent query, as JSON.
 * ``~/markers`` (visualization_msgs/MarkerArray): the latest query's contacts and cones.
-* ``/diagnostics``: the node's health, once a second.
+* ``~/parameters`` (std_msgs/String, transient local): the evaluation settings as JSON,
+  published at start-up and after every parameter change.
+* ``/diagnostics``: the node's health, once a second (recorder state included).
 
 Data flows one way: bytes -> PointCloud2 -> contacts (``ros_conversion``) -> the core ->
-results -> messages.  Every query gets a result, whatever is wrong with it.
+results -> messages.  Every query gets a result, whatever is wrong with it.  Each result is
+serialised once (:func:`outcome_to_cdr`) and those bytes are published, and recorded.
+
+Recording (issue 4; parameters ``record_bag``, ``record_split_bytes``,
+``record_compression``, ``record_queue_size``): a rosbag2 bag (MCAP storage,
+:mod:`grasp_quality.recording`) written off the executor thread by a
+:class:`~grasp_quality.recording.BackgroundRecorder`.  Channels, with the QoS the node
+actually uses as ``offered_qos_profiles``:
+
+* ``<ns>/contacts``: the exact CDR bytes received; ``log_time`` = the middleware's receive
+  time (``received_timestamp`` of the message info), ``publish_time`` = the sender's
+  ``source_timestamp`` (both fall back to the node's clock reading when the middleware
+  gives 0).
+* ``<ns>/result``: the bytes published; log and publish time = the time of publishing.
+* ``<ns>/parameters``: the bytes published on ``~/parameters`` (the full
+  :class:`EvaluationSettings`, which :mod:`grasp_quality.replay` re-evaluates with).
+* ``<ns>/evaluate/_service_event`` (``std_srvs/srv/Trigger_Event``): for each call a
+  REQUEST_RECEIVED and a RESPONSE_SENT event, built as rcl's service introspection builds
+  them (``info.stamp`` = time of the event, ``info.sequence_number`` = the request's);
+  ``info.client_gid`` is all zeros, because rclpy does not expose the requester's GUID.
+
+Times the node takes itself are system time in ns, made strictly increasing, so the
+order of results and parameter changes in the bag is the order they happened in.  The
+recorder never blocks a callback: when its queue is full it drops the message, counts it
+(``recorder_dropped`` in /diagnostics) and logs a throttled warning.  :func:`main` stops on
+SIGINT or SIGTERM between two callbacks and closes the bag completely (summary, indexes,
+metadata.yaml) before it exits.
 """
 
 from dataclasses import dataclass
+import json
 import math
+import os
+import signal
 import sys
+import threading
+import time
 import traceback
-from typing import List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import PointCloud2
-from std_msgs.msg import Header
+from service_msgs.msg import ServiceEventInfo
+from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .core import BatchResult, evaluate_batch, METHODS
 from .core.contacts import NORMAL_DIRECTIONS
+from .recording import BackgroundRecorder, BagError, BagWriter, DEFAULT_MAX_QUEUE
 from .report import result_to_dict, to_json
 from .ros_conversion import (CloudFormatError, group_contacts, GroupedContacts,
                              parse_contact_cloud, query_error_to_diagnostic_array,
-                             results_to_diagnostic_array, results_to_marker_array)
+                             results_to_diagnostic_array, results_to_diagnostic_cdr,
+                             results_to_marker_array)
 
 NODE_NAME = 'grasp_quality'
+#: Values of the ``record_compression`` parameter.
+RECORD_COMPRESSIONS = ('none', 'zstd', 'lz4')
 
 
 @dataclass(frozen=True)
@@ -82,6 +122,51 @@ class EvaluationSettings:
                 'methods': list(self.methods), 'normals': self.normal_direction,
                 'torque_origin': list(self.torque_origin),
                 'object_radius': self.object_radius}
+
+    def to_record(self) -> Dict[str, Any]:
+        """
+        Return every field as JSON-ready data, as recorded on ``~/parameters``.
+
+        Returns
+        -------
+        dict
+            ``friction, cone_edges, methods, normal_direction, torque_origin,
+            object_radius, max_points`` (the inverse of :meth:`from_record`).
+
+        """
+        return {'friction': self.friction, 'cone_edges': self.cone_edges,
+                'methods': list(self.methods), 'normal_direction': self.normal_direction,
+                'torque_origin': list(self.torque_origin),
+                'object_radius': self.object_radius, 'max_points': self.max_points}
+
+    @classmethod
+    def from_record(cls, data: Mapping[str, Any]) -> 'EvaluationSettings':
+        """
+        Rebuild settings from :meth:`to_record` data (e.g. read back from a bag).
+
+        Parameters
+        ----------
+        data : mapping
+            The keys of :meth:`to_record`.
+
+        Returns
+        -------
+        EvaluationSettings
+
+        Raises
+        ------
+        KeyError, TypeError, ValueError
+            A key is missing or a value has the wrong form.
+
+        """
+        origin = tuple(float(v) for v in data['torque_origin'])
+        if len(origin) != 3:
+            raise ValueError(f'torque_origin needs 3 numbers, got {len(origin)}')
+        return cls(friction=float(data['friction']), cone_edges=int(data['cone_edges']),
+                   methods=tuple(str(m) for m in data['methods']),
+                   normal_direction=str(data['normal_direction']), torque_origin=origin,
+                   object_radius=float(data['object_radius']),
+                   max_points=int(data['max_points']))
 
 
 @dataclass(frozen=True)
@@ -148,6 +233,75 @@ def evaluate_message(msg: PointCloud2, settings: EvaluationSettings) -> QueryOut
                              torque_origin=settings.torque_origin,
                              object_radius=settings.object_radius or None)
     return QueryOutcome(msg.header, settings, grasps, results, None)
+
+
+def decode_contacts(data: bytes) -> Tuple[Optional[PointCloud2], Optional[str]]:
+    """
+    Deserialise a contacts message as the node does.
+
+    Parameters
+    ----------
+    data : bytes
+        The CDR bytes received on ``~/contacts``.
+
+    Returns
+    -------
+    msg : sensor_msgs.msg.PointCloud2 or None
+        The message, or None when the bytes are not a PointCloud2.
+    error : str or None
+        Why decoding failed (the text of the node's ERROR result), else None.
+
+    """
+    try:
+        return deserialize_message(data, PointCloud2), None
+    except Exception as error:  # noqa: B902 - any decoding failure is a bad query
+        return None, f'cannot decode PointCloud2: {error}'
+
+
+def outcome_to_diagnostic_array(outcome: QueryOutcome) -> DiagnosticArray:
+    """
+    Build the ``~/result`` message of a query outcome.
+
+    Parameters
+    ----------
+    outcome : QueryOutcome
+        The evaluation (or the reason it failed).
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticArray
+        One status per grasp, or one ``grasp_quality/query`` ERROR status.
+
+    """
+    if outcome.results is None:
+        return query_error_to_diagnostic_array(outcome.error, outcome.header,
+                                               outcome.settings.methods[0])
+    return results_to_diagnostic_array(outcome.results, outcome.grasps.ids, outcome.header)
+
+
+def outcome_to_cdr(outcome: QueryOutcome) -> bytes:
+    """
+    Serialise the ``~/result`` message of a query outcome, as the node publishes it.
+
+    Results go through :func:`grasp_quality.ros_conversion.results_to_diagnostic_cdr`
+    (column-wise, no message objects); a rejected query's one status through
+    :func:`rclpy.serialization.serialize_message`.  Either decodes to
+    :func:`outcome_to_diagnostic_array`.
+
+    Parameters
+    ----------
+    outcome : QueryOutcome
+        The evaluation (or the reason it failed).
+
+    Returns
+    -------
+    bytes
+        The CDR bytes of the ``diagnostic_msgs/msg/DiagnosticArray``.
+
+    """
+    if outcome.results is None:
+        return serialize_message(outcome_to_diagnostic_array(outcome))
+    return results_to_diagnostic_cdr(outcome.results, outcome.grasps.ids, outcome.header)
 
 
 def outcome_to_json(outcome: QueryOutcome, sequence: int) -> str:
@@ -234,7 +388,56 @@ PARAMETERS = {
     'publish_markers': (True, _descriptor('Publish ~/markers for RViz or Foxglove')),
     'max_marker_grasps': (50, _descriptor('Largest number of grasps drawn on ~/markers',
                                           integer=(0, 10_000))),
+    'record_bag': ('', _descriptor(
+        'Bag directory to record queries, results, service calls and parameters into '
+        '(rosbag2, MCAP); empty = off.  An existing path is kept: <path>_1, _2, ... is used',
+        read_only=True)),
+    'record_split_bytes': (0, _descriptor(
+        'Start the next .mcap file of the bag when the current one reaches this size '
+        '(bytes); 0 = never', read_only=True, integer=(0, 2 ** 62))),
+    'record_compression': ('none', _descriptor(
+        'Chunk compression of the bag: none, zstd or lz4 (rosbag2 reads all three)',
+        read_only=True)),
+    'record_queue_size': (DEFAULT_MAX_QUEUE, _descriptor(
+        'Messages waiting for the bag writer at most; more are dropped and counted',
+        read_only=True, integer=(1, 1_000_000))),
 }
+
+
+def settings_from_parameters(values: Mapping[str, Any]) -> EvaluationSettings:
+    """
+    Compute the evaluation settings from parameter values.
+
+    Parameters
+    ----------
+    values : mapping of str to object
+        Parameter name -> value; names missing get their :data:`PARAMETERS` default.
+
+    Returns
+    -------
+    EvaluationSettings
+        ``methods`` is ``(method,)``, plus ``'epsilon'`` when ``compute_epsilon`` is set.
+
+    """
+    def value(name: str) -> Any:
+        return values[name] if name in values else PARAMETERS[name][0]
+
+    method = value('method')
+    methods = (method,)
+    if value('compute_epsilon') and method != 'epsilon':
+        methods += ('epsilon',)
+    return EvaluationSettings(
+        friction=float(value('friction_coefficient')),
+        cone_edges=int(value('cone_edges')), methods=methods,
+        normal_direction=value('normal_direction'),
+        torque_origin=tuple(float(v) for v in value('torque_origin')),
+        object_radius=float(value('object_radius')),
+        max_points=int(value('max_points_per_message')))
+
+
+def default_settings() -> EvaluationSettings:
+    """Return the settings of a node started with every parameter at its default."""
+    return settings_from_parameters({})
 
 
 def validate_parameter(parameter: Parameter) -> str:
@@ -252,10 +455,35 @@ def validate_parameter(parameter: Parameter) -> str:
         return f"method must be one of {', '.join(METHODS)}, got {value!r}"
     if parameter.name == 'normal_direction' and value not in NORMAL_DIRECTIONS:
         return f"normal_direction must be 'outward' or 'inward', got {value!r}"
+    if parameter.name == 'record_compression' and value not in RECORD_COMPRESSIONS:
+        return (f"record_compression must be one of {', '.join(RECORD_COMPRESSIONS)}, "
+                f'got {value!r}')
     if parameter.name == 'torque_origin':
         if len(value) != 3 or not all(math.isfinite(v) for v in value):
             return f'torque_origin must be 3 finite numbers, got {list(value)!r}'
     return ''
+
+
+#: Seconds between two warnings about dropped bag messages.
+DROP_WARNING_PERIOD_S = 5.0
+#: Seconds :meth:`GraspQualityNode.stop_recording` waits for the writer to drain and close.
+RECORDER_CLOSE_TIMEOUT_S = 30.0
+#: Longest wait (s) of :func:`main`'s executor: how soon a signal is acted upon.
+SPIN_PERIOD_S = 0.1
+
+_NO_CLIENT_GID = [0] * 16
+
+
+def _to_time(nanoseconds: int) -> Time:
+    seconds, rest = divmod(int(nanoseconds), 1_000_000_000)
+    return Time(sec=seconds, nanosec=rest)
+
+
+def _plain(value: Any) -> Any:
+    """Turn a parameter value into JSON-ready data (arrays become lists)."""
+    if isinstance(value, (str, bytes, bool, int, float)) or value is None:
+        return value
+    return [_plain(v) for v in value]
 
 
 class GraspQualityNode(Node):
@@ -272,40 +500,161 @@ class GraspQualityNode(Node):
         self._sequence = 0
         self._latest_message: Optional[PointCloud2] = None
         self._latest: Optional[QueryOutcome] = None
+        self._last_ns = 0
+        self._recorder: Optional[BackgroundRecorder] = None
+        self._recorder_error = ''
+        self._request_ns = 0
+        self._request: Optional[Trigger.Request] = None
 
         depth = self.get_parameter('qos_depth').value
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
+        latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._result_publisher = self.create_publisher(DiagnosticArray, '~/result', qos)
         self._marker_publisher = self.create_publisher(MarkerArray, '~/markers', qos)
+        self._parameters_publisher = self.create_publisher(String, '~/parameters', latched)
         self._health_publisher = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # Raw bytes: the message is decoded here, so a malformed one is an answered query,
         # and the exact bytes received stay available for recording.
         self._contacts = self.create_subscription(PointCloud2, '~/contacts',
                                                   self._on_contacts, qos, raw=True)
         self._service = self.create_service(Trigger, '~/evaluate', self._on_evaluate)
+        self._event_topic = self._service.service_name + '/_service_event'
+        self._start_recording(qos, latched)
+        self._publish_parameters()
         self._health_timer = self.create_timer(1.0, self._publish_health)
         self.get_logger().info(
             f'ready: {self._contacts.topic_name} -> {self._result_publisher.topic_name}, '
             f"service {self.resolve_service_name('~/evaluate')}, "
             f'method {self._settings.methods[0]}')
 
+    # Recording --------------------------------------------------------------------------
+
+    @property
+    def recorder(self) -> Optional[BackgroundRecorder]:
+        """Return the bag recorder, or None when ``record_bag`` is empty (or failed)."""
+        return self._recorder
+
+    @property
+    def bag_path(self) -> str:
+        """Return the directory being recorded into ('' when not recording)."""
+        return self._recorder.writer.path if self._recorder is not None else ''
+
+    def _start_recording(self, qos: QoSProfile, latched: QoSProfile) -> None:
+        path = self.get_parameter('record_bag').value
+        if not path:
+            return
+        try:
+            writer = BagWriter(os.path.expanduser(path),
+                               split_bytes=self.get_parameter('record_split_bytes').value,
+                               compression=self.get_parameter('record_compression').value)
+        except (OSError, BagError, ValueError) as error:
+            self._recorder_error = f'cannot create the bag {path!r}: {error}'
+            self.get_logger().error(f'not recording: {self._recorder_error}')
+            return
+        recorder = BackgroundRecorder(writer, self.get_parameter('record_queue_size').value,
+                                      on_drop=self._on_recorder_drop)
+        try:
+            recorder.add_topic(self._contacts.topic_name, 'sensor_msgs/msg/PointCloud2', qos)
+            recorder.add_topic(self._result_publisher.topic_name,
+                               'diagnostic_msgs/msg/DiagnosticArray', qos)
+            recorder.add_topic(self._parameters_publisher.topic_name, 'std_msgs/msg/String',
+                               latched)
+            recorder.add_topic(self._event_topic, 'std_srvs/srv/Trigger_Event',
+                               self._service.qos_profile)
+        except (OSError, BagError, LookupError, ValueError) as error:
+            recorder.close()
+            self._recorder_error = f'cannot record into {writer.path}: {error}'
+            self.get_logger().error(f'not recording: {self._recorder_error}')
+            return
+        self._recorder = recorder
+        # The executor calls send_response(response, header) after _on_evaluate: the
+        # request header (sequence number, times) is only available there.
+        self._send_response = self._service.send_response
+        self._service.send_response = self._send_response_and_record
+        path_note = '' if writer.path == os.path.abspath(os.path.expanduser(path)) else (
+            f' ({path} exists: a fresh directory was chosen)')
+        self.get_logger().info(f'recording to {writer.path}{path_note}')
+
+    def _now_ns(self) -> int:
+        """Return system time (ns), strictly increasing over the node's calls."""
+        self._last_ns = max(time.time_ns(), self._last_ns + 1)
+        return self._last_ns
+
+    def _record(self, topic: str, data: bytes, log_ns: int,
+                publish_ns: Optional[int] = None) -> None:
+        if self._recorder is not None:
+            self._recorder.record(topic, data, log_ns, publish_ns)
+
+    def _on_recorder_drop(self, topic: str, dropped: int) -> None:
+        state = self._recorder.state if self._recorder is not None else 'starting'
+        self.get_logger().warning(
+            f'bag recorder cannot keep up ({state}): dropped a {topic} message, '
+            f'{dropped} dropped so far', throttle_duration_sec=DROP_WARNING_PERIOD_S)
+
+    def _send_response_and_record(self, response: Trigger.Response, header: Any) -> None:
+        request_id = getattr(header, 'request_id', header)
+        sequence = int(getattr(request_id, 'sequence_number', 0))
+        request_ns = self._request_ns or self._now_ns()
+        source_ns = int(getattr(header, 'source_timestamp', 0) or 0) or request_ns
+        event = Trigger.Event()
+        event.info = ServiceEventInfo(event_type=ServiceEventInfo.REQUEST_RECEIVED,
+                                      stamp=_to_time(request_ns), client_gid=_NO_CLIENT_GID,
+                                      sequence_number=sequence)
+        event.request = [self._request if self._request is not None else Trigger.Request()]
+        self._record(self._event_topic, serialize_message(event), request_ns, source_ns)
+        self._send_response(response, header)
+        sent_ns = self._now_ns()
+        event = Trigger.Event()
+        event.info = ServiceEventInfo(event_type=ServiceEventInfo.RESPONSE_SENT,
+                                      stamp=_to_time(sent_ns), client_gid=_NO_CLIENT_GID,
+                                      sequence_number=sequence)
+        event.response = [response]
+        self._record(self._event_topic, serialize_message(event), sent_ns)
+        self._request_ns, self._request = 0, None
+
+    def stop_recording(self, timeout: float = RECORDER_CLOSE_TIMEOUT_S) -> bool:
+        """
+        Write what is queued and close the bag (summary, indexes, metadata.yaml).
+
+        Idempotent; :meth:`destroy_node` calls it.
+
+        Parameters
+        ----------
+        timeout : float
+            Longest wait (s) for the queue to drain and the file to close.
+
+        Returns
+        -------
+        bool
+            True if the bag closed cleanly or nothing was being recorded.
+
+        """
+        recorder = self._recorder
+        if recorder is None or recorder.state == 'closed':
+            return True
+        closed = recorder.close(timeout=timeout)
+        message = (f'bag {recorder.writer.path}: {recorder.written} messages written, '
+                   f'{recorder.dropped} dropped, {recorder.state}')
+        if closed:
+            self.get_logger().info(f'closed {message}')
+        else:
+            self.get_logger().error(f'could not close {message}')
+        return closed
+
+    def destroy_node(self) -> None:
+        """Close the bag, then destroy the node."""
+        self.stop_recording()
+        super().destroy_node()
+
     # Parameters -------------------------------------------------------------------------
 
     def _read_settings(self) -> EvaluationSettings:
-        value = self.get_parameter
-        method = value('method').value
-        methods = (method,)
-        if value('compute_epsilon').value and method != 'epsilon':
-            methods += ('epsilon',)
-        return EvaluationSettings(
-            friction=float(value('friction_coefficient').value),
-            cone_edges=int(value('cone_edges').value), methods=methods,
-            normal_direction=value('normal_direction').value,
-            torque_origin=tuple(float(v) for v in value('torque_origin').value),
-            object_radius=float(value('object_radius').value),
-            max_points=int(value('max_points_per_message').value))
+        return settings_from_parameters(
+            {name: self.get_parameter(name).value for name in PARAMETERS})
 
     def _on_set_parameters(self, parameters: List[Parameter]) -> SetParametersResult:
         for parameter in parameters:
@@ -316,15 +665,29 @@ class GraspQualityNode(Node):
 
     def _after_set_parameters(self, parameters: List[Parameter]) -> None:
         self._settings = self._read_settings()
+        self._publish_parameters()
+
+    def _publish_parameters(self) -> None:
+        document = {'node': self.get_fully_qualified_name(),
+                    'settings': self._settings.to_record(),
+                    'parameters': {name: _plain(self.get_parameter(name).value)
+                                   for name in PARAMETERS}}
+        data = serialize_message(String(data=json.dumps(document)))
+        self._parameters_publisher.publish(data)
+        now = self._now_ns()
+        self._record(self._parameters_publisher.topic_name, data, now, now)
 
     # Queries ----------------------------------------------------------------------------
 
-    def _on_contacts(self, data: bytes) -> None:
+    def _on_contacts(self, data: bytes, info: Mapping[str, Any]) -> None:
+        received = int(info.get('received_timestamp') or 0) if info else 0
+        log_ns = received or self._now_ns()
+        sent = int(info.get('source_timestamp') or 0) if info else 0
+        self._record(self._contacts.topic_name, data, log_ns, sent or log_ns)
         self._sequence += 1
-        try:
-            msg = deserialize_message(data, PointCloud2)
-        except Exception as error:  # noqa: B902 - any decoding failure is a bad query
-            self._answer_undecodable(f'cannot decode PointCloud2: {error}')
+        msg, error = decode_contacts(data)
+        if msg is None:
+            self._answer_undecodable(error)
             return
         self._latest_message = msg
         self._evaluate_and_publish(msg)
@@ -352,13 +715,10 @@ class GraspQualityNode(Node):
     def _publish(self, outcome: QueryOutcome) -> None:
         self._statistics.queries += 1
         self._statistics.add(outcome)
-        if outcome.results is None:
-            result = query_error_to_diagnostic_array(outcome.error, outcome.header,
-                                                     outcome.settings.methods[0])
-        else:
-            result = results_to_diagnostic_array(outcome.results, outcome.grasps.ids,
-                                                 outcome.header)
-        self._result_publisher.publish(result)
+        data = outcome_to_cdr(outcome)
+        self._result_publisher.publish(data)
+        now = self._now_ns()
+        self._record(self._result_publisher.topic_name, data, now, now)
         if self.get_parameter('publish_markers').value:
             self._marker_publisher.publish(self._markers(outcome))
 
@@ -375,6 +735,7 @@ class GraspQualityNode(Node):
 
     def _on_evaluate(self, request: Trigger.Request,
                      response: Trigger.Response) -> Trigger.Response:
+        self._request_ns, self._request = self._now_ns(), request
         if self._latest is None:
             response.success = False
             response.message = to_json({'error': 'no contacts query received yet on '
@@ -389,30 +750,88 @@ class GraspQualityNode(Node):
 
     # Health -----------------------------------------------------------------------------
 
+    def _recorder_values(self) -> Dict[str, Union[str, int]]:
+        recorder = self._recorder
+        if recorder is None:
+            state = f'error: {self._recorder_error}' if self._recorder_error else 'off'
+            return {'recorder': state, 'bag': '', 'recorded_messages': 0,
+                    'recorder_dropped': 0}
+        return {'recorder': recorder.state, 'bag': recorder.writer.path,
+                'recorded_messages': recorder.written, 'recorder_dropped': recorder.dropped}
+
     def _publish_health(self) -> None:
         statistics = self._statistics
         mean = (statistics.eval_time_total_us / statistics.grasps
                 if statistics.grasps else 0.0)
+        recording = self._recorder_values()
         values = {
             'queries': statistics.queries, 'grasps': statistics.grasps,
             'invalid_inputs': statistics.invalid_inputs,
             'internal_errors': statistics.internal_errors,
             'mean_eval_time_us': mean, 'max_eval_time_us': statistics.eval_time_max_us,
-            'recorder': 'off',
+            **recording,
         }
-        level = DiagnosticStatus.OK if not statistics.internal_errors else DiagnosticStatus.WARN
+        message = f'{statistics.queries} queries, {statistics.grasps} grasps'
+        level = DiagnosticStatus.OK
+        if statistics.internal_errors or recording['recorder_dropped']:
+            level = DiagnosticStatus.WARN
+        if str(recording['recorder']).startswith('error'):
+            level = DiagnosticStatus.ERROR
+            message += f"; recorder {recording['recorder']}"
+        elif recording['recorder_dropped']:
+            message += f"; recorder dropped {recording['recorder_dropped']} messages"
         status = DiagnosticStatus(
             level=level, name=f'{self.get_name()}: node', hardware_id='',
-            message=f'{statistics.queries} queries, {statistics.grasps} grasps',
+            message=message,
             values=[KeyValue(key=k, value=repr(v) if isinstance(v, float) else str(v))
                     for k, v in values.items()])
         self._health_publisher.publish(DiagnosticArray(
             header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
 
 
+class _StopRequest:
+    """
+    SIGINT / SIGTERM handler that asks :func:`main`'s loop to stop between callbacks.
+
+    A second SIGINT before the loop stopped (a callback that takes long) raises
+    KeyboardInterrupt there, as Python's default handler would; once the node is closing
+    (the bag being finished), further signals are ignored.
+    """
+
+    def __init__(self) -> None:
+        self.signal: Optional[int] = None
+        self.closing = False
+        self._previous: Dict[int, Any] = {}
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        if self.closing:
+            return
+        if self.signal is not None and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.signal = signum
+
+    def install(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return  # signals can only be handled on the main thread
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            self._previous[signum] = signal.signal(signum, self)
+
+    def restore(self) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+        self._previous.clear()
+
+
 def main(args: Optional[Sequence[str]] = None) -> int:
     """
     Run the node until SIGINT or SIGTERM.
+
+    rclpy's own signal handlers are not installed: they shut the context down at once,
+    possibly in the middle of a callback.  Instead SIGINT and SIGTERM set a flag that the
+    spin loop checks between callbacks (at least every :data:`SPIN_PERIOD_S`); then the
+    node is destroyed, which closes the bag (summary, indexes, metadata.yaml), and the
+    process exits with status 0.  A second SIGINT interrupts a callback that is still
+    running; signals that arrive while the bag is being closed are ignored.
 
     Parameters
     ----------
@@ -423,21 +842,35 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     Returns
     -------
     int
-        0 on a clean shutdown.
+        0 on a clean shutdown, 1 if the bag could not be closed cleanly.
 
     """
-    rclpy.init(args=list(args) if args is not None else sys.argv)
+    stop = _StopRequest()
+    stop.install()
     node = None
+    status = 0
     try:
+        rclpy.init(args=list(args) if args is not None else sys.argv,
+                   signal_handler_options=SignalHandlerOptions.NO)
         node = GraspQualityNode()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor(context=node.context)
+        executor.add_node(node)
+        try:
+            while stop.signal is None and node.context.ok():
+                executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+        finally:
+            executor.shutdown(timeout_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        stop.closing = True
         if node is not None:
+            if not node.stop_recording():
+                status = 1
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+        stop.restore()
+    return status
 
 
 if __name__ == '__main__':

@@ -1,0 +1,266 @@
+"""
+Record the regression bag: the node's answers to the example queries and random grasps.
+
+``test/data/regression_bag`` is such a bag, committed; ``test/test_replay.py`` replays it
+(:func:`grasp_quality.replay.replay_bag`), so a change that alters any answer of the node
+fails the suite.  When an answer is *meant* to change, first look at exactly which answers
+change (``.venv/bin/grasp-quality replay test/data/regression_bag`` lists every mismatch),
+then regenerate the bag on purpose and commit it::
+
+    .venv/bin/grasp-quality bag record-examples test/data/regression_bag --replace
+
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID`` of its own are set when
+unset.  With ``--replace`` the old bag is deleted only once the new one replays cleanly.
+
+What is recorded, by one node in this process (a private context; the queries go through
+:class:`grasp_quality.client.GraspQualityClient` over the middleware, on localhost):
+
+1. Every spatial grasp of every example file (``msg_examples/*.yaml``), one query per
+   file, sent as ``grasp-quality send`` sends it (inward normals flipped to outward, the
+   file's friction per contact), the node's ``cone_edges``, ``torque_origin`` and
+   ``object_radius`` set to the file's; then a ``~/evaluate`` service call.  Planar grasps
+   cannot go over ROS and are skipped.
+2. :data:`SPHEROID_GRASPS` random grasps on the paper's spheroid (semi-axes 2, 1, 1; seed
+   :data:`SEED`) in four queries with different parameters: p3 with the node's friction
+   (no friction field) followed by a friction change and a service call that re-evaluates
+   the query; p4 with 8 cone edges and a friction per grasp; exact plus epsilon with inward
+   normals, a shifted torque origin and a fixed object radius; ray shooting on
+   three-contact grasps.
+3. Two rejected queries: a cloud whose data is too short, and bytes that are no
+   PointCloud2 at all.
+
+The node records with ``record_compression: zstd`` (chunk compression, which rosbag2, the
+``mcap`` reader and mcap-ros2-support all read): about 100 KB instead of 370 KB.  The
+new bag is replayed offline before :func:`record_examples` returns.
+"""
+
+import os
+import shutil
+import time
+from typing import Any, Callable, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+__all__ = ['record_examples', 'SEED', 'SPHEROID_GRASPS']
+
+#: Seed of the random spheroid grasps.
+SEED = 20240611
+#: Random spheroid grasps in the bag, all queries together.
+SPHEROID_GRASPS = 300
+
+_TIMEOUT_S = 20.0
+
+
+def _spatial_grasps(path: str) -> Any:
+    """Load a contact file; return it and the (position, points, outward normals, mu)."""
+    from .contact_file import load_contact_file
+    contact_file = load_contact_file(path)
+    sign = -1.0 if contact_file.normals == 'inward' else 1.0
+    sendable = []
+    for position, spec in enumerate(contact_file.grasps):
+        if spec.error is not None or spec.points.shape[0] == 0:
+            continue
+        if spec.points.shape[1] != 3 or spec.normals.shape[1] != 3:
+            continue
+        mu = contact_file.friction if spec.friction is None else spec.friction
+        sendable.append((position, spec.points, sign * spec.normals,
+                         np.full(spec.points.shape[0], float(mu))))
+    return contact_file, sendable
+
+
+def _is_bag_directory(path: str) -> bool:
+    names = os.listdir(path)
+    return bool(names) and all(n == 'metadata.yaml' or n.endswith('.mcap') for n in names)
+
+
+def record_examples(directory: Any, files: Optional[Sequence[Any]] = None, *,
+                    replace: bool = False, seed: int = SEED,
+                    log: Callable[[str], Any] = print) -> str:
+    """
+    Record the regression bag (module documentation) and check that it replays.
+
+    Parameters
+    ----------
+    directory : str or os.PathLike
+        Bag directory to create.  If it exists, a fresh name is chosen (``<dir>_1``, ...)
+        unless ``replace`` is set.
+    files : sequence of path, optional
+        Contact files to send (default: the example files).
+    replace : bool
+        Replace an existing bag at ``directory`` (a directory holding only
+        ``metadata.yaml`` and ``.mcap`` files): it is moved aside, and deleted only once
+        the new bag is recorded and replays without a mismatch.
+    seed : int
+        Seed of the random grasps.
+    log : callable
+        Called with a line of progress text.
+
+    Returns
+    -------
+    str
+        The bag directory written.
+
+    Raises
+    ------
+    FileExistsError
+        ``replace`` is set but ``directory`` is not a bag directory.
+    RuntimeError
+        The new bag does not replay cleanly (the old one is then restored).
+
+    """
+    from .demo import example_files
+    from .replay import replay_bag
+
+    target = os.path.abspath(os.fspath(directory))
+    paths = [os.fspath(f) for f in files] if files else [str(f) for f in example_files()]
+    aside = None
+    if replace and os.path.exists(target):
+        if not os.path.isdir(target) or not _is_bag_directory(target):
+            raise FileExistsError(f'{target} exists and is not a bag directory; not replaced')
+        aside = f'{target}.previous-{os.getpid()}'
+        os.replace(target, aside)
+    try:
+        path, sent = _record(target, paths, seed, log)
+        report = replay_bag(path)
+        if (not report.ok or report.unanswered or report.orphan_results
+                or report.queries != sent):
+            raise RuntimeError(f'the new bag does not replay cleanly:\n{report.to_text()}')
+    except BaseException:
+        if aside is not None:
+            if os.path.isdir(target) and _is_bag_directory(target):
+                shutil.rmtree(target)
+            if not os.path.exists(target):
+                os.replace(aside, target)
+        raise
+    if aside is not None:
+        shutil.rmtree(aside)
+    log(report.to_text())
+    return path
+
+
+def _record(target: str, paths: List[str], seed: int,
+            log: Callable[[str], Any]) -> Tuple[str, int]:
+    from diagnostic_msgs.msg import DiagnosticArray
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile
+    from rclpy.signals import SignalHandlerOptions
+    from sensor_msgs.msg import PointCloud2
+
+    from .client import GraspQualityClient, QueryError
+    from .node import GraspQualityNode
+    from .random_grasps import ellipsoid_contacts, spheroid_grasps
+    from .ros_conversion import make_contact_cloud
+
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))
+    context = Context()
+    rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = GraspQualityNode(context=context, parameter_overrides=[
+        Parameter('record_bag', value=target), Parameter('record_compression', value='zstd')])
+    peer = rclpy.create_node('grasp_quality_record_examples', context=context,
+                             start_parameter_services=False)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    client = GraspQualityClient(node=peer, executor=executor, timeout=_TIMEOUT_S)
+    results: List[Any] = []
+    peer.create_subscription(DiagnosticArray, '/grasp_quality/result', results.append,
+                             QoSProfile(depth=100))
+    path = node.bag_path
+
+    def settings(**values: Any) -> None:
+        outcome = node.set_parameters_atomically(
+            [Parameter(k, value=v) for k, v in values.items()])
+        if not outcome.successful:
+            raise RuntimeError(f'parameters {sorted(values)} refused: {outcome.reason}')
+
+    sent = 0
+
+    def answer(label: str, points: Any, normals: Any, **kwargs: Any) -> None:
+        nonlocal sent
+        pairs = client.evaluate_batch(points, normals, **kwargs)
+        sent += 1
+        closure = sum(1 for _, r in pairs if r.force_closure)
+        log(f'{label}: {len(pairs)} grasps, {closure} force closure')
+
+    try:
+        for file_path in paths:
+            contact_file, sendable = _spatial_grasps(file_path)
+            if not sendable:
+                log(f'{os.path.basename(file_path)}: no spatial grasp, skipped')
+                continue
+            origin = (contact_file.torque_origin if contact_file.torque_origin is not None
+                      else np.zeros(3))
+            settings(method='p3', compute_epsilon=False, normal_direction='outward',
+                     friction_coefficient=float(contact_file.friction),
+                     cone_edges=int(contact_file.cone_edges),
+                     torque_origin=[float(v) for v in origin],
+                     object_radius=float(contact_file.object_radius or 0.0))
+            answer(os.path.basename(file_path), [s[1] for s in sendable],
+                   [s[2] for s in sendable], friction=[s[3] for s in sendable],
+                   grasp_ids=[s[0] for s in sendable])
+            client.trigger()
+
+        rng = np.random.default_rng(seed)
+        share = SPHEROID_GRASPS // 10
+        settings(method='p3', friction_coefficient=0.4, cone_edges=12,
+                 torque_origin=[0.0, 0.0, 0.0], object_radius=0.0)
+        points, normals = spheroid_grasps(rng, 4 * share)
+        answer('spheroid p3, mu 0.4 (parameter)', points, normals)
+        settings(friction_coefficient=0.3)
+        success, _ = client.trigger()
+        log(f'~/evaluate after friction 0.3: success {success} (re-evaluated)')
+
+        settings(method='p4', cone_edges=8, friction_coefficient=0.5)
+        points, normals = spheroid_grasps(rng, 3 * share)
+        mu = rng.uniform(0.2, 1.0, size=3 * share)
+        answer('spheroid p4, 8 edges, mu per grasp', points, normals, friction=mu)
+
+        settings(method='exact', compute_epsilon=True, normal_direction='inward',
+                 cone_edges=12, torque_origin=[0.1, -0.05, 0.0], object_radius=2.5)
+        points, normals = spheroid_grasps(rng, 2 * share, count=5)
+        answer('spheroid exact + epsilon, inward, origin shifted', points, -normals,
+               friction=0.6)
+
+        settings(method='ray_shooting', compute_epsilon=False, normal_direction='outward',
+                 torque_origin=[0.0, 0.0, 0.0], object_radius=0.0)
+        points, normals = ellipsoid_contacts(rng, 3, (2.0, 1.0, 1.0), share)
+        answer('spheroid ray shooting, 3 contacts', points, normals, friction=0.8)
+
+        short = make_contact_cloud(points[0], normals[0])
+        short.data = bytes(short.data)[:-5]
+        try:
+            client.evaluate_cloud(short)
+        except QueryError as error:
+            log(f'short cloud: rejected ({error})')
+        raw = peer.create_publisher(PointCloud2, '/grasp_quality/contacts',
+                                    QoSProfile(depth=10))
+        deadline = time.monotonic() + _TIMEOUT_S
+
+        def undecodable_answered() -> bool:
+            return any(s.message.startswith('invalid input: cannot decode')
+                       for r in results for s in r.status)
+
+        while raw.get_subscription_count() == 0 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        settle = time.monotonic() + 0.3  # let the node's side of the match complete
+        while time.monotonic() < settle:
+            executor.spin_once(timeout_sec=0.01)
+        raw.publish(b'\x00\x01\x00\x00not a point cloud')
+        while not undecodable_answered() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        if not undecodable_answered():
+            raise RuntimeError('the node did not answer the bytes that are no PointCloud2')
+        log('bytes that are no PointCloud2: answered')
+        sent += 2
+    finally:
+        client.close()
+        executor.remove_node(node)
+        executor.shutdown()
+        node.destroy_node()
+        peer.destroy_node()
+        rclpy.try_shutdown(context=context)
+    log(f'recorded {path}: {sent} queries')
+    return path, sent
