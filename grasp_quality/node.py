@@ -58,6 +58,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 import rclpy
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -75,9 +76,9 @@ from .core.contacts import NORMAL_DIRECTIONS
 from .recording import BackgroundRecorder, BagError, BagWriter, DEFAULT_MAX_QUEUE
 from .report import result_to_dict, to_json
 from .ros_conversion import (CloudFormatError, group_contacts, GroupedContacts,
-                             parse_contact_cloud, query_error_to_diagnostic_array,
-                             results_to_diagnostic_array, results_to_diagnostic_cdr,
-                             results_to_marker_array)
+                             parse_contact_cloud, peek_header,
+                             query_error_to_diagnostic_array, results_to_diagnostic_array,
+                             results_to_diagnostic_cdr, results_to_marker_array)
 
 NODE_NAME = 'grasp_quality'
 #: Values of the ``record_compression`` parameter.
@@ -226,8 +227,13 @@ def evaluate_message(msg: PointCloud2, settings: EvaluationSettings) -> QueryOut
     except CloudFormatError as error:
         return QueryOutcome(msg.header, settings, None, None, str(error))
     grasps = group_contacts(cloud)
-    friction = grasps.friction if grasps.friction is not None else settings.friction
-    results = evaluate_batch(grasps.points, grasps.normals, friction=friction,
+    points, normals, friction = grasps.points, grasps.normals, grasps.friction
+    stacked = grasps.stacked()
+    if stacked is not None:            # (B, n, 3) arrays take the engine's fastest path
+        points, normals, friction = stacked
+    if friction is None:
+        friction = settings.friction
+    results = evaluate_batch(points, normals, friction=friction,
                              cone_edges=settings.cone_edges, method=settings.methods,
                              normal_direction=settings.normal_direction,
                              torque_origin=settings.torque_origin,
@@ -486,6 +492,10 @@ def _plain(value: Any) -> Any:
     return [_plain(v) for v in value]
 
 
+class ParameterError(ValueError):
+    """A start-up parameter value the node cannot run with."""
+
+
 class GraspQualityNode(Node):
     """Evaluate the grasps in each contacts message and publish the verdicts."""
 
@@ -493,6 +503,11 @@ class GraspQualityNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         for name, (default, descriptor) in PARAMETERS.items():
             self.declare_parameter(name, default, descriptor)
+        # Values from the command line or a params file bypass the on-set callback.
+        for name in PARAMETERS:
+            reason = validate_parameter(self.get_parameter(name))
+            if reason:
+                raise ParameterError(reason)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self._settings = self._read_settings()
@@ -687,13 +702,18 @@ class GraspQualityNode(Node):
         self._sequence += 1
         msg, error = decode_contacts(data)
         if msg is None:
-            self._answer_undecodable(error)
+            self._answer_undecodable(data, error)
             return
         self._latest_message = msg
         self._evaluate_and_publish(msg)
 
-    def _answer_undecodable(self, reason: str) -> None:
-        header = Header(stamp=self.get_clock().now().to_msg())
+    def _answer_undecodable(self, data: bytes, reason: str) -> None:
+        # The header comes first in the bytes: answer with it, so the sender can match.
+        peeked = peek_header(data)
+        if peeked is None:
+            header = Header(stamp=self.get_clock().now().to_msg())
+        else:
+            header = Header(stamp=Time(sec=peeked[0], nanosec=peeked[1]), frame_id=peeked[2])
         outcome = QueryOutcome(header, self._settings, None, None, reason)
         self._latest_message = None
         self._latest = outcome
@@ -719,7 +739,8 @@ class GraspQualityNode(Node):
         self._result_publisher.publish(data)
         now = self._now_ns()
         self._record(self._result_publisher.topic_name, data, now, now)
-        if self.get_parameter('publish_markers').value:
+        if (self.get_parameter('publish_markers').value
+                and self._marker_publisher.get_subscription_count() > 0):
             self._marker_publisher.publish(self._markers(outcome))
 
     def _markers(self, outcome: QueryOutcome) -> MarkerArray:
@@ -738,8 +759,10 @@ class GraspQualityNode(Node):
         self._request_ns, self._request = self._now_ns(), request
         if self._latest is None:
             response.success = False
-            response.message = to_json({'error': 'no contacts query received yet on '
-                                        f'{self._contacts.topic_name}', 'results': []})
+            response.message = to_json({
+                'stamp': None, 'frame_id': None, 'sequence': self._sequence,
+                'error': f'no contacts query received yet on {self._contacts.topic_name}',
+                'parameters': self._settings.as_dict(), 'results': []})
             return response
         outcome = self._latest
         if outcome.settings != self._settings and self._latest_message is not None:
@@ -842,7 +865,8 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     Returns
     -------
     int
-        0 on a clean shutdown, 1 if the bag could not be closed cleanly.
+        0 on a clean shutdown, 1 if the bag could not be closed cleanly, 2 if a start-up
+        parameter was refused.
 
     """
     stop = _StopRequest()
@@ -862,6 +886,9 @@ def main(args: Optional[Sequence[str]] = None) -> int:
             executor.shutdown(timeout_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (ParameterError, InvalidParameterValueException) as error:
+        print(f'{NODE_NAME}: refusing to start: {error}', file=sys.stderr)
+        status = 2
     finally:
         stop.closing = True
         if node is not None:

@@ -320,3 +320,52 @@ def test_shipped_params_file_matches_the_declared_defaults():
 def test_header_helper_round_trip():
     header = make_header('obj', (5, 7))
     assert (header.frame_id, header.stamp.sec, header.stamp.nanosec) == ('obj', 5, 7)
+
+
+def test_bad_start_up_parameters_are_refused_with_a_reason():
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        from grasp_quality.node import ParameterError
+        with pytest.raises(ParameterError, match='method must be one of'):
+            GraspQualityNode(context=context,
+                             parameter_overrides=[Parameter('method', value='p5')])
+    finally:
+        rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize('setting, reason', [
+    ('method:=p5', 'method must be one of'), ('cone_edges:=2', 'out of range')])
+def test_node_process_exits_2_on_bad_start_up_parameters(setting, reason):
+    import os
+    import subprocess
+    import sys
+    node = os.path.join(os.path.dirname(sys.executable), 'grasp_quality_node')
+    done = subprocess.run([node, '--ros-args', '-p', setting], capture_output=True,
+                          text=True, timeout=30)
+    assert done.returncode == 2
+    assert 'refusing to start' in done.stderr and reason in done.stderr
+    assert 'Traceback' not in done.stderr
+
+
+def test_truncated_message_is_answered_with_its_own_header(harness):
+    from rclpy.serialization import serialize_message
+    cloud = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='cup')
+    cloud.header.stamp.sec, cloud.header.stamp.nanosec = 4242, 17
+    data = serialize_message(cloud)[:40]             # header intact, the rest cut off
+    raw_publisher = harness.peer.create_publisher(
+        PointCloud2, '/grasp_quality/contacts', QoSProfile(depth=10))
+    harness.spin_until(lambda: raw_publisher.get_subscription_count() > 0)
+    raw_publisher.publish(data)
+    harness.spin_until(lambda: any(r.header.stamp.sec == 4242 for r in harness.results))
+    result = next(r for r in harness.results if r.header.stamp.sec == 4242)
+    assert result.header.frame_id == 'cup' and result.header.stamp.nanosec == 17
+    assert result.status[0].level == DiagnosticStatus.ERROR
+
+
+def test_service_answer_before_any_query_has_every_key(harness):
+    success, answer = harness.trigger()
+    assert not success
+    assert set(answer) == {'stamp', 'frame_id', 'sequence', 'error', 'parameters',
+                           'results'}
+    assert answer['sequence'] == 0 and answer['results'] == []
