@@ -1257,21 +1257,20 @@ def results_to_diagnostic_cdr(results: BatchResult, grasp_ids: Any, header: Head
 
     frame_chunk = chunk(frame_text)
     count_chunk = pack(len(_KEY_CHUNKS))
-    # force_closure, method, marginal, n_contacts, friction, cone_edges repeat across grasps.
-    repeated = [position in (1, 2, 8, 9, 10, 11) for position in range(len(columns) - 1)]
-    layout = list(zip(_KEY_PADDED, columns, repeated))
+    # Only the id is unique to each grasp; every other text repeats (booleans, method,
+    # counts, '' for values not computed, eval_time_us per chunk, q_p3 = quality, reasons).
+    layout = list(zip(_KEY_PADDED[1:], columns[1:-1]))
     append = parts.append
+    get = chunks.get
     for index, grasp_id in enumerate(ids):
-        body = [chunk(f'{GRASP_STATUS_PREFIX}{grasp_id}'), chunk(messages[index]), frame_chunk,
-                count_chunk]
-        for key, column, cached in layout:
+        message = messages[index]
+        body = [chunk(f'{GRASP_STATUS_PREFIX}{grasp_id}'), get(message) or chunk(message),
+                frame_chunk, count_chunk, _KEY_PADDED[0], chunk(columns[0][index])]
+        for key, column in layout:
             text = column[index]
-            if cached:
-                value = chunks.get(text)
-                if value is None:
-                    value = chunks[text] = chunk(text)
-            else:
-                value = chunk(text)
+            value = get(text)
+            if value is None:
+                value = chunks[text] = chunk(text)
             body.append(key)
             body.append(value)
         body.append(_KEY_PADDED[-1])
