@@ -23,7 +23,8 @@ from numpy.typing import ArrayLike
 
 from . import batched
 from .central_axis import p3, p4
-from .contacts import Grasp, InvalidGraspError, make_grasp, NORMAL_DIRECTIONS
+from .contacts import (Grasp, InvalidGraspError, make_grasp, NORMAL_DIRECTIONS,
+                       validate_cone_edges)
 from .epsilon import epsilon
 from .exact import exact
 from .ray_shooting import ray_shooting
@@ -224,6 +225,7 @@ class _Settings:
         self.torque_origin = torque_origin
         self.object_radius = object_radius
         self.methods = methods
+        self._settings_errors: Dict[int, bool] = {}
 
     def grasp(self, points, normals, friction) -> Grasp:
         return make_grasp(points, normals, friction, self.cone_edges,
@@ -240,12 +242,29 @@ class _Settings:
         return evaluate_grasp(grasp, self.methods)
 
     def settings_error(self, dimension: int) -> bool:
-        """Tell whether the shared arguments are invalid for grasps of this dimension."""
+        """
+        Tell whether the shared arguments are invalid for grasps of this dimension.
+
+        Only the verdict matters: make_grasp explains each rejected grasp afterwards.
+        """
+        known = self._settings_errors.get(dimension)
+        if known is None:
+            known = self._settings_errors[dimension] = not self._settings_valid(dimension)
+        return known
+
+    def _settings_valid(self, dimension: int) -> bool:
         try:
-            self.grasp(np.eye(dimension)[:1], np.eye(dimension)[:1], 0.0)
-        except InvalidGraspError:
-            return True
-        return False
+            validate_cone_edges(self.cone_edges)
+            if self.torque_origin is not None:
+                origin = np.asarray(self.torque_origin, dtype=np.float64)
+                if origin.shape != (dimension,) or not np.isfinite(origin).all():
+                    return False
+            if self.object_radius is not None:
+                radius = float(self.object_radius)
+                return math.isfinite(radius) and radius >= 0
+        except (InvalidGraspError, TypeError, ValueError):
+            return False
+        return True
 
 
 def _regular_groups(points, normals, friction, count: int):
@@ -402,24 +421,27 @@ def _evaluate_group(columns: _Columns, indices, points, normals, friction,
     good, unit, radius = batched.prepare_group(
         points, normals, np.ascontiguousarray(friction), int(settings.cone_edges), sign,
         origin, float(settings.object_radius or 0.0))
-    for row in np.flatnonzero(~good):
-        columns.put_result(int(indices[row]),
-                           settings.reference(points[row], normals[row], friction[row]))
-    report(int((~good).sum()))
     frictional = (friction > 0).all(axis=1)
-    frictionless = (friction == 0).all(axis=1)
-    for row in np.flatnonzero(good & ~frictional & ~frictionless):
-        columns.put_result(int(indices[row]),
-                           settings.reference(points[row], normals[row], friction[row]))
-    for layout in (good & frictional, good & frictionless):
-        rows = np.flatnonzero(layout)
+    if good.all() and frictional.all():            # the common case: one layout
+        layouts = [np.arange(count)]
+    else:
+        for row in np.flatnonzero(~good):
+            columns.put_result(int(indices[row]),
+                               settings.reference(points[row], normals[row], friction[row]))
+        report(int((~good).sum()))
+        frictionless = (friction == 0).all(axis=1)
+        for row in np.flatnonzero(good & ~frictional & ~frictionless):
+            columns.put_result(int(indices[row]),
+                               settings.reference(points[row], normals[row], friction[row]))
+        report(int((good & ~frictional & ~frictionless).sum()))
+        layouts = [np.flatnonzero(good & frictional), np.flatnonzero(good & frictionless)]
+    for rows in layouts:
         for start in range(0, rows.size, chunk_size):
             chunk = rows[start:start + chunk_size]
             _evaluate_chunk(columns, indices[chunk], points[chunk], unit[chunk],
                             np.ascontiguousarray(friction[chunk]), radius[chunk], origin,
                             settings)
             report(chunk.size)
-    report(int((good & ~frictional & ~frictionless).sum()))
 
 
 def _origin(torque_origin, dimension: int) -> np.ndarray:
