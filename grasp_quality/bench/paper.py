@@ -35,6 +35,8 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from .engine import pin_threads, THREAD_VARIABLES
+
 #: Seed of every random draw of the benchmark.
 SEED = 2008
 
@@ -76,8 +78,6 @@ METHODS = ('p3', 'p4', 'exact', 'ray_shooting', 'epsilon')
 LABELS = {'p3': 'Alg. 1 (CA, Q_P3)', 'p4': 'Alg. 2 (Q_P4)', 'exact': 'exact LP',
           'ray_shooting': 'ray shooting (RS)', 'epsilon': 'convex hull (CH, epsilon)'}
 ENGINE_NAMES = {'reference': 'per-grasp path', 'fast': 'batched engine'}
-THREAD_VARIABLES = ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS',
-                    'NUMEXPR_NUM_THREADS', 'NUMBA_NUM_THREADS')
 
 Progress = Callable[[str], None]
 
@@ -1173,14 +1173,6 @@ def run(out: Path, quick: bool = False, progress: Optional[Progress] = None
     report = _jsonable(report)
     (out / 'paper.json').write_text(json.dumps(report, indent=1) + '\n')
     return report
-
-
-def pin_threads() -> bool:
-    """Set every thread-count variable to 1; return True when the process must re-execute."""
-    missing = [v for v in THREAD_VARIABLES if os.environ.get(v) != '1']
-    for variable in THREAD_VARIABLES:
-        os.environ[variable] = '1'
-    return bool(missing)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
