@@ -15,6 +15,8 @@ import argparse
 import json
 import sys
 
+from .ros_environment import keep_discovery_local
+
 __all__ = ['add_replay_parser', 'run_replay', 'add_bag_parser', 'run_bag_info',
            'run_bag_recover', 'run_bag_record_examples']
 
@@ -39,12 +41,6 @@ def _non_negative_float(text: str) -> float:
     if not value >= 0 or value == float('inf'):
         raise argparse.ArgumentTypeError(f'must be a finite number >= 0, got {text}')
     return value
-
-
-def _ros_environment() -> None:
-    import os
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))
 
 
 # --------------------------------------------------------------------------- replay
@@ -115,7 +111,7 @@ def run_replay(args: argparse.Namespace) -> int:
     """
     name = f'{PROG} replay'
     if args.publish:
-        _ros_environment()
+        keep_discovery_local()
     from .replay import (NodeNotAnsweringError, replay_bag, replay_bag_publish,
                          UnreadableBagError)
     try:
@@ -270,7 +266,7 @@ def run_bag_record_examples(args: argparse.Namespace) -> int:
         0 when the bag was recorded and replays cleanly, 1 otherwise.
 
     """
-    _ros_environment()
+    keep_discovery_local()
     from .regression_bag import record_examples
     try:
         path = record_examples(args.out, replace=args.replace)

@@ -22,6 +22,8 @@ import sys
 import time
 from typing import List, Optional, Sequence
 
+from .ros_environment import keep_discovery_local
+
 __all__ = ['add_demo_parser', 'run_demo', 'example_files', 'node_command', 'cli_command',
            'stop_process']
 
@@ -114,11 +116,6 @@ def stop_process(process: 'subprocess.Popen', timeout: float = STOP_TIMEOUT_S) -
     return process.wait()
 
 
-def _ros_environment() -> None:
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))
-
-
 def _wait_for_node(process: 'subprocess.Popen', timeout: float) -> Optional[str]:
     """Wait until the node is up; return None, or why it is not."""
     from .client import GraspQualityClient
@@ -172,7 +169,7 @@ def run_demo(args: argparse.Namespace) -> int:
         replays without a mismatch, else 1.
 
     """
-    _ros_environment()
+    keep_discovery_local()
     files: Sequence[str] = [str(f) for f in (args.files or example_files())]
     if not files:
         print('grasp-quality demo: no contact files given and no msg_examples found',

@@ -118,11 +118,12 @@ class EvaluationSettings:
     max_points: int
 
     def as_dict(self) -> dict:
-        """Return the settings as plain JSON-ready data."""
-        return {'friction': self.friction, 'cone_edges': self.cone_edges,
-                'methods': list(self.methods), 'normals': self.normal_direction,
-                'torque_origin': list(self.torque_origin),
-                'object_radius': self.object_radius}
+        """Return the settings as the service answers them (``evaluate --json``'s names)."""
+        record = self.to_record()
+        return {'friction': record['friction'], 'cone_edges': record['cone_edges'],
+                'methods': record['methods'], 'normals': record['normal_direction'],
+                'torque_origin': record['torque_origin'],
+                'object_radius': record['object_radius']}
 
     def to_record(self) -> Dict[str, Any]:
         """

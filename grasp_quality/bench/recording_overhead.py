@@ -40,6 +40,8 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from ..ros_environment import keep_discovery_local
+
 __all__ = ['run', 'main', 'GRASPS_PER_MESSAGE', 'BURST', 'SEQUENTIAL']
 
 #: Grasps in each throughput message.
@@ -51,11 +53,6 @@ SEQUENTIAL = 5
 START_TIMEOUT_S = 60.0
 ANSWER_TIMEOUT_S = 60.0
 _NAMESPACES = {'off': '/bench_off', 'on': '/bench_on'}
-
-
-def _ros_environment() -> None:
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))
 
 
 class _Endpoint:
@@ -353,7 +350,7 @@ def run(out: Path, rounds: int = 8, seed: int = 0, kill_after: float = 3.0,
         The report: ``throughput`` and ``sigkill``.
 
     """
-    _ros_environment()
+    keep_discovery_local()
     with tempfile.TemporaryDirectory(prefix='grasp_quality_bench_') as workdir:
         report = {'throughput': _measure_throughput(rounds, seed, workdir, progress),
                   'sigkill': _measure_sigkill(kill_after, seed, workdir),

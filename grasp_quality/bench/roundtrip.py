@@ -33,6 +33,8 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from ..ros_environment import keep_discovery_local
+
 #: Service name of the empty Trigger server.
 TRIGGER_SERVICE = '/grasp_quality_bench/trigger'
 #: Grasps per message of the throughput measurement, and messages sent of each size.
@@ -44,11 +46,6 @@ FIG2_POINTS = np.array([(2.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.0, 0.0, 2.0), (1.2,
 FIG2_OUTWARD = np.array([(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, -1.0, 0.0)])
 #: Seconds to wait for the subprocesses to come up.
 START_TIMEOUT_S = 60.0
-
-
-def _ros_environment() -> None:
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))
 
 
 def run_trigger_server() -> int:
@@ -248,7 +245,7 @@ def run(calls: int, warmup: int, out: Path, seed: int,
     """
     import subprocess
 
-    _ros_environment()
+    keep_discovery_local()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions

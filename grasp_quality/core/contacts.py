@@ -89,6 +89,52 @@ def validate_cone_edges(cone_edges: int) -> int:
     return int(cone_edges)
 
 
+def validate_shared_arguments(cone_edges: int, torque_origin: Optional[ArrayLike],
+                              object_radius: Optional[float], dimension: int) -> tuple:
+    """
+    Check the arguments a grasp shares with every other grasp of a call.
+
+    Parameters
+    ----------
+    cone_edges : int
+        Edges of each spatial friction cone.
+    torque_origin : (d,) array_like or None
+        Torque reference point; None for the object-frame origin.
+    object_radius : float or None
+        Torque scale; None or 0 for automatic.
+    dimension : int
+        d, the dimension of the grasps.
+
+    Returns
+    -------
+    cone_edges : int
+    origin : (d,) ndarray
+    radius : float
+        The given scale, or 0.0 for automatic.
+
+    Raises
+    ------
+    InvalidGraspError
+        For a non-integer or non-positive ``cone_edges``, a torque origin that is not d
+        finite numbers, or a negative or non-finite radius.
+
+    """
+    cone_edges = validate_cone_edges(cone_edges)
+    if torque_origin is None:
+        origin = np.zeros(dimension)
+    else:
+        origin = _finite_array(torque_origin, 'torque_origin')
+        if origin.shape != (dimension,):
+            raise InvalidGraspError(
+                f'torque_origin must have shape ({dimension},), got {origin.shape}')
+    radius = 0.0
+    if object_radius is not None and object_radius != 0:
+        radius = float(_finite_array(object_radius, 'object_radius'))
+        if radius < 0:
+            raise InvalidGraspError(f'object_radius must be >= 0, got {radius:g}')
+    return cone_edges, origin, radius
+
+
 def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
                cone_edges: int = 12, normal_direction: str = 'outward',
                torque_origin: Optional[ArrayLike] = None,
@@ -162,28 +208,16 @@ def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
     if (friction < 0).any():
         raise InvalidGraspError(f'friction must be >= 0, got {friction.min():g}')
 
-    cone_edges = validate_cone_edges(cone_edges)
+    cone_edges, origin, radius = validate_shared_arguments(cone_edges, torque_origin,
+                                                           object_radius, dimension)
     if dimension == 3 and cone_edges < 3 and (friction > 0).any():
         raise InvalidGraspError(
             f'cone_edges must be >= 3 for frictional contacts, got {cone_edges}')
-
-    if torque_origin is None:
-        origin = np.zeros(dimension)
-    else:
-        origin = _finite_array(torque_origin, 'torque_origin')
-        if origin.shape != (dimension,):
-            raise InvalidGraspError(
-                f'torque_origin must have shape ({dimension},), got {origin.shape}')
-
-    if object_radius is None or object_radius == 0:
+    if radius == 0.0:
         offsets = points - origin
         radius = math.sqrt(float(np.einsum('ij,ij->i', offsets, offsets).max()))
         # All contacts at the origin: any scale gives the same verdicts; use 1.
         radius = radius if radius > 0 else 1.0
-    else:
-        radius = float(_finite_array(object_radius, 'object_radius'))
-        if radius < 0:
-            raise InvalidGraspError(f'object_radius must be >= 0, got {radius:g}')
 
     for array in (points, unit_normals, friction, origin):
         array.setflags(write=False)

@@ -14,7 +14,6 @@ methods -> a result.  Two engines compute the same verdicts:
   the tests compare the fast engine against.
 """
 
-import math
 import time
 from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
@@ -24,7 +23,7 @@ from numpy.typing import ArrayLike
 from . import batched
 from .central_axis import p3, p4
 from .contacts import (Grasp, InvalidGraspError, make_grasp, NORMAL_DIRECTIONS,
-                       validate_cone_edges)
+                       validate_shared_arguments)
 from .epsilon import epsilon
 from .exact import exact
 from .ray_shooting import ray_shooting
@@ -225,7 +224,7 @@ class _Settings:
         self.torque_origin = torque_origin
         self.object_radius = object_radius
         self.methods = methods
-        self._settings_errors: Dict[int, bool] = {}
+        self._shared: Dict[int, Optional[tuple]] = {}
 
     def grasp(self, points, normals, friction) -> Grasp:
         return make_grasp(points, normals, friction, self.cone_edges,
@@ -241,30 +240,20 @@ class _Settings:
                 dimension=shape[1] if len(shape) == 2 else 0)
         return evaluate_grasp(grasp, self.methods)
 
-    def settings_error(self, dimension: int) -> bool:
+    def shared(self, dimension: int) -> Optional[tuple]:
         """
-        Tell whether the shared arguments are invalid for grasps of this dimension.
+        Return the validated shared arguments for this dimension, None if they are invalid.
 
-        Only the verdict matters: make_grasp explains each rejected grasp afterwards.
+        ``(cone_edges, origin, radius)`` as :func:`~.contacts.validate_shared_arguments`
+        returns them, memoised; when None, make_grasp explains each grasp's rejection.
         """
-        known = self._settings_errors.get(dimension)
-        if known is None:
-            known = self._settings_errors[dimension] = not self._settings_valid(dimension)
-        return known
-
-    def _settings_valid(self, dimension: int) -> bool:
-        try:
-            validate_cone_edges(self.cone_edges)
-            if self.torque_origin is not None:
-                origin = np.asarray(self.torque_origin, dtype=np.float64)
-                if origin.shape != (dimension,) or not np.isfinite(origin).all():
-                    return False
-            if self.object_radius is not None:
-                radius = float(self.object_radius)
-                return math.isfinite(radius) and radius >= 0
-        except (InvalidGraspError, TypeError, ValueError):
-            return False
-        return True
+        if dimension not in self._shared:
+            try:
+                self._shared[dimension] = validate_shared_arguments(
+                    self.cone_edges, self.torque_origin, self.object_radius, dimension)
+            except (TypeError, ValueError):
+                self._shared[dimension] = None
+        return self._shared[dimension]
 
 
 def _regular_groups(points, normals, friction, count: int):
@@ -410,17 +399,18 @@ def _evaluate_group(columns: _Columns, indices, points, normals, friction,
     count, n, dimension = points.shape
     columns.n_contacts[indices] = n
     columns.dimension[indices] = dimension
-    if settings.settings_error(dimension):
+    shared = settings.shared(dimension)
+    if shared is None:
         for row in range(count):
             columns.put_result(int(indices[row]), settings.reference(
                 points[row], normals[row], friction[row]))
         report(count)
         return
-    origin = _origin(settings.torque_origin, dimension)
+    cone_edges, origin, given_radius = shared
     sign = -1.0 if settings.normal_direction == 'outward' else 1.0
     good, unit, radius = batched.prepare_group(
-        points, normals, np.ascontiguousarray(friction), int(settings.cone_edges), sign,
-        origin, float(settings.object_radius or 0.0))
+        points, normals, np.ascontiguousarray(friction), cone_edges, sign, origin,
+        given_radius)
     frictional = (friction > 0).all(axis=1)
     if good.all() and frictional.all():            # the common case: one layout
         layouts = [np.arange(count)]
@@ -442,12 +432,6 @@ def _evaluate_group(columns: _Columns, indices, points, normals, friction,
                             np.ascontiguousarray(friction[chunk]), radius[chunk], origin,
                             settings)
             report(chunk.size)
-
-
-def _origin(torque_origin, dimension: int) -> np.ndarray:
-    if torque_origin is None:
-        return np.zeros(dimension)
-    return np.ascontiguousarray(torque_origin, dtype=np.float64)
 
 
 def _prepared_grasp(points, unit_normals, friction, cone_edges, origin, radius) -> Grasp:
@@ -490,21 +474,17 @@ def _fast_grasp(points, normals, friction, cone_edges, normal_direction, torque_
             f = np.array(friction, dtype=np.float64)
             if f.ndim == 0:
                 f = np.full(p.shape[0] if p.ndim else 0, float(f))
-        radius = 0.0 if object_radius is None else float(object_radius)
+        if (p.ndim != 2 or p.shape != q.shape or p.shape[0] == 0
+                or p.shape[1] not in (2, 3) or f.shape != p.shape[:1]
+                or normal_direction not in NORMAL_DIRECTIONS):
+            return explain()
+        cone_edges, origin, radius = validate_shared_arguments(
+            cone_edges, torque_origin, object_radius, p.shape[1])
     except (TypeError, ValueError):
         return explain()
-    if (p.ndim != 2 or p.shape != q.shape or p.shape[0] == 0 or p.shape[1] not in (2, 3)
-            or f.shape != p.shape[:1] or normal_direction not in NORMAL_DIRECTIONS
-            or isinstance(cone_edges, bool) or not isinstance(cone_edges, (int, np.integer))
-            or cone_edges < 1 or not (radius >= 0.0 and math.isfinite(radius))):
-        return explain()
-    dimension = p.shape[1]
-    origin = _origin(torque_origin, dimension)
-    if origin.shape != (dimension,) or not np.isfinite(origin).all():
-        return explain()
     sign = -1.0 if normal_direction == 'outward' else 1.0
-    good, unit, scale = batched.prepare_group(p[None], q[None], f[None], int(cone_edges),
-                                              sign, origin, radius)
+    good, unit, scale = batched.prepare_group(p[None], q[None], f[None], cone_edges, sign,
+                                              origin, radius)
     if not good[0]:
         return explain()
     return _prepared_grasp(p, unit[0], f, cone_edges, origin, scale[0])
