@@ -50,8 +50,9 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from .core.results import GraspResult
-from .ros_conversion import (diagnostic_array_to_statuses, GraspStatus, make_batch_cloud,
-                             make_contact_cloud, peek_header)
+from .ros_conversion import (contact_cloud_cdr, diagnostic_cdr_to_statuses, GraspStatus,
+                             make_batch_cloud, peek_header)
+from .spinning import spin_until_done
 
 __all__ = ['GraspQualityClient', 'ClientTimeoutError', 'NodeNotFoundError',
            'ResultTimeoutError', 'QueryError', 'ResponseError', 'DEFAULT_NAMESPACE',
@@ -393,32 +394,36 @@ class GraspQualityClient:
             The query was sent but no result came within the timeout.
 
         """
-        self._check_open()
-        timeout = self._timeout(timeout)
-        deadline = time.monotonic() + timeout
-        if not self._wait_connected(deadline):
-            raise self._not_found(timeout)
-        self._settle(deadline)
         if restamp:
             header = Header(stamp=self._new_stamp(), frame_id=msg.header.frame_id)
             msg = PointCloud2(header=header, height=msg.height, width=msg.width,
                               fields=msg.fields, is_bigendian=msg.is_bigendian,
                               point_step=msg.point_step, row_step=msg.row_step,
                               data=msg.data, is_dense=msg.is_dense)
-        stamp = _stamp_tuple(msg.header.stamp)
-        key = stamp + (str(msg.header.frame_id),)
+        data = self._exchange(msg, _stamp_tuple(msg.header.stamp), str(msg.header.frame_id),
+                              timeout)
+        return data if raw else deserialize_message(data, DiagnosticArray)
+
+    def _exchange(self, query: Union[PointCloud2, bytes], stamp: Tuple[int, int],
+                  frame_id: str, timeout: Optional[float]) -> bytes:
+        """Publish a query (a message or its CDR bytes) and return its result's bytes."""
+        self._check_open()
+        timeout = self._timeout(timeout)
+        deadline = time.monotonic() + timeout
+        if not self._wait_connected(deadline):
+            raise self._not_found(timeout)
+        self._settle(deadline)
+        key = stamp + (frame_id,)
         future = Future()
         with self._lock:
             if key in self._pending:
                 raise ValueError(f'a query with stamp {stamp} and frame '
-                                 f'{msg.header.frame_id!r} is already waiting')
+                                 f'{frame_id!r} is already waiting')
             self._pending[key] = future
         try:
             self.last_stamp = stamp
-            self._publisher.publish(msg)
-            remaining = deadline - time.monotonic()
-            if remaining > 0:
-                self._executor.spin_until_future_complete(future, timeout_sec=remaining)
+            self._publisher.publish(query)
+            spin_until_done(self._executor, future, deadline - time.monotonic())
         finally:
             with self._lock:
                 self._pending.pop(key, None)
@@ -427,8 +432,20 @@ class GraspQualityClient:
                 f'no grasp_quality node answered on {self.result_topic} within {timeout:g} s '
                 f'(query stamp {stamp[0]}.{stamp[1]:09d} sent on {self.contacts_topic}) — '
                 'is it running, and not overloaded?', self.result_topic, timeout)
-        data = future.result()
-        return data if raw else deserialize_message(data, DiagnosticArray)
+        return future.result()
+
+    @staticmethod
+    def _results(data: bytes) -> List[Tuple[int, GraspResult]]:
+        """Read a result's bytes; a query-level error raises QueryError."""
+        try:
+            stamp, _, statuses = diagnostic_cdr_to_statuses(data)
+        except ValueError as error:
+            raise ResponseError(f'the node sent a result that cannot be read: {error}')
+        for status in statuses:
+            if status.is_query_error:
+                error = status.values.get('error') or status.message
+                raise QueryError(str(error), status, stamp)
+        return [(int(status.grasp_id), status.result) for status in statuses]
 
     def evaluate_cloud(self, msg: PointCloud2, timeout: Optional[float] = None,
                        restamp: bool = True) -> List[Tuple[int, GraspResult]]:
@@ -460,13 +477,7 @@ class GraspQualityClient:
             See :meth:`send_cloud`.
 
         """
-        answer = self.send_cloud(msg, timeout=timeout, restamp=restamp)
-        statuses = diagnostic_array_to_statuses(answer)
-        for status in statuses:
-            if status.is_query_error:
-                error = status.values.get('error') or status.message
-                raise QueryError(str(error), status, _stamp_tuple(answer.header.stamp))
-        return [(int(status.grasp_id), status.result) for status in statuses]
+        return self._results(self.send_cloud(msg, timeout=timeout, restamp=restamp, raw=True))
 
     def evaluate(self, points: Any, normals: Any, friction: Any = None, grasp_ids: Any = None,
                  frame_id: str = 'object', timeout: Optional[float] = None) -> GraspResult:
@@ -516,9 +527,10 @@ class GraspQualityClient:
             ids = np.broadcast_to(np.asarray(grasp_ids), (pts.shape[0],))
             if ids.size and np.unique(ids).size > 1:
                 raise ValueError('grasp_ids name more than one grasp; use evaluate_batch')
-        cloud = make_contact_cloud(pts, normals, grasp_ids=ids, friction=friction,
-                                   frame_id=frame_id, dtype=self.dtype)
-        pairs = self.evaluate_cloud(cloud, timeout=timeout)
+        stamp = _stamp_tuple(self._new_stamp())
+        query = contact_cloud_cdr(pts, normals, grasp_ids=ids, friction=friction,
+                                  frame_id=frame_id, stamp=stamp, dtype=self.dtype)
+        pairs = self._results(self._exchange(query, stamp, str(frame_id), timeout))
         if len(pairs) != 1:
             raise ResponseError(f'expected one result for one grasp, got {len(pairs)}')
         return pairs[0][1]
@@ -607,10 +619,7 @@ class GraspQualityClient:
                     '(service not available) — is it running?', what, timeout)
             self._executor.spin_once(timeout_sec=min(_POLL_S, remaining))
         future = client.call_async(request)
-        remaining = deadline - time.monotonic()
-        if remaining > 0:
-            self._executor.spin_until_future_complete(future, timeout_sec=remaining)
-        if not future.done():
+        if not spin_until_done(self._executor, future, deadline - time.monotonic()):
             client.remove_pending_request(future)
             raise ResultTimeoutError(
                 f'no grasp_quality node answered on {what} within {timeout:g} s '

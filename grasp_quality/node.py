@@ -75,8 +75,8 @@ from .core import BatchResult, evaluate_batch, METHODS
 from .core.contacts import NORMAL_DIRECTIONS
 from .recording import BackgroundRecorder, BagError, BagWriter, DEFAULT_MAX_QUEUE
 from .report import result_to_dict, to_json
-from .ros_conversion import (CloudFormatError, group_contacts, GroupedContacts,
-                             parse_contact_cloud, peek_header,
+from .ros_conversion import (CloudFormatError, ContactCloud, group_contacts, GroupedContacts,
+                             make_header, parse_contact_cdr, parse_contact_cloud, peek_header,
                              query_error_to_diagnostic_array, results_to_diagnostic_array,
                              results_to_diagnostic_cdr, results_to_marker_array)
 
@@ -204,6 +204,40 @@ class QueryOutcome:
                 and bool(self.results.force_closure.all()))
 
 
+def evaluate_contacts(cloud: ContactCloud, settings: EvaluationSettings) -> QueryOutcome:
+    """
+    Evaluate every grasp of a parsed contacts cloud.
+
+    Parameters
+    ----------
+    cloud : ContactCloud
+        The query's contacts; a ``friction`` field overrides ``settings.friction`` contact
+        by contact.
+    settings : EvaluationSettings
+        Parameters to evaluate with.
+
+    Returns
+    -------
+    QueryOutcome
+        Results; invalid grasps are marked in them.
+
+    """
+    header = make_header(cloud.frame_id, cloud.stamp)
+    grasps = group_contacts(cloud)
+    points, normals, friction = grasps.points, grasps.normals, grasps.friction
+    stacked = grasps.stacked()
+    if stacked is not None:            # (B, n, 3) arrays take the engine's fastest path
+        points, normals, friction = stacked
+    if friction is None:
+        friction = settings.friction
+    results = evaluate_batch(points, normals, friction=friction,
+                             cone_edges=settings.cone_edges, method=settings.methods,
+                             normal_direction=settings.normal_direction,
+                             torque_origin=settings.torque_origin,
+                             object_radius=settings.object_radius or None)
+    return QueryOutcome(header, settings, grasps, results, None)
+
+
 def evaluate_message(msg: PointCloud2, settings: EvaluationSettings) -> QueryOutcome:
     """
     Evaluate every grasp of a contacts message.
@@ -227,19 +261,41 @@ def evaluate_message(msg: PointCloud2, settings: EvaluationSettings) -> QueryOut
         cloud = parse_contact_cloud(msg, max_points=settings.max_points)
     except CloudFormatError as error:
         return QueryOutcome(msg.header, settings, None, None, str(error))
-    grasps = group_contacts(cloud)
-    points, normals, friction = grasps.points, grasps.normals, grasps.friction
-    stacked = grasps.stacked()
-    if stacked is not None:            # (B, n, 3) arrays take the engine's fastest path
-        points, normals, friction = stacked
-    if friction is None:
-        friction = settings.friction
-    results = evaluate_batch(points, normals, friction=friction,
-                             cone_edges=settings.cone_edges, method=settings.methods,
-                             normal_direction=settings.normal_direction,
-                             torque_origin=settings.torque_origin,
-                             object_radius=settings.object_radius or None)
-    return QueryOutcome(msg.header, settings, grasps, results, None)
+    return evaluate_contacts(cloud, settings)
+
+
+def evaluate_query(data: bytes, settings: EvaluationSettings) -> QueryOutcome:
+    """
+    Evaluate a serialized contacts message, as the node does with what it receives.
+
+    The bytes are read directly (:func:`~grasp_quality.ros_conversion.parse_contact_cdr`);
+    the outcome equals :func:`evaluate_message` of the deserialized message.
+
+    Parameters
+    ----------
+    data : bytes
+        The CDR bytes received on ``~/contacts``.
+    settings : EvaluationSettings
+        Parameters to evaluate with.
+
+    Returns
+    -------
+    QueryOutcome
+        Results, or the reason the bytes could not be used.  A query whose header
+        cannot be read either is answered with the current time and no frame.
+
+    """
+    try:
+        cloud = parse_contact_cdr(data, max_points=settings.max_points)
+    except CloudFormatError as error:
+        # The header comes first in the bytes: answer with it, so the sender can match.
+        peeked = peek_header(data)
+        if peeked is None:
+            header = Header(stamp=_to_time(time.time_ns()))
+        else:
+            header = make_header(peeked[2], peeked[:2])
+        return QueryOutcome(header, settings, None, None, str(error))
+    return evaluate_contacts(cloud, settings)
 
 
 def decode_contacts(data: bytes) -> Tuple[Optional[PointCloud2], Optional[str]]:
@@ -514,7 +570,7 @@ class GraspQualityNode(Node):
         self._settings = self._read_settings()
         self._statistics = _Statistics()
         self._sequence = 0
-        self._latest_message: Optional[PointCloud2] = None
+        self._latest_query: Optional[bytes] = None
         self._latest: Optional[QueryOutcome] = None
         self._last_ns = 0
         self._recorder: Optional[BackgroundRecorder] = None
@@ -701,33 +757,20 @@ class GraspQualityNode(Node):
         sent = int(info.get('source_timestamp') or 0) if info else 0
         self._record(self._contacts.topic_name, data, log_ns, sent or log_ns)
         self._sequence += 1
-        msg, error = decode_contacts(data)
-        if msg is None:
-            self._answer_undecodable(data, error)
-            return
-        self._latest_message = msg
-        self._evaluate_and_publish(msg)
+        self._latest_query = data
+        self._evaluate_and_publish(data)
 
-    def _answer_undecodable(self, data: bytes, reason: str) -> None:
-        # The header comes first in the bytes: answer with it, so the sender can match.
-        peeked = peek_header(data)
-        if peeked is None:
-            header = Header(stamp=self.get_clock().now().to_msg())
-        else:
-            header = Header(stamp=Time(sec=peeked[0], nanosec=peeked[1]), frame_id=peeked[2])
-        outcome = QueryOutcome(header, self._settings, None, None, reason)
-        self._latest_message = None
-        self._latest = outcome
-        self._publish(outcome)
-
-    def _evaluate_and_publish(self, msg: PointCloud2) -> QueryOutcome:
+    def _evaluate_and_publish(self, data: bytes) -> QueryOutcome:
         try:
-            outcome = evaluate_message(msg, self._settings)
+            outcome = evaluate_query(data, self._settings)
         except Exception as error:  # noqa: B902 - the node must answer whatever happens
             self._statistics.internal_errors += 1
             self.get_logger().error(f'internal error evaluating a query:\n'
                                     f'{traceback.format_exc()}')
-            outcome = QueryOutcome(msg.header, self._settings, None, None,
+            peeked = peek_header(data)
+            header = (Header(stamp=self.get_clock().now().to_msg()) if peeked is None
+                      else make_header(peeked[2], peeked[:2]))
+            outcome = QueryOutcome(header, self._settings, None, None,
                                    f'internal error: {error!r}')
         self._latest = outcome
         self._publish(outcome)
@@ -766,8 +809,8 @@ class GraspQualityNode(Node):
                 'parameters': self._settings.as_dict(), 'results': []})
             return response
         outcome = self._latest
-        if outcome.settings != self._settings and self._latest_message is not None:
-            outcome = self._evaluate_and_publish(self._latest_message)
+        if outcome.settings != self._settings and self._latest_query is not None:
+            outcome = self._evaluate_and_publish(self._latest_query)
         response.success = outcome.all_force_closure
         response.message = outcome_to_json(outcome, self._sequence)
         return response

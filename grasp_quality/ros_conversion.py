@@ -20,7 +20,7 @@ copy and no per-point Python loop.  ``sensor_msgs_py`` is not needed.
 from dataclasses import dataclass
 import math
 import struct
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -30,16 +30,17 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
+from .cdr import CdrError, read_diagnostic_array, read_point_cloud2, write_point_cloud2
 from .core import wrenches
 from .core.results import BatchResult, GraspResult
 
 __all__ = [
     'CloudFormatError', 'ContactCloud', 'GroupedContacts', 'GraspStatus',
     'DEFAULT_MAX_POINTS', 'GRASP_STATUS_PREFIX', 'QUERY_STATUS_NAME', 'VALUE_KEYS',
-    'REQUIRED_FIELDS', 'OPTIONAL_FIELDS', 'make_header', 'parse_contact_cloud', 'group_contacts',
-    'make_contact_cloud', 'make_batch_cloud', 'results_to_diagnostic_array',
-    'query_error_to_diagnostic_array', 'diagnostic_array_to_statuses',
-    'results_to_marker_array',
+    'REQUIRED_FIELDS', 'OPTIONAL_FIELDS', 'make_header', 'parse_contact_cloud',
+    'parse_contact_cdr', 'group_contacts', 'make_contact_cloud', 'contact_cloud_cdr',
+    'make_batch_cloud', 'results_to_diagnostic_array', 'query_error_to_diagnostic_array',
+    'diagnostic_array_to_statuses', 'diagnostic_cdr_to_statuses', 'results_to_marker_array',
 ]
 
 #: Default cap on ``height * width`` (the node's ``max_points_per_message``).
@@ -72,6 +73,9 @@ _DATATYPE_CODES: Mapping[int, str] = {
     PointField.INT8: 'i1', PointField.UINT8: 'u1', PointField.INT16: 'i2',
     PointField.UINT16: 'u2', PointField.INT32: 'i4', PointField.UINT32: 'u4',
     PointField.FLOAT32: 'f4', PointField.FLOAT64: 'f8'}
+
+_DATATYPE_SIZES: Mapping[int, int] = {
+    datatype: np.dtype(code).itemsize for datatype, code in _DATATYPE_CODES.items()}
 
 _FLOAT_TYPES = frozenset((PointField.FLOAT32, PointField.FLOAT64))
 _INT_TYPES = frozenset((PointField.INT8, PointField.UINT8, PointField.INT16,
@@ -286,20 +290,20 @@ def _datatype_name(datatype: int) -> str:
     return f'{name} ({datatype})' if name else f'{datatype} (unknown)'
 
 
-def _check_fields(msg: PointCloud2) -> Dict[str, Any]:
+def _check_fields(fields: Sequence[Any]) -> Dict[str, Any]:
     """Return the used PointFields by name, raising CloudFormatError on any defect."""
     wanted = REQUIRED_FIELDS + OPTIONAL_FIELDS
     found: Dict[str, Any] = {}
-    for pf in msg.fields:
+    for pf in fields:
         if pf.name not in wanted:
             continue
         if pf.name in found:
-            n = sum(1 for other in msg.fields if other.name == pf.name)
+            n = sum(1 for other in fields if other.name == pf.name)
             raise CloudFormatError(f"field '{pf.name}' appears {n} times; expected once")
         found[pf.name] = pf
     missing = [name for name in REQUIRED_FIELDS if name not in found]
     if missing:
-        present = ', '.join(pf.name for pf in msg.fields) or 'none'
+        present = ', '.join(pf.name for pf in fields) or 'none'
         names = ', '.join(f"'{name}'" for name in missing)
         plural = 's' if len(missing) > 1 else ''
         raise CloudFormatError(
@@ -319,12 +323,9 @@ def _check_fields(msg: PointCloud2) -> Dict[str, Any]:
     return found
 
 
-def _check_layout(msg: PointCloud2, fields: Mapping[str, Any]) -> None:
-    """Check point_step, field placement, row_step and the data length."""
-    sizes = {name: np.dtype(_DATATYPE_CODES[pf.datatype]).itemsize
-             for name, pf in fields.items()}
-    point_step, row_step = int(msg.point_step), int(msg.row_step)
-    height, width = int(msg.height), int(msg.width)
+def _check_placement(fields: Mapping[str, Any], point_step: int) -> None:
+    """Check that the used fields fit in ``point_step`` and do not overlap."""
+    sizes = {name: _DATATYPE_SIZES[pf.datatype] for name, pf in fields.items()}
     needed = sum(sizes.values())
     if point_step < needed:
         raise CloudFormatError(
@@ -343,11 +344,15 @@ def _check_layout(msg: PointCloud2, fields: Mapping[str, Any]) -> None:
             raise CloudFormatError(
                 f"fields '{name_a}' (bytes {pf_a.offset}-{end_a - 1}) and '{name_b}' "
                 f'(bytes {pf_b.offset}-{pf_b.offset + sizes[name_b] - 1}) overlap')
+
+
+def _check_extent(height: int, width: int, point_step: int, row_step: int,
+                  length: int) -> None:
+    """Check row_step and the data length against the cloud's shape."""
     if row_step < width * point_step:
         raise CloudFormatError(
             f'row_step {row_step} is smaller than width*point_step = '
             f'{width}*{point_step} = {width * point_step}')
-    length = len(msg.data)
     expected = height * row_step
     if length < expected:
         raise CloudFormatError(
@@ -365,14 +370,114 @@ def _as_buffer(data: Any) -> Any:
         return np.asarray(data, dtype=np.uint8)
 
 
+@dataclass(frozen=True)
+class _CloudPlan:
+    """How to read the contacts out of clouds with one field layout (checked once)."""
+
+    dtype: np.dtype                     # structured, itemsize point_step
+    has_grasp_id: bool
+    has_friction: bool
+    # (offset, code) of x..z and of normal_x..normal_z when each triple is one contiguous
+    # run of one float type: a plain strided view reads it in one copy.
+    points_run: Optional[Tuple[int, str]]
+    normals_run: Optional[Tuple[int, str]]
+
+
+# Layouts seen recently, keyed by (fields as tuples, point_step, is_bigendian).
+_PLANS: Dict[Tuple, _CloudPlan] = {}
+_MAX_PLANS = 64
+
+
+def _run(fields: Mapping[str, Any], names: Sequence[str], order: str) -> Optional[Tuple]:
+    first = fields[names[0]]
+    size = _DATATYPE_SIZES[first.datatype]
+    for k, name in enumerate(names):
+        pf = fields[name]
+        if pf.datatype != first.datatype or pf.offset != first.offset + k * size:
+            return None
+    return int(first.offset), order + _DATATYPE_CODES[first.datatype]
+
+
+def _cloud_plan(fields: Sequence[Any], point_step: int, big_endian: bool) -> _CloudPlan:
+    """Check a field layout (CloudFormatError on a defect) and plan its reading, memoised."""
+    key = (tuple((pf.name, int(pf.offset), int(pf.datatype), int(pf.count)) for pf in fields),
+           point_step, big_endian)
+    plan = _PLANS.get(key)
+    if plan is not None:
+        return plan
+    found = _check_fields(fields)
+    _check_placement(found, point_step)
+    order = '>' if big_endian else '<'
+    names = list(found)
+    dtype = np.dtype({
+        'names': names,
+        'formats': [order + _DATATYPE_CODES[found[n].datatype] for n in names],
+        'offsets': [int(found[n].offset) for n in names],
+        'itemsize': point_step})
+    plan = _CloudPlan(dtype=dtype, has_grasp_id='grasp_id' in found,
+                      has_friction='friction' in found,
+                      points_run=_run(found, ('x', 'y', 'z'), order),
+                      normals_run=_run(found, ('normal_x', 'normal_y', 'normal_z'), order))
+    if len(_PLANS) >= _MAX_PLANS:
+        _PLANS.clear()
+    _PLANS[key] = plan
+    return plan
+
+
+def _contact_cloud(height: int, width: int, fields: Sequence[Any], big_endian: bool,
+                   point_step: int, row_step: int, data: Any, frame_id: str,
+                   stamp: Tuple[int, int], max_points: Optional[int]) -> ContactCloud:
+    """Check a cloud's values and read its contacts: the body of both parsers."""
+    n_points = height * width
+    if n_points == 0:
+        raise CloudFormatError(f'cloud has no points (height={height}, width={width})')
+    if max_points is not None and n_points > max_points:
+        raise CloudFormatError(
+            f'cloud has {n_points} points (height*width = {height}*{width}); '
+            f'at most {max_points} are accepted')
+    plan = _cloud_plan(fields, point_step, big_endian)
+    buffer = _as_buffer(data)
+    _check_extent(height, width, point_step, row_step, len(buffer))
+    records = np.ndarray(shape=(height, width), dtype=plan.dtype, buffer=buffer,
+                         strides=(row_step, point_step))
+
+    def triple(run: Optional[Tuple[int, str]], keys: Sequence[str]) -> np.ndarray:
+        with np.errstate(invalid='ignore'):  # signalling NaNs are passed through quietly
+            if run is not None:
+                offset, code = run
+                view = np.ndarray(shape=(height, width, 3), dtype=code, buffer=buffer,
+                                  offset=offset,
+                                  strides=(row_step, point_step, np.dtype(code).itemsize))
+                return view.astype(np.float64).reshape(n_points, 3)
+            out = np.empty((height, width, 3), dtype=np.float64)
+            for k, key in enumerate(keys):
+                out[..., k] = records[key]
+            return out.reshape(n_points, 3)
+
+    points = triple(plan.points_run, ('x', 'y', 'z'))
+    normals = triple(plan.normals_run, ('normal_x', 'normal_y', 'normal_z'))
+    if plan.has_grasp_id:
+        grasp_ids = records['grasp_id'].astype(np.int64).reshape(n_points)
+    else:
+        grasp_ids = np.zeros(n_points, dtype=np.int64)
+    friction = None
+    if plan.has_friction:
+        with np.errstate(invalid='ignore'):
+            friction = records['friction'].astype(np.float64).reshape(n_points)
+    return ContactCloud(points=points, normals=normals, grasp_ids=grasp_ids,
+                        friction=friction, frame_id=frame_id, stamp=stamp,
+                        has_grasp_ids=plan.has_grasp_id)
+
+
 def parse_contact_cloud(msg: PointCloud2,
                         max_points: Optional[int] = DEFAULT_MAX_POINTS) -> ContactCloud:
     """
     Convert a contact PointCloud2 into arrays.
 
-    The conversion lays a structured dtype over the buffer (no per-point Python code).
-    Fields other than the required and optional ones are ignored.  Values are passed
-    through unchanged: NaN or zero normals are for the core to reject, per grasp.
+    The conversion lays a structured dtype over the buffer (no per-point Python code); the
+    checks and the dtype of a field layout are computed once and reused.  Fields other
+    than the required and optional ones are ignored.  Values are passed through
+    unchanged: NaN or zero normals are for the core to reject, per grasp.
 
     Parameters
     ----------
@@ -398,48 +503,46 @@ def parse_contact_cloud(msg: PointCloud2,
         is not ``height * row_step``.
 
     """
-    height, width = int(msg.height), int(msg.width)
-    n_points = height * width
-    if n_points == 0:
-        raise CloudFormatError(f'cloud has no points (height={height}, width={width})')
-    if max_points is not None and n_points > max_points:
-        raise CloudFormatError(
-            f'cloud has {n_points} points (height*width = {height}*{width}); '
-            f'at most {max_points} are accepted')
-    fields = _check_fields(msg)
-    _check_layout(msg, fields)
+    return _contact_cloud(int(msg.height), int(msg.width), msg.fields, bool(msg.is_bigendian),
+                          int(msg.point_step), int(msg.row_step), msg.data,
+                          str(msg.header.frame_id), _stamp_tuple(msg.header.stamp), max_points)
 
-    order = '>' if msg.is_bigendian else '<'
-    names = list(fields)
-    dtype = np.dtype({
-        'names': names,
-        'formats': [order + _DATATYPE_CODES[fields[n].datatype] for n in names],
-        'offsets': [int(fields[n].offset) for n in names],
-        'itemsize': int(msg.point_step)})
-    view = np.ndarray(shape=(height, width), dtype=dtype, buffer=_as_buffer(msg.data),
-                      strides=(int(msg.row_step), int(msg.point_step)))
 
-    def gather(keys: Sequence[str]) -> np.ndarray:
-        out = np.empty((height, width, len(keys)), dtype=np.float64)
-        with np.errstate(invalid='ignore'):  # signalling NaNs are passed through quietly
-            for k, key in enumerate(keys):
-                out[..., k] = view[key]
-        return out.reshape(n_points, len(keys))
+def parse_contact_cdr(data: bytes,
+                      max_points: Optional[int] = DEFAULT_MAX_POINTS) -> ContactCloud:
+    """
+    Convert a serialized contact PointCloud2 into arrays, without a message object.
 
-    points = gather(('x', 'y', 'z'))
-    normals = gather(('normal_x', 'normal_y', 'normal_z'))
-    if 'grasp_id' in fields:
-        grasp_ids = view['grasp_id'].astype(np.int64).reshape(n_points)
-    else:
-        grasp_ids = np.zeros(n_points, dtype=np.int64)
-    friction = None
-    if 'friction' in fields:
-        with np.errstate(invalid='ignore'):
-            friction = view['friction'].astype(np.float64).reshape(n_points)
-    return ContactCloud(points=points, normals=normals, grasp_ids=grasp_ids,
-                        friction=friction, frame_id=str(msg.header.frame_id),
-                        stamp=_stamp_tuple(msg.header.stamp),
-                        has_grasp_ids='grasp_id' in fields)
+    The node's query path: the same checks and results as
+    ``parse_contact_cloud(deserialize_message(data, PointCloud2))``, at a fraction of the
+    cost (:mod:`grasp_quality.cdr` reads the bytes).
+
+    Parameters
+    ----------
+    data : bytes-like
+        The CDR bytes of a ``sensor_msgs/msg/PointCloud2``.
+    max_points : int or None
+        Largest accepted ``height * width``; None for no limit.
+
+    Returns
+    -------
+    ContactCloud
+        P = height * width contacts, row-major.
+
+    Raises
+    ------
+    CloudFormatError
+        As :func:`parse_contact_cloud`; also when the bytes are not a serialized
+        PointCloud2 (the message starts ``cannot decode PointCloud2:``).
+
+    """
+    try:
+        cloud = read_point_cloud2(data)
+    except CdrError as error:
+        raise CloudFormatError(f'cannot decode PointCloud2: {error}') from None
+    return _contact_cloud(cloud.height, cloud.width, cloud.fields, cloud.is_bigendian,
+                          cloud.point_step, cloud.row_step, cloud.data, cloud.frame_id,
+                          cloud.stamp, max_points)
 
 
 def _stable_order(ids: np.ndarray) -> np.ndarray:
@@ -491,6 +594,12 @@ def group_contacts(cloud: ContactCloud) -> GroupedContacts:
         return GroupedContacts(ids=empty, counts=empty, points=[], normals=[],
                                friction=None if cloud.friction is None else [],
                                frame_id=cloud.frame_id, stamp=cloud.stamp)
+    if ids_all.min() == ids_all.max():
+        # One grasp (the usual single query): no sorting, no splitting.
+        friction = None if cloud.friction is None else [cloud.friction]
+        return GroupedContacts(ids=ids_all[:1].copy(), counts=np.array([ids_all.size]),
+                               points=[cloud.points], normals=[cloud.normals],
+                               friction=friction, frame_id=cloud.frame_id, stamp=cloud.stamp)
     if np.all(ids_all[1:] >= ids_all[:-1]):
         order = None
         sorted_ids = ids_all
@@ -570,6 +679,69 @@ def make_contact_cloud(points: Any, normals: Any, grasp_ids: Any = None,
         in 32 bits.
 
     """
+    packed = _pack_contacts(points, normals, grasp_ids, friction, dtype, big_endian)
+    msg = PointCloud2()
+    msg.header = make_header(frame_id, stamp)
+    msg.height = 1
+    msg.width = packed.width
+    msg.fields = [PointField(name=name, offset=offset, datatype=datatype, count=count)
+                  for name, offset, datatype, count in packed.fields]
+    msg.is_bigendian = bool(big_endian)
+    msg.point_step = packed.point_step
+    msg.row_step = packed.point_step * packed.width
+    msg.is_dense = packed.is_dense
+    msg.data = packed.data
+    return msg
+
+
+def contact_cloud_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: Any = None,
+                      frame_id: str = 'object', stamp: Tuple[int, int] = (0, 0),
+                      dtype: Any = np.float32, big_endian: bool = False) -> bytes:
+    """
+    Build a contact PointCloud2 as serialized bytes, without a message object.
+
+    The client's path: the bytes decode to exactly :func:`make_contact_cloud` of the same
+    arguments, and rclpy publishers take them as they are.
+
+    Parameters
+    ----------
+    points, normals, grasp_ids, friction, frame_id, dtype, big_endian
+        As for :func:`make_contact_cloud`.
+    stamp : (int, int)
+        The query stamp ``(sec, nanosec)``.
+
+    Returns
+    -------
+    bytes
+        A CDR-serialized ``sensor_msgs/msg/PointCloud2``.
+
+    Raises
+    ------
+    ValueError
+        As :func:`make_contact_cloud`.
+
+    """
+    packed = _pack_contacts(points, normals, grasp_ids, friction, dtype, big_endian)
+    return write_point_cloud2(
+        (int(stamp[0]), int(stamp[1])), str(frame_id), 1, packed.width, packed.fields,
+        big_endian, packed.point_step, packed.point_step * packed.width, packed.data,
+        packed.is_dense)
+
+
+@dataclass(frozen=True)
+class _PackedContacts:
+    """The point data of a one-row contact cloud and its layout."""
+
+    fields: List[Tuple[str, int, int, int]]     # (name, offset, datatype, count)
+    point_step: int
+    width: int
+    data: bytes
+    is_dense: bool
+
+
+def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dtype: Any,
+                   big_endian: bool) -> _PackedContacts:
+    """Check and pack contacts as :func:`make_contact_cloud` documents."""
     code, datatype = _float_code(dtype)
     pts = np.asarray(points, dtype=np.float64)
     nrm = np.asarray(normals, dtype=np.float64)
@@ -610,6 +782,15 @@ def make_contact_cloud(points: Any, normals: Any, grasp_ids: Any = None,
         formats.append(order + code)
         types.append(datatype)
 
+    is_dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
+    if ids is None:  # one float type throughout: the point data is a plain (P, k) array
+        columns = [pts, nrm] if mu is None else [pts, nrm, mu[:, None]]
+        size = np.dtype(code).itemsize
+        return _PackedContacts(
+            fields=[(name, k * size, datatype, 1) for k, name in enumerate(names)],
+            point_step=size * len(names), width=n_points,
+            data=np.concatenate(columns, axis=1).astype(order + code).tobytes(),
+            is_dense=is_dense)
     packed = np.dtype({'names': names, 'formats': formats})
     array = np.empty(n_points, dtype=packed)
     for k, name in enumerate(('x', 'y', 'z')):
@@ -621,19 +802,9 @@ def make_contact_cloud(points: Any, normals: Any, grasp_ids: Any = None,
     if mu is not None:
         array['friction'] = mu
 
-    msg = PointCloud2()
-    msg.header = make_header(frame_id, stamp)
-    msg.height = 1
-    msg.width = n_points
-    msg.fields = [
-        PointField(name=name, offset=packed.fields[name][1], datatype=t, count=1)
-        for name, t in zip(names, types)]
-    msg.is_bigendian = bool(big_endian)
-    msg.point_step = packed.itemsize
-    msg.row_step = packed.itemsize * n_points
-    msg.is_dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
-    msg.data = array.tobytes()
-    return msg
+    return _PackedContacts(
+        fields=[(name, packed.fields[name][1], t, 1) for name, t in zip(names, types)],
+        point_step=packed.itemsize, width=n_points, data=array.tobytes(), is_dense=is_dense)
 
 
 def _flatten_grasps(value: Any, name: str) -> Tuple[np.ndarray, np.ndarray]:
@@ -927,9 +1098,50 @@ def diagnostic_array_to_statuses(msg: DiagnosticArray) -> List[GraspStatus]:
         A value cannot be parsed.
 
     """
+    return _statuses((status.level, status.name, status.message, status.hardware_id,
+                      [(kv.key, kv.value) for kv in status.values]) for status in msg.status)
+
+
+def diagnostic_cdr_to_statuses(data: bytes) -> Tuple[Tuple[int, int], str, List[GraspStatus]]:
+    """
+    Read a serialized result DiagnosticArray back, without a message object.
+
+    The client's path: the same statuses as
+    ``diagnostic_array_to_statuses(deserialize_message(data, DiagnosticArray))``.
+
+    Parameters
+    ----------
+    data : bytes-like
+        The CDR bytes received on ``~/result``.
+
+    Returns
+    -------
+    stamp : (int, int)
+        The header stamp ``(sec, nanosec)``.
+    frame_id : str
+        The header frame id.
+    statuses : list of GraspStatus
+        In message order.
+
+    Raises
+    ------
+    ValueError
+        The bytes are not a serialized DiagnosticArray (a :class:`~.cdr.CdrError`), or a
+        value cannot be parsed.
+
+    """
+    array = read_diagnostic_array(data)
+    return array.stamp, array.frame_id, _statuses(array.status)
+
+
+def _statuses(entries: Iterable[Tuple[Any, str, str, str, Sequence[Tuple[str, str]]]]
+              ) -> List[GraspStatus]:
+    """Parse ``(level, name, message, hardware_id, [(key, value)])`` status entries."""
     statuses = []
-    for status in msg.status:
-        name = str(status.name)
+    not_closure = f'{_NOT_FORCE_CLOSURE_PREFIX}: '
+    marginal_not_closure = f'{_NOT_FORCE_CLOSURE_PREFIX} (marginal): '
+    for level, name, message, hardware_id, pairs in entries:
+        name = str(name)
         if name == QUERY_STATUS_NAME:
             grasp_id = None
         elif name.startswith(GRASP_STATUS_PREFIX):
@@ -937,18 +1149,17 @@ def diagnostic_array_to_statuses(msg: DiagnosticArray) -> List[GraspStatus]:
         else:
             continue
         values: Dict[str, Any] = dict.fromkeys(VALUE_KEYS)
-        for kv in status.values:
-            values[str(kv.key)] = _parse_value(str(kv.key), str(kv.value))
-        message = str(status.message)
+        for key, value in pairs:
+            values[str(key)] = _parse_value(str(key), str(value))
+        message = str(message)
         method = values.get('method') or ''
         error = values.get('error')
         force_closure = bool(values.get('force_closure'))
         reasons: Dict[str, str] = {}
-        prefix = f'{_NOT_FORCE_CLOSURE_PREFIX}: '
-        if error is None and message.startswith(prefix):
-            reasons[method] = message[len(prefix):]
-        elif error is None and message.startswith(f'{_NOT_FORCE_CLOSURE_PREFIX} (marginal): '):
-            reasons[method] = message[len(f'{_NOT_FORCE_CLOSURE_PREFIX} (marginal): '):]
+        if error is None and message.startswith(not_closure):
+            reasons[method] = message[len(not_closure):]
+        elif error is None and message.startswith(marginal_not_closure):
+            reasons[method] = message[len(marginal_not_closure):]
 
         result = GraspResult(
             method=method, force_closure=force_closure,
@@ -961,8 +1172,8 @@ def diagnostic_array_to_statuses(msg: DiagnosticArray) -> List[GraspStatus]:
             cone_edges=int(_or(values, 'cone_edges', 0)),
             eval_time_us=float(_or(values, 'eval_time_us', 0.0)), error=error)
         statuses.append(GraspStatus(
-            name=name, level=_level_int(status.level), message=message,
-            hardware_id=str(status.hardware_id), grasp_id=grasp_id, values=values,
+            name=name, level=_level_int(level), message=message,
+            hardware_id=str(hardware_id), grasp_id=grasp_id, values=values,
             result=result))
     return statuses
 

@@ -10,7 +10,8 @@ from grasp_quality.core.results import GraspResult
 from grasp_quality.random_grasps import spheroid_grasps
 from grasp_quality.ros_conversion import (
     CloudFormatError, ContactCloud, diagnostic_array_to_statuses, GRASP_STATUS_PREFIX,
-    group_contacts, make_batch_cloud, make_contact_cloud, make_header, parse_contact_cloud,
+    group_contacts, make_batch_cloud, make_contact_cloud, make_header, parse_contact_cdr,
+    parse_contact_cloud,
     query_error_to_diagnostic_array, QUERY_STATUS_NAME, REQUIRED_FIELDS,
     results_to_diagnostic_array, results_to_marker_array, VALUE_KEYS)
 from hypothesis import given, HealthCheck, settings, strategies as st
@@ -168,6 +169,7 @@ def test_round_trip(dtype, big_endian):
     cloud = parse_contact_cloud(msg)
     _check_against_reference(msg, cloud)
     np.testing.assert_array_equal(cloud.points, points.astype(dtype))
+    _same_clouds(parse_contact_cdr(serialize_message(msg)), cloud)
     np.testing.assert_array_equal(cloud.normals, normals.astype(dtype))
     np.testing.assert_array_equal(cloud.friction, friction.astype(dtype))
     np.testing.assert_array_equal(cloud.grasp_ids, ids)
@@ -388,6 +390,9 @@ def test_rejections_have_specific_messages(build, max_points, pattern):
     assert re.search(pattern, str(info.value)), str(info.value)
     assert isinstance(info.value, ValueError)
     assert not _reference_valid(msg, max_points)
+    with pytest.raises(CloudFormatError) as from_bytes:
+        parse_contact_cdr(serialize_message(msg), **kwargs)
+    assert str(from_bytes.value) == str(info.value)
 
 
 def test_overlap_message_exact():
@@ -489,16 +494,30 @@ def random_clouds(draw):
     return msg, draw(st.sampled_from((None, 5, 12)))
 
 
+def _same_clouds(a, b):
+    for name in ('points', 'normals', 'grasp_ids', 'friction'):
+        left, right = getattr(a, name), getattr(b, name)
+        assert (left is None) == (right is None), name
+        if left is not None:
+            np.testing.assert_array_equal(left, right, err_msg=name)
+    assert (a.frame_id, a.stamp, a.has_grasp_ids) == (b.frame_id, b.stamp, b.has_grasp_ids)
+
+
 def _check_malformed(msg, max_points):
     valid = _reference_valid(msg, max_points)
+    data = serialize_message(msg)
     try:
         cloud = parse_contact_cloud(msg, max_points=max_points)
     except CloudFormatError as error:
         assert str(error)
         assert not valid, f'valid cloud rejected: {error}'
+        with pytest.raises(CloudFormatError) as from_bytes:
+            parse_contact_cdr(data, max_points=max_points)
+        assert str(from_bytes.value) == str(error)
         return
     assert valid, 'invalid cloud accepted'
     _check_against_reference(msg, cloud)
+    _same_clouds(parse_contact_cdr(data, max_points=max_points), cloud)
     grouped = group_contacts(cloud)
     assert int(grouped.counts.sum()) == len(cloud)
     assert np.all(np.diff(grouped.ids) > 0)

@@ -8,8 +8,10 @@ returns success, each in a subprocess; then, from one client node and one execut
 
 * round trip: ``GraspQualityClient.evaluate`` for the 4-contact grasp of the paper's Fig. 2
   (outward normals, mu = 0.5 sent per contact; cloud building and result parsing included),
-  interleaved call by call with an empty Trigger call (``call_async`` then
-  ``spin_until_future_complete``), ``--calls`` of each after a warm-up;
+  interleaved call by call with an empty Trigger call (``call_async``, then the executor
+  spun until the answer is in, as the client waits: :func:`grasp_quality.spinning.spin_until_done`,
+  because rclpy's ``spin_until_future_complete`` slows down call after call), ``--calls``
+  of each after a warm-up;
 * throughput: messages of 1, 100 and 10,000 random grasps on the spheroid of Fig. 3 (4
   contacts, semi-axes 2, 1, 1, mu = 0.4 from the node's parameter, m = 12), timed from
   publish to the matching DiagnosticArray's bytes received (``GraspQualityClient.send_cloud``
@@ -91,6 +93,8 @@ def _stats_us(samples_s: Sequence[float]) -> Dict[str, float]:
 def _measure_roundtrip(client: Any, trigger: Any, executor: Any, calls: int,
                        warmup: int) -> Dict[str, Any]:
     from std_srvs.srv import Trigger
+
+    from ..spinning import spin_until_done
     request = Trigger.Request()
     evaluate_s: List[float] = []
     trigger_s: List[float] = []
@@ -100,7 +104,7 @@ def _measure_roundtrip(client: Any, trigger: Any, executor: Any, calls: int,
         result = client.evaluate(FIG2_POINTS, FIG2_OUTWARD, friction=FIG2_FRICTION)
         middle = clock()
         future = trigger.call_async(request)
-        executor.spin_until_future_complete(future, timeout_sec=10.0)
+        spin_until_done(executor, future, 10.0)
         end = clock()
         if not result.force_closure:
             raise RuntimeError(f'Fig. 2 at mu = {FIG2_FRICTION} must be force closure: {result}')

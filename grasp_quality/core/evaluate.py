@@ -230,15 +230,27 @@ class _Settings:
         return make_grasp(points, normals, friction, self.cone_edges,
                           self.normal_direction, self.torque_origin, self.object_radius)
 
+    def _invalid(self, points, error: InvalidGraspError) -> GraspResult:
+        shape = np.shape(points)
+        return GraspResult.invalid(
+            self.methods[0], str(error), n_contacts=shape[0] if len(shape) else 0,
+            dimension=shape[1] if len(shape) == 2 else 0)
+
     def reference(self, points, normals, friction) -> GraspResult:
         try:
             grasp = self.grasp(points, normals, friction)
         except InvalidGraspError as error:
-            shape = np.shape(points)
-            return GraspResult.invalid(
-                self.methods[0], str(error), n_contacts=shape[0] if len(shape) else 0,
-                dimension=shape[1] if len(shape) == 2 else 0)
+            return self._invalid(points, error)
         return evaluate_grasp(grasp, self.methods)
+
+    def single(self, points, normals, friction) -> GraspResult:
+        """Evaluate one grasp as :func:`evaluate` does (an invalid result, not an error)."""
+        try:
+            grasp = _fast_grasp(points, normals, friction, self.cone_edges,
+                                self.normal_direction, self.torque_origin, self.object_radius)
+        except InvalidGraspError as error:
+            return self._invalid(points, error)
+        return _evaluate_fast(grasp, self.methods)
 
     def shared(self, dimension: int) -> Optional[tuple]:
         """
@@ -557,6 +569,11 @@ def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
                                                          friction_list[index]))
             if (index + 1) % 256 == 0 or index + 1 == count:
                 report((index + 1) - done[0])
+        return columns.result(cone_edges, torque_origin)
+    if count == 1:  # one grasp: the single-grasp path, without the group bookkeeping
+        columns.put_result(0, settings.single(points[0], normals[0],
+                                              _per_grasp(friction, 1, 'friction')[0]))
+        report(1)
         return columns.result(cone_edges, torque_origin)
     groups, irregular = _regular_groups(points, normals, friction, count)
     friction_list = None

@@ -1,0 +1,60 @@
+"""spin_until_done: waits like spin_until_future_complete, without its task leak."""
+
+from grasp_quality.spinning import spin_until_done
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.task import Future
+from std_srvs.srv import Trigger
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def service_pair():
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('spinning_test', context=context)
+    node.create_service(Trigger, '/spinning_test/trigger',
+                        lambda request, response: Trigger.Response(success=True))
+    client = node.create_client(Trigger, '/spinning_test/trigger')
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    yield executor, client
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def test_many_calls_leave_no_tasks_behind(service_pair):
+    executor, client = service_pair
+    assert spin_until_done(executor, _ready(executor, client), 10.0)
+    for _ in range(200):
+        future = client.call_async(Trigger.Request())
+        assert spin_until_done(executor, future, 10.0)
+        assert future.result().success
+    # Executor._tasks is private, but it is where rclpy 7.1's spin_until_future_complete
+    # leaves one task per spin (ros2/rclpy#1374); the service client's own clean-up task
+    # of the last call may still be queued.
+    assert len(executor._tasks) <= 2
+
+
+def test_times_out_and_returns_false(service_pair):
+    executor, _ = service_pair
+    future = Future()
+    assert not spin_until_done(executor, future, 0.05)
+    assert not spin_until_done(executor, future, 0.0)
+    future.set_result(1)
+    assert spin_until_done(executor, future, 0.0)
+
+
+def _ready(executor, client) -> Future:
+    """Return a future completed once the service is available."""
+    future = Future()
+    for _ in range(200):
+        if client.service_is_ready():
+            future.set_result(True)
+            break
+        executor.spin_once(timeout_sec=0.05)
+    return future
