@@ -45,6 +45,11 @@ TARGETS = [
     ('million_peak_rss_mb', '<', 2048, 'MB'),
     ('verdict_mismatches', '==', 0, 'grasps'),
 ]
+#: The node's targets, measured with ``--node``.
+NODE_TARGETS = [
+    ('node_recording_grasps_per_s', '>=', 50_000, 'grasps/s (1,000-grasp messages, recording)'),
+    ('node_roundtrip_ratio', '<=', 1.5, 'x empty Trigger (one grasp, median)'),
+]
 
 
 def pin_threads() -> bool:
@@ -232,6 +237,12 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
     figures['million_peak_rss_mb'] = report['memory']['peak_rss_mb']
     figures['verdict_mismatches'] = sum(engine[m]['verdict_mismatches']
                                         for m in ('p3', 'p4', 'exact', 'ray_shooting'))
+    node = report.get('node', {})
+    if 'recording' in node:
+        figures['node_recording_grasps_per_s'] = (
+            node['recording']['throughput']['with_recording']['burst_grasps_per_second_median'])
+    if 'roundtrip' in node:
+        figures['node_roundtrip_ratio'] = node['roundtrip']['roundtrip']['ratio_median']
     return figures
 
 
@@ -266,7 +277,9 @@ def markdown(report: Dict[str, Any]) -> str:
     figures = summary_figures(report)
     checks = {'>=': lambda a, b: a >= b, '<=': lambda a, b: a <= b,
               '<': lambda a, b: a < b, '==': lambda a, b: a == b}
-    for key, comparison, threshold, unit in TARGETS:
+    for key, comparison, threshold, unit in TARGETS + NODE_TARGETS:
+        if key not in figures:
+            continue
         value = figures[key]
         lines.append(f'| {key} {comparison} {threshold:,} {unit} | {value:,.1f} | '
                      f"{'yes' if checks[comparison](value, threshold) else 'NO'} |")
@@ -333,18 +346,31 @@ def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
 
 
 def _measure_node(progress: Callable[[str], None]) -> Dict[str, Any]:
-    """Measure the node through :mod:`.roundtrip`, if it is available."""
-    try:
-        from . import roundtrip
-    except ImportError as error:  # pragma: no cover - the module ships with the package
-        return {'error': str(error), 'rows': []}
-    progress('node: round trip and throughput (subprocesses)')
+    """Measure the node: :mod:`.roundtrip` and :mod:`.recording_overhead`, in subprocesses."""
+    from . import recording_overhead, roundtrip
+    result: Dict[str, Any] = {'rows': []}
+    progress('node: round trip against an empty Trigger, throughput by message size')
     path = Path(os.environ.get('TMPDIR', '/tmp')) / f'gq-roundtrip-{os.getpid()}.json'
     status = roundtrip.main(['--out', str(path)])
     if status != 0 or not path.exists():
-        return {'error': f'roundtrip exited {status}', 'rows': []}
-    data = json.loads(path.read_text())
-    return {'roundtrip': data, 'rows': []}
+        result['error'] = f'roundtrip exited {status}'
+    else:
+        result['roundtrip'] = json.loads(path.read_text())
+        rt = result['roundtrip']['roundtrip']
+        result['rows'].append(
+            '| node, one grasp, client round trip (median, interleaved) | '
+            f"{rt['evaluate']['median_us']:,.0f} us | empty Trigger "
+            f"{rt['trigger']['median_us']:,.0f} us | {rt['ratio_median']:.2f}x |")
+    progress('node: 1,000-grasp messages with and without recording, and a SIGKILL')
+    path = path.with_name(f'gq-recording-{os.getpid()}.json')
+    recording = recording_overhead.run(path, rounds=4, progress=progress)
+    result['recording'] = recording
+    off = recording['throughput']['without_recording']['burst_grasps_per_second_median']
+    on = recording['throughput']['with_recording']['burst_grasps_per_second_median']
+    result['rows'].append(
+        f'| node, 1,000-grasp messages from another process, recording on | {on:,.0f} '
+        f'grasps/s | recording off {off:,.0f} grasps/s | {on / off:.2f}x |')
+    return result
 
 
 def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentParser:

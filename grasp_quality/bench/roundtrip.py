@@ -127,11 +127,8 @@ def _measure_roundtrip(client: Any, trigger: Any, executor: Any, calls: int,
 
 
 def _measure_throughput(client: Any, sizes: Dict[int, int], seed: int) -> List[Dict[str, Any]]:
-    from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.serialization import deserialize_message
-
     from ..random_grasps import spheroid_grasps
-    from ..ros_conversion import diagnostic_array_to_statuses, make_batch_cloud
+    from ..ros_conversion import diagnostic_cdr_to_statuses, make_batch_cloud
     rng = np.random.default_rng(seed)
     rows = []
     for grasps, messages in sizes.items():
@@ -145,8 +142,7 @@ def _measure_throughput(client: Any, sizes: Dict[int, int], seed: int) -> List[D
             start = time.perf_counter()
             data = client.send_cloud(cloud, timeout=120.0, raw=True)
             received = time.perf_counter()
-            answer = deserialize_message(data, DiagnosticArray)
-            statuses = diagnostic_array_to_statuses(answer)
+            statuses = diagnostic_cdr_to_statuses(data)[2]
             times.append(received - start)
             client_times.append(time.perf_counter() - start)
             if len(statuses) != grasps or any(s.is_query_error for s in statuses):
@@ -202,8 +198,8 @@ def _markdown(report: Dict[str, Any]) -> str:
     lines += [
         '',
         'Received: the result bytes in the client callback (node decoding, evaluation, '
-        'result and marker messages, transport); client decoding: deserializing the '
-        'DiagnosticArray and reading its statuses into GraspResults; node evaluation: the '
+        'result and marker messages, transport); client decoding: reading the '
+        "DiagnosticArray's bytes into GraspResults, as the client does; node evaluation: the "
         "sum of the statuses' eval_time_us (the core alone).",
     ]
     return '\n'.join(lines)
