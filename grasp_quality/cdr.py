@@ -201,21 +201,42 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
     stamp, frame_id = reader.header()
     height = reader.uint32('height')
     width = reader.uint32('width')
-    count = reader.uint32('fields length')
-    fields = []
-    for index in range(count):
-        what = f'fields[{index}]'
-        name = reader.string(what + '.name')
-        offset = reader.uint32(what + '.offset')
-        datatype = reader.uint8(what + '.datatype')
-        fields.append(PointFieldLayout(name, offset, datatype, reader.uint32(what + '.count')))
+    fields = _read_fields(reader)
     is_bigendian = bool(reader.uint8('is_bigendian'))
     point_step = reader.uint32('point_step')
     row_step = reader.uint32('row_step')
     payload = reader.octets('data')
     is_dense = bool(reader.uint8('is_dense'))
-    return PointCloud2Layout(stamp, frame_id, height, width, tuple(fields), is_bigendian,
+    return PointCloud2Layout(stamp, frame_id, height, width, fields, is_bigendian,
                              point_step, row_step, payload, is_dense)
+
+
+# The encoded ``fields`` sequences seen last and what they decode to, newest first: a
+# sender's queries nearly always repeat one layout, whose bytes are then compared, not parsed.
+_KNOWN_FIELDS: List[Tuple[bytes, bool, Tuple[PointFieldLayout, ...]]] = []
+_MAX_KNOWN_FIELDS = 8
+
+
+def _read_fields(reader: CdrReader) -> Tuple[PointFieldLayout, ...]:
+    data, start = reader._data, reader._position
+    if isinstance(data, bytes) and not (start - 4) & 3:
+        big_endian = reader.big_endian
+        for encoded, order, fields in _KNOWN_FIELDS:
+            if order == big_endian and data.startswith(encoded, start):
+                reader._position = start + len(encoded)
+                return fields
+    parsed = []
+    for index in range(reader.uint32('fields length')):
+        what = f'fields[{index}]'
+        name = reader.string(what + '.name')
+        offset = reader.uint32(what + '.offset')
+        datatype = reader.uint8(what + '.datatype')
+        parsed.append(PointFieldLayout(name, offset, datatype, reader.uint32(what + '.count')))
+    fields = tuple(parsed)
+    if isinstance(data, bytes) and not (start - 4) & 3:
+        _KNOWN_FIELDS.insert(0, (data[start:reader._position], reader.big_endian, fields))
+        del _KNOWN_FIELDS[_MAX_KNOWN_FIELDS:]
+    return fields
 
 
 def _string(text: str, offset: int) -> Tuple[bytes, int]:

@@ -30,7 +30,8 @@ from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .cdr import CdrError, read_diagnostic_array, read_point_cloud2, write_point_cloud2
+from .cdr import (CdrError, PointFieldLayout, read_diagnostic_array, read_point_cloud2,
+                  write_point_cloud2)
 from .core import wrenches
 from .core.results import BatchResult, GraspResult
 
@@ -199,6 +200,9 @@ class GroupedContacts:
             (friction None when the cloud had none); None when the grasps differ in size.
 
         """
+        if len(self.points) == 1:  # one grasp: views, no copies
+            friction = None if self.friction is None else self.friction[0][None]
+            return self.points[0][None], self.normals[0][None], friction
         if not self.uniform:
             return None
         points = np.stack(self.points)
@@ -400,8 +404,10 @@ def _run(fields: Mapping[str, Any], names: Sequence[str], order: str) -> Optiona
 
 def _cloud_plan(fields: Sequence[Any], point_step: int, big_endian: bool) -> _CloudPlan:
     """Check a field layout (CloudFormatError on a defect) and plan its reading, memoised."""
-    key = (tuple((pf.name, int(pf.offset), int(pf.datatype), int(pf.count)) for pf in fields),
-           point_step, big_endian)
+    if not isinstance(fields, tuple):  # PointField messages; the CDR reader gives tuples
+        fields = tuple(PointFieldLayout(pf.name, int(pf.offset), int(pf.datatype),
+                                        int(pf.count)) for pf in fields)
+    key = (fields, point_step, big_endian)
     plan = _PLANS.get(key)
     if plan is not None:
         return plan

@@ -123,6 +123,37 @@ def test_mixed_friction_and_invalid_grasps_in_one_batch():
     assert not fast.valid[3] and 'zero' in fast.errors[3]
 
 
+def _row(batch, index):
+    result = batch[index]
+    return result.__class__(**{**result.__dict__, 'eval_time_us': 0.0})
+
+
+@pytest.mark.parametrize('methods', ['p3', 'p4,exact,ray_shooting', 'exact,p3,epsilon'])
+def test_a_batch_of_one_equals_its_row_in_a_larger_batch(methods):
+    """A batch of one takes its own shortcut; it must give exactly the group path's result."""
+    rng = np.random.default_rng(9)
+    points, normals = spheroid_grasps(rng, 40)
+    friction = np.full((40, 4), 0.4)
+    friction[3] = 0.0                        # frictionless
+    friction[5, 1] = 0.0                     # mixed cone layout
+    normals = normals.copy()
+    normals[7, 2] = 0.0                      # invalid
+    points[9, 0, 1] = np.nan                 # invalid
+    box_points, box_normals = box_contacts(np.random.default_rng(4), 4, batch=20)
+    points = np.concatenate([points, box_points])
+    normals = np.concatenate([normals, box_normals])
+    friction = np.concatenate([friction, np.full((20, 4), 0.5)])
+    whole = evaluate_batch(points, normals, friction=friction, cone_edges=6, method=methods,
+                           torque_origin=(0.1, 0.0, -0.2))
+    for index in range(len(points)):
+        one = evaluate_batch(points[index:index + 1], normals[index:index + 1],
+                             friction=friction[index:index + 1], cone_edges=6,
+                             method=methods, torque_origin=(0.1, 0.0, -0.2))
+        assert len(one) == 1
+        assert _row(one, 0) == _row(whole, index), index
+    assert not whole.valid[7] and not whole.valid[9]
+
+
 def test_chunks_do_not_change_results():
     points, normals = spheroid_grasps(np.random.default_rng(7), 100)
     whole = evaluate_batch(points, normals, friction=0.4, method='p3,exact')

@@ -133,3 +133,21 @@ def test_contact_cloud_bytes_decode_to_the_built_message(kwargs):
     data = contact_cloud_cdr(points, normals, stamp=(11, 12), **kwargs)
     expected = make_contact_cloud(points, normals, stamp=(11, 12), **kwargs)
     assert deserialize_message(data, PointCloud2) == expected
+
+
+def test_a_repeated_field_layout_reads_the_same_from_its_remembered_bytes():
+    rng = np.random.default_rng(5)
+    first = serialize_message(make_contact_cloud(rng.normal(size=(4, 3)), rng.normal(size=(4, 3)),
+                                                 friction=0.5, frame_id='a', stamp=(1, 2)))
+    again = serialize_message(make_contact_cloud(rng.normal(size=(6, 3)), rng.normal(size=(6, 3)),
+                                                 friction=0.5, frame_id='abcde', stamp=(3, 4)))
+    cold = read_point_cloud2(first)
+    for data in (first, again, first):      # the layout is remembered after the first read
+        warm = read_point_cloud2(data)
+        assert deserialize_message(_write(warm), PointCloud2) == deserialize_message(
+            data, PointCloud2)
+    assert read_point_cloud2(first) == cold
+    # Same field names and types at other offsets: not the remembered bytes.
+    other = make_contact_cloud(np.eye(3), np.eye(3), friction=0.5, dtype=np.float64)
+    assert read_point_cloud2(serialize_message(other)).fields == tuple(
+        (f.name, f.offset, f.datatype, f.count) for f in other.fields)

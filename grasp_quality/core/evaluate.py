@@ -446,6 +446,74 @@ def _evaluate_group(columns: _Columns, indices, points, normals, friction,
             report(chunk.size)
 
 
+def _one_grasp_batch(points, normals, friction, settings: _Settings) -> Optional[BatchResult]:
+    """
+    Evaluate a batch of one grasp straight from the kernels, or return None.
+
+    The query of a planner's loop: a valid (n, d) grasp with one cone layout, no epsilon, and
+    every kernel decided.  It skips the group and column bookkeeping, which costs more than
+    the kernels for one grasp; anything else returns None and takes the general path, which
+    gives the same result.
+    """
+    if 'epsilon' in settings.methods:
+        return None
+    try:
+        p = np.array(points, dtype=np.float64)
+        q = np.array(normals, dtype=np.float64)
+        f = np.array(friction, dtype=np.float64)
+    except (TypeError, ValueError):
+        return None
+    if p.ndim != 2 or p.shape != q.shape or p.shape[0] == 0 or p.shape[1] not in (2, 3):
+        return None
+    count, dimension = p.shape
+    if f.ndim == 0:
+        f = np.full(count, float(f))
+    elif f.shape != (count,):
+        return None
+    shared = settings.shared(dimension)
+    if shared is None:
+        return None
+    cone_edges, origin, given_radius = shared
+    sign = -1.0 if settings.normal_direction == 'outward' else 1.0
+    p, f = p[None], f[None]
+    good, unit, radius = batched.prepare_group(p, q[None], f, cone_edges, sign, origin,
+                                               given_radius)
+    frictional = f > 0
+    if not good[0] or frictional.any() != frictional.all():
+        return None
+    start = time.perf_counter()
+    values = {VALUE_FIELDS[m]: np.full(1, np.nan) for m in METHODS}
+    verdicts: Dict[str, np.ndarray] = {}
+    reasons: Dict[str, List[str]] = {}
+    for method in settings.methods:
+        code, value, detail, z_star = batched.run_group(method, p, unit, f, cone_edges,
+                                                        origin, radius)
+        decision = int(code[0])
+        if decision == batched.NEEDS_REFERENCE:
+            return None
+        z = float(z_star[0])
+        gap = 1.0 - z if method in ('exact', 'ray_shooting') else 0.0
+        verdicts[method] = code == batched.CLOSURE
+        values[VALUE_FIELDS[method]][0] = value[0]
+        reasons[method] = [_fast_reason(method, decision, int(detail[0]), gap, z)]
+    elapsed_us = (time.perf_counter() - start) * 1e6
+    mu = f[0].tolist()
+    primary = settings.methods[0]
+    origin_given = settings.torque_origin
+    return BatchResult(
+        method=primary, methods=settings.methods, force_closure=verdicts[primary].copy(),
+        quality=values[VALUE_FIELDS[primary]].copy(), marginal=np.zeros(1, dtype=bool),
+        valid=np.ones(1, dtype=bool), object_radius=radius,
+        eval_time_us=np.array([elapsed_us]), n_contacts=np.array([count]),
+        dimension=np.array([dimension]),
+        friction=[mu[0] if mu.count(mu[0]) == count else tuple(mu)],
+        verdicts=verdicts, reasons=reasons, errors=[None],
+        cone_edges=int(settings.cone_edges) if np.ndim(settings.cone_edges) == 0 else 0,
+        torque_origin=() if origin_given is None else tuple(
+            float(c) for c in np.asarray(origin_given, dtype=np.float64).reshape(-1)),
+        **values)
+
+
 def _prepared_grasp(points, unit_normals, friction, cone_edges, origin, radius) -> Grasp:
     """Wrap arrays already validated and normalised by :func:`.batched.prepare_group`."""
     arrays = [np.array(a, dtype=np.float64)
@@ -554,6 +622,13 @@ def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
     if len(normals) != count:
         raise ValueError(f'normals has {len(normals)} entries for {count} grasps')
     settings = _Settings(cone_edges, normal_direction, torque_origin, object_radius, methods)
+    if count == 1 and engine == 'fast':
+        friction_0 = _per_grasp(friction, 1, 'friction')[0]
+        result = _one_grasp_batch(points[0], normals[0], friction_0, settings)
+        if result is not None:
+            if progress is not None:
+                progress(1, 1)
+            return result
     columns = _Columns(count, methods)
     done = [0]
 
@@ -570,7 +645,7 @@ def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
             if (index + 1) % 256 == 0 or index + 1 == count:
                 report((index + 1) - done[0])
         return columns.result(cone_edges, torque_origin)
-    if count == 1:  # one grasp: the single-grasp path, without the group bookkeeping
+    if count == 1:  # one unusual grasp: the single-grasp path explains it
         columns.put_result(0, settings.single(points[0], normals[0],
                                               _per_grasp(friction, 1, 'friction')[0]))
         report(1)
