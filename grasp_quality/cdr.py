@@ -24,7 +24,7 @@ equal messages need not be equal bytes).
 """
 
 import struct
-from typing import List, NamedTuple, Sequence, Tuple
+from typing import List, NamedTuple, Optional, Sequence, Tuple
 
 __all__ = ['CdrError', 'CdrReader', 'PointFieldLayout', 'PointCloud2Layout', 'StatusLayout',
            'DiagnosticArrayLayout', 'read_point_cloud2', 'write_point_cloud2',
@@ -197,6 +197,10 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
         The bytes end early, a string is not UTF-8, or the encapsulation is not plain CDR.
 
     """
+    if isinstance(data, bytes) and data[:2] == b'\x00\x01':
+        cloud = _read_point_cloud2_remembered(data)
+        if cloud is not None:
+            return cloud
     reader = CdrReader(data, 'PointCloud2')
     stamp, frame_id = reader.header()
     height = reader.uint32('height')
@@ -237,6 +241,46 @@ def _read_fields(reader: CdrReader) -> Tuple[PointFieldLayout, ...]:
         _KNOWN_FIELDS.insert(0, (data[start:reader._position], reader.big_endian, fields))
         del _KNOWN_FIELDS[_MAX_KNOWN_FIELDS:]
     return fields
+
+
+_HEAD_LE = struct.Struct('<iII')
+_SHAPE_LE = struct.Struct('<II')
+_TAIL_LE = struct.Struct('<?3xIII')
+
+
+def _read_point_cloud2_remembered(data: bytes) -> Optional[PointCloud2Layout]:
+    """
+    Read a little-endian cloud whose field layout was seen before, in a few unpacks.
+
+    Returns None for anything else (a new layout, short or odd bytes): the checked reader
+    then reads it, or says what is wrong.
+    """
+    try:
+        sec, nanosec, size = _HEAD_LE.unpack_from(data, 4)
+        start = 16
+        end = start + size
+        if size == 0 or end > len(data):
+            return None
+        frame_id = data[start:end - 1].decode('utf-8')
+        position = end + ((-(end - 4)) & 3)
+        height, width = _SHAPE_LE.unpack_from(data, position)
+        position += 8
+        for encoded, big_endian, fields in _KNOWN_FIELDS:
+            if not big_endian and data.startswith(encoded, position):
+                break
+        else:
+            return None
+        position += len(encoded)
+        is_bigendian, point_step, row_step, length = _TAIL_LE.unpack_from(data, position)
+        position += 16
+        if position + length + 1 > len(data):
+            return None
+        payload = memoryview(data)[position:position + length]
+        is_dense = bool(data[position + length])
+    except (struct.error, UnicodeDecodeError):
+        return None
+    return PointCloud2Layout((sec, nanosec), frame_id, height, width, fields, is_bigendian,
+                             point_step, row_step, payload, is_dense)
 
 
 def _string(text: str, offset: int) -> Tuple[bytes, int]:
@@ -332,6 +376,10 @@ def read_diagnostic_array(data: bytes) -> DiagnosticArrayLayout:
         The bytes end early, a string is not UTF-8, or the encapsulation is not plain CDR.
 
     """
+    if isinstance(data, bytes) and data[:2] == b'\x00\x01':
+        array = _read_diagnostic_array_le(data)
+        if array is not None:
+            return array
     reader = CdrReader(data, 'DiagnosticArray')
     stamp, frame_id = reader.header()
     statuses = []
@@ -344,3 +392,50 @@ def read_diagnostic_array(data: bytes) -> DiagnosticArrayLayout:
         values = [(string('key'), string('value')) for _ in range(reader.uint32('values'))]
         statuses.append(StatusLayout(level, name, message, hardware_id, values))
     return DiagnosticArrayLayout(stamp, frame_id, statuses)
+
+
+class _Unusual(Exception):
+    """Raised inside the unchecked readers: let the checked reader take the bytes."""
+
+
+_U32_LE = struct.Struct('<I')
+
+
+def _le_string(data: bytes, position: int) -> Tuple[str, int]:
+    position += (-(position - 4)) & 3
+    (size,) = _U32_LE.unpack_from(data, position)
+    start = position + 4
+    end = start + size
+    if size == 0 or end > len(data):
+        raise _Unusual
+    return data[start:end - 1].decode('utf-8'), end
+
+
+def _read_diagnostic_array_le(data: bytes) -> Optional[DiagnosticArrayLayout]:
+    """Read a little-endian DiagnosticArray without per-field checks; None if unusual."""
+    unpack = _U32_LE.unpack_from
+    string = _le_string
+    try:
+        sec, nanosec, _ = _HEAD_LE.unpack_from(data, 4)
+        frame_id, position = string(data, 12)
+        position += (-(position - 4)) & 3
+        (count,) = unpack(data, position)
+        position += 4
+        statuses = []
+        for _ in range(count):
+            level = data[position]
+            name, position = string(data, position + 1)
+            message, position = string(data, position)
+            hardware_id, position = string(data, position)
+            position += (-(position - 4)) & 3
+            (size,) = unpack(data, position)
+            position += 4
+            values = []
+            for _ in range(size):
+                key, position = string(data, position)
+                value, position = string(data, position)
+                values.append((key, value))
+            statuses.append(StatusLayout(level, name, message, hardware_id, values))
+    except (_Unusual, struct.error, IndexError, UnicodeDecodeError):
+        return None
+    return DiagnosticArrayLayout((sec, nanosec), frame_id, statuses)

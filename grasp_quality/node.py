@@ -55,6 +55,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 import rclpy
@@ -405,12 +406,17 @@ class _Statistics:
         if outcome.results is None:
             self.invalid_inputs += 1
             return
-        times = outcome.results.eval_time_us
-        self.grasps += len(outcome.results)
-        self.invalid_inputs += int((~outcome.results.valid).sum())
-        if times.size:
-            self.eval_time_total_us += float(times.sum())
-            self.eval_time_max_us = max(self.eval_time_max_us, float(times.max()))
+        results = outcome.results
+        self.grasps += len(results)
+        self.invalid_inputs += len(results) - int(np.count_nonzero(results.valid))
+        if len(results) == 1:          # the usual single query: no numpy reductions
+            time_us = float(results.eval_time_us[0])
+            self.eval_time_total_us += time_us
+            self.eval_time_max_us = max(self.eval_time_max_us, time_us)
+        elif len(results):
+            self.eval_time_total_us += float(results.eval_time_us.sum())
+            self.eval_time_max_us = max(self.eval_time_max_us,
+                                        float(results.eval_time_us.max()))
 
 
 def _descriptor(description: str, read_only: bool = False,

@@ -381,10 +381,14 @@ class _CloudPlan:
     dtype: np.dtype                     # structured, itemsize point_step
     has_grasp_id: bool
     has_friction: bool
-    # (offset, code) of x..z and of normal_x..normal_z when each triple is one contiguous
-    # run of one float type: a plain strided view reads it in one copy.
-    points_run: Optional[Tuple[int, str]]
-    normals_run: Optional[Tuple[int, str]]
+    # (offset, code, itemsize) of x..z, of normal_x..normal_z and of friction when each is
+    # one contiguous run of one float type: a plain strided view reads it in one copy.
+    points_run: Optional[Tuple[int, str, int]]
+    normals_run: Optional[Tuple[int, str, int]]
+    friction_run: Optional[Tuple[int, str, int]]
+    # Whether reading converts a float type (float32 or big endian): only then can a
+    # signalling NaN raise a floating-point warning, which is silenced.
+    converts: bool
 
 
 # Layouts seen recently, keyed by (fields as tuples, point_step, is_bigendian).
@@ -393,13 +397,15 @@ _MAX_PLANS = 64
 
 
 def _run(fields: Mapping[str, Any], names: Sequence[str], order: str) -> Optional[Tuple]:
+    if names[0] not in fields:
+        return None
     first = fields[names[0]]
     size = _DATATYPE_SIZES[first.datatype]
     for k, name in enumerate(names):
         pf = fields[name]
         if pf.datatype != first.datatype or pf.offset != first.offset + k * size:
             return None
-    return int(first.offset), order + _DATATYPE_CODES[first.datatype]
+    return int(first.offset), order + _DATATYPE_CODES[first.datatype], size
 
 
 def _cloud_plan(fields: Sequence[Any], point_step: int, big_endian: bool) -> _CloudPlan:
@@ -423,7 +429,10 @@ def _cloud_plan(fields: Sequence[Any], point_step: int, big_endian: bool) -> _Cl
     plan = _CloudPlan(dtype=dtype, has_grasp_id='grasp_id' in found,
                       has_friction='friction' in found,
                       points_run=_run(found, ('x', 'y', 'z'), order),
-                      normals_run=_run(found, ('normal_x', 'normal_y', 'normal_z'), order))
+                      normals_run=_run(found, ('normal_x', 'normal_y', 'normal_z'), order),
+                      friction_run=_run(found, ('friction',), order),
+                      converts=any(np.dtype(dtype.fields[n][0]) != np.float64
+                                   for n in names if n != 'grasp_id'))
     if len(_PLANS) >= _MAX_PLANS:
         _PLANS.clear()
     _PLANS[key] = plan
@@ -444,32 +453,46 @@ def _contact_cloud(height: int, width: int, fields: Sequence[Any], big_endian: b
     plan = _cloud_plan(fields, point_step, big_endian)
     buffer = _as_buffer(data)
     _check_extent(height, width, point_step, row_step, len(buffer))
-    records = np.ndarray(shape=(height, width), dtype=plan.dtype, buffer=buffer,
-                         strides=(row_step, point_step))
+    if plan.converts:  # signalling NaNs are passed through quietly
+        with np.errstate(invalid='ignore'):
+            return _read_contacts(plan, buffer, height, width, point_step, row_step, frame_id,
+                                  stamp)
+    return _read_contacts(plan, buffer, height, width, point_step, row_step, frame_id, stamp)
 
-    def triple(run: Optional[Tuple[int, str]], keys: Sequence[str]) -> np.ndarray:
-        with np.errstate(invalid='ignore'):  # signalling NaNs are passed through quietly
-            if run is not None:
-                offset, code = run
-                view = np.ndarray(shape=(height, width, 3), dtype=code, buffer=buffer,
-                                  offset=offset,
-                                  strides=(row_step, point_step, np.dtype(code).itemsize))
-                return view.astype(np.float64).reshape(n_points, 3)
-            out = np.empty((height, width, 3), dtype=np.float64)
-            for k, key in enumerate(keys):
-                out[..., k] = records[key]
-            return out.reshape(n_points, 3)
 
-    points = triple(plan.points_run, ('x', 'y', 'z'))
-    normals = triple(plan.normals_run, ('normal_x', 'normal_y', 'normal_z'))
+def _read_contacts(plan: _CloudPlan, buffer: Any, height: int, width: int, point_step: int,
+                   row_step: int, frame_id: str, stamp: Tuple[int, int]) -> ContactCloud:
+    """Copy the contacts out of a checked cloud buffer."""
+    n_points = height * width
+    records = None
+
+    def columns(run: Optional[Tuple[int, str, int]], keys: Sequence[str]) -> np.ndarray:
+        nonlocal records
+        if run is not None:
+            offset, code, size = run
+            view = np.ndarray(shape=(height, width, len(keys)), dtype=code, buffer=buffer,
+                              offset=offset, strides=(row_step, point_step, size))
+            return view.astype(np.float64).reshape(n_points, len(keys))
+        if records is None:
+            records = np.ndarray(shape=(height, width), dtype=plan.dtype, buffer=buffer,
+                                 strides=(row_step, point_step))
+        out = np.empty((height, width, len(keys)), dtype=np.float64)
+        for k, key in enumerate(keys):
+            out[..., k] = records[key]
+        return out.reshape(n_points, len(keys))
+
+    points = columns(plan.points_run, ('x', 'y', 'z'))
+    normals = columns(plan.normals_run, ('normal_x', 'normal_y', 'normal_z'))
+    friction = None
+    if plan.has_friction:
+        friction = columns(plan.friction_run, ('friction',)).reshape(n_points)
     if plan.has_grasp_id:
+        records = records if records is not None else np.ndarray(
+            shape=(height, width), dtype=plan.dtype, buffer=buffer,
+            strides=(row_step, point_step))
         grasp_ids = records['grasp_id'].astype(np.int64).reshape(n_points)
     else:
         grasp_ids = np.zeros(n_points, dtype=np.int64)
-    friction = None
-    if plan.has_friction:
-        with np.errstate(invalid='ignore'):
-            friction = records['friction'].astype(np.float64).reshape(n_points)
     return ContactCloud(points=points, normals=normals, grasp_ids=grasp_ids,
                         friction=friction, frame_id=frame_id, stamp=stamp,
                         has_grasp_ids=plan.has_grasp_id)

@@ -151,3 +151,14 @@ def test_a_repeated_field_layout_reads_the_same_from_its_remembered_bytes():
     other = make_contact_cloud(np.eye(3), np.eye(3), friction=0.5, dtype=np.float64)
     assert read_point_cloud2(serialize_message(other)).fields == tuple(
         (f.name, f.offset, f.datatype, f.count) for f in other.fields)
+
+
+def test_every_truncated_diagnostic_array_is_a_cdr_error():
+    msg = DiagnosticArray(header=make_header('cup', (1, 2)), status=[DiagnosticStatus(
+        level=b'\x01', name='g/1', message='m', hardware_id='cup',
+        values=[KeyValue(key='k', value='v'), KeyValue(key='key2', value='')])])
+    data = serialize_message(msg)
+    assert read_diagnostic_array(data).status[0].values == [('k', 'v'), ('key2', '')]
+    for end in range(len(data) - 3):         # DDS may pad the end to 4 bytes
+        with pytest.raises(CdrError):
+            read_diagnostic_array(data[:end])

@@ -482,7 +482,8 @@ def _one_grasp_batch(points, normals, friction, settings: _Settings) -> Optional
     if not good[0] or frictional.any() != frictional.all():
         return None
     start = time.perf_counter()
-    values = {VALUE_FIELDS[m]: np.full(1, np.nan) for m in METHODS}
+    not_computed = np.full(len(METHODS), np.nan)
+    values = {VALUE_FIELDS[m]: not_computed[k:k + 1] for k, m in enumerate(METHODS)}
     verdicts: Dict[str, np.ndarray] = {}
     reasons: Dict[str, List[str]] = {}
     for method in settings.methods:
