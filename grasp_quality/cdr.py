@@ -295,8 +295,12 @@ _FIELDS_CACHE: dict = {}
 
 def _encode_fields(fields: Sequence[Tuple[str, int, int, int]]) -> bytes:
     """Encode the ``fields`` sequence starting 4-aligned; it also ends 4-aligned."""
-    key = tuple(tuple(f) for f in fields)
-    cached = _FIELDS_CACHE.get(key)
+    key = fields if isinstance(fields, tuple) else tuple(map(tuple, fields))
+    try:
+        cached = _FIELDS_CACHE.get(key)
+    except TypeError:  # a tuple of lists
+        key = tuple(map(tuple, fields))
+        cached = _FIELDS_CACHE.get(key)
     if cached is not None:
         return cached
     parts = [struct.pack('<I', len(key))]

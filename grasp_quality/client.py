@@ -75,12 +75,12 @@ _stamp_lock = threading.Lock()
 _last_stamp_ns = 0
 
 
-def _unique_stamp(now_ns: int) -> Time:
+def _unique_stamp(now_ns: int) -> Tuple[int, int]:
     global _last_stamp_ns
     with _stamp_lock:
         ns = max(int(now_ns), _last_stamp_ns + 1)
         _last_stamp_ns = ns
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    return divmod(ns, 1_000_000_000)
 
 
 class ClientTimeoutError(TimeoutError):
@@ -358,7 +358,7 @@ class GraspQualityClient:
         if future is not None and not future.done():
             future.set_result(data)
 
-    def _new_stamp(self) -> Time:
+    def _new_stamp(self) -> Tuple[int, int]:
         now = self.node.get_clock().now().nanoseconds
         if now <= 0:  # simulated time before the first /clock message
             now = time.time_ns()
@@ -395,7 +395,8 @@ class GraspQualityClient:
 
         """
         if restamp:
-            header = Header(stamp=self._new_stamp(), frame_id=msg.header.frame_id)
+            sec, nanosec = self._new_stamp()
+            header = Header(stamp=Time(sec=sec, nanosec=nanosec), frame_id=msg.header.frame_id)
             msg = PointCloud2(header=header, height=msg.height, width=msg.width,
                               fields=msg.fields, is_bigendian=msg.is_bigendian,
                               point_step=msg.point_step, row_step=msg.row_step,
@@ -527,7 +528,7 @@ class GraspQualityClient:
             ids = np.broadcast_to(np.asarray(grasp_ids), (pts.shape[0],))
             if ids.size and np.unique(ids).size > 1:
                 raise ValueError('grasp_ids name more than one grasp; use evaluate_batch')
-        stamp = _stamp_tuple(self._new_stamp())
+        stamp = self._new_stamp()
         query = contact_cloud_cdr(pts, normals, grasp_ids=ids, friction=friction,
                                   frame_id=frame_id, stamp=stamp, dtype=self.dtype)
         pairs = self._results(self._exchange(query, stamp, str(frame_id), timeout))

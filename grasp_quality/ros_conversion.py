@@ -761,11 +761,24 @@ def contact_cloud_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction
 class _PackedContacts:
     """The point data of a one-row contact cloud and its layout."""
 
-    fields: List[Tuple[str, int, int, int]]     # (name, offset, datatype, count)
+    fields: Sequence[Tuple[str, int, int, int]]     # (name, offset, datatype, count)
     point_step: int
     width: int
     data: bytes
     is_dense: bool
+
+
+_PLAIN_FIELDS: Dict[Tuple[int, bool], Tuple[Tuple[str, int, int, int], ...]] = {}
+
+
+def _plain_fields(datatype: int, with_friction: bool) -> Tuple[Tuple[str, int, int, int], ...]:
+    """Return the fields of a packed cloud of one float type: x..normal_z, then friction."""
+    key = (datatype, with_friction)
+    if key not in _PLAIN_FIELDS:
+        names = REQUIRED_FIELDS + (('friction',) if with_friction else ())
+        size = _DATATYPE_SIZES[datatype]
+        _PLAIN_FIELDS[key] = tuple((name, k * size, datatype, 1) for k, name in enumerate(names))
+    return _PLAIN_FIELDS[key]
 
 
 def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dtype: Any,
@@ -811,15 +824,14 @@ def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dty
         formats.append(order + code)
         types.append(datatype)
 
-    is_dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
     if ids is None:  # one float type throughout: the point data is a plain (P, k) array
-        columns = [pts, nrm] if mu is None else [pts, nrm, mu[:, None]]
-        size = np.dtype(code).itemsize
+        block = np.concatenate((pts, nrm) if mu is None else (pts, nrm, mu[:, None]), axis=1)
         return _PackedContacts(
-            fields=[(name, k * size, datatype, 1) for k, name in enumerate(names)],
-            point_step=size * len(names), width=n_points,
-            data=np.concatenate(columns, axis=1).astype(order + code).tobytes(),
-            is_dense=is_dense)
+            fields=_plain_fields(datatype, mu is not None),
+            point_step=block.shape[1] * _DATATYPE_SIZES[datatype], width=n_points,
+            data=block.astype(order + code, copy=False).tobytes(),
+            is_dense=bool(np.isfinite(block[:, :6]).all()))
+    is_dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
     packed = np.dtype({'names': names, 'formats': formats})
     array = np.empty(n_points, dtype=packed)
     for k, name in enumerate(('x', 'y', 'z')):
