@@ -17,7 +17,7 @@ message buffer with strides ``(row_step, point_step)``, so padded rows and point
 copy and no per-point Python loop.  ``sensor_msgs_py`` is not needed.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 import struct
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
@@ -180,6 +180,10 @@ class GroupedContacts:
     friction: Optional[List[np.ndarray]]
     frame_id: str
     stamp: Tuple[int, int]
+    # (points, normals, friction) as (G, n, ...) arrays when every grasp has n contacts and
+    # the split made them anyway; the lists above are views into them.
+    blocks: Optional[Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]] = field(
+        default=None, repr=False, compare=False)
 
     def __len__(self) -> int:
         return int(self.ids.shape[0])
@@ -200,6 +204,8 @@ class GroupedContacts:
             (friction None when the cloud had none); None when the grasps differ in size.
 
         """
+        if self.blocks is not None:
+            return self.blocks
         if len(self.points) == 1:  # one grasp: views, no copies
             friction = None if self.friction is None else self.friction[0][None]
             return self.points[0][None], self.normals[0][None], friction
@@ -639,19 +645,32 @@ def group_contacts(cloud: ContactCloud) -> GroupedContacts:
     counts = np.diff(np.r_[starts, sorted_ids.size]).astype(np.int64)
     ids = sorted_ids[starts].astype(np.int64)
 
+    uniform = bool(counts.size) and bool(np.all(counts == counts[0]))
+
+    def ordered(array: Optional[np.ndarray]) -> Optional[np.ndarray]:
+        if array is None or order is None:
+            return array
+        return np.take(array, order, axis=0)
+
     def split(array: Optional[np.ndarray]) -> Optional[List[np.ndarray]]:
         if array is None:
             return None
-        if order is not None:
-            array = np.take(array, order, axis=0)
-        if counts.size and np.all(counts == counts[0]):
-            return list(array.reshape((counts.size, int(counts[0])) + array.shape[1:]))
+        if uniform:
+            return list(array)
         bounds = np.r_[starts, array.shape[0]].tolist()
         return [array[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
 
-    return GroupedContacts(ids=ids, counts=counts, points=split(cloud.points),
-                           normals=split(cloud.normals), friction=split(cloud.friction),
-                           frame_id=cloud.frame_id, stamp=cloud.stamp)
+    points, normals = ordered(cloud.points), ordered(cloud.normals)
+    friction = ordered(cloud.friction)
+    blocks = None
+    if uniform:
+        shape = (counts.size, int(counts[0]))
+        blocks = (points.reshape(shape + (3,)), normals.reshape(shape + (3,)),
+                  None if friction is None else friction.reshape(shape))
+        points, normals, friction = blocks
+    return GroupedContacts(ids=ids, counts=counts, points=split(points),
+                           normals=split(normals), friction=split(friction),
+                           frame_id=cloud.frame_id, stamp=cloud.stamp, blocks=blocks)
 
 
 # ---------------------------------------------------------------------------------------------
