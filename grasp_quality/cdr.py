@@ -24,7 +24,7 @@ equal messages need not be equal bytes).
 """
 
 import struct
-from typing import List, NamedTuple, Optional, Sequence, Tuple
+from typing import List, NamedTuple, Sequence, Tuple
 
 __all__ = ['CdrError', 'CdrReader', 'PointFieldLayout', 'PointCloud2Layout', 'StatusLayout',
            'DiagnosticArrayLayout', 'read_point_cloud2', 'write_point_cloud2',
@@ -58,15 +58,16 @@ class CdrReader:
 
     """
 
-    __slots__ = ('_data', '_order', '_position', '_u32', '_i32', '_what')
+    __slots__ = ('_data', '_size', '_order', '_position', '_u32', '_i32', '_what')
 
     def __init__(self, data: bytes, what: str = 'message') -> None:
-        self._data = memoryview(data).cast('B') if not isinstance(data, bytes) else data
+        self._data = data if isinstance(data, bytes) else bytes(data)
+        self._size = len(self._data)
         self._what = what
-        order = _BYTE_ORDERS.get(bytes(self._data[:2]))
-        if order is None or len(self._data) < 4:
+        order = _BYTE_ORDERS.get(self._data[:2])
+        if order is None or self._size < 4:
             raise CdrError(f'not a plain CDR {what}: encapsulation header '
-                           f'{bytes(self._data[:4]).hex() or "missing"}')
+                           f'{self._data[:4].hex() or "missing"}')
         self._order = order
         self._u32 = struct.Struct(order + 'I')
         self._i32 = struct.Struct(order + 'i')
@@ -77,50 +78,60 @@ class CdrReader:
         """Whether the message is big endian."""
         return self._order == '>'
 
-    @property
-    def position(self) -> int:
-        """Offset of the next byte to read, from the start of the data."""
-        return self._position
+    def _truncated(self, start: int, size: int, what: str) -> None:
+        raise CdrError(f'truncated {self._what}: {what} needs {size} bytes at byte '
+                       f'{start}, only {self._size - start} left')
 
-    def _need(self, size: int, what: str) -> int:
-        start = self._position
-        if start + size > len(self._data):
-            raise CdrError(f'truncated {self._what}: {what} needs {size} bytes at byte '
-                           f'{start}, only {len(self._data) - start} left')
-        self._position = start + size
-        return start
-
-    def _align4(self) -> None:
-        self._position += (-(self._position - 4)) & 3
+    # Alignment counts from the end of the 4-byte encapsulation header, so a position is
+    # 4-aligned when it is a multiple of 4: (-position) & 3 bytes of padding.
 
     def uint32(self, what: str = 'uint32') -> int:
         """Read an aligned uint32."""
-        self._align4()
-        return self._u32.unpack_from(self._data, self._need(4, what))[0]
+        start = self._position + (-self._position & 3)
+        if start + 4 > self._size:
+            self._truncated(start, 4, what)
+        self._position = start + 4
+        return self._u32.unpack_from(self._data, start)[0]
 
     def int32(self, what: str = 'int32') -> int:
         """Read an aligned int32."""
-        self._align4()
-        return self._i32.unpack_from(self._data, self._need(4, what))[0]
+        start = self._position + (-self._position & 3)
+        if start + 4 > self._size:
+            self._truncated(start, 4, what)
+        self._position = start + 4
+        return self._i32.unpack_from(self._data, start)[0]
 
     def uint8(self, what: str = 'uint8') -> int:
         """Read one byte (uint8, byte, bool)."""
-        return self._data[self._need(1, what)]
+        start = self._position
+        if start >= self._size:
+            self._truncated(start, 1, what)
+        self._position = start + 1
+        return self._data[start]
 
     def octets(self, what: str = 'sequence') -> memoryview:
         """Read a ``sequence<uint8>``: a view of its bytes, not a copy."""
         size = self.uint32(what + ' length')
-        start = self._need(size, what)
+        start = self._position
+        if start + size > self._size:
+            self._truncated(start, size, what)
+        self._position = start + size
         return memoryview(self._data)[start:start + size]
 
     def string(self, what: str = 'string') -> str:
         """Read UTF-8 text, dropping its terminator."""
-        size = self.uint32(what + ' length')
-        start = self._need(size, what)
+        data, position = self._data, self._position + (-self._position & 3)
+        if position + 4 > self._size:
+            self._truncated(position, 4, what + ' length')
+        size = self._u32.unpack_from(data, position)[0]
+        start = position + 4
+        if start + size > self._size:
+            self._truncated(start, size, what)
+        self._position = start + size
         if size == 0:  # some writers send an empty string as length 0
             return ''
         try:
-            return bytes(self._data[start:start + size - 1]).decode('utf-8')
+            return data[start:start + size - 1].decode('utf-8')
         except UnicodeDecodeError as error:
             raise CdrError(f'{what} at byte {start} is not UTF-8: {error}') from None
 
@@ -197,10 +208,6 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
         The bytes end early, a string is not UTF-8, or the encapsulation is not plain CDR.
 
     """
-    if isinstance(data, bytes) and data[:2] == b'\x00\x01':
-        cloud = _read_point_cloud2_remembered(data)
-        if cloud is not None:
-            return cloud
     reader = CdrReader(data, 'PointCloud2')
     stamp, frame_id = reader.header()
     height = reader.uint32('height')
@@ -222,13 +229,11 @@ _MAX_KNOWN_FIELDS = 8
 
 
 def _read_fields(reader: CdrReader) -> Tuple[PointFieldLayout, ...]:
-    data, start = reader._data, reader._position
-    if isinstance(data, bytes) and not (start - 4) & 3:
-        big_endian = reader.big_endian
-        for encoded, order, fields in _KNOWN_FIELDS:
-            if order == big_endian and data.startswith(encoded, start):
-                reader._position = start + len(encoded)
-                return fields
+    data, start, big_endian = reader._data, reader._position, reader.big_endian
+    for encoded, order, fields in _KNOWN_FIELDS:
+        if order == big_endian and data.startswith(encoded, start):
+            reader._position = start + len(encoded)
+            return fields
     parsed = []
     for index in range(reader.uint32('fields length')):
         what = f'fields[{index}]'
@@ -237,50 +242,9 @@ def _read_fields(reader: CdrReader) -> Tuple[PointFieldLayout, ...]:
         datatype = reader.uint8(what + '.datatype')
         parsed.append(PointFieldLayout(name, offset, datatype, reader.uint32(what + '.count')))
     fields = tuple(parsed)
-    if isinstance(data, bytes) and not (start - 4) & 3:
-        _KNOWN_FIELDS.insert(0, (data[start:reader._position], reader.big_endian, fields))
-        del _KNOWN_FIELDS[_MAX_KNOWN_FIELDS:]
+    _KNOWN_FIELDS.insert(0, (data[start:reader._position], big_endian, fields))
+    del _KNOWN_FIELDS[_MAX_KNOWN_FIELDS:]
     return fields
-
-
-_HEAD_LE = struct.Struct('<iII')
-_SHAPE_LE = struct.Struct('<II')
-_TAIL_LE = struct.Struct('<?3xIII')
-
-
-def _read_point_cloud2_remembered(data: bytes) -> Optional[PointCloud2Layout]:
-    """
-    Read a little-endian cloud whose field layout was seen before, in a few unpacks.
-
-    Returns None for anything else (a new layout, short or odd bytes): the checked reader
-    then reads it, or says what is wrong.
-    """
-    try:
-        sec, nanosec, size = _HEAD_LE.unpack_from(data, 4)
-        start = 16
-        end = start + size
-        if size == 0 or end > len(data):
-            return None
-        frame_id = data[start:end - 1].decode('utf-8')
-        position = end + ((-(end - 4)) & 3)
-        height, width = _SHAPE_LE.unpack_from(data, position)
-        position += 8
-        for encoded, big_endian, fields in _KNOWN_FIELDS:
-            if not big_endian and data.startswith(encoded, position):
-                break
-        else:
-            return None
-        position += len(encoded)
-        is_bigendian, point_step, row_step, length = _TAIL_LE.unpack_from(data, position)
-        position += 16
-        if position + length + 1 > len(data):
-            return None
-        payload = memoryview(data)[position:position + length]
-        is_dense = bool(data[position + length])
-    except (struct.error, UnicodeDecodeError):
-        return None
-    return PointCloud2Layout((sec, nanosec), frame_id, height, width, fields, is_bigendian,
-                             point_step, row_step, payload, is_dense)
 
 
 def _string(text: str, offset: int) -> Tuple[bytes, int]:
@@ -380,10 +344,6 @@ def read_diagnostic_array(data: bytes) -> DiagnosticArrayLayout:
         The bytes end early, a string is not UTF-8, or the encapsulation is not plain CDR.
 
     """
-    if isinstance(data, bytes) and data[:2] == b'\x00\x01':
-        array = _read_diagnostic_array_le(data)
-        if array is not None:
-            return array
     reader = CdrReader(data, 'DiagnosticArray')
     stamp, frame_id = reader.header()
     statuses = []
@@ -396,50 +356,3 @@ def read_diagnostic_array(data: bytes) -> DiagnosticArrayLayout:
         values = [(string('key'), string('value')) for _ in range(reader.uint32('values'))]
         statuses.append(StatusLayout(level, name, message, hardware_id, values))
     return DiagnosticArrayLayout(stamp, frame_id, statuses)
-
-
-class _Unusual(Exception):
-    """Raised inside the unchecked readers: let the checked reader take the bytes."""
-
-
-_U32_LE = struct.Struct('<I')
-
-
-def _le_string(data: bytes, position: int) -> Tuple[str, int]:
-    position += (-(position - 4)) & 3
-    (size,) = _U32_LE.unpack_from(data, position)
-    start = position + 4
-    end = start + size
-    if size == 0 or end > len(data):
-        raise _Unusual
-    return data[start:end - 1].decode('utf-8'), end
-
-
-def _read_diagnostic_array_le(data: bytes) -> Optional[DiagnosticArrayLayout]:
-    """Read a little-endian DiagnosticArray without per-field checks; None if unusual."""
-    unpack = _U32_LE.unpack_from
-    string = _le_string
-    try:
-        sec, nanosec, _ = _HEAD_LE.unpack_from(data, 4)
-        frame_id, position = string(data, 12)
-        position += (-(position - 4)) & 3
-        (count,) = unpack(data, position)
-        position += 4
-        statuses = []
-        for _ in range(count):
-            level = data[position]
-            name, position = string(data, position + 1)
-            message, position = string(data, position)
-            hardware_id, position = string(data, position)
-            position += (-(position - 4)) & 3
-            (size,) = unpack(data, position)
-            position += 4
-            values = []
-            for _ in range(size):
-                key, position = string(data, position)
-                value, position = string(data, position)
-                values.append((key, value))
-            statuses.append(StatusLayout(level, name, message, hardware_id, values))
-    except (_Unusual, struct.error, IndexError, UnicodeDecodeError):
-        return None
-    return DiagnosticArrayLayout((sec, nanosec), frame_id, statuses)

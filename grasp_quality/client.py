@@ -441,7 +441,7 @@ class GraspQualityClient:
         try:
             stamp, _, statuses = diagnostic_cdr_to_statuses(data)
         except ValueError as error:
-            raise ResponseError(f'the node sent a result that cannot be read: {error}')
+            raise ResponseError(f'the node sent a result that cannot be read: {error}') from error
         for status in statuses:
             if status.is_query_error:
                 error = status.values.get('error') or status.message

@@ -51,7 +51,7 @@ import sys
 import threading
 import time
 import traceback
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -265,7 +265,8 @@ def evaluate_message(msg: PointCloud2, settings: EvaluationSettings) -> QueryOut
     return evaluate_contacts(cloud, settings)
 
 
-def evaluate_query(data: bytes, settings: EvaluationSettings) -> QueryOutcome:
+def evaluate_query(data: bytes, settings: EvaluationSettings,
+                   clock_ns: Callable[[], int] = time.time_ns) -> QueryOutcome:
     """
     Evaluate a serialized contacts message, as the node does with what it receives.
 
@@ -278,25 +279,44 @@ def evaluate_query(data: bytes, settings: EvaluationSettings) -> QueryOutcome:
         The CDR bytes received on ``~/contacts``.
     settings : EvaluationSettings
         Parameters to evaluate with.
+    clock_ns : callable
+        The time (ns) to stamp the answer to a query whose header cannot be read.
 
     Returns
     -------
     QueryOutcome
-        Results, or the reason the bytes could not be used.  A query whose header
-        cannot be read either is answered with the current time and no frame.
+        Results, or the reason the bytes could not be used.
 
     """
     try:
         cloud = parse_contact_cdr(data, max_points=settings.max_points)
     except CloudFormatError as error:
-        # The header comes first in the bytes: answer with it, so the sender can match.
-        peeked = peek_header(data)
-        if peeked is None:
-            header = Header(stamp=_to_time(time.time_ns()))
-        else:
-            header = make_header(peeked[2], peeked[:2])
-        return QueryOutcome(header, settings, None, None, str(error))
+        return QueryOutcome(answer_header(data, clock_ns), settings, None, None, str(error))
     return evaluate_contacts(cloud, settings)
+
+
+def answer_header(data: bytes, clock_ns: Callable[[], int]) -> Header:
+    """
+    Return the header to answer serialized contacts with, even unusable ones.
+
+    Parameters
+    ----------
+    data : bytes
+        The CDR bytes received on ``~/contacts``.
+    clock_ns : callable
+        The current time (ns), for bytes whose header cannot be read.
+
+    Returns
+    -------
+    std_msgs.msg.Header
+        The query's own header, which comes first in the bytes, so that the sender can
+        match the answer; else the current time and no frame.
+
+    """
+    peeked = peek_header(data)
+    if peeked is None:
+        return Header(stamp=_to_time(clock_ns()))
+    return make_header(peeked[2], peeked[:2])
 
 
 def decode_contacts(data: bytes) -> Tuple[Optional[PointCloud2], Optional[str]]:
@@ -409,14 +429,10 @@ class _Statistics:
         results = outcome.results
         self.grasps += len(results)
         self.invalid_inputs += len(results) - int(np.count_nonzero(results.valid))
-        if len(results) == 1:          # the usual single query: no numpy reductions
-            time_us = float(results.eval_time_us[0])
-            self.eval_time_total_us += time_us
-            self.eval_time_max_us = max(self.eval_time_max_us, time_us)
-        elif len(results):
-            self.eval_time_total_us += float(results.eval_time_us.sum())
-            self.eval_time_max_us = max(self.eval_time_max_us,
-                                        float(results.eval_time_us.max()))
+        times = results.eval_time_us.tolist()  # Python sums: cheaper than numpy for one
+        if times:
+            self.eval_time_total_us += sum(times)
+            self.eval_time_max_us = max(self.eval_time_max_us, max(times))
 
 
 def _descriptor(description: str, read_only: bool = False,
@@ -657,6 +673,10 @@ class GraspQualityNode(Node):
             f' ({path} exists: a fresh directory was chosen)')
         self.get_logger().info(f'recording to {writer.path}{path_note}')
 
+    def _clock_ns(self) -> int:
+        """Return the node's ROS time (ns): simulated time when use_sim_time is set."""
+        return self.get_clock().now().nanoseconds
+
     def _now_ns(self) -> int:
         """Return system time (ns), strictly increasing over the node's calls."""
         self._last_ns = max(time.time_ns(), self._last_ns + 1)
@@ -768,16 +788,13 @@ class GraspQualityNode(Node):
 
     def _evaluate_and_publish(self, data: bytes) -> QueryOutcome:
         try:
-            outcome = evaluate_query(data, self._settings)
+            outcome = evaluate_query(data, self._settings, self._clock_ns)
         except Exception as error:  # noqa: B902 - the node must answer whatever happens
             self._statistics.internal_errors += 1
             self.get_logger().error(f'internal error evaluating a query:\n'
                                     f'{traceback.format_exc()}')
-            peeked = peek_header(data)
-            header = (Header(stamp=self.get_clock().now().to_msg()) if peeked is None
-                      else make_header(peeked[2], peeked[:2]))
-            outcome = QueryOutcome(header, self._settings, None, None,
-                                   f'internal error: {error!r}')
+            outcome = QueryOutcome(answer_header(data, self._clock_ns), self._settings, None,
+                                   None, f'internal error: {error!r}')
         self._latest = outcome
         self._publish(outcome)
         return outcome

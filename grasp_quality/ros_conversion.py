@@ -206,9 +206,6 @@ class GroupedContacts:
         """
         if self.blocks is not None:
             return self.blocks
-        if len(self.points) == 1:  # one grasp: views, no copies
-            friction = None if self.friction is None else self.friction[0][None]
-            return self.points[0][None], self.normals[0][None], friction
         if not self.uniform:
             return None
         points = np.stack(self.points)
@@ -386,9 +383,9 @@ class _CloudPlan:
 
     dtype: np.dtype                     # structured, itemsize point_step
     has_grasp_id: bool
-    has_friction: bool
     # (offset, code, itemsize) of x..z, of normal_x..normal_z and of friction when each is
-    # one contiguous run of one float type: a plain strided view reads it in one copy.
+    # one contiguous run of one float type (friction, when present, always is): a plain
+    # strided view reads it in one copy.
     points_run: Optional[Tuple[int, str, int]]
     normals_run: Optional[Tuple[int, str, int]]
     friction_run: Optional[Tuple[int, str, int]]
@@ -433,7 +430,6 @@ def _cloud_plan(fields: Sequence[Any], point_step: int, big_endian: bool) -> _Cl
         'offsets': [int(found[n].offset) for n in names],
         'itemsize': point_step})
     plan = _CloudPlan(dtype=dtype, has_grasp_id='grasp_id' in found,
-                      has_friction='friction' in found,
                       points_run=_run(found, ('x', 'y', 'z'), order),
                       normals_run=_run(found, ('normal_x', 'normal_y', 'normal_z'), order),
                       friction_run=_run(found, ('friction',), order),
@@ -470,18 +466,15 @@ def _read_contacts(plan: _CloudPlan, buffer: Any, height: int, width: int, point
                    row_step: int, frame_id: str, stamp: Tuple[int, int]) -> ContactCloud:
     """Copy the contacts out of a checked cloud buffer."""
     n_points = height * width
-    records = None
+    records = np.ndarray(shape=(height, width), dtype=plan.dtype, buffer=buffer,
+                         strides=(row_step, point_step))
 
     def columns(run: Optional[Tuple[int, str, int]], keys: Sequence[str]) -> np.ndarray:
-        nonlocal records
         if run is not None:
             offset, code, size = run
             view = np.ndarray(shape=(height, width, len(keys)), dtype=code, buffer=buffer,
                               offset=offset, strides=(row_step, point_step, size))
             return view.astype(np.float64).reshape(n_points, len(keys))
-        if records is None:
-            records = np.ndarray(shape=(height, width), dtype=plan.dtype, buffer=buffer,
-                                 strides=(row_step, point_step))
         out = np.empty((height, width, len(keys)), dtype=np.float64)
         for k, key in enumerate(keys):
             out[..., k] = records[key]
@@ -490,12 +483,9 @@ def _read_contacts(plan: _CloudPlan, buffer: Any, height: int, width: int, point
     points = columns(plan.points_run, ('x', 'y', 'z'))
     normals = columns(plan.normals_run, ('normal_x', 'normal_y', 'normal_z'))
     friction = None
-    if plan.has_friction:
+    if plan.friction_run is not None:  # a single field is always one run
         friction = columns(plan.friction_run, ('friction',)).reshape(n_points)
     if plan.has_grasp_id:
-        records = records if records is not None else np.ndarray(
-            shape=(height, width), dtype=plan.dtype, buffer=buffer,
-            strides=(row_step, point_step))
         grasp_ids = records['grasp_id'].astype(np.int64).reshape(n_points)
     else:
         grasp_ids = np.zeros(n_points, dtype=np.int64)
@@ -631,10 +621,12 @@ def group_contacts(cloud: ContactCloud) -> GroupedContacts:
                                frame_id=cloud.frame_id, stamp=cloud.stamp)
     if ids_all.min() == ids_all.max():
         # One grasp (the usual single query): no sorting, no splitting.
-        friction = None if cloud.friction is None else [cloud.friction]
+        friction = None if cloud.friction is None else cloud.friction[None]
+        blocks = (cloud.points[None], cloud.normals[None], friction)
         return GroupedContacts(ids=ids_all[:1].copy(), counts=np.array([ids_all.size]),
-                               points=[cloud.points], normals=[cloud.normals],
-                               friction=friction, frame_id=cloud.frame_id, stamp=cloud.stamp)
+                               points=list(blocks[0]), normals=list(blocks[1]),
+                               friction=None if friction is None else list(friction),
+                               frame_id=cloud.frame_id, stamp=cloud.stamp, blocks=blocks)
     if np.all(ids_all[1:] >= ids_all[:-1]):
         order = None
         sorted_ids = ids_all

@@ -15,7 +15,7 @@ methods -> a result.  Two engines compute the same verdicts:
 """
 
 import time
-from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -201,8 +201,6 @@ class _Columns:
         primary = self.methods[0]
         quality = self.values[VALUE_FIELDS[primary]].copy()
         quality[~self.valid] = np.nan
-        origin = () if torque_origin is None else tuple(
-            float(c) for c in np.asarray(torque_origin, dtype=np.float64).reshape(-1))
         return BatchResult(
             method=primary, methods=self.methods,
             force_closure=self.verdicts[primary] & self.valid, quality=quality,
@@ -210,8 +208,14 @@ class _Columns:
             eval_time_us=self.eval_time_us, n_contacts=self.n_contacts,
             dimension=self.dimension, friction=self.friction,
             verdicts=self.verdicts, reasons=self.reasons, errors=self.errors,
-            cone_edges=int(cone_edges) if np.ndim(cone_edges) == 0 else 0,
-            torque_origin=origin, **self.values)
+            **_shared_fields(cone_edges, torque_origin), **self.values)
+
+
+def _shared_fields(cone_edges, torque_origin) -> Dict[str, Any]:
+    """Return the ``cone_edges`` and ``torque_origin`` of a BatchResult, as given."""
+    return {'cone_edges': int(cone_edges) if np.ndim(cone_edges) == 0 else 0,
+            'torque_origin': () if torque_origin is None else tuple(
+                float(c) for c in np.asarray(torque_origin, dtype=np.float64).reshape(-1))}
 
 
 class _Settings:
@@ -230,27 +234,15 @@ class _Settings:
         return make_grasp(points, normals, friction, self.cone_edges,
                           self.normal_direction, self.torque_origin, self.object_radius)
 
-    def _invalid(self, points, error: InvalidGraspError) -> GraspResult:
-        shape = np.shape(points)
-        return GraspResult.invalid(
-            self.methods[0], str(error), n_contacts=shape[0] if len(shape) else 0,
-            dimension=shape[1] if len(shape) == 2 else 0)
-
     def reference(self, points, normals, friction) -> GraspResult:
         try:
             grasp = self.grasp(points, normals, friction)
         except InvalidGraspError as error:
-            return self._invalid(points, error)
+            shape = np.shape(points)
+            return GraspResult.invalid(
+                self.methods[0], str(error), n_contacts=shape[0] if len(shape) else 0,
+                dimension=shape[1] if len(shape) == 2 else 0)
         return evaluate_grasp(grasp, self.methods)
-
-    def single(self, points, normals, friction) -> GraspResult:
-        """Evaluate one grasp as :func:`evaluate` does (an invalid result, not an error)."""
-        try:
-            grasp = _fast_grasp(points, normals, friction, self.cone_edges,
-                                self.normal_direction, self.torque_origin, self.object_radius)
-        except InvalidGraspError as error:
-            return self._invalid(points, error)
-        return _evaluate_fast(grasp, self.methods)
 
     def shared(self, dimension: int) -> Optional[tuple]:
         """
@@ -500,7 +492,6 @@ def _one_grasp_batch(points, normals, friction, settings: _Settings) -> Optional
     elapsed_us = (time.perf_counter() - start) * 1e6
     mu = f[0].tolist()
     primary = settings.methods[0]
-    origin_given = settings.torque_origin
     return BatchResult(
         method=primary, methods=settings.methods, force_closure=verdicts[primary].copy(),
         quality=values[VALUE_FIELDS[primary]].copy(), marginal=np.zeros(1, dtype=bool),
@@ -509,10 +500,7 @@ def _one_grasp_batch(points, normals, friction, settings: _Settings) -> Optional
         dimension=np.array([dimension]),
         friction=[mu[0] if mu.count(mu[0]) == count else tuple(mu)],
         verdicts=verdicts, reasons=reasons, errors=[None],
-        cone_edges=int(settings.cone_edges) if np.ndim(settings.cone_edges) == 0 else 0,
-        torque_origin=() if origin_given is None else tuple(
-            float(c) for c in np.asarray(origin_given, dtype=np.float64).reshape(-1)),
-        **values)
+        **_shared_fields(settings.cone_edges, settings.torque_origin), **values)
 
 
 def _prepared_grasp(points, unit_normals, friction, cone_edges, origin, radius) -> Grasp:
@@ -645,11 +633,6 @@ def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
                                                          friction_list[index]))
             if (index + 1) % 256 == 0 or index + 1 == count:
                 report((index + 1) - done[0])
-        return columns.result(cone_edges, torque_origin)
-    if count == 1:  # one unusual grasp: the single-grasp path explains it
-        columns.put_result(0, settings.single(points[0], normals[0],
-                                              _per_grasp(friction, 1, 'friction')[0]))
-        report(1)
         return columns.result(cone_edges, torque_origin)
     groups, irregular = _regular_groups(points, normals, friction, count)
     friction_list = None
