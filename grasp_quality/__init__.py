@@ -5,8 +5,8 @@ The names exported here come from :mod:`grasp_quality.core` and import no ROS mo
 the node, client and recorder live in their own modules.
 """
 
-from .core import (BatchResult, evaluate, evaluate_batch, GraspResult, InvalidGraspError,
-                   METHODS)
+from .core import (BatchEvaluator, BatchResult, evaluate, evaluate_batch, GraspResult,
+                   InvalidGraspError, METHODS)
 
-__all__ = ['BatchResult', 'evaluate', 'evaluate_batch', 'GraspResult', 'InvalidGraspError',
-           'METHODS']
+__all__ = ['BatchEvaluator', 'BatchResult', 'evaluate', 'evaluate_batch', 'GraspResult',
+           'InvalidGraspError', 'METHODS']

@@ -37,6 +37,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rcl_interfaces.srv import GetParameters
 import rclpy
+from rclpy.clock_type import ClockType
 from rclpy.context import Context
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
@@ -50,7 +51,8 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from .core.results import GraspResult
-from .ros_conversion import (contact_cloud_cdr, diagnostic_cdr_to_statuses, GraspStatus,
+from .ros_conversion import (contact_cloud_cdr, diagnostic_cdr_to_results,
+                             diagnostic_cdr_to_statuses, GraspStatus,
                              make_batch_cloud, peek_header)
 from .spinning import spin_until_done
 
@@ -359,7 +361,12 @@ class GraspQualityClient:
             future.set_result(data)
 
     def _new_stamp(self) -> Tuple[int, int]:
-        now = self.node.get_clock().now().nanoseconds
+        clock = self.node.get_clock()
+        # The node's ROS clock is the system clock unless simulated time is on; reading
+        # the system clock directly skips building rclpy Time objects on every query.
+        if clock.clock_type == ClockType.ROS_TIME and not clock.ros_time_is_active:
+            return _unique_stamp(time.time_ns())
+        now = clock.now().nanoseconds
         if now <= 0:  # simulated time before the first /clock message
             now = time.time_ns()
         return _unique_stamp(now)
@@ -438,6 +445,9 @@ class GraspQualityClient:
     @staticmethod
     def _results(data: bytes) -> List[Tuple[int, GraspResult]]:
         """Read a result's bytes; a query-level error raises QueryError."""
+        pairs = diagnostic_cdr_to_results(data)
+        if pairs is not None:               # the usual answer, read in one pass
+            return pairs
         try:
             stamp, _, statuses = diagnostic_cdr_to_statuses(data)
         except ValueError as error:

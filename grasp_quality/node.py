@@ -43,6 +43,7 @@ metadata.yaml) before it exits.
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 import json
 import math
 import os
@@ -72,14 +73,14 @@ from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .core import BatchResult, evaluate_batch, METHODS
+from .core import BatchEvaluator, BatchResult, METHODS
 from .core.contacts import NORMAL_DIRECTIONS
 from .recording import BackgroundRecorder, BagError, BagWriter, DEFAULT_MAX_QUEUE
 from .report import result_to_dict, to_json
 from .ros_conversion import (CloudFormatError, ContactCloud, group_contacts, GroupedContacts,
                              make_header, parse_contact_cdr, parse_contact_cloud, peek_header,
                              query_error_to_diagnostic_array, results_to_diagnostic_array,
-                             results_to_diagnostic_cdr, results_to_marker_array)
+                             results_to_marker_array, stamped_results_cdr)
 
 NODE_NAME = 'grasp_quality'
 #: Values of the ``record_compression`` parameter.
@@ -117,6 +118,14 @@ class EvaluationSettings:
     torque_origin: Tuple[float, float, float]
     object_radius: float
     max_points: int
+
+    @cached_property
+    def evaluator(self) -> BatchEvaluator:
+        """Return the core evaluator of these settings (built once, then reused)."""
+        return BatchEvaluator(cone_edges=self.cone_edges, method=self.methods,
+                              normal_direction=self.normal_direction,
+                              torque_origin=self.torque_origin,
+                              object_radius=self.object_radius or None)
 
     def as_dict(self) -> dict:
         """Return the settings as the service answers them (``evaluate --json``'s names)."""
@@ -179,8 +188,10 @@ class QueryOutcome:
 
     Attributes
     ----------
-    header : std_msgs.msg.Header
-        The query's header (stamp identifies it, frame_id is the object frame).
+    stamp : (int, int)
+        The query's header stamp ``(sec, nanosec)``: it identifies the query.
+    frame_id : str
+        The query's header frame id, the object frame.
     settings : EvaluationSettings
         What it was evaluated with.
     grasps : GroupedContacts or None
@@ -192,11 +203,24 @@ class QueryOutcome:
 
     """
 
-    header: Header
+    stamp: Tuple[int, int]
+    frame_id: str
     settings: EvaluationSettings
     grasps: Optional[GroupedContacts]
     results: Optional[BatchResult]
     error: Optional[str]
+
+    @classmethod
+    def rejected(cls, header: Header, settings: EvaluationSettings,
+                 error: str) -> 'QueryOutcome':
+        """Build the outcome of a query that could not be used at all."""
+        return cls((int(header.stamp.sec), int(header.stamp.nanosec)), str(header.frame_id),
+                   settings, None, None, error)
+
+    @property
+    def header(self) -> Header:
+        """Return the query's header as a message, built on each call."""
+        return make_header(self.frame_id, self.stamp)
 
     @property
     def all_force_closure(self) -> bool:
@@ -223,7 +247,6 @@ def evaluate_contacts(cloud: ContactCloud, settings: EvaluationSettings) -> Quer
         Results; invalid grasps are marked in them.
 
     """
-    header = make_header(cloud.frame_id, cloud.stamp)
     grasps = group_contacts(cloud)
     points, normals, friction = grasps.points, grasps.normals, grasps.friction
     stacked = grasps.stacked()
@@ -231,12 +254,8 @@ def evaluate_contacts(cloud: ContactCloud, settings: EvaluationSettings) -> Quer
         points, normals, friction = stacked
     if friction is None:
         friction = settings.friction
-    results = evaluate_batch(points, normals, friction=friction,
-                             cone_edges=settings.cone_edges, method=settings.methods,
-                             normal_direction=settings.normal_direction,
-                             torque_origin=settings.torque_origin,
-                             object_radius=settings.object_radius or None)
-    return QueryOutcome(header, settings, grasps, results, None)
+    results = settings.evaluator(points, normals, friction)
+    return QueryOutcome(cloud.stamp, cloud.frame_id, settings, grasps, results, None)
 
 
 def evaluate_message(msg: PointCloud2, settings: EvaluationSettings) -> QueryOutcome:
@@ -261,7 +280,7 @@ def evaluate_message(msg: PointCloud2, settings: EvaluationSettings) -> QueryOut
     try:
         cloud = parse_contact_cloud(msg, max_points=settings.max_points)
     except CloudFormatError as error:
-        return QueryOutcome(msg.header, settings, None, None, str(error))
+        return QueryOutcome.rejected(msg.header, settings, str(error))
     return evaluate_contacts(cloud, settings)
 
 
@@ -291,7 +310,7 @@ def evaluate_query(data: bytes, settings: EvaluationSettings,
     try:
         cloud = parse_contact_cdr(data, max_points=settings.max_points)
     except CloudFormatError as error:
-        return QueryOutcome(answer_header(data, clock_ns), settings, None, None, str(error))
+        return QueryOutcome.rejected(answer_header(data, clock_ns), settings, str(error))
     return evaluate_contacts(cloud, settings)
 
 
@@ -385,7 +404,8 @@ def outcome_to_cdr(outcome: QueryOutcome) -> bytes:
     """
     if outcome.results is None:
         return serialize_message(outcome_to_diagnostic_array(outcome))
-    return results_to_diagnostic_cdr(outcome.results, outcome.grasps.ids, outcome.header)
+    return stamped_results_cdr(outcome.results, outcome.grasps.ids, outcome.stamp,
+                               outcome.frame_id)
 
 
 def outcome_to_json(outcome: QueryOutcome, sequence: int) -> str:
@@ -403,10 +423,10 @@ def outcome_to_json(outcome: QueryOutcome, sequence: int) -> str:
     if outcome.results is not None:
         results = [result_to_dict(int(grasp_id), result)
                    for grasp_id, result in zip(outcome.grasps.ids, outcome.results)]
-    stamp = outcome.header.stamp
+    sec, nanosec = outcome.stamp
     return to_json({
-        'stamp': {'sec': int(stamp.sec), 'nanosec': int(stamp.nanosec)},
-        'frame_id': outcome.header.frame_id, 'sequence': sequence,
+        'stamp': {'sec': int(sec), 'nanosec': int(nanosec)},
+        'frame_id': outcome.frame_id, 'sequence': sequence,
         'error': outcome.error, 'parameters': outcome.settings.as_dict(),
         'results': results})
 
@@ -589,7 +609,7 @@ class GraspQualityNode(Node):
                 raise ParameterError(reason)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
-        self._settings = self._read_settings()
+        self._apply_parameters()
         self._statistics = _Statistics()
         self._sequence = 0
         self._latest_query: Optional[bytes] = None
@@ -750,9 +770,11 @@ class GraspQualityNode(Node):
 
     # Parameters -------------------------------------------------------------------------
 
-    def _read_settings(self) -> EvaluationSettings:
-        return settings_from_parameters(
+    def _apply_parameters(self) -> None:
+        """Read the parameters the query path uses into attributes (it runs per query)."""
+        self._settings = settings_from_parameters(
             {name: self.get_parameter(name).value for name in PARAMETERS})
+        self._publish_markers = bool(self.get_parameter('publish_markers').value)
 
     def _on_set_parameters(self, parameters: List[Parameter]) -> SetParametersResult:
         for parameter in parameters:
@@ -762,7 +784,7 @@ class GraspQualityNode(Node):
         return SetParametersResult(successful=True)
 
     def _after_set_parameters(self, parameters: List[Parameter]) -> None:
-        self._settings = self._read_settings()
+        self._apply_parameters()
         self._publish_parameters()
 
     def _publish_parameters(self) -> None:
@@ -778,10 +800,11 @@ class GraspQualityNode(Node):
     # Queries ----------------------------------------------------------------------------
 
     def _on_contacts(self, data: bytes, info: Mapping[str, Any]) -> None:
-        received = int(info.get('received_timestamp') or 0) if info else 0
-        log_ns = received or self._now_ns()
-        sent = int(info.get('source_timestamp') or 0) if info else 0
-        self._record(self._contacts.topic_name, data, log_ns, sent or log_ns)
+        if self._recorder is not None:
+            received = int(info.get('received_timestamp') or 0) if info else 0
+            log_ns = received or self._now_ns()
+            sent = int(info.get('source_timestamp') or 0) if info else 0
+            self._recorder.record(self._contacts.topic_name, data, log_ns, sent or log_ns)
         self._sequence += 1
         self._latest_query = data
         self._evaluate_and_publish(data)
@@ -793,21 +816,21 @@ class GraspQualityNode(Node):
             self._statistics.internal_errors += 1
             self.get_logger().error(f'internal error evaluating a query:\n'
                                     f'{traceback.format_exc()}')
-            outcome = QueryOutcome(answer_header(data, self._clock_ns), self._settings, None,
-                                   None, f'internal error: {error!r}')
+            outcome = QueryOutcome.rejected(answer_header(data, self._clock_ns),
+                                            self._settings, f'internal error: {error!r}')
         self._latest = outcome
         self._publish(outcome)
         return outcome
 
     def _publish(self, outcome: QueryOutcome) -> None:
+        data = outcome_to_cdr(outcome)
+        self._result_publisher.publish(data)       # the answer first; bookkeeping after
+        if self._recorder is not None:
+            now = self._now_ns()
+            self._recorder.record(self._result_publisher.topic_name, data, now, now)
         self._statistics.queries += 1
         self._statistics.add(outcome)
-        data = outcome_to_cdr(outcome)
-        self._result_publisher.publish(data)
-        now = self._now_ns()
-        self._record(self._result_publisher.topic_name, data, now, now)
-        if (self.get_parameter('publish_markers').value
-                and self._marker_publisher.get_subscription_count() > 0):
+        if self._publish_markers and self._marker_publisher.get_subscription_count() > 0:
             self._marker_publisher.publish(self._markers(outcome))
 
     def _markers(self, outcome: QueryOutcome) -> MarkerArray:

@@ -479,13 +479,13 @@ def _load(path: Any) -> _Bag:
 def _evaluate(query: _Query, settings: EvaluationSettings, header: Any) -> DiagnosticArray:
     """Answer a query again, as the node does (``header`` for an undecodable one)."""
     if query.msg is None:
-        outcome = QueryOutcome(header, settings, None, None, query.decode_error)
+        outcome = QueryOutcome.rejected(header, settings, query.decode_error)
     else:
         try:
             outcome = evaluate_message(query.msg, settings)
         except Exception as error:  # noqa: B902 - as the node: an answer, whatever happens
-            outcome = QueryOutcome(query.msg.header, settings, None, None,
-                                   f'internal error: {error!r}')
+            outcome = QueryOutcome.rejected(query.msg.header, settings,
+                                            f'internal error: {error!r}')
     return outcome_to_diagnostic_array(outcome)
 
 

@@ -41,7 +41,8 @@ __all__ = [
     'REQUIRED_FIELDS', 'OPTIONAL_FIELDS', 'make_header', 'parse_contact_cloud',
     'parse_contact_cdr', 'group_contacts', 'make_contact_cloud', 'contact_cloud_cdr',
     'make_batch_cloud', 'results_to_diagnostic_array', 'query_error_to_diagnostic_array',
-    'diagnostic_array_to_statuses', 'diagnostic_cdr_to_statuses', 'results_to_marker_array',
+    'diagnostic_array_to_statuses', 'diagnostic_cdr_to_statuses', 'diagnostic_cdr_to_results',
+    'results_to_diagnostic_cdr', 'stamped_results_cdr', 'results_to_marker_array',
 ]
 
 #: Default cap on ``height * width`` (the node's ``max_points_per_message``).
@@ -392,6 +393,9 @@ class _CloudPlan:
     # Whether reading converts a float type (float32 or big endian): only then can a
     # signalling NaN raise a floating-point warning, which is silenced.
     converts: bool
+    # (offset, code, itemsize, k) when x..normal_z (and friction, k = 7) are one run of one
+    # float type, as packed clouds have them: one view and one copy read every column.
+    block_run: Optional[Tuple[int, str, int, int]] = None
 
 
 # Layouts seen recently, keyed by (fields as tuples, point_step, is_bigendian).
@@ -409,6 +413,12 @@ def _run(fields: Mapping[str, Any], names: Sequence[str], order: str) -> Optiona
         if pf.datatype != first.datatype or pf.offset != first.offset + k * size:
             return None
     return int(first.offset), order + _DATATYPE_CODES[first.datatype], size
+
+
+def _block_run(fields: Mapping[str, Any], order: str) -> Optional[Tuple[int, str, int, int]]:
+    names = REQUIRED_FIELDS + (('friction',) if 'friction' in fields else ())
+    run = _run(fields, names, order)
+    return None if run is None else run + (len(names),)
 
 
 def _cloud_plan(fields: Sequence[Any], point_step: int, big_endian: bool) -> _CloudPlan:
@@ -434,7 +444,8 @@ def _cloud_plan(fields: Sequence[Any], point_step: int, big_endian: bool) -> _Cl
                       normals_run=_run(found, ('normal_x', 'normal_y', 'normal_z'), order),
                       friction_run=_run(found, ('friction',), order),
                       converts=any(np.dtype(dtype.fields[n][0]) != np.float64
-                                   for n in names if n != 'grasp_id'))
+                                   for n in names if n != 'grasp_id'),
+                      block_run=_block_run(found, order))
     if len(_PLANS) >= _MAX_PLANS:
         _PLANS.clear()
     _PLANS[key] = plan
@@ -468,6 +479,18 @@ def _read_contacts(plan: _CloudPlan, buffer: Any, height: int, width: int, point
     n_points = height * width
     records = np.ndarray(shape=(height, width), dtype=plan.dtype, buffer=buffer,
                          strides=(row_step, point_step))
+    if plan.has_grasp_id:
+        grasp_ids = records['grasp_id'].astype(np.int64).reshape(n_points)
+    else:
+        grasp_ids = np.zeros(n_points, dtype=np.int64)
+    if plan.block_run is not None:
+        offset, code, size, k = plan.block_run
+        block = np.ndarray(shape=(height, width, k), dtype=code, buffer=buffer, offset=offset,
+                           strides=(row_step, point_step, size)).astype(np.float64)
+        block = block.reshape(n_points, k)
+        return ContactCloud(points=block[:, 0:3], normals=block[:, 3:6], grasp_ids=grasp_ids,
+                            friction=block[:, 6] if k == 7 else None, frame_id=frame_id,
+                            stamp=stamp, has_grasp_ids=plan.has_grasp_id)
 
     def columns(run: Optional[Tuple[int, str, int]], keys: Sequence[str]) -> np.ndarray:
         if run is not None:
@@ -485,10 +508,6 @@ def _read_contacts(plan: _CloudPlan, buffer: Any, height: int, width: int, point
     friction = None
     if plan.friction_run is not None:  # a single field is always one run
         friction = columns(plan.friction_run, ('friction',)).reshape(n_points)
-    if plan.has_grasp_id:
-        grasp_ids = records['grasp_id'].astype(np.int64).reshape(n_points)
-    else:
-        grasp_ids = np.zeros(n_points, dtype=np.int64)
     return ContactCloud(points=points, normals=normals, grasp_ids=grasp_ids,
                         friction=friction, frame_id=frame_id, stamp=stamp,
                         has_grasp_ids=plan.has_grasp_id)
@@ -605,7 +624,8 @@ def group_contacts(cloud: ContactCloud) -> GroupedContacts:
     Parameters
     ----------
     cloud : ContactCloud
-        P contacts.
+        P contacts.  With ``has_grasp_ids`` False they are one grasp (id 0): the ids are
+        then all zero, as :class:`ContactCloud` documents, and are not compared.
 
     Returns
     -------
@@ -619,13 +639,14 @@ def group_contacts(cloud: ContactCloud) -> GroupedContacts:
         return GroupedContacts(ids=empty, counts=empty, points=[], normals=[],
                                friction=None if cloud.friction is None else [],
                                frame_id=cloud.frame_id, stamp=cloud.stamp)
-    if ids_all.min() == ids_all.max():
-        # One grasp (the usual single query): no sorting, no splitting.
-        friction = None if cloud.friction is None else cloud.friction[None]
-        blocks = (cloud.points[None], cloud.normals[None], friction)
+    if not cloud.has_grasp_ids or ids_all.min() == ids_all.max():
+        # One grasp (the usual single query): no sorting, no splitting.  Without a grasp_id
+        # field every id is 0 (as ContactCloud documents), so there is nothing to compare.
+        mu = cloud.friction
+        blocks = (cloud.points[None], cloud.normals[None], None if mu is None else mu[None])
         return GroupedContacts(ids=ids_all[:1].copy(), counts=np.array([ids_all.size]),
-                               points=list(blocks[0]), normals=list(blocks[1]),
-                               friction=None if friction is None else list(friction),
+                               points=[cloud.points], normals=[cloud.normals],
+                               friction=None if mu is None else [mu],
                                frame_id=cloud.frame_id, stamp=cloud.stamp, blocks=blocks)
     if np.all(ids_all[1:] >= ids_all[:-1]):
         order = None
@@ -670,6 +691,8 @@ def group_contacts(cloud: ContactCloud) -> GroupedContacts:
 
 
 def _float_code(dtype: Any) -> Tuple[str, int]:
+    if dtype is np.float64:
+        return 'f8', PointField.FLOAT64
     dt = np.dtype(dtype)
     if dt == np.float32:
         return 'f4', PointField.FLOAT32
@@ -792,6 +815,13 @@ def _plain_fields(datatype: int, with_friction: bool) -> Tuple[Tuple[str, int, i
     return _PLAIN_FIELDS[key]
 
 
+_BLOCK_DTYPES = {(order, code): np.dtype(order + code) for order in '<>' for code in ('f4', 'f8')}
+
+
+def _block_dtype(order: str, code: str) -> np.dtype:
+    return _BLOCK_DTYPES[order, code]
+
+
 def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dtype: Any,
                    big_endian: bool) -> _PackedContacts:
     """Check and pack contacts as :func:`make_contact_cloud` documents."""
@@ -830,18 +860,22 @@ def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dty
         if mu.shape not in ((), (n_points,)):
             raise ValueError(f'friction must be a scalar or have shape ({n_points},), '
                              f'not {mu.shape}')
-        mu = np.broadcast_to(mu, (n_points,))
         names.append('friction')
         formats.append(order + code)
         types.append(datatype)
 
     if ids is None:  # one float type throughout: the point data is a plain (P, k) array
-        block = np.concatenate((pts, nrm) if mu is None else (pts, nrm, mu[:, None]), axis=1)
+        block = np.empty((n_points, 6 if mu is None else 7), dtype=_block_dtype(order, code))
+        block[:, 0:3] = pts
+        block[:, 3:6] = nrm
+        if mu is not None:
+            block[:, 6] = mu
+        # Checked before any conversion: a float64 too large for float32 is still finite.
+        finite = np.isfinite(block[:, 0:6] if code == 'f8' else np.concatenate((pts, nrm)))
         return _PackedContacts(
             fields=_plain_fields(datatype, mu is not None),
             point_step=block.shape[1] * _DATATYPE_SIZES[datatype], width=n_points,
-            data=block.astype(order + code, copy=False).tobytes(),
-            is_dense=bool(np.isfinite(block[:, :6]).all()))
+            data=block.tobytes(), is_dense=bool(finite.all()))
     is_dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
     packed = np.dtype({'names': names, 'formats': formats})
     array = np.empty(n_points, dtype=packed)
@@ -1097,23 +1131,43 @@ _BOOL_KEYS = frozenset(('force_closure', 'marginal'))
 _FLOAT_KEYS = frozenset(('quality', 'q_p3', 'q_p4', 'epsilon', 'margin', 'eval_time_us'))
 
 
+def _parse_bool(key: str, text: str) -> bool:
+    if text == 'true':
+        return True
+    if text == 'false':
+        return False
+    raise ValueError(f"value '{key}' is {text!r}; expected 'true' or 'false'")
+
+
+def _parse_friction(key: str, text: str) -> Union[float, Tuple[float, ...]]:
+    if text.startswith('['):
+        inner = text.strip('[]').strip()
+        return tuple(float(f) for f in inner.split(',')) if inner else ()
+    return float(text)
+
+
+def _parse_int(key: str, text: str) -> int:
+    return int(text)
+
+
+def _parse_float(key: str, text: str) -> float:
+    return float(text)
+
+
+def _parse_text(key: str, text: str) -> str:
+    return text
+
+
+# key -> parser(key, text) of a non-empty value text; other keys stay text.
+_VALUE_PARSERS = {
+    **dict.fromkeys(_BOOL_KEYS, _parse_bool), **dict.fromkeys(_INT_KEYS, _parse_int),
+    **dict.fromkeys(_FLOAT_KEYS, _parse_float), 'friction': _parse_friction}
+
+
 def _parse_value(key: str, text: str) -> Any:
     if text == '':
         return None
-    if key in _BOOL_KEYS:
-        if text not in ('true', 'false'):
-            raise ValueError(f"value '{key}' is {text!r}; expected 'true' or 'false'")
-        return text == 'true'
-    if key in _INT_KEYS:
-        return int(text)
-    if key in _FLOAT_KEYS:
-        return float(text)
-    if key == 'friction':
-        if text.startswith('['):
-            inner = text.strip('[]').strip()
-            return tuple(float(f) for f in inner.split(',')) if inner else ()
-        return float(text)
-    return text
+    return _VALUE_PARSERS.get(key, _parse_text)(key, text)
 
 
 def _or(values: Mapping[str, Any], key: str, default: Any) -> Any:
@@ -1186,12 +1240,134 @@ def diagnostic_cdr_to_statuses(data: bytes) -> Tuple[Tuple[int, int], str, List[
     return array.stamp, array.frame_id, _statuses(array.status)
 
 
+_LE_HEAD = struct.Struct('<iII')            # header.stamp.sec, .nanosec, frame_id length
+_LE_UINT32 = struct.Struct('<I')
+_GRASP_PREFIX_BYTES = GRASP_STATUS_PREFIX.encode()
+
+
+def _value_bytes(data: bytes, position: int, size: int) -> Tuple[bytes, int]:
+    """Return one CDR string's bytes (no terminator) at ``position`` and the end position."""
+    position += -position & 3
+    length = _LE_UINT32.unpack_from(data, position)[0]
+    start = position + 4
+    end = start + length
+    if end > size or (length and data[end - 1] != 0):
+        raise ValueError('bad string')
+    return data[start:end - 1], end
+
+
+def _number(text: bytes) -> Optional[float]:
+    return float(text) if text else None
+
+
+def diagnostic_cdr_to_results(data: bytes) -> Optional[List[Tuple[int, GraspResult]]]:
+    """
+    Read the grasp results of a serialized result message in one pass, if it has the usual form.
+
+    The client's path for answers: the bytes of a little-endian ``~/result`` message whose
+    statuses are all grasp statuses with the node's keys in the node's order (what the node
+    publishes for a usable query) are read straight into results; values are parsed from
+    the bytes, and keys compared as bytes, not decoded.  Anything else - a query-level
+    error, another writer's key order, damaged bytes, a value that does not parse - returns
+    None, and :func:`diagnostic_cdr_to_statuses` reads it (or says what is wrong).  When
+    not None, the results equal those of :func:`diagnostic_cdr_to_statuses`.
+
+    Parameters
+    ----------
+    data : bytes
+        The CDR bytes received on ``~/result``.
+
+    Returns
+    -------
+    list of (int, GraspResult) or None
+        ``(grasp_id, result)`` per status, in message order.
+
+    """
+    if not isinstance(data, bytes) or not data.startswith(b'\x00\x01'):
+        return None
+    size = len(data)
+    not_closure = _NOT_CLOSURE_TEXT
+    marginal_not_closure = _MARGINAL_NOT_CLOSURE_TEXT
+    key_chunks = _KEY_CHUNKS
+    unpack = _LE_UINT32.unpack_from
+    results = []
+    try:
+        frame_length = _LE_HEAD.unpack_from(data, 4)[2]
+        position = 16 + frame_length
+        if position > size:
+            return None
+        data[16:position - 1].decode()              # UTF-8, as the general reader checks
+        position += -position & 3
+        count = unpack(data, position)[0]
+        position += 4
+        for _ in range(count):
+            position += 1                          # the level byte
+            name, position = _value_bytes(data, position, size)
+            if not name.startswith(_GRASP_PREFIX_BYTES):
+                return None
+            grasp_id = int(name[len(_GRASP_PREFIX_BYTES):])
+            message_bytes, position = _value_bytes(data, position, size)
+            message = message_bytes.decode()
+            hardware_id, position = _value_bytes(data, position, size)
+            hardware_id.decode()
+            position += -position & 3
+            if unpack(data, position)[0] != len(key_chunks):
+                return None
+            position += 4
+            texts = []
+            for key in key_chunks:
+                position += -position & 3
+                if not data.startswith(key, position):
+                    return None
+                text, position = _value_bytes(data, position + len(key), size)
+                texts.append(text)
+            (id_text, closure_text, method_text, quality, q_p3, q_p4, epsilon, margin,
+             marginal_text, n_contacts, friction_text, cone_edges, eval_time,
+             error_text) = texts
+            if closure_text not in _BOOL_TEXTS or marginal_text not in _BOOL_TEXTS:
+                return None
+            if id_text:
+                int(id_text)                       # parsed (and so checked) as the general
+            force_closure = closure_text == b'true'
+            method = method_text.decode()
+            error = error_text.decode() if error_text else None
+            reasons = {}
+            if error is None and message.startswith(not_closure):
+                reasons[method] = message[len(not_closure):]
+            elif error is None and message.startswith(marginal_not_closure):
+                reasons[method] = message[len(marginal_not_closure):]
+            if friction_text.startswith(b'['):
+                inner = friction_text.strip(b'[]').strip()
+                friction = tuple(float(f) for f in inner.split(b',')) if inner else ()
+            else:
+                friction = float(friction_text) if friction_text else math.nan
+            value = _number(quality)
+            results.append((grasp_id, GraspResult(
+                method=method, force_closure=force_closure,
+                quality=math.nan if value is None else value,
+                marginal=marginal_text == b'true',
+                verdicts={} if error is not None or not method else {method: force_closure},
+                reasons=reasons, q_p3=_number(q_p3), q_p4=_number(q_p4),
+                margin=_number(margin), epsilon=_number(epsilon),
+                n_contacts=int(n_contacts) if n_contacts else 0, friction=friction,
+                cone_edges=int(cone_edges) if cone_edges else 0,
+                eval_time_us=float(eval_time) if eval_time else 0.0, error=error)))
+    except (struct.error, ValueError):     # UnicodeDecodeError is a ValueError
+        return None
+    return results
+
+
+_NOT_CLOSURE_TEXT = f'{_NOT_FORCE_CLOSURE_PREFIX}: '
+_MARGINAL_NOT_CLOSURE_TEXT = f'{_NOT_FORCE_CLOSURE_PREFIX} (marginal): '
+_BOOL_TEXTS = (b'true', b'false')
+
+
 def _statuses(entries: Iterable[Tuple[Any, str, str, str, Sequence[Tuple[str, str]]]]
               ) -> List[GraspStatus]:
     """Parse ``(level, name, message, hardware_id, [(key, value)])`` status entries."""
     statuses = []
-    not_closure = f'{_NOT_FORCE_CLOSURE_PREFIX}: '
-    marginal_not_closure = f'{_NOT_FORCE_CLOSURE_PREFIX} (marginal): '
+    not_closure = _NOT_CLOSURE_TEXT
+    marginal_not_closure = _MARGINAL_NOT_CLOSURE_TEXT
     for level, name, message, hardware_id, pairs in entries:
         name = str(name)
         if name == QUERY_STATUS_NAME:
@@ -1201,8 +1377,9 @@ def _statuses(entries: Iterable[Tuple[Any, str, str, str, Sequence[Tuple[str, st
         else:
             continue
         values: Dict[str, Any] = dict.fromkeys(VALUE_KEYS)
-        for key, value in pairs:
-            values[str(key)] = _parse_value(str(key), str(value))
+        for key, text in pairs:
+            key = str(key)
+            values[key] = _VALUE_PARSERS.get(key, _parse_text)(key, text) if text else None
         message = str(message)
         method = values.get('method') or ''
         error = values.get('error')
@@ -1420,6 +1597,10 @@ _PADDING = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
 _CHUNK_END = (b'\x00', b'\x00\x00\x00\x00', b'\x00\x00\x00', b'\x00\x00')
 _KEY_PADDED = [c + _PADDING[len(c) & 3] for c in _KEY_CHUNKS]
 _LEVEL_BYTES = {0: b'\x00', 1: b'\x01', 2: b'\x02'}
+# Encoded texts, kept from message to message: most values repeat (booleans, the method,
+# counts, friction, '' for values not computed, reasons), so they are encoded once.
+_TEXT_CHUNKS: Dict[str, bytes] = {}
+_MAX_TEXT_CHUNKS = 4096
 
 
 def _column_texts(results: BatchResult, grasp_ids: List[int]) -> List[List[str]]:
@@ -1495,23 +1676,92 @@ def results_to_diagnostic_cdr(results: BatchResult, grasp_ids: Any, header: Head
         A CDR-serialized ``diagnostic_msgs/msg/DiagnosticArray``.
 
     """
+    return stamped_results_cdr(results, grasp_ids, _stamp_tuple(header.stamp),
+                               str(header.frame_id))
+
+
+def _single_texts(results: BatchResult, grasp_id: int
+                  ) -> Tuple[List[List[str]], List[str], List[int]]:
+    """Return what :func:`_column_texts`, :func:`_messages` and the levels give for one result."""
+    valid = bool(results.valid[0])
+    closure = bool(results.force_closure[0])
+    method = results.method
+    methods = results.methods
+    quality = float(results.quality[0])
+    error = results.errors[0]
+
+    def text(column: np.ndarray, computed: bool = True) -> str:
+        return repr(float(column[0])) if computed and valid else ''
+
+    texts = [
+        str(grasp_id), 'true' if closure else 'false', method,
+        repr(quality) if valid else '', text(results.q_p3, 'p3' in methods),
+        text(results.q_p4, 'p4' in methods), text(results.epsilon, 'epsilon' in methods),
+        text(results.margin, 'exact' in methods),
+        'true' if results.marginal[0] else 'false', str(int(results.n_contacts[0])),
+        _fmt_friction(results.friction[0]) if valid else '',
+        str(int(results.cone_edges)) if valid and results.cone_edges > 0 else '',
+        repr(float(results.eval_time_us[0])), error or '']
+    if not valid:
+        message, level = _INVALID_PREFIX + error, 2
+    elif closure:
+        label = _VALUE_LABELS.get(method, method)
+        message, level = f'{_FORCE_CLOSURE_PREFIX} ({method}, {label}={quality:.4g})', 0
+    else:
+        reason = results.reasons[method][0]
+        flag = ' (marginal)' if results.marginal[0] else ''
+        message = (f'{_NOT_FORCE_CLOSURE_PREFIX}{flag}: {reason}' if reason
+                   else f'{_NOT_FORCE_CLOSURE_PREFIX}{flag} ({method})')
+        level = 1
+    return [[t] for t in texts], [message], [level]
+
+
+def stamped_results_cdr(results: BatchResult, grasp_ids: Any, stamp: Tuple[int, int],
+                        frame_id: str) -> bytes:
+    """
+    Serialize a query's result message, as :func:`results_to_diagnostic_cdr`.
+
+    The node's path: the header is given as its values, so no message object is built.
+
+    Parameters
+    ----------
+    results : BatchResult
+        B results.
+    grasp_ids : (B,) array_like of int
+        The id of each grasp.
+    stamp : (int, int)
+        The query's ``header.stamp`` as ``(sec, nanosec)``.
+    frame_id : str
+        The query's ``header.frame_id``.
+
+    Returns
+    -------
+    bytes
+        A CDR-serialized ``diagnostic_msgs/msg/DiagnosticArray``.
+
+    """
     ids = np.asarray(grasp_ids, dtype=np.int64).reshape(-1).tolist()
     if len(ids) != len(results):
         raise ValueError(f'{len(results)} results but {len(ids)} grasp ids')
-    frame_text = str(header.frame_id)
+    frame_text = str(frame_id)
     frame = frame_text.encode() + b'\x00'
-    parts = [_CDR_HEADER, struct.pack('<iI', int(header.stamp.sec), int(header.stamp.nanosec)),
+    parts = [_CDR_HEADER, struct.pack('<iI', int(stamp[0]), int(stamp[1])),
              _UINT32.pack(len(frame)), frame]
     offset = 12 + len(frame)                 # payload offset, after the 4-byte header
     parts.append(_PADDING[offset & 3] + _UINT32.pack(len(ids)))
     offset += len(_PADDING[offset & 3]) + 4
-    columns = _column_texts(results, ids)
-    messages = _messages(results)
-    levels = np.where(~results.valid, 2, np.where(results.force_closure, 0, 1)).tolist()
+    if len(ids) == 1:               # a planner's single query: no column bookkeeping
+        columns, messages, levels = _single_texts(results, ids[0])
+    else:
+        columns = _column_texts(results, ids)
+        messages = _messages(results)
+        levels = np.where(~results.valid, 2, np.where(results.force_closure, 0, 1)).tolist()
     # Inside a status every string but the last starts 4-aligned, so each can be written as
     # a self-padded chunk; texts that repeat (booleans, method, counts) are encoded once.
     pack = _UINT32.pack
-    chunks: Dict[str, bytes] = {}
+    chunks = _TEXT_CHUNKS
+    if len(chunks) > _MAX_TEXT_CHUNKS:
+        chunks.clear()
 
     def chunk(text: str) -> bytes:
         data = text.encode()
@@ -1527,7 +1777,8 @@ def results_to_diagnostic_cdr(results: BatchResult, grasp_ids: Any, header: Head
     get = chunks.get
     for index, grasp_id in enumerate(ids):
         message = messages[index]
-        body = [chunk(f'{GRASP_STATUS_PREFIX}{grasp_id}'), get(message) or chunk(message),
+        body = [chunk(f'{GRASP_STATUS_PREFIX}{grasp_id}'),
+                get(message) or chunks.setdefault(message, chunk(message)),
                 frame_chunk, count_chunk, _KEY_PADDED[0], chunk(columns[0][index])]
         for key, column in layout:
             text = column[index]

@@ -190,6 +190,47 @@ def test_batch_equals_single_including_invalid_grasps():
         assert math.isnan(batch.q_p4[index])   # not computed
 
 
+def _batch_columns(batch):
+    """Everything a BatchResult holds except the timing."""
+    return {name: (value.tolist() if isinstance(value, np.ndarray) else value)
+            for name, value in vars(batch).items() if name != 'eval_time_us'} | {
+        'verdicts': {m: v.tolist() for m, v in batch.verdicts.items()}}
+
+
+@pytest.mark.parametrize('kwargs', [
+    {}, {'method': 'p4,exact', 'cone_edges': 8}, {'method': 'ray_shooting,epsilon'},
+    {'normal_direction': 'inward', 'torque_origin': (0.1, 0.0, -0.2), 'object_radius': 3.0},
+    {'torque_origin': np.array([0.1, 0.0, -0.2])}, {'engine': 'reference', 'method': 'p3'}])
+def test_a_kept_evaluator_equals_evaluate_batch(kwargs):
+    from grasp_quality import BatchEvaluator
+    from grasp_quality.random_grasps import spheroid_grasps
+    points, normals = spheroid_grasps(np.random.default_rng(5), 6)
+    normals[4, 0] = 0.0                                 # one invalid grasp
+    evaluator = BatchEvaluator(**kwargs)
+    for rows in (slice(0, 6), slice(4, 5), slice(1, 2)):    # a batch, and batches of one
+        expected = evaluate_batch(points[rows], normals[rows], friction=0.4, **kwargs)
+        np.testing.assert_equal(_batch_columns(evaluator(points[rows], normals[rows], 0.4)),
+                                _batch_columns(expected))     # NaN equals NaN here
+
+
+def test_remembered_arguments_are_checked_by_value_and_type():
+    # evaluate_batch remembers its checked arguments between calls: a bad value must still
+    # raise every time, and equal values of other types must not share a record.
+    points, normals = np.array([FIG2_POINTS]), -np.array([FIG2_INWARD])
+    for _ in range(2):
+        with pytest.raises(ValueError, match='unknown method'):
+            evaluate_batch(points, normals, method='p5')
+        with pytest.raises(InvalidGraspError, match='normal_direction'):
+            evaluate_batch(points, normals, normal_direction='sideways')
+    assert evaluate_batch(points, normals, cone_edges=12).valid.all()
+    as_float = evaluate_batch(points, normals, cone_edges=12.5)
+    assert not as_float.valid.any() and 'cone_edges' in as_float.errors[0]
+    one = evaluate_batch(points, normals, cone_edges=1)     # a valid count, too few edges
+    as_bool = evaluate_batch(points, normals, cone_edges=True)     # True == 1, but a bool
+    assert 'got True' in as_bool.errors[0] and as_bool.errors[0] != one.errors[0]
+    assert evaluate_batch(points, normals, torque_origin=[0.0, 0.0, 0.0]).valid.all()
+
+
 def test_batch_accepts_ragged_grasps():
     points = [np.array(FIG2_POINTS), np.array([(1.0, 0.0), (-1.0, 0.0)])]
     normals = [-np.array(FIG2_INWARD), np.array([(1.0, 0.0), (-1.0, 0.0)])]

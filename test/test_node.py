@@ -369,3 +369,35 @@ def test_service_answer_before_any_query_has_every_key(harness):
     assert set(answer) == {'stamp', 'frame_id', 'sequence', 'error', 'parameters',
                            'results'}
     assert answer['sequence'] == 0 and answer['results'] == []
+
+
+@pytest.mark.parametrize('kwargs', [{'friction': 0.5}, {}, {'grasp_ids': [4, 4, 4, 4]},
+                                    {'grasp_ids': [1, 1, 2, 2]}])
+def test_query_bytes_and_message_give_one_outcome(kwargs):
+    from grasp_quality.node import (default_settings, evaluate_message, evaluate_query,
+                                    outcome_to_cdr, outcome_to_diagnostic_array)
+    from rclpy.serialization import deserialize_message, serialize_message
+    msg = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='mug', stamp=(7, 8),
+                             **kwargs)
+    settings = default_settings()
+    from_bytes = evaluate_query(serialize_message(msg), settings)
+    from_message = evaluate_message(msg, settings)
+    assert (from_bytes.stamp, from_bytes.frame_id) == (from_message.stamp, 'mug') == \
+        ((7, 8), 'mug')
+    assert from_bytes.header == make_header('mug', (7, 8))
+    assert from_bytes.grasps.ids.tolist() == sorted(set(kwargs.get('grasp_ids', [0])))
+    built = outcome_to_diagnostic_array(from_bytes)
+    assert deserialize_message(outcome_to_cdr(from_bytes), DiagnosticArray) == built
+    # Equal up to the measured time: the same verdicts, values and reasons.
+    assert [(s.grasp_id, s.result.force_closure, s.result.quality, s.message)
+            for s in diagnostic_array_to_statuses(built)] == [
+        (s.grasp_id, s.result.force_closure, s.result.quality, s.message)
+        for s in diagnostic_array_to_statuses(outcome_to_diagnostic_array(from_message))]
+
+
+def test_unreadable_query_bytes_are_answered_with_a_stamp():
+    from grasp_quality.node import default_settings, evaluate_query
+    outcome = evaluate_query(b'\x00\x01\x00\x00\x07', default_settings(),
+                             clock_ns=lambda: 5_000_000_001)
+    assert outcome.results is None and outcome.error.startswith('cannot decode PointCloud2')
+    assert (outcome.stamp, outcome.frame_id) == ((5, 1), '')

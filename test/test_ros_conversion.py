@@ -566,7 +566,7 @@ def test_group_matches_masks(ids, huge):
     points = np.arange(ids.size * 3, dtype=np.float64).reshape(-1, 3)
     cloud = ContactCloud(
         points=points, normals=points + 0.5, grasp_ids=ids, friction=points[:, 0] / 7,
-        frame_id='o', stamp=(0, 0))
+        frame_id='o', stamp=(0, 0), has_grasp_ids=True)
     grouped = group_contacts(cloud)
     np.testing.assert_array_equal(grouped.ids, np.unique(ids))
     for g, gid in enumerate(grouped.ids):

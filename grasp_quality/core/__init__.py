@@ -7,12 +7,13 @@ shooting and Ferrari-Canny epsilon.
 """
 
 from .contacts import Grasp, InvalidGraspError, make_grasp
-from .evaluate import evaluate, evaluate_batch, evaluate_grasp, resolve_methods
+from .evaluate import (BatchEvaluator, evaluate, evaluate_batch, evaluate_grasp,
+                       resolve_methods)
 from .results import BatchResult, GraspResult, MethodOutcome, METHODS
 from .wrenches import primitive_wrenches, WrenchSet
 
 __all__ = [
-    'BatchResult', 'evaluate', 'evaluate_batch', 'evaluate_grasp', 'Grasp', 'GraspResult',
-    'InvalidGraspError', 'make_grasp', 'METHODS', 'MethodOutcome', 'primitive_wrenches',
-    'resolve_methods', 'WrenchSet',
+    'BatchEvaluator', 'BatchResult', 'evaluate', 'evaluate_batch', 'evaluate_grasp', 'Grasp',
+    'GraspResult', 'InvalidGraspError', 'make_grasp', 'METHODS', 'MethodOutcome',
+    'primitive_wrenches', 'resolve_methods', 'WrenchSet',
 ]

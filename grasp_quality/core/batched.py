@@ -563,3 +563,89 @@ def run_group(method: str, points: np.ndarray, normals: np.ndarray, friction: np
         if method in ('p3', 'p4'):
             value[:] = np.inf
     return code, value, detail, z_star
+
+
+#: Method codes of :func:`one_grasp`.
+METHOD_CODES = {'p3': 0, 'p4': 1, 'exact': 2, 'ray_shooting': 3}
+#: What :func:`one_grasp` returns for a grasp it leaves to the general path.
+UNPREPARED = -1
+
+
+@numba.njit(cache=True, nogil=True)
+def one_grasp(method, points, normals, friction, cone_edges, sign, origin, object_radius):
+    """
+    Validate and decide one grasp in one compiled call, as :func:`run_group` would.
+
+    The planner's one-grasp query: one dispatch instead of one per step, and no (B, ...)
+    bookkeeping in Python.  A grasp :func:`prepare_group` rejects, or one mixing frictional
+    and frictionless contacts, is not decided (code UNPREPARED): the general path explains
+    or routes it.
+
+    Parameters
+    ----------
+    method : int
+        A :data:`METHOD_CODES` value.
+    points, normals : (n, d) float64 ndarray
+        Contact points and normals as given, C-contiguous.
+    friction : (n,) float64 ndarray
+        Friction coefficients.
+    cone_edges : int
+        Edges of a spatial frictional cone.
+    sign : float
+        -1 for outward normals, +1 for inward ones.
+    origin : (d,) float64 ndarray
+        Torque origin (already validated).
+    object_radius : float
+        Torque scale, or 0 for the largest contact distance from the origin.
+
+    Returns
+    -------
+    code : int
+        The outcome code, or UNPREPARED.
+    value : float
+        The method's own value (t* for exact, z* for ray shooting).
+    detail : int
+        As :func:`run_group`'s.
+    z_star : float
+        z* for exact and ray shooting, else 0.
+    radius : float
+        The torque scale used.
+
+    """
+    count, dimension = points.shape
+    good, unit, radius = prepare_group(points.reshape((1, count, dimension)),
+                                       normals.reshape((1, count, dimension)),
+                                       friction.reshape((1, count)), cone_edges, sign,
+                                       origin, object_radius)
+    frictional = 0
+    for i in range(count):
+        if friction[i] > 0.0:
+            frictional += 1
+    if not good[0] or (frictional != 0 and frictional != count):
+        return UNPREPARED, 0.0, 0, 0.0, radius[0]
+    if frictional == 0:
+        columns = count
+    elif dimension == 3:
+        columns = count * cone_edges
+    else:
+        columns = count * 2
+    p = points.reshape((1, count, dimension))
+    f = friction.reshape((1, count))
+    z_star = 0.0
+    if method == 0:
+        codes, values, details = p3_kernel(p, unit, f, cone_edges, origin, radius, columns)
+        value = values[0]
+    elif method == 1:
+        codes, values, details = p4_kernel(p, unit, f, cone_edges, origin, radius, columns)
+        value = values[0]
+    else:
+        codes, z_values, t_values, details = margin_kernel(p, unit, f, cone_edges, origin,
+                                                           radius, columns)
+        z_star = z_values[0]
+        value = t_values[0] if method == 2 else z_star
+    code = codes[0]
+    if columns < (6 if dimension == 3 else 3) + 1:
+        code = TOO_FEW
+        if method <= 1:
+            value = np.inf
+    return code, value, details[0], z_star, radius[0]

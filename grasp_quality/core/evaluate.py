@@ -14,6 +14,7 @@ methods -> a result.  Two engines compute the same verdicts:
   the tests compare the fast engine against.
 """
 
+import math
 import time
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
@@ -39,6 +40,8 @@ _METHOD_FUNCTIONS: Dict[str, Callable] = {
 }
 
 MethodSpec = Union[str, Sequence[str]]
+# Position of each method's value column in METHODS order.
+_METHOD_INDEX = {method: k for k, method in enumerate(METHODS)}
 ProgressCallback = Callable[[int, int], None]
 
 
@@ -228,6 +231,8 @@ class _Settings:
         self.torque_origin = torque_origin
         self.object_radius = object_radius
         self.methods = methods
+        self.sign = -1.0 if normal_direction == 'outward' else 1.0
+        self.result_fields = _shared_fields(cone_edges, torque_origin)
         self._shared: Dict[int, Optional[tuple]] = {}
 
     def grasp(self, points, normals, friction) -> Grasp:
@@ -443,16 +448,21 @@ def _one_grasp_batch(points, normals, friction, settings: _Settings) -> Optional
     Evaluate a batch of one grasp straight from the kernels, or return None.
 
     The query of a planner's loop: a valid (n, d) grasp with one cone layout, no epsilon, and
-    every kernel decided.  It skips the group and column bookkeeping, which costs more than
-    the kernels for one grasp; anything else returns None and takes the general path, which
-    gives the same result.
+    every kernel decided.  One compiled call per method (:func:`.batched.one_grasp`)
+    validates and decides it, with none of the group and column bookkeeping, which costs
+    more than the kernels for one grasp; anything else returns None and takes the general
+    path, which gives the same result.
     """
-    if 'epsilon' in settings.methods:
+    methods = settings.methods
+    if 'epsilon' in methods:
         return None
     try:
-        p = np.array(points, dtype=np.float64)
-        q = np.array(normals, dtype=np.float64)
-        f = np.array(friction, dtype=np.float64)
+        p = np.ascontiguousarray(points, dtype=np.float64)
+        q = np.ascontiguousarray(normals, dtype=np.float64)
+        if isinstance(friction, float):
+            f = np.full(p.shape[0] if p.ndim else 0, friction)
+        else:
+            f = np.ascontiguousarray(friction, dtype=np.float64)
     except (TypeError, ValueError):
         return None
     if p.ndim != 2 or p.shape != q.shape or p.shape[0] == 0 or p.shape[1] not in (2, 3):
@@ -466,41 +476,37 @@ def _one_grasp_batch(points, normals, friction, settings: _Settings) -> Optional
     if shared is None:
         return None
     cone_edges, origin, given_radius = shared
-    sign = -1.0 if settings.normal_direction == 'outward' else 1.0
-    p, f = p[None], f[None]
-    good, unit, radius = batched.prepare_group(p, q[None], f, cone_edges, sign, origin,
-                                               given_radius)
-    frictional = f > 0
-    if not good[0] or frictional.any() != frictional.all():
-        return None
+    sign = settings.sign
     start = time.perf_counter()
-    not_computed = np.full(len(METHODS), np.nan)
-    values = {VALUE_FIELDS[m]: not_computed[k:k + 1] for k, m in enumerate(METHODS)}
-    verdicts: Dict[str, np.ndarray] = {}
+    values = [math.nan] * len(METHODS)
+    verdicts: Dict[str, bool] = {}
     reasons: Dict[str, List[str]] = {}
-    for method in settings.methods:
-        code, value, detail, z_star = batched.run_group(method, p, unit, f, cone_edges,
-                                                        origin, radius)
-        decision = int(code[0])
-        if decision == batched.NEEDS_REFERENCE:
+    radius = 0.0
+    for method in methods:
+        code, value, detail, z, radius = batched.one_grasp(
+            batched.METHOD_CODES[method], p, q, f, cone_edges, sign, origin, given_radius)
+        if code == batched.UNPREPARED or code == batched.NEEDS_REFERENCE:
             return None
-        z = float(z_star[0])
         gap = 1.0 - z if method in ('exact', 'ray_shooting') else 0.0
         verdicts[method] = code == batched.CLOSURE
-        values[VALUE_FIELDS[method]][0] = value[0]
-        reasons[method] = [_fast_reason(method, decision, int(detail[0]), gap, z)]
+        values[_METHOD_INDEX[method]] = value
+        reasons[method] = [_fast_reason(method, code, detail, gap, z)]
     elapsed_us = (time.perf_counter() - start) * 1e6
-    mu = f[0].tolist()
-    primary = settings.methods[0]
+    mu = f.tolist()
+    primary = methods[0]
+    # Every column of a batch of one is a one-element view of three small arrays.
+    floats = np.array(values + [values[_METHOD_INDEX[primary]], radius, elapsed_us])
+    flags = np.array([verdicts[m] for m in methods] + [verdicts[primary], False, True])
+    counts = np.array([count, dimension])
+    column = {VALUE_FIELDS[m]: floats[k:k + 1] for k, m in enumerate(METHODS)}
+    k = len(METHODS)
     return BatchResult(
-        method=primary, methods=settings.methods, force_closure=verdicts[primary].copy(),
-        quality=values[VALUE_FIELDS[primary]].copy(), marginal=np.zeros(1, dtype=bool),
-        valid=np.ones(1, dtype=bool), object_radius=radius,
-        eval_time_us=np.array([elapsed_us]), n_contacts=np.array([count]),
-        dimension=np.array([dimension]),
+        method=primary, methods=methods, force_closure=flags[-3:-2], quality=floats[k:k + 1],
+        marginal=flags[-2:-1], valid=flags[-1:], object_radius=floats[k + 1:k + 2],
+        eval_time_us=floats[k + 2:], n_contacts=counts[:1], dimension=counts[1:],
         friction=[mu[0] if mu.count(mu[0]) == count else tuple(mu)],
-        verdicts=verdicts, reasons=reasons, errors=[None],
-        **_shared_fields(settings.cone_edges, settings.torque_origin), **values)
+        verdicts={m: flags[j:j + 1] for j, m in enumerate(methods)}, reasons=reasons,
+        errors=[None], **settings.result_fields, **column)
 
 
 def _prepared_grasp(points, unit_normals, friction, cone_edges, origin, radius) -> Grasp:
@@ -559,6 +565,113 @@ def _fast_grasp(points, normals, friction, cone_edges, normal_direction, torque_
     return _prepared_grasp(p, unit[0], f, cone_edges, origin, scale[0])
 
 
+class BatchEvaluator:
+    """
+    :func:`evaluate_batch` with its batch-wide arguments checked once, for a loop of calls.
+
+    A planner (or the node) that evaluates grasp after grasp with the same parameters keeps
+    one evaluator: each call then pays only for its grasps.  ``BatchEvaluator(**kw)(points,
+    normals, friction)`` equals ``evaluate_batch(points, normals, friction, **kw)``.
+
+    Parameters
+    ----------
+    cone_edges, method, normal_direction, torque_origin, object_radius, engine, chunk_size
+        As for :func:`evaluate_batch`.
+
+    Raises
+    ------
+    ValueError
+        For an unknown method, normal direction or engine (an :class:`InvalidGraspError`
+        for the normal direction, as :func:`evaluate_batch` raises it).
+
+    """
+
+    def __init__(self, cone_edges: int = 12, method: MethodSpec = 'p3',
+                 normal_direction: str = 'outward', torque_origin: Optional[ArrayLike] = None,
+                 object_radius: Optional[float] = None, engine: str = 'fast',
+                 chunk_size: int = DEFAULT_CHUNK) -> None:
+        methods = resolve_methods(method)
+        if normal_direction not in NORMAL_DIRECTIONS:
+            raise InvalidGraspError(
+                f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
+        if engine not in ENGINES:
+            raise ValueError(f"engine must be 'fast' or 'reference', got {engine!r}")
+        self.methods = methods
+        self.engine = engine
+        self.chunk_size = max(1, int(chunk_size))
+        self._cone_edges = cone_edges
+        self._torque_origin = torque_origin
+        self._settings = _Settings(cone_edges, normal_direction, torque_origin, object_radius,
+                                   methods)
+        # A batch of one goes straight to the kernels, unless epsilon (qhull) is asked for.
+        self._one_grasp = engine == 'fast' and 'epsilon' not in methods
+
+    def __call__(self, points: Union[ArrayLike, Sequence[ArrayLike]],
+                 normals: Union[ArrayLike, Sequence[ArrayLike]],
+                 friction: Union[ArrayLike, Sequence[ArrayLike]] = 0.5,
+                 progress: Optional[ProgressCallback] = None) -> BatchResult:
+        """
+        Evaluate many grasps, as :func:`evaluate_batch` (same arguments and result).
+
+        Parameters
+        ----------
+        points : (B, n, d) array_like or sequence of (n_b, d) array_like
+            Contact points of each grasp.
+        normals : like ``points``
+            Surface normals of each grasp.
+        friction : float, (B,) array_like, (B, n) array_like or sequence
+            One coefficient for all, one per grasp, or one per contact of each grasp.
+        progress : callable(done, total), optional
+            Called after each chunk with the number of grasps evaluated so far.
+
+        Returns
+        -------
+        BatchResult
+
+        """
+        count = len(points)
+        if len(normals) != count:
+            raise ValueError(f'normals has {len(normals)} entries for {count} grasps')
+        settings = self._settings
+        if count == 1 and self._one_grasp:
+            friction_0 = friction if isinstance(friction, float) else _per_grasp(
+                friction, 1, 'friction')[0]
+            result = _one_grasp_batch(points[0], normals[0], friction_0, settings)
+            if result is not None:
+                if progress is not None:
+                    progress(1, 1)
+                return result
+        methods, cone_edges, torque_origin = self.methods, self._cone_edges, self._torque_origin
+        columns = _Columns(count, methods)
+        done = [0]
+
+        def report(amount: int) -> None:
+            done[0] += amount
+            if progress is not None and amount:
+                progress(done[0], count)
+
+        if self.engine == 'reference':
+            friction_list = _per_grasp(friction, count, 'friction')
+            for index in range(count):
+                columns.put_result(index, settings.reference(points[index], normals[index],
+                                                             friction_list[index]))
+                if (index + 1) % 256 == 0 or index + 1 == count:
+                    report((index + 1) - done[0])
+            return columns.result(cone_edges, torque_origin)
+        groups, irregular = _regular_groups(points, normals, friction, count)
+        friction_list = None
+        for index in irregular:
+            if friction_list is None:
+                friction_list = _per_grasp(friction, count, 'friction')
+            columns.put_result(index, settings.reference(points[index], normals[index],
+                                                         friction_list[index]))
+        report(len(irregular))
+        for indices, group_points, group_normals, group_friction in groups:
+            _evaluate_group(columns, indices, group_points, group_normals, group_friction,
+                            settings, self.chunk_size, report)
+        return columns.result(cone_edges, torque_origin)
+
+
 def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
                    normals: Union[ArrayLike, Sequence[ArrayLike]],
                    friction: Union[ArrayLike, Sequence[ArrayLike]] = 0.5,
@@ -601,51 +714,38 @@ def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
         lengths do not match; per-grasp problems are reported in the result instead.
 
     """
-    methods = resolve_methods(method)
-    if normal_direction not in NORMAL_DIRECTIONS:
-        raise InvalidGraspError(
-            f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
-    if engine not in ENGINES:
-        raise ValueError(f"engine must be 'fast' or 'reference', got {engine!r}")
-    count = len(points)
-    if len(normals) != count:
-        raise ValueError(f'normals has {len(normals)} entries for {count} grasps')
-    settings = _Settings(cone_edges, normal_direction, torque_origin, object_radius, methods)
-    if count == 1 and engine == 'fast':
-        friction_0 = _per_grasp(friction, 1, 'friction')[0]
-        result = _one_grasp_batch(points[0], normals[0], friction_0, settings)
-        if result is not None:
-            if progress is not None:
-                progress(1, 1)
-            return result
-    columns = _Columns(count, methods)
-    done = [0]
+    evaluator = _evaluator(cone_edges, method, normal_direction, torque_origin,
+                           object_radius, engine, chunk_size)
+    return evaluator(points, normals, friction, progress)
 
-    def report(amount: int) -> None:
-        done[0] += amount
-        if progress is not None and amount:
-            progress(done[0], count)
 
-    if engine == 'reference':
-        friction_list = _per_grasp(friction, count, 'friction')
-        for index in range(count):
-            columns.put_result(index, settings.reference(points[index], normals[index],
-                                                         friction_list[index]))
-            if (index + 1) % 256 == 0 or index + 1 == count:
-                report((index + 1) - done[0])
-        return columns.result(cone_edges, torque_origin)
-    groups, irregular = _regular_groups(points, normals, friction, count)
-    friction_list = None
-    for index in irregular:
-        if friction_list is None:
-            friction_list = _per_grasp(friction, count, 'friction')
-        columns.put_result(index, settings.reference(points[index], normals[index],
-                                                     friction_list[index]))
-    report(len(irregular))
-    for indices, group_points, group_normals, group_friction in groups:
-        _evaluate_group(columns, indices, group_points, group_normals, group_friction,
-                        settings, max(1, int(chunk_size)), report)
-    return columns.result(cone_edges, torque_origin)
+# Evaluators of recent calls: a loop of evaluate_batch or evaluate calls repeats one set
+# of arguments, which is then checked once.  Only hashable arguments (tuples, numbers, str,
+# None) are remembered, keyed with their types so that 12 and 12.0 stay apart.
+_RECENT_EVALUATORS: Dict[tuple, BatchEvaluator] = {}
+_MAX_RECENT_EVALUATORS = 16
+
+
+def _evaluator(cone_edges, method, normal_direction, torque_origin, object_radius, engine,
+               chunk_size) -> BatchEvaluator:
+    """Return the :class:`BatchEvaluator` of these arguments, remembered when hashable."""
+    arguments = (cone_edges, method, normal_direction, torque_origin, object_radius, engine,
+                 chunk_size)
+    if not (torque_origin is None or isinstance(torque_origin, tuple)) or not (
+            isinstance(method, (str, tuple))):
+        return BatchEvaluator(*arguments)
+    try:
+        key = tuple((type(a), a) for a in arguments) + tuple(
+            type(c) for c in torque_origin or ())
+        evaluator = _RECENT_EVALUATORS.get(key)
+    except TypeError:               # something unhashable: not remembered
+        return BatchEvaluator(*arguments)
+    if evaluator is None:
+        evaluator = BatchEvaluator(*arguments)     # raises for bad arguments: not remembered
+        if len(_RECENT_EVALUATORS) >= _MAX_RECENT_EVALUATORS:
+            _RECENT_EVALUATORS.clear()
+        _RECENT_EVALUATORS[key] = evaluator
+    return evaluator
 
 
 def evaluate(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
