@@ -33,7 +33,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from .cdr import (CdrError, PointFieldLayout, read_diagnostic_array, read_point_cloud2,
                   write_point_cloud2)
 from .core import wrenches
-from .core.results import BatchResult, GraspResult
+from .core.results import BatchResult, construct, GraspResult
 
 __all__ = [
     'CloudFormatError', 'ContactCloud', 'GroupedContacts', 'GraspStatus',
@@ -401,6 +401,9 @@ class _CloudPlan:
 # Layouts seen recently, keyed by (fields as tuples, point_step, is_bigendian).
 _PLANS: Dict[Tuple, _CloudPlan] = {}
 _MAX_PLANS = 64
+# The last layout's (fields, point_step, big_endian, plan): the CDR reader hands out the same
+# fields tuple for a layout it recognises, so an identity test skips hashing the fields.
+_LAST_PLAN: List[Optional[Tuple]] = [None]
 
 
 def _run(fields: Mapping[str, Any], names: Sequence[str], order: str) -> Optional[Tuple]:
@@ -426,9 +429,14 @@ def _cloud_plan(fields: Sequence[Any], point_step: int, big_endian: bool) -> _Cl
     if not isinstance(fields, tuple):  # PointField messages; the CDR reader gives tuples
         fields = tuple(PointFieldLayout(pf.name, int(pf.offset), int(pf.datatype),
                                         int(pf.count)) for pf in fields)
+    last = _LAST_PLAN[0]
+    if last is not None and last[0] is fields and last[1] == point_step and \
+            last[2] == big_endian:       # the same remembered layout as the last query
+        return last[3]
     key = (fields, point_step, big_endian)
     plan = _PLANS.get(key)
     if plan is not None:
+        _LAST_PLAN[0] = key + (plan,)
         return plan
     found = _check_fields(fields)
     _check_placement(found, point_step)
@@ -449,6 +457,7 @@ def _cloud_plan(fields: Sequence[Any], point_step: int, big_endian: bool) -> _Cl
     if len(_PLANS) >= _MAX_PLANS:
         _PLANS.clear()
     _PLANS[key] = plan
+    _LAST_PLAN[0] = key + (plan,)
     return plan
 
 
@@ -477,8 +486,10 @@ def _read_contacts(plan: _CloudPlan, buffer: Any, height: int, width: int, point
                    row_step: int, frame_id: str, stamp: Tuple[int, int]) -> ContactCloud:
     """Copy the contacts out of a checked cloud buffer."""
     n_points = height * width
-    records = np.ndarray(shape=(height, width), dtype=plan.dtype, buffer=buffer,
-                         strides=(row_step, point_step))
+    records = None
+    if plan.has_grasp_id or plan.block_run is None:
+        records = np.ndarray(shape=(height, width), dtype=plan.dtype, buffer=buffer,
+                             strides=(row_step, point_step))
     if plan.has_grasp_id:
         grasp_ids = records['grasp_id'].astype(np.int64).reshape(n_points)
     else:
@@ -834,9 +845,6 @@ def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dty
         raise ValueError(f'normals must have shape {pts.shape}, not {nrm.shape}')
     n_points = pts.shape[0]
     order = '>' if big_endian else '<'
-    names = list(REQUIRED_FIELDS)
-    formats = [order + code] * len(REQUIRED_FIELDS)
-    types = [datatype] * len(REQUIRED_FIELDS)
 
     ids = None
     if grasp_ids is not None:
@@ -850,9 +858,6 @@ def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dty
         info = np.iinfo(np.int32 if negative else np.uint32)
         if ids.size and (int(ids.min()) < info.min or int(ids.max()) > info.max):
             raise ValueError(f'grasp_ids must fit in {info.dtype}')
-        names.append('grasp_id')
-        formats.append(order + ('i4' if negative else 'u4'))
-        types.append(PointField.INT32 if negative else PointField.UINT32)
 
     mu = None
     if friction is not None:
@@ -860,9 +865,6 @@ def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dty
         if mu.shape not in ((), (n_points,)):
             raise ValueError(f'friction must be a scalar or have shape ({n_points},), '
                              f'not {mu.shape}')
-        names.append('friction')
-        formats.append(order + code)
-        types.append(datatype)
 
     if ids is None:  # one float type throughout: the point data is a plain (P, k) array
         block = np.empty((n_points, 6 if mu is None else 7), dtype=_block_dtype(order, code))
@@ -877,14 +879,22 @@ def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dty
             point_step=block.shape[1] * _DATATYPE_SIZES[datatype], width=n_points,
             data=block.tobytes(), is_dense=bool(finite.all()))
     is_dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
+    negative = bool(ids.size) and int(ids.min()) < 0
+    names = list(REQUIRED_FIELDS) + ['grasp_id']
+    formats = [order + code] * len(REQUIRED_FIELDS) + [order + ('i4' if negative else 'u4')]
+    types = [datatype] * len(REQUIRED_FIELDS) + [
+        PointField.INT32 if negative else PointField.UINT32]
+    if mu is not None:
+        names.append('friction')
+        formats.append(order + code)
+        types.append(datatype)
     packed = np.dtype({'names': names, 'formats': formats})
     array = np.empty(n_points, dtype=packed)
     for k, name in enumerate(('x', 'y', 'z')):
         array[name] = pts[:, k]
     for k, name in enumerate(('normal_x', 'normal_y', 'normal_z')):
         array[name] = nrm[:, k]
-    if ids is not None:
-        array['grasp_id'] = ids
+    array['grasp_id'] = ids
     if mu is not None:
         array['friction'] = mu
 
@@ -1342,16 +1352,17 @@ def diagnostic_cdr_to_results(data: bytes) -> Optional[List[Tuple[int, GraspResu
             else:
                 friction = float(friction_text) if friction_text else math.nan
             value = _number(quality)
-            results.append((grasp_id, GraspResult(
-                method=method, force_closure=force_closure,
-                quality=math.nan if value is None else value,
-                marginal=marginal_text == b'true',
-                verdicts={} if error is not None or not method else {method: force_closure},
-                reasons=reasons, q_p3=_number(q_p3), q_p4=_number(q_p4),
-                margin=_number(margin), epsilon=_number(epsilon),
-                n_contacts=int(n_contacts) if n_contacts else 0, friction=friction,
-                cone_edges=int(cone_edges) if cone_edges else 0,
-                eval_time_us=float(eval_time) if eval_time else 0.0, error=error)))
+            results.append((grasp_id, construct(GraspResult, {
+                'method': method, 'force_closure': force_closure,
+                'quality': math.nan if value is None else value,
+                'marginal': marginal_text == b'true',
+                'verdicts': {} if error is not None or not method else {method: force_closure},
+                'reasons': reasons, 'q_p3': _number(q_p3), 'q_p4': _number(q_p4),
+                'margin': _number(margin), 'z_star': None, 'epsilon': _number(epsilon),
+                'n_contacts': int(n_contacts) if n_contacts else 0, 'dimension': 0,
+                'friction': friction, 'cone_edges': int(cone_edges) if cone_edges else 0,
+                'torque_origin': (), 'object_radius': math.nan,
+                'eval_time_us': float(eval_time) if eval_time else 0.0, 'error': error})))
     except (struct.error, ValueError):     # UnicodeDecodeError is a ValueError
         return None
     return results
@@ -1702,18 +1713,8 @@ def _single_texts(results: BatchResult, grasp_id: int
         _fmt_friction(results.friction[0]) if valid else '',
         str(int(results.cone_edges)) if valid and results.cone_edges > 0 else '',
         repr(float(results.eval_time_us[0])), error or '']
-    if not valid:
-        message, level = _INVALID_PREFIX + error, 2
-    elif closure:
-        label = _VALUE_LABELS.get(method, method)
-        message, level = f'{_FORCE_CLOSURE_PREFIX} ({method}, {label}={quality:.4g})', 0
-    else:
-        reason = results.reasons[method][0]
-        flag = ' (marginal)' if results.marginal[0] else ''
-        message = (f'{_NOT_FORCE_CLOSURE_PREFIX}{flag}: {reason}' if reason
-                   else f'{_NOT_FORCE_CLOSURE_PREFIX}{flag} ({method})')
-        level = 1
-    return [[t] for t in texts], [message], [level]
+    level = 2 if not valid else 0 if closure else 1
+    return [[t] for t in texts], _messages(results), [level]
 
 
 def stamped_results_cdr(results: BatchResult, grasp_ids: Any, stamp: Tuple[int, int],
@@ -1725,10 +1726,8 @@ def stamped_results_cdr(results: BatchResult, grasp_ids: Any, stamp: Tuple[int, 
 
     Parameters
     ----------
-    results : BatchResult
-        B results.
-    grasp_ids : (B,) array_like of int
-        The id of each grasp.
+    results, grasp_ids
+        As for :func:`results_to_diagnostic_cdr`.
     stamp : (int, int)
         The query's ``header.stamp`` as ``(sec, nanosec)``.
     frame_id : str

@@ -334,3 +334,18 @@ def test_epsilon_survives_qhull_duplicate_ridges():
     result = evaluate(points, normals, friction=1.0, method='epsilon,exact')
     assert result.verdicts == {'epsilon': True, 'exact': True}, result.reasons
     assert result.epsilon == pytest.approx(0.2010335054255239, rel=1e-6)
+
+
+def test_construct_builds_what_init_builds_and_wants_every_field():
+    from dataclasses import fields
+    from grasp_quality.core.results import BatchResult, construct, GraspResult
+    batch = evaluate_batch(np.array([FIG2_POINTS]), -np.array([FIG2_INWARD]), method='p3,exact')
+    for value in (batch, batch[0]):
+        cls = type(value)
+        values = {f.name: getattr(value, f.name) for f in fields(cls)}
+        built = construct(cls, values)
+        assert type(built) is cls and repr(built) == repr(cls(**values))
+        assert vars(built).keys() == vars(cls(**values)).keys()
+        with pytest.raises(TypeError, match='needs a value for each of its fields'):
+            construct(cls, {k: v for k, v in values.items() if k != 'method'})
+    assert isinstance(batch, BatchResult) and isinstance(batch[0], GraspResult)

@@ -589,14 +589,8 @@ def one_grasp(method, points, normals, friction, cone_edges, sign, origin, objec
         Contact points and normals as given, C-contiguous.
     friction : (n,) float64 ndarray
         Friction coefficients.
-    cone_edges : int
-        Edges of a spatial frictional cone.
-    sign : float
-        -1 for outward normals, +1 for inward ones.
-    origin : (d,) float64 ndarray
-        Torque origin (already validated).
-    object_radius : float
-        Torque scale, or 0 for the largest contact distance from the origin.
+    cone_edges, sign, origin, object_radius
+        As for :func:`prepare_group`.
 
     Returns
     -------

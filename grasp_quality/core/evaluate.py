@@ -28,7 +28,8 @@ from .contacts import (Grasp, InvalidGraspError, make_grasp, NORMAL_DIRECTIONS,
 from .epsilon import epsilon
 from .exact import exact
 from .ray_shooting import ray_shooting
-from .results import BatchResult, GraspResult, MethodOutcome, METHODS, VALUE_FIELDS
+from .results import (BatchResult, construct, GraspResult, MethodOutcome, METHODS,
+                      VALUE_FIELDS)
 from .wrenches import primitive_wrenches
 
 _METHOD_FUNCTIONS: Dict[str, Callable] = {
@@ -500,13 +501,13 @@ def _one_grasp_batch(points, normals, friction, settings: _Settings) -> Optional
     counts = np.array([count, dimension])
     column = {VALUE_FIELDS[m]: floats[k:k + 1] for k, m in enumerate(METHODS)}
     k = len(METHODS)
-    return BatchResult(
+    return construct(BatchResult, dict(
         method=primary, methods=methods, force_closure=flags[-3:-2], quality=floats[k:k + 1],
         marginal=flags[-2:-1], valid=flags[-1:], object_radius=floats[k + 1:k + 2],
         eval_time_us=floats[k + 2:], n_contacts=counts[:1], dimension=counts[1:],
         friction=[mu[0] if mu.count(mu[0]) == count else tuple(mu)],
         verdicts={m: flags[j:j + 1] for j, m in enumerate(methods)}, reasons=reasons,
-        errors=[None], **settings.result_fields, **column)
+        errors=[None], **settings.result_fields, **column))
 
 
 def _prepared_grasp(points, unit_normals, friction, cone_edges, origin, radius) -> Grasp:

@@ -9,7 +9,7 @@ grasps.
 
 from dataclasses import dataclass, field
 import math
-from typing import Dict, Iterator, List, Mapping, Optional, Tuple, Union
+from typing import Any, Dict, Iterator, List, Mapping, Optional, Tuple, Type, TypeVar, Union
 
 import numpy as np
 
@@ -28,6 +28,42 @@ VALUE_FIELDS: Mapping[str, str] = {
 
 class InvalidGraspError(ValueError):
     """Raised by :func:`grasp_quality.evaluate` for invalid contacts or parameters."""
+
+
+Frozen = TypeVar('Frozen')
+
+
+def construct(cls: Type[Frozen], values: Mapping[str, Any]) -> Frozen:
+    """
+    Build a frozen dataclass from a value for every field, without its generated __init__.
+
+    That __init__ sets each field through ``object.__setattr__``, about 0.1 us a field: 3 us
+    for a BatchResult, on the path of every one-grasp query.  Here the instance's __dict__ is
+    filled in one call; the result equals ``cls(**values)`` (the tests compare the two).
+
+    Parameters
+    ----------
+    cls : type
+        A frozen dataclass without ``__post_init__``.
+    values : mapping of str to object
+        Every field's value.
+
+    Returns
+    -------
+    cls
+
+    Raises
+    ------
+    TypeError
+        ``values`` does not name every field exactly once.
+
+    """
+    if len(values) != len(cls.__dataclass_fields__):
+        raise TypeError(f'{cls.__name__} needs a value for each of its fields '
+                        f'{sorted(cls.__dataclass_fields__)}, got {sorted(values)}')
+    instance = object.__new__(cls)
+    instance.__dict__.update(values)
+    return instance
 
 
 @dataclass(frozen=True)
