@@ -8,7 +8,9 @@ This is the only module that knows the message layouts of the node interface:
   :func:`make_batch_cloud`);
 - ``diagnostic_msgs/msg/DiagnosticArray`` results (:func:`results_to_diagnostic_array`,
   :func:`query_error_to_diagnostic_array` and the inverse
-  :func:`diagnostic_array_to_statuses`);
+  :func:`diagnostic_array_to_statuses`; straight to and from bytes,
+  :func:`stamped_results_cdr`, :func:`diagnostic_cdr_to_statuses` and the one-pass
+  :func:`diagnostic_cdr_to_results`);
 - ``visualization_msgs/msg/MarkerArray`` markers (:func:`results_to_marker_array`).
 
 Cloud conversion is vectorised numpy: a structured dtype built from the ``PointField`` list
@@ -1612,6 +1614,9 @@ _LEVEL_BYTES = {0: b'\x00', 1: b'\x01', 2: b'\x02'}
 # counts, friction, '' for values not computed, reasons), so they are encoded once.
 _TEXT_CHUNKS: Dict[str, bytes] = {}
 _MAX_TEXT_CHUNKS = 4096
+# For each key after grasp_id but the last: value text -> the key and the value, encoded.
+_PAIR_CHUNKS: List[Dict[str, bytes]] = [{} for _ in VALUE_KEYS[1:-1]]
+_CHUNK_CACHES = [_TEXT_CHUNKS] + _PAIR_CHUNKS
 
 
 def _column_texts(results: BatchResult, grasp_ids: List[int]) -> List[List[str]]:
@@ -1756,44 +1761,46 @@ def stamped_results_cdr(results: BatchResult, grasp_ids: Any, stamp: Tuple[int, 
         messages = _messages(results)
         levels = np.where(~results.valid, 2, np.where(results.force_closure, 0, 1)).tolist()
     # Inside a status every string but the last starts 4-aligned, so each can be written as
-    # a self-padded chunk; texts that repeat (booleans, method, counts) are encoded once.
+    # a self-padded chunk, and each key with its value as one piece; texts that repeat
+    # (booleans, method, counts, '' for values not computed, eval_time_us per chunk,
+    # reasons) are encoded once and kept from message to message.
     pack = _UINT32.pack
-    chunks = _TEXT_CHUNKS
-    if len(chunks) > _MAX_TEXT_CHUNKS:
-        chunks.clear()
+    for cache in _CHUNK_CACHES:          # bounded: unique values (qualities) pile up
+        if len(cache) > _MAX_TEXT_CHUNKS:
+            cache.clear()
 
     def chunk(text: str) -> bytes:
         data = text.encode()
         size = len(data) + 1
         return pack(size) + data + _CHUNK_END[size & 3]
 
+    messages_get = _TEXT_CHUNKS.get
     frame_chunk = chunk(frame_text)
-    count_chunk = pack(len(_KEY_CHUNKS))
-    # Only the id is unique to each grasp; every other text repeats (booleans, method,
-    # counts, '' for values not computed, eval_time_us per chunk, q_p3 = quality, reasons).
-    layout = list(zip(_KEY_PADDED[1:], columns[1:-1]))
+    head = frame_chunk + pack(len(_KEY_CHUNKS)) + _KEY_PADDED[0]
+    # Only the id is unique to each grasp: it is encoded here, the rest looked up.
+    layout = list(zip(_PAIR_CHUNKS, _KEY_PADDED[1:], columns[1:-1]))
+    last_key = _KEY_PADDED[-1]
     append = parts.append
-    get = chunks.get
+    # The level byte follows the previous status directly, then padding to 4; every piece
+    # of a status is a multiple of 4 bytes long but its last string, so the offset mod 4
+    # after a status is that string's length (with terminator) mod 4.
+    offset &= 3
     for index, grasp_id in enumerate(ids):
         message = messages[index]
-        body = [chunk(f'{GRASP_STATUS_PREFIX}{grasp_id}'),
-                get(message) or chunks.setdefault(message, chunk(message)),
-                frame_chunk, count_chunk, _KEY_PADDED[0], chunk(columns[0][index])]
-        for key, column in layout:
+        append(_LEVEL_BYTES[levels[index]] + _PADDING[(offset + 1) & 3]
+               + chunk(f'{GRASP_STATUS_PREFIX}{grasp_id}'))
+        append(messages_get(message) or _TEXT_CHUNKS.setdefault(message, chunk(message)))
+        append(head)
+        append(chunk(columns[0][index]))
+        for pairs, key, column in layout:
             text = column[index]
-            value = get(text)
-            if value is None:
-                value = chunks[text] = chunk(text)
-            body.append(key)
-            body.append(value)
-        body.append(_KEY_PADDED[-1])
+            pair = pairs.get(text)
+            if pair is None:
+                pair = pairs[text] = key + chunk(text)
+            append(pair)
         last = columns[-1][index].encode() + b'\x00'
-        body.append(pack(len(last)) + last)
-        # The level byte follows the previous status directly; then pad to 4.
-        lead = _PADDING[(offset + 1) & 3]
-        status = _LEVEL_BYTES[levels[index]] + lead + b''.join(body)
-        append(status)
-        offset += len(status)
+        append(last_key + pack(len(last)) + last)
+        offset = len(last) & 3
     return b''.join(parts)
 
 

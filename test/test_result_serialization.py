@@ -165,3 +165,16 @@ def test_damaged_bytes_read_as_the_general_reader_reads_them(position, value):
         assert fast is None
     else:
         assert fast is None or fast == general
+
+
+def test_encoded_texts_kept_between_messages_stay_bounded():
+    from grasp_quality import ros_conversion
+    points, normals = spheroid_grasps(np.random.default_rng(6), 6000)
+    for start in range(0, 6000, 500):     # ~6,000 distinct qualities in 12 messages
+        rows = slice(start, start + 500)
+        results = evaluate_batch(points[rows], normals[rows], friction=1.0)
+        data = results_to_diagnostic_cdr(results, np.arange(500), make_header())
+        assert deserialize_message(data, DiagnosticArray) == results_to_diagnostic_array(
+            results, np.arange(500), make_header())
+    sizes = [len(cache) for cache in ros_conversion._CHUNK_CACHES]
+    assert max(sizes) <= ros_conversion._MAX_TEXT_CHUNKS + 500, sizes
