@@ -83,6 +83,9 @@ from .ros_conversion import (CloudFormatError, ContactCloud, group_contacts, Gro
                              results_to_marker_array, stamped_results_cdr)
 
 NODE_NAME = 'grasp_quality'
+#: The grasp of the paper's Fig. 2 (outward normals): what the node evaluates at start-up.
+WARM_UP_POINTS = np.array([(2.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.0, 0.0, 2.0), (1.2, -2.0, 0.0)])
+WARM_UP_NORMALS = np.array([(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, -1.0, 0.0)])
 #: Values of the ``record_compression`` parameter.
 RECORD_COMPRESSIONS = ('none', 'zstd', 'lz4')
 
@@ -640,6 +643,7 @@ class GraspQualityNode(Node):
         self._start_recording(qos, latched)
         self._publish_parameters()
         self._health_timer = self.create_timer(1.0, self._publish_health)
+        self._warm_up()
         self.get_logger().info(
             f'ready: {self._contacts.topic_name} -> {self._result_publisher.topic_name}, '
             f"service {self.resolve_service_name('~/evaluate')}, "
@@ -767,6 +771,23 @@ class GraspQualityNode(Node):
         """Close the bag, then destroy the node."""
         self.stop_recording()
         super().destroy_node()
+
+    def _warm_up(self) -> None:
+        """
+        Evaluate a grasp alone and in a batch before the first query arrives.
+
+        numba compiles the kernels on their first call, or loads them from its cache: about
+        15 s on the first start after installing, 0.2 s after that.  Doing it here keeps
+        that time out of the first query, whose sender may time out meanwhile.
+        """
+        start = time.monotonic()
+        for batch in (1, 2):
+            self._settings.evaluator(np.repeat(WARM_UP_POINTS[None], batch, axis=0),
+                                     np.repeat(WARM_UP_NORMALS[None], batch, axis=0), 0.5)
+        elapsed = time.monotonic() - start
+        if elapsed > 1.0:
+            self.get_logger().info(f'compiled the evaluation kernels in {elapsed:.1f} s '
+                                   '(numba caches them: later starts take a fraction of this)')
 
     # Parameters -------------------------------------------------------------------------
 

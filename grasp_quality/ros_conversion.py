@@ -501,9 +501,12 @@ def _read_contacts(plan: _CloudPlan, buffer: Any, height: int, width: int, point
         block = np.ndarray(shape=(height, width, k), dtype=code, buffer=buffer, offset=offset,
                            strides=(row_step, point_step, size)).astype(np.float64)
         block = block.reshape(n_points, k)
-        return ContactCloud(points=block[:, 0:3], normals=block[:, 3:6], grasp_ids=grasp_ids,
-                            friction=block[:, 6] if k == 7 else None, frame_id=frame_id,
-                            stamp=stamp, has_grasp_ids=plan.has_grasp_id)
+        # Contiguous columns, as the other path gives: the compiled kernels then see one
+        # array layout whatever the cloud's (one compiled version, no copies later).
+        return ContactCloud(points=block[:, 0:3].copy(), normals=block[:, 3:6].copy(),
+                            grasp_ids=grasp_ids,
+                            friction=block[:, 6].copy() if k == 7 else None,
+                            frame_id=frame_id, stamp=stamp, has_grasp_ids=plan.has_grasp_id)
 
     def columns(run: Optional[Tuple[int, str, int]], keys: Sequence[str]) -> np.ndarray:
         if run is not None:

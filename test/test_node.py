@@ -401,3 +401,26 @@ def test_unreadable_query_bytes_are_answered_with_a_stamp():
                              clock_ns=lambda: 5_000_000_001)
     assert outcome.results is None and outcome.error.startswith('cannot decode PointCloud2')
     assert (outcome.stamp, outcome.frame_id) == ((5, 1), '')
+
+
+def test_the_kernels_are_ready_before_the_first_query():
+    # Compiling (or loading) the numba kernels takes seconds the first time; the node does
+    # it while starting, for a grasp alone and for a batch, not in its first query.  A fresh
+    # process, so that nothing else has loaded them.
+    import subprocess
+    import sys
+    script = (
+        'import rclpy\n'
+        'from grasp_quality.core import batched\n'
+        'from grasp_quality.node import GraspQualityNode\n'
+        'assert not batched.one_grasp.signatures\n'
+        'rclpy.init()\n'
+        'node = GraspQualityNode()\n'
+        'print(len(batched.one_grasp.signatures), len(batched.prepare_group.signatures),\n'
+        '      len(batched.p3_kernel.signatures))\n'
+        'node.destroy_node()\n'
+        'rclpy.shutdown()\n')
+    done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert [int(n) >= 1 for n in done.stdout.split()] == [True, True, True], done.stdout
