@@ -28,7 +28,7 @@ __all__ = ['add_demo_parser', 'run_demo', 'example_files', 'node_command', 'cli_
            'stop_process']
 
 #: Seconds the demo waits for the node to come up.
-START_TIMEOUT_S = 30.0
+START_TIMEOUT_S = 90.0
 #: Bag directory the demo's node records into (a fresh name is chosen if it exists).
 DEFAULT_BAG = os.path.join('bench-out', 'demo_bag')
 #: Seconds the node gets to exit after SIGINT before it is killed.

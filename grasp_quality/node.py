@@ -622,6 +622,8 @@ class GraspQualityNode(Node):
         self._recorder_error = ''
         self._request_ns = 0
         self._request: Optional[Trigger.Request] = None
+        # Before the topics exist: nobody finds the node until it can answer at once.
+        self._warm_up()
 
         depth = self.get_parameter('qos_depth').value
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
@@ -643,7 +645,6 @@ class GraspQualityNode(Node):
         self._start_recording(qos, latched)
         self._publish_parameters()
         self._health_timer = self.create_timer(1.0, self._publish_health)
-        self._warm_up()
         self.get_logger().info(
             f'ready: {self._contacts.topic_name} -> {self._result_publisher.topic_name}, '
             f"service {self.resolve_service_name('~/evaluate')}, "
@@ -777,8 +778,9 @@ class GraspQualityNode(Node):
         Evaluate a grasp alone and in a batch before the first query arrives.
 
         numba compiles the kernels on their first call, or loads them from its cache: about
-        15 s on the first start after installing, 0.2 s after that.  Doing it here keeps
-        that time out of the first query, whose sender may time out meanwhile.
+        15-20 s on the first start after installing, 0.2 s after that.  Doing it before the
+        node's topics exist keeps that time out of the first query, whose sender would
+        otherwise find the node and time out waiting.
         """
         start = time.monotonic()
         for batch in (1, 2):

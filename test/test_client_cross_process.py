@@ -46,7 +46,7 @@ FIG2_OUTWARD = np.array([(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0
 
 FLOAT_KEYS = ('quality', 'q_p3', 'q_p4', 'margin', 'z_star', 'epsilon')
 EXACT_KEYS = ('id', 'status', 'force_closure', 'verdicts', 'marginal')
-START_TIMEOUT = 30.0
+START_TIMEOUT = 90.0
 TIMEOUT = 10.0
 
 
