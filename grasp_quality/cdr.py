@@ -135,33 +135,6 @@ class CdrReader:
         except UnicodeDecodeError as error:
             raise CdrError(f'{what} at byte {start} is not UTF-8: {error}') from None
 
-    def strings(self, count: int, what: str = 'string') -> List[str]:
-        """
-        Read ``count`` consecutive strings: :meth:`string` in one loop, for long runs.
-
-        Errors name the string as ``what[index]``.
-        """
-        data, size, unpack = self._data, self._size, self._u32.unpack_from
-        position = self._position
-        texts: List[str] = []
-        append = texts.append
-        index = start = length = 0
-        try:
-            for index in range(count):
-                position += -position & 3
-                if position + 4 > size:
-                    self._truncated(position, 4, f'{what}[{index}] length')
-                length = unpack(data, position)[0]
-                start = position + 4
-                position = start + length
-                if position > size:
-                    self._truncated(start, length, f'{what}[{index}]')
-                append(data[start:position - 1].decode('utf-8') if length else '')
-        except UnicodeDecodeError as error:
-            raise CdrError(f'{what}[{index}] at byte {start} is not UTF-8: {error}') from None
-        self._position = position
-        return texts
-
     def header(self) -> Tuple[Tuple[int, int], str]:
         """Read a ``std_msgs/Header``: ``((sec, nanosec), frame_id)``."""
         sec = self.int32('header.stamp.sec')
@@ -374,13 +347,12 @@ def read_diagnostic_array(data: bytes) -> DiagnosticArrayLayout:
     reader = CdrReader(data, 'DiagnosticArray')
     stamp, frame_id = reader.header()
     statuses = []
-    strings = reader.strings
-    for index in range(reader.uint32('status length')):
-        what = f'status[{index}]'
-        level = reader.uint8(what + '.level')
-        name, message, hardware_id = strings(3, what + '.name, message, hardware_id')
-        texts = strings(2 * reader.uint32(what + '.values length'), what + '.values')
-        pairs = iter(texts)
-        statuses.append(StatusLayout(level, name, message, hardware_id,
-                                     list(zip(pairs, pairs))))
+    string = reader.string
+    for _ in range(reader.uint32('status length')):
+        level = reader.uint8('status.level')
+        name = string('status.name')
+        message = string('status.message')
+        hardware_id = string('status.hardware_id')
+        values = [(string('key'), string('value')) for _ in range(reader.uint32('values'))]
+        statuses.append(StatusLayout(level, name, message, hardware_id, values))
     return DiagnosticArrayLayout(stamp, frame_id, statuses)

@@ -75,6 +75,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .core import BatchEvaluator, BatchResult, METHODS
 from .core.contacts import NORMAL_DIRECTIONS
+from .core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from .recording import BackgroundRecorder, BagError, BagWriter, DEFAULT_MAX_QUEUE
 from .report import result_to_dict, to_json
 from .ros_conversion import (CloudFormatError, ContactCloud, group_contacts, GroupedContacts,
@@ -83,9 +84,6 @@ from .ros_conversion import (CloudFormatError, ContactCloud, group_contacts, Gro
                              results_to_marker_array, stamped_results_cdr)
 
 NODE_NAME = 'grasp_quality'
-#: The grasp of the paper's Fig. 2 (outward normals): what the node evaluates at start-up.
-WARM_UP_POINTS = np.array([(2.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.0, 0.0, 2.0), (1.2, -2.0, 0.0)])
-WARM_UP_NORMALS = np.array([(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, -1.0, 0.0)])
 #: Values of the ``record_compression`` parameter.
 RECORD_COMPRESSIONS = ('none', 'zstd', 'lz4')
 
@@ -389,7 +387,7 @@ def outcome_to_cdr(outcome: QueryOutcome) -> bytes:
     """
     Serialise the ``~/result`` message of a query outcome, as the node publishes it.
 
-    Results go through :func:`grasp_quality.ros_conversion.results_to_diagnostic_cdr`
+    Results go through :func:`grasp_quality.ros_conversion.stamped_results_cdr`
     (column-wise, no message objects); a rejected query's one status through
     :func:`rclpy.serialization.serialize_message`.  Either decodes to
     :func:`outcome_to_diagnostic_array`.
@@ -784,8 +782,8 @@ class GraspQualityNode(Node):
         """
         start = time.monotonic()
         for batch in (1, 2):
-            self._settings.evaluator(np.repeat(WARM_UP_POINTS[None], batch, axis=0),
-                                     np.repeat(WARM_UP_NORMALS[None], batch, axis=0), 0.5)
+            self._settings.evaluator(np.repeat(FIG2_POINTS[None], batch, axis=0),
+                                     np.repeat(FIG2_OUTWARD[None], batch, axis=0), 0.5)
         elapsed = time.monotonic() - start
         if elapsed > 1.0:
             self.get_logger().info(f'compiled the evaluation kernels in {elapsed:.1f} s '

@@ -403,9 +403,6 @@ class _CloudPlan:
 # Layouts seen recently, keyed by (fields as tuples, point_step, is_bigendian).
 _PLANS: Dict[Tuple, _CloudPlan] = {}
 _MAX_PLANS = 64
-# The last layout's (fields, point_step, big_endian, plan): the CDR reader hands out the same
-# fields tuple for a layout it recognises, so an identity test skips hashing the fields.
-_LAST_PLAN: List[Optional[Tuple]] = [None]
 
 
 def _run(fields: Mapping[str, Any], names: Sequence[str], order: str) -> Optional[Tuple]:
@@ -431,14 +428,9 @@ def _cloud_plan(fields: Sequence[Any], point_step: int, big_endian: bool) -> _Cl
     if not isinstance(fields, tuple):  # PointField messages; the CDR reader gives tuples
         fields = tuple(PointFieldLayout(pf.name, int(pf.offset), int(pf.datatype),
                                         int(pf.count)) for pf in fields)
-    last = _LAST_PLAN[0]
-    if last is not None and last[0] is fields and last[1] == point_step and \
-            last[2] == big_endian:       # the same remembered layout as the last query
-        return last[3]
     key = (fields, point_step, big_endian)
     plan = _PLANS.get(key)
     if plan is not None:
-        _LAST_PLAN[0] = key + (plan,)
         return plan
     found = _check_fields(fields)
     _check_placement(found, point_step)
@@ -459,7 +451,6 @@ def _cloud_plan(fields: Sequence[Any], point_step: int, big_endian: bool) -> _Cl
     if len(_PLANS) >= _MAX_PLANS:
         _PLANS.clear()
     _PLANS[key] = plan
-    _LAST_PLAN[0] = key + (plan,)
     return plan
 
 
@@ -707,8 +698,6 @@ def group_contacts(cloud: ContactCloud) -> GroupedContacts:
 
 
 def _float_code(dtype: Any) -> Tuple[str, int]:
-    if dtype is np.float64:
-        return 'f8', PointField.FLOAT64
     dt = np.dtype(dtype)
     if dt == np.float32:
         return 'f4', PointField.FLOAT32
@@ -831,13 +820,6 @@ def _plain_fields(datatype: int, with_friction: bool) -> Tuple[Tuple[str, int, i
     return _PLAIN_FIELDS[key]
 
 
-_BLOCK_DTYPES = {(order, code): np.dtype(order + code) for order in '<>' for code in ('f4', 'f8')}
-
-
-def _block_dtype(order: str, code: str) -> np.dtype:
-    return _BLOCK_DTYPES[order, code]
-
-
 def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dtype: Any,
                    big_endian: bool) -> _PackedContacts:
     """Check and pack contacts as :func:`make_contact_cloud` documents."""
@@ -872,7 +854,7 @@ def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dty
                              f'not {mu.shape}')
 
     if ids is None:  # one float type throughout: the point data is a plain (P, k) array
-        block = np.empty((n_points, 6 if mu is None else 7), dtype=_block_dtype(order, code))
+        block = np.empty((n_points, 6 if mu is None else 7), dtype=order + code)
         block[:, 0:3] = pts
         block[:, 3:6] = nrm
         if mu is not None:
@@ -1179,12 +1161,6 @@ _VALUE_PARSERS = {
     **dict.fromkeys(_FLOAT_KEYS, _parse_float), 'friction': _parse_friction}
 
 
-def _parse_value(key: str, text: str) -> Any:
-    if text == '':
-        return None
-    return _VALUE_PARSERS.get(key, _parse_text)(key, text)
-
-
 def _or(values: Mapping[str, Any], key: str, default: Any) -> Any:
     value = values.get(key)
     return default if value is None else value
@@ -1301,8 +1277,6 @@ def diagnostic_cdr_to_results(data: bytes) -> Optional[List[Tuple[int, GraspResu
     if not isinstance(data, bytes) or not data.startswith(b'\x00\x01'):
         return None
     size = len(data)
-    not_closure = _NOT_CLOSURE_TEXT
-    marginal_not_closure = _MARGINAL_NOT_CLOSURE_TEXT
     key_chunks = _KEY_CHUNKS
     unpack = _LE_UINT32.unpack_from
     results = []
@@ -1341,33 +1315,18 @@ def diagnostic_cdr_to_results(data: bytes) -> Optional[List[Tuple[int, GraspResu
              error_text) = texts
             if closure_text not in _BOOL_TEXTS or marginal_text not in _BOOL_TEXTS:
                 return None
-            if id_text:
-                int(id_text)                       # parsed (and so checked) as the general
-            force_closure = closure_text == b'true'
-            method = method_text.decode()
-            error = error_text.decode() if error_text else None
-            reasons = {}
-            if error is None and message.startswith(not_closure):
-                reasons[method] = message[len(not_closure):]
-            elif error is None and message.startswith(marginal_not_closure):
-                reasons[method] = message[len(marginal_not_closure):]
-            if friction_text.startswith(b'['):
-                inner = friction_text.strip(b'[]').strip()
-                friction = tuple(float(f) for f in inner.split(b',')) if inner else ()
-            else:
-                friction = float(friction_text) if friction_text else math.nan
-            value = _number(quality)
-            results.append((grasp_id, construct(GraspResult, {
-                'method': method, 'force_closure': force_closure,
-                'quality': math.nan if value is None else value,
-                'marginal': marginal_text == b'true',
-                'verdicts': {} if error is not None or not method else {method: force_closure},
-                'reasons': reasons, 'q_p3': _number(q_p3), 'q_p4': _number(q_p4),
-                'margin': _number(margin), 'z_star': None, 'epsilon': _number(epsilon),
-                'n_contacts': int(n_contacts) if n_contacts else 0, 'dimension': 0,
-                'friction': friction, 'cone_edges': int(cone_edges) if cone_edges else 0,
-                'torque_origin': (), 'object_radius': math.nan,
-                'eval_time_us': float(eval_time) if eval_time else 0.0, 'error': error})))
+            values = {   # as _VALUE_PARSERS parses the texts, straight from the bytes
+                'grasp_id': int(id_text) if id_text else None,
+                'force_closure': closure_text == b'true',
+                'method': method_text.decode() or None, 'quality': _number(quality),
+                'q_p3': _number(q_p3), 'q_p4': _number(q_p4), 'epsilon': _number(epsilon),
+                'margin': _number(margin), 'marginal': marginal_text == b'true',
+                'n_contacts': int(n_contacts) if n_contacts else None,
+                'friction': _parse_friction('friction', friction_text.decode())
+                if friction_text else None,
+                'cone_edges': int(cone_edges) if cone_edges else None,
+                'eval_time_us': _number(eval_time), 'error': error_text.decode() or None}
+            results.append((grasp_id, _status_result(values, message)))
     except (struct.error, ValueError):     # UnicodeDecodeError is a ValueError
         return None
     return results
@@ -1378,12 +1337,33 @@ _MARGINAL_NOT_CLOSURE_TEXT = f'{_NOT_FORCE_CLOSURE_PREFIX} (marginal): '
 _BOOL_TEXTS = (b'true', b'false')
 
 
+def _status_result(values: Mapping[str, Any], message: str) -> GraspResult:
+    """Build the GraspResult of one status from its parsed values and its message."""
+    method = values.get('method') or ''
+    error = values.get('error')
+    force_closure = bool(values.get('force_closure'))
+    reasons: Dict[str, str] = {}
+    if error is None and message.startswith(_NOT_CLOSURE_TEXT):
+        reasons[method] = message[len(_NOT_CLOSURE_TEXT):]
+    elif error is None and message.startswith(_MARGINAL_NOT_CLOSURE_TEXT):
+        reasons[method] = message[len(_MARGINAL_NOT_CLOSURE_TEXT):]
+    return construct(GraspResult, {
+        'method': method, 'force_closure': force_closure,
+        'quality': _or(values, 'quality', math.nan), 'marginal': bool(values.get('marginal')),
+        'verdicts': {} if error is not None or not method else {method: force_closure},
+        'reasons': reasons, 'q_p3': values.get('q_p3'), 'q_p4': values.get('q_p4'),
+        'margin': values.get('margin'), 'z_star': None, 'epsilon': values.get('epsilon'),
+        'n_contacts': int(_or(values, 'n_contacts', 0)), 'dimension': 0,
+        'friction': _or(values, 'friction', math.nan),
+        'cone_edges': int(_or(values, 'cone_edges', 0)), 'torque_origin': (),
+        'object_radius': math.nan, 'eval_time_us': float(_or(values, 'eval_time_us', 0.0)),
+        'error': error})
+
+
 def _statuses(entries: Iterable[Tuple[Any, str, str, str, Sequence[Tuple[str, str]]]]
               ) -> List[GraspStatus]:
     """Parse ``(level, name, message, hardware_id, [(key, value)])`` status entries."""
     statuses = []
-    not_closure = _NOT_CLOSURE_TEXT
-    marginal_not_closure = _MARGINAL_NOT_CLOSURE_TEXT
     for level, name, message, hardware_id, pairs in entries:
         name = str(name)
         if name == QUERY_STATUS_NAME:
@@ -1397,25 +1377,7 @@ def _statuses(entries: Iterable[Tuple[Any, str, str, str, Sequence[Tuple[str, st
             key = str(key)
             values[key] = _VALUE_PARSERS.get(key, _parse_text)(key, text) if text else None
         message = str(message)
-        method = values.get('method') or ''
-        error = values.get('error')
-        force_closure = bool(values.get('force_closure'))
-        reasons: Dict[str, str] = {}
-        if error is None and message.startswith(not_closure):
-            reasons[method] = message[len(not_closure):]
-        elif error is None and message.startswith(marginal_not_closure):
-            reasons[method] = message[len(marginal_not_closure):]
-
-        result = GraspResult(
-            method=method, force_closure=force_closure,
-            quality=_or(values, 'quality', math.nan), marginal=bool(values.get('marginal')),
-            verdicts={} if error is not None or not method else {method: force_closure},
-            reasons=reasons, q_p3=values.get('q_p3'), q_p4=values.get('q_p4'),
-            margin=values.get('margin'), epsilon=values.get('epsilon'),
-            n_contacts=int(_or(values, 'n_contacts', 0)),
-            friction=_or(values, 'friction', math.nan),
-            cone_edges=int(_or(values, 'cone_edges', 0)),
-            eval_time_us=float(_or(values, 'eval_time_us', 0.0)), error=error)
+        result = _status_result(values, message)
         statuses.append(GraspStatus(
             name=name, level=_level_int(level), message=message,
             hardware_id=str(hardware_id), grasp_id=grasp_id, values=values,

@@ -213,9 +213,8 @@ def test_a_kept_evaluator_equals_evaluate_batch(kwargs):
                                 _batch_columns(expected))     # NaN equals NaN here
 
 
-def test_remembered_arguments_are_checked_by_value_and_type():
-    # evaluate_batch remembers its checked arguments between calls: a bad value must still
-    # raise every time, and equal values of other types must not share a record.
+def test_arguments_are_checked_by_value_and_type():
+    # A bad value raises every time, and equal values of other types are told apart.
     points, normals = np.array([FIG2_POINTS]), -np.array([FIG2_INWARD])
     for _ in range(2):
         with pytest.raises(ValueError, match='unknown method'):

@@ -2,7 +2,7 @@
 
 from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import evaluate_batch
-from grasp_quality.bench.roundtrip import FIG2_OUTWARD, FIG2_POINTS
+from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from grasp_quality.random_grasps import box_contacts, spheroid_grasps
 from grasp_quality.ros_conversion import (diagnostic_cdr_to_results,
                                           diagnostic_cdr_to_statuses, make_header,

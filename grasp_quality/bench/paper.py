@@ -69,11 +69,6 @@ PAPER = {
              (1.120, 0.379), (1.724, 0.308)],
 }
 
-#: The paper's Fig. 2 grasp (from Liu [13]): contact points and inward normals.
-FIG2_POINTS = np.array([[2.0, 0.0, 0.0], [0.0, 1.5, 0.0], [0.0, 0.0, 2.0], [1.2, -2.0, 0.0]])
-FIG2_NORMALS = np.array([[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0],
-                         [0.0, 1.0, 0.0]])
-
 METHODS = ('p3', 'p4', 'exact', 'ray_shooting', 'epsilon')
 LABELS = {'p3': 'Alg. 1 (CA, Q_P3)', 'p4': 'Alg. 2 (Q_P4)', 'exact': 'exact LP',
           'ray_shooting': 'ray shooting (RS)', 'epsilon': 'convex hull (CH, epsilon)'}
@@ -256,6 +251,7 @@ def measure_fig2(settings: Dict[str, Any], progress: Progress) -> Dict[str, Any]
 
     """
     from ..core import evaluate, evaluate_batch
+    from ..core.fig2 import FIG2_INWARD, FIG2_POINTS
 
     rows = []
     sets = {}
@@ -267,7 +263,7 @@ def measure_fig2(settings: Dict[str, Any], progress: Progress) -> Dict[str, Any]
         for cone_edges in settings['fig2_m']:
             flags = False
             for engine in ('fast', 'reference'):
-                result = evaluate(FIG2_POINTS, FIG2_NORMALS, friction, cone_edges,
+                result = evaluate(FIG2_POINTS, FIG2_INWARD, friction, cone_edges,
                                   'exact,p3,p4,ray_shooting,epsilon', 'inward', engine=engine)
                 flags |= result.marginal
                 for method in METHODS:
@@ -277,17 +273,17 @@ def measure_fig2(settings: Dict[str, Any], progress: Progress) -> Dict[str, Any]
             marginal.append(flags)
             batch = settings['fig2_batch']
             points = np.ascontiguousarray(np.broadcast_to(FIG2_POINTS, (batch, 4, 3)))
-            normals = np.ascontiguousarray(np.broadcast_to(FIG2_NORMALS, (batch, 4, 3)))
+            normals = np.ascontiguousarray(np.broadcast_to(FIG2_INWARD, (batch, 4, 3)))
             for method in ('p3', 'p4', 'ray_shooting'):
                 samples = {}
                 for engine, calls in (('reference', settings['fig2_reference_calls']),
                                       ('fast', settings['fig2_single_calls'])):
-                    evaluate(FIG2_POINTS, FIG2_NORMALS, friction, cone_edges, method,
+                    evaluate(FIG2_POINTS, FIG2_INWARD, friction, cone_edges, method,
                              'inward', engine=engine)
                     times = []
                     for _ in range(calls):
                         start = time.perf_counter()
-                        result = evaluate(FIG2_POINTS, FIG2_NORMALS, friction, cone_edges,
+                        result = evaluate(FIG2_POINTS, FIG2_INWARD, friction, cone_edges,
                                           method, 'inward', engine=engine)
                         times.append(time.perf_counter() - start)
                     samples[engine] = times

@@ -35,6 +35,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from ..core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from ..ros_environment import keep_discovery_local
 
 #: Service name of the empty Trigger server.
@@ -44,8 +45,6 @@ THROUGHPUT_SIZES = {1: 200, 100: 20, 10_000: 3}
 #: Friction coefficient of the random grasps (the node's parameter), and of Fig. 2.
 SPHEROID_FRICTION = 0.4
 FIG2_FRICTION = 0.5
-FIG2_POINTS = np.array([(2.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.0, 0.0, 2.0), (1.2, -2.0, 0.0)])
-FIG2_OUTWARD = np.array([(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, -1.0, 0.0)])
 #: Seconds to wait for the subprocesses to come up.
 START_TIMEOUT_S = 60.0
 

@@ -505,6 +505,7 @@ def prepare_group(points, normals, friction, cone_edges, sign, origin, object_ra
     return valid, unit, radius
 
 
+@numba.njit(cache=True, nogil=True)
 def edge_count(count: int, dimension: int, frictional: bool, cone_edges: int) -> int:
     """Return N, the primitive wrenches of a grasp of ``count`` contacts."""
     if not frictional:
@@ -546,7 +547,7 @@ def run_group(method: str, points: np.ndarray, normals: np.ndarray, friction: np
     """
     batch, count, dimension = points.shape
     frictional = bool(friction.size) and bool(friction[0, 0] > 0)
-    columns = edge_count(count, dimension, frictional, cone_edges)
+    columns = edge_count(count, dimension, frictional, int(cone_edges))
     arguments = (np.ascontiguousarray(points), np.ascontiguousarray(normals),
                  np.ascontiguousarray(friction), int(cone_edges),
                  np.ascontiguousarray(origin, dtype=np.float64), radius, columns)
@@ -617,12 +618,7 @@ def one_grasp(method, points, normals, friction, cone_edges, sign, origin, objec
             frictional += 1
     if not good[0] or (frictional != 0 and frictional != count):
         return UNPREPARED, 0.0, 0, 0.0, radius[0]
-    if frictional == 0:
-        columns = count
-    elif dimension == 3:
-        columns = count * cone_edges
-    else:
-        columns = count * 2
+    columns = edge_count(count, dimension, frictional != 0, cone_edges)
     p = points.reshape((1, count, dimension))
     f = friction.reshape((1, count))
     z_star = 0.0

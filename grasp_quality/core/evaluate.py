@@ -715,38 +715,9 @@ def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
         lengths do not match; per-grasp problems are reported in the result instead.
 
     """
-    evaluator = _evaluator(cone_edges, method, normal_direction, torque_origin,
-                           object_radius, engine, chunk_size)
+    evaluator = BatchEvaluator(cone_edges, method, normal_direction, torque_origin,
+                               object_radius, engine, chunk_size)
     return evaluator(points, normals, friction, progress)
-
-
-# Evaluators of recent calls: a loop of evaluate_batch or evaluate calls repeats one set
-# of arguments, which is then checked once.  Only hashable arguments (tuples, numbers, str,
-# None) are remembered, keyed with their types so that 12 and 12.0 stay apart.
-_RECENT_EVALUATORS: Dict[tuple, BatchEvaluator] = {}
-_MAX_RECENT_EVALUATORS = 16
-
-
-def _evaluator(cone_edges, method, normal_direction, torque_origin, object_radius, engine,
-               chunk_size) -> BatchEvaluator:
-    """Return the :class:`BatchEvaluator` of these arguments, remembered when hashable."""
-    arguments = (cone_edges, method, normal_direction, torque_origin, object_radius, engine,
-                 chunk_size)
-    if not (torque_origin is None or isinstance(torque_origin, tuple)) or not (
-            isinstance(method, (str, tuple))):
-        return BatchEvaluator(*arguments)
-    try:
-        key = tuple((type(a), a) for a in arguments) + tuple(
-            type(c) for c in torque_origin or ())
-        evaluator = _RECENT_EVALUATORS.get(key)
-    except TypeError:               # something unhashable: not remembered
-        return BatchEvaluator(*arguments)
-    if evaluator is None:
-        evaluator = BatchEvaluator(*arguments)     # raises for bad arguments: not remembered
-        if len(_RECENT_EVALUATORS) >= _MAX_RECENT_EVALUATORS:
-            _RECENT_EVALUATORS.clear()
-        _RECENT_EVALUATORS[key] = evaluator
-    return evaluator
 
 
 def evaluate(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
