@@ -4,9 +4,11 @@ import math
 
 from grasp_quality import evaluate, evaluate_batch
 from grasp_quality.core import make_grasp, primitive_wrenches
+from grasp_quality.core.batched import _certain_rank
 from grasp_quality.core.central_axis import central_axis_lp
 from grasp_quality.core.linprog import solve_lp
 from grasp_quality.core.simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
+from grasp_quality.core.tolerances import RANK_TOL
 from grasp_quality.random_grasps import box_contacts, spheroid_grasps
 from grasp_strategies import grasps
 from hypothesis import given, settings, strategies as st
@@ -51,6 +53,86 @@ def test_simplex_matches_highs(rows, columns, seed, kind):
     else:
         assert reference.status == 'infeasible'
         assert status == INFEASIBLE
+
+
+def _matrix_with_spectrum(rng, rows, columns, values):
+    left = np.linalg.qr(rng.standard_normal((rows, rows)))[0]
+    right = np.linalg.qr(rng.standard_normal((columns, columns)))[0]
+    spectrum = np.zeros((rows, columns))
+    spectrum[np.arange(len(values)), np.arange(len(values))] = values
+    return left @ spectrum @ right.T
+
+
+@settings(max_examples=1000)
+@given(st.integers(1, 6), st.integers(1, 20), st.integers(0, 2 ** 32 - 1),
+       st.sampled_from(['random', 'low_rank', 'near_threshold', 'at_threshold', 'tiny', 'huge',
+                        'gap', 'two_gaps']),
+       st.integers(0, 5))
+def test_certain_rank_is_the_svd_rank_or_declines(rows, columns, seed, kind, drop):
+    # The QR rank replaces the SVD's only when provably equal, and its normal of a span
+    # one short of full must be the SVD's (up to sign) within ALIGNMENT_TOL.
+    rng = np.random.default_rng(seed)
+    size = min(rows, columns)
+    values = np.sort(rng.uniform(0.1, 10.0, size))[::-1]
+    if kind == 'low_rank':
+        values[max(0, size - 1 - drop):] = 0.0
+    elif kind == 'near_threshold':
+        values[-1] = RANK_TOL * max(1.0, values[0]) * 10.0 ** rng.uniform(-4, 4)
+    elif kind == 'at_threshold':
+        values[-1] = RANK_TOL * max(1.0, values[0]) * 10.0 ** rng.uniform(-0.3, 0.3)
+    elif kind == 'tiny':
+        values *= 1e-12
+    elif kind == 'huge':
+        values *= 1e12
+    elif kind == 'gap':
+        values[-1] = values[0] * 10.0 ** rng.uniform(-16, -8)
+    elif kind == 'two_gaps' and size > 1:
+        values[-2] = values[0] * 10.0 ** rng.uniform(-6, -3)
+        values[-1] = values[0] * 10.0 ** rng.uniform(-16, -11)
+    base = _matrix_with_spectrum(rng, rows, columns, values)
+    matrix = np.vstack([rng.standard_normal((2, columns)), base])   # rows 2: are S
+    used = np.ones(columns, dtype=bool)
+    if columns > 2:
+        extra = np.hstack([matrix, rng.standard_normal((rows + 2, 3))])
+        used = np.concatenate([used, np.zeros(3, dtype=bool)])
+        matrix = extra
+    normal = np.full(rows, np.nan)
+    certain = _certain_rank(np.ascontiguousarray(matrix), 2, used, normal)
+    singular = np.linalg.svd(base, compute_uv=False)
+    svd_rank = int(np.count_nonzero(singular > RANK_TOL * max(1.0, singular[0])))
+    if certain < 0:
+        # It may only decline; it must not decline a clear full-rank matrix.
+        assert not (kind == 'random' and values[-1] > 1e-3 * values[0] and values[0] > 1e-3)
+        return
+    assert certain == svd_rank
+    if certain == rows - 1:
+        left = np.linalg.svd(base)[0][:, -1]
+        assert np.linalg.norm(normal) == pytest.approx(1.0, abs=1e-12)
+        # ALIGNMENT_TOL bounds the angle; the SVD's own vector is good to ~1e-10 here.
+        assert min(np.linalg.norm(normal - left), np.linalg.norm(normal + left)) <= 1e-9
+        assert np.abs(normal @ base).max() <= 1e-9 * max(1.0, values[0])
+
+
+def test_certain_rank_declines_a_rank_the_qr_diagonal_misjudges():
+    # Every entry of rows 1 and 2 is below the threshold, their norms are above it: QR's
+    # diagonal says rank 1, the SVD says 3.  Only the bound on ||R22|| catches it.
+    small = 0.7 * RANK_TOL
+    matrix = np.zeros((3, 9))
+    matrix[0, 0] = 1.0
+    matrix[1, 1:5] = small
+    matrix[2, 5:9] = small
+    singular = np.linalg.svd(matrix, compute_uv=False)
+    assert np.count_nonzero(singular > RANK_TOL) == 3
+    assert _certain_rank(matrix, 0, np.ones(9, dtype=bool), np.empty(3)) == -1
+
+
+def test_certain_rank_declines_non_finite_and_empty():
+    normal = np.empty(6)
+    matrix = np.ones((6, 8))
+    assert _certain_rank(matrix, 0, np.zeros(8, dtype=bool), normal) == -1
+    matrix[2, 3] = np.nan
+    assert _certain_rank(matrix, 0, np.ones(8, dtype=bool), normal) == -1
+    assert _certain_rank(np.eye(6), 0, np.ones(6, dtype=bool), normal) == 6
 
 
 def test_simplex_matches_highs_on_grasp_lps():

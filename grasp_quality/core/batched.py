@@ -26,7 +26,7 @@ import numba
 import numpy as np
 
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
-from .tolerances import MARGIN_TOL, RANK_TOL, SUPPORT_TOL
+from .tolerances import ALIGNMENT_TOL, MARGIN_TOL, RANK_CERTAINTY, RANK_TOL, SUPPORT_TOL
 
 #: Outcome codes of the compiled decisions; the reference path redoes NEEDS_REFERENCE.
 (NOT_CLOSURE, CLOSURE, NEEDS_REFERENCE, LP_INFEASIBLE, RANK_DEFICIENT, ONE_SIDED,
@@ -134,11 +134,141 @@ def _moments_about(points, edges, contact_of, reference, radius, matrix, skip):
 
 
 @numba.njit(cache=True, nogil=True)
+def _certain_rank(matrix, first_row, used, complement):
+    """
+    Return the SVD rank of ``matrix[first_row:, used]`` where a pivoted QR proves it, else -1.
+
+    Numba's LAPACK SVD costs several microseconds on these 6 x k matrices, most of the
+    completion step.  Householder QR with column pivoting, ``S P = Q [R11 R12; 0 R22]``,
+    bounds the singular values of S from both sides: ``s_r >= s_min(R11) >= 1 / ||R11^-1||_F``
+    and ``s_(r+1) <= ||R22||_F``, and ``|R_00| <= s_max <= ||S||_F``.  The rank r is
+    returned only when s_r is above :func:`_count_nonzero`'s threshold and s_(r+1) below
+    it, each by the factor ``RANK_CERTAINTY``, so the SVD would count exactly r.  When
+    r is one short of the row count, ``complement`` receives ``Q e_r``, the unit normal
+    of the span; it is returned only when ``s_(r+1) <= ALIGNMENT_TOL * s_r``, which bounds
+    its angle to the SVD's normal, and so any change of the decisive quantity, far
+    inside MARGIN_TOL.  -1 sends the caller to the SVD.
+
+    Parameters
+    ----------
+    matrix : (D, N) float64 ndarray
+        The rows ``first_row:`` and the columns ``used`` make up S.
+    first_row : int
+        First row of S.
+    used : (N,) bool ndarray
+        Columns of S.
+    complement : (D - first_row,) float64 ndarray
+        Output: the unit normal of S's span, when the rank is one short.
+
+    Returns
+    -------
+    int
+        rank(S), or -1 when not proven.
+
+    """
+    rows = matrix.shape[0] - first_row
+    width = 0
+    for j in range(matrix.shape[1]):
+        if used[j]:
+            width += 1
+    if rows <= 0 or width == 0:
+        return -1
+    r_factor = np.empty((rows, width))
+    total = 0.0
+    k = 0
+    for j in range(matrix.shape[1]):
+        if used[j]:
+            for a in range(rows):
+                value = matrix[first_row + a, j]
+                r_factor[a, k] = value
+                total += value * value
+            k += 1
+    if not np.isfinite(total):
+        return -1
+    frobenius = np.sqrt(total)
+    steps = min(rows, width)
+    vectors = np.zeros((rows, steps))
+    betas = np.zeros(steps)
+    for step in range(steps):
+        best, pivot = -1.0, step
+        for j in range(step, width):
+            norm2 = 0.0
+            for a in range(step, rows):
+                norm2 += r_factor[a, j] * r_factor[a, j]
+            if norm2 > best:
+                best, pivot = norm2, j
+        if pivot != step:
+            for a in range(rows):
+                r_factor[a, step], r_factor[a, pivot] = r_factor[a, pivot], r_factor[a, step]
+        norm = np.sqrt(best)
+        if norm == 0.0:
+            break                               # the rest of R is zero; reflectors stay I
+        alpha = -norm if r_factor[step, step] >= 0.0 else norm
+        for a in range(step, rows):
+            vectors[a, step] = r_factor[a, step]
+        vectors[step, step] -= alpha
+        length2 = 0.0
+        for a in range(step, rows):
+            length2 += vectors[a, step] * vectors[a, step]
+        betas[step] = 2.0 / length2
+        r_factor[step, step] = alpha
+        for a in range(step + 1, rows):
+            r_factor[a, step] = 0.0
+        for j in range(step + 1, width):
+            dot = 0.0
+            for a in range(step, rows):
+                dot += vectors[a, step] * r_factor[a, j]
+            dot *= betas[step]
+            for a in range(step, rows):
+                r_factor[a, j] -= dot * vectors[a, step]
+    largest = abs(r_factor[0, 0])
+    rank = 0
+    while rank < steps and abs(r_factor[rank, rank]) > RANK_TOL * max(1.0, largest):
+        rank += 1
+    if rank == 0:
+        return -1
+    inverse = np.zeros((rank, rank))        # R11^-1, upper triangular
+    inverse_norm2 = 0.0
+    for c in range(rank):
+        for a in range(c, -1, -1):
+            value = 1.0 if a == c else 0.0
+            for b in range(a + 1, c + 1):
+                value -= r_factor[a, b] * inverse[b, c]
+            inverse[a, c] = value / r_factor[a, a]
+            inverse_norm2 += inverse[a, c] * inverse[a, c]
+    lower = 1.0 / np.sqrt(inverse_norm2)      # <= s_r
+    trailing2 = 0.0
+    for a in range(rank, rows):
+        for j in range(rank, width):
+            trailing2 += r_factor[a, j] * r_factor[a, j]
+    upper = np.sqrt(trailing2)                # >= s_(r+1)
+    if not (lower >= RANK_CERTAINTY * RANK_TOL * max(1.0, frobenius)
+            and upper * RANK_CERTAINTY <= RANK_TOL * max(1.0, largest)):
+        return -1
+    if rank == rows - 1:
+        if not upper <= ALIGNMENT_TOL * lower:
+            return -1
+        complement[:] = 0.0
+        complement[rank] = 1.0
+        for step in range(steps - 1, -1, -1):   # Q e_r = H_0 H_1 ... e_r
+            dot = 0.0
+            for a in range(step, rows):
+                dot += vectors[a, step] * complement[a]
+            dot *= betas[step]
+            for a in range(step, rows):
+                complement[a] -= dot * vectors[a, step]
+    return rank
+
+
+@numba.njit(cache=True, nogil=True)
 def _fast_rank(matrix):
     """Numerical rank as :func:`.positive_span.rank`: singular values via QR of W'."""
     rows, columns = matrix.shape
     if columns == 0:
         return 0
+    certain = _certain_rank(matrix, 0, np.ones(columns, np.bool_), np.empty(rows))
+    if certain >= 0:
+        return certain
     if columns <= rows:
         return _rank(np.ascontiguousarray(matrix))
     _, triangular = np.linalg.qr(np.ascontiguousarray(matrix.T))
@@ -158,18 +288,25 @@ def _complete(matrix, x, reference, contact_of, force_rows, frictional):
         span[j] = support[j] or contact_of[j] == reference
         if span[j]:
             count += 1
-    spanned = np.empty((rows, count))
-    k = 0
-    for j in range(columns):
-        if span[j]:
-            spanned[:, k] = matrix[:, j]
-            k += 1
-    left, span_rank = _span_basis(spanned)
+    if frictional:
+        torque_rank = -1       # known once span_rank is
+    else:
+        torque_rank = _fast_rank(np.ascontiguousarray(matrix[force_rows:][:, support]))
+    normal = np.empty(rows)
+    span_rank = _certain_rank(matrix, 0, span, normal)
+    if span_rank < 0:
+        spanned = np.empty((rows, count))
+        k = 0
+        for j in range(columns):
+            if span[j]:
+                spanned[:, k] = matrix[:, j]
+                k += 1
+        left, span_rank = _span_basis(spanned)
+        if span_rank < rows:
+            normal[:] = left[:, span_rank]
     if frictional:
         # The reference contact's edges span every force: U = F + span(support torques).
         torque_rank = span_rank - force_rows
-    else:
-        torque_rank = _fast_rank(np.ascontiguousarray(matrix[force_rows:][:, support]))
     remaining = rows - span_rank
     if remaining == 0:
         return CLOSURE, torque_rank
@@ -185,7 +322,7 @@ def _complete(matrix, x, reference, contact_of, force_rows, frictional):
     for j in range(columns):
         moment = 0.0
         for a in range(rows):
-            moment += left[a, span_rank] * matrix[a, j]
+            moment += normal[a] * matrix[a, j]
         if abs(moment) > RANK_TOL * scale:
             seen = True
             largest = max(largest, moment / scale)

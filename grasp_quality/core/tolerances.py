@@ -8,6 +8,15 @@ documentation (README, section *Tolerances*) and the tests refer to the same num
 #: Relative singular-value threshold for rank decisions: a singular value below
 #: ``RANK_TOL * max(1, largest singular value)`` counts as zero.
 RANK_TOL = 1e-9
+#: The batched engine takes a rank from a pivoted QR instead of an SVD only when the QR's
+#: bounds put the singular values this factor clear of the ``RANK_TOL`` threshold on both
+#: sides; anything closer goes to the SVD, so the rank is the SVD's either way.
+RANK_CERTAINTY = 1e3
+#: ... and it takes the QR's normal of a span one short of full only when the next
+#: singular value is below ``ALIGNMENT_TOL`` times the last counted one.  That bounds the
+#: angle to the SVD's normal, and the change it makes to a decisive quantity, by
+#: ALIGNMENT_TOL, a thousandth of MARGIN_TOL.
+ALIGNMENT_TOL = 1e-10
 
 #: Half-width of the band around the force-closure boundary in which a verdict is
 #: *marginal*.  It is applied to dimensionless margins: ``N * t*`` for the exact test
