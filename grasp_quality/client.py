@@ -528,7 +528,9 @@ class GraspQualityClient:
             See :meth:`send_cloud`.
 
         """
-        pts = np.asarray(points, dtype=np.float64)
+        # Only the shape is checked here; an array is passed on as it is, for the
+        # query's packing to convert (cheaply, for a small float64 array).
+        pts = points if isinstance(points, np.ndarray) else np.asarray(points, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ValueError(f'points must have shape (n, 3), not {pts.shape} '
                              '(contacts over ROS are spatial; use evaluate_batch for many '

@@ -789,7 +789,11 @@ def contact_cloud_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction
         As :func:`make_contact_cloud`.
 
     """
-    packed = _pack_contacts(points, normals, grasp_ids, friction, dtype, big_endian)
+    packed = None
+    if grasp_ids is None and not big_endian and (dtype is np.float64 or dtype == _FLOAT64):
+        packed = _pack_plain_float64(points, normals, friction)
+    if packed is None:
+        packed = _pack_contacts(points, normals, grasp_ids, friction, dtype, big_endian)
     return write_point_cloud2(
         (int(stamp[0]), int(stamp[1])), str(frame_id), 1, packed.width, packed.fields,
         big_endian, packed.point_step, packed.point_step * packed.width, packed.data,
@@ -818,6 +822,77 @@ def _plain_fields(datatype: int, with_friction: bool) -> Tuple[Tuple[str, int, i
         size = _DATATYPE_SIZES[datatype]
         _PLAIN_FIELDS[key] = tuple((name, k * size, datatype, 1) for k, name in enumerate(names))
     return _PLAIN_FIELDS[key]
+
+
+_FLOAT64 = np.dtype(np.float64)
+#: Largest cloud :func:`_pack_plain_float64` packs; larger ones are numpy's.
+_MAX_PLAIN_POINTS = 64
+_PLAIN_SCALARS = (float, int)
+
+
+def _plain_values(rows: Any, width: int) -> Optional[List[float]]:
+    """Flatten (P, width) numbers into floats, or None for anything but plain rows."""
+    if isinstance(rows, np.ndarray):
+        if rows.dtype != _FLOAT64 or rows.ndim != 2 or rows.shape[1] != width:
+            return None
+        rows = rows.tolist()
+    elif not isinstance(rows, (list, tuple)):
+        return None
+    values: List[float] = []
+    for row in rows:
+        if not isinstance(row, (list, tuple)) or len(row) != width:
+            return None
+        for value in row:
+            if type(value) not in _PLAIN_SCALARS:
+                return None
+        values += row
+    return values
+
+
+def _pack_plain_float64(points: Any, normals: Any, friction: Any
+                        ) -> Optional[_PackedContacts]:
+    """
+    Pack a small float64 cloud without grasp ids in plain Python, or return None.
+
+    The client's one-grasp query: numpy's conversions, each cheap when warm, cost tens
+    of microseconds together on a query's cold start, more than the rest of the message.
+    The bytes equal :func:`_pack_contacts`' (a test compares them); anything but lists or
+    float64 arrays of plain numbers in the expected shapes returns None, and numpy packs
+    it (and explains what is wrong with it).
+    """
+    if isinstance(points, np.ndarray) and points.shape[0:1] > (_MAX_PLAIN_POINTS,):
+        return None
+    coordinates = _plain_values(points, 3)
+    directions = _plain_values(normals, 3)
+    if coordinates is None or directions is None or len(directions) != len(coordinates):
+        return None
+    n_points = len(coordinates) // 3
+    if not 0 < n_points <= _MAX_PLAIN_POINTS:
+        return None
+    if friction is None:
+        mu = None
+    elif type(friction) in _PLAIN_SCALARS:
+        mu = [friction] * n_points
+    else:
+        mu = _plain_values([friction], n_points) if isinstance(friction, (list, tuple)) \
+            else None
+        if mu is None:
+            return None
+    width = 6 if mu is None else 7
+    values: List[float] = []
+    try:
+        for i in range(0, 3 * n_points, 3):
+            values += coordinates[i:i + 3]
+            values += directions[i:i + 3]
+            if mu is not None:
+                values.append(mu[i // 3])
+        data = struct.pack(f'<{len(values)}d', *values)
+    except OverflowError:            # an int too large for a double: numpy's to explain
+        return None
+    is_dense = all(map(math.isfinite, coordinates)) and all(map(math.isfinite, directions))
+    return _PackedContacts(fields=_plain_fields(PointField.FLOAT64, mu is not None),
+                           point_step=8 * width, width=n_points, data=data,
+                           is_dense=is_dense)
 
 
 def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dtype: Any,

@@ -135,6 +135,78 @@ def test_contact_cloud_bytes_decode_to_the_built_message(kwargs):
     assert deserialize_message(data, PointCloud2) == expected
 
 
+PLAIN_FLOATS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.just(-0.0),
+                         st.integers(-2 ** 70, 2 ** 70),
+                         st.sampled_from([float('nan'), float('inf'), float('-inf')]))
+
+
+@st.composite
+def plain_queries(draw):
+    """Small float64 queries as lists or arrays, some of a shape or type numpy must judge."""
+    count = draw(st.integers(0, 6))
+    width = draw(st.sampled_from([3, 3, 3, 2]))
+    rows = draw(st.lists(st.lists(PLAIN_FLOATS, min_size=width, max_size=width),
+                         min_size=count, max_size=count))
+    normals = draw(st.lists(st.lists(PLAIN_FLOATS, min_size=3, max_size=3),
+                            min_size=count, max_size=count + draw(st.sampled_from([0, 0, 1]))))
+    friction = draw(st.one_of(
+        st.none(), PLAIN_FLOATS, st.lists(PLAIN_FLOATS, min_size=count, max_size=count),
+        st.lists(PLAIN_FLOATS, min_size=count + 1, max_size=count + 1), st.just(True)))
+    as_array = draw(st.sampled_from(['lists', 'arrays', 'tuples', 'float32 arrays']))
+    if as_array != 'lists':
+        def convert(value):
+            if as_array == 'tuples':
+                return tuple(tuple(row) for row in value)
+            dtype = np.float64 if as_array == 'arrays' else np.float32
+            with np.errstate(over='ignore'):
+                return np.array(value, dtype=dtype).reshape(len(value), len(value[0]) if value
+                                                            else 3)
+        try:
+            rows, normals = convert(rows), convert(normals)
+        except OverflowError:
+            pass
+    return rows, normals, friction
+
+
+@settings(max_examples=400, suppress_health_check=[HealthCheck.too_slow])
+@given(plain_queries())
+def test_small_float64_queries_pack_as_numpy_packs_them(query):
+    # The client packs its small queries without numpy; bytes, errors and all, must not
+    # change.  _pack_contacts is the numpy packer, the one every other query takes.
+    from grasp_quality.ros_conversion import _pack_contacts
+    points, normals, friction = query
+
+    def numpy_bytes():
+        with np.errstate(over='ignore', invalid='ignore'):
+            packed = _pack_contacts(points, normals, None, friction, np.float64, False)
+        return write_point_cloud2((11, 12), 'obj', 1, packed.width, packed.fields, False,
+                                  packed.point_step, packed.point_step * packed.width,
+                                  packed.data, packed.is_dense)
+    try:
+        expected = numpy_bytes()
+    except (ValueError, TypeError, OverflowError) as error:
+        with pytest.raises(type(error)):
+            contact_cloud_cdr(points, normals, friction=friction, frame_id='obj',
+                              stamp=(11, 12), dtype=np.float64)
+        return
+    assert contact_cloud_cdr(points, normals, friction=friction, frame_id='obj',
+                             stamp=(11, 12), dtype=np.float64) == expected
+
+
+def test_the_plain_packer_takes_the_usual_queries():
+    from grasp_quality.ros_conversion import _pack_plain_float64
+    points, normals = np.random.default_rng(2).normal(size=(2, 4, 3))
+    for friction in (None, 0.5, 1, [0.1, 0.2, 0.3, 0.4]):
+        assert _pack_plain_float64(points, normals, friction) is not None
+        assert _pack_plain_float64(points.tolist(), normals.tolist(), friction) is not None
+    # Left to numpy: other dtypes, shapes, sizes and scalar types.
+    assert _pack_plain_float64(points.astype(np.float32), normals, None) is None
+    assert _pack_plain_float64(points[:, :2], normals, None) is None
+    assert _pack_plain_float64(np.zeros((65, 3)), np.zeros((65, 3)), None) is None
+    assert _pack_plain_float64(points, normals, np.float64(0.5)) is None
+    assert _pack_plain_float64([], [], None) is None
+
+
 def test_a_repeated_field_layout_reads_the_same_from_its_remembered_bytes():
     rng = np.random.default_rng(5)
     first = serialize_message(make_contact_cloud(rng.normal(size=(4, 3)), rng.normal(size=(4, 3)),
