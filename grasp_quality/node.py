@@ -73,15 +73,17 @@ from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .core import BatchEvaluator, BatchResult, METHODS
+from .core import BatchEvaluator, BatchResult, GraspResult, METHODS
 from .core.contacts import NORMAL_DIRECTIONS
 from .core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from .recording import BackgroundRecorder, BagError, BagWriter, DEFAULT_MAX_QUEUE
 from .report import result_to_dict, to_json
-from .ros_conversion import (CloudFormatError, ContactCloud, group_contacts, GroupedContacts,
-                             make_header, parse_contact_cdr, parse_contact_cloud, peek_header,
-                             query_error_to_diagnostic_array, results_to_diagnostic_array,
-                             results_to_marker_array, stamped_results_cdr)
+from .ros_conversion import (CloudFormatError, contact_cloud_cdr, ContactCloud,
+                             grasp_result_cdr, group_contacts, GroupedContacts,
+                             make_batch_cloud, make_header, parse_contact_cdr,
+                             parse_contact_cloud, peek_header, query_error_to_diagnostic_array,
+                             results_to_diagnostic_array, results_to_marker_array,
+                             stamped_results_cdr)
 
 NODE_NAME = 'grasp_quality'
 #: Values of the ``record_compression`` parameter.
@@ -182,12 +184,11 @@ class EvaluationSettings:
                    max_points=int(data['max_points']))
 
 
-@dataclass(frozen=True)
 class QueryOutcome:
     """
     The evaluation of one contacts message.
 
-    Attributes
+    Parameters
     ----------
     stamp : (int, int)
         The query's header stamp ``(sec, nanosec)``: it identifies the query.
@@ -202,14 +203,45 @@ class QueryOutcome:
     error : str or None
         Why the whole message was rejected, if it was.
 
+    Attributes
+    ----------
+    stamp, frame_id, settings, error
+        As given.
+    result : GraspResult or None
+        The result of a query of one grasp (a cloud without ``grasp_id``), made by
+        :meth:`one_grasp`; None otherwise.
+
+    Notes
+    -----
+    An outcome of :meth:`one_grasp` is answered from ``result`` alone; its ``grasps`` and
+    ``results`` are built from the cloud and the result when first read, which for the
+    node is after the answer is sent.
+
     """
 
-    stamp: Tuple[int, int]
-    frame_id: str
-    settings: EvaluationSettings
-    grasps: Optional[GroupedContacts]
-    results: Optional[BatchResult]
-    error: Optional[str]
+    __slots__ = ('stamp', 'frame_id', 'settings', 'error', 'result', '_grasps', '_results',
+                 '_cloud')
+
+    def __init__(self, stamp: Tuple[int, int], frame_id: str, settings: EvaluationSettings,
+                 grasps: Optional[GroupedContacts], results: Optional[BatchResult],
+                 error: Optional[str]) -> None:
+        self.stamp = stamp
+        self.frame_id = frame_id
+        self.settings = settings
+        self.error = error
+        self.result: Optional[GraspResult] = None
+        self._grasps = grasps
+        self._results = results
+        self._cloud: Optional[ContactCloud] = None
+
+    @classmethod
+    def one_grasp(cls, cloud: ContactCloud, settings: EvaluationSettings,
+                  result: GraspResult) -> 'QueryOutcome':
+        """Build the outcome of a cloud without grasp ids (one grasp, id 0) from its result."""
+        outcome = cls(cloud.stamp, cloud.frame_id, settings, None, None, None)
+        outcome.result = result
+        outcome._cloud = cloud
+        return outcome
 
     @classmethod
     def rejected(cls, header: Header, settings: EvaluationSettings,
@@ -219,6 +251,20 @@ class QueryOutcome:
                    settings, None, None, error)
 
     @property
+    def grasps(self) -> Optional[GroupedContacts]:
+        """Return the contacts, grouped by grasp id (None when the query was rejected)."""
+        if self._grasps is None and self._cloud is not None:
+            self._grasps = group_contacts(self._cloud)
+        return self._grasps
+
+    @property
+    def results(self) -> Optional[BatchResult]:
+        """Return one result per grasp, in ``grasps.ids`` order (None when rejected)."""
+        if self._results is None and self.result is not None:
+            self._results = self.settings.evaluator.stack([self.result])
+        return self._results
+
+    @property
     def header(self) -> Header:
         """Return the query's header as a message, built on each call."""
         return make_header(self.frame_id, self.stamp)
@@ -226,8 +272,18 @@ class QueryOutcome:
     @property
     def all_force_closure(self) -> bool:
         """Tell whether the query was valid and every grasp in it is force closure."""
-        return (self.error is None and self.results is not None and len(self.results) > 0
+        if self.error is not None:
+            return False
+        if self.result is not None:
+            return bool(self.result.force_closure)
+        return (self.results is not None and len(self.results) > 0
                 and bool(self.results.force_closure.all()))
+
+    def __repr__(self) -> str:
+        grasps = 1 if self.result is not None else (
+            None if self._results is None else len(self._results))
+        return (f'QueryOutcome(stamp={self.stamp}, frame_id={self.frame_id!r}, '
+                f'grasps={grasps}, error={self.error!r})')
 
 
 def evaluate_contacts(cloud: ContactCloud, settings: EvaluationSettings) -> QueryOutcome:
@@ -248,6 +304,9 @@ def evaluate_contacts(cloud: ContactCloud, settings: EvaluationSettings) -> Quer
         Results; invalid grasps are marked in them.
 
     """
+    if not cloud.has_grasp_ids:        # one grasp, a planner's single query
+        result = settings.evaluator.evaluate_rows(cloud.rows, settings.friction)
+        return QueryOutcome.one_grasp(cloud, settings, result)
     grasps = group_contacts(cloud)
     points, normals, friction = grasps.points, grasps.normals, grasps.friction
     stacked = grasps.stacked()
@@ -315,6 +374,17 @@ def evaluate_query(data: bytes, settings: EvaluationSettings,
     return evaluate_contacts(cloud, settings)
 
 
+def _warm_up_queries() -> List[bytes]:
+    """Return queries that reach every compiled kernel: one grasp, a batch, an invalid grasp."""
+    invalid = FIG2_OUTWARD.copy()
+    invalid[1] = 0.0
+    batch = make_batch_cloud(np.stack([FIG2_POINTS] * 2), np.stack([FIG2_OUTWARD, invalid]),
+                             friction=0.5)
+    return [contact_cloud_cdr(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
+            contact_cloud_cdr(FIG2_POINTS, invalid, dtype=np.float64),
+            serialize_message(batch)]
+
+
 def answer_header(data: bytes, clock_ns: Callable[[], int]) -> Header:
     """
     Return the header to answer serialized contacts with, even unusable ones.
@@ -377,7 +447,7 @@ def outcome_to_diagnostic_array(outcome: QueryOutcome) -> DiagnosticArray:
         One status per grasp, or one ``grasp_quality/query`` ERROR status.
 
     """
-    if outcome.results is None:
+    if outcome.error is not None:
         return query_error_to_diagnostic_array(outcome.error, outcome.header,
                                                outcome.settings.methods[0])
     return results_to_diagnostic_array(outcome.results, outcome.grasps.ids, outcome.header)
@@ -403,8 +473,10 @@ def outcome_to_cdr(outcome: QueryOutcome) -> bytes:
         The CDR bytes of the ``diagnostic_msgs/msg/DiagnosticArray``.
 
     """
-    if outcome.results is None:
+    if outcome.error is not None:
         return serialize_message(outcome_to_diagnostic_array(outcome))
+    if outcome.result is not None:
+        return grasp_result_cdr(outcome.result, 0, outcome.stamp, outcome.frame_id)
     return stamped_results_cdr(outcome.results, outcome.grasps.ids, outcome.stamp,
                                outcome.frame_id)
 
@@ -421,7 +493,7 @@ def outcome_to_json(outcome: QueryOutcome, sequence: int) -> str:
 
     """
     results = []
-    if outcome.results is not None:
+    if outcome.error is None:
         results = [result_to_dict(int(grasp_id), result)
                    for grasp_id, result in zip(outcome.grasps.ids, outcome.results)]
     sec, nanosec = outcome.stamp
@@ -444,8 +516,15 @@ class _Statistics:
         self.eval_time_max_us = 0.0
 
     def add(self, outcome: QueryOutcome) -> None:
-        if outcome.results is None:
+        if outcome.error is not None:
             self.invalid_inputs += 1
+            return
+        single = outcome.result
+        if single is not None:      # no batch columns for one grasp
+            self.grasps += 1
+            self.invalid_inputs += single.error is not None
+            self.eval_time_total_us += single.eval_time_us
+            self.eval_time_max_us = max(self.eval_time_max_us, single.eval_time_us)
             return
         results = outcome.results
         self.grasps += len(results)
@@ -781,9 +860,9 @@ class GraspQualityNode(Node):
         otherwise find the node and time out waiting.
         """
         start = time.monotonic()
-        for batch in (1, 2):
-            self._settings.evaluator(np.repeat(FIG2_POINTS[None], batch, axis=0),
-                                     np.repeat(FIG2_OUTWARD[None], batch, axis=0), 0.5)
+        # Through the query path itself, so that every kernel meets the arrays queries give.
+        for query in _warm_up_queries():
+            evaluate_query(query, self._settings)
         elapsed = time.monotonic() - start
         if elapsed > 1.0:
             self.get_logger().info(f'compiled the evaluation kernels in {elapsed:.1f} s '
@@ -855,7 +934,7 @@ class GraspQualityNode(Node):
             self._marker_publisher.publish(self._markers(outcome))
 
     def _markers(self, outcome: QueryOutcome) -> MarkerArray:
-        if outcome.results is None:
+        if outcome.error is not None:
             return MarkerArray(markers=[Marker(header=outcome.header,
                                                action=Marker.DELETEALL)])
         settings = outcome.settings

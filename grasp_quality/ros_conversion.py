@@ -114,10 +114,14 @@ class CloudFormatError(ValueError):
     """Raised when a PointCloud2 is not a valid contact cloud; the message says why."""
 
 
-@dataclass(frozen=True)
 class ContactCloud:
     """
     The contacts of one PointCloud2 query, as arrays.
+
+    Built from columns (``ContactCloud(points, normals, ...)``) or from rows
+    (:meth:`from_rows`, what the parser gives for the usual layout, every float field in one
+    block); each form is derived from the other when first read, so that a query of one
+    grasp, evaluated from its rows, copies nothing more.
 
     Attributes
     ----------
@@ -129,6 +133,8 @@ class ContactCloud:
         Grasp of each contact; all zero when the cloud has no ``grasp_id`` field.
     friction : (P,) ndarray of float64 or None
         Per-contact friction coefficient, None when the cloud has no ``friction`` field.
+    rows : (P, 6) or (P, 7) ndarray of float64
+        One C-contiguous row per contact: point, normal, then friction if the cloud has it.
     frame_id : str
         ``header.frame_id``, the object frame.
     stamp : tuple of int
@@ -138,16 +144,90 @@ class ContactCloud:
 
     """
 
-    points: np.ndarray
-    normals: np.ndarray
-    grasp_ids: np.ndarray
-    friction: Optional[np.ndarray]
-    frame_id: str
-    stamp: Tuple[int, int]
-    has_grasp_ids: bool = False
+    __slots__ = ('frame_id', 'stamp', 'has_grasp_ids', '_points', '_normals', '_grasp_ids',
+                 '_friction', '_rows')
+
+    def __init__(self, points: np.ndarray, normals: np.ndarray, grasp_ids: np.ndarray,
+                 friction: Optional[np.ndarray], frame_id: str, stamp: Tuple[int, int],
+                 has_grasp_ids: bool = False) -> None:
+        self.frame_id = frame_id
+        self.stamp = stamp
+        self.has_grasp_ids = has_grasp_ids
+        self._points: Optional[np.ndarray] = points
+        self._normals: Optional[np.ndarray] = normals
+        self._grasp_ids: Optional[np.ndarray] = grasp_ids
+        self._friction: Optional[np.ndarray] = friction
+        self._rows: Optional[np.ndarray] = None
+
+    @classmethod
+    def from_rows(cls, rows: np.ndarray, frame_id: str, stamp: Tuple[int, int],
+                  grasp_ids: Optional[np.ndarray] = None) -> 'ContactCloud':
+        """
+        Build a cloud from its rows.
+
+        Parameters
+        ----------
+        rows : (P, 6) or (P, 7) ndarray of float64, C-contiguous
+            Point, normal and (7 columns) friction of each contact; kept, not copied.
+        frame_id, stamp
+            As the attributes.
+        grasp_ids : (P,) ndarray of int64, optional
+            The ``grasp_id`` field; none when omitted.
+
+        Returns
+        -------
+        ContactCloud
+
+        """
+        cloud = cls(None, None, grasp_ids, None, frame_id, stamp, grasp_ids is not None)
+        cloud._rows = rows
+        return cloud
+
+    def _column(self, start: int, stop: int) -> np.ndarray:
+        return np.ascontiguousarray(self._rows[:, start:stop])
+
+    @property
+    def points(self) -> np.ndarray:
+        if self._points is None:
+            self._points = self._column(0, 3)
+        return self._points
+
+    @property
+    def normals(self) -> np.ndarray:
+        if self._normals is None:
+            self._normals = self._column(3, 6)
+        return self._normals
+
+    @property
+    def friction(self) -> Optional[np.ndarray]:
+        if self._friction is None and self._rows is not None and self._rows.shape[1] == 7:
+            self._friction = self._column(6, 7).reshape(-1)
+        return self._friction
+
+    @property
+    def grasp_ids(self) -> np.ndarray:
+        if self._grasp_ids is None:
+            self._grasp_ids = np.zeros(len(self), dtype=np.int64)
+        return self._grasp_ids
+
+    @property
+    def rows(self) -> np.ndarray:
+        if self._rows is None:
+            columns = [self.points, self.normals]
+            if self.friction is not None:
+                columns.append(self.friction[:, None])
+            self._rows = np.ascontiguousarray(np.hstack(columns), dtype=np.float64)
+        return self._rows
 
     def __len__(self) -> int:
-        return int(self.points.shape[0])
+        if self._rows is not None:
+            return int(self._rows.shape[0])
+        return int(self._points.shape[0])
+
+    def __repr__(self) -> str:
+        return (f'ContactCloud({len(self)} contacts, frame_id={self.frame_id!r}, '
+                f'stamp={self.stamp}, has_grasp_ids={self.has_grasp_ids}, '
+                f'friction={self.friction is not None})')
 
 
 @dataclass(frozen=True)
@@ -483,21 +563,24 @@ def _read_contacts(plan: _CloudPlan, buffer: Any, height: int, width: int, point
     if plan.has_grasp_id or plan.block_run is None:
         records = np.ndarray(shape=(height, width), dtype=plan.dtype, buffer=buffer,
                              strides=(row_step, point_step))
+    grasp_ids = None
     if plan.has_grasp_id:
         grasp_ids = records['grasp_id'].astype(np.int64).reshape(n_points)
-    else:
-        grasp_ids = np.zeros(n_points, dtype=np.int64)
     if plan.block_run is not None:
         offset, code, size, k = plan.block_run
-        block = np.ndarray(shape=(height, width, k), dtype=code, buffer=buffer, offset=offset,
-                           strides=(row_step, point_step, size)).astype(np.float64)
-        block = block.reshape(n_points, k)
-        # Contiguous columns, as the other path gives: the compiled kernels then see one
-        # array layout whatever the cloud's (one compiled version, no copies later).
-        return ContactCloud(points=block[:, 0:3].copy(), normals=block[:, 3:6].copy(),
-                            grasp_ids=grasp_ids,
-                            friction=block[:, 6].copy() if k == 7 else None,
-                            frame_id=frame_id, stamp=stamp, has_grasp_ids=plan.has_grasp_id)
+        # One copy into C-contiguous float64 rows (whatever the cloud's float type and
+        # padding): the compiled kernels then see one array layout, and so do the columns
+        # copied out of the rows.
+        if row_step == width * point_step:
+            block = np.ndarray(shape=(n_points, k), dtype=code, buffer=buffer, offset=offset,
+                               strides=(point_step, size)).astype(np.float64, order='C')
+        else:
+            block = np.ndarray(shape=(height, width, k), dtype=code, buffer=buffer,
+                               offset=offset, strides=(row_step, point_step, size)
+                               ).astype(np.float64, order='C').reshape(n_points, k)
+        return ContactCloud.from_rows(block, frame_id, stamp, grasp_ids)
+    if grasp_ids is None:
+        grasp_ids = np.zeros(n_points, dtype=np.int64)
 
     def columns(run: Optional[Tuple[int, str, int]], keys: Sequence[str]) -> np.ndarray:
         if run is not None:
@@ -1096,15 +1179,16 @@ def _status_message(result: GraspResult) -> str:
     return f'{_NOT_FORCE_CLOSURE_PREFIX}{marginal} ({result.method})'
 
 
-def _result_status(grasp_id: int, result: GraspResult, frame_id: str) -> DiagnosticStatus:
+def _result_level(result: GraspResult) -> int:
+    if result.error is not None:
+        return 2                        # DiagnosticStatus.ERROR
+    return 0 if result.force_closure else 1     # OK, WARN
+
+
+def _result_texts(grasp_id: int, result: GraspResult) -> Tuple[str, ...]:
+    """Return the :data:`VALUE_KEYS` texts of one result's status."""
     valid = result.error is None
-    if not valid:
-        level = DiagnosticStatus.ERROR
-    elif result.force_closure:
-        level = DiagnosticStatus.OK
-    else:
-        level = DiagnosticStatus.WARN
-    texts = (
+    return (
         str(int(grasp_id)),
         _fmt_bool(result.force_closure),
         result.method,
@@ -1120,10 +1204,14 @@ def _result_status(grasp_id: int, result: GraspResult, frame_id: str) -> Diagnos
         _fmt_float(result.eval_time_us),
         result.error or '',
     )
+
+
+def _result_status(grasp_id: int, result: GraspResult, frame_id: str) -> DiagnosticStatus:
     return DiagnosticStatus(
-        level=level, name=f'{GRASP_STATUS_PREFIX}{int(grasp_id)}',
+        level=_LEVEL_BYTES[_result_level(result)], name=f'{GRASP_STATUS_PREFIX}{int(grasp_id)}',
         message=_status_message(result), hardware_id=frame_id,
-        values=[KeyValue(key=k, value=v) for k, v in zip(VALUE_KEYS, texts)])
+        values=[KeyValue(key=k, value=v)
+                for k, v in zip(VALUE_KEYS, _result_texts(grasp_id, result))])
 
 
 def results_to_diagnostic_array(results: ResultsLike, grasp_ids: Any,
@@ -1736,32 +1824,6 @@ def results_to_diagnostic_cdr(results: BatchResult, grasp_ids: Any, header: Head
                                str(header.frame_id))
 
 
-def _single_texts(results: BatchResult, grasp_id: int
-                  ) -> Tuple[List[List[str]], List[str], List[int]]:
-    """Return what :func:`_column_texts`, :func:`_messages` and the levels give for one result."""
-    valid = bool(results.valid[0])
-    closure = bool(results.force_closure[0])
-    method = results.method
-    methods = results.methods
-    quality = float(results.quality[0])
-    error = results.errors[0]
-
-    def text(column: np.ndarray, computed: bool = True) -> str:
-        return repr(float(column[0])) if computed and valid else ''
-
-    texts = [
-        str(grasp_id), 'true' if closure else 'false', method,
-        repr(quality) if valid else '', text(results.q_p3, 'p3' in methods),
-        text(results.q_p4, 'p4' in methods), text(results.epsilon, 'epsilon' in methods),
-        text(results.margin, 'exact' in methods),
-        'true' if results.marginal[0] else 'false', str(int(results.n_contacts[0])),
-        _fmt_friction(results.friction[0]) if valid else '',
-        str(int(results.cone_edges)) if valid and results.cone_edges > 0 else '',
-        repr(float(results.eval_time_us[0])), error or '']
-    level = 2 if not valid else 0 if closure else 1
-    return [[t] for t in texts], _messages(results), [level]
-
-
 def stamped_results_cdr(results: BatchResult, grasp_ids: Any, stamp: Tuple[int, int],
                         frame_id: str) -> bytes:
     """
@@ -1787,6 +1849,47 @@ def stamped_results_cdr(results: BatchResult, grasp_ids: Any, stamp: Tuple[int, 
     ids = np.asarray(grasp_ids, dtype=np.int64).reshape(-1).tolist()
     if len(ids) != len(results):
         raise ValueError(f'{len(results)} results but {len(ids)} grasp ids')
+    if len(ids) == 1:               # a planner's single query: no column bookkeeping
+        return grasp_result_cdr(results[0], ids[0], stamp, frame_id)
+    columns = _column_texts(results, ids)
+    levels = np.where(~results.valid, 2, np.where(results.force_closure, 0, 1)).tolist()
+    return _statuses_cdr(ids, columns, _messages(results), levels, stamp, frame_id)
+
+
+def grasp_result_cdr(result: GraspResult, grasp_id: int, stamp: Tuple[int, int],
+                     frame_id: str) -> bytes:
+    """
+    Serialize the result message of a query of one grasp.
+
+    The node's path for a planner's single query, from the GraspResult of
+    :meth:`~grasp_quality.core.BatchEvaluator.evaluate_one`; the bytes are those of
+    :func:`stamped_results_cdr` for a batch of that one result.
+
+    Parameters
+    ----------
+    result : GraspResult
+        The grasp's result.
+    grasp_id : int
+        Its id.
+    stamp : (int, int)
+        The query's ``header.stamp`` as ``(sec, nanosec)``.
+    frame_id : str
+        The query's ``header.frame_id``.
+
+    Returns
+    -------
+    bytes
+        A CDR-serialized ``diagnostic_msgs/msg/DiagnosticArray`` with one status.
+
+    """
+    grasp_id = int(grasp_id)
+    return _statuses_cdr([grasp_id], [[text] for text in _result_texts(grasp_id, result)],
+                         [_status_message(result)], [_result_level(result)], stamp, frame_id)
+
+
+def _statuses_cdr(ids: List[int], columns: List[List[str]], messages: List[str],
+                  levels: List[int], stamp: Tuple[int, int], frame_id: str) -> bytes:
+    """Write the result message of statuses given as texts (columns: per key, per status)."""
     frame_text = str(frame_id)
     frame = frame_text.encode() + b'\x00'
     parts = [_CDR_HEADER, struct.pack('<iI', int(stamp[0]), int(stamp[1])),
@@ -1794,12 +1897,6 @@ def stamped_results_cdr(results: BatchResult, grasp_ids: Any, stamp: Tuple[int, 
     offset = 12 + len(frame)                 # payload offset, after the 4-byte header
     parts.append(_PADDING[offset & 3] + _UINT32.pack(len(ids)))
     offset += len(_PADDING[offset & 3]) + 4
-    if len(ids) == 1:               # a planner's single query: no column bookkeeping
-        columns, messages, levels = _single_texts(results, ids[0])
-    else:
-        columns = _column_texts(results, ids)
-        messages = _messages(results)
-        levels = np.where(~results.valid, 2, np.where(results.force_closure, 0, 1)).tolist()
     # Inside a status every string but the last starts 4-aligned, so each can be written as
     # a self-padded chunk, and each key with its value as one piece; texts that repeat
     # (booleans, method, counts, '' for values not computed, eval_time_us per chunk,

@@ -3,6 +3,7 @@
 import math
 
 from grasp_quality import evaluate, evaluate_batch
+from grasp_quality.core import BatchEvaluator
 from grasp_quality.core import make_grasp, primitive_wrenches
 from grasp_quality.core.batched import _certain_rank
 from grasp_quality.core.central_axis import central_axis_lp
@@ -205,9 +206,60 @@ def test_mixed_friction_and_invalid_grasps_in_one_batch():
     assert not fast.valid[3] and 'zero' in fast.errors[3]
 
 
-def _row(batch, index):
-    result = batch[index]
+def _untimed(result):
     return result.__class__(**{**result.__dict__, 'eval_time_us': 0.0})
+
+
+def _row(batch, index):
+    return _untimed(batch[index])
+
+
+@settings(max_examples=150, deadline=None)
+@given(grasps(), st.sampled_from(['p3', 'p4', 'exact', 'ray_shooting', 'p4,p3,exact']),
+       st.sampled_from(['outward', 'inward']))
+def test_evaluate_one_equals_a_batch_of_one(grasp, methods, direction):
+    points, normals, friction = grasp.points, grasp.normals, grasp.friction
+    evaluator = BatchEvaluator(cone_edges=grasp.cone_edges, method=methods,
+                               normal_direction=direction)
+    alone = evaluator.evaluate_one(points, normals, friction)
+    assert _untimed(alone) == _row(evaluator([points], [normals], [friction]), 0)
+    assert _untimed(alone) == _untimed(evaluate(points, normals, friction, grasp.cone_edges,
+                                                methods, direction))
+
+
+@settings(max_examples=150, deadline=None)
+@given(grasps(), st.sampled_from(['p3', 'p4', 'exact', 'ray_shooting', 'p3,epsilon']),
+       st.sampled_from(['column', 'per contact', 'none', 'nan', 'negative']),
+       st.sampled_from(['plain', 'float32', 'strided', 'zero normal']))
+def test_evaluate_rows_equals_evaluate_one(grasp, methods, friction_kind, layout):
+    # The node's path for a cloud of one grasp: the rows as the cloud stores them.
+    points, normals = grasp.points, grasp.normals.copy()
+    count, dimension = points.shape
+    friction = np.full(count, grasp.friction)
+    if friction_kind == 'per contact':
+        friction = np.linspace(0.2, 0.9, count) * (grasp.friction > 0)
+    elif friction_kind in ('nan', 'negative'):
+        friction[-1] = np.nan if friction_kind == 'nan' else -0.1
+    if layout == 'zero normal':
+        normals[0] = 0.0
+    columns = [points, normals] + ([] if friction_kind == 'none' else [friction[:, None]])
+    rows = np.hstack(columns)
+    if layout == 'float32':
+        rows = rows.astype(np.float32)
+    elif layout == 'strided':
+        rows = np.repeat(rows, 2, axis=1)[:, ::2]
+    evaluator = BatchEvaluator(cone_edges=grasp.cone_edges, method=methods)
+    own = grasp.friction if friction_kind == 'none' else rows[:, -1]
+    expected = evaluator.evaluate_one(rows[:, :dimension], rows[:, dimension:2 * dimension],
+                                      own)
+    assert _untimed(evaluator.evaluate_rows(rows, grasp.friction)) == _untimed(expected)
+
+
+def test_evaluate_rows_refuses_what_are_not_rows():
+    evaluator = BatchEvaluator()
+    for rows in (np.zeros((4, 3)), np.zeros((4, 8)), np.zeros(6)):
+        with pytest.raises(ValueError, match='rows must have shape'):
+            evaluator.evaluate_rows(rows)
 
 
 @pytest.mark.parametrize('methods', ['p3', 'p4,exact,ray_shooting', 'exact,p3,epsilon'])
@@ -227,12 +279,25 @@ def test_a_batch_of_one_equals_its_row_in_a_larger_batch(methods):
     friction = np.concatenate([friction, np.full((20, 4), 0.5)])
     whole = evaluate_batch(points, normals, friction=friction, cone_edges=6, method=methods,
                            torque_origin=(0.1, 0.0, -0.2))
+    evaluator = BatchEvaluator(cone_edges=6, method=methods, torque_origin=(0.1, 0.0, -0.2))
+    alone_results = []
     for index in range(len(points)):
         one = evaluate_batch(points[index:index + 1], normals[index:index + 1],
                              friction=friction[index:index + 1], cone_edges=6,
                              method=methods, torque_origin=(0.1, 0.0, -0.2))
         assert len(one) == 1
         assert _row(one, 0) == _row(whole, index), index
+        # The single-result shortcut, straight from the kernels into a GraspResult.
+        alone = evaluator.evaluate_one(points[index], normals[index], friction[index])
+        assert _untimed(alone) == _row(whole, index), index
+        assert alone.eval_time_us >= 0.0
+        alone_results.append(alone)
+    stacked = evaluator.stack(alone_results)
+    assert len(stacked) == len(whole)
+    assert [_untimed(r) for r in stacked] == [_untimed(r) for r in whole]
+    assert (stacked.cone_edges, stacked.torque_origin) == (whole.cone_edges, whole.torque_origin)
+    np.testing.assert_array_equal(stacked.valid, whole.valid)
+    np.testing.assert_array_equal(stacked.quality, whole.quality)
     assert not whole.valid[7] and not whole.valid[9]
 
 

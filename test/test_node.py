@@ -8,7 +8,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from grasp_quality import evaluate
 from grasp_quality.node import GraspQualityNode
 from grasp_quality.random_grasps import spheroid_grasps
-from grasp_quality.ros_conversion import (diagnostic_array_to_statuses, make_batch_cloud,
+from grasp_quality.ros_conversion import (diagnostic_array_to_statuses,
+                                          diagnostic_cdr_to_statuses, make_batch_cloud,
                                           make_contact_cloud, make_header)
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
@@ -395,6 +396,41 @@ def test_query_bytes_and_message_give_one_outcome(kwargs):
         for s in diagnostic_array_to_statuses(outcome_to_diagnostic_array(from_message))]
 
 
+@pytest.mark.parametrize('kind', ['closure', 'not closure', 'invalid', 'per contact',
+                                  'all methods'])
+def test_a_one_grasp_query_is_answered_as_its_grasp_with_id_0(kind):
+    # A cloud without grasp ids is answered from one GraspResult (no batch columns); it
+    # must give what the general path gives the same contacts with grasp_id 0.
+    from dataclasses import replace
+    from grasp_quality.node import default_settings, evaluate_query, outcome_to_cdr
+    from rclpy.serialization import serialize_message
+    settings = default_settings()
+    points, normals = FIG2_POINTS.copy(), FIG2_OUTWARD.copy()
+    friction = {'not closure': 0.3, 'per contact': [0.5, 0.6, 0.7, 0.8]}.get(kind)
+    if kind == 'invalid':
+        normals[1] = 0.0
+    if kind == 'all methods':
+        settings = replace(settings, methods=('exact', 'p3', 'p4', 'ray_shooting', 'epsilon'))
+    one, general = (evaluate_query(serialize_message(make_contact_cloud(
+        points, normals, grasp_ids=ids, friction=friction, frame_id='mug', stamp=(7, 8),
+        dtype=np.float64)), settings) for ids in (None, [0, 0, 0, 0]))
+    assert one.result is not None and general.result is None
+
+    def untimed(statuses):
+        return [(s.grasp_id, s.level, s.message, {k: v for k, v in s.values.items()
+                                                  if k != 'eval_time_us'})
+                for s in statuses]
+    assert untimed(diagnostic_cdr_to_statuses(outcome_to_cdr(one))[2]) == untimed(
+        diagnostic_cdr_to_statuses(outcome_to_cdr(general))[2])
+    # Built on demand, after the answer: the grouped contacts and the batch of one.
+    assert one.grasps.ids.tolist() == general.grasps.ids.tolist() == [0]
+    np.testing.assert_array_equal(one.grasps.points[0], general.grasps.points[0])
+    assert [replace(r, eval_time_us=0.0) for r in one.results] == [
+        replace(r, eval_time_us=0.0) for r in general.results]
+    assert one.all_force_closure == general.all_force_closure == (kind in (
+        'closure', 'per contact', 'all methods'))
+
+
 def test_unreadable_query_bytes_are_answered_with_a_stamp():
     from grasp_quality.node import default_settings, evaluate_query
     outcome = evaluate_query(b'\x00\x01\x00\x00\x07', default_settings(),
@@ -405,22 +441,45 @@ def test_unreadable_query_bytes_are_answered_with_a_stamp():
 
 def test_the_kernels_are_ready_before_the_first_query():
     # Compiling (or loading) the numba kernels takes seconds the first time; the node does
-    # it while starting, for a grasp alone and for a batch, not in its first query.  A fresh
-    # process, so that nothing else has loaded them.
+    # it while starting, not in its first queries: whatever they hold (one grasp or many,
+    # float32 or float64, friction or not, invalid grasps), they compile nothing more.  A
+    # fresh process, so that nothing else has loaded them.
     import subprocess
     import sys
-    script = (
-        'import rclpy\n'
-        'from grasp_quality.core import batched\n'
-        'from grasp_quality.node import GraspQualityNode\n'
-        'assert not batched.one_grasp.signatures\n'
-        'rclpy.init()\n'
-        'node = GraspQualityNode()\n'
-        'print(len(batched.one_grasp.signatures), len(batched.prepare_group.signatures),\n'
-        '      len(batched.p3_kernel.signatures))\n'
-        'node.destroy_node()\n'
-        'rclpy.shutdown()\n')
+    script = """
+import numpy as np
+import rclpy
+from rclpy.serialization import serialize_message
+from grasp_quality.core import batched, simplex
+from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
+from grasp_quality.node import evaluate_query, GraspQualityNode
+from grasp_quality.ros_conversion import contact_cloud_cdr, make_batch_cloud
+
+def compiled():
+    return {name: len(kernel.signatures) for module in (batched, simplex)
+            for name, kernel in vars(module).items() if hasattr(kernel, 'signatures')}
+
+assert not any(compiled().values())
+rclpy.init()
+node = GraspQualityNode()
+after_start = compiled()
+bad = FIG2_OUTWARD.copy()
+bad[1] = 0.0
+queries = [contact_cloud_cdr(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
+           contact_cloud_cdr(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float32),
+           contact_cloud_cdr(FIG2_POINTS, bad, friction=[0.5, 0.4, 0.5, 0.5], dtype=np.float64),
+           serialize_message(make_batch_cloud(np.stack([FIG2_POINTS] * 3),
+                                              np.stack([FIG2_OUTWARD, bad, FIG2_OUTWARD]),
+                                              friction=0.5))]
+for query in queries:
+    assert evaluate_query(query, node._settings).error is None
+print(sum(after_start.values()), sorted(name for name, count in compiled().items()
+                                        if count != after_start[name]))
+node.destroy_node()
+rclpy.shutdown()
+"""
     done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
                           timeout=300)
     assert done.returncode == 0, done.stderr
-    assert [int(n) >= 1 for n in done.stdout.split()] == [True, True, True], done.stdout
+    compiled_at_start, compiled_later = done.stdout.strip().split(' ', 1)
+    assert int(compiled_at_start) >= 5 and compiled_later == '[]', done.stdout

@@ -3,9 +3,10 @@
 from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import evaluate_batch
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
-from grasp_quality.random_grasps import box_contacts, spheroid_grasps
+from grasp_quality.random_grasps import spheroid_grasps
 from grasp_quality.ros_conversion import (diagnostic_cdr_to_results,
-                                          diagnostic_cdr_to_statuses, make_header,
+                                          diagnostic_cdr_to_statuses, grasp_result_cdr,
+                                          make_header,
                                           query_error_to_diagnostic_array,
                                           results_to_diagnostic_array,
                                           results_to_diagnostic_cdr, stamped_results_cdr)
@@ -49,12 +50,16 @@ def _general_pairs(data):
     return [(s.grasp_id, s.result) for s in diagnostic_cdr_to_statuses(data)[2]]
 
 
-def _marginal_box_grasp():
-    """Return a box grasp whose exact test sits on the boundary (t* = 0: marginal)."""
-    points, normals = box_contacts(np.random.default_rng(4), 4, batch=300)
-    results = evaluate_batch(points, normals, friction=0.5, cone_edges=6, method='exact')
-    index = int(np.flatnonzero(results.marginal)[0])
-    return points[index:index + 1], normals[index:index + 1]
+def _marginal_pinch():
+    """
+    Return a planar pinch a hair inside force closure: ``N t* = 2e-8``, marginal.
+
+    The line between the fingers makes atan(1/2) with the normals; friction 0.5 + 1e-8
+    puts it just inside both cones (msg_examples/planar.yaml has the same pinch).
+    """
+    points = np.array([[[-1.0, 0.5], [1.0, -0.5]]])
+    normals = np.array([[[-1.0, 0.0], [1.0, 0.0]]])
+    return points, normals, 0.5 + 1e-8
 
 
 def _results_kinds(seed, kind):
@@ -75,8 +80,8 @@ def _results_kinds(seed, kind):
     elif kind == 'all methods':
         method = 'exact,p4,ray_shooting,p3,epsilon'
     elif kind == 'marginal':
-        points, normals = _marginal_box_grasp()
-        method, cone_edges = 'exact', 6
+        points, normals, friction = _marginal_pinch()
+        method = 'exact'
     results = evaluate_batch(points, normals, friction=friction, method=method,
                              cone_edges=cone_edges)
     expected = {'closure': (True, True, False), 'not closure': (False, True, False),
@@ -92,8 +97,10 @@ KINDS = ['closure', 'not closure', 'invalid', 'frictionless', 'per contact', 'al
          'marginal']
 
 
-@settings(max_examples=60)
-@given(seed=st.integers(0, 2 ** 32 - 1), kind=st.sampled_from(KINDS),
+# Each kind is a parameter, not a drawn value: derandomized draws once left one out for good.
+@pytest.mark.parametrize('kind', KINDS)
+@settings(max_examples=12)
+@given(seed=st.integers(0, 2 ** 32 - 1),
        grasp_id=st.integers(-2 ** 31, 2 ** 31 - 1),
        frame=st.text(st.characters(blacklist_categories=('Cs',), blacklist_characters='\x00'),
                      max_size=12),
@@ -107,6 +114,7 @@ def test_one_result_is_serialized_as_the_built_message(seed, kind, grasp_id, fra
     assert deserialize_message(data, DiagnosticArray) == results_to_diagnostic_array(
         results, [grasp_id], header)
     assert stamped_results_cdr(results, [grasp_id], stamp, frame) == data
+    assert grasp_result_cdr(results[0], grasp_id, stamp, frame) == data
     fast = diagnostic_cdr_to_results(data)
     assert fast is not None and fast == _general_pairs(data)
 

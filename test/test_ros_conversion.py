@@ -139,6 +139,32 @@ def _check_against_reference(msg, cloud):
         np.testing.assert_array_equal(cloud.friction, ref['friction'])
     else:
         assert cloud.friction is None
+    # The rows, and the columns copied from them or they from the columns, whichever the
+    # parser made first: one C-contiguous float64 layout (the kernels compile for it).
+    columns = [cloud.points, cloud.normals] + (
+        [] if cloud.friction is None else [cloud.friction[:, None]])
+    np.testing.assert_array_equal(cloud.rows, np.hstack(columns))
+    for array in [cloud.rows] + columns[:2] + columns[2:]:
+        assert array.dtype == np.float64 and array.flags['C_CONTIGUOUS']
+    assert len(cloud) == n
+
+
+def test_a_cloud_from_rows_reads_as_one_from_columns():
+    rows = np.arange(28, dtype=np.float64).reshape(4, 7)
+    cloud = ContactCloud.from_rows(rows, 'mug', (1, 2))
+    assert cloud.rows is rows and len(cloud) == 4 and not cloud.has_grasp_ids
+    np.testing.assert_array_equal(cloud.points, rows[:, :3])
+    np.testing.assert_array_equal(cloud.normals, rows[:, 3:6])
+    np.testing.assert_array_equal(cloud.friction, rows[:, 6])
+    np.testing.assert_array_equal(cloud.grasp_ids, np.zeros(4))
+    assert cloud.points.flags['C_CONTIGUOUS'] and cloud.friction.flags['C_CONTIGUOUS']
+    assert ContactCloud.from_rows(rows[:, :6].copy(), 'mug', (1, 2)).friction is None
+    with_ids = ContactCloud.from_rows(rows, 'mug', (1, 2), grasp_ids=np.array([3, 3, 4, 4]))
+    assert with_ids.has_grasp_ids and with_ids.grasp_ids.tolist() == [3, 3, 4, 4]
+    columns = ContactCloud(cloud.points, cloud.normals, cloud.grasp_ids, cloud.friction, 'mug',
+                           (1, 2))
+    np.testing.assert_array_equal(columns.rows, rows)
+    assert 'ContactCloud(4 contacts' in repr(columns)
 
 
 def _values(status):

@@ -776,3 +776,49 @@ def one_grasp(method, points, normals, friction, cone_edges, sign, origin, objec
         if method <= 1:
             value = np.inf
     return code, value, details[0], z_star, radius[0]
+
+
+@numba.njit(cache=True, nogil=True)
+def one_grasp_rows(method, rows, friction, cone_edges, sign, origin, object_radius):
+    """
+    :func:`one_grasp` for a grasp given as contact rows, as a cloud of contacts stores them.
+
+    Parameters
+    ----------
+    method : int
+        A :data:`METHOD_CODES` value.
+    rows : (n, 2 d) or (n, 2 d + 1) float64 ndarray
+        One row per contact: the point, the normal, then its friction coefficient if the
+        row has an odd length (d = 3: 6 or 7 columns; d = 2: 4 or 5), C-contiguous.
+    friction : float
+        The coefficient of every contact when the rows carry none.
+    cone_edges, sign, origin, object_radius
+        As for :func:`prepare_group`.
+
+    Returns
+    -------
+    code, value, detail, z_star, radius
+        As :func:`one_grasp`'s.
+    first_friction : float
+        The first contact's friction coefficient.
+    same_friction : bool
+        Whether every contact has that coefficient.
+
+    """
+    count, width = rows.shape
+    dimension = width // 2
+    points = np.empty((count, dimension))
+    normals = np.empty((count, dimension))
+    coefficients = np.empty(count)
+    for i in range(count):
+        for a in range(dimension):
+            points[i, a] = rows[i, a]
+            normals[i, a] = rows[i, dimension + a]
+        coefficients[i] = rows[i, 2 * dimension] if width % 2 else friction
+    same = True
+    for i in range(1, count):
+        # As a list's count() compares them: NaN equals nothing, not even itself.
+        same = same and coefficients[i] == coefficients[0]
+    code, value, detail, z_star, radius = one_grasp(method, points, normals, coefficients,
+                                                    cone_edges, sign, origin, object_radius)
+    return code, value, detail, z_star, radius, coefficients[0], same

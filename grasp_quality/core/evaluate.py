@@ -16,7 +16,7 @@ methods -> a result.  Two engines compute the same verdicts:
 
 import math
 import time
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -43,6 +43,7 @@ _METHOD_FUNCTIONS: Dict[str, Callable] = {
 MethodSpec = Union[str, Sequence[str]]
 # Position of each method's value column in METHODS order.
 _METHOD_INDEX = {method: k for k, method in enumerate(METHODS)}
+_VALUE_COLUMNS = tuple(VALUE_FIELDS[method] for method in METHODS)
 ProgressCallback = Callable[[int, int], None]
 
 
@@ -444,9 +445,22 @@ def _evaluate_group(columns: _Columns, indices, points, normals, friction,
             report(chunk.size)
 
 
-def _one_grasp_batch(points, normals, friction, settings: _Settings) -> Optional[BatchResult]:
+class _OneGrasp(NamedTuple):
+    """The compiled decisions of one grasp, before they are shaped into a result."""
+
+    values: List[float]             # per METHODS entry, NaN where not computed
+    verdicts: Dict[str, bool]
+    reasons: Dict[str, str]
+    radius: float
+    elapsed_us: float
+    friction: Union[float, Tuple[float, ...]]
+    count: int
+    dimension: int
+
+
+def _decide_one_grasp(points, normals, friction, settings: _Settings) -> Optional[_OneGrasp]:
     """
-    Evaluate a batch of one grasp straight from the kernels, or return None.
+    Decide one grasp straight from the kernels, or return None.
 
     The query of a planner's loop: a valid (n, d) grasp with one cone layout, no epsilon, and
     every kernel decided.  One compiled call per method (:func:`.batched.one_grasp`)
@@ -478,36 +492,111 @@ def _one_grasp_batch(points, normals, friction, settings: _Settings) -> Optional
         return None
     cone_edges, origin, given_radius = shared
     sign = settings.sign
+
+    def kernel(method: int) -> tuple:
+        return batched.one_grasp(method, p, q, f, cone_edges, sign, origin, given_radius)
+    decided = _decide(kernel, settings.methods, count, dimension)
+    if decided is None:
+        return None
+    mu = f.tolist()
+    return decided._replace(friction=mu[0] if mu.count(mu[0]) == count else tuple(mu))
+
+
+def _decide_rows(rows, friction, settings: _Settings) -> Optional[_OneGrasp]:
+    """
+    :func:`_decide_one_grasp` for a grasp given as contact rows (see :meth:`evaluate_rows`).
+
+    The rows go to the kernel as they are, split there; a float64 C-contiguous array
+    costs no conversion at all.
+    """
+    if 'epsilon' in settings.methods or not isinstance(rows, np.ndarray) or rows.ndim != 2:
+        return None
+    count, width = rows.shape
+    if count == 0 or width not in (4, 5, 6, 7) or not isinstance(friction, (float, int)):
+        return None
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    dimension = width // 2
+    shared = settings.shared(dimension)
+    if shared is None:
+        return None
+    cone_edges, origin, given_radius = shared
+    sign = settings.sign
+    default = float(friction)
+    shared_friction = [default]          # the kernels' word on it: one value, or None
+
+    def kernel(method: int) -> tuple:
+        code, value, detail, z, radius, first, same = batched.one_grasp_rows(
+            method, rows, default, cone_edges, sign, origin, given_radius)
+        shared_friction[0] = first if same else None
+        return code, value, detail, z, radius
+    decided = _decide(kernel, settings.methods, count, dimension)
+    if decided is None:
+        return None
+    if shared_friction[0] is not None:
+        return decided._replace(friction=shared_friction[0])
+    return decided._replace(friction=tuple(rows[:, 2 * dimension].tolist()))
+
+
+def _decide(kernel: Callable[[int], tuple], methods: Tuple[str, ...], count: int,
+            dimension: int) -> Optional[_OneGrasp]:
+    """Run each method's one-grasp kernel; None when one of them leaves the grasp undecided."""
     start = time.perf_counter()
     values = [math.nan] * len(METHODS)
     verdicts: Dict[str, bool] = {}
-    reasons: Dict[str, List[str]] = {}
+    reasons: Dict[str, str] = {}
     radius = 0.0
     for method in methods:
-        code, value, detail, z, radius = batched.one_grasp(
-            batched.METHOD_CODES[method], p, q, f, cone_edges, sign, origin, given_radius)
+        code, value, detail, z, radius = kernel(batched.METHOD_CODES[method])
         if code == batched.UNPREPARED or code == batched.NEEDS_REFERENCE:
             return None
         gap = 1.0 - z if method in ('exact', 'ray_shooting') else 0.0
         verdicts[method] = code == batched.CLOSURE
         values[_METHOD_INDEX[method]] = value
-        reasons[method] = [_fast_reason(method, code, detail, gap, z)]
+        reasons[method] = _fast_reason(method, code, detail, gap, z)
     elapsed_us = (time.perf_counter() - start) * 1e6
-    mu = f.tolist()
+    return _OneGrasp(values, verdicts, reasons, radius, elapsed_us, math.nan, count, dimension)
+
+
+def _one_grasp_batch(points, normals, friction, settings: _Settings) -> Optional[BatchResult]:
+    """Evaluate a batch of one grasp straight from the kernels, or return None."""
+    decided = _decide_one_grasp(points, normals, friction, settings)
+    if decided is None:
+        return None
+    values, verdicts = decided.values, decided.verdicts
+    methods = settings.methods
     primary = methods[0]
     # Every column of a batch of one is a one-element view of three small arrays.
-    floats = np.array(values + [values[_METHOD_INDEX[primary]], radius, elapsed_us])
+    floats = np.array(values + [values[_METHOD_INDEX[primary]], decided.radius,
+                                decided.elapsed_us])
     flags = np.array([verdicts[m] for m in methods] + [verdicts[primary], False, True])
-    counts = np.array([count, dimension])
+    counts = np.array([decided.count, decided.dimension])
     column = {VALUE_FIELDS[m]: floats[k:k + 1] for k, m in enumerate(METHODS)}
     k = len(METHODS)
     return construct(BatchResult, dict(
         method=primary, methods=methods, force_closure=flags[-3:-2], quality=floats[k:k + 1],
         marginal=flags[-2:-1], valid=flags[-1:], object_radius=floats[k + 1:k + 2],
         eval_time_us=floats[k + 2:], n_contacts=counts[:1], dimension=counts[1:],
-        friction=[mu[0] if mu.count(mu[0]) == count else tuple(mu)],
-        verdicts={m: flags[j:j + 1] for j, m in enumerate(methods)}, reasons=reasons,
-        errors=[None], **settings.result_fields, **column))
+        friction=[decided.friction], verdicts={m: flags[j:j + 1] for j, m in enumerate(methods)},
+        reasons={m: [r] for m, r in decided.reasons.items()}, errors=[None],
+        **settings.result_fields, **column))
+
+
+def _one_grasp_result(decided: _OneGrasp, settings: _Settings) -> GraspResult:
+    """Shape the decisions of one grasp into its GraspResult."""
+    methods = settings.methods
+    primary = methods[0]
+    values: Dict[str, Optional[float]] = dict.fromkeys(_VALUE_COLUMNS)
+    for method in methods:
+        values[VALUE_FIELDS[method]] = decided.values[_METHOD_INDEX[method]]
+    fields = settings.result_fields
+    return construct(GraspResult, dict(
+        method=primary, force_closure=decided.verdicts[primary],
+        quality=decided.values[_METHOD_INDEX[primary]], marginal=False,
+        verdicts=decided.verdicts, reasons=decided.reasons, n_contacts=decided.count,
+        dimension=decided.dimension, friction=decided.friction,
+        cone_edges=fields['cone_edges'],
+        torque_origin=fields['torque_origin'] or (0.0,) * decided.dimension,
+        object_radius=decided.radius, eval_time_us=decided.elapsed_us, error=None, **values))
 
 
 def _prepared_grasp(points, unit_normals, friction, cone_edges, origin, radius) -> Grasp:
@@ -606,6 +695,91 @@ class BatchEvaluator:
                                    methods)
         # A batch of one goes straight to the kernels, unless epsilon (qhull) is asked for.
         self._one_grasp = engine == 'fast' and 'epsilon' not in methods
+
+    def evaluate_one(self, points: ArrayLike, normals: ArrayLike,
+                     friction: ArrayLike = 0.5) -> GraspResult:
+        """
+        Evaluate one grasp: ``self([points], [normals], [friction])[0]``, built directly.
+
+        A planner's (and the node's) single query: the compiled decisions go straight into
+        the GraspResult, with no batch columns in between.
+
+        Parameters
+        ----------
+        points : (n, d) array_like
+            Contact points.
+        normals : (n, d) array_like
+            Surface normals.
+        friction : float or (n,) array_like
+            One coefficient, or one per contact.
+
+        Returns
+        -------
+        GraspResult
+            Invalid input gives a result with ``error`` set, as in a batch.
+
+        """
+        if self._one_grasp:
+            decided = _decide_one_grasp(points, normals, friction, self._settings)
+            if decided is not None:
+                return _one_grasp_result(decided, self._settings)
+        return self([points], [normals], [friction])[0]
+
+    def evaluate_rows(self, rows: np.ndarray, friction: float = 0.5) -> GraspResult:
+        """
+        Evaluate one grasp given as contact rows, the layout a contact cloud stores.
+
+        Parameters
+        ----------
+        rows : (n, 2 d) or (n, 2 d + 1) ndarray
+            One row per contact: its point, its normal, then its friction coefficient if
+            the rows have an odd length (spatial: 6 or 7 columns; planar: 4 or 5).
+        friction : float
+            The coefficient of every contact when the rows carry none.
+
+        Returns
+        -------
+        GraspResult
+            Equal to :meth:`evaluate_one` of the columns.
+
+        Raises
+        ------
+        ValueError
+            ``rows`` is not a 2-D array of 4 to 7 columns.
+
+        """
+        rows = np.asarray(rows)
+        if rows.ndim != 2 or rows.shape[1] not in (4, 5, 6, 7):
+            raise ValueError(f'rows must have shape (n, 4 to 7), not {rows.shape}')
+        if self._one_grasp:
+            decided = _decide_rows(rows, friction, self._settings)
+            if decided is not None:
+                return _one_grasp_result(decided, self._settings)
+        # Contiguous columns: the general path then meets the array layout it always sees.
+        dimension = rows.shape[1] // 2
+        points, normals, own = (np.ascontiguousarray(rows[:, k * dimension:(k + 1) * dimension])
+                                for k in range(3))
+        return self.evaluate_one(points, normals, own[:, 0] if own.shape[1] else friction)
+
+    def stack(self, results: Sequence[GraspResult]) -> BatchResult:
+        """
+        Gather results of this evaluator's methods into the BatchResult a call would give.
+
+        Parameters
+        ----------
+        results : sequence of GraspResult
+            B results, e.g. of :meth:`evaluate_one`.
+
+        Returns
+        -------
+        BatchResult
+            Equal, timing aside, to calling the evaluator on the B grasps.
+
+        """
+        columns = _Columns(len(results), self.methods)
+        for index, result in enumerate(results):
+            columns.put_result(index, result)
+        return columns.result(self._cone_edges, self._torque_origin)
 
     def __call__(self, points: Union[ArrayLike, Sequence[ArrayLike]],
                  normals: Union[ArrayLike, Sequence[ArrayLike]],
