@@ -111,7 +111,10 @@ class CdrReader:
 
     def octets(self, what: str = 'sequence') -> memoryview:
         """Read a ``sequence<uint8>``: a view of its bytes, not a copy."""
-        size = self.uint32(what + ' length')
+        return self.sequence_body(self.uint32(what + ' length'), what)
+
+    def sequence_body(self, size: int, what: str = 'sequence') -> memoryview:
+        """Read the ``size`` bytes of a ``sequence<uint8>`` whose length was read: a view."""
         start = self._position
         if start + size > self._size:
             self._truncated(start, size, what)
@@ -210,30 +213,39 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
     """
     reader = CdrReader(data, 'PointCloud2')
     stamp, frame_id = reader.header()
-    height = reader.uint32('height')
-    width = reader.uint32('width')
-    fields = _read_fields(reader)
-    is_bigendian = bool(reader.uint8('is_bigendian'))
-    point_step = reader.uint32('point_step')
-    row_step = reader.uint32('row_step')
-    payload = reader.octets('data')
+    raw, big_endian = reader._data, reader.big_endian
+    start = reader._position + (-reader._position & 3)
+    for encoded, order, layout in _KNOWN_LAYOUTS:
+        if order == big_endian and raw.startswith(encoded, start):
+            reader._position = start + len(encoded)
+            height, width, fields, is_bigendian, point_step, row_step, size = layout
+            break
+    else:
+        height = reader.uint32('height')
+        width = reader.uint32('width')
+        fields = _read_fields(reader)
+        is_bigendian = bool(reader.uint8('is_bigendian'))
+        point_step = reader.uint32('point_step')
+        row_step = reader.uint32('row_step')
+        size = reader.uint32('data length')
+        _KNOWN_LAYOUTS.insert(0, (raw[start:reader._position], big_endian, (
+            height, width, fields, is_bigendian, point_step, row_step, size)))
+        del _KNOWN_LAYOUTS[_MAX_KNOWN_LAYOUTS:]
+    payload = reader.sequence_body(size, 'data')
     is_dense = bool(reader.uint8('is_dense'))
     return PointCloud2Layout(stamp, frame_id, height, width, fields, is_bigendian,
                              point_step, row_step, payload, is_dense)
 
 
-# The encoded ``fields`` sequences seen last and what they decode to, newest first: a
-# sender's queries nearly always repeat one layout, whose bytes are then compared, not parsed.
-_KNOWN_FIELDS: List[Tuple[bytes, bool, Tuple[PointFieldLayout, ...]]] = []
-_MAX_KNOWN_FIELDS = 8
+# The encoded layouts seen last (from ``height`` to the length of ``data``, 4-aligned) and
+# what they decode to, newest first: a sender's queries nearly always repeat one layout,
+# whose bytes are then compared, not parsed.  Equal bytes at the same alignment and in the
+# same byte order decode to equal values.
+_KNOWN_LAYOUTS: List[Tuple[bytes, bool, tuple]] = []
+_MAX_KNOWN_LAYOUTS = 8
 
 
 def _read_fields(reader: CdrReader) -> Tuple[PointFieldLayout, ...]:
-    data, start, big_endian = reader._data, reader._position, reader.big_endian
-    for encoded, order, fields in _KNOWN_FIELDS:
-        if order == big_endian and data.startswith(encoded, start):
-            reader._position = start + len(encoded)
-            return fields
     parsed = []
     for index in range(reader.uint32('fields length')):
         what = f'fields[{index}]'
@@ -241,10 +253,7 @@ def _read_fields(reader: CdrReader) -> Tuple[PointFieldLayout, ...]:
         offset = reader.uint32(what + '.offset')
         datatype = reader.uint8(what + '.datatype')
         parsed.append(PointFieldLayout(name, offset, datatype, reader.uint32(what + '.count')))
-    fields = tuple(parsed)
-    _KNOWN_FIELDS.insert(0, (data[start:reader._position], big_endian, fields))
-    del _KNOWN_FIELDS[_MAX_KNOWN_FIELDS:]
-    return fields
+    return tuple(parsed)
 
 
 def _string(text: str, offset: int) -> Tuple[bytes, int]:

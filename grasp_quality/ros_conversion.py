@@ -20,9 +20,11 @@ copy and no per-point Python loop.  ``sensor_msgs_py`` is not needed.
 """
 
 from dataclasses import dataclass, field
+from itertools import chain
 import math
 import struct
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import (Any, Dict, Iterable, List, Mapping, NamedTuple, Optional, Sequence, Tuple,
+                    Union)
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -883,8 +885,7 @@ def contact_cloud_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction
         packed.is_dense)
 
 
-@dataclass(frozen=True)
-class _PackedContacts:
+class _PackedContacts(NamedTuple):
     """The point data of a one-row contact cloud and its layout."""
 
     fields: Sequence[Tuple[str, int, int, int]]     # (name, offset, datatype, count)
@@ -913,23 +914,21 @@ _MAX_PLAIN_POINTS = 64
 _PLAIN_SCALARS = (float, int)
 
 
-def _plain_values(rows: Any, width: int) -> Optional[List[float]]:
-    """Flatten (P, width) numbers into floats, or None for anything but plain rows."""
+def _plain_rows(rows: Any, width: int) -> Optional[Sequence[Sequence[float]]]:
+    """Return (P, width) numbers as rows of Python numbers, or None for anything else."""
     if isinstance(rows, np.ndarray):
         if rows.dtype != _FLOAT64 or rows.ndim != 2 or rows.shape[1] != width:
             return None
-        rows = rows.tolist()
-    elif not isinstance(rows, (list, tuple)):
+        return rows.tolist()                  # floats, by the dtype
+    if not isinstance(rows, (list, tuple)):
         return None
-    values: List[float] = []
     for row in rows:
         if not isinstance(row, (list, tuple)) or len(row) != width:
             return None
         for value in row:
             if type(value) not in _PLAIN_SCALARS:
                 return None
-        values += row
-    return values
+    return rows
 
 
 def _pack_plain_float64(points: Any, normals: Any, friction: Any
@@ -945,37 +944,40 @@ def _pack_plain_float64(points: Any, normals: Any, friction: Any
     """
     if isinstance(points, np.ndarray) and points.shape[0:1] > (_MAX_PLAIN_POINTS,):
         return None
-    coordinates = _plain_values(points, 3)
-    directions = _plain_values(normals, 3)
-    if coordinates is None or directions is None or len(directions) != len(coordinates):
+    coordinates = _plain_rows(points, 3)
+    directions = _plain_rows(normals, 3)
+    if coordinates is None or directions is None:
         return None
-    n_points = len(coordinates) // 3
-    if not 0 < n_points <= _MAX_PLAIN_POINTS:
+    n_points = len(coordinates)
+    if not 0 < n_points <= _MAX_PLAIN_POINTS or len(directions) != n_points:
         return None
-    if friction is None:
-        mu = None
-    elif type(friction) in _PLAIN_SCALARS:
-        mu = [friction] * n_points
-    else:
-        mu = _plain_values([friction], n_points) if isinstance(friction, (list, tuple)) \
-            else None
-        if mu is None:
-            return None
-    width = 6 if mu is None else 7
     values: List[float] = []
+    if friction is None:
+        for point, normal in zip(coordinates, directions):
+            values += point
+            values += normal
+    else:
+        if type(friction) in _PLAIN_SCALARS:
+            mu: Sequence[float] = (friction,) * n_points
+        else:
+            rows = _plain_rows([friction], n_points) if isinstance(friction, (list, tuple)) \
+                else None
+            if rows is None:
+                return None
+            mu = rows[0]
+        for point, normal, coefficient in zip(coordinates, directions, mu):
+            values += point
+            values += normal
+            values.append(coefficient)
     try:
-        for i in range(0, 3 * n_points, 3):
-            values += coordinates[i:i + 3]
-            values += directions[i:i + 3]
-            if mu is not None:
-                values.append(mu[i // 3])
         data = struct.pack(f'<{len(values)}d', *values)
     except OverflowError:            # an int too large for a double: numpy's to explain
         return None
-    is_dense = all(map(math.isfinite, coordinates)) and all(map(math.isfinite, directions))
-    return _PackedContacts(fields=_plain_fields(PointField.FLOAT64, mu is not None),
-                           point_step=8 * width, width=n_points, data=data,
-                           is_dense=is_dense)
+    finite = math.isfinite
+    is_dense = (all(map(finite, chain.from_iterable(coordinates)))
+                and all(map(finite, chain.from_iterable(directions))))
+    return _PackedContacts(_plain_fields(PointField.FLOAT64, friction is not None),
+                           8 * (6 if friction is None else 7), n_points, data, is_dense)
 
 
 def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dtype: Any,
@@ -1738,6 +1740,11 @@ _PADDING = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
 _CHUNK_END = (b'\x00', b'\x00\x00\x00\x00', b'\x00\x00\x00', b'\x00\x00')
 _KEY_PADDED = [c + _PADDING[len(c) & 3] for c in _KEY_CHUNKS]
 _LEVEL_BYTES = {0: b'\x00', 1: b'\x01', 2: b'\x02'}
+_STAMP_AND_LENGTH = struct.Struct('<iII')
+# A status count of one, then the status's level byte and the padding after it.
+_ONE_STATUS = {level: b'\x01\x00\x00\x00' + byte + b'\x00\x00\x00'
+               for level, byte in _LEVEL_BYTES.items()}
+_KEY_COUNT = struct.pack('<I', len(VALUE_KEYS))
 # Encoded texts, kept from message to message: most values repeat (booleans, the method,
 # counts, friction, '' for values not computed, reasons), so they are encoded once.
 _TEXT_CHUNKS: Dict[str, bytes] = {}
@@ -1882,9 +1889,40 @@ def grasp_result_cdr(result: GraspResult, grasp_id: int, stamp: Tuple[int, int],
         A CDR-serialized ``diagnostic_msgs/msg/DiagnosticArray`` with one status.
 
     """
+    # The layout of _statuses_cdr for one status, written straight: the frame and the
+    # status count end 4-aligned, so the status starts with its level and 3 padding bytes.
     grasp_id = int(grasp_id)
-    return _statuses_cdr([grasp_id], [[text] for text in _result_texts(grasp_id, result)],
-                         [_status_message(result)], [_result_level(result)], stamp, frame_id)
+    texts = _result_texts(grasp_id, result)
+    frame_text = str(frame_id)
+    frame = frame_text.encode() + b'\x00'
+    pack = _UINT32.pack
+    message = _status_message(result)
+    parts = [_CDR_HEADER, _STAMP_AND_LENGTH.pack(int(stamp[0]), int(stamp[1]), len(frame)),
+             frame, _PADDING[len(frame) & 3], _ONE_STATUS[_result_level(result)],
+             _chunk(f'{GRASP_STATUS_PREFIX}{grasp_id}'),
+             _TEXT_CHUNKS.get(message) or _remember(_TEXT_CHUNKS, message, _chunk(message)),
+             _chunk(frame_text), _KEY_COUNT, _KEY_PADDED[0], _chunk(texts[0])]
+    append = parts.append
+    for pairs, key, text in zip(_PAIR_CHUNKS, _KEY_PADDED[1:-1], texts[1:-1]):
+        append(pairs.get(text) or _remember(pairs, text, key + _chunk(text)))
+    last = texts[-1].encode() + b'\x00'
+    append(_KEY_PADDED[-1] + pack(len(last)) + last)
+    return b''.join(parts)
+
+
+def _chunk(text: str) -> bytes:
+    """Encode a string that starts 4-aligned, padded so that what follows is aligned too."""
+    data = text.encode()
+    size = len(data) + 1
+    return _UINT32.pack(size) + data + _CHUNK_END[size & 3]
+
+
+def _remember(cache: Dict[str, bytes], text: str, piece: bytes) -> bytes:
+    """Keep an encoded piece for ``text``; a full cache starts over (unique values pile up)."""
+    if len(cache) >= _MAX_TEXT_CHUNKS:
+        cache.clear()
+    cache[text] = piece
+    return piece
 
 
 def _statuses_cdr(ids: List[int], columns: List[List[str]], messages: List[str],
@@ -1902,15 +1940,7 @@ def _statuses_cdr(ids: List[int], columns: List[List[str]], messages: List[str],
     # (booleans, method, counts, '' for values not computed, eval_time_us per chunk,
     # reasons) are encoded once and kept from message to message.
     pack = _UINT32.pack
-    for cache in _CHUNK_CACHES:          # bounded: unique values (qualities) pile up
-        if len(cache) > _MAX_TEXT_CHUNKS:
-            cache.clear()
-
-    def chunk(text: str) -> bytes:
-        data = text.encode()
-        size = len(data) + 1
-        return pack(size) + data + _CHUNK_END[size & 3]
-
+    chunk = _chunk
     messages_get = _TEXT_CHUNKS.get
     frame_chunk = chunk(frame_text)
     head = frame_chunk + pack(len(_KEY_CHUNKS)) + _KEY_PADDED[0]
@@ -1926,15 +1956,12 @@ def _statuses_cdr(ids: List[int], columns: List[List[str]], messages: List[str],
         message = messages[index]
         append(_LEVEL_BYTES[levels[index]] + _PADDING[(offset + 1) & 3]
                + chunk(f'{GRASP_STATUS_PREFIX}{grasp_id}'))
-        append(messages_get(message) or _TEXT_CHUNKS.setdefault(message, chunk(message)))
+        append(messages_get(message) or _remember(_TEXT_CHUNKS, message, chunk(message)))
         append(head)
         append(chunk(columns[0][index]))
         for pairs, key, column in layout:
             text = column[index]
-            pair = pairs.get(text)
-            if pair is None:
-                pair = pairs[text] = key + chunk(text)
-            append(pair)
+            append(pairs.get(text) or _remember(pairs, text, key + chunk(text)))
         last = columns[-1][index].encode() + b'\x00'
         append(last_key + pack(len(last)) + last)
         offset = len(last) & 3

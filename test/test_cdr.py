@@ -56,6 +56,8 @@ def test_point_cloud2_reads_what_rclpy_writes_and_writes_what_it_reads(msg):
         msg.is_bigendian, msg.point_step, msg.row_step, msg.is_dense)
     assert bytes(layout.data) == bytes(msg.data)
     assert deserialize_message(_write(layout), PointCloud2) == msg
+    # Read again, its layout is remembered bytes; the data, the tail and the values are not.
+    assert read_point_cloud2(serialize_message(msg)) == layout
 
 
 def test_every_truncation_is_a_cdr_error():
@@ -219,6 +221,8 @@ def test_a_repeated_field_layout_reads_the_same_from_its_remembered_bytes():
         assert deserialize_message(_write(warm), PointCloud2) == deserialize_message(
             data, PointCloud2)
     assert read_point_cloud2(first) == cold
+    with pytest.raises(CdrError, match='truncated PointCloud2: data needs'):
+        read_point_cloud2(first[:-10])       # a remembered layout, but data cut short
     # Same field names and types at other offsets: not the remembered bytes.
     other = make_contact_cloud(np.eye(3), np.eye(3), friction=0.5, dtype=np.float64)
     assert read_point_cloud2(serialize_message(other)).fields == tuple(

@@ -742,9 +742,17 @@ def one_grasp(method, points, normals, friction, cone_edges, sign, origin, objec
         z* for exact and ray shooting, else 0.
     radius : float
         The torque scale used.
+    first_friction : float
+        The first contact's friction coefficient.
+    same_friction : bool
+        Whether every contact has that coefficient (compared as a list's ``count`` compares
+        floats: NaN equals nothing, not even itself).
 
     """
     count, dimension = points.shape
+    same = True
+    for i in range(1, count):
+        same = same and friction[i] == friction[0]
     good, unit, radius = prepare_group(points.reshape((1, count, dimension)),
                                        normals.reshape((1, count, dimension)),
                                        friction.reshape((1, count)), cone_edges, sign,
@@ -754,7 +762,7 @@ def one_grasp(method, points, normals, friction, cone_edges, sign, origin, objec
         if friction[i] > 0.0:
             frictional += 1
     if not good[0] or (frictional != 0 and frictional != count):
-        return UNPREPARED, 0.0, 0, 0.0, radius[0]
+        return UNPREPARED, 0.0, 0, 0.0, radius[0], friction[0], same
     columns = edge_count(count, dimension, frictional != 0, cone_edges)
     p = points.reshape((1, count, dimension))
     f = friction.reshape((1, count))
@@ -775,7 +783,7 @@ def one_grasp(method, points, normals, friction, cone_edges, sign, origin, objec
         code = TOO_FEW
         if method <= 1:
             value = np.inf
-    return code, value, details[0], z_star, radius[0]
+    return code, value, details[0], z_star, radius[0], friction[0], same
 
 
 @numba.njit(cache=True, nogil=True)
@@ -797,12 +805,8 @@ def one_grasp_rows(method, rows, friction, cone_edges, sign, origin, object_radi
 
     Returns
     -------
-    code, value, detail, z_star, radius
+    tuple
         As :func:`one_grasp`'s.
-    first_friction : float
-        The first contact's friction coefficient.
-    same_friction : bool
-        Whether every contact has that coefficient.
 
     """
     count, width = rows.shape
@@ -815,10 +819,5 @@ def one_grasp_rows(method, rows, friction, cone_edges, sign, origin, object_radi
             points[i, a] = rows[i, a]
             normals[i, a] = rows[i, dimension + a]
         coefficients[i] = rows[i, 2 * dimension] if width % 2 else friction
-    same = True
-    for i in range(1, count):
-        # As a list's count() compares them: NaN equals nothing, not even itself.
-        same = same and coefficients[i] == coefficients[0]
-    code, value, detail, z_star, radius = one_grasp(method, points, normals, coefficients,
-                                                    cone_edges, sign, origin, object_radius)
-    return code, value, detail, z_star, radius, coefficients[0], same
+    return one_grasp(method, points, normals, coefficients, cone_edges, sign, origin,
+                     object_radius)

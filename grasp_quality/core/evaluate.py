@@ -491,15 +491,8 @@ def _decide_one_grasp(points, normals, friction, settings: _Settings) -> Optiona
     if shared is None:
         return None
     cone_edges, origin, given_radius = shared
-    sign = settings.sign
-
-    def kernel(method: int) -> tuple:
-        return batched.one_grasp(method, p, q, f, cone_edges, sign, origin, given_radius)
-    decided = _decide(kernel, settings.methods, count, dimension)
-    if decided is None:
-        return None
-    mu = f.tolist()
-    return decided._replace(friction=mu[0] if mu.count(mu[0]) == count else tuple(mu))
+    return _decide(batched.one_grasp, (p, q, f, cone_edges, settings.sign, origin, given_radius),
+                   settings.methods, count, dimension, lambda: f)
 
 
 def _decide_rows(rows, friction, settings: _Settings) -> Optional[_OneGrasp]:
@@ -509,10 +502,10 @@ def _decide_rows(rows, friction, settings: _Settings) -> Optional[_OneGrasp]:
     The rows go to the kernel as they are, split there; a float64 C-contiguous array
     costs no conversion at all.
     """
-    if 'epsilon' in settings.methods or not isinstance(rows, np.ndarray) or rows.ndim != 2:
+    if 'epsilon' in settings.methods or not isinstance(friction, (float, int)):
         return None
     count, width = rows.shape
-    if count == 0 or width not in (4, 5, 6, 7) or not isinstance(friction, (float, int)):
+    if count == 0:
         return None
     rows = np.ascontiguousarray(rows, dtype=np.float64)
     dimension = width // 2
@@ -520,33 +513,30 @@ def _decide_rows(rows, friction, settings: _Settings) -> Optional[_OneGrasp]:
     if shared is None:
         return None
     cone_edges, origin, given_radius = shared
-    sign = settings.sign
     default = float(friction)
-    shared_friction = [default]          # the kernels' word on it: one value, or None
-
-    def kernel(method: int) -> tuple:
-        code, value, detail, z, radius, first, same = batched.one_grasp_rows(
-            method, rows, default, cone_edges, sign, origin, given_radius)
-        shared_friction[0] = first if same else None
-        return code, value, detail, z, radius
-    decided = _decide(kernel, settings.methods, count, dimension)
-    if decided is None:
-        return None
-    if shared_friction[0] is not None:
-        return decided._replace(friction=shared_friction[0])
-    return decided._replace(friction=tuple(rows[:, 2 * dimension].tolist()))
+    return _decide(batched.one_grasp_rows,
+                   (rows, default, cone_edges, settings.sign, origin, given_radius),
+                   settings.methods, count, dimension,
+                   lambda: rows[:, 2 * dimension] if width % 2 else np.full(count, default))
 
 
-def _decide(kernel: Callable[[int], tuple], methods: Tuple[str, ...], count: int,
-            dimension: int) -> Optional[_OneGrasp]:
-    """Run each method's one-grasp kernel; None when one of them leaves the grasp undecided."""
+def _decide(kernel: Callable[..., tuple], arguments: tuple, methods: Tuple[str, ...],
+            count: int, dimension: int, coefficients: Callable[[], np.ndarray]
+            ) -> Optional[_OneGrasp]:
+    """
+    Run each method's one-grasp kernel; None when one of them leaves the grasp undecided.
+
+    ``kernel(method_code, *arguments)`` returns :func:`.batched.one_grasp`'s tuple;
+    ``coefficients()`` gives the contacts' friction, read only when they differ.
+    """
     start = time.perf_counter()
     values = [math.nan] * len(METHODS)
     verdicts: Dict[str, bool] = {}
     reasons: Dict[str, str] = {}
-    radius = 0.0
+    radius, first, same = 0.0, math.nan, True
     for method in methods:
-        code, value, detail, z, radius = kernel(batched.METHOD_CODES[method])
+        code, value, detail, z, radius, first, same = kernel(batched.METHOD_CODES[method],
+                                                             *arguments)
         if code == batched.UNPREPARED or code == batched.NEEDS_REFERENCE:
             return None
         gap = 1.0 - z if method in ('exact', 'ray_shooting') else 0.0
@@ -554,7 +544,8 @@ def _decide(kernel: Callable[[int], tuple], methods: Tuple[str, ...], count: int
         values[_METHOD_INDEX[method]] = value
         reasons[method] = _fast_reason(method, code, detail, gap, z)
     elapsed_us = (time.perf_counter() - start) * 1e6
-    return _OneGrasp(values, verdicts, reasons, radius, elapsed_us, math.nan, count, dimension)
+    friction = first if same else tuple(coefficients().tolist())
+    return _OneGrasp(values, verdicts, reasons, radius, elapsed_us, friction, count, dimension)
 
 
 def _one_grasp_batch(points, normals, friction, settings: _Settings) -> Optional[BatchResult]:
@@ -748,7 +739,8 @@ class BatchEvaluator:
             ``rows`` is not a 2-D array of 4 to 7 columns.
 
         """
-        rows = np.asarray(rows)
+        if not isinstance(rows, np.ndarray):
+            rows = np.asarray(rows)
         if rows.ndim != 2 or rows.shape[1] not in (4, 5, 6, 7):
             raise ValueError(f'rows must have shape (n, 4 to 7), not {rows.shape}')
         if self._one_grasp:
