@@ -8,6 +8,7 @@ coefficient per contact.  Everything downstream trusts a :class:`Grasp` and chec
 
 from dataclasses import dataclass
 import math
+import numbers
 from typing import Optional
 
 import numpy as np
@@ -84,7 +85,9 @@ def validate_cone_edges(cone_edges: int) -> int:
         ``cone_edges`` as an int.
 
     """
-    if isinstance(cone_edges, bool) or not float(cone_edges).is_integer() or cone_edges < 1:
+    # A number only (not a bool, not the text of one), whole and positive.
+    if (isinstance(cone_edges, bool) or not isinstance(cone_edges, numbers.Real)
+            or not float(cone_edges).is_integer() or cone_edges < 1):
         raise InvalidGraspError(f'cone_edges must be a positive integer, got {cone_edges!r}')
     return int(cone_edges)
 

@@ -14,6 +14,7 @@ methods -> a result.  Two engines compute the same verdicts:
   the tests compare the fast engine against.
 """
 
+import functools
 import math
 import time
 from typing import Any, Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
@@ -24,7 +25,7 @@ from numpy.typing import ArrayLike
 from . import batched
 from .central_axis import p3, p4
 from .contacts import (Grasp, InvalidGraspError, make_grasp, NORMAL_DIRECTIONS,
-                       validate_shared_arguments)
+                       validate_cone_edges, validate_shared_arguments)
 from .epsilon import epsilon
 from .exact import exact
 from .ray_shooting import ray_shooting
@@ -217,10 +218,22 @@ class _Columns:
 
 
 def _shared_fields(cone_edges, torque_origin) -> Dict[str, Any]:
-    """Return the ``cone_edges`` and ``torque_origin`` of a BatchResult, as given."""
-    return {'cone_edges': int(cone_edges) if np.ndim(cone_edges) == 0 else 0,
-            'torque_origin': () if torque_origin is None else tuple(
-                float(c) for c in np.asarray(torque_origin, dtype=np.float64).reshape(-1))}
+    """
+    Return the ``cone_edges`` and ``torque_origin`` of a BatchResult, as given.
+
+    Values that are no number of edges or no point read as 0 and (): every grasp is then
+    invalid, and its error says what is wrong with them.
+    """
+    try:
+        edges = validate_cone_edges(cone_edges)
+    except InvalidGraspError:
+        edges = 0
+    try:
+        origin = () if torque_origin is None else tuple(
+            float(c) for c in np.asarray(torque_origin, dtype=np.float64).reshape(-1))
+    except (TypeError, ValueError):
+        origin = ()
+    return {'cone_edges': edges, 'torque_origin': origin}
 
 
 class _Settings:
@@ -601,51 +614,6 @@ def _prepared_grasp(points, unit_normals, friction, cone_edges, origin, radius) 
                  object_radius=float(radius))
 
 
-def _fast_grasp(points, normals, friction, cone_edges, normal_direction, torque_origin,
-                object_radius) -> Grasp:
-    """
-    Validate one grasp with the compiled checks; make_grasp explains any failure.
-
-    Returns
-    -------
-    Grasp
-        The same grasp make_grasp would build, normalised by the compiled code.
-
-    Raises
-    ------
-    InvalidGraspError
-        From make_grasp, whenever anything is unusual or invalid.
-
-    """
-    def explain() -> Grasp:
-        return make_grasp(points, normals, friction, cone_edges, normal_direction,
-                          torque_origin, object_radius)
-
-    try:
-        p = np.array(points, dtype=np.float64)
-        q = np.array(normals, dtype=np.float64)
-        if isinstance(friction, (float, int)):
-            f = np.full(p.shape[0] if p.ndim else 0, float(friction))
-        else:
-            f = np.array(friction, dtype=np.float64)
-            if f.ndim == 0:
-                f = np.full(p.shape[0] if p.ndim else 0, float(f))
-        if (p.ndim != 2 or p.shape != q.shape or p.shape[0] == 0
-                or p.shape[1] not in (2, 3) or f.shape != p.shape[:1]
-                or normal_direction not in NORMAL_DIRECTIONS):
-            return explain()
-        cone_edges, origin, radius = validate_shared_arguments(
-            cone_edges, torque_origin, object_radius, p.shape[1])
-    except (TypeError, ValueError):
-        return explain()
-    sign = -1.0 if normal_direction == 'outward' else 1.0
-    good, unit, scale = batched.prepare_group(p[None], q[None], f[None], cone_edges, sign,
-                                              origin, radius)
-    if not good[0]:
-        return explain()
-    return _prepared_grasp(p, unit[0], f, cone_edges, origin, scale[0])
-
-
 class BatchEvaluator:
     """
     :func:`evaluate_batch` with its batch-wide arguments checked once, for a loop of calls.
@@ -936,32 +904,25 @@ def evaluate(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
         return evaluate_grasp(make_grasp(points, normals, friction, cone_edges,
                                          normal_direction, torque_origin, object_radius),
                               methods)
-    return _evaluate_fast(_fast_grasp(points, normals, friction, cone_edges,
-                                      normal_direction, torque_origin, object_radius),
-                          methods)
+    try:
+        evaluator = _kept_evaluator(cone_edges, methods, normal_direction, torque_origin,
+                                    object_radius)
+    except TypeError:           # an unhashable argument (an array): not kept
+        evaluator = BatchEvaluator(cone_edges, methods, normal_direction, torque_origin,
+                                   object_radius)
+    result = evaluator.evaluate_one(points, normals, friction)
+    if result.error is not None:
+        raise InvalidGraspError(result.error)
+    return result
 
 
-def _evaluate_fast(grasp: Grasp, methods: Tuple[str, ...]) -> GraspResult:
-    """Run the batched kernels on one validated grasp (a batch of one)."""
-    start = time.perf_counter()
-    friction = grasp.friction
-    if not ((friction > 0).all() or (friction == 0).all()):
-        return evaluate_grasp(grasp, methods)
-    arguments = (grasp.points[None], grasp.normals[None], friction[None],
-                 grasp.cone_edges, grasp.torque_origin,
-                 np.array([grasp.object_radius]))
-    outcomes: Dict[str, MethodOutcome] = {}
-    wrenches = None
-    for method in methods:
-        if method != 'epsilon':
-            code, value, detail, z_star = batched.run_group(method, *arguments)
-            code, detail, z = int(code[0]), int(detail[0]), float(z_star[0])
-            if code != batched.NEEDS_REFERENCE:
-                outcomes[method] = MethodOutcome(
-                    code == batched.CLOSURE, float(value[0]), False,
-                    _fast_reason(method, code, detail, 1.0 - z, z))
-                continue
-        if wrenches is None:
-            wrenches = primitive_wrenches(grasp)
-        outcomes[method] = _METHOD_FUNCTIONS[method](wrenches)
-    return _result(grasp, methods, outcomes, time.perf_counter() - start)
+@functools.lru_cache(maxsize=32, typed=True)
+def _kept_evaluator(cone_edges, methods, normal_direction, torque_origin,
+                    object_radius) -> BatchEvaluator:
+    """
+    Return the evaluator of these arguments, made once.
+
+    ``typed``: 12 and 12.0, or True and 1, are different keys, so that an argument the
+    evaluator would refuse is never taken for an equal one it accepted.
+    """
+    return BatchEvaluator(cone_edges, methods, normal_direction, torque_origin, object_radius)
