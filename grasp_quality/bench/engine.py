@@ -281,7 +281,8 @@ def markdown(report: Dict[str, Any]) -> str:
         if key not in figures:
             continue
         value = figures[key]
-        lines.append(f'| {key} {comparison} {threshold:,} {unit} | {value:,.1f} | '
+        shown = f'{value:,.2f}' if abs(value) < 10 else f'{value:,.1f}'  # 1.46, not 1.5
+        lines.append(f'| {key} {comparison} {threshold:,} {unit} | {shown} | '
                      f"{'yes' if checks[comparison](value, threshold) else 'NO'} |")
     lines += ['', '## Growth (p3, per grasp)', '', '| n | m | batched [us] | reference [us] |',
               '| --- | --- | --- | --- |']
