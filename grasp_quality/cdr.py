@@ -33,6 +33,8 @@ __all__ = ['CdrError', 'CdrReader', 'PointFieldLayout', 'PointCloud2Layout', 'St
 #: Encapsulation header of little-endian plain CDR (what this module writes).
 ENCAPSULATION_LE = b'\x00\x01\x00\x00'
 _BYTE_ORDERS = {b'\x00\x00': '>', b'\x00\x01': '<'}
+# The uint32 and int32 formats of each byte order, compiled once.
+_INTEGERS = {order: (struct.Struct(order + 'I'), struct.Struct(order + 'i')) for order in '<>'}
 _PADDING = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
 
 
@@ -69,8 +71,7 @@ class CdrReader:
             raise CdrError(f'not a plain CDR {what}: encapsulation header '
                            f'{self._data[:4].hex() or "missing"}')
         self._order = order
-        self._u32 = struct.Struct(order + 'I')
-        self._i32 = struct.Struct(order + 'i')
+        self._u32, self._i32 = _INTEGERS[order]
         self._position = 4
 
     @property

@@ -260,6 +260,11 @@ def test_evaluate_rows_refuses_what_are_not_rows():
     for rows in (np.zeros((4, 3)), np.zeros((4, 8)), np.zeros(6)):
         with pytest.raises(ValueError, match='rows must have shape'):
             evaluator.evaluate_rows(rows)
+    # Rows of something else than numbers are a grasp's error, as in a batch.
+    rows = np.array([[1, 0, 0, 1, 0, 0]] * 3, dtype=object)
+    rows[1, 2] = 'a'
+    result = evaluator.evaluate_rows(rows)
+    assert not result.valid and 'numeric' in result.error
 
 
 @pytest.mark.parametrize('methods', ['p3', 'p4,exact,ray_shooting', 'exact,p3,epsilon'])

@@ -520,7 +520,10 @@ def _decide_rows(rows, friction, settings: _Settings) -> Optional[_OneGrasp]:
     count, width = rows.shape
     if count == 0:
         return None
-    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    try:
+        rows = np.ascontiguousarray(rows, dtype=np.float64)
+    except (TypeError, ValueError):     # not numbers: the general path explains
+        return None
     dimension = width // 2
     shared = settings.shared(dimension)
     if shared is None:
