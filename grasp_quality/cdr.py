@@ -325,14 +325,29 @@ def write_point_cloud2(stamp: Tuple[int, int], frame_id: str, height: int, width
         that padding bytes are zero.
 
     """
-    sec, nanosec = stamp
-    frame, offset = _string(frame_id, 8)
-    padding = _PADDING[offset & 3]
-    head = (ENCAPSULATION_LE + struct.pack('<iI', sec, nanosec) + frame + padding
-            + struct.pack('<II', height, width))
-    tail = (struct.pack('<?', bool(is_bigendian)) + b'\x00\x00\x00'
-            + struct.pack('<III', point_step, row_step, len(data)))
-    return b''.join((head, _encode_fields(fields), tail, data, b'\x01' if is_dense else b'\x00'))
+    # Everything between the stamp and the data repeats from query to query of one sender;
+    # it is kept, keyed by what it encodes (only for fields given as a tuple: hashable).
+    key = (frame_id, height, width, fields, bool(is_bigendian), point_step, row_step,
+           len(data)) if isinstance(fields, tuple) else None
+    middle = _MIDDLES.get(key) if key is not None else None
+    if middle is None:
+        frame, offset = _string(frame_id, 8)
+        middle = b''.join((frame, _PADDING[offset & 3], struct.pack('<II', height, width),
+                           _encode_fields(fields), struct.pack('<?', bool(is_bigendian)),
+                           b'\x00\x00\x00',
+                           struct.pack('<III', point_step, row_step, len(data))))
+        if key is not None:
+            if len(_MIDDLES) >= _MAX_MIDDLES:
+                _MIDDLES.clear()
+            _MIDDLES[key] = middle
+    return b''.join((ENCAPSULATION_LE, _STAMP.pack(*stamp), middle, data,
+                     b'\x01' if is_dense else b'\x00'))
+
+
+_STAMP = struct.Struct('<iI')
+# The encoded middles of the clouds written last (see write_point_cloud2), bounded.
+_MIDDLES: dict = {}
+_MAX_MIDDLES = 64
 
 
 def read_diagnostic_array(data: bytes) -> DiagnosticArrayLayout:

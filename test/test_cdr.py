@@ -60,6 +60,24 @@ def test_point_cloud2_reads_what_rclpy_writes_and_writes_what_it_reads(msg):
     assert read_point_cloud2(serialize_message(msg)) == layout
 
 
+def test_a_repeated_layout_writes_each_cloud_exactly():
+    # The bytes between stamp and data are kept per layout; stamps, data, density, frames
+    # and lengths that change must still come out exactly (rclpy decodes the bytes).
+    fields = ((('x', 0, 7, 1), ('y', 4, 7, 1), ('z', 8, 7, 1)))
+    for frame, stamp, count, dense in [('a', (1, 2), 2, True), ('a', (3, 4), 2, False),
+                                       ('a', (-5, 6), 3, True), ('bcd', (1, 2), 2, True),
+                                       ('a', (1, 2), 2, True)]:
+        data = bytes(range(12 * count))
+        written = write_point_cloud2(stamp, frame, 1, count, fields, False, 12, 12 * count,
+                                     data, dense)
+        msg = deserialize_message(written, PointCloud2)
+        assert (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id) == (
+            stamp[0], stamp[1], frame)
+        assert (msg.width, msg.row_step, bytes(msg.data), msg.is_dense) == (
+            count, 12 * count, data, dense)
+        assert [(f.name, f.offset, f.datatype, f.count) for f in msg.fields] == list(fields)
+
+
 def test_every_truncation_is_a_cdr_error():
     msg = make_contact_cloud(np.eye(3), np.eye(3), grasp_ids=[0, 0, 1], friction=0.3,
                              frame_id='cup', stamp=(4, 5))
