@@ -358,9 +358,10 @@ def _measure_node(progress: Callable[[str], None]) -> Dict[str, Any]:
     else:
         result['roundtrip'] = json.loads(path.read_text())
         rt = result['roundtrip']['roundtrip']
+        rounds = ', '.join(f'{r:.2f}' for r in rt.get('round_ratios_median', ()))
         result['rows'].append(
-            '| node, one grasp, client round trip (median, interleaved) | '
-            f"{rt['evaluate']['median_us']:,.0f} us | empty Trigger "
+            f"| node, one grasp, client round trip (median, interleaved; {rt.get('rounds', 1)} "
+            f"rounds, each {rounds}) | {rt['evaluate']['median_us']:,.0f} us | empty Trigger "
             f"{rt['trigger']['median_us']:,.0f} us | {rt['ratio_median']:.2f}x |")
     progress('node: 1,000-grasp messages with and without recording, and a SIGKILL')
     path = path.with_name(f'gq-recording-{os.getpid()}.json')

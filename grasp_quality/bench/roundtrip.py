@@ -11,7 +11,10 @@ returns success, each in a subprocess; then, from one client node and one execut
   interleaved call by call with an empty Trigger call (``call_async``, then the executor
   spun until the answer is in, as the client waits: :func:`grasp_quality.spinning.spin_until_done`,
   because rclpy's ``spin_until_future_complete`` slows down call after call), ``--calls``
-  of each after a warm-up;
+  of each after a warm-up, in each of ``--rounds`` rounds (3) with a node and a Trigger
+  server started for it: where the OS places the three processes on the cores moves the
+  ratio from one start to the next more than the calls do.  Medians are of all rounds'
+  calls; each round's ratio is reported too;
 * throughput: messages of 1, 100 and 10,000 random grasps on the spheroid of Fig. 3 (4
   contacts, semi-axes 2, 1, 1, mu = 0.4 from the node's parameter, m = 12), timed from
   publish to the matching DiagnosticArray's bytes received (``GraspQualityClient.send_cloud``
@@ -31,7 +34,7 @@ from pathlib import Path
 import platform
 import sys
 import time
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any, Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
@@ -168,9 +171,12 @@ def _measure_throughput(client: Any, sizes: Dict[int, int], seed: int) -> List[D
 def _markdown(report: Dict[str, Any]) -> str:
     rt = report['roundtrip']
     ev, tr = rt['evaluate'], rt['trigger']
+    rounds = ', '.join(f'{r:.2f}' for r in rt['round_ratios_median'])
     lines = [
-        f"Round trip, {rt['calls']} calls each (interleaved, after {rt['warmup']} warm-up), "
-        f"{report['environment']['rmw']}, localhost:",
+        f"Round trip, {rt['calls']} calls each in each of {rt['rounds']} rounds (interleaved, "
+        f"after {rt['warmup']} warm-up; a node and a Trigger server started for each round), "
+        f"{report['environment']['rmw']}, localhost; medians and p99 of all rounds' calls; "
+        f'the ratio of each round: {rounds}:',
         '',
         '| call | median (µs) | p99 (µs) |',
         '|---|---:|---:|',
@@ -215,16 +221,48 @@ def _environment() -> Dict[str, Any]:
     }
 
 
+def _wait_until(condition: Callable[[], bool], executor: Any, what: str,
+                failed: Callable[[], bool]) -> None:
+    """Spin until ``condition()``; RuntimeError when ``failed()`` or after START_TIMEOUT_S."""
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while not condition():
+        if failed():
+            raise RuntimeError('the node or the Trigger server exited during start-up')
+        if time.monotonic() > deadline:
+            raise RuntimeError(f'the node or the Trigger server did not {what} within '
+                               f'{START_TIMEOUT_S:g} s')
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _pooled(rounds: List[Dict[str, Any]]) -> Dict[str, Any]:
+    """Pool the rounds' samples: medians and ratios of all, and each round's own ratio."""
+    evaluate_us = [s for r in rounds for s in r['evaluate_samples_us']]
+    trigger_us = [s for r in rounds for s in r['trigger_samples_us']]
+    evaluate_stats = _stats_us(np.asarray(evaluate_us) * 1e-6)
+    trigger_stats = _stats_us(np.asarray(trigger_us) * 1e-6)
+    return {
+        'grasp': rounds[0]['grasp'], 'rounds': len(rounds), 'calls': rounds[0]['calls'],
+        'warmup': rounds[0]['warmup'], 'interleaved': True,
+        'evaluate': evaluate_stats, 'trigger': trigger_stats,
+        'ratio_median': evaluate_stats['median_us'] / trigger_stats['median_us'],
+        'ratio_p99': evaluate_stats['p99_us'] / trigger_stats['p99_us'],
+        'round_ratios_median': [r['ratio_median'] for r in rounds],
+        'round_medians_us': [{'evaluate': r['evaluate']['median_us'],
+                              'trigger': r['trigger']['median_us']} for r in rounds],
+        'evaluate_samples_us': evaluate_us, 'trigger_samples_us': trigger_us,
+    }
+
+
 def run(calls: int, warmup: int, out: Path, seed: int,
         sizes: Optional[Dict[int, int]] = None,
-        node_params: Sequence[str] = ()) -> Dict[str, Any]:
+        node_params: Sequence[str] = (), rounds: int = 3) -> Dict[str, Any]:
     """
     Start the node and the Trigger server, measure, stop them, write the JSON report.
 
     Parameters
     ----------
     calls : int
-        Timed calls of each kind in the round-trip measurement.
+        Timed calls of each kind in each round of the round-trip measurement.
     warmup : int
         Untimed calls first.
     out : pathlib.Path
@@ -235,6 +273,9 @@ def run(calls: int, warmup: int, out: Path, seed: int,
         Grasps per message -> messages sent; :data:`THROUGHPUT_SIZES` by default.
     node_params : sequence of str
         More node parameters, ``NAME:=VALUE`` each (e.g. ``publish_markers:=false``).
+    rounds : int
+        Round-trip rounds, each with a node and a Trigger server started for it; the
+        throughput is measured in the first.
 
     Returns
     -------
@@ -257,38 +298,43 @@ def run(calls: int, warmup: int, out: Path, seed: int,
     for param in node_params:
         node_args += ['-p', param]
     env = dict(os.environ)
-    node_process = subprocess.Popen(node_command() + node_args, env=env)
-    server = subprocess.Popen([sys.executable, '-m', 'grasp_quality.bench.roundtrip',
-                               '--trigger-server'], env=env)
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-    statuses: Dict[str, int] = {}
+    statuses: Dict[str, int] = {'node': 0, 'trigger_server': 0}
+    measured: List[Dict[str, Any]] = []
+    report: Dict[str, Any] = {'environment': _environment(),
+                              'node_command': node_command() + node_args}
     try:
         node = rclpy.create_node('grasp_quality_bench_client')
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         client = GraspQualityClient(node=node, executor=executor, timeout=30.0)
         trigger = node.create_client(Trigger, TRIGGER_SERVICE)
-        deadline = time.monotonic() + START_TIMEOUT_S
-        while not (client.wait_for_node(timeout=0.1) and trigger.service_is_ready()):
-            if node_process.poll() is not None or server.poll() is not None:
-                raise RuntimeError('the node or the Trigger server exited during start-up')
-            if time.monotonic() > deadline:
-                raise RuntimeError(f'the node or the Trigger server did not come up within '
-                                   f'{START_TIMEOUT_S:g} s')
-            executor.spin_once(timeout_sec=0.05)
-        report: Dict[str, Any] = {
-            'environment': _environment(),
-            'node_command': node_command() + node_args,
-            'roundtrip': _measure_roundtrip(client, trigger, executor, calls, warmup),
-            'throughput': _measure_throughput(client, sizes or THROUGHPUT_SIZES, seed),
-        }
+        # Fresh server processes each round: where the OS puts the three processes on the
+        # cores changes the ratio from one start to the next more than the calls do.
+        for index in range(rounds):
+            node_process = subprocess.Popen(node_command() + node_args, env=env)
+            server = subprocess.Popen([sys.executable, '-m', 'grasp_quality.bench.roundtrip',
+                                       '--trigger-server'], env=env)
+            try:
+                _wait_until(lambda: client.wait_for_node(timeout=0.1)
+                            and trigger.service_is_ready(), executor, 'come up',
+                            lambda: node_process.poll() is not None
+                            or server.poll() is not None)
+                measured.append(_measure_roundtrip(client, trigger, executor, calls, warmup))
+                if index == 0:
+                    report['throughput'] = _measure_throughput(
+                        client, sizes or THROUGHPUT_SIZES, seed)
+            finally:
+                for name, process in (('node', node_process), ('trigger_server', server)):
+                    statuses[name] = max(statuses[name], abs(stop_process(process)))
+            _wait_until(lambda: not client.connected and not trigger.service_is_ready(),
+                        executor, 'leave the graph', lambda: False)
         client.close()
         executor.shutdown()
         node.destroy_node()
     finally:
-        statuses['node'] = stop_process(node_process)
-        statuses['trigger_server'] = stop_process(server)
         rclpy.try_shutdown()
+    report['roundtrip'] = _pooled(measured)
     report['exit_status'] = statuses
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=1) + '\n')
@@ -316,7 +362,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--calls', type=int, default=500,
                         help='timed calls of evaluate and of Trigger each (default 500)')
-    parser.add_argument('--warmup', type=int, default=50, help='untimed calls first')
+    parser.add_argument('--warmup', type=int, default=50,
+                        help='untimed calls first, in each round')
+    parser.add_argument('--rounds', type=int, default=3,
+                        help='round-trip rounds, each with a fresh node and Trigger server '
+                             '(default 3)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the random grasps')
     parser.add_argument('--out', type=Path, default=Path('bench-out') / 'roundtrip.json',
                         help='JSON report (default bench-out/roundtrip.json)')
@@ -327,9 +377,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parser.parse_args(argv)
     if args.trigger_server:
         return run_trigger_server()
-    if args.calls < 1 or args.warmup < 0:
-        parser.error('--calls must be >= 1 and --warmup >= 0')
-    report = run(args.calls, args.warmup, args.out, args.seed, node_params=args.node_param)
+    if args.calls < 1 or args.warmup < 0 or args.rounds < 1:
+        parser.error('--calls and --rounds must be >= 1 and --warmup >= 0')
+    report = run(args.calls, args.warmup, args.out, args.seed, node_params=args.node_param,
+                 rounds=args.rounds)
     print(_markdown(report))
     print(f'\nwritten: {args.out}')
     if any(report['exit_status'].values()):
