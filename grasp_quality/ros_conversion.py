@@ -1740,7 +1740,6 @@ _PADDING = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
 _CHUNK_END = (b'\x00', b'\x00\x00\x00\x00', b'\x00\x00\x00', b'\x00\x00')
 _KEY_PADDED = [c + _PADDING[len(c) & 3] for c in _KEY_CHUNKS]
 _LEVEL_BYTES = {0: b'\x00', 1: b'\x01', 2: b'\x02'}
-_STAMP_AND_LENGTH = struct.Struct('<iII')
 # A status count of one, then the status's level byte and the padding after it.
 _ONE_STATUS = {level: b'\x01\x00\x00\x00' + byte + b'\x00\x00\x00'
                for level, byte in _LEVEL_BYTES.items()}
@@ -1751,7 +1750,7 @@ _TEXT_CHUNKS: Dict[str, bytes] = {}
 _MAX_TEXT_CHUNKS = 4096
 # For each key after grasp_id but the last: value text -> the key and the value, encoded.
 _PAIR_CHUNKS: List[Dict[str, bytes]] = [{} for _ in VALUE_KEYS[1:-1]]
-_CHUNK_CACHES = [_TEXT_CHUNKS] + _PAIR_CHUNKS
+_CHUNK_CACHES = [_TEXT_CHUNKS] + _PAIR_CHUNKS       # all of them, each bounded by _remember
 
 
 def _column_texts(results: BatchResult, grasp_ids: List[int]) -> List[List[str]]:
@@ -1897,7 +1896,7 @@ def grasp_result_cdr(result: GraspResult, grasp_id: int, stamp: Tuple[int, int],
     frame = frame_text.encode() + b'\x00'
     pack = _UINT32.pack
     message = _status_message(result)
-    parts = [_CDR_HEADER, _STAMP_AND_LENGTH.pack(int(stamp[0]), int(stamp[1]), len(frame)),
+    parts = [_CDR_HEADER, _LE_HEAD.pack(int(stamp[0]), int(stamp[1]), len(frame)),
              frame, _PADDING[len(frame) & 3], _ONE_STATUS[_result_level(result)],
              _chunk(f'{GRASP_STATUS_PREFIX}{grasp_id}'),
              _TEXT_CHUNKS.get(message) or _remember(_TEXT_CHUNKS, message, _chunk(message)),
