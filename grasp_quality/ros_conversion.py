@@ -1740,9 +1740,6 @@ _PADDING = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
 _CHUNK_END = (b'\x00', b'\x00\x00\x00\x00', b'\x00\x00\x00', b'\x00\x00')
 _KEY_PADDED = [c + _PADDING[len(c) & 3] for c in _KEY_CHUNKS]
 _LEVEL_BYTES = {0: b'\x00', 1: b'\x01', 2: b'\x02'}
-# A status count of one, then the status's level byte and the padding after it.
-_ONE_STATUS = {level: b'\x01\x00\x00\x00' + byte + b'\x00\x00\x00'
-               for level, byte in _LEVEL_BYTES.items()}
 _KEY_COUNT = struct.pack('<I', len(VALUE_KEYS))
 # Encoded texts, kept from message to message: most values repeat (booleans, the method,
 # counts, friction, '' for values not computed, reasons), so they are encoded once.
@@ -1750,6 +1747,8 @@ _TEXT_CHUNKS: Dict[str, bytes] = {}
 _MAX_TEXT_CHUNKS = 4096
 # For each key after grasp_id but the last: value text -> the key and the value, encoded.
 _PAIR_CHUNKS: List[Dict[str, bytes]] = [{} for _ in VALUE_KEYS[1:-1]]
+# (position in a status's texts, its cache, its padded key) for each key but the first and last.
+_PAIR_LAYOUT = tuple(zip(range(1, len(VALUE_KEYS) - 1), _PAIR_CHUNKS, _KEY_PADDED[1:-1]))
 _CHUNK_CACHES = [_TEXT_CHUNKS] + _PAIR_CHUNKS       # all of them, each bounded by _remember
 
 
@@ -1857,9 +1856,9 @@ def stamped_results_cdr(results: BatchResult, grasp_ids: Any, stamp: Tuple[int, 
         raise ValueError(f'{len(results)} results but {len(ids)} grasp ids')
     if len(ids) == 1:               # a planner's single query: no column bookkeeping
         return grasp_result_cdr(results[0], ids[0], stamp, frame_id)
-    columns = _column_texts(results, ids)
     levels = np.where(~results.valid, 2, np.where(results.force_closure, 0, 1)).tolist()
-    return _statuses_cdr(ids, columns, _messages(results), levels, stamp, frame_id)
+    return _statuses_cdr(ids, zip(*_column_texts(results, ids)), _messages(results), levels,
+                         stamp, frame_id)
 
 
 def grasp_result_cdr(result: GraspResult, grasp_id: int, stamp: Tuple[int, int],
@@ -1877,10 +1876,8 @@ def grasp_result_cdr(result: GraspResult, grasp_id: int, stamp: Tuple[int, int],
         The grasp's result.
     grasp_id : int
         Its id.
-    stamp : (int, int)
-        The query's ``header.stamp`` as ``(sec, nanosec)``.
-    frame_id : str
-        The query's ``header.frame_id``.
+    stamp, frame_id
+        As for :func:`stamped_results_cdr`.
 
     Returns
     -------
@@ -1888,25 +1885,9 @@ def grasp_result_cdr(result: GraspResult, grasp_id: int, stamp: Tuple[int, int],
         A CDR-serialized ``diagnostic_msgs/msg/DiagnosticArray`` with one status.
 
     """
-    # The layout of _statuses_cdr for one status, written straight: the frame and the
-    # status count end 4-aligned, so the status starts with its level and 3 padding bytes.
     grasp_id = int(grasp_id)
-    texts = _result_texts(grasp_id, result)
-    frame_text = str(frame_id)
-    frame = frame_text.encode() + b'\x00'
-    pack = _UINT32.pack
-    message = _status_message(result)
-    parts = [_CDR_HEADER, _LE_HEAD.pack(int(stamp[0]), int(stamp[1]), len(frame)),
-             frame, _PADDING[len(frame) & 3], _ONE_STATUS[_result_level(result)],
-             _chunk(f'{GRASP_STATUS_PREFIX}{grasp_id}'),
-             _TEXT_CHUNKS.get(message) or _remember(_TEXT_CHUNKS, message, _chunk(message)),
-             _chunk(frame_text), _KEY_COUNT, _KEY_PADDED[0], _chunk(texts[0])]
-    append = parts.append
-    for pairs, key, text in zip(_PAIR_CHUNKS, _KEY_PADDED[1:-1], texts[1:-1]):
-        append(pairs.get(text) or _remember(pairs, text, key + _chunk(text)))
-    last = texts[-1].encode() + b'\x00'
-    append(_KEY_PADDED[-1] + pack(len(last)) + last)
-    return b''.join(parts)
+    return _statuses_cdr([grasp_id], [_result_texts(grasp_id, result)],
+                         [_status_message(result)], [_result_level(result)], stamp, frame_id)
 
 
 def _chunk(text: str) -> bytes:
@@ -1924,16 +1905,14 @@ def _remember(cache: Dict[str, bytes], text: str, piece: bytes) -> bytes:
     return piece
 
 
-def _statuses_cdr(ids: List[int], columns: List[List[str]], messages: List[str],
+def _statuses_cdr(ids: List[int], statuses: Iterable[Sequence[str]], messages: List[str],
                   levels: List[int], stamp: Tuple[int, int], frame_id: str) -> bytes:
-    """Write the result message of statuses given as texts (columns: per key, per status)."""
+    """Write the result message of statuses given as texts (the VALUE_KEYS texts of each)."""
     frame_text = str(frame_id)
     frame = frame_text.encode() + b'\x00'
-    parts = [_CDR_HEADER, struct.pack('<iI', int(stamp[0]), int(stamp[1])),
-             _UINT32.pack(len(frame)), frame]
-    offset = 12 + len(frame)                 # payload offset, after the 4-byte header
-    parts.append(_PADDING[offset & 3] + _UINT32.pack(len(ids)))
-    offset += len(_PADDING[offset & 3]) + 4
+    # After the frame and its padding the status count ends 4-aligned.
+    parts = [_CDR_HEADER, _LE_HEAD.pack(int(stamp[0]), int(stamp[1]), len(frame)), frame,
+             _PADDING[len(frame) & 3] + _UINT32.pack(len(ids))]
     # Inside a status every string but the last starts 4-aligned, so each can be written as
     # a self-padded chunk, and each key with its value as one piece; texts that repeat
     # (booleans, method, counts, '' for values not computed, eval_time_us per chunk,
@@ -1941,27 +1920,23 @@ def _statuses_cdr(ids: List[int], columns: List[List[str]], messages: List[str],
     pack = _UINT32.pack
     chunk = _chunk
     messages_get = _TEXT_CHUNKS.get
-    frame_chunk = chunk(frame_text)
-    head = frame_chunk + pack(len(_KEY_CHUNKS)) + _KEY_PADDED[0]
-    # Only the id is unique to each grasp: it is encoded here, the rest looked up.
-    layout = list(zip(_PAIR_CHUNKS, _KEY_PADDED[1:], columns[1:-1]))
+    head = chunk(frame_text) + _KEY_COUNT + _KEY_PADDED[0]
     last_key = _KEY_PADDED[-1]
     append = parts.append
     # The level byte follows the previous status directly, then padding to 4; every piece
     # of a status is a multiple of 4 bytes long but its last string, so the offset mod 4
     # after a status is that string's length (with terminator) mod 4.
-    offset &= 3
-    for index, grasp_id in enumerate(ids):
-        message = messages[index]
-        append(_LEVEL_BYTES[levels[index]] + _PADDING[(offset + 1) & 3]
+    offset = 0
+    for grasp_id, texts, message, level in zip(ids, statuses, messages, levels):
+        append(_LEVEL_BYTES[level] + _PADDING[(offset + 1) & 3]
                + chunk(f'{GRASP_STATUS_PREFIX}{grasp_id}'))
         append(messages_get(message) or _remember(_TEXT_CHUNKS, message, chunk(message)))
         append(head)
-        append(chunk(columns[0][index]))
-        for pairs, key, column in layout:
-            text = column[index]
+        append(chunk(texts[0]))       # the id: unique to each grasp, the rest looked up
+        for position, pairs, key in _PAIR_LAYOUT:
+            text = texts[position]
             append(pairs.get(text) or _remember(pairs, text, key + chunk(text)))
-        last = columns[-1][index].encode() + b'\x00'
+        last = texts[-1].encode() + b'\x00'
         append(last_key + pack(len(last)) + last)
         offset = len(last) & 3
     return b''.join(parts)

@@ -203,7 +203,8 @@ class _Columns:
         self.reasons[method][index] = outcome.reason
         self.marginal[index] |= outcome.marginal
 
-    def result(self, cone_edges: int, torque_origin) -> BatchResult:
+    def result(self, shared_fields: Dict[str, Any]) -> BatchResult:
+        """Build the BatchResult; ``shared_fields``: its cone_edges and torque_origin."""
         primary = self.methods[0]
         quality = self.values[VALUE_FIELDS[primary]].copy()
         quality[~self.valid] = np.nan
@@ -214,7 +215,7 @@ class _Columns:
             eval_time_us=self.eval_time_us, n_contacts=self.n_contacts,
             dimension=self.dimension, friction=self.friction,
             verdicts=self.verdicts, reasons=self.reasons, errors=self.errors,
-            **_shared_fields(cone_edges, torque_origin), **self.values)
+            **shared_fields, **self.values)
 
 
 def _shared_fields(cone_edges, torque_origin) -> Dict[str, Any]:
@@ -564,30 +565,6 @@ def _decide(kernel: Callable[..., tuple], arguments: tuple, methods: Tuple[str, 
     return _OneGrasp(values, verdicts, reasons, radius, elapsed_us, friction, count, dimension)
 
 
-def _one_grasp_batch(points, normals, friction, settings: _Settings) -> Optional[BatchResult]:
-    """Evaluate a batch of one grasp straight from the kernels, or return None."""
-    decided = _decide_one_grasp(points, normals, friction, settings)
-    if decided is None:
-        return None
-    values, verdicts = decided.values, decided.verdicts
-    methods = settings.methods
-    primary = methods[0]
-    # Every column of a batch of one is a one-element view of three small arrays.
-    floats = np.array(values + [values[_METHOD_INDEX[primary]], decided.radius,
-                                decided.elapsed_us])
-    flags = np.array([verdicts[m] for m in methods] + [verdicts[primary], False, True])
-    counts = np.array([decided.count, decided.dimension])
-    column = {VALUE_FIELDS[m]: floats[k:k + 1] for k, m in enumerate(METHODS)}
-    k = len(METHODS)
-    return construct(BatchResult, dict(
-        method=primary, methods=methods, force_closure=flags[-3:-2], quality=floats[k:k + 1],
-        marginal=flags[-2:-1], valid=flags[-1:], object_radius=floats[k + 1:k + 2],
-        eval_time_us=floats[k + 2:], n_contacts=counts[:1], dimension=counts[1:],
-        friction=[decided.friction], verdicts={m: flags[j:j + 1] for j, m in enumerate(methods)},
-        reasons={m: [r] for m, r in decided.reasons.items()}, errors=[None],
-        **settings.result_fields, **column))
-
-
 def _one_grasp_result(decided: _OneGrasp, settings: _Settings) -> GraspResult:
     """Shape the decisions of one grasp into its GraspResult."""
     methods = settings.methods
@@ -651,8 +628,6 @@ class BatchEvaluator:
         self.methods = methods
         self.engine = engine
         self.chunk_size = max(1, int(chunk_size))
-        self._cone_edges = cone_edges
-        self._torque_origin = torque_origin
         self._settings = _Settings(cone_edges, normal_direction, torque_origin, object_radius,
                                    methods)
         # A batch of one goes straight to the kernels, unless epsilon (qhull) is asked for.
@@ -742,7 +717,7 @@ class BatchEvaluator:
         columns = _Columns(len(results), self.methods)
         for index, result in enumerate(results):
             columns.put_result(index, result)
-        return columns.result(self._cone_edges, self._torque_origin)
+        return columns.result(self._settings.result_fields)
 
     def __call__(self, points: Union[ArrayLike, Sequence[ArrayLike]],
                  normals: Union[ArrayLike, Sequence[ArrayLike]],
@@ -774,13 +749,12 @@ class BatchEvaluator:
         if count == 1 and self._one_grasp:
             friction_0 = friction if isinstance(friction, float) else _per_grasp(
                 friction, 1, 'friction')[0]
-            result = _one_grasp_batch(points[0], normals[0], friction_0, settings)
-            if result is not None:
+            decided = _decide_one_grasp(points[0], normals[0], friction_0, settings)
+            if decided is not None:
                 if progress is not None:
                     progress(1, 1)
-                return result
-        methods, cone_edges, torque_origin = self.methods, self._cone_edges, self._torque_origin
-        columns = _Columns(count, methods)
+                return self.stack([_one_grasp_result(decided, settings)])
+        columns = _Columns(count, self.methods)
         done = [0]
 
         def report(amount: int) -> None:
@@ -795,7 +769,7 @@ class BatchEvaluator:
                                                              friction_list[index]))
                 if (index + 1) % 256 == 0 or index + 1 == count:
                     report((index + 1) - done[0])
-            return columns.result(cone_edges, torque_origin)
+            return columns.result(settings.result_fields)
         groups, irregular = _regular_groups(points, normals, friction, count)
         friction_list = None
         for index in irregular:
@@ -807,7 +781,7 @@ class BatchEvaluator:
         for indices, group_points, group_normals, group_friction in groups:
             _evaluate_group(columns, indices, group_points, group_normals, group_friction,
                             settings, self.chunk_size, report)
-        return columns.result(cone_edges, torque_origin)
+        return columns.result(settings.result_fields)
 
 
 def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
