@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass
 
-from grasp_quality.random_grasps import box_contacts, ellipsoid_contacts
+from grasp_quality.core.random_grasps import box_contacts, ellipsoid_contacts
 from hypothesis import strategies as st
 import numpy as np
 

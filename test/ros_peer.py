@@ -9,7 +9,7 @@ import uuid
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from grasp_quality.node import GraspQualityNode
+from grasp_quality.ros.node import GraspQualityNode
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -115,7 +115,7 @@ class Harness(Peer):
 
 def start_node(*parameters, env=None):
     """Start the node in a subprocess: ``name:=value`` parameters; return the Popen."""
-    command = [sys.executable, '-m', 'grasp_quality.node', '--ros-args']
+    command = [sys.executable, '-m', 'grasp_quality.ros.node', '--ros-args']
     for parameter in parameters:
         command += ['-p', parameter]
     return subprocess.Popen(command, env=dict(env or os.environ), stdout=subprocess.PIPE,

@@ -8,9 +8,9 @@ from grasp_quality.core import make_grasp, primitive_wrenches
 from grasp_quality.core.batched import _certain_rank
 from grasp_quality.core.central_axis import central_axis_lp
 from grasp_quality.core.linprog import solve_lp
+from grasp_quality.core.random_grasps import box_contacts, spheroid_grasps
 from grasp_quality.core.simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from grasp_quality.core.tolerances import RANK_TOL
-from grasp_quality.random_grasps import box_contacts, spheroid_grasps
 from grasp_strategies import grasps
 from hypothesis import given, settings, strategies as st
 import numpy as np

@@ -3,11 +3,11 @@
 import struct
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from grasp_quality.cdr import (CdrError, CdrReader, read_diagnostic_array, read_point_cloud2,
-                               write_point_cloud2)
 from grasp_quality.core import evaluate_batch
-from grasp_quality.random_grasps import spheroid_grasps
-from grasp_quality.ros_conversion import (contact_cloud_cdr, diagnostic_array_to_statuses,
+from grasp_quality.core.random_grasps import spheroid_grasps
+from grasp_quality.ros.cdr import (CdrError, CdrReader, read_diagnostic_array, read_point_cloud2,
+                                   write_point_cloud2)
+from grasp_quality.ros.conversion import (contact_cloud_cdr, diagnostic_array_to_statuses,
                                           diagnostic_cdr_to_statuses, make_contact_cloud,
                                           make_header, results_to_diagnostic_cdr)
 from hypothesis import given, HealthCheck, settings, strategies as st
@@ -193,7 +193,7 @@ def plain_queries(draw):
 def test_small_float64_queries_pack_as_numpy_packs_them(query):
     # The client packs its small queries without numpy; bytes, errors and all, must not
     # change.  _pack_contacts is the numpy packer, the one every other query takes.
-    from grasp_quality.ros_conversion import _pack_contacts
+    from grasp_quality.ros.conversion import _pack_contacts
     points, normals, friction = query
 
     def numpy_bytes():
@@ -214,7 +214,7 @@ def test_small_float64_queries_pack_as_numpy_packs_them(query):
 
 
 def test_the_plain_packer_takes_the_usual_queries():
-    from grasp_quality.ros_conversion import _pack_plain_float64
+    from grasp_quality.ros.conversion import _pack_plain_float64
     points, normals = np.random.default_rng(2).normal(size=(2, 4, 3))
     for friction in (None, 0.5, 1, [0.1, 0.2, 0.3, 0.4]):
         assert _pack_plain_float64(points, normals, friction) is not None

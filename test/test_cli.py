@@ -8,10 +8,10 @@ from pathlib import Path
 import subprocess
 import sys
 
-from grasp_quality import cli
-from grasp_quality.contact_file import load_contact_file
+from grasp_quality.cli import commands as cli
 from grasp_quality.core.results import GraspResult, METHODS
-from grasp_quality.report import format_table, result_to_dict, results_document, to_json
+from grasp_quality.files.contact_file import load_contact_file
+from grasp_quality.files.report import format_table, result_to_dict, results_document, to_json
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parent.parent

@@ -17,11 +17,11 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import cli, evaluate
-from grasp_quality.client import (ClientTimeoutError, GraspQualityClient, NodeNotFoundError,
-                                  QueryError, ResultTimeoutError)
-from grasp_quality.contact_file import load_contact_file
-from grasp_quality.report import result_to_dict
-from grasp_quality.ros_conversion import make_contact_cloud, make_header
+from grasp_quality.files.contact_file import load_contact_file
+from grasp_quality.files.report import result_to_dict
+from grasp_quality.ros.client import (ClientTimeoutError, GraspQualityClient, NodeNotFoundError,
+                                      QueryError, ResultTimeoutError)
+from grasp_quality.ros.conversion import make_contact_cloud, make_header
 import numpy as np
 import pytest
 import rclpy
@@ -83,7 +83,8 @@ class NodeProcess:
         self.domain = domain
         self.stdout = open(Path(tmp_dir) / f'node-{domain}.out', 'w+')
         self.stderr = open(Path(tmp_dir) / f'node-{domain}.err', 'w+')
-        argv = (command or _script('grasp_quality_node', 'grasp_quality.node')) + list(ros_args)
+        argv = ((command or _script('grasp_quality_node', 'grasp_quality.ros.node'))
+                + list(ros_args))
         self.process = subprocess.Popen(argv, cwd=REPO_ROOT, env=_env(domain),
                                         stdout=self.stdout, stderr=self.stderr)
         self.context = Context()
@@ -199,7 +200,7 @@ def test_examples_through_the_node_equal_evaluate(path, client, capsys):
 
 @pytest.mark.parametrize('frame_id', ['object', '', 'tool0/Becher_ü', 'x' * 300])
 def test_result_header_is_read_from_the_raw_bytes(frame_id):
-    from grasp_quality.ros_conversion import peek_header
+    from grasp_quality.ros.conversion import peek_header
     header = make_header(frame_id, (1797000000, 999999999))
     data = serialize_message(DiagnosticArray(header=header))
     assert peek_header(data) == (1797000000, 999999999, frame_id)

@@ -1,12 +1,12 @@
-"""Unit tests of the contact-file loader (grasp_quality.contact_file)."""
+"""Unit tests of the contact-file loader (grasp_quality.files.contact_file)."""
 
 import json
 import math
 import textwrap
 
-from grasp_quality.contact_file import (ContactFileError, DEFAULT_CONE_EDGES,
-                                        DEFAULT_FRICTION, evaluate_contact_file,
-                                        load_contact_file, parse_contact_document)
+from grasp_quality.files.contact_file import (ContactFileError, DEFAULT_CONE_EDGES,
+                                              DEFAULT_FRICTION, evaluate_contact_file,
+                                              load_contact_file, parse_contact_document)
 import numpy as np
 import pytest
 

@@ -8,7 +8,7 @@ from grasp_quality import evaluate
 from grasp_quality.core import make_grasp, primitive_wrenches
 from grasp_quality.core.central_axis import central_axis_lp
 from grasp_quality.core.positive_span import rank
-from grasp_quality.random_grasps import spheroid_grasps
+from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_strategies import grasps
 from hypothesis import given, settings
 import numpy as np

@@ -158,7 +158,7 @@ def test_torque_origin_changes_qualities_not_verdicts():
 
 def test_batch_equals_single_including_invalid_grasps():
     rng = np.random.default_rng(3)
-    from grasp_quality.random_grasps import spheroid_grasps
+    from grasp_quality.core.random_grasps import spheroid_grasps
     points, normals = spheroid_grasps(rng, 12)
     points, normals = list(points), list(normals)
     friction = [0.4] * 12
@@ -203,7 +203,7 @@ def _batch_columns(batch):
     {'torque_origin': np.array([0.1, 0.0, -0.2])}, {'engine': 'reference', 'method': 'p3'}])
 def test_a_kept_evaluator_equals_evaluate_batch(kwargs):
     from grasp_quality import BatchEvaluator
-    from grasp_quality.random_grasps import spheroid_grasps
+    from grasp_quality.core.random_grasps import spheroid_grasps
     points, normals = spheroid_grasps(np.random.default_rng(5), 6)
     normals[4, 0] = 0.0                                 # one invalid grasp
     evaluator = BatchEvaluator(**kwargs)
@@ -240,7 +240,7 @@ def test_batch_accepts_ragged_grasps():
 
 def test_batch_accepts_arrays_and_reports_progress():
     rng = np.random.default_rng(4)
-    from grasp_quality.random_grasps import spheroid_grasps
+    from grasp_quality.core.random_grasps import spheroid_grasps
     points, normals = spheroid_grasps(rng, 30)
     calls = []
     batch = evaluate_batch(points, normals, friction=np.full(30, 0.4),
@@ -320,7 +320,7 @@ def test_collinear_spatial_contacts_are_not_force_closure():
 
 
 def test_core_imports_no_ros():
-    code = ('import sys, grasp_quality, grasp_quality.core, grasp_quality.random_grasps; '
+    code = ('import sys, grasp_quality, grasp_quality.core, grasp_quality.core.random_grasps; '
             'bad = [m for m in sys.modules if m.split(".")[0] in '
             '("rclpy", "rosidl_runtime_py", "sensor_msgs", "std_msgs")]; '
             'assert not bad, bad')

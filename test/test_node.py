@@ -6,11 +6,11 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from grasp_quality import evaluate
-from grasp_quality.node import GraspQualityNode
-from grasp_quality.random_grasps import spheroid_grasps
-from grasp_quality.ros_conversion import (diagnostic_array_to_statuses,
+from grasp_quality.core.random_grasps import spheroid_grasps
+from grasp_quality.ros.conversion import (diagnostic_array_to_statuses,
                                           diagnostic_cdr_to_statuses, make_batch_cloud,
                                           make_contact_cloud, make_header)
+from grasp_quality.ros.node import GraspQualityNode
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -295,7 +295,7 @@ def test_many_grasps_in_one_message(harness):
 
 
 def test_params_file_is_accepted(tmp_path):
-    from grasp_quality.node import main  # noqa: F401 - the entry point exists
+    from grasp_quality.ros.node import main  # noqa: F401 - the entry point exists
     params = tmp_path / 'params.yaml'
     params.write_text('grasp_quality:\n  ros__parameters:\n    method: p4\n    cone_edges: 8\n')
     context = Context()
@@ -312,7 +312,7 @@ def test_params_file_is_accepted(tmp_path):
 def test_shipped_params_file_matches_the_declared_defaults():
     import pathlib
     import yaml
-    from grasp_quality.node import PARAMETERS
+    from grasp_quality.ros.node import PARAMETERS
     path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'grasp_quality.yaml'
     shipped = yaml.safe_load(path.read_text())['grasp_quality']['ros__parameters']
     assert shipped == {name: default for name, (default, _) in PARAMETERS.items()}
@@ -327,7 +327,7 @@ def test_bad_start_up_parameters_are_refused_with_a_reason():
     context = Context()
     rclpy.init(context=context)
     try:
-        from grasp_quality.node import ParameterError
+        from grasp_quality.ros.node import ParameterError
         with pytest.raises(ParameterError, match='method must be one of'):
             GraspQualityNode(context=context,
                              parameter_overrides=[Parameter('method', value='p5')])
@@ -375,8 +375,8 @@ def test_service_answer_before_any_query_has_every_key(harness):
 @pytest.mark.parametrize('kwargs', [{'friction': 0.5}, {}, {'grasp_ids': [4, 4, 4, 4]},
                                     {'grasp_ids': [1, 1, 2, 2]}])
 def test_query_bytes_and_message_give_one_outcome(kwargs):
-    from grasp_quality.node import (default_settings, evaluate_message, evaluate_query,
-                                    outcome_to_cdr, outcome_to_diagnostic_array)
+    from grasp_quality.ros.node import (default_settings, evaluate_message, evaluate_query,
+                                        outcome_to_cdr, outcome_to_diagnostic_array)
     from rclpy.serialization import deserialize_message, serialize_message
     msg = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='mug', stamp=(7, 8),
                              **kwargs)
@@ -402,7 +402,7 @@ def test_a_one_grasp_query_is_answered_as_its_grasp_with_id_0(kind):
     # A cloud without grasp ids is answered from one GraspResult (no batch columns); it
     # must give what the general path gives the same contacts with grasp_id 0.
     from dataclasses import replace
-    from grasp_quality.node import default_settings, evaluate_query, outcome_to_cdr
+    from grasp_quality.ros.node import default_settings, evaluate_query, outcome_to_cdr
     from rclpy.serialization import serialize_message
     settings = default_settings()
     points, normals = FIG2_POINTS.copy(), FIG2_OUTWARD.copy()
@@ -432,7 +432,7 @@ def test_a_one_grasp_query_is_answered_as_its_grasp_with_id_0(kind):
 
 
 def test_unreadable_query_bytes_are_answered_with_a_stamp():
-    from grasp_quality.node import default_settings, evaluate_query
+    from grasp_quality.ros.node import default_settings, evaluate_query
     outcome = evaluate_query(b'\x00\x01\x00\x00\x07', default_settings(),
                              clock_ns=lambda: 5_000_000_001)
     assert outcome.results is None and outcome.error.startswith('cannot decode PointCloud2')
@@ -452,8 +452,8 @@ import rclpy
 from rclpy.serialization import serialize_message
 from grasp_quality.core import batched, simplex
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
-from grasp_quality.node import evaluate_query, GraspQualityNode
-from grasp_quality.ros_conversion import contact_cloud_cdr, make_batch_cloud
+from grasp_quality.ros.conversion import contact_cloud_cdr, make_batch_cloud
+from grasp_quality.ros.node import evaluate_query, GraspQualityNode
 
 def compiled():
     return {name: len(kernel.signatures) for module in (batched, simplex)

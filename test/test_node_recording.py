@@ -9,13 +9,13 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from grasp_quality.node import PARAMETERS
-from grasp_quality.random_grasps import spheroid_grasps
-from grasp_quality.recording import (bag_info, message_definition, read_bag,
-                                     type_description_hash)
-from grasp_quality.replay import replay_bag
-from grasp_quality.ros_conversion import (diagnostic_array_to_statuses, make_batch_cloud,
+from grasp_quality.bag.recording import (bag_info, message_definition, read_bag,
+                                         type_description_hash)
+from grasp_quality.core.random_grasps import spheroid_grasps
+from grasp_quality.replay.replay import replay_bag
+from grasp_quality.ros.conversion import (diagnostic_array_to_statuses, make_batch_cloud,
                                           make_contact_cloud)
+from grasp_quality.ros.node import PARAMETERS
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory

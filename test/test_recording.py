@@ -16,9 +16,9 @@ import time
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_quality import recording
-from grasp_quality.recording import (BackgroundRecorder, bag_info, BagNotClosedError,
-                                     BagWriter, message_definition, read_bag, recover,
-                                     type_description_hash)
+from grasp_quality.bag.recording import (BackgroundRecorder, bag_info, BagNotClosedError,
+                                         BagWriter, message_definition, read_bag, recover,
+                                         type_description_hash)
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
@@ -386,7 +386,7 @@ CHILD = textwrap.dedent("""\
     import os, sys, time
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rclpy.serialization import serialize_message
-    from grasp_quality.recording import BagWriter
+    from grasp_quality.bag.recording import BagWriter
     writer = BagWriter(sys.argv[1])
     writer.add_topic('/stream', 'diagnostic_msgs/msg/DiagnosticArray')
     side = os.open(sys.argv[2], os.O_WRONLY | os.O_CREAT | os.O_APPEND)

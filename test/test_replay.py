@@ -9,11 +9,11 @@ import threading
 
 from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from grasp_quality import cli
-from grasp_quality.random_grasps import spheroid_grasps
-from grasp_quality.recording import bag_info, BagWriter, read_bag
-from grasp_quality.replay import (_close, NodeNotAnsweringError, replay_bag,
-                                  replay_bag_publish)
-from grasp_quality.ros_conversion import diagnostic_array_to_statuses, make_batch_cloud
+from grasp_quality.bag.recording import bag_info, BagWriter, read_bag
+from grasp_quality.core.random_grasps import spheroid_grasps
+from grasp_quality.replay.replay import (_close, NodeNotAnsweringError, replay_bag,
+                                         replay_bag_publish)
+from grasp_quality.ros.conversion import diagnostic_array_to_statuses, make_batch_cloud
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
@@ -306,7 +306,7 @@ def test_bag_without_parameters_topic_uses_defaults(default_bag, tmp_path):
 
 
 def test_record_examples_refuses_to_replace_a_non_bag(tmp_path):
-    from grasp_quality.regression_bag import record_examples
+    from grasp_quality.replay.regression_bag import record_examples
     (tmp_path / 'precious').mkdir()
     (tmp_path / 'precious' / 'notes.txt').write_text('keep me')
     with pytest.raises(FileExistsError):

@@ -3,8 +3,8 @@
 from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import evaluate_batch
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
-from grasp_quality.random_grasps import spheroid_grasps
-from grasp_quality.ros_conversion import (diagnostic_cdr_to_results,
+from grasp_quality.core.random_grasps import spheroid_grasps
+from grasp_quality.ros.conversion import (diagnostic_cdr_to_results,
                                           diagnostic_cdr_to_statuses, grasp_result_cdr,
                                           make_header,
                                           query_error_to_diagnostic_array,

@@ -1,4 +1,4 @@
-"""Tests of grasp_quality.ros_conversion: PointCloud2, DiagnosticArray and MarkerArray."""
+"""Tests of grasp_quality.ros.conversion: PointCloud2, DiagnosticArray and MarkerArray."""
 
 import math
 import re
@@ -6,13 +6,12 @@ import struct
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_quality.core import evaluate_batch
+from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.core.results import GraspResult
-from grasp_quality.random_grasps import spheroid_grasps
-from grasp_quality.ros_conversion import (
+from grasp_quality.ros.conversion import (
     CloudFormatError, ContactCloud, diagnostic_array_to_statuses, GRASP_STATUS_PREFIX,
     group_contacts, make_batch_cloud, make_contact_cloud, make_header, parse_contact_cdr,
-    parse_contact_cloud,
-    query_error_to_diagnostic_array, QUERY_STATUS_NAME, REQUIRED_FIELDS,
+    parse_contact_cloud, query_error_to_diagnostic_array, QUERY_STATUS_NAME, REQUIRED_FIELDS,
     results_to_diagnostic_array, results_to_marker_array, VALUE_KEYS)
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np

@@ -1,6 +1,6 @@
 """spin_until_done: waits like spin_until_future_complete, without its task leak."""
 
-from grasp_quality.spinning import spin_until_done
+from grasp_quality.ros.spinning import spin_until_done
 import pytest
 import rclpy
 from rclpy.context import Context

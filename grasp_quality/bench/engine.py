@@ -102,7 +102,7 @@ def measure_engine(batch: int, sample: int, repeats: int, seed: int,
     import numpy as np
 
     from ..core import evaluate, evaluate_batch
-    from ..random_grasps import spheroid_grasps
+    from ..core.random_grasps import spheroid_grasps
 
     rng = np.random.default_rng(seed)
     points, normals = spheroid_grasps(rng, batch)
@@ -155,7 +155,7 @@ def measure_growth(counts: Sequence[int], edges: Sequence[int], grasps: int, sam
     import numpy as np
 
     from ..core import evaluate_batch
-    from ..random_grasps import spheroid_grasps
+    from ..core.random_grasps import spheroid_grasps
 
     def row(count: int, cone_edges: int) -> Dict[str, float]:
         points, normals = spheroid_grasps(np.random.default_rng(seed), grasps, count)
@@ -183,7 +183,7 @@ def measure_peak_memory(batch: int) -> Dict[str, float]:
     code = (
         'import resource, sys, time, numpy as np\n'
         'from grasp_quality import evaluate_batch\n'
-        'from grasp_quality.random_grasps import spheroid_grasps\n'
+        'from grasp_quality.core.random_grasps import spheroid_grasps\n'
         f'points, normals = spheroid_grasps(np.random.default_rng(1), {batch})\n'
         'before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n'
         'start = time.perf_counter()\n'

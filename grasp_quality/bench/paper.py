@@ -324,7 +324,7 @@ def measure_fig3(settings: Dict[str, Any], progress: Progress) -> Dict[str, Any]
     """
     from scipy.stats import spearmanr
 
-    from ..random_grasps import spheroid_grasps
+    from ..core.random_grasps import spheroid_grasps
 
     points, normals = spheroid_grasps(np.random.default_rng(SEED), settings['fig3_grasps'])
     data = _evaluate_set(points, normals, 0.4, 'outward', _repeats(settings), progress,

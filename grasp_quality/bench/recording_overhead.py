@@ -20,7 +20,7 @@ nothing may be dropped).  Ratio = throughput with recording / without.
 
 SIGKILL: a third node records while this process streams 100-grasp queries (each sent when
 the previous one was answered) for ``--kill-after`` seconds, then kills it with SIGKILL,
-runs :func:`grasp_quality.recording.recover` on the bag and reports the queries sent, kept
+runs :func:`grasp_quality.bag.recording.recover` on the bag and reports the queries sent, kept
 and lost, and the loss window (from the oldest lost query's send time to the kill).
 
 Prints a markdown summary and writes JSON to ``--out`` (default
@@ -40,7 +40,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..ros_environment import keep_discovery_local
+from ..ros.environment import keep_discovery_local
 
 __all__ = ['run', 'main', 'GRASPS_PER_MESSAGE', 'BURST', 'SEQUENTIAL']
 
@@ -63,7 +63,7 @@ class _Endpoint:
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import PointCloud2
 
-        from ..ros_conversion import peek_header
+        from ..ros.conversion import peek_header
         qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
         self.prefix = f'{namespace}/grasp_quality'
         self.publisher = node.create_publisher(PointCloud2, self.prefix + '/contacts', qos)
@@ -134,7 +134,7 @@ def _sequential(executor: Any, endpoint: _Endpoint, clouds: List[Any],
 
 
 def _node_process(namespace: str, parameters: Sequence[str]) -> 'subprocess.Popen':
-    from ..demo import node_command
+    from ..cli.demo import node_command
     command = node_command() + ['--ros-args', '-r', f'__ns:={namespace}']
     for parameter in parameters:
         command += ['-p', parameter]
@@ -147,10 +147,10 @@ def _measure_throughput(rounds: int, seed: int, workdir: str,
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from ..demo import stop_process
-    from ..random_grasps import spheroid_grasps
-    from ..recording import bag_info
-    from ..ros_conversion import make_batch_cloud
+    from ..cli.demo import stop_process
+    from ..core.random_grasps import spheroid_grasps
+    from ..bag.recording import bag_info
+    from ..ros.conversion import make_batch_cloud
 
     bag = os.path.join(workdir, 'throughput_bag')
     common = ['qos_depth:=100', 'friction_coefficient:=0.4']
@@ -241,9 +241,9 @@ def _measure_sigkill(seconds: float, seed: int, workdir: str) -> Dict[str, Any]:
     from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import PointCloud2
 
-    from ..random_grasps import spheroid_grasps
-    from ..recording import read_bag, recover
-    from ..ros_conversion import make_batch_cloud
+    from ..core.random_grasps import spheroid_grasps
+    from ..bag.recording import read_bag, recover
+    from ..ros.conversion import make_batch_cloud
 
     bag = os.path.join(workdir, 'killed_bag')
     process = _node_process('/bench_kill', [f'record_bag:={bag}'])

@@ -9,11 +9,12 @@ returns success, each in a subprocess; then, from one client node and one execut
 * round trip: ``GraspQualityClient.evaluate`` for the 4-contact grasp of the paper's Fig. 2
   (outward normals, mu = 0.5 sent per contact; cloud building and result parsing included),
   interleaved call by call with an empty Trigger call (``call_async``, then the executor
-  spun until the answer is in, as the client waits: :func:`grasp_quality.spinning.spin_until_done`,
-  because rclpy's ``spin_until_future_complete`` slows down call after call), ``--calls``
-  of each after a warm-up, in each of ``--rounds`` rounds (3) with a node and a Trigger
-  server started for it: where the OS places the three processes on the cores moves the
-  ratio from one start to the next more than the calls do.  Medians are of all rounds'
+  spun until the answer is in, as the client waits:
+  :func:`grasp_quality.ros.spinning.spin_until_done`, because rclpy's
+  ``spin_until_future_complete`` slows down call after call), ``--calls`` of each after a
+  warm-up, in each of ``--rounds`` rounds (3) with a node and a Trigger server started for
+  it: where the OS places the three processes on the cores moves the ratio from one start
+  to the next more than the calls do.  Medians are of all rounds'
   calls; each round's ratio is reported too;
 * throughput: messages of 1, 100 and 10,000 random grasps on the spheroid of Fig. 3 (4
   contacts, semi-axes 2, 1, 1, mu = 0.4 from the node's parameter, m = 12), timed from
@@ -39,7 +40,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 import numpy as np
 
 from ..core.fig2 import FIG2_OUTWARD, FIG2_POINTS
-from ..ros_environment import keep_discovery_local
+from ..ros.environment import keep_discovery_local
 
 #: Service name of the empty Trigger server.
 TRIGGER_SERVICE = '/grasp_quality_bench/trigger'
@@ -96,7 +97,7 @@ def _measure_roundtrip(client: Any, trigger: Any, executor: Any, calls: int,
                        warmup: int) -> Dict[str, Any]:
     from std_srvs.srv import Trigger
 
-    from ..spinning import spin_until_done
+    from ..ros.spinning import spin_until_done
     request = Trigger.Request()
     evaluate_s: List[float] = []
     trigger_s: List[float] = []
@@ -129,8 +130,8 @@ def _measure_roundtrip(client: Any, trigger: Any, executor: Any, calls: int,
 
 
 def _measure_throughput(client: Any, sizes: Dict[int, int], seed: int) -> List[Dict[str, Any]]:
-    from ..random_grasps import spheroid_grasps
-    from ..ros_conversion import diagnostic_cdr_to_statuses, make_batch_cloud
+    from ..core.random_grasps import spheroid_grasps
+    from ..ros.conversion import diagnostic_cdr_to_statuses, make_batch_cloud
     rng = np.random.default_rng(seed)
     rows = []
     for grasps, messages in sizes.items():
@@ -291,8 +292,8 @@ def run(calls: int, warmup: int, out: Path, seed: int,
     from rclpy.signals import SignalHandlerOptions
     from std_srvs.srv import Trigger
 
-    from ..client import GraspQualityClient
-    from ..demo import node_command, stop_process
+    from ..ros.client import GraspQualityClient
+    from ..cli.demo import node_command, stop_process
 
     node_args = ['--ros-args', '-p', f'friction_coefficient:={SPHEROID_FRICTION}']
     for param in node_params:

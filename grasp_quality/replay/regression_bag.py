@@ -2,7 +2,7 @@
 Record the regression bag: the node's answers to the example queries and random grasps.
 
 ``test/data/regression_bag`` is such a bag, committed; ``test/test_replay.py`` replays it
-(:func:`grasp_quality.replay.replay_bag`), so a change that alters any answer of the node
+(:func:`grasp_quality.replay.replay.replay_bag`), so a change that alters any answer of the node
 fails the suite.  When an answer is *meant* to change, first look at exactly which answers
 change (``.venv/bin/grasp-quality replay test/data/regression_bag`` lists every mismatch),
 then regenerate the bag on purpose and commit it::
@@ -13,7 +13,7 @@ then regenerate the bag on purpose and commit it::
 unset.  With ``--replace`` the old bag is deleted only once the new one replays cleanly.
 
 What is recorded, by one node in this process (a private context; the queries go through
-:class:`grasp_quality.client.GraspQualityClient` over the middleware, on localhost):
+:class:`grasp_quality.ros.client.GraspQualityClient` over the middleware, on localhost):
 
 1. Every spatial grasp of every example file (``msg_examples/*.yaml``), one query per
    file, sent as ``grasp-quality send`` sends it (inward normals flipped to outward, the
@@ -53,7 +53,7 @@ _TIMEOUT_S = 20.0
 
 def _spatial_grasps(path: str) -> Any:
     """Load a contact file; return it and the (position, points, outward normals, mu)."""
-    from .contact_file import load_contact_file
+    from ..files.contact_file import load_contact_file
     contact_file = load_contact_file(path)
     sign = -1.0 if contact_file.normals == 'inward' else 1.0
     sendable = []
@@ -108,7 +108,7 @@ def record_examples(directory: Any, files: Optional[Sequence[Any]] = None, *,
         The new bag does not replay cleanly (the old one is then restored).
 
     """
-    from .demo import example_files
+    from ..cli.demo import example_files
     from .replay import replay_bag
 
     target = os.path.abspath(os.fspath(directory))
@@ -149,10 +149,10 @@ def _record(target: str, paths: List[str], seed: int,
     from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import PointCloud2
 
-    from .client import GraspQualityClient, QueryError
-    from .node import GraspQualityNode
-    from .random_grasps import ellipsoid_contacts, spheroid_grasps
-    from .ros_conversion import make_contact_cloud
+    from ..ros.client import GraspQualityClient, QueryError
+    from ..ros.node import GraspQualityNode
+    from ..core.random_grasps import ellipsoid_contacts, spheroid_grasps
+    from ..ros.conversion import make_contact_cloud
 
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))

@@ -49,7 +49,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 import yaml
 
-from .core import evaluate_batch, GraspResult, resolve_methods
+from ..core import evaluate_batch, GraspResult, resolve_methods
 
 __all__ = ['ContactFile', 'ContactFileError', 'GraspSpec', 'evaluate_contact_file',
            'load_contact_file', 'parse_contact_document', 'DEFAULT_FRICTION', 'DEFAULT_CONE_EDGES',

@@ -679,7 +679,7 @@ class BagWriter:
         stream = open(os.path.join(self._path, relative), 'xb')
         _lock_file(stream)
         writer = Writer(stream, chunk_size=self._chunk_size, compression=self._compression)
-        writer.start(profile=_PROFILE, library='grasp_quality.recording')
+        writer.start(profile=_PROFILE, library='grasp_quality.bag.recording')
         self._stream, self._writer = stream, writer
         self._files.append(_FileStats(relative))
         self._schema_ids.clear()
@@ -1494,7 +1494,7 @@ def _rewrite(source: str, target: str, stats: _FileStats,
     extra_metadata = _copy_metadata_records(source)
     with open(source, 'rb') as original, open(target, 'wb') as out:
         writer = Writer(out, chunk_size=DEFAULT_CHUNK_SIZE, compression=CompressionType.NONE)
-        writer.start(profile=_PROFILE, library='grasp_quality.recording (recovered)')
+        writer.start(profile=_PROFILE, library='grasp_quality.bag.recording (recovered)')
         schema_ids: Dict[int, int] = {}
         channel_ids: Dict[int, int] = {}
         reader = NonSeekingReader(original, validate_crcs=True)

@@ -31,7 +31,7 @@ import json
 import math
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
-from .core.results import GraspResult, METHODS, VALUE_FIELDS
+from ..core.results import GraspResult, METHODS, VALUE_FIELDS
 
 __all__ = ['RESULT_KEYS', 'json_number', 'result_to_dict', 'results_document', 'to_json',
            'format_table', 'format_summary']

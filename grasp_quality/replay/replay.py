@@ -1,13 +1,13 @@
 """
 Replay a recorded bag: re-evaluate every query and compare with the recorded results.
 
-A bag recorded by the node (parameter ``record_bag``, see :mod:`grasp_quality.node`) holds,
+A bag recorded by the node (parameter ``record_bag``, see :mod:`grasp_quality.ros.node`) holds,
 per node namespace ``<ns>`` (``/grasp_quality`` by default):
 
 * ``<ns>/contacts``: each query, the exact bytes received;
 * ``<ns>/result``: each result published, in publishing order;
 * ``<ns>/parameters``: the node's full evaluation settings (JSON, ``"settings"`` key: see
-  :meth:`grasp_quality.node.EvaluationSettings.to_record`), at start-up and after every
+  :meth:`grasp_quality.ros.node.EvaluationSettings.to_record`), at start-up and after every
   parameter change.
 
 Offline replay (:func:`replay_bag`, ``grasp-quality replay BAG``)
@@ -19,9 +19,9 @@ own settings).  A result for bytes that were not a PointCloud2 at all carries th
 clock instead of a query stamp; it is paired with the oldest such query not yet answered.
 
 The query is evaluated again, in this process and without ROS communication, by the
-node's own functions (:func:`grasp_quality.node.decode_contacts`,
-:func:`~grasp_quality.node.evaluate_message`,
-:func:`~grasp_quality.node.outcome_to_diagnostic_array`) with the settings recorded for
+node's own functions (:func:`grasp_quality.ros.node.decode_contacts`,
+:func:`~grasp_quality.ros.node.evaluate_message`,
+:func:`~grasp_quality.ros.node.outcome_to_diagnostic_array`) with the settings recorded for
 that result: ``method`` (and whether epsilon was computed), ``cone_edges`` and
 ``friction`` are read from the result's own statuses, as far as they tell;
 ``normal_direction``, ``torque_origin``, ``object_radius`` and ``max_points`` from the
@@ -30,7 +30,7 @@ note in the report, when the bag has none).
 
 Comparison
 ----------
-Both results are read back with :func:`grasp_quality.ros_conversion.diagnostic_array_to_statuses`
+Both results are read back with :func:`grasp_quality.ros.conversion.diagnostic_array_to_statuses`
 and compared status by status (matched by name, i.e. grasp id):
 
 * exactly: the level, ``force_closure``, ``marginal``, ``method``, ``error``,
@@ -70,10 +70,10 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
-from .node import (decode_contacts, default_settings, evaluate_message, EvaluationSettings,
-                   outcome_to_diagnostic_array, QueryOutcome)
-from .recording import BagError, BagMessage, read_bag
-from .ros_conversion import diagnostic_array_to_statuses, GraspStatus
+from ..bag.recording import BagError, BagMessage, read_bag
+from ..ros.conversion import diagnostic_array_to_statuses, GraspStatus
+from ..ros.node import (decode_contacts, default_settings, evaluate_message, EvaluationSettings,
+                        outcome_to_diagnostic_array, QueryOutcome)
 
 __all__ = ['Mismatch', 'ReplayReport', 'UnreadableBagError', 'NodeNotAnsweringError',
            'replay_bag', 'replay_bag_publish', 'compare_statuses', 'settings_for_result',

@@ -50,11 +50,11 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from .core.results import GraspResult
-from .ros_conversion import (contact_cloud_cdr, diagnostic_cdr_to_results,
-                             diagnostic_cdr_to_statuses, GraspStatus,
-                             make_batch_cloud, peek_header)
+from .conversion import (contact_cloud_cdr, diagnostic_cdr_to_results,
+                         diagnostic_cdr_to_statuses, GraspStatus,
+                         make_batch_cloud, peek_header)
 from .spinning import spin_until_done
+from ..core.results import GraspResult
 
 __all__ = ['GraspQualityClient', 'ClientTimeoutError', 'NodeNotFoundError',
            'ResultTimeoutError', 'QueryError', 'ResponseError', 'DEFAULT_NAMESPACE',

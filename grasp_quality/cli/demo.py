@@ -8,7 +8,7 @@ The demo starts ``grasp_quality_node`` (from the directory of the running interp
 finally stops the node with SIGINT and waits for it, also when a send failed or the demo
 was interrupted.  The node records everything into a bag (``--bag``, default
 :data:`DEFAULT_BAG`, or ``<bag>_1``, ``_2``, ... when that exists), which the demo replays
-(:func:`grasp_quality.replay.replay_bag`) once the node has stopped, printing the summary.
+(:func:`grasp_quality.replay.replay.replay_bag`) once the node has stopped, printing the summary.
 Discovery stays on this machine: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to
 ``LOCALHOST`` and ``ROS_DOMAIN_ID`` to one derived from the process id.
 """
@@ -22,7 +22,7 @@ import sys
 import time
 from typing import List, Optional, Sequence
 
-from .ros_environment import keep_discovery_local
+from ..ros.environment import keep_discovery_local
 
 __all__ = ['add_demo_parser', 'run_demo', 'example_files', 'node_command', 'cli_command',
            'stop_process']
@@ -49,7 +49,7 @@ def example_files() -> List[Path]:
         ``msg_examples/*.yaml``, sorted; empty when none is found.
 
     """
-    candidates = [Path(__file__).resolve().parent.parent / 'msg_examples',
+    candidates = [Path(__file__).resolve().parents[2] / 'msg_examples',
                   Path(sys.prefix) / 'share' / 'grasp_quality' / 'msg_examples']
     for directory in candidates:
         files = sorted(directory.glob('*.yaml'))
@@ -65,13 +65,13 @@ def node_command() -> List[str]:
     Returns
     -------
     list of str
-        The console script, or ``python -m grasp_quality.node`` when it is not installed.
+        The console script, or ``python -m grasp_quality.ros.node`` when it is not installed.
 
     """
     script = _bin_dir() / 'grasp_quality_node'
     if script.exists():
         return [str(script)]
-    return [sys.executable, '-m', 'grasp_quality.node']
+    return [sys.executable, '-m', 'grasp_quality.ros.node']
 
 
 def cli_command() -> List[str]:
@@ -118,7 +118,7 @@ def stop_process(process: 'subprocess.Popen', timeout: float = STOP_TIMEOUT_S) -
 
 def _wait_for_node(process: 'subprocess.Popen', timeout: float) -> Optional[str]:
     """Wait until the node is up; return None, or why it is not."""
-    from .client import GraspQualityClient
+    from ..ros.client import GraspQualityClient
     deadline = time.monotonic() + timeout
     with GraspQualityClient() as probe:
         while time.monotonic() < deadline:
@@ -141,7 +141,7 @@ def _fresh_bag_path(directory: str) -> str:
 
 def _replay_demo_bag(bag: str) -> List[str]:
     """Replay the bag the demo's node recorded; return the failures (none if it matches)."""
-    from .replay import replay_bag, UnreadableBagError
+    from ..replay.replay import replay_bag, UnreadableBagError
     print(f'\n$ grasp-quality replay {bag}', flush=True)
     try:
         report = replay_bag(bag)

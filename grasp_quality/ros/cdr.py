@@ -9,7 +9,7 @@ so the query path reads and writes the serialized bytes here instead:
 
 * :func:`read_point_cloud2` and :func:`write_point_cloud2` for the query,
 * :func:`read_diagnostic_array` for the result (the writer, which formats the result values,
-  is :func:`grasp_quality.ros_conversion.results_to_diagnostic_cdr`).
+  is :func:`grasp_quality.ros.conversion.results_to_diagnostic_cdr`).
 
 The format is plain CDR (XCDR1, as rmw_fastrtps and rmw_cyclonedds write ROS 2 messages):
 a 4-byte encapsulation header (``00 01`` little endian, ``00 00`` big endian, then two

@@ -36,8 +36,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .cdr import (CdrError, PointFieldLayout, read_diagnostic_array, read_point_cloud2,
                   write_point_cloud2)
-from .core import wrenches
-from .core.results import BatchResult, construct, GraspResult
+from ..core import wrenches
+from ..core.results import BatchResult, construct, GraspResult
 
 __all__ = [
     'CloudFormatError', 'ContactCloud', 'GroupedContacts', 'GraspStatus',
@@ -651,7 +651,7 @@ def parse_contact_cdr(data: bytes,
 
     The node's query path: the same checks and results as
     ``parse_contact_cloud(deserialize_message(data, PointCloud2))``, at a fraction of the
-    cost (:mod:`grasp_quality.cdr` reads the bytes).
+    cost (:mod:`grasp_quality.ros.cdr` reads the bytes).
 
     Parameters
     ----------

@@ -4,7 +4,7 @@ The ``grasp-quality`` command line.
 Each subcommand is a pair of functions: ``add_<name>_parser(subparsers)``, which declares
 its arguments and sets ``handler``, and the handler ``run_<name>(args) -> int``.
 ``evaluate`` (the core, no ROS), ``node`` (run the ROS 2 node) and ``send`` (query a running
-node) live here, ``demo`` in :mod:`grasp_quality.demo`; later subcommands (``replay``,
+node) live here, ``demo`` in :mod:`grasp_quality.cli.demo`; later subcommands (``replay``,
 ``bag``, ``bench``) register the same way, from their own modules, in :data:`SUBCOMMANDS`.
 ROS modules are imported only by the subcommands that need them.
 
@@ -23,14 +23,14 @@ from typing import Any, Callable, List, Optional, Sequence, TextIO, Tuple
 
 import numpy as np
 
-from .bag_cli import add_bag_parser, add_replay_parser
-from .bench.engine import add_parser as add_bench_parser
-from .contact_file import (ContactFile, ContactFileError, DEFAULT_CONE_EDGES,
-                           DEFAULT_FRICTION, evaluate_contact_file, GraspSpec,
-                           load_contact_file)
-from .core import GraspResult, METHODS, resolve_methods
+from .bag import add_bag_parser, add_replay_parser
 from .demo import add_demo_parser
-from .report import format_summary, format_table, results_document, to_json
+from ..bench.engine import add_parser as add_bench_parser
+from ..core import GraspResult, METHODS, resolve_methods
+from ..files.contact_file import (ContactFile, ContactFileError, DEFAULT_CONE_EDGES,
+                                  DEFAULT_FRICTION, evaluate_contact_file, GraspSpec,
+                                  load_contact_file)
+from ..files.report import format_summary, format_table, results_document, to_json
 
 __all__ = ['build_parser', 'main', 'add_evaluate_parser', 'run_evaluate', 'add_node_parser',
            'run_node', 'add_send_parser', 'run_send', 'SUBCOMMANDS']
@@ -412,7 +412,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
 def run_node(args: argparse.Namespace) -> int:
     """
-    Run ``grasp-quality node``: :func:`grasp_quality.node.main` with the ROS arguments.
+    Run ``grasp-quality node``: :func:`grasp_quality.ros.node.main` with the ROS arguments.
 
     Parameters
     ----------
@@ -425,7 +425,7 @@ def run_node(args: argparse.Namespace) -> int:
         The node's exit status (0 on a clean shutdown).
 
     """
-    from .node import main as node_main
+    from ..ros.node import main as node_main
     argv = [f'{PROG} node']
     if args.ros_args is not None:
         argv += ['--ros-args', *args.ros_args]
@@ -531,7 +531,7 @@ def run_send(args: argparse.Namespace) -> int:
                   'skipped)', flush=True)
         return 0
 
-    from .client import ClientTimeoutError, GraspQualityClient, QueryError
+    from ..ros.client import ClientTimeoutError, GraspQualityClient, QueryError
     with GraspQualityClient(namespace=args.namespace, timeout=args.timeout) as client:
         differ = _file_settings(contact_file)
         if differ:

@@ -18,8 +18,8 @@ serialised once (:func:`outcome_to_cdr`) and those bytes are published, and reco
 
 Recording (issue 4; parameters ``record_bag``, ``record_split_bytes``,
 ``record_compression``, ``record_queue_size``): a rosbag2 bag (MCAP storage,
-:mod:`grasp_quality.recording`) written off the executor thread by a
-:class:`~grasp_quality.recording.BackgroundRecorder`.  Channels, with the QoS the node
+:mod:`grasp_quality.bag.recording`) written off the executor thread by a
+:class:`~grasp_quality.bag.recording.BackgroundRecorder`.  Channels, with the QoS the node
 actually uses as ``offered_qos_profiles``:
 
 * ``<ns>/contacts``: the exact CDR bytes received; ``log_time`` = the middleware's receive
@@ -28,7 +28,7 @@ actually uses as ``offered_qos_profiles``:
   gives 0).
 * ``<ns>/result``: the bytes published; log and publish time = the time of publishing.
 * ``<ns>/parameters``: the bytes published on ``~/parameters`` (the full
-  :class:`EvaluationSettings`, which :mod:`grasp_quality.replay` re-evaluates with).
+  :class:`EvaluationSettings`, which :mod:`grasp_quality.replay.replay` re-evaluates with).
 * ``<ns>/evaluate/_service_event`` (``std_srvs/srv/Trigger_Event``): for each call a
   REQUEST_RECEIVED and a RESPONSE_SENT event, built as rcl's service introspection builds
   them (``info.stamp`` = time of the event, ``info.sequence_number`` = the request's);
@@ -73,17 +73,17 @@ from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .core import BatchEvaluator, BatchResult, GraspResult, METHODS
-from .core.contacts import NORMAL_DIRECTIONS
-from .core.fig2 import FIG2_OUTWARD, FIG2_POINTS
-from .recording import BackgroundRecorder, BagError, BagWriter, DEFAULT_MAX_QUEUE
-from .report import result_to_dict, to_json
-from .ros_conversion import (CloudFormatError, contact_cloud_cdr, ContactCloud,
-                             grasp_result_cdr, group_contacts, GroupedContacts,
-                             make_batch_cloud, make_header, parse_contact_cdr,
-                             parse_contact_cloud, peek_header, query_error_to_diagnostic_array,
-                             results_to_diagnostic_array, results_to_marker_array,
-                             stamped_results_cdr)
+from .conversion import (CloudFormatError, contact_cloud_cdr, ContactCloud,
+                         grasp_result_cdr, group_contacts, GroupedContacts,
+                         make_batch_cloud, make_header, parse_contact_cdr,
+                         parse_contact_cloud, peek_header, query_error_to_diagnostic_array,
+                         results_to_diagnostic_array, results_to_marker_array,
+                         stamped_results_cdr)
+from ..bag.recording import BackgroundRecorder, BagError, BagWriter, DEFAULT_MAX_QUEUE
+from ..core import BatchEvaluator, BatchResult, GraspResult, METHODS
+from ..core.contacts import NORMAL_DIRECTIONS
+from ..core.fig2 import FIG2_OUTWARD, FIG2_POINTS
+from ..files.report import result_to_dict, to_json
 
 NODE_NAME = 'grasp_quality'
 #: Values of the ``record_compression`` parameter.
@@ -349,7 +349,7 @@ def evaluate_query(data: bytes, settings: EvaluationSettings,
     """
     Evaluate a serialized contacts message, as the node does with what it receives.
 
-    The bytes are read directly (:func:`~grasp_quality.ros_conversion.parse_contact_cdr`);
+    The bytes are read directly (:func:`~grasp_quality.ros.conversion.parse_contact_cdr`);
     the outcome equals :func:`evaluate_message` of the deserialized message.
 
     Parameters
@@ -457,7 +457,7 @@ def outcome_to_cdr(outcome: QueryOutcome) -> bytes:
     """
     Serialise the ``~/result`` message of a query outcome, as the node publishes it.
 
-    Results go through :func:`grasp_quality.ros_conversion.stamped_results_cdr`
+    Results go through :func:`grasp_quality.ros.conversion.stamped_results_cdr`
     (column-wise, no message objects); a rejected query's one status through
     :func:`rclpy.serialization.serialize_message`.  Either decodes to
     :func:`outcome_to_diagnostic_array`.

@@ -1,9 +1,9 @@
 """
 The ``grasp-quality replay`` and ``grasp-quality bag`` subcommands.
 
-``replay BAG`` re-evaluates a recorded bag (:mod:`grasp_quality.replay`); ``bag info``,
+``replay BAG`` re-evaluates a recorded bag (:mod:`grasp_quality.replay.replay`); ``bag info``,
 ``bag recover`` and ``bag record-examples`` look at, repair and create bags
-(:mod:`grasp_quality.recording`, :mod:`grasp_quality.regression_bag`).  The modules that
+(:mod:`grasp_quality.bag.recording`, :mod:`grasp_quality.replay.regression_bag`).  The modules that
 need ROS are imported only when a subcommand runs.
 
 Exit status of ``replay``: 0 when every result matches, 1 on any mismatch (or when no node
@@ -15,7 +15,7 @@ import argparse
 import json
 import sys
 
-from .ros_environment import keep_discovery_local
+from ..ros.environment import keep_discovery_local
 
 __all__ = ['add_replay_parser', 'run_replay', 'add_bag_parser', 'run_bag_info',
            'run_bag_recover', 'run_bag_record_examples']
@@ -112,8 +112,8 @@ def run_replay(args: argparse.Namespace) -> int:
     name = f'{PROG} replay'
     if args.publish:
         keep_discovery_local()
-    from .replay import (NodeNotAnsweringError, replay_bag, replay_bag_publish,
-                         UnreadableBagError)
+    from ..replay.replay import (NodeNotAnsweringError, replay_bag, replay_bag_publish,
+                                 UnreadableBagError)
     try:
         if args.publish:
             report = replay_bag_publish(args.bag, rate=args.rate, timeout=args.timeout,
@@ -208,7 +208,7 @@ def run_bag_info(args: argparse.Namespace) -> int:
         0, or 2 when the bag is missing or unreadable.
 
     """
-    from .recording import bag_info
+    from ..bag.recording import bag_info
     try:
         info = bag_info(args.bag)
     except Exception as error:  # noqa: B902 - any failure to read means "unreadable"
@@ -237,7 +237,7 @@ def run_bag_recover(args: argparse.Namespace) -> int:
         it, 2 when it is missing or cannot be recovered.
 
     """
-    from .recording import BagInUseError, recover
+    from ..bag.recording import BagInUseError, recover
     name = f'{PROG} bag recover'
     try:
         report = recover(args.bag)
@@ -267,7 +267,7 @@ def run_bag_record_examples(args: argparse.Namespace) -> int:
 
     """
     keep_discovery_local()
-    from .regression_bag import record_examples
+    from ..replay.regression_bag import record_examples
     try:
         path = record_examples(args.out, replace=args.replace)
     except (OSError, RuntimeError) as error:

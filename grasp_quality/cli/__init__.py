@@ -1,0 +1,5 @@
+"""The ``grasp-quality`` command line: one module per command."""
+
+from .commands import main
+
+__all__ = ['main']

@@ -1,0 +1,1 @@
+"""Contact files in, result documents (tables and JSON) out; needs no ROS."""
