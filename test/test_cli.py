@@ -8,7 +8,9 @@ from pathlib import Path
 import subprocess
 import sys
 
-from grasp_quality.cli import commands as cli
+from grasp_quality import cli
+from grasp_quality.cli import progress as cli_progress
+from grasp_quality.cli.progress import Progress
 from grasp_quality.core.results import GraspResult, METHODS
 from grasp_quality.files.contact_file import load_contact_file
 from grasp_quality.files.report import format_table, result_to_dict, results_document, to_json
@@ -22,7 +24,7 @@ FIG2_MU03 = EXAMPLES_DIR / 'fig2_mu03.yaml'
 PLANAR = EXAMPLES_DIR / 'planar.yaml'
 INVALID = EXAMPLES_DIR / 'invalid.yaml'
 
-#: The keys of a result entry, in the order issue 2 prints them.
+#: The keys of a result entry, in the order the --json document lists them.
 RESULT_KEYS = ['id', 'status', 'error', 'force_closure', 'quality', 'verdicts', 'q_p3', 'q_p4',
                'margin', 'z_star', 'epsilon', 'marginal']
 VALUE_KEYS = ['q_p3', 'q_p4', 'margin', 'z_star', 'epsilon']
@@ -451,7 +453,7 @@ def test_progress_on_stderr_when_slow(tmp_path, capsys, monkeypatch):
     path = tmp_path / 'many.yaml'
     grasp = '  - contacts: [{point: [1, 0], normal: [1, 0]}, {point: [-1, 0], normal: [-1, 0]}]\n'
     path.write_text('grasps:\n' + grasp * 40)
-    monkeypatch.setattr(cli, 'PROGRESS_DELAY_S', 0.0)
+    monkeypatch.setattr(cli_progress, 'DELAY_S', 0.0)
     status, out, err = run(capsys, 'evaluate', path, '--json')
     assert status == 0
     assert f'{path}: evaluated 40/40 grasps\n' in err  # not a TTY: whole lines
@@ -459,21 +461,40 @@ def test_progress_on_stderr_when_slow(tmp_path, capsys, monkeypatch):
     assert len(strict_json(out)['results']) == 40
 
 
-def test_progress_on_a_terminal_rewrites_one_line(monkeypatch):
-    class Terminal(io.StringIO):
-        def isatty(self):
-            return True
+class Terminal(io.StringIO):
+    """A text stream that says it is a terminal."""
 
-    monkeypatch.setattr(cli, 'PROGRESS_DELAY_S', 0.0)
-    monkeypatch.setattr(cli, 'PROGRESS_INTERVAL_TTY_S', 0.0)
+    def isatty(self):
+        return True
+
+
+def test_progress_on_a_terminal_rewrites_one_line():
     stream = Terminal()
-    progress = cli._Progress('f.yaml', stream)
+    progress = Progress('f.yaml', stream, delay_s=0.0, interval_s=0.0)
     for done in (10, 20, 30):
         progress(done, 30)
     progress.finish()
     text = stream.getvalue()
     assert text.startswith('\rf.yaml: evaluated 10/30 grasps')
     assert text.count('\r') == 3 and text.endswith('evaluated 30/30 grasps\n')
+
+
+def test_progress_in_a_log_writes_the_last_count_and_skips_between():
+    stream = io.StringIO()
+    progress = Progress('f.yaml', stream, delay_s=0.0, interval_s=3600.0)
+    for done in (10, 20, 30):
+        progress(done, 30)
+    progress.finish()
+    assert stream.getvalue() == ('f.yaml: evaluated 10/30 grasps\n'
+                                 'f.yaml: evaluated 30/30 grasps\n')
+
+
+def test_progress_is_silent_before_its_delay():
+    stream = Terminal()
+    progress = Progress('f.yaml', stream, delay_s=3600.0)
+    progress(30, 30)
+    progress.finish()
+    assert stream.getvalue() == ''
 
 
 def test_no_progress_when_fast(capsys):

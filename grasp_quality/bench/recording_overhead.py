@@ -134,7 +134,7 @@ def _sequential(executor: Any, endpoint: _Endpoint, clouds: List[Any],
 
 
 def _node_process(namespace: str, parameters: Sequence[str]) -> 'subprocess.Popen':
-    from ..cli.demo import node_command
+    from ..ros.node_process import node_command
     command = node_command() + ['--ros-args', '-r', f'__ns:={namespace}']
     for parameter in parameters:
         command += ['-p', parameter]
@@ -147,7 +147,7 @@ def _measure_throughput(rounds: int, seed: int, workdir: str,
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from ..cli.demo import stop_process
+    from ..ros.node_process import stop_process
     from ..core.random_grasps import spheroid_grasps
     from ..bag.recording import bag_info
     from ..ros.conversion import make_batch_cloud

@@ -293,7 +293,7 @@ def run(calls: int, warmup: int, out: Path, seed: int,
     from std_srvs.srv import Trigger
 
     from ..ros.client import GraspQualityClient
-    from ..cli.demo import node_command, stop_process
+    from ..ros.node_process import node_command, stop_process
 
     node_args = ['--ros-args', '-p', f'friction_coefficient:={SPHEROID_FRICTION}']
     for param in node_params:

@@ -1,13 +1,9 @@
 """
-The ``grasp-quality replay`` and ``grasp-quality bag`` subcommands.
+``grasp-quality bag``: look at, repair and create bags (rosbag2 directories, MCAP storage).
 
-``replay BAG`` re-evaluates a recorded bag (:mod:`grasp_quality.replay.replay`); ``bag info``,
-``bag recover`` and ``bag record-examples`` look at, repair and create bags
-(:mod:`grasp_quality.bag.recording`, :mod:`grasp_quality.replay.regression_bag`).  The modules that
-need ROS are imported only when a subcommand runs.
-
-Exit status of ``replay``: 0 when every result matches, 1 on any mismatch (or when no node
-answers ``--publish``), 2 when the bag cannot be read.  ``bag info`` and ``bag recover``:
+``bag info`` and ``bag recover`` read and rewrite bags through :mod:`grasp_quality.bag`;
+``bag record-examples`` records the regression bag (:mod:`grasp_quality.replay.regression_bag`).
+Each imports what it needs when it runs.  Exit status of ``bag info`` and ``bag recover``:
 0, or 2 for a missing or unreadable bag (1 for a bag another process is still writing).
 """
 
@@ -15,129 +11,14 @@ import argparse
 import json
 import sys
 
-from ..ros.environment import keep_discovery_local
+from . import PROG
 
-__all__ = ['add_replay_parser', 'run_replay', 'add_bag_parser', 'run_bag_info',
-           'run_bag_recover', 'run_bag_record_examples']
-
-PROG = 'grasp-quality'
+__all__ = ['add_parser', 'run', 'run_info', 'run_recover', 'run_record_examples']
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
-    if not value > 0 or value == float('inf'):
-        raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text}')
-    return value
-
-
-def _non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
-    if not value >= 0 or value == float('inf'):
-        raise argparse.ArgumentTypeError(f'must be a finite number >= 0, got {text}')
-    return value
-
-
-# --------------------------------------------------------------------------- replay
-
-_REPLAY_DESCRIPTION = """\
-Re-evaluate every query recorded in BAG (a bag the node wrote with its record_bag
-parameter) with the settings recorded for its result, and compare the verdicts exactly and
-the qualities with relative tolerance RTOL (inf equals inf, nan equals nan, an empty value
-an empty value). Prints queries, grasps, matches and each mismatch (query index, grasp id,
-field, recorded value, value now). With --publish the recorded queries are instead played
-into a running node, at the recorded pace or RATE times faster, and its answers compared;
-that node evaluates with its own parameters (the report notes when they differ from those
-recorded), so start it with the recorded ones.
-
-Exit status: 0 when everything matches, 1 on any mismatch, 2 when BAG cannot be read.
-"""
-
-
-def add_replay_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentParser:
+def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentParser:
     """
-    Declare the ``replay`` subcommand.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        From ``ArgumentParser.add_subparsers``.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The subcommand's parser (its ``handler`` default is :func:`run_replay`).
-
-    """
-    parser = subparsers.add_parser(
-        'replay', help='re-evaluate a recorded bag and compare with the recorded results',
-        description=_REPLAY_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('bag', metavar='BAG', help='the bag directory')
-    parser.add_argument('--json', action='store_true', help='print the report as JSON')
-    parser.add_argument('--rtol', type=_non_negative_float, default=1e-9, metavar='X',
-                        help='relative tolerance of the qualities (default 1e-9)')
-    parser.add_argument('--publish', action='store_true',
-                        help='play the queries into a running node instead')
-    parser.add_argument('--rate', type=_non_negative_float, default=1.0, metavar='R',
-                        help='with --publish: R times the recorded pace (default 1; 0 = '
-                             'as fast as possible)')
-    parser.add_argument('--timeout', type=_positive_float, default=10.0, metavar='S',
-                        help='with --publish: seconds to wait for the node and for its last '
-                             'answer (default 10)')
-    parser.set_defaults(handler=run_replay)
-    return parser
-
-
-def run_replay(args: argparse.Namespace) -> int:
-    """
-    Run ``grasp-quality replay``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed arguments: ``bag``, ``json``, ``rtol``, ``publish``, ``rate``, ``timeout``.
-
-    Returns
-    -------
-    int
-        0 when every result matches, 1 on a mismatch or an absent node, 2 for an
-        unreadable bag.
-
-    """
-    name = f'{PROG} replay'
-    if args.publish:
-        keep_discovery_local()
-    from ..replay.replay import (NodeNotAnsweringError, replay_bag, replay_bag_publish,
-                                 UnreadableBagError)
-    try:
-        if args.publish:
-            report = replay_bag_publish(args.bag, rate=args.rate, timeout=args.timeout,
-                                        rtol=args.rtol)
-        else:
-            report = replay_bag(args.bag, rtol=args.rtol)
-    except UnreadableBagError as error:
-        print(f'{name}: {error}', file=sys.stderr)
-        return 2
-    except NodeNotAnsweringError as error:
-        print(f'{name}: {error}', file=sys.stderr)
-        return 1
-    if args.json:
-        print(json.dumps(report.to_dict(), allow_nan=False), flush=True)
-    else:
-        print(report.to_text(), flush=True)
-    return 0 if report.ok else 1
-
-
-# --------------------------------------------------------------------------- bag
-
-def add_bag_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentParser:
-    """
-    Declare the ``bag`` subcommand and its ``info``, ``recover``, ``record-examples``.
+    Declare the ``bag`` command and its ``info``, ``recover``, ``record-examples``.
 
     Parameters
     ----------
@@ -162,7 +43,7 @@ def add_bag_parser(subparsers: 'argparse._SubParsersAction') -> argparse.Argumen
                     'reported as such.')
     info.add_argument('bag', metavar='BAG', help='the bag directory')
     info.add_argument('--json', action='store_true', help='print the information as JSON')
-    info.set_defaults(handler=run_bag_info)
+    info.set_defaults(handler=run_info)
 
     recover = commands.add_parser(
         'recover', help='close a bag whose writer was killed',
@@ -171,7 +52,7 @@ def add_bag_parser(subparsers: 'argparse._SubParsersAction') -> argparse.Argumen
                     'rewrite succeeded) and write metadata.yaml; report how many messages '
                     'were kept.  A bag that was closed properly is not changed.')
     recover.add_argument('bag', metavar='DIR', help='the bag directory')
-    recover.set_defaults(handler=run_bag_recover)
+    recover.set_defaults(handler=run_recover)
 
     record = commands.add_parser(
         'record-examples', help='record the regression bag (examples + random grasps)',
@@ -182,18 +63,32 @@ def add_bag_parser(subparsers: 'argparse._SubParsersAction') -> argparse.Argumen
     record.add_argument('out', metavar='OUT', help='bag directory to create')
     record.add_argument('--replace', action='store_true',
                         help='replace an existing bag at OUT (once the new one replays)')
-    record.set_defaults(handler=run_bag_record_examples)
+    record.set_defaults(handler=run_record_examples)
 
-    parser.set_defaults(handler=lambda args: _bag_usage(parser))
+    parser.set_defaults(handler=run, bag_parser=parser)
     return parser
 
 
-def _bag_usage(parser: argparse.ArgumentParser) -> int:
-    parser.print_help(sys.stderr)
+def run(args: argparse.Namespace) -> int:
+    """
+    Run ``grasp-quality bag`` without a bag command: print its usage.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments: ``bag_parser``, the ``bag`` command's parser.
+
+    Returns
+    -------
+    int
+        2, as for any missing argument.
+
+    """
+    args.bag_parser.print_help(sys.stderr)
     return 2
 
 
-def run_bag_info(args: argparse.Namespace) -> int:
+def run_info(args: argparse.Namespace) -> int:
     """
     Run ``grasp-quality bag info``.
 
@@ -208,7 +103,7 @@ def run_bag_info(args: argparse.Namespace) -> int:
         0, or 2 when the bag is missing or unreadable.
 
     """
-    from ..bag.recording import bag_info
+    from ..bag import bag_info
     try:
         info = bag_info(args.bag)
     except Exception as error:  # noqa: B902 - any failure to read means "unreadable"
@@ -221,7 +116,7 @@ def run_bag_info(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_bag_recover(args: argparse.Namespace) -> int:
+def run_recover(args: argparse.Namespace) -> int:
     """
     Run ``grasp-quality bag recover``.
 
@@ -237,7 +132,7 @@ def run_bag_recover(args: argparse.Namespace) -> int:
         it, 2 when it is missing or cannot be recovered.
 
     """
-    from ..bag.recording import BagInUseError, recover
+    from ..bag import BagInUseError, recover
     name = f'{PROG} bag recover'
     try:
         report = recover(args.bag)
@@ -251,7 +146,7 @@ def run_bag_recover(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_bag_record_examples(args: argparse.Namespace) -> int:
+def run_record_examples(args: argparse.Namespace) -> int:
     """
     Run ``grasp-quality bag record-examples``.
 
@@ -266,8 +161,9 @@ def run_bag_record_examples(args: argparse.Namespace) -> int:
         0 when the bag was recorded and replays cleanly, 1 otherwise.
 
     """
-    keep_discovery_local()
     from ..replay.regression_bag import record_examples
+    from ..ros.environment import keep_discovery_local
+    keep_discovery_local()
     try:
         path = record_examples(args.out, replace=args.replace)
     except (OSError, RuntimeError) as error:

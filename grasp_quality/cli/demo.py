@@ -1,14 +1,14 @@
 """
 ``grasp-quality demo``: run the node, send it every example query, stop it.
 
-The demo starts ``grasp_quality_node`` (from the directory of the running interpreter, as
-``make install`` puts it in ``.venv/bin``) in the background, waits until it subscribes to
-``/grasp_quality/contacts`` and publishes ``/grasp_quality/result``, runs
-``grasp-quality send FILE`` for each contact file (``msg_examples/*.yaml`` by default) and
-finally stops the node with SIGINT and waits for it, also when a send failed or the demo
-was interrupted.  The node records everything into a bag (``--bag``, default
-:data:`DEFAULT_BAG`, or ``<bag>_1``, ``_2``, ... when that exists), which the demo replays
-(:func:`grasp_quality.replay.replay.replay_bag`) once the node has stopped, printing the summary.
+The demo starts ``grasp_quality_node`` in the background
+(:func:`grasp_quality.ros.node_process.node_command`), waits until it subscribes to
+``/grasp_quality/contacts`` and publishes ``/grasp_quality/result``, runs ``grasp-quality
+send FILE`` for each contact file (``msg_examples/*.yaml`` by default) and finally stops the
+node with SIGINT and waits for it, also when a send failed or the demo was interrupted.  The
+node records everything into a bag (``--bag``, default :data:`DEFAULT_BAG`, or ``<bag>_1``,
+``_2``, ... when that exists), which the demo replays once the node has stopped
+(:func:`grasp_quality.replay.replay.replay_bag`), printing the summary.
 Discovery stays on this machine: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to
 ``LOCALHOST`` and ``ROS_DOMAIN_ID`` to one derived from the process id.
 """
@@ -16,62 +16,19 @@ Discovery stays on this machine: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to
 import argparse
 import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import time
 from typing import List, Optional, Sequence
 
-from ..ros.environment import keep_discovery_local
+from ..files.examples import example_files
 
-__all__ = ['add_demo_parser', 'run_demo', 'example_files', 'node_command', 'cli_command',
-           'stop_process']
+__all__ = ['add_parser', 'run', 'cli_command']
 
 #: Seconds the demo waits for the node to come up.
 START_TIMEOUT_S = 90.0
 #: Bag directory the demo's node records into (a fresh name is chosen if it exists).
 DEFAULT_BAG = os.path.join('bench-out', 'demo_bag')
-#: Seconds the node gets to exit after SIGINT before it is killed.
-STOP_TIMEOUT_S = 10.0
-
-
-def _bin_dir() -> Path:
-    return Path(sys.executable).parent
-
-
-def example_files() -> List[Path]:
-    """
-    Find the example contact files: the source tree's, else the installed share copy.
-
-    Returns
-    -------
-    list of pathlib.Path
-        ``msg_examples/*.yaml``, sorted; empty when none is found.
-
-    """
-    candidates = [Path(__file__).resolve().parents[2] / 'msg_examples',
-                  Path(sys.prefix) / 'share' / 'grasp_quality' / 'msg_examples']
-    for directory in candidates:
-        files = sorted(directory.glob('*.yaml'))
-        if files:
-            return files
-    return []
-
-
-def node_command() -> List[str]:
-    """
-    Return the command that starts the node: ``grasp_quality_node`` beside the interpreter.
-
-    Returns
-    -------
-    list of str
-        The console script, or ``python -m grasp_quality.ros.node`` when it is not installed.
-
-    """
-    script = _bin_dir() / 'grasp_quality_node'
-    if script.exists():
-        return [str(script)]
-    return [sys.executable, '-m', 'grasp_quality.ros.node']
 
 
 def cli_command() -> List[str]:
@@ -84,36 +41,10 @@ def cli_command() -> List[str]:
         The console script, or ``python -m grasp_quality.cli``.
 
     """
-    script = _bin_dir() / 'grasp-quality'
+    script = Path(sys.executable).parent / 'grasp-quality'
     if script.exists():
         return [str(script)]
     return [sys.executable, '-m', 'grasp_quality.cli']
-
-
-def stop_process(process: 'subprocess.Popen', timeout: float = STOP_TIMEOUT_S) -> int:
-    """
-    Stop a process with SIGINT, as Ctrl-C would; kill it if it does not exit in time.
-
-    Parameters
-    ----------
-    process : subprocess.Popen
-        The process (already exited is fine).
-    timeout : float
-        Seconds to wait after SIGINT before SIGKILL.
-
-    Returns
-    -------
-    int
-        Its exit status (negative: killed by that signal).
-
-    """
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-        try:
-            return process.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            process.kill()
-    return process.wait()
 
 
 def _wait_for_node(process: 'subprocess.Popen', timeout: float) -> Optional[str]:
@@ -152,7 +83,7 @@ def _replay_demo_bag(bag: str) -> List[str]:
     return [] if report.ok else [f'replay {bag} ({len(report.mismatches)} mismatches)']
 
 
-def run_demo(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     """
     Run ``grasp-quality demo``.
 
@@ -169,6 +100,8 @@ def run_demo(args: argparse.Namespace) -> int:
         replays without a mismatch, else 1.
 
     """
+    from ..ros.environment import keep_discovery_local
+    from ..ros.node_process import node_command, stop_process
     keep_discovery_local()
     files: Sequence[str] = [str(f) for f in (args.files or example_files())]
     if not files:
@@ -211,9 +144,9 @@ def run_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_demo_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentParser:
+def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentParser:
     """
-    Declare the ``demo`` subcommand.
+    Declare the ``demo`` command.
 
     Parameters
     ----------
@@ -223,7 +156,7 @@ def add_demo_parser(subparsers: 'argparse._SubParsersAction') -> argparse.Argume
     Returns
     -------
     argparse.ArgumentParser
-        The subcommand's parser (its ``handler`` default is :func:`run_demo`).
+        The command's parser (its ``handler`` default is :func:`run`).
 
     """
     parser = subparsers.add_parser(
@@ -241,5 +174,5 @@ def add_demo_parser(subparsers: 'argparse._SubParsersAction') -> argparse.Argume
     parser.add_argument('--timeout', type=float, default=START_TIMEOUT_S, metavar='S',
                         help=f'seconds to wait for the node to start (default '
                              f'{START_TIMEOUT_S:g})')
-    parser.set_defaults(handler=run_demo)
+    parser.set_defaults(handler=run)
     return parser

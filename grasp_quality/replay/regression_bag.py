@@ -108,7 +108,7 @@ def record_examples(directory: Any, files: Optional[Sequence[Any]] = None, *,
         The new bag does not replay cleanly (the old one is then restored).
 
     """
-    from ..cli.demo import example_files
+    from ..files.examples import example_files
     from .replay import replay_bag
 
     target = os.path.abspath(os.fspath(directory))

@@ -1,0 +1,105 @@
+"""
+``grasp-quality replay``: re-evaluate a recorded bag and compare with what it recorded.
+
+Without ``--publish`` the queries are evaluated in this process through the query path
+(:mod:`grasp_quality.replay.replay`); with it they are played into a running node.
+Exit status: 0 when every result matches, 1 on any mismatch (or when no node answers
+``--publish``), 2 when the bag cannot be read.
+"""
+
+import argparse
+import json
+import sys
+
+from . import arguments, PROG
+
+__all__ = ['add_parser', 'run']
+
+
+DESCRIPTION = """\
+Re-evaluate every query recorded in BAG (a bag the node wrote with its record_bag
+parameter) with the settings recorded for its result, and compare the verdicts exactly and
+the qualities with relative tolerance RTOL (inf equals inf, nan equals nan, an empty value
+an empty value). Prints queries, grasps, matches and each mismatch (query index, grasp id,
+field, recorded value, value now). With --publish the recorded queries are instead played
+into a running node, at the recorded pace or RATE times faster, and its answers compared;
+that node evaluates with its own parameters (the report notes when they differ from those
+recorded), so start it with the recorded ones.
+
+Exit status: 0 when everything matches, 1 on any mismatch, 2 when BAG cannot be read.
+"""
+
+
+def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentParser:
+    """
+    Declare the ``replay`` command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        From ``ArgumentParser.add_subparsers``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The command's parser (its ``handler`` default is :func:`run`).
+
+    """
+    parser = subparsers.add_parser(
+        'replay', help='re-evaluate a recorded bag and compare with the recorded results',
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('bag', metavar='BAG', help='the bag directory')
+    parser.add_argument('--json', action='store_true', help='print the report as JSON')
+    parser.add_argument('--rtol', type=arguments.non_negative_float, default=1e-9, metavar='X',
+                        help='relative tolerance of the qualities (default 1e-9)')
+    parser.add_argument('--publish', action='store_true',
+                        help='play the queries into a running node instead')
+    parser.add_argument('--rate', type=arguments.non_negative_float, default=1.0, metavar='R',
+                        help='with --publish: R times the recorded pace (default 1; 0 = '
+                             'as fast as possible)')
+    parser.add_argument('--timeout', type=arguments.positive_float, default=10.0, metavar='S',
+                        help='with --publish: seconds to wait for the node and for its last '
+                             'answer (default 10)')
+    parser.set_defaults(handler=run)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    """
+    Run ``grasp-quality replay``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments: ``bag``, ``json``, ``rtol``, ``publish``, ``rate``, ``timeout``.
+
+    Returns
+    -------
+    int
+        0 when every result matches, 1 on a mismatch or an absent node, 2 for an
+        unreadable bag.
+
+    """
+    name = f'{PROG} replay'
+    if args.publish:
+        from ..ros.environment import keep_discovery_local
+        keep_discovery_local()
+    from ..replay.replay import (NodeNotAnsweringError, replay_bag, replay_bag_publish,
+                                 UnreadableBagError)
+    try:
+        if args.publish:
+            report = replay_bag_publish(args.bag, rate=args.rate, timeout=args.timeout,
+                                        rtol=args.rtol)
+        else:
+            report = replay_bag(args.bag, rtol=args.rtol)
+    except UnreadableBagError as error:
+        print(f'{name}: {error}', file=sys.stderr)
+        return 2
+    except NodeNotAnsweringError as error:
+        print(f'{name}: {error}', file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(report.to_dict(), allow_nan=False), flush=True)
+    else:
+        print(report.to_text(), flush=True)
+    return 0 if report.ok else 1
