@@ -9,8 +9,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from grasp_quality.bag.recording import (bag_info, message_definition, read_bag,
-                                         type_description_hash)
+from grasp_quality.bag import bag_info, message_definition, read_bag, type_description_hash
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.replay.replay import replay_bag
 from grasp_quality.ros.conversion import (diagnostic_array_to_statuses, make_batch_cloud,

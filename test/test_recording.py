@@ -1,143 +1,26 @@
-"""Test the rosbag2 MCAP storage layer: schemas, metadata, splitting, SIGKILL recovery."""
+"""Test the bag writer and reader: MCAP layout, schemas and type hashes, metadata, splits."""
 
-import array
-import errno
-import hashlib
 import os
 from pathlib import Path
 import re
-import signal
-import subprocess
-import sys
-import textwrap
-import threading
-import time
 
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from grasp_quality import recording
-from grasp_quality.bag.recording import (BackgroundRecorder, bag_info, BagNotClosedError,
-                                         BagWriter, message_definition, read_bag, recover,
-                                         type_description_hash)
+from bag_samples import (DIAG, decoded_messages, diagnostics, EVENT, PC2, point_cloud,
+                         QOS_KEYS, sections, T0, write_sample_bag)
+from grasp_quality.bag import (bag_info, BagWriter, message_definition, read_bag,
+                               type_description_hash)
+from grasp_quality.bag.schemas import share_dir
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 import pytest
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
-from sensor_msgs.msg import PointCloud2, PointField
-from std_srvs.srv import Trigger
 import yaml
-
-REPO_ROOT = Path(__file__).resolve().parent.parent
-SEPARATOR = '=' * 80
-PC2 = 'sensor_msgs/msg/PointCloud2'
-DIAG = 'diagnostic_msgs/msg/DiagnosticArray'
-EVENT = 'std_srvs/srv/Trigger_Event'
-QOS_KEYS = ['history', 'depth', 'reliability', 'durability', 'deadline', 'lifespan',
-            'liveliness', 'liveliness_lease_duration', 'avoid_ros_namespace_conventions']
-T0 = 1_700_000_000_000_000_000
-
-
-def point_cloud(index, points=1000):
-    msg = PointCloud2()
-    msg.header.stamp = Time(sec=index, nanosec=7)
-    msg.header.frame_id = f'object_{index}'
-    msg.height, msg.width = 1, points
-    msg.fields = [PointField(name=name, offset=4 * k, datatype=PointField.FLOAT32, count=1)
-                  for k, name in enumerate(('x', 'y', 'z', 'intensity'))]
-    msg.point_step, msg.row_step, msg.is_dense = 16, 16 * points, True
-    msg.data = array.array('B', bytes((index + k) % 256 for k in range(16 * points)))
-    return msg
-
-
-def diagnostics(index, statuses=3):
-    msg = DiagnosticArray()
-    msg.header.stamp = Time(sec=index)
-    msg.status = [DiagnosticStatus(level=bytes([k % 3]), name=f'grasp/{index}/{k}',
-                                   message='force closure', hardware_id='hand',
-                                   values=[KeyValue(key='quality', value=f'{index + k / 8}')])
-                  for k in range(statuses)]
-    return msg
-
-
-def trigger_events():
-    """Return a request and a response event, as service introspection publishes them."""
-    request = Trigger.Event()
-    request.info.event_type = request.info.REQUEST_RECEIVED
-    request.info.stamp = Time(sec=12, nanosec=34)
-    request.info.client_gid = list(range(1, 17))
-    request.info.sequence_number = 5
-    request.request = [Trigger.Request()]
-    response = Trigger.Event()
-    response.info.event_type = response.info.RESPONSE_SENT
-    response.info.stamp = Time(sec=12, nanosec=99)
-    response.info.client_gid = list(range(1, 17))
-    response.info.sequence_number = 5
-    response.response = [Trigger.Response(success=True, message='3 grasps, 2 force closure')]
-    return [request, response]
-
-
-def sections(text):
-    """Split a ros2msg schema text into (header, body) pairs; the first header is ''."""
-    parts = text.split('\n' + SEPARATOR + '\n')
-    out = [('', parts[0])]
-    for part in parts[1:]:
-        header, _, body = part.partition('\n')
-        out.append((header, body))
-    return out
-
-
-def has_no_footer_or_fails(path):
-    """Tell whether a seeking reader refuses the file or the file has no footer."""
-    with open(path, 'rb') as stream:
-        stream.seek(-8, os.SEEK_END)
-        if stream.read() != b'\x89MCAP0\r\n':
-            return True
-        stream.seek(0)
-        try:
-            return make_reader(stream).get_summary() is None
-        except Exception:  # noqa: B902 - any refusal counts
-            return True
-
-
-def decoded_messages(path, topics=None):
-    """Decode a file's messages with mcap-ros2-support: (topic, log time, message)."""
-    with open(path, 'rb') as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        return [(channel.topic, message.log_time, ros_msg) for _, channel, message, ros_msg
-                in reader.iter_decoded_messages(topics=topics)]
-
-
-def digest(directory):
-    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(Path(directory).iterdir())}
 
 
 @pytest.fixture
 def recorded(tmp_path):
     """Write a small bag: PointCloud2, DiagnosticArray and Trigger_Event messages."""
-    clouds = [point_cloud(i) for i in range(5)]
-    diags = [diagnostics(i) for i in range(7)]
-    events = trigger_events()
-    best_effort = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
-    with BagWriter(tmp_path / 'bag') as writer:
-        writer.add_topic('/cloud', PC2, best_effort)
-        writer.add_topic('/diagnostics', DIAG, QoSProfile(depth=10))
-        writer.add_topic('/evaluate/_service_event', EVENT, QoSProfile(depth=10))
-        written = []
-        for i in range(7):
-            if i < len(clouds):
-                written.append(('/cloud', clouds[i], T0 + 100 * i, T0 + 100 * i - 5))
-            written.append(('/diagnostics', diags[i], T0 + 100 * i + 50, T0 + 100 * i + 40))
-        written += [('/evaluate/_service_event', e, T0 + 1000 + k, T0 + 990 + k)
-                    for k, e in enumerate(events)]
-        # serialize_message() leaves padding bytes undefined: keep the bytes written.
-        written = [(topic, msg, serialize_message(msg), log_time, publish_time)
-                   for topic, msg, log_time, publish_time in written]
-        for topic, _, data, log_time, publish_time in written:
-            writer.write(topic, data, log_time, publish_time)
-    return writer.path, written
+    return write_sample_bag(tmp_path / 'bag')
 
 
 def test_mcap_layout(recorded):
@@ -181,7 +64,7 @@ def test_mcap_layout(recorded):
 
 def test_schema_texts():
     cloud = sections(message_definition(PC2))
-    share = Path(recording._share_dir('sensor_msgs'))  # ament index, else sys.prefix
+    share = Path(share_dir('sensor_msgs'))  # ament index, else sys.prefix
     assert cloud[0][1] == (share / 'msg' / 'PointCloud2.msg').read_text()
     assert [h for h, _ in cloud[1:]] == ['MSG: sensor_msgs/PointField', 'MSG: std_msgs/Header',
                                          'MSG: builtin_interfaces/Time']
@@ -380,191 +263,3 @@ def test_split_bag_reads_back_whole_and_in_order(tmp_path):
     only = [m.topic for m in read_bag(writer.path, topics=['/diagnostics'])]
     assert only == ['/diagnostics'] * 30
     assert bag_info(writer.path).message_count == 60
-
-
-CHILD = textwrap.dedent("""\
-    import os, sys, time
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from rclpy.serialization import serialize_message
-    from grasp_quality.bag.recording import BagWriter
-    writer = BagWriter(sys.argv[1])
-    writer.add_topic('/stream', 'diagnostic_msgs/msg/DiagnosticArray')
-    side = os.open(sys.argv[2], os.O_WRONLY | os.O_CREAT | os.O_APPEND)
-    os.write(side, ('path ' + writer.path + '\\n').encode())
-    index = 0
-    while True:
-        msg = DiagnosticArray()
-        msg.header.stamp.sec = index
-        msg.status = [DiagnosticStatus(name='s%d' % k, message='x' * 40) for k in range(4)]
-        now = time.time_ns()
-        writer.write('/stream', serialize_message(msg), now, now)
-        os.write(side, ('%d %d\\n' % (index, time.time_ns())).encode())  # after write()
-        index += 1
-        time.sleep(0.002)
-    """)
-
-
-def test_sigkill_durability_and_recovery(tmp_path):
-    script, side = tmp_path / 'child.py', tmp_path / 'side.txt'
-    script.write_text(CHILD)
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(REPO_ROOT)] + [p for p in [os.environ.get('PYTHONPATH')] if p]))
-    child = subprocess.Popen([sys.executable, str(script), str(tmp_path / 'live'), str(side)],
-                             env=env)
-    try:
-        deadline = time.monotonic() + 30
-        while not side.exists() or side.read_text().count('\n') < 20:
-            assert child.poll() is None, 'the writer process died'
-            assert time.monotonic() < deadline, 'the writer process did not start'
-            time.sleep(0.01)
-        time.sleep(2.0)
-        killed_at = time.time_ns()
-        child.send_signal(signal.SIGKILL)
-    finally:
-        child.kill()
-        child.wait()
-    lines = side.read_text().split('\n')
-    path = lines[0].split(' ', 1)[1]
-    written = dict(tuple(map(int, line.split())) for line in lines[1:-1])  # complete lines
-    mcap_file = os.path.join(path, 'live_0.mcap')
-    assert has_no_footer_or_fails(mcap_file)
-    assert not os.path.exists(os.path.join(path, 'metadata.yaml'))
-    with pytest.raises(BagNotClosedError):
-        next(read_bag(path))
-    info = bag_info(path)
-    assert not info.closed and not info.files[0].closed and info.message_count > 0
-
-    report = recover(path)
-    assert not report.already_closed and report.metadata_written
-    assert report.files[0].rewritten and not report.files[0].was_closed
-    kept = report.files[0].messages_kept
-    assert sorted(os.listdir(path)) == ['live_0.mcap', 'metadata.yaml']  # .orig removed
-
-    with open(mcap_file, 'rb') as stream:
-        summary = make_reader(stream).get_summary()
-    assert summary.statistics.message_count == kept
-    indices = [msg.header.stamp.sec for _, _, msg in decoded_messages(mcap_file)]
-    assert indices == list(range(kept))  # a prefix of the stream, nothing out of order
-    must_survive = [i for i, at in written.items() if at < killed_at - 1_000_000_000]
-    assert must_survive and max(must_survive) < kept
-    lost = [at for i, at in written.items() if i >= kept]
-    window_s = (killed_at - min(lost)) / 1e9 if lost else 0.0
-    print(f'SIGKILL: {len(written)} written, {kept} recovered, {len(lost)} lost, '
-          f'oldest lost message written {window_s:.3f} s before the kill')
-    with open(os.path.join(path, 'metadata.yaml')) as stream:
-        metadata = yaml.safe_load(stream)['rosbag2_bagfile_information']
-    assert metadata['message_count'] == kept and metadata['files'][0]['message_count'] == kept
-    assert [m.topic for m in read_bag(path)] == ['/stream'] * kept
-
-    before = digest(path)
-    again = recover(path)
-    assert again.already_closed and again.message_count == kept
-    assert digest(path) == before
-
-
-def test_recover_leaves_a_closed_bag_alone(recorded):
-    path, _ = recorded
-    before = digest(path)
-    mtimes = {p: os.stat(os.path.join(path, p)).st_mtime_ns for p in os.listdir(path)}
-    report = recover(path)
-    assert report.already_closed and not report.metadata_written
-    assert report.message_count == 14 and 'nothing changed' in report.to_text()
-    assert digest(path) == before
-    assert {p: os.stat(os.path.join(path, p)).st_mtime_ns for p in os.listdir(path)} == mtimes
-
-
-def test_recover_truncated_file_and_interrupted_recovery(tmp_path):
-    with BagWriter(tmp_path / 'cut', chunk_size=20_000) as writer:
-        writer.add_topic('/cloud', PC2)
-        writer.add_topic('/idle', DIAG)  # declared, never written: kept by recover()
-        for i in range(30):
-            writer.write('/cloud', serialize_message(point_cloud(i)), T0 + i)
-    path, mcap_file = writer.path, writer.files[0]
-    os.remove(os.path.join(path, 'metadata.yaml'))
-    data = Path(mcap_file).read_bytes()
-    # An interrupted earlier recovery: the original set aside, a partial new file.
-    Path(mcap_file + '.orig').write_bytes(data[:len(data) // 2 + 100])
-    Path(mcap_file).write_bytes(b'garbage')
-    report = recover(path)
-    kept = report.files[0].messages_kept
-    assert report.files[0].rewritten and 0 < kept < 30 and 'truncated' in report.files[0].note
-    assert sorted(os.listdir(path)) == ['cut_0.mcap', 'metadata.yaml']
-    messages = list(read_bag(path))
-    assert [m.log_time_ns for m in messages] == [T0 + i for i in range(kept)]
-    info = bag_info(path)
-    assert info.closed and info.message_count == kept
-    assert {t.name: t.message_count for t in info.topics} == {'/cloud': kept, '/idle': 0}
-
-
-class _SlowWriter:
-    """Accept messages slowly, as a stalled disk would."""
-
-    path = 'slow'
-
-    def __init__(self, delay_s=0.02, fail=None):
-        self.delay_s, self.fail = delay_s, fail
-        self.messages, self.closed = [], False
-
-    def write(self, topic, data, log_time_ns, publish_time_ns):
-        time.sleep(self.delay_s)
-        if self.fail is not None:
-            raise self.fail
-        self.messages.append((topic, data, log_time_ns, publish_time_ns))
-
-    def close(self):
-        self.closed = True
-
-
-def test_background_recorder_drops_and_counts_on_overflow():
-    stub, drops = _SlowWriter(), []
-    recorder = BackgroundRecorder(stub, max_queue=4, on_drop=lambda t, n: drops.append((t, n)))
-    durations, accepted = [], []
-    for i in range(60):
-        start = time.perf_counter()
-        if recorder.record('/result', b'%d' % i, i):
-            accepted.append(i)
-        durations.append(time.perf_counter() - start)
-    # Waiting for the writer would take >= 50 x 20 ms; dropping takes microseconds.
-    assert sum(durations) < 0.25
-    assert recorder.dropped == 60 - len(accepted) == len(drops) and len(accepted) <= 10
-    assert drops == [('/result', n) for n in range(1, recorder.dropped + 1)]
-    assert recorder.state == 'recording'
-    assert recorder.close(timeout=5)
-    assert stub.closed and [m[2] for m in stub.messages] == accepted
-    assert recorder.state == 'closed' and recorder.written == len(accepted)
-    assert not recorder.record('/result', b'late', 99) and recorder.dropped == len(drops)
-
-
-def test_background_recorder_survives_a_write_error():
-    stub = _SlowWriter(delay_s=0, fail=OSError(errno.ENOSPC, 'No space left on device'))
-    drops = []
-    recorder = BackgroundRecorder(stub, max_queue=100, on_drop=lambda t, n: drops.append(n))
-    assert recorder.record('/result', b'x', 1)
-    deadline = time.monotonic() + 5
-    while not recorder.state.startswith('error') and time.monotonic() < deadline:
-        time.sleep(0.001)
-    assert recorder.state.startswith('error: OSError') and 'No space left' in recorder.state
-    for i in range(10):
-        assert recorder.record('/result', b'x', i) is False  # no exception, counted
-    assert recorder.dropped == 11 == len(drops)
-    assert recorder.close(timeout=5) is False and stub.closed
-    assert recorder.state.startswith('error: ')
-
-
-def test_background_recorder_with_bag_writer(tmp_path):
-    writer = BagWriter(tmp_path / 'bg')
-    recorder = BackgroundRecorder(writer, max_queue=10_000)
-    recorder.add_topic('/diagnostics', DIAG)
-    payloads = [serialize_message(diagnostics(i)) for i in range(200)]
-    threads = [threading.Thread(target=lambda k=k: [
-        recorder.record('/diagnostics', payloads[i], T0 + i, T0 + i - 1)
-        for i in range(k, 200, 4)]) for k in range(4)]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
-    assert recorder.close(timeout=10) and recorder.state == 'closed'
-    assert recorder.dropped == 0 and recorder.written == 200 and writer.closed
-    messages = list(read_bag(writer.path))
-    assert [m.data for m in messages] == payloads
-    assert [m.publish_time_ns for m in messages] == [T0 + i - 1 for i in range(200)]

@@ -9,7 +9,7 @@ import threading
 
 from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from grasp_quality import cli
-from grasp_quality.bag.recording import bag_info, BagWriter, read_bag
+from grasp_quality.bag import bag_info, BagWriter, read_bag
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.replay.replay import (_close, NodeNotAnsweringError, replay_bag,
                                          replay_bag_publish)

@@ -20,7 +20,7 @@ nothing may be dropped).  Ratio = throughput with recording / without.
 
 SIGKILL: a third node records while this process streams 100-grasp queries (each sent when
 the previous one was answered) for ``--kill-after`` seconds, then kills it with SIGKILL,
-runs :func:`grasp_quality.bag.recording.recover` on the bag and reports the queries sent, kept
+runs :func:`grasp_quality.bag.recover` on the bag and reports the queries sent, kept
 and lost, and the loss window (from the oldest lost query's send time to the kill).
 
 Prints a markdown summary and writes JSON to ``--out`` (default
@@ -149,7 +149,7 @@ def _measure_throughput(rounds: int, seed: int, workdir: str,
 
     from ..ros.node_process import stop_process
     from ..core.random_grasps import spheroid_grasps
-    from ..bag.recording import bag_info
+    from ..bag import bag_info
     from ..ros.conversion import make_batch_cloud
 
     bag = os.path.join(workdir, 'throughput_bag')
@@ -242,7 +242,7 @@ def _measure_sigkill(seconds: float, seed: int, workdir: str) -> Dict[str, Any]:
     from sensor_msgs.msg import PointCloud2
 
     from ..core.random_grasps import spheroid_grasps
-    from ..bag.recording import read_bag, recover
+    from ..bag import read_bag, recover
     from ..ros.conversion import make_batch_cloud
 
     bag = os.path.join(workdir, 'killed_bag')

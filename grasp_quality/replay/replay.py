@@ -70,7 +70,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
-from ..bag.recording import BagError, BagMessage, read_bag
+from ..bag import BagError, BagMessage, read_bag
 from ..ros.conversion import diagnostic_array_to_statuses, GraspStatus
 from ..ros.node import (decode_contacts, default_settings, evaluate_message, EvaluationSettings,
                         outcome_to_diagnostic_array, QueryOutcome)

@@ -18,8 +18,8 @@ serialised once (:func:`outcome_to_cdr`) and those bytes are published, and reco
 
 Recording (issue 4; parameters ``record_bag``, ``record_split_bytes``,
 ``record_compression``, ``record_queue_size``): a rosbag2 bag (MCAP storage,
-:mod:`grasp_quality.bag.recording`) written off the executor thread by a
-:class:`~grasp_quality.bag.recording.BackgroundRecorder`.  Channels, with the QoS the node
+:mod:`grasp_quality.bag`) written off the executor thread by a
+:class:`~grasp_quality.bag.BackgroundRecorder`.  Channels, with the QoS the node
 actually uses as ``offered_qos_profiles``:
 
 * ``<ns>/contacts``: the exact CDR bytes received; ``log_time`` = the middleware's receive
@@ -79,7 +79,7 @@ from .conversion import (CloudFormatError, contact_cloud_cdr, ContactCloud,
                          parse_contact_cloud, peek_header, query_error_to_diagnostic_array,
                          results_to_diagnostic_array, results_to_marker_array,
                          stamped_results_cdr)
-from ..bag.recording import BackgroundRecorder, BagError, BagWriter, DEFAULT_MAX_QUEUE
+from ..bag import BackgroundRecorder, BagError, BagWriter, DEFAULT_MAX_QUEUE
 from ..core import BatchEvaluator, BatchResult, GraspResult, METHODS
 from ..core.contacts import NORMAL_DIRECTIONS
 from ..core.fig2 import FIG2_OUTWARD, FIG2_POINTS
