@@ -19,8 +19,37 @@ grasp_quality:
     torque_origin: [0.0, 0.0, 0.0]
     # Torque scale r [m]; 0 = the largest contact distance from torque_origin.
     object_radius: 0.0
-    # Largest contacts cloud accepted (points); larger ones get an ERROR result.
+    # --- Query limits: what one query may cost, checked before any evaluation; all
+    # read-only (set them here or with -p at start: no process can lift them later).
+    # At these defaults no query keeps the node busy for more than about a second, a
+    # 1,000,000-point query of 4-contact grasps (p3, 12 cone edges) is admitted, and
+    # every real grasp is.
+    # Most contacts in one message; a larger query gets one ERROR status
+    # "cloud has N points (height*width = H*W); at most M are accepted".
     max_points_per_message: 1000000
+    # Most contacts of one grasp; a larger grasp gets an ERROR status
+    # "grasp has N contacts, more than max_contacts_per_grasp = 64" (the others are answered).
+    max_contacts_per_grasp: 64
+    # Most contacts x cone_edges of one grasp, the columns of its linear programs (any
+    # method; p4's LP grows fastest): "grasp has N contacts x M cone edges = K wrenches,
+    # more than max_lp_columns = 4096".  64 contacts at 64 edges, 16 at 256.
+    max_lp_columns: 4096
+    # Most contacts x cone_edges of one grasp when epsilon is computed (the points of a
+    # 6-D convex hull, whose cost grows steeply): "epsilon: N contacts x M cone edges = K
+    # hull points, more than max_hull_points = 128".  10 contacts at 12 edges.
+    max_hull_points: 128
+    # Largest estimated work of one query: the sum over its grasps of contacts x cone_edges
+    # x a method weight (p3 1, p4 n/2, ray_shooting 10, exact 14; epsilon 100 (n x edges)^2
+    # per grasp), about 0.1 us each; a costlier query gets one ERROR status
+    # "query too costly: estimated work W (...) is more than max_query_work = 12000000".
+    max_query_work: 12000000
+    # Refuse every parameter change after start ("parameters are locked (lock_parameters
+    # was set at start): NAME not changed"). Read-only.
+    lock_parameters: false
+    # A file holding a shared key (any bytes, e.g. 32 random ones); every answer on
+    # ~/result then carries an HMAC-SHA256 of its bytes, which GraspQualityClient checks
+    # when given the same file. Empty = off. Read-only.
+    auth_key_file: ''
     # Keep-last depth of every topic, reliable and volatile. Read-only: set it at start.
     qos_depth: 10
     # Publish ~/markers (contacts, normals, friction cones) for RViz or Foxglove.

@@ -166,6 +166,9 @@ def test_service_answers_latest_query_and_reevaluates_on_parameter_change(harnes
     ('friction_coefficient', -0.1, ''),
     ('cone_edges', 2, ''),
     ('qos_depth', 5, ''),
+    ('max_points_per_message', 10 ** 8, 'read-only'),
+    ('max_query_work', 2 ** 62, 'read-only'),
+    ('lock_parameters', True, 'read-only'),
 ])
 def test_bad_parameter_is_refused_and_changes_nothing(harness, name, value, reason):
     before = harness.node.get_parameter(name).value
@@ -213,10 +216,13 @@ def test_invalid_grasps_get_error_and_valid_ones_still_answered(harness):
     assert 'zero' in statuses[0].values['error'] and 'NaN' in statuses[1].values['error']
 
 
-def test_too_many_points_is_an_error(harness):
-    harness.node.set_parameters([Parameter('max_points_per_message', value=3)])
-    (status,) = harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)).status
-    assert status.level == DiagnosticStatus.ERROR and 'at most 3' in status.message
+def test_too_many_points_is_an_error():
+    limited = Harness([Parameter('max_points_per_message', value=3)])
+    try:
+        (status,) = limited.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)).status
+        assert status.level == DiagnosticStatus.ERROR and 'at most 3' in status.message
+    finally:
+        limited.close()
 
 
 def _malformed_clouds():
@@ -312,7 +318,7 @@ def test_params_file_is_accepted(tmp_path):
 def test_shipped_params_file_matches_the_declared_defaults():
     import pathlib
     import yaml
-    from grasp_quality.ros.node import PARAMETERS
+    from grasp_quality.ros.parameters import PARAMETERS
     path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'grasp_quality.yaml'
     shipped = yaml.safe_load(path.read_text())['grasp_quality']['ros__parameters']
     assert shipped == {name: default for name, (default, _) in PARAMETERS.items()}
@@ -327,7 +333,7 @@ def test_bad_start_up_parameters_are_refused_with_a_reason():
     context = Context()
     rclpy.init(context=context)
     try:
-        from grasp_quality.ros.node import ParameterError
+        from grasp_quality.ros.parameters import ParameterError
         with pytest.raises(ParameterError, match='method must be one of'):
             GraspQualityNode(context=context,
                              parameter_overrides=[Parameter('method', value='p5')])
@@ -375,8 +381,9 @@ def test_service_answer_before_any_query_has_every_key(harness):
 @pytest.mark.parametrize('kwargs', [{'friction': 0.5}, {}, {'grasp_ids': [4, 4, 4, 4]},
                                     {'grasp_ids': [1, 1, 2, 2]}])
 def test_query_bytes_and_message_give_one_outcome(kwargs):
-    from grasp_quality.ros.node import (default_settings, evaluate_message, evaluate_query,
-                                        outcome_to_cdr, outcome_to_diagnostic_array)
+    from grasp_quality.ros.parameters import default_settings
+    from grasp_quality.ros.query import (evaluate_message, evaluate_query, outcome_to_cdr,
+                                         outcome_to_diagnostic_array)
     from rclpy.serialization import deserialize_message, serialize_message
     msg = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='mug', stamp=(7, 8),
                              **kwargs)
@@ -402,7 +409,8 @@ def test_a_one_grasp_query_is_answered_as_its_grasp_with_id_0(kind):
     # A cloud without grasp ids is answered from one GraspResult (no batch columns); it
     # must give what the general path gives the same contacts with grasp_id 0.
     from dataclasses import replace
-    from grasp_quality.ros.node import default_settings, evaluate_query, outcome_to_cdr
+    from grasp_quality.ros.parameters import default_settings
+    from grasp_quality.ros.query import evaluate_query, outcome_to_cdr
     from rclpy.serialization import serialize_message
     settings = default_settings()
     points, normals = FIG2_POINTS.copy(), FIG2_OUTWARD.copy()
@@ -432,7 +440,8 @@ def test_a_one_grasp_query_is_answered_as_its_grasp_with_id_0(kind):
 
 
 def test_unreadable_query_bytes_are_answered_with_a_stamp():
-    from grasp_quality.ros.node import default_settings, evaluate_query
+    from grasp_quality.ros.parameters import default_settings
+    from grasp_quality.ros.query import evaluate_query
     outcome = evaluate_query(b'\x00\x01\x00\x00\x07', default_settings(),
                              clock_ns=lambda: 5_000_000_001)
     assert outcome.results is None and outcome.error.startswith('cannot decode PointCloud2')
@@ -453,7 +462,8 @@ from rclpy.serialization import serialize_message
 from grasp_quality.core import batched, simplex
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from grasp_quality.ros.conversion import contact_cloud_cdr, make_batch_cloud
-from grasp_quality.ros.node import evaluate_query, GraspQualityNode
+from grasp_quality.ros.node import GraspQualityNode
+from grasp_quality.ros.query import evaluate_query
 
 def compiled():
     return {name: len(kernel.signatures) for module in (batched, simplex)

@@ -7,7 +7,7 @@ per node namespace ``<ns>`` (``/grasp_quality`` by default):
 * ``<ns>/contacts``: each query, the exact bytes received;
 * ``<ns>/result``: each result published, in publishing order;
 * ``<ns>/parameters``: the node's full evaluation settings (JSON, ``"settings"`` key: see
-  :meth:`grasp_quality.ros.node.EvaluationSettings.to_record`), at start-up and after every
+  :meth:`grasp_quality.ros.query.EvaluationSettings.to_record`), at start-up and after every
   parameter change.
 
 Offline replay (:func:`replay_bag`, ``grasp-quality replay BAG``)
@@ -19,9 +19,9 @@ own settings).  A result for bytes that were not a PointCloud2 at all carries th
 clock instead of a query stamp; it is paired with the oldest such query not yet answered.
 
 The query is evaluated again, in this process and without ROS communication, by the
-node's own functions (:func:`grasp_quality.ros.node.decode_contacts`,
-:func:`~grasp_quality.ros.node.evaluate_message`,
-:func:`~grasp_quality.ros.node.outcome_to_diagnostic_array`) with the settings recorded for
+node's own functions (:func:`grasp_quality.ros.query.decode_contacts`,
+:func:`~grasp_quality.ros.query.evaluate_message`,
+:func:`~grasp_quality.ros.query.outcome_to_diagnostic_array`) with the settings recorded for
 that result: ``method`` (and whether epsilon was computed), ``cone_edges`` and
 ``friction`` are read from the result's own statuses, as far as they tell;
 ``normal_direction``, ``torque_origin``, ``object_radius`` and ``max_points`` from the
@@ -72,8 +72,9 @@ from std_msgs.msg import String
 
 from ..bag import BagError, BagMessage, read_bag
 from ..ros.conversion import diagnostic_array_to_statuses, GraspStatus
-from ..ros.node import (decode_contacts, default_settings, evaluate_message, EvaluationSettings,
-                        outcome_to_diagnostic_array, QueryOutcome)
+from ..ros.parameters import default_settings
+from ..ros.query import (decode_contacts, evaluate_message, EvaluationSettings,
+                         outcome_to_diagnostic_array, QueryOutcome)
 
 __all__ = ['Mismatch', 'ReplayReport', 'UnreadableBagError', 'NodeNotAnsweringError',
            'replay_bag', 'replay_bag_publish', 'compare_statuses', 'settings_for_result',
@@ -372,7 +373,7 @@ def settings_for_result(statuses: Sequence[GraspStatus],
     return EvaluationSettings(friction=friction, cone_edges=edges, methods=methods,
                               normal_direction=base.normal_direction,
                               torque_origin=base.torque_origin,
-                              object_radius=base.object_radius, max_points=base.max_points)
+                              object_radius=base.object_radius, limits=base.limits)
 
 
 # --------------------------------------------------------------------------- reading

@@ -6,21 +6,22 @@ Interface (names relative to the node, ``/grasp_quality/...`` by default):
 * ``~/contacts`` (sensor_msgs/PointCloud2, subscribed): one query per message; fields
   ``x y z normal_x normal_y normal_z`` and optionally ``grasp_id`` and ``friction``.
 * ``~/result`` (diagnostic_msgs/DiagnosticArray): one per query, one status per grasp.
-* ``~/evaluate`` (std_srvs/Trigger): the verdict on the most recent query, as JSON.
+* ``~/evaluate`` (std_srvs/Trigger): the verdict on the most recent query, as JSON.  Its
+  service introspection is on (contents): rcl publishes each call's events on
+  ``~/evaluate/_service_event`` with the client's GID, so ``ros2 service echo`` works.
 * ``~/markers`` (visualization_msgs/MarkerArray): the latest query's contacts and cones.
 * ``~/parameters`` (std_msgs/String, transient local): the evaluation settings as JSON,
   published at start-up and after every parameter change.
 * ``/diagnostics``: the node's health, once a second (recorder state included).
 
-Data flows one way: bytes -> PointCloud2 -> contacts (``ros_conversion``) -> the core ->
-results -> messages.  Every query gets a result, whatever is wrong with it.  Each result is
-serialised once (:func:`outcome_to_cdr`) and those bytes are published, and recorded.
+Each query is evaluated by :func:`grasp_quality.ros.query.evaluate_query` within the
+query limits (:mod:`grasp_quality.ros.parameters`); every query gets a result, whatever is
+wrong with it.  Each result is serialised once and those bytes are published, and recorded.
 
-Recording (issue 4; parameters ``record_bag``, ``record_split_bytes``,
-``record_compression``, ``record_queue_size``): a rosbag2 bag (MCAP storage,
-:mod:`grasp_quality.bag`) written off the executor thread by a
-:class:`~grasp_quality.bag.BackgroundRecorder`.  Channels, with the QoS the node
-actually uses as ``offered_qos_profiles``:
+Recording (parameters ``record_bag``, ``record_split_bytes``, ``record_compression``,
+``record_queue_size``): a rosbag2 bag (MCAP storage, :mod:`grasp_quality.bag`) written off
+the executor thread by a :class:`~grasp_quality.bag.BackgroundRecorder`.  Channels, with the
+QoS the node actually uses as ``offered_qos_profiles``:
 
 * ``<ns>/contacts``: the exact CDR bytes received; ``log_time`` = the middleware's receive
   time (``received_timestamp`` of the message info), ``publish_time`` = the sender's
@@ -28,658 +29,84 @@ actually uses as ``offered_qos_profiles``:
   gives 0).
 * ``<ns>/result``: the bytes published; log and publish time = the time of publishing.
 * ``<ns>/parameters``: the bytes published on ``~/parameters`` (the full
-  :class:`EvaluationSettings`, which :mod:`grasp_quality.replay.replay` re-evaluates with).
-* ``<ns>/evaluate/_service_event`` (``std_srvs/srv/Trigger_Event``): for each call a
-  REQUEST_RECEIVED and a RESPONSE_SENT event, built as rcl's service introspection builds
-  them (``info.stamp`` = time of the event, ``info.sequence_number`` = the request's);
-  ``info.client_gid`` is all zeros, because rclpy does not expose the requester's GUID.
+  :class:`~grasp_quality.ros.query.EvaluationSettings`, which :mod:`grasp_quality.replay`
+  re-evaluates with).
+* ``<ns>/evaluate/_service_event`` (``std_srvs/srv/Trigger_Event``): the events rcl
+  publishes, received by a raw subscription as ``ros2 bag record`` receives them.
 
 Times the node takes itself are system time in ns, made strictly increasing, so the
 order of results and parameter changes in the bag is the order they happened in.  The
 recorder never blocks a callback: when its queue is full it drops the message, counts it
 (``recorder_dropped`` in /diagnostics) and logs a throttled warning.  :func:`main` stops on
-SIGINT or SIGTERM between two callbacks and closes the bag completely (summary, indexes,
-metadata.yaml) before it exits.
+SIGINT or SIGTERM, within a slice of the query being evaluated (a few thousand grasps), and
+closes the bag completely (summary, indexes, metadata.yaml) before it exits.
 """
 
-from dataclasses import dataclass
-from functools import cached_property
 import json
-import math
 import os
 import signal
 import sys
 import threading
 import time
 import traceback
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
 
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-import numpy as np
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import serialize_message
+from rclpy.service_introspection import ServiceIntrospectionState
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import PointCloud2
-from service_msgs.msg import ServiceEventInfo
 from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .conversion import (CloudFormatError, contact_cloud_cdr, ContactCloud,
-                         grasp_result_cdr, group_contacts, GroupedContacts,
-                         make_batch_cloud, make_header, parse_contact_cdr,
-                         parse_contact_cloud, peek_header, query_error_to_diagnostic_array,
-                         results_to_diagnostic_array, results_to_marker_array,
-                         stamped_results_cdr)
-from ..bag import BackgroundRecorder, BagError, BagWriter, DEFAULT_MAX_QUEUE
-from ..core import BatchEvaluator, BatchResult, GraspResult, METHODS
-from ..core.contacts import NORMAL_DIRECTIONS
-from ..core.fig2 import FIG2_OUTWARD, FIG2_POINTS
-from ..files.report import result_to_dict, to_json
+from .conversion import results_to_marker_array
+from .health import health_status, Statistics
+from .parameters import (parameter_to_json, ParameterError, PARAMETERS,
+                         settings_from_parameters, validate_parameter)
+from .query import (answer_header, evaluate_query, outcome_to_cdr, outcome_to_json,
+                    QueryInterrupted, QueryOutcome, warm_up_queries)
+from ..bag import BackgroundRecorder, BagError, BagWriter
+from ..files.report import to_json
 
 NODE_NAME = 'grasp_quality'
-#: Values of the ``record_compression`` parameter.
-RECORD_COMPRESSIONS = ('none', 'zstd', 'lz4')
-
-
-@dataclass(frozen=True)
-class EvaluationSettings:
-    """
-    The parameters a query is evaluated with; equal settings give equal results.
-
-    Attributes
-    ----------
-    friction : float
-        Friction coefficient for contacts whose cloud carries none.
-    cone_edges : int
-        Edges of each linearised friction cone.
-    methods : tuple of str
-        Methods to run, primary first.
-    normal_direction : str
-        'outward' or 'inward'.
-    torque_origin : tuple of 3 float
-        Torque reference point in the object frame.
-    object_radius : float
-        Torque scale; 0 = automatic.
-    max_points : int
-        Largest cloud accepted.
-
-    """
-
-    friction: float
-    cone_edges: int
-    methods: Tuple[str, ...]
-    normal_direction: str
-    torque_origin: Tuple[float, float, float]
-    object_radius: float
-    max_points: int
-
-    @cached_property
-    def evaluator(self) -> BatchEvaluator:
-        """Return the core evaluator of these settings (built once, then reused)."""
-        return BatchEvaluator(cone_edges=self.cone_edges, method=self.methods,
-                              normal_direction=self.normal_direction,
-                              torque_origin=self.torque_origin,
-                              object_radius=self.object_radius or None)
-
-    def as_dict(self) -> dict:
-        """Return the settings as the service answers them (``evaluate --json``'s names)."""
-        record = self.to_record()
-        return {'friction': record['friction'], 'cone_edges': record['cone_edges'],
-                'methods': record['methods'], 'normals': record['normal_direction'],
-                'torque_origin': record['torque_origin'],
-                'object_radius': record['object_radius']}
-
-    def to_record(self) -> Dict[str, Any]:
-        """
-        Return every field as JSON-ready data, as recorded on ``~/parameters``.
-
-        Returns
-        -------
-        dict
-            ``friction, cone_edges, methods, normal_direction, torque_origin,
-            object_radius, max_points`` (the inverse of :meth:`from_record`).
-
-        """
-        return {'friction': self.friction, 'cone_edges': self.cone_edges,
-                'methods': list(self.methods), 'normal_direction': self.normal_direction,
-                'torque_origin': list(self.torque_origin),
-                'object_radius': self.object_radius, 'max_points': self.max_points}
-
-    @classmethod
-    def from_record(cls, data: Mapping[str, Any]) -> 'EvaluationSettings':
-        """
-        Rebuild settings from :meth:`to_record` data (e.g. read back from a bag).
-
-        Parameters
-        ----------
-        data : mapping
-            The keys of :meth:`to_record`.
-
-        Returns
-        -------
-        EvaluationSettings
-
-        Raises
-        ------
-        KeyError, TypeError, ValueError
-            A key is missing or a value has the wrong form.
-
-        """
-        origin = tuple(float(v) for v in data['torque_origin'])
-        if len(origin) != 3:
-            raise ValueError(f'torque_origin needs 3 numbers, got {len(origin)}')
-        return cls(friction=float(data['friction']), cone_edges=int(data['cone_edges']),
-                   methods=tuple(str(m) for m in data['methods']),
-                   normal_direction=str(data['normal_direction']), torque_origin=origin,
-                   object_radius=float(data['object_radius']),
-                   max_points=int(data['max_points']))
-
-
-class QueryOutcome:
-    """
-    The evaluation of one contacts message.
-
-    Parameters
-    ----------
-    stamp : (int, int)
-        The query's header stamp ``(sec, nanosec)``: it identifies the query.
-    frame_id : str
-        The query's header frame id, the object frame.
-    settings : EvaluationSettings
-        What it was evaluated with.
-    grasps : GroupedContacts or None
-        The contacts, grouped by grasp id; None when the message was unusable.
-    results : BatchResult or None
-        One result per grasp, in ``grasps.ids`` order.
-    error : str or None
-        Why the whole message was rejected, if it was.
-
-    Attributes
-    ----------
-    stamp, frame_id, settings, error
-        As given.
-    result : GraspResult or None
-        The result of a query of one grasp (a cloud without ``grasp_id``), made by
-        :meth:`one_grasp`; None otherwise.
-
-    Notes
-    -----
-    An outcome of :meth:`one_grasp` is answered from ``result`` alone; its ``grasps`` and
-    ``results`` are built from the cloud and the result when first read, which for the
-    node is after the answer is sent.
-
-    """
-
-    __slots__ = ('stamp', 'frame_id', 'settings', 'error', 'result', '_grasps', '_results',
-                 '_cloud')
-
-    def __init__(self, stamp: Tuple[int, int], frame_id: str, settings: EvaluationSettings,
-                 grasps: Optional[GroupedContacts], results: Optional[BatchResult],
-                 error: Optional[str]) -> None:
-        self.stamp = stamp
-        self.frame_id = frame_id
-        self.settings = settings
-        self.error = error
-        self.result: Optional[GraspResult] = None
-        self._grasps = grasps
-        self._results = results
-        self._cloud: Optional[ContactCloud] = None
-
-    @classmethod
-    def one_grasp(cls, cloud: ContactCloud, settings: EvaluationSettings,
-                  result: GraspResult) -> 'QueryOutcome':
-        """Build the outcome of a cloud without grasp ids (one grasp, id 0) from its result."""
-        outcome = cls(cloud.stamp, cloud.frame_id, settings, None, None, None)
-        outcome.result = result
-        outcome._cloud = cloud
-        return outcome
-
-    @classmethod
-    def rejected(cls, header: Header, settings: EvaluationSettings,
-                 error: str) -> 'QueryOutcome':
-        """Build the outcome of a query that could not be used at all."""
-        return cls((int(header.stamp.sec), int(header.stamp.nanosec)), str(header.frame_id),
-                   settings, None, None, error)
-
-    @property
-    def grasps(self) -> Optional[GroupedContacts]:
-        """Return the contacts, grouped by grasp id (None when the query was rejected)."""
-        if self._grasps is None and self._cloud is not None:
-            self._grasps = group_contacts(self._cloud)
-        return self._grasps
-
-    @property
-    def results(self) -> Optional[BatchResult]:
-        """Return one result per grasp, in ``grasps.ids`` order (None when rejected)."""
-        if self._results is None and self.result is not None:
-            self._results = self.settings.evaluator.stack([self.result])
-        return self._results
-
-    @property
-    def header(self) -> Header:
-        """Return the query's header as a message, built on each call."""
-        return make_header(self.frame_id, self.stamp)
-
-    @property
-    def all_force_closure(self) -> bool:
-        """Tell whether the query was valid and every grasp in it is force closure."""
-        if self.error is not None:
-            return False
-        if self.result is not None:
-            return bool(self.result.force_closure)
-        return (self.results is not None and len(self.results) > 0
-                and bool(self.results.force_closure.all()))
-
-    def __repr__(self) -> str:
-        grasps = 1 if self.result is not None else (
-            None if self._results is None else len(self._results))
-        return (f'QueryOutcome(stamp={self.stamp}, frame_id={self.frame_id!r}, '
-                f'grasps={grasps}, error={self.error!r})')
-
-
-def evaluate_contacts(cloud: ContactCloud, settings: EvaluationSettings) -> QueryOutcome:
-    """
-    Evaluate every grasp of a parsed contacts cloud.
-
-    Parameters
-    ----------
-    cloud : ContactCloud
-        The query's contacts; a ``friction`` field overrides ``settings.friction`` contact
-        by contact.
-    settings : EvaluationSettings
-        Parameters to evaluate with.
-
-    Returns
-    -------
-    QueryOutcome
-        Results; invalid grasps are marked in them.
-
-    """
-    if not cloud.has_grasp_ids:        # one grasp, a planner's single query
-        result = settings.evaluator.evaluate_rows(cloud.rows, settings.friction)
-        return QueryOutcome.one_grasp(cloud, settings, result)
-    grasps = group_contacts(cloud)
-    points, normals, friction = grasps.points, grasps.normals, grasps.friction
-    stacked = grasps.stacked()
-    if stacked is not None:            # (B, n, 3) arrays take the engine's fastest path
-        points, normals, friction = stacked
-    if friction is None:
-        friction = settings.friction
-    results = settings.evaluator(points, normals, friction)
-    return QueryOutcome(cloud.stamp, cloud.frame_id, settings, grasps, results, None)
-
-
-def evaluate_message(msg: PointCloud2, settings: EvaluationSettings) -> QueryOutcome:
-    """
-    Evaluate every grasp of a contacts message.
-
-    Parameters
-    ----------
-    msg : sensor_msgs.msg.PointCloud2
-        The query.
-    settings : EvaluationSettings
-        Parameters to evaluate with; a ``friction`` field in the cloud overrides
-        ``settings.friction`` contact by contact.
-
-    Returns
-    -------
-    QueryOutcome
-        Results, or the reason the message could not be used.  Never raises for bad
-        input: invalid grasps are marked in the results.
-
-    """
-    try:
-        cloud = parse_contact_cloud(msg, max_points=settings.max_points)
-    except CloudFormatError as error:
-        return QueryOutcome.rejected(msg.header, settings, str(error))
-    return evaluate_contacts(cloud, settings)
-
-
-def evaluate_query(data: bytes, settings: EvaluationSettings,
-                   clock_ns: Callable[[], int] = time.time_ns) -> QueryOutcome:
-    """
-    Evaluate a serialized contacts message, as the node does with what it receives.
-
-    The bytes are read directly (:func:`~grasp_quality.ros.conversion.parse_contact_cdr`);
-    the outcome equals :func:`evaluate_message` of the deserialized message.
-
-    Parameters
-    ----------
-    data : bytes
-        The CDR bytes received on ``~/contacts``.
-    settings : EvaluationSettings
-        Parameters to evaluate with.
-    clock_ns : callable
-        The time (ns) to stamp the answer to a query whose header cannot be read.
-
-    Returns
-    -------
-    QueryOutcome
-        Results, or the reason the bytes could not be used.
-
-    """
-    try:
-        cloud = parse_contact_cdr(data, max_points=settings.max_points)
-    except CloudFormatError as error:
-        return QueryOutcome.rejected(answer_header(data, clock_ns), settings, str(error))
-    return evaluate_contacts(cloud, settings)
-
-
-def _warm_up_queries() -> List[bytes]:
-    """Return queries that reach every compiled kernel: one grasp, a batch, an invalid grasp."""
-    invalid = FIG2_OUTWARD.copy()
-    invalid[1] = 0.0
-    batch = make_batch_cloud(np.stack([FIG2_POINTS] * 2), np.stack([FIG2_OUTWARD, invalid]),
-                             friction=0.5)
-    return [contact_cloud_cdr(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
-            contact_cloud_cdr(FIG2_POINTS, invalid, dtype=np.float64),
-            serialize_message(batch)]
-
-
-def answer_header(data: bytes, clock_ns: Callable[[], int]) -> Header:
-    """
-    Return the header to answer serialized contacts with, even unusable ones.
-
-    Parameters
-    ----------
-    data : bytes
-        The CDR bytes received on ``~/contacts``.
-    clock_ns : callable
-        The current time (ns), for bytes whose header cannot be read.
-
-    Returns
-    -------
-    std_msgs.msg.Header
-        The query's own header, which comes first in the bytes, so that the sender can
-        match the answer; else the current time and no frame.
-
-    """
-    peeked = peek_header(data)
-    if peeked is None:
-        return Header(stamp=_to_time(clock_ns()))
-    return make_header(peeked[2], peeked[:2])
-
-
-def decode_contacts(data: bytes) -> Tuple[Optional[PointCloud2], Optional[str]]:
-    """
-    Deserialise a contacts message as the node does.
-
-    Parameters
-    ----------
-    data : bytes
-        The CDR bytes received on ``~/contacts``.
-
-    Returns
-    -------
-    msg : sensor_msgs.msg.PointCloud2 or None
-        The message, or None when the bytes are not a PointCloud2.
-    error : str or None
-        Why decoding failed (the text of the node's ERROR result), else None.
-
-    """
-    try:
-        return deserialize_message(data, PointCloud2), None
-    except Exception as error:  # noqa: B902 - any decoding failure is a bad query
-        return None, f'cannot decode PointCloud2: {error}'
-
-
-def outcome_to_diagnostic_array(outcome: QueryOutcome) -> DiagnosticArray:
-    """
-    Build the ``~/result`` message of a query outcome.
-
-    Parameters
-    ----------
-    outcome : QueryOutcome
-        The evaluation (or the reason it failed).
-
-    Returns
-    -------
-    diagnostic_msgs.msg.DiagnosticArray
-        One status per grasp, or one ``grasp_quality/query`` ERROR status.
-
-    """
-    if outcome.error is not None:
-        return query_error_to_diagnostic_array(outcome.error, outcome.header,
-                                               outcome.settings.methods[0])
-    return results_to_diagnostic_array(outcome.results, outcome.grasps.ids, outcome.header)
-
-
-def outcome_to_cdr(outcome: QueryOutcome) -> bytes:
-    """
-    Serialise the ``~/result`` message of a query outcome, as the node publishes it.
-
-    Results go through :func:`grasp_quality.ros.conversion.stamped_results_cdr`
-    (column-wise, no message objects); a rejected query's one status through
-    :func:`rclpy.serialization.serialize_message`.  Either decodes to
-    :func:`outcome_to_diagnostic_array`.
-
-    Parameters
-    ----------
-    outcome : QueryOutcome
-        The evaluation (or the reason it failed).
-
-    Returns
-    -------
-    bytes
-        The CDR bytes of the ``diagnostic_msgs/msg/DiagnosticArray``.
-
-    """
-    if outcome.error is not None:
-        return serialize_message(outcome_to_diagnostic_array(outcome))
-    if outcome.result is not None:
-        return grasp_result_cdr(outcome.result, 0, outcome.stamp, outcome.frame_id)
-    return stamped_results_cdr(outcome.results, outcome.grasps.ids, outcome.stamp,
-                               outcome.frame_id)
-
-
-def outcome_to_json(outcome: QueryOutcome, sequence: int) -> str:
-    """
-    Build the ``~/evaluate`` service's JSON answer for a query.
-
-    Returns
-    -------
-    str
-        ``{"stamp": {"sec", "nanosec"}, "frame_id", "sequence", "error", "parameters",
-        "results": [...]}`` with results as ``grasp-quality evaluate --json`` writes them.
-
-    """
-    results = []
-    if outcome.error is None:
-        results = [result_to_dict(int(grasp_id), result)
-                   for grasp_id, result in zip(outcome.grasps.ids, outcome.results)]
-    sec, nanosec = outcome.stamp
-    return to_json({
-        'stamp': {'sec': int(sec), 'nanosec': int(nanosec)},
-        'frame_id': outcome.frame_id, 'sequence': sequence,
-        'error': outcome.error, 'parameters': outcome.settings.as_dict(),
-        'results': results})
-
-
-class _Statistics:
-    """Counters behind the node's /diagnostics status."""
-
-    def __init__(self) -> None:
-        self.queries = 0
-        self.grasps = 0
-        self.invalid_inputs = 0
-        self.internal_errors = 0
-        self.eval_time_total_us = 0.0
-        self.eval_time_max_us = 0.0
-
-    def add(self, outcome: QueryOutcome) -> None:
-        if outcome.error is not None:
-            self.invalid_inputs += 1
-            return
-        single = outcome.result
-        if single is not None:      # no batch columns for one grasp
-            self.grasps += 1
-            self.invalid_inputs += single.error is not None
-            self.eval_time_total_us += single.eval_time_us
-            self.eval_time_max_us = max(self.eval_time_max_us, single.eval_time_us)
-            return
-        results = outcome.results
-        self.grasps += len(results)
-        self.invalid_inputs += len(results) - int(np.count_nonzero(results.valid))
-        times = results.eval_time_us.tolist()  # Python sums: cheaper than numpy for one
-        if times:
-            self.eval_time_total_us += sum(times)
-            self.eval_time_max_us = max(self.eval_time_max_us, max(times))
-
-
-def _descriptor(description: str, read_only: bool = False,
-                floating: Optional[Tuple[float, float]] = None,
-                integer: Optional[Tuple[int, int]] = None) -> ParameterDescriptor:
-    descriptor = ParameterDescriptor(description=description, read_only=read_only)
-    if floating is not None:
-        descriptor.floating_point_range = [
-            FloatingPointRange(from_value=floating[0], to_value=floating[1], step=0.0)]
-    if integer is not None:
-        descriptor.integer_range = [
-            IntegerRange(from_value=integer[0], to_value=integer[1], step=0)]
-    return descriptor
-
-
-#: name -> (default, descriptor).  The type of each parameter is that of its default.
-PARAMETERS = {
-    'friction_coefficient': (0.5, _descriptor(
-        'Coulomb friction coefficient of contacts whose cloud has no friction field',
-        floating=(0.0, 10.0))),
-    'cone_edges': (12, _descriptor('Edges of each linearised friction cone',
-                                   integer=(3, 256))),
-    'method': ('p3', _descriptor(f"Primary method: {' | '.join(METHODS)}")),
-    'compute_epsilon': (False, _descriptor(
-        'Also compute Ferrari-Canny epsilon (costly: a 6-D convex hull per grasp)')),
-    'normal_direction': ('outward', _descriptor(
-        'Whether the cloud normals point out of the object (default) or into it')),
-    'torque_origin': ([0.0, 0.0, 0.0], _descriptor(
-        'Torque reference point [x, y, z] in the object frame (the centre of mass)')),
-    'object_radius': (0.0, _descriptor(
-        'Torque scale r in metres; 0 = largest contact distance from the torque origin',
-        floating=(0.0, 1.0e6))),
-    'max_points_per_message': (1_000_000, _descriptor(
-        'Largest contacts cloud accepted; larger ones get an ERROR result',
-        integer=(1, 100_000_000))),
-    'qos_depth': (10, _descriptor('Keep-last depth of every topic (reliable, volatile)',
-                                  read_only=True, integer=(1, 10_000))),
-    'publish_markers': (True, _descriptor('Publish ~/markers for RViz or Foxglove')),
-    'max_marker_grasps': (50, _descriptor('Largest number of grasps drawn on ~/markers',
-                                          integer=(0, 10_000))),
-    'record_bag': ('', _descriptor(
-        'Bag directory to record queries, results, service calls and parameters into '
-        '(rosbag2, MCAP); empty = off.  An existing path is kept: <path>_1, _2, ... is used',
-        read_only=True)),
-    'record_split_bytes': (0, _descriptor(
-        'Start the next .mcap file of the bag when the current one reaches this size '
-        '(bytes); 0 = never', read_only=True, integer=(0, 2 ** 62))),
-    'record_compression': ('none', _descriptor(
-        'Chunk compression of the bag: none, zstd or lz4 (rosbag2 reads all three)',
-        read_only=True)),
-    'record_queue_size': (DEFAULT_MAX_QUEUE, _descriptor(
-        'Messages waiting for the bag writer at most; more are dropped and counted',
-        read_only=True, integer=(1, 1_000_000))),
-}
-
-
-def settings_from_parameters(values: Mapping[str, Any]) -> EvaluationSettings:
-    """
-    Compute the evaluation settings from parameter values.
-
-    Parameters
-    ----------
-    values : mapping of str to object
-        Parameter name -> value; names missing get their :data:`PARAMETERS` default.
-
-    Returns
-    -------
-    EvaluationSettings
-        ``methods`` is ``(method,)``, plus ``'epsilon'`` when ``compute_epsilon`` is set.
-
-    """
-    def value(name: str) -> Any:
-        return values[name] if name in values else PARAMETERS[name][0]
-
-    method = value('method')
-    methods = (method,)
-    if value('compute_epsilon') and method != 'epsilon':
-        methods += ('epsilon',)
-    return EvaluationSettings(
-        friction=float(value('friction_coefficient')),
-        cone_edges=int(value('cone_edges')), methods=methods,
-        normal_direction=value('normal_direction'),
-        torque_origin=tuple(float(v) for v in value('torque_origin')),
-        object_radius=float(value('object_radius')),
-        max_points=int(value('max_points_per_message')))
-
-
-def default_settings() -> EvaluationSettings:
-    """Return the settings of a node started with every parameter at its default."""
-    return settings_from_parameters({})
-
-
-def validate_parameter(parameter: Parameter) -> str:
-    """
-    Check a parameter value beyond what its descriptor's range enforces.
-
-    Returns
-    -------
-    str
-        Why the value is refused, or '' when it is acceptable.
-
-    """
-    value = parameter.value
-    if parameter.name == 'method' and value not in METHODS:
-        return f"method must be one of {', '.join(METHODS)}, got {value!r}"
-    if parameter.name == 'normal_direction' and value not in NORMAL_DIRECTIONS:
-        return f"normal_direction must be 'outward' or 'inward', got {value!r}"
-    if parameter.name == 'record_compression' and value not in RECORD_COMPRESSIONS:
-        return (f"record_compression must be one of {', '.join(RECORD_COMPRESSIONS)}, "
-                f'got {value!r}')
-    if parameter.name == 'torque_origin':
-        if len(value) != 3 or not all(math.isfinite(v) for v in value):
-            return f'torque_origin must be 3 finite numbers, got {list(value)!r}'
-    return ''
-
-
 #: Seconds between two warnings about dropped bag messages.
 DROP_WARNING_PERIOD_S = 5.0
 #: Seconds :meth:`GraspQualityNode.stop_recording` waits for the writer to drain and close.
 RECORDER_CLOSE_TIMEOUT_S = 30.0
-#: Longest wait (s) of :func:`main`'s executor: how soon a signal is acted upon.
+#: Longest wait (s) of :func:`main`'s executor: how soon a signal is acted upon when idle.
 SPIN_PERIOD_S = 0.1
-
-_NO_CLIENT_GID = [0] * 16
-
-
-def _to_time(nanoseconds: int) -> Time:
-    seconds, rest = divmod(int(nanoseconds), 1_000_000_000)
-    return Time(sec=seconds, nanosec=rest)
-
-
-def _plain(value: Any) -> Any:
-    """Turn a parameter value into JSON-ready data (arrays become lists)."""
-    if isinstance(value, (str, bytes, bool, int, float)) or value is None:
-        return value
-    return [_plain(v) for v in value]
-
-
-class ParameterError(ValueError):
-    """A start-up parameter value the node cannot run with."""
+#: Spins after a stop signal that take what is already on its way (events of the last call).
+DRAIN_SPINS = 5
+#: Start of the ERROR text of a query whose evaluation a stop request interrupted.
+INTERRUPTED_PREFIX = 'interrupted: the node is stopping'
 
 
 class GraspQualityNode(Node):
-    """Evaluate the grasps in each contacts message and publish the verdicts."""
+    """
+    Evaluate the grasps in each contacts message and publish the verdicts.
 
-    def __init__(self, **kwargs) -> None:
+    Parameters
+    ----------
+    interrupted : callable, optional
+        Asked between slices of a query's evaluation; when it returns True the query is
+        answered with an ERROR starting :data:`INTERRUPTED_PREFIX` at once (:func:`main`
+        passes "a stop signal arrived").
+    **kwargs
+        For :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
+
+    """
+
+    def __init__(self, interrupted: Optional[Callable[[], bool]] = None, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
+        self._interrupted = interrupted
         for name, (default, descriptor) in PARAMETERS.items():
             self.declare_parameter(name, default, descriptor)
         # Values from the command line or a params file bypass the on-set callback.
@@ -690,15 +117,14 @@ class GraspQualityNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self._apply_parameters()
-        self._statistics = _Statistics()
+        self._statistics = Statistics()
         self._sequence = 0
         self._latest_query: Optional[bytes] = None
         self._latest: Optional[QueryOutcome] = None
         self._last_ns = 0
         self._recorder: Optional[BackgroundRecorder] = None
         self._recorder_error = ''
-        self._request_ns = 0
-        self._request: Optional[Trigger.Request] = None
+        self._locked = bool(self.get_parameter('lock_parameters').value)
         # Before the topics exist: nobody finds the node until it can answer at once.
         self._warm_up()
 
@@ -718,6 +144,10 @@ class GraspQualityNode(Node):
         self._contacts = self.create_subscription(PointCloud2, '~/contacts',
                                                   self._on_contacts, qos, raw=True)
         self._service = self.create_service(Trigger, '~/evaluate', self._on_evaluate)
+        # rcl publishes each call's REQUEST_RECEIVED and RESPONSE_SENT events, with the
+        # client's GID, on <service>/_service_event.
+        self._service.configure_introspection(self.get_clock(), self._service.qos_profile,
+                                              ServiceIntrospectionState.CONTENTS)
         self._event_topic = self._service.service_name + '/_service_event'
         self._start_recording(qos, latched)
         self._publish_parameters()
@@ -767,10 +197,10 @@ class GraspQualityNode(Node):
             self.get_logger().error(f'not recording: {self._recorder_error}')
             return
         self._recorder = recorder
-        # The executor calls send_response(response, header) after _on_evaluate: the
-        # request header (sequence number, times) is only available there.
-        self._send_response = self._service.send_response
-        self._service.send_response = self._send_response_and_record
+        # As ros2 bag record does: the events' bytes, received like any other subscriber's.
+        self._events = self.create_subscription(Trigger.Event, self._event_topic,
+                                                self._on_service_event,
+                                                self._service.qos_profile, raw=True)
         path_note = '' if writer.path == os.path.abspath(os.path.expanduser(path)) else (
             f' ({path} exists: a fresh directory was chosen)')
         self.get_logger().info(f'recording to {writer.path}{path_note}')
@@ -795,26 +225,11 @@ class GraspQualityNode(Node):
             f'bag recorder cannot keep up ({state}): dropped a {topic} message, '
             f'{dropped} dropped so far', throttle_duration_sec=DROP_WARNING_PERIOD_S)
 
-    def _send_response_and_record(self, response: Trigger.Response, header: Any) -> None:
-        request_id = getattr(header, 'request_id', header)
-        sequence = int(getattr(request_id, 'sequence_number', 0))
-        request_ns = self._request_ns or self._now_ns()
-        source_ns = int(getattr(header, 'source_timestamp', 0) or 0) or request_ns
-        event = Trigger.Event()
-        event.info = ServiceEventInfo(event_type=ServiceEventInfo.REQUEST_RECEIVED,
-                                      stamp=_to_time(request_ns), client_gid=_NO_CLIENT_GID,
-                                      sequence_number=sequence)
-        event.request = [self._request if self._request is not None else Trigger.Request()]
-        self._record(self._event_topic, serialize_message(event), request_ns, source_ns)
-        self._send_response(response, header)
-        sent_ns = self._now_ns()
-        event = Trigger.Event()
-        event.info = ServiceEventInfo(event_type=ServiceEventInfo.RESPONSE_SENT,
-                                      stamp=_to_time(sent_ns), client_gid=_NO_CLIENT_GID,
-                                      sequence_number=sequence)
-        event.response = [response]
-        self._record(self._event_topic, serialize_message(event), sent_ns)
-        self._request_ns, self._request = 0, None
+    def _on_service_event(self, data: bytes, info: Mapping[str, Any]) -> None:
+        received = int(info.get('received_timestamp') or 0) if info else 0
+        log_ns = received or self._now_ns()
+        sent = int(info.get('source_timestamp') or 0) if info else 0
+        self._record(self._event_topic, data, log_ns, sent or log_ns)
 
     def stop_recording(self, timeout: float = RECORDER_CLOSE_TIMEOUT_S) -> bool:
         """
@@ -861,7 +276,7 @@ class GraspQualityNode(Node):
         """
         start = time.monotonic()
         # Through the query path itself, so that every kernel meets the arrays queries give.
-        for query in _warm_up_queries():
+        for query in warm_up_queries():
             evaluate_query(query, self._settings)
         elapsed = time.monotonic() - start
         if elapsed > 1.0:
@@ -877,6 +292,11 @@ class GraspQualityNode(Node):
         self._publish_markers = bool(self.get_parameter('publish_markers').value)
 
     def _on_set_parameters(self, parameters: List[Parameter]) -> SetParametersResult:
+        if self._locked:
+            names = ', '.join(p.name for p in parameters)
+            return SetParametersResult(
+                successful=False, reason=f'parameters are locked (lock_parameters was set at '
+                f'start): {names} not changed')
         for parameter in parameters:
             reason = validate_parameter(parameter)
             if reason:
@@ -890,7 +310,7 @@ class GraspQualityNode(Node):
     def _publish_parameters(self) -> None:
         document = {'node': self.get_fully_qualified_name(),
                     'settings': self._settings.to_record(),
-                    'parameters': {name: _plain(self.get_parameter(name).value)
+                    'parameters': {name: parameter_to_json(self.get_parameter(name).value)
                                    for name in PARAMETERS}}
         data = serialize_message(String(data=json.dumps(document)))
         self._parameters_publisher.publish(data)
@@ -911,7 +331,11 @@ class GraspQualityNode(Node):
 
     def _evaluate_and_publish(self, data: bytes) -> QueryOutcome:
         try:
-            outcome = evaluate_query(data, self._settings, self._clock_ns)
+            outcome = evaluate_query(data, self._settings, self._clock_ns, self._interrupted)
+        except QueryInterrupted as stopped:
+            self._statistics.interrupted += 1
+            outcome = QueryOutcome.rejected(answer_header(data, self._clock_ns),
+                                            self._settings, f'{INTERRUPTED_PREFIX}: {stopped}')
         except Exception as error:  # noqa: B902 - the node must answer whatever happens
             self._statistics.internal_errors += 1
             self.get_logger().error(f'internal error evaluating a query:\n'
@@ -946,7 +370,6 @@ class GraspQualityNode(Node):
 
     def _on_evaluate(self, request: Trigger.Request,
                      response: Trigger.Response) -> Trigger.Response:
-        self._request_ns, self._request = self._now_ns(), request
         if self._latest is None:
             response.success = False
             response.message = to_json({
@@ -973,42 +396,19 @@ class GraspQualityNode(Node):
                 'recorded_messages': recorder.written, 'recorder_dropped': recorder.dropped}
 
     def _publish_health(self) -> None:
-        statistics = self._statistics
-        mean = (statistics.eval_time_total_us / statistics.grasps
-                if statistics.grasps else 0.0)
-        recording = self._recorder_values()
-        values = {
-            'queries': statistics.queries, 'grasps': statistics.grasps,
-            'invalid_inputs': statistics.invalid_inputs,
-            'internal_errors': statistics.internal_errors,
-            'mean_eval_time_us': mean, 'max_eval_time_us': statistics.eval_time_max_us,
-            **recording,
-        }
-        message = f'{statistics.queries} queries, {statistics.grasps} grasps'
-        level = DiagnosticStatus.OK
-        if statistics.internal_errors or recording['recorder_dropped']:
-            level = DiagnosticStatus.WARN
-        if str(recording['recorder']).startswith('error'):
-            level = DiagnosticStatus.ERROR
-            message += f"; recorder {recording['recorder']}"
-        elif recording['recorder_dropped']:
-            message += f"; recorder dropped {recording['recorder_dropped']} messages"
-        status = DiagnosticStatus(
-            level=level, name=f'{self.get_name()}: node', hardware_id='',
-            message=message,
-            values=[KeyValue(key=k, value=repr(v) if isinstance(v, float) else str(v))
-                    for k, v in values.items()])
+        status = health_status(self.get_name(), self._statistics, self._recorder_values())
         self._health_publisher.publish(DiagnosticArray(
             header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
 
 
 class _StopRequest:
     """
-    SIGINT / SIGTERM handler that asks :func:`main`'s loop to stop between callbacks.
+    SIGINT / SIGTERM handler that asks :func:`main`'s loop, and the query being evaluated, to stop.
 
-    A second SIGINT before the loop stopped (a callback that takes long) raises
-    KeyboardInterrupt there, as Python's default handler would; once the node is closing
-    (the bag being finished), further signals are ignored.
+    The query stops at its next slice (:meth:`requested` is the node's ``interrupted``); a
+    second SIGINT before the loop stopped raises KeyboardInterrupt, as Python's default
+    handler would; once the node is closing (the bag being finished), further signals are
+    ignored.
     """
 
     def __init__(self) -> None:
@@ -1022,6 +422,10 @@ class _StopRequest:
         if self.signal is not None and signum == signal.SIGINT:
             raise KeyboardInterrupt
         self.signal = signum
+
+    def requested(self) -> bool:
+        """Tell whether a stop signal arrived."""
+        return self.signal is not None
 
     def install(self) -> None:
         if threading.current_thread() is not threading.main_thread():
@@ -1041,10 +445,12 @@ def main(args: Optional[Sequence[str]] = None) -> int:
 
     rclpy's own signal handlers are not installed: they shut the context down at once,
     possibly in the middle of a callback.  Instead SIGINT and SIGTERM set a flag that the
-    spin loop checks between callbacks (at least every :data:`SPIN_PERIOD_S`); then the
-    node is destroyed, which closes the bag (summary, indexes, metadata.yaml), and the
-    process exits with status 0.  A second SIGINT interrupts a callback that is still
-    running; signals that arrive while the bag is being closed are ignored.
+    spin loop checks between callbacks (at least every :data:`SPIN_PERIOD_S`) and the query
+    being evaluated checks between slices (it is answered with an ERROR starting
+    :data:`INTERRUPTED_PREFIX`); then the node is destroyed, which closes the bag (summary,
+    indexes, metadata.yaml), and the process exits with status 0.  A second SIGINT
+    interrupts a callback that is still running; signals that arrive while the bag is being
+    closed are ignored.
 
     Parameters
     ----------
@@ -1066,12 +472,16 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     try:
         rclpy.init(args=list(args) if args is not None else sys.argv,
                    signal_handler_options=SignalHandlerOptions.NO)
-        node = GraspQualityNode()
+        node = GraspQualityNode(interrupted=stop.requested)
         executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
         try:
             while stop.signal is None and node.context.ok():
                 executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+            # Service events of the last calls may still be on their way to the recorder.
+            for _ in range(DRAIN_SPINS):
+                if node.context.ok():
+                    executor.spin_once(timeout_sec=SPIN_PERIOD_S / DRAIN_SPINS)
         finally:
             executor.shutdown(timeout_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,0 +1,87 @@
+"""The node's health: counters of what it answered, and the /diagnostics status built from them."""
+
+from typing import Mapping, Union
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+import numpy as np
+
+from .query import QueryOutcome
+
+
+class Statistics:
+    """Counters behind the node's /diagnostics status."""
+
+    def __init__(self) -> None:
+        self.queries = 0
+        self.grasps = 0
+        self.invalid_inputs = 0
+        self.internal_errors = 0
+        self.interrupted = 0
+        self.eval_time_total_us = 0.0
+        self.eval_time_max_us = 0.0
+
+    def add(self, outcome: QueryOutcome) -> None:
+        """Count one answered query."""
+        if outcome.error is not None:
+            self.invalid_inputs += 1
+            return
+        single = outcome.result
+        if single is not None:      # no batch columns for one grasp
+            self.grasps += 1
+            self.invalid_inputs += single.error is not None
+            self.eval_time_total_us += single.eval_time_us
+            self.eval_time_max_us = max(self.eval_time_max_us, single.eval_time_us)
+            return
+        results = outcome.results
+        self.grasps += len(results)
+        self.invalid_inputs += len(results) - int(np.count_nonzero(results.valid))
+        times = results.eval_time_us.tolist()  # Python sums: cheaper than numpy for one
+        if times:
+            self.eval_time_total_us += sum(times)
+            self.eval_time_max_us = max(self.eval_time_max_us, max(times))
+
+
+def health_status(name: str, statistics: Statistics,
+                  recording: Mapping[str, Union[str, int]]) -> DiagnosticStatus:
+    """
+    Build the node's /diagnostics status.
+
+    Parameters
+    ----------
+    name : str
+        The node's name (the status is ``<name>: node``).
+    statistics : Statistics
+        What the node answered so far.
+    recording : mapping
+        ``recorder`` (state, ``error: ...`` when it failed), ``bag``, ``recorded_messages``,
+        ``recorder_dropped``.
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticStatus
+        OK; WARN after an internal error or a dropped bag message; ERROR when the
+        recorder failed.
+
+    """
+    mean = (statistics.eval_time_total_us / statistics.grasps if statistics.grasps else 0.0)
+    values = {
+        'queries': statistics.queries, 'grasps': statistics.grasps,
+        'invalid_inputs': statistics.invalid_inputs,
+        'internal_errors': statistics.internal_errors,
+        'interrupted_queries': statistics.interrupted,
+        'mean_eval_time_us': mean, 'max_eval_time_us': statistics.eval_time_max_us,
+        **recording,
+    }
+    message = f'{statistics.queries} queries, {statistics.grasps} grasps'
+    level = DiagnosticStatus.OK
+    if statistics.internal_errors or recording['recorder_dropped']:
+        level = DiagnosticStatus.WARN
+    if str(recording['recorder']).startswith('error'):
+        level = DiagnosticStatus.ERROR
+        message += f"; recorder {recording['recorder']}"
+    elif recording['recorder_dropped']:
+        message += f"; recorder dropped {recording['recorder_dropped']} messages"
+    return DiagnosticStatus(
+        level=level, name=f'{name}: node', hardware_id='', message=message,
+        values=[KeyValue(key=k, value=repr(v) if isinstance(v, float) else str(v))
+                for k, v in values.items()])
