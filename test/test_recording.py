@@ -4,7 +4,7 @@ import os
 from pathlib import Path
 import re
 
-from bag_samples import (DIAG, decoded_messages, diagnostics, EVENT, PC2, point_cloud,
+from bag_samples import (decoded_messages, DIAG, diagnostics, EVENT, PC2, point_cloud,
                          QOS_KEYS, sections, T0, write_sample_bag)
 from grasp_quality.bag import (bag_info, BagWriter, message_definition, read_bag,
                                type_description_hash)

@@ -9,11 +9,11 @@ import sys
 import textwrap
 import time
 
-from bag_samples import (DIAG, decoded_messages, digest, has_no_footer_or_fails, PC2,
+from bag_samples import (decoded_messages, DIAG, digest, has_no_footer_or_fails, PC2,
                          point_cloud, REPO_ROOT, T0, unclose, write_sample_bag)
 from grasp_quality.bag import bag_info, BagError, BagNotClosedError, BagWriter, read_bag, recover
-import mcap.writer
 from mcap.reader import make_reader
+import mcap.writer
 import pytest
 from rclpy.serialization import serialize_message
 import yaml
@@ -199,8 +199,8 @@ def test_recovery_that_hits_a_file_size_limit_leaves_the_bag_as_it_was(tmp_path)
     assert bag_info(path).closed
 
 
-def test_recovery_that_fails_in_a_later_file_leaves_every_file_as_it_was(tmp_path,
-                                                                          monkeypatch):
+def test_recovery_that_fails_in_a_later_file_leaves_every_file_as_it_was(
+        tmp_path, monkeypatch):
     # A split bag whose writer was killed: every file lacks its end.  The disk fills up
     # while the second file is rewritten, after the first one was rewritten completely.
     path = _killed_bag(tmp_path / 'split', split_bytes=100_000)

@@ -395,7 +395,7 @@ class BagWriter:
                                f'({self._error}); run recover() on it') from self._error
             self._close_file()
             write_metadata_yaml(self._path, bag_metadata(self._files,
-                                                          list(self._topics.values())))
+                                                         list(self._topics.values())))
 
     def __enter__(self) -> 'BagWriter':
         return self
