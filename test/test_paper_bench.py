@@ -8,6 +8,8 @@ from grasp_quality.bench import paper
 from grasp_quality.bench.barrett import BarrettHand, generate_grasps
 from grasp_quality.bench.objects import (Box, Cylinder, paper_objects, ProfilePiece,
                                          SurfaceOfRevolution)
+from grasp_quality.bench.paper_measure import METHODS
+from grasp_quality.bench.paper_report import PAPER, SECTIONS
 import numpy as np
 import pytest
 
@@ -22,8 +24,8 @@ def quick_report(tmp_path_factory):
 def test_report_has_every_section_in_order(quick_report):
     out, _ = quick_report
     text = (out / 'paper.md').read_text()
-    positions = [text.find(heading + '\n') for heading in paper.SECTIONS]
-    assert all(p >= 0 for p in positions), [h for h, p in zip(paper.SECTIONS, positions)
+    positions = [text.find(heading + '\n') for heading in SECTIONS]
+    assert all(p >= 0 for p in positions), [h for h, p in zip(SECTIONS, positions)
                                             if p < 0]
     assert positions == sorted(positions)
     assert 'Reduced run' in text
@@ -51,9 +53,9 @@ def test_raw_numbers_exist_and_parse(quick_report):
     grasps = sum(r['grasps'] for r in loaded['table1']) + loaded['fig3']['grasps']
     assert len(tables['grasps.csv']) == grasps
     for row in loaded['table1']:
-        assert row['paper_grasps'] == paper.PAPER['table1'][row['object']][0]
+        assert row['paper_grasps'] == PAPER['table1'][row['object']][0]
         for engine in ('reference', 'fast'):
-            for method in paper.METHODS:
+            for method in METHODS:
                 assert row['seconds'][engine][method] > 0.0
     assert loaded['fig3']['paper_seconds'] == {
         'p3': 0.735, 'ray_shooting': 0.858, 'epsilon': 94.141}

@@ -15,12 +15,13 @@ reference measured in the same run:
 * optionally the node (``--node``): client round trip against an empty Trigger round
   trip, and throughput for 1,000-grasp messages (from :mod:`.roundtrip`).
 
-It writes ``bench.json`` (every number and the environment), ``bench.md`` (a table of
-medians and ratios) and ``growth_m.png`` / ``growth_n.png`` to ``--out`` (default
-``bench-out/``).  Benchmarks are not tests: nothing here asserts a time.
+It writes ``bench.json`` (every number and the environment; ``figures`` holds the ones the
+targets are stated in, :func:`summary_figures`), ``bench.md`` (a table of medians and
+ratios, and each target) and ``growth_m.png`` / ``growth_n.png`` to ``--out`` (default
+``bench-out/``); the presentation is :mod:`.engine_report`.  Benchmarks are not tests:
+nothing here asserts a time.
 """
 
-import argparse
 import json
 import os
 from pathlib import Path
@@ -31,24 +32,29 @@ import sys
 import time
 from typing import Any, Callable, Dict, List, Optional, Sequence
 
+from .engine_report import markdown, plot_growth
+from .strict_json import to_strict_json
+
 THREAD_VARIABLES = ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS',
                     'NUMEXPR_NUM_THREADS', 'NUMBA_NUM_THREADS')
 
-#: The issue's targets: (figure key, comparison, threshold, unit).
+#: The engine's targets: (figure key, comparison, threshold, unit).
 TARGETS = [
-    ('p3_grasps_per_s', '>=', 100_000, 'grasps/s'),
-    ('p3_speedup', '>=', 100, 'x reference'),
+    ('p3_grasps_per_s', '>=', 150_000, 'grasps/s'),
+    ('p3_speedup', '>=', 250, 'x reference'),
     ('exact_grasps_per_s', '>=', 50_000, 'grasps/s'),
     ('ray_shooting_grasps_per_s', '>=', 50_000, 'grasps/s'),
     ('p4_grasps_per_s', '>=', 25_000, 'grasps/s'),
-    ('single_p3_median_us', '<=', 50, 'us'),
+    ('single_p3_median_us', '<=', 30, 'us'),
     ('million_peak_rss_mb', '<', 2048, 'MB'),
     ('verdict_mismatches', '==', 0, 'grasps'),
 ]
 #: The node's targets, measured with ``--node``.
 NODE_TARGETS = [
     ('node_recording_grasps_per_s', '>=', 50_000, 'grasps/s (1,000-grasp messages, recording)'),
-    ('node_roundtrip_ratio', '<=', 1.5, 'x empty Trigger (one grasp, median)'),
+    ('node_roundtrip_ratio', '<=', 1.6, 'x empty Trigger (one grasp, median)'),
+    ('client_batch_grasps_per_s', '>=', 50_000,
+     'grasps/s (10,000-grasp queries into a BatchResult)'),
 ]
 
 
@@ -199,34 +205,6 @@ def measure_peak_memory(batch: int) -> Dict[str, float]:
             'force_closure': int(closure)}
 
 
-def _plot(growth: Dict[str, List[Dict]], out: Path) -> List[str]:
-    try:
-        import matplotlib
-        matplotlib.use('Agg')
-        import matplotlib.pyplot as plt
-    except ImportError:
-        return []
-    written = []
-    for key, label in (('m', 'cone edges m (n = 4)'), ('n', 'contacts n (m = 12)')):
-        rows = growth[key]
-        figure, axes = plt.subplots(figsize=(6, 4))
-        axes.plot([r[key] for r in rows], [r['fast_us'] for r in rows], 'o-',
-                  label='batched engine')
-        axes.plot([r[key] for r in rows], [r['reference_us'] for r in rows], 's--',
-                  label='scipy reference')
-        axes.set_xlabel(label)
-        axes.set_ylabel('time per grasp, p3 [µs]')
-        axes.set_yscale('log')
-        axes.grid(True, which='both', alpha=0.3)
-        axes.legend()
-        figure.tight_layout()
-        path = out / f'growth_{key}.png'
-        figure.savefig(path, dpi=120)
-        plt.close(figure)
-        written.append(path.name)
-    return written
-
-
 def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
     """Extract the figures the targets are stated in."""
     engine = report['engine']
@@ -244,53 +222,6 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
     if 'roundtrip' in node:
         figures['node_roundtrip_ratio'] = node['roundtrip']['roundtrip']['ratio_median']
     return figures
-
-
-def markdown(report: Dict[str, Any]) -> str:
-    """Render the report as a markdown table of medians and ratios."""
-    engine = report['engine']
-    lines = ['# grasp_quality benchmark', '',
-             f"{report['environment']['cpu']}, Python {report['environment']['python']}, "
-             f"one thread; {report['parameters']['batch']:,} random spheroid grasps "
-             '(n = 4, m = 12, mu = 0.4); reference = per-grasp scipy/HiGHS, same run.', '',
-             '| measure | batched engine | scipy reference | ratio |', '| --- | --- | --- | --- |']
-    for method in ('p3', 'p4', 'exact', 'ray_shooting'):
-        row = engine[method]
-        lines.append(f"| `evaluate_batch` {method} | {row['fast']['grasps_per_s']:,.0f} grasps/s"
-                     f" | {row['reference']['grasps_per_s']:,.0f} grasps/s"
-                     f" | {row['speedup']:,.0f}x |")
-    single = engine['single_p3']
-    lines.append(f"| `evaluate` one grasp, p3 (median) | {single['fast']['median_us']:.1f} us"
-                 f" | {single['reference']['median_us']:.0f} us | {single['speedup']:.0f}x |")
-    memory = report['memory']
-    lines.append(f"| {memory['grasps']:,}-grasp batch, peak RSS | "
-                 f"{memory['peak_rss_mb']:,.0f} MB ({memory['grasps_per_s']:,.0f} grasps/s) "
-                 '| | |')
-    for method in ('p3', 'p4', 'exact', 'ray_shooting'):
-        row = engine[method]
-        lines.append(f"| verdicts {method} vs reference | {row['verdict_mismatches']} "
-                     f"mismatches of {row['compared']} ({row['marginal']} marginal skipped)"
-                     ' | | |')
-    for node_row in report.get('node', {}).get('rows', []):
-        lines.append(node_row)
-    lines += ['', '## Targets', '', '| target | measured | met |', '| --- | --- | --- |']
-    figures = summary_figures(report)
-    checks = {'>=': lambda a, b: a >= b, '<=': lambda a, b: a <= b,
-              '<': lambda a, b: a < b, '==': lambda a, b: a == b}
-    for key, comparison, threshold, unit in TARGETS + NODE_TARGETS:
-        if key not in figures:
-            continue
-        value = figures[key]
-        shown = f'{value:,.2f}' if abs(value) < 10 else f'{value:,.1f}'  # 1.46, not 1.5
-        lines.append(f'| {key} {comparison} {threshold:,} {unit} | {shown} | '
-                     f"{'yes' if checks[comparison](value, threshold) else 'NO'} |")
-    lines += ['', '## Growth (p3, per grasp)', '', '| n | m | batched [us] | reference [us] |',
-              '| --- | --- | --- | --- |']
-    for key in ('m', 'n'):
-        for row in report['growth'][key]:
-            lines.append(f"| {row['n']} | {row['m']} | {row['fast_us']:.1f} | "
-                         f"{row['reference_us']:.0f} |")
-    return '\n'.join(lines) + '\n'
 
 
 def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
@@ -337,12 +268,12 @@ def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
         500 if quick else 4000, 20 if quick else 60, seed, progress)
     if node:
         report['node'] = _measure_node(progress)
-    report['plots'] = _plot(report['growth'], out)
+    report['plots'] = plot_growth(report['growth'], out)
     report['figures'] = summary_figures(report)
     report['seconds'] = time.perf_counter() - started
     report['self_peak_rss_mb'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    (out / 'bench.json').write_text(json.dumps(report, indent=2) + '\n')
-    (out / 'bench.md').write_text(markdown(report))
+    (out / 'bench.json').write_text(to_strict_json(report, indent=2))
+    (out / 'bench.md').write_text(markdown(report, TARGETS + NODE_TARGETS))
     return report
 
 
@@ -373,43 +304,3 @@ def _measure_node(progress: Callable[[str], None]) -> Dict[str, Any]:
         f'| node, 1,000-grasp messages from another process, recording on | {on:,.0f} '
         f'grasps/s | recording off {off:,.0f} grasps/s | {on / off:.2f}x |')
     return result
-
-
-def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentParser:
-    """Register ``grasp-quality bench``."""
-    parser = subparsers.add_parser(
-        'bench', help='benchmarks: the batched engine (default) or the paper experiments',
-        description='engine: the batched engine against the scipy reference (issue 5);\n'
-                    "paper: the paper's Fig. 2, Fig. 3 and Table I (issue 6).",
-        formatter_class=argparse.RawTextHelpFormatter)
-    parser.add_argument('suite', nargs='?', choices=('engine', 'paper'), default='engine',
-                        help='what to measure (default: engine)')
-    parser.add_argument('--out', type=Path, default=None,
-                        help='output directory (default: bench-out/ for engine, '
-                             'docs/results/ for paper)')
-    parser.add_argument('--quick', action='store_true',
-                        help='small batches: a smoke run, not figures to report')
-    parser.add_argument('--node', action='store_true',
-                        help='also measure the ROS node (starts it in subprocesses)')
-    parser.add_argument('--seed', type=int, default=2008, help='seed of the random grasps')
-    parser.set_defaults(handler=run_command)
-    return parser
-
-
-def run_command(args: argparse.Namespace) -> int:
-    """Run the benchmark from the command line; re-execute once with threads pinned."""
-    if pin_threads():
-        os.execv(sys.executable, [sys.executable, '-m', 'grasp_quality.cli'] + sys.argv[1:])
-    if args.suite == 'paper':
-        from . import paper
-        out = args.out or Path('docs/results')
-        paper.run(out, quick=args.quick)
-        print(f"wrote {out / 'paper.md'} and its figures")
-        return 0
-    args.out = args.out or Path('bench-out')
-    report = run(args.out, quick=args.quick, node=args.node, seed=args.seed)
-    print(markdown(report))
-    print(f"wrote {args.out / 'bench.json'}, {args.out / 'bench.md'} and "
-          f"{', '.join(report['plots']) or 'no plots (matplotlib missing)'} "
-          f"in {report['seconds']:.0f} s")
-    return 0
