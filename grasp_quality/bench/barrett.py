@@ -32,7 +32,7 @@ The starting posture (Fig. 4)
 sphere of radius r_h (the object's bounding radius + 0.2 m) around the object's origin, with
 z_h pointing at the origin; ``q3`` in [0, pi] is the spread s (the BH-8's range is
 0-180 deg); ``q4`` in [0, 2 pi] rolls the palm about z_h (from the tangent frame of
-CONVENTIONS.md).  Each parameter is uniform in its interval, from a seeded generator.
+docs/conventions.md).  Each parameter is uniform in its interval, from a seeded generator.
 (Fig. 4 only gives the intervals; this assignment of names to intervals is ours.)
 
 The procedure
