@@ -36,8 +36,8 @@ __all__ = ['FileRecovery', 'RecoveryReport', 'recover']
 log = logging.getLogger(__name__)
 
 _LIBRARY = 'grasp_quality.bag (recovered)'
-# A file set aside by a recovery that was interrupted (a crash between two renames):
-# it is the original and is read again.
+# An unclosed file set aside as <file>.orig, with <file> incomplete beside it, is what an
+# interrupted in-place rewrite leaves: the .orig holds the data and is read again.
 _ORIGINAL_SUFFIX = '.orig'
 # The new file while it is written; renamed over the original once complete.
 _RECOVERING_SUFFIX = '.recovering'
