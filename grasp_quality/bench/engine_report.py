@@ -91,7 +91,10 @@ def markdown(report: Dict[str, Any], targets: Sequence[Target]) -> str:
         if key not in figures:
             continue
         value = figures[key]
-        shown = f'{value:,.2f}' if abs(value) < 10 else f'{value:,.1f}'  # 1.46, not 1.5
+        if isinstance(value, int):
+            shown = f'{value:,}'
+        else:
+            shown = f'{value:,.2f}' if abs(value) < 10 else f'{value:,.1f}'  # 1.46, not 1.5
         lines.append(f'| {key} {comparison} {threshold:,} {unit} | {shown} | '
                      f"{'yes' if checks[comparison](value, threshold) else 'NO'} |")
     lines += ['', '## Growth (p3, per grasp)', '', '| n | m | batched [us] | reference [us] |',
