@@ -5,9 +5,9 @@ import math
 from grasp_quality import evaluate, evaluate_batch
 from grasp_quality.core import BatchEvaluator
 from grasp_quality.core import make_grasp, primitive_wrenches
-from grasp_quality.core.batched import _certain_rank
 from grasp_quality.core.central_axis import central_axis_lp
 from grasp_quality.core.linprog import solve_lp
+from grasp_quality.core.qr_rank import certain_rank
 from grasp_quality.core.random_grasps import box_contacts, spheroid_grasps
 from grasp_quality.core.simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from grasp_quality.core.tolerances import RANK_TOL
@@ -98,7 +98,7 @@ def test_certain_rank_is_the_svd_rank_or_declines(rows, columns, seed, kind, dro
         used = np.concatenate([used, np.zeros(3, dtype=bool)])
         matrix = extra
     normal = np.full(rows, np.nan)
-    certain = _certain_rank(np.ascontiguousarray(matrix), 2, used, normal)
+    certain = certain_rank(np.ascontiguousarray(matrix), 2, used, normal)
     singular = np.linalg.svd(base, compute_uv=False)
     svd_rank = int(np.count_nonzero(singular > RANK_TOL * max(1.0, singular[0])))
     if certain < 0:
@@ -124,16 +124,16 @@ def test_certain_rank_declines_a_rank_the_qr_diagonal_misjudges():
     matrix[2, 5:9] = small
     singular = np.linalg.svd(matrix, compute_uv=False)
     assert np.count_nonzero(singular > RANK_TOL) == 3
-    assert _certain_rank(matrix, 0, np.ones(9, dtype=bool), np.empty(3)) == -1
+    assert certain_rank(matrix, 0, np.ones(9, dtype=bool), np.empty(3)) == -1
 
 
 def test_certain_rank_declines_non_finite_and_empty():
     normal = np.empty(6)
     matrix = np.ones((6, 8))
-    assert _certain_rank(matrix, 0, np.zeros(8, dtype=bool), normal) == -1
+    assert certain_rank(matrix, 0, np.zeros(8, dtype=bool), normal) == -1
     matrix[2, 3] = np.nan
-    assert _certain_rank(matrix, 0, np.ones(8, dtype=bool), normal) == -1
-    assert _certain_rank(np.eye(6), 0, np.ones(6, dtype=bool), normal) == 6
+    assert certain_rank(matrix, 0, np.ones(8, dtype=bool), normal) == -1
+    assert certain_rank(np.eye(6), 0, np.ones(6, dtype=bool), normal) == 6
 
 
 def test_simplex_matches_highs_on_grasp_lps():
@@ -223,6 +223,8 @@ def test_evaluate_one_equals_a_batch_of_one(grasp, methods, direction):
                                normal_direction=direction)
     alone = evaluator.evaluate_one(points, normals, friction)
     assert _untimed(alone) == _row(evaluator([points], [normals], [friction]), 0)
+    # ... and the grasp's row in a batch of two, which takes the general path.
+    assert _untimed(alone) == _row(evaluator([points] * 2, [normals] * 2, [friction] * 2), 1)
     assert _untimed(alone) == _untimed(evaluate(points, normals, friction, grasp.cone_edges,
                                                 methods, direction))
 
@@ -231,8 +233,10 @@ def test_evaluate_one_equals_a_batch_of_one(grasp, methods, direction):
 @given(grasps(), st.sampled_from(['p3', 'p4', 'exact', 'ray_shooting', 'p3,epsilon']),
        st.sampled_from(['column', 'per contact', 'none', 'nan', 'negative']),
        st.sampled_from(['plain', 'float32', 'strided', 'zero normal']))
-def test_evaluate_rows_equals_evaluate_one(grasp, methods, friction_kind, layout):
-    # The node's path for a cloud of one grasp: the rows as the cloud stores them.
+def test_evaluate_one_of_cloud_columns_equals_the_general_path(grasp, methods, friction_kind,
+                                                               layout):
+    # The node's path for a cloud of one grasp: the columns of the rows the cloud stores,
+    # as the one-grasp path gets them, against the same grasp inside a larger batch.
     points, normals = grasp.points, grasp.normals.copy()
     count, dimension = points.shape
     friction = np.full(count, grasp.friction)
@@ -250,21 +254,20 @@ def test_evaluate_rows_equals_evaluate_one(grasp, methods, friction_kind, layout
         rows = np.repeat(rows, 2, axis=1)[:, ::2]
     evaluator = BatchEvaluator(cone_edges=grasp.cone_edges, method=methods)
     own = grasp.friction if friction_kind == 'none' else rows[:, -1]
-    expected = evaluator.evaluate_one(rows[:, :dimension], rows[:, dimension:2 * dimension],
-                                      own)
-    assert _untimed(evaluator.evaluate_rows(rows, grasp.friction)) == _untimed(expected)
+    point_columns, normal_columns = rows[:, :dimension], rows[:, dimension:2 * dimension]
+    alone = evaluator.evaluate_one(point_columns, normal_columns, own)
+    batch = evaluator([point_columns] * 2, [normal_columns] * 2, [own] * 2)
+    assert _untimed(alone) == _row(batch, 0) == _row(batch, 1)
 
 
-def test_evaluate_rows_refuses_what_are_not_rows():
-    evaluator = BatchEvaluator()
-    for rows in (np.zeros((4, 3)), np.zeros((4, 8)), np.zeros(6)):
-        with pytest.raises(ValueError, match='rows must have shape'):
-            evaluator.evaluate_rows(rows)
-    # Rows of something else than numbers are a grasp's error, as in a batch.
-    rows = np.array([[1, 0, 0, 1, 0, 0]] * 3, dtype=object)
-    rows[1, 2] = 'a'
-    result = evaluator.evaluate_rows(rows)
+def test_contacts_that_are_not_numbers_are_a_grasps_error():
+    # As in a batch: a result with the error, not an exception.
+    points = np.array([[1, 0, 0]] * 3, dtype=object)
+    points[1, 2] = 'a'
+    normals = np.array([[1.0, 0.0, 0.0]] * 3)
+    result = BatchEvaluator().evaluate_one(points, normals)
     assert not result.valid and 'numeric' in result.error
+    assert BatchEvaluator()([points], [normals]).errors == [result.error]
 
 
 @pytest.mark.parametrize('methods', ['p3', 'p4,exact,ray_shooting', 'exact,p3,epsilon'])
@@ -306,14 +309,14 @@ def test_a_batch_of_one_equals_its_row_in_a_larger_batch(methods):
     assert not whole.valid[7] and not whole.valid[9]
 
 
-def test_chunks_do_not_change_results():
+def test_slices_do_not_change_results():
     points, normals = spheroid_grasps(np.random.default_rng(7), 100)
     whole = evaluate_batch(points, normals, friction=0.4, method='p3,exact')
     calls = []
-    chunked = evaluate_batch(points, normals, friction=0.4, method='p3,exact', chunk_size=7,
-                             progress=lambda done, total: calls.append(done))
-    np.testing.assert_array_equal(whole.quality, chunked.quality)
-    np.testing.assert_array_equal(whole.margin, chunked.margin)
+    sliced = evaluate_batch(points, normals, friction=0.4, method='p3,exact', slice_size=7,
+                            progress=lambda done, total: calls.append(done))
+    np.testing.assert_array_equal(whole.quality, sliced.quality)
+    np.testing.assert_array_equal(whole.margin, sliced.margin)
     assert calls[-1] == 100 and len(calls) >= 15
 
 

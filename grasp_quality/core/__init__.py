@@ -7,8 +7,10 @@ shooting and Ferrari-Canny epsilon.
 """
 
 from .contacts import Grasp, InvalidGraspError, make_grasp
-from .evaluate import (BatchEvaluator, evaluate, evaluate_batch, evaluate_grasp,
-                       resolve_methods)
+from .evaluate import evaluate, evaluate_batch
+from .evaluator import BatchEvaluator
+from .methods import resolve_methods
+from .reference import evaluate_grasp
 from .results import BatchResult, GraspResult, MethodOutcome, METHODS
 from .wrenches import primitive_wrenches, WrenchSet
 

@@ -186,7 +186,7 @@ class BatchResult:
     force_closure, marginal, valid : (B,) ndarray of bool
     quality, q_p3, q_p4, margin, z_star, epsilon : (B,) ndarray of float
     object_radius, eval_time_us : (B,) ndarray of float
-        Torque scale used, and evaluation time (per grasp; amortised over a chunk on the
+        Torque scale used, and evaluation time (per grasp; amortised over a slice on the
         batched engine).
     n_contacts, dimension : (B,) ndarray of int
     friction : list of (float or tuple of float), length B

@@ -1,0 +1,187 @@
+"""
+:class:`BatchEvaluator`: evaluate_batch's arguments checked once, for a loop of calls.
+
+It holds the two engines' dispatch:
+
+* ``engine='fast'`` (default): grasps are grouped by shape, validated and turned into
+  wrenches by the compiled kernels (:mod:`.groups`, :mod:`.batched`), in slices of
+  ``slice_size`` grasps so memory stays bounded; a single grasp takes :mod:`.one_grasp`.
+  Grasps the kernels leave undecided (near a boundary, Prop. 5's m_ball case, mixed
+  frictional and frictionless contacts) and epsilon go through the reference functions.
+* ``engine='reference'``: one :func:`~.contacts.make_grasp` and one
+  ``scipy.optimize.linprog`` call per LP, per grasp (:mod:`.reference`): the
+  straightforward implementation the tests compare the fast engine against.
+"""
+
+from typing import Callable, Optional, Sequence, Union
+
+from numpy.typing import ArrayLike
+
+from .columns import BatchColumns
+from .contacts import InvalidGraspError, NORMAL_DIRECTIONS
+from .groups import batch_to_groups, evaluate_group, per_grasp
+from .methods import MethodSpec, resolve_methods
+from .one_grasp import evaluate_one_grasp
+from .results import BatchResult, GraspResult
+from .shared_arguments import SharedArguments
+
+ENGINES = ('fast', 'reference')
+#: Grasps per kernel call at most (``slice_size``): bounds the engine's memory.
+DEFAULT_SLICE = 2048
+ProgressCallback = Callable[[int, int], None]
+
+
+class BatchEvaluator:
+    """
+    :func:`~.evaluate.evaluate_batch` with its batch-wide arguments checked once.
+
+    A planner (or the node) that evaluates grasp after grasp with the same parameters keeps
+    one evaluator: each call then pays only for its grasps.  ``BatchEvaluator(**kw)(points,
+    normals, friction)`` equals ``evaluate_batch(points, normals, friction, **kw)``.
+
+    Parameters
+    ----------
+    cone_edges, method, normal_direction, torque_origin, object_radius, engine, slice_size
+        As for :func:`~.evaluate.evaluate_batch`.
+
+    Raises
+    ------
+    ValueError
+        For an unknown method, normal direction or engine (an :class:`InvalidGraspError`
+        for the normal direction, as :func:`~.evaluate.evaluate_batch` raises it).
+
+    """
+
+    def __init__(self, cone_edges: int = 12, method: MethodSpec = 'p3',
+                 normal_direction: str = 'outward', torque_origin: Optional[ArrayLike] = None,
+                 object_radius: Optional[float] = None, engine: str = 'fast',
+                 slice_size: int = DEFAULT_SLICE) -> None:
+        methods = resolve_methods(method)
+        if normal_direction not in NORMAL_DIRECTIONS:
+            raise InvalidGraspError(
+                f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
+        if engine not in ENGINES:
+            raise ValueError(f"engine must be 'fast' or 'reference', got {engine!r}")
+        self.methods = methods
+        self.engine = engine
+        self.slice_size = max(1, int(slice_size))
+        self._arguments = SharedArguments(cone_edges, normal_direction, torque_origin,
+                                          object_radius, methods)
+        # One grasp goes straight to the kernels, unless epsilon (qhull) is asked for.
+        self._one_grasp = engine == 'fast' and 'epsilon' not in methods
+
+    def evaluate_one(self, points: ArrayLike, normals: ArrayLike,
+                     friction: ArrayLike = 0.5) -> GraspResult:
+        """
+        Evaluate one grasp: ``self([points], [normals], [friction])[0]``, built directly.
+
+        Parameters
+        ----------
+        points : (n, d) array_like
+            Contact points.
+        normals : (n, d) array_like
+            Surface normals.
+        friction : float or (n,) array_like
+            One coefficient, or one per contact.
+
+        Returns
+        -------
+        GraspResult
+            Invalid input gives a result with ``error`` set, as in a batch.
+
+        """
+        if self._one_grasp:
+            result = evaluate_one_grasp(points, normals, friction, self._arguments)
+            if result is not None:
+                return result
+        return self._evaluate([points], [normals], [friction], None)[0]
+
+    def stack(self, results: Sequence[GraspResult]) -> BatchResult:
+        """
+        Gather results of this evaluator's methods into the BatchResult a call would give.
+
+        Parameters
+        ----------
+        results : sequence of GraspResult
+            B results, e.g. of :meth:`evaluate_one`.
+
+        Returns
+        -------
+        BatchResult
+            Equal, timing aside, to calling the evaluator on the B grasps.
+
+        """
+        columns = BatchColumns(len(results), self.methods)
+        for index, result in enumerate(results):
+            columns.put_result(index, result)
+        return columns.to_result(self._arguments.result_fields)
+
+    def __call__(self, points: Union[ArrayLike, Sequence[ArrayLike]],
+                 normals: Union[ArrayLike, Sequence[ArrayLike]],
+                 friction: Union[ArrayLike, Sequence[ArrayLike]] = 0.5,
+                 progress: Optional[ProgressCallback] = None) -> BatchResult:
+        """
+        Evaluate many grasps, as :func:`~.evaluate.evaluate_batch` (same arguments and result).
+
+        Parameters
+        ----------
+        points : (B, n, d) array_like or sequence of (n_b, d) array_like
+            Contact points of each grasp.
+        normals : like ``points``
+            Surface normals of each grasp.
+        friction : float, (B,) array_like, (B, n) array_like or sequence
+            One coefficient for all, one per grasp, or one per contact of each grasp.
+        progress : callable(done, total), optional
+            Called after each slice with the number of grasps evaluated so far.
+
+        Returns
+        -------
+        BatchResult
+
+        """
+        count = len(points)
+        if len(normals) != count:
+            raise ValueError(f'normals has {len(normals)} entries for {count} grasps')
+        if count == 1 and self._one_grasp:     # a batch of one is its grasp's result
+            friction_0 = friction if isinstance(friction, float) else per_grasp(
+                friction, 1, 'friction')[0]
+            result = evaluate_one_grasp(points[0], normals[0], friction_0, self._arguments)
+            if result is not None:
+                if progress is not None:
+                    progress(1, 1)
+                return self.stack([result])
+        return self._evaluate(points, normals, friction, progress)
+
+    def _evaluate(self, points, normals, friction,
+                  progress: Optional[ProgressCallback]) -> BatchResult:
+        """Evaluate a batch on the general path of the evaluator's engine."""
+        count = len(points)
+        arguments = self._arguments
+        columns = BatchColumns(count, self.methods)
+        done = [0]
+
+        def report(amount: int) -> None:
+            done[0] += amount
+            if progress is not None and amount:
+                progress(done[0], count)
+
+        if self.engine == 'reference':
+            friction_list = per_grasp(friction, count, 'friction')
+            for index in range(count):
+                columns.put_result(index, arguments.reference(points[index], normals[index],
+                                                              friction_list[index]))
+                if (index + 1) % 256 == 0 or index + 1 == count:
+                    report((index + 1) - done[0])
+            return columns.to_result(arguments.result_fields)
+        groups, irregular = batch_to_groups(points, normals, friction, count)
+        friction_list = None
+        for index in irregular:
+            if friction_list is None:
+                friction_list = per_grasp(friction, count, 'friction')
+            columns.put_result(index, arguments.reference(points[index], normals[index],
+                                                          friction_list[index]))
+        report(len(irregular))
+        for indices, group_points, group_normals, group_friction in groups:
+            evaluate_group(columns, indices, group_points, group_normals, group_friction,
+                           arguments, self.slice_size, report)
+        return columns.to_result(arguments.result_fields)

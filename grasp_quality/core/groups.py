@@ -1,0 +1,222 @@
+"""
+The batched engine's bookkeeping: groups of one shape, each evaluated slice by slice.
+
+:func:`batch_to_groups` gathers the grasps of equal shape (B, n, d) into arrays;
+:func:`evaluate_group` validates a group with :func:`.batched.prepare_group`, splits it by
+cone layout and runs the kernels on slices of at most ``slice_size`` grasps, so memory stays
+bounded; whatever the kernels leave undecided goes to the reference functions.
+"""
+
+import time
+from typing import Callable, Dict, List
+
+import numpy as np
+
+from . import batched, kernels
+from .columns import BatchColumns
+from .contacts import Grasp
+from .methods import METHOD_FUNCTIONS
+from .reasons import kernel_reason, MARGIN_METHODS
+from .results import VALUE_FIELDS
+from .shared_arguments import SharedArguments
+from .wrenches import primitive_wrenches
+
+
+def per_grasp(value, count: int, name: str) -> list:
+    """Broadcast a batch argument to one entry per grasp."""
+    # Test for sequences first: np.ndim cannot look at a ragged list of arrays.
+    if not isinstance(value, (list, tuple, np.ndarray)):
+        return [value] * count
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        return [value] * count
+    if len(value) != count:
+        raise ValueError(f'{name} has {len(value)} entries for {count} grasps')
+    return list(value)
+
+
+def batch_to_groups(points, normals, friction, count: int):
+    """
+    Split the batch into groups of equal shape, and grasps that fit no array.
+
+    Returns
+    -------
+    groups : list of (indices, points, normals, friction)
+        ``(G,)`` indices into the batch and float64 arrays (G, n, d), (G, n, d), (G, n).
+    irregular : list of int
+        Grasps whose arrays could not be formed (the reference path explains why).
+
+    """
+    if isinstance(points, np.ndarray) and points.ndim == 3 and \
+            isinstance(normals, np.ndarray) and normals.shape == points.shape and \
+            points.shape[1] > 0 and points.shape[2] in (2, 3):
+        shape = points.shape[:2]
+        try:
+            friction_array = np.asarray(friction, dtype=np.float64)
+            if friction_array.ndim == 1 and friction_array.shape[0] == count:
+                friction_array = friction_array[:, None]
+            friction_array = np.broadcast_to(friction_array, shape)
+        except (TypeError, ValueError):
+            pass
+        else:
+            return [(np.arange(count), points.astype(np.float64, copy=False),
+                     normals.astype(np.float64, copy=False), friction_array)], []
+    friction_list = per_grasp(friction, count, 'friction')
+    normal_list = per_grasp(normals, count, 'normals')
+    by_shape: Dict[tuple, List[int]] = {}
+    arrays = []
+    irregular = []
+    for index in range(count):
+        try:
+            p = np.asarray(points[index], dtype=np.float64)
+            q = np.asarray(normal_list[index], dtype=np.float64)
+            f = np.asarray(friction_list[index], dtype=np.float64)
+        except (TypeError, ValueError):
+            irregular.append(index)
+            arrays.append(None)
+            continue
+        if (p.ndim != 2 or p.shape != q.shape or p.shape[0] == 0
+                or p.shape[1] not in (2, 3) or f.shape not in ((), (p.shape[0],))):
+            irregular.append(index)
+            arrays.append(None)
+            continue
+        arrays.append((p, q, np.broadcast_to(f, p.shape[:1])))
+        by_shape.setdefault(p.shape, []).append(index)
+    groups = []
+    for indices in by_shape.values():
+        groups.append((np.array(indices), np.stack([arrays[i][0] for i in indices]),
+                       np.stack([arrays[i][1] for i in indices]),
+                       np.stack([arrays[i][2] for i in indices])))
+    return groups, irregular
+
+
+def arrays_to_grasp(points, unit_normals, friction, cone_edges, origin, radius) -> Grasp:
+    """Wrap arrays already validated and normalised by :func:`.batched.prepare_group`."""
+    arrays = [np.array(a, dtype=np.float64)
+              for a in (points, unit_normals, friction, origin)]
+    for array in arrays:
+        array.setflags(write=False)
+    return Grasp(points=arrays[0], normals=arrays[1], friction=arrays[2],
+                 cone_edges=int(cone_edges), torque_origin=arrays[3],
+                 object_radius=float(radius))
+
+
+def _store_decisions(columns: BatchColumns, indices, method: str, code, value, detail, gap,
+                     z_star) -> np.ndarray:
+    """Store the compiled decisions of one method; return the slice's rows left undecided."""
+    decided = code != kernels.NEEDS_REFERENCE
+    rows = indices[decided]
+    columns.verdicts[method][rows] = code[decided] == kernels.CLOSURE
+    columns.values[VALUE_FIELDS[method]][rows] = value[decided]
+    reasons = columns.reasons[method]
+    cache: Dict[tuple, str] = {}
+    quotes_z = method in MARGIN_METHODS
+    for row, c, d, g, z in zip(rows.tolist(), code[decided].tolist(),
+                               detail[decided].tolist(), gap[decided].tolist(),
+                               z_star[decided].tolist()):
+        if quotes_z and c in (kernels.CLOSURE, kernels.NOT_CLOSURE):
+            reasons[row] = kernel_reason(method, c, d, g, z)
+            continue
+        text = cache.get((c, d))
+        if text is None:
+            text = cache[(c, d)] = kernel_reason(method, c, d, g, z)
+        reasons[row] = text
+    return np.flatnonzero(~decided)
+
+
+def _evaluate_slice(columns: BatchColumns, indices, points, unit_normals, friction, radius,
+                    origin, arguments: SharedArguments) -> None:
+    """Evaluate a slice of valid, prepared grasps sharing shape and cone layout."""
+    start = time.perf_counter()
+    count = points.shape[0]
+    zeros = np.zeros(count)
+    pending: Dict[int, List[str]] = {}
+    for method in arguments.methods:
+        if method == 'epsilon':
+            undecided = np.arange(count)
+        else:
+            code, value, detail, z_star = batched.run_group(
+                method, points, unit_normals, friction, int(arguments.cone_edges), origin,
+                radius)
+            gap = 1.0 - z_star if method in MARGIN_METHODS else zeros
+            undecided = _store_decisions(columns, indices, method, code, value, detail, gap,
+                                         z_star)
+        for row in undecided.tolist():
+            pending.setdefault(row, []).append(method)
+    elapsed = time.perf_counter() - start
+    columns.eval_time_us[indices] = elapsed / count * 1e6
+    columns.valid[indices] = True
+    columns.object_radius[indices] = radius
+    uniform = (friction == friction[:, :1]).all(axis=1)
+    first = friction[:, 0].tolist()
+    for row, index in enumerate(indices.tolist()):
+        columns.friction[index] = (first[row] if uniform[row]
+                                   else tuple(friction[row].tolist()))
+    for row, methods in pending.items():
+        started = time.perf_counter()
+        wrenches = primitive_wrenches(arrays_to_grasp(
+            points[row], unit_normals[row], friction[row], arguments.cone_edges, origin,
+            radius[row]))
+        for method in methods:
+            columns.put_outcome(int(indices[row]), method, METHOD_FUNCTIONS[method](wrenches))
+        columns.eval_time_us[indices[row]] += (time.perf_counter() - started) * 1e6
+
+
+def evaluate_group(columns: BatchColumns, indices, points, normals, friction,
+                   arguments: SharedArguments, slice_size: int,
+                   report: Callable[[int], None]) -> None:
+    """
+    Evaluate a group of grasps of one shape into ``columns``.
+
+    Parameters
+    ----------
+    columns : BatchColumns
+        The batch's output columns.
+    indices : (G,) int ndarray
+        The group's grasps' positions in the batch.
+    points, normals : (G, n, d) float64 ndarray
+        Contact points and normals as given.
+    friction : (G, n) float64 ndarray
+        Friction coefficients.
+    arguments : SharedArguments
+        The batch-wide arguments.
+    slice_size : int
+        Grasps per kernel call at most.
+    report : callable(int)
+        Called with the number of grasps done after each slice.
+
+    """
+    count, n, dimension = points.shape
+    columns.n_contacts[indices] = n
+    columns.dimension[indices] = dimension
+    validated = arguments.validated(dimension)
+    if validated is None:
+        for row in range(count):
+            columns.put_result(int(indices[row]), arguments.reference(
+                points[row], normals[row], friction[row]))
+        report(count)
+        return
+    cone_edges, origin, given_radius = validated
+    good, unit, radius = batched.prepare_group(
+        points, normals, np.ascontiguousarray(friction), cone_edges, arguments.sign, origin,
+        given_radius)
+    frictional = (friction > 0).all(axis=1)
+    if good.all() and frictional.all():            # the common case: one layout
+        layouts = [np.arange(count)]
+    else:
+        for row in np.flatnonzero(~good):
+            columns.put_result(int(indices[row]),
+                               arguments.reference(points[row], normals[row], friction[row]))
+        report(int((~good).sum()))
+        frictionless = (friction == 0).all(axis=1)
+        for row in np.flatnonzero(good & ~frictional & ~frictionless):
+            columns.put_result(int(indices[row]),
+                               arguments.reference(points[row], normals[row], friction[row]))
+        report(int((good & ~frictional & ~frictionless).sum()))
+        layouts = [np.flatnonzero(good & frictional), np.flatnonzero(good & frictionless)]
+    for rows in layouts:
+        for start in range(0, rows.size, slice_size):
+            part = rows[start:start + slice_size]
+            _evaluate_slice(columns, indices[part], points[part], unit[part],
+                            np.ascontiguousarray(friction[part]), radius[part], origin,
+                            arguments)
+            report(part.size)
