@@ -284,6 +284,83 @@ def test_invalid_input_raises_a_specific_error(arguments, message):
     assert message in str(info.value)
 
 
+def _huge(kind):
+    """Return evaluate's arguments for Fig. 2 with one value too large for its wrenches."""
+    points, normals = np.array(FIG2_POINTS), np.array(FIG2_INWARD)
+    friction = np.full(4, 0.5)
+    origin = None
+    if kind == 'points':
+        points[2, 1] = -1e200
+    elif kind == 'normals':
+        normals[2] *= 1e155
+    elif kind == 'friction':
+        friction[2] = 1e155
+    else:
+        origin = (0.0, 1e151, 0.0)
+    return points, normals, friction, origin
+
+
+@pytest.mark.parametrize('engine', ['fast', 'reference'])
+@pytest.mark.parametrize('method', METHODS)
+@pytest.mark.parametrize('kind, message', [
+    ('points', 'contact 2: point coordinates too large (|x| > 1e150)'),
+    ('normals', 'contact 2: normal components too large (|x| > 1e150)'),
+    ('friction', 'contact 2: friction too large (> 1e150)'),
+    ('torque_origin', 'torque_origin coordinates too large (|x| > 1e150)')])
+def test_values_whose_wrenches_would_overflow_are_invalid(kind, message, method, engine):
+    points, normals, friction, origin = _huge(kind)
+    with pytest.raises(InvalidGraspError) as info:
+        evaluate(points, normals, friction, method=method, normal_direction='inward',
+                 torque_origin=origin, engine=engine)
+    assert str(info.value) == message
+    # In a batch the grasp is marked invalid with the same error; the others are evaluated.
+    batch = evaluate_batch([points, np.array(FIG2_POINTS)], [normals, np.array(FIG2_INWARD)],
+                           [friction, 0.5], method=method, normal_direction='inward',
+                           torque_origin=origin, engine=engine)
+    assert batch.errors[0] == message and not batch.valid[0]
+    if kind == 'torque_origin':             # shared by every grasp
+        assert batch.errors == [message, message]
+    else:
+        assert batch.valid[1] and batch.force_closure[1] and batch.errors[1] is None
+
+
+@settings(max_examples=60, deadline=None)
+@given(grasps(), st.integers(-400, 600), st.sampled_from(['points', 'normals']),
+       st.sampled_from(['fast', 'reference']))
+def test_scaled_contacts_give_the_same_result_or_a_specific_error(grasp, exponent, which,
+                                                                  engine):
+    # A power of two scales every value exactly, so the wrenches are the same numbers
+    # until they would overflow: then the grasp is refused, before any wrench is formed.
+    if which == 'normals':
+        exponent = abs(exponent)             # tiny normals are zero normals, tested above
+    scale = 2.0 ** exponent
+    points, normals = grasp.points, grasp.normals
+    if which == 'points':
+        points = points * scale
+    else:
+        normals = normals * scale
+    arguments = {'friction': grasp.friction, 'cone_edges': grasp.cone_edges, 'method': 'all',
+                 'engine': engine}
+    scaled = points if which == 'points' else normals
+    if np.abs(scaled).max() > 1e150:
+        words = 'point coordinates' if which == 'points' else 'normal components'
+        contact = int(np.argwhere(np.abs(scaled) > 1e150)[0][0])
+        message = f'contact {contact}: {words} too large (|x| > 1e150)'
+        with pytest.raises(InvalidGraspError) as info:
+            evaluate(points, normals, **arguments)
+        assert str(info.value) == message
+        batch = evaluate_batch(points[None], normals[None], **arguments)
+        assert batch.errors == [message]
+        return
+    result = evaluate(points, normals, **arguments)
+    expected = evaluate(grasp.points, grasp.normals, **arguments)
+    assert result.verdicts == expected.verdicts and result.reasons == expected.reasons
+    for name in VALUES:
+        assert getattr(result, name) == getattr(expected, name)
+    radius = expected.object_radius * (scale if which == 'points' else 1.0)
+    assert result.object_radius == radius
+
+
 def test_unknown_method_is_a_value_error():
     with pytest.raises(ValueError, match='unknown method'):
         evaluate(FIG2_POINTS, FIG2_INWARD, method='p5')

@@ -15,6 +15,7 @@ import numba
 import numpy as np
 
 from .kernels import margin_kernel, p3_kernel, p4_kernel, TOO_FEW
+from .tolerances import MAGNITUDE_LIMIT
 
 
 @numba.njit(cache=True, nogil=True)
@@ -58,7 +59,9 @@ def prepare_group(points, normals, friction, cone_edges, sign, origin, object_ra
             length = 0.0
             distance = 0.0
             for a in range(dimension):
-                if not (np.isfinite(points[b, i, a]) and np.isfinite(normals[b, i, a])):
+                # The test is false for NaN too.
+                if not (abs(points[b, i, a]) <= MAGNITUDE_LIMIT
+                        and abs(normals[b, i, a]) <= MAGNITUDE_LIMIT):
                     valid[b] = False
                 length += normals[b, i, a] * normals[b, i, a]
                 offset = points[b, i, a] - origin[a]
@@ -68,7 +71,7 @@ def prepare_group(points, normals, friction, cone_edges, sign, origin, object_ra
                 valid[b] = False
                 length = 1.0         # the row is rejected; avoid dividing by zero
             mu = friction[b, i]
-            if not (np.isfinite(mu) and mu >= 0.0):
+            if not (0.0 <= mu <= MAGNITUDE_LIMIT):
                 valid[b] = False
             frictional = frictional or mu > 0.0
             for a in range(dimension):

@@ -15,11 +15,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .results import InvalidGraspError
+from .tolerances import MAGNITUDE_LIMIT
 
 NORMAL_DIRECTIONS = ('outward', 'inward')
 
 #: A normal shorter than this is a zero vector, not a direction.
 _ZERO_NORMAL = 1e-12
+#: MAGNITUDE_LIMIT as error messages write it.
+_LIMIT_TEXT = f'{MAGNITUDE_LIMIT:.0e}'.replace('e+', 'e')
 
 
 @dataclass(frozen=True)
@@ -75,6 +78,23 @@ def _finite_array(value: ArrayLike, name: str) -> np.ndarray:
     return array
 
 
+def _check_magnitude(array: np.ndarray, what: str) -> None:
+    """
+    Refuse finite values beyond MAGNITUDE_LIMIT, whose wrenches would overflow.
+
+    ``what`` names the values in the message, e.g. 'point coordinates'; for an (n, d) or
+    (n,) array the message starts with the first offending contact.
+    """
+    beyond = np.abs(array) > MAGNITUDE_LIMIT
+    if not beyond.any():
+        return
+    relation = '> ' if what == 'friction' else '|x| > '
+    text = f'{what} too large ({relation}{_LIMIT_TEXT})'
+    if array.ndim >= 1 and what != 'torque_origin coordinates':
+        text = f'contact {int(np.argwhere(beyond)[0][0])}: {text}'
+    raise InvalidGraspError(text)
+
+
 def validate_cone_edges(cone_edges: int) -> int:
     """
     Check the number of cone edges is a positive integer.
@@ -119,7 +139,7 @@ def validate_shared_arguments(cone_edges: int, torque_origin: Optional[ArrayLike
     ------
     InvalidGraspError
         For a non-integer or non-positive ``cone_edges``, a torque origin that is not d
-        finite numbers, or a negative or non-finite radius.
+        finite numbers of at most MAGNITUDE_LIMIT, or a negative or non-finite radius.
 
     """
     cone_edges = validate_cone_edges(cone_edges)
@@ -130,6 +150,7 @@ def validate_shared_arguments(cone_edges: int, torque_origin: Optional[ArrayLike
         if origin.shape != (dimension,):
             raise InvalidGraspError(
                 f'torque_origin must have shape ({dimension},), got {origin.shape}')
+        _check_magnitude(origin, 'torque_origin coordinates')
     radius = 0.0
     if object_radius is not None and object_radius != 0:
         radius = float(_finite_array(object_radius, 'object_radius'))
@@ -170,7 +191,8 @@ def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
     Raises
     ------
     InvalidGraspError
-        For NaN/inf, zero normals, mismatched shapes, negative friction, too few cone
+        For NaN/inf, values beyond :data:`~.tolerances.MAGNITUDE_LIMIT` (their wrenches
+        would overflow), zero normals, mismatched shapes, negative friction, too few cone
         edges or a dimension other than 2 or 3, with a message saying which.
 
     """
@@ -189,6 +211,8 @@ def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
             f'points and normals must have the same shape, got {points.shape} '
             f'and {normals.shape}')
     n, dimension = points.shape
+    _check_magnitude(points, 'point coordinates')
+    _check_magnitude(normals, 'normal components')
 
     lengths = np.sqrt((normals * normals).sum(axis=1))
     zero = np.flatnonzero(lengths < _ZERO_NORMAL)
@@ -210,6 +234,7 @@ def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
             f'friction must be a scalar or have shape ({n},), got {friction.shape}')
     if (friction < 0).any():
         raise InvalidGraspError(f'friction must be >= 0, got {friction.min():g}')
+    _check_magnitude(friction, 'friction')
 
     cone_edges, origin, radius = validate_shared_arguments(cone_edges, torque_origin,
                                                            object_radius, dimension)

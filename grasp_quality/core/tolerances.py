@@ -18,6 +18,15 @@ RANK_CERTAINTY = 1e3
 #: ALIGNMENT_TOL, a thousandth of MARGIN_TOL.
 ALIGNMENT_TOL = 1e-10
 
+#: Largest magnitude accepted for a point coordinate, a normal component, a torque-origin
+#: coordinate or a friction coefficient; larger finite values are an InvalidGraspError.
+#: The wrenches square these numbers (a normal's length, the torque scale r, the norms of
+#: the rank tests): with every input at most 1e150, each square is at most ~1e301 and a
+#: sum of 1e5 of them stays below 1e306, clear of float64's 1.8e308, where it would
+#: overflow to inf and the verdict be noise.  1e150 is beyond any physical grasp in any
+#: unit (the observable universe is about 1e27 m).
+MAGNITUDE_LIMIT = 1e150
+
 #: Half-width of the band around the force-closure boundary in which a verdict is
 #: *marginal*.  It is applied to dimensionless margins: ``N * t*`` for the exact test
 #: (``N`` primitive wrenches, so ``N * t*`` is 1 for the best possible grasp),
