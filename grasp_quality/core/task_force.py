@@ -1,0 +1,222 @@
+"""
+The task force: the least total normal force with which the contacts balance a task wrench.
+
+For a task wrench ``(f, tau)`` (object frame, torque about the torque origin o, not scaled by
+the object radius) and the grasp's m-edge cones (edges v_ij with unit normal component)::
+
+    task_force = min 1'lambda  s.t.  sum_ij lambda_ij v_ij = -f,
+                                     sum_ij lambda_ij (c_i - o) x v_ij = -tau,  lambda >= 0
+
+(``inf`` when no contact forces balance it).  It is defined whether or not the grasp is force
+closure: a grasp from below holds a cup against gravity.  Multiply by the weight to get the
+grip force needed.  Planar grasps take the task wrench ``(fx, fy, tau_z)``, three numbers, with
+``(c - o) x v`` the planar moment about z.
+
+The LP is already the standard form of the compiled simplex (:mod:`.simplex`), ``min 1'x,
+A x = b, x >= 0`` with ``A = [v ; (c - o) x v]`` (the wrench matrix W at radius 1) and
+``b = -(f, tau)``: one LP per grasp, in one compiled loop (``engine='fast'``), or one
+``scipy.optimize.linprog`` call per grasp (``engine='reference'``).
+"""
+
+from typing import Optional
+
+import numba
+import numpy as np
+from numpy.typing import ArrayLike
+
+from . import batched
+from .contacts import InvalidGraspError, make_grasp, NORMAL_DIRECTIONS
+from .contacts import validate_shared_arguments
+from .kernels import grasp_wrenches
+from .linprog import solve_lp
+from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
+from .wrenches import cone_edges as grasp_cone_edges, torques
+
+#: Status codes of :func:`task_force_kernel` beyond the simplex's own.
+SOLVED, NO_BALANCE, UNDECIDED = 0, 1, 2
+
+
+def task_wrench_array(task_wrench: ArrayLike, dimension: int) -> np.ndarray:
+    """
+    Check a task wrench for grasps of a dimension.
+
+    Parameters
+    ----------
+    task_wrench : array_like
+        ``[fx, fy, fz, tx, ty, tz]`` (spatial) or ``[fx, fy, tz]`` (planar).
+    dimension : int
+        3 or 2.
+
+    Returns
+    -------
+    (6,) or (3,) float64 ndarray
+
+    Raises
+    ------
+    InvalidGraspError
+        For a wrench that is not 6 (spatial) or 3 (planar) finite numbers.
+
+    """
+    length = 6 if dimension == 3 else 3
+    names = 'fx, fy, fz, tx, ty, tz' if dimension == 3 else 'fx, fy, tz'
+    try:
+        wrench = np.array(task_wrench, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as error:
+        raise InvalidGraspError(f'task_wrench must be numbers: {error}') from None
+    if wrench.shape != (length,):
+        raise InvalidGraspError(f'task_wrench must have {length} components [{names}] for '
+                                f'{"spatial" if dimension == 3 else "planar"} grasps, got '
+                                f'{wrench.size}')
+    if not np.isfinite(wrench).all():
+        raise InvalidGraspError(f'task_wrench must be finite, got {wrench.tolist()}')
+    return wrench
+
+
+@numba.njit(cache=True, nogil=True)
+def task_force_kernel(points, normals, friction, cone_edges, origin, wrench):
+    """
+    Solve the task-force LP of every grasp of a group.
+
+    Parameters
+    ----------
+    points, normals : (B, n, d) float64 ndarray
+        Contact points and unit inward normals.
+    friction : (B, n) float64 ndarray
+        Friction per contact (0: a single edge z).
+    cone_edges : int
+        Edges of a spatial frictional cone.
+    origin : (d,) float64 ndarray
+        Torque origin.
+    wrench : (D,) float64 ndarray
+        The task wrench.
+
+    Returns
+    -------
+    value : (B,) float64 ndarray
+        The task force (inf unless SOLVED).
+    status : (B,) int64 ndarray
+        SOLVED, NO_BALANCE (infeasible) or UNDECIDED (iteration cap: the reference's).
+
+    """
+    batch, count, dimension = points.shape
+    rows = 6 if dimension == 3 else 3
+    per_contact = cone_edges if dimension == 3 else 2
+    most = count * per_contact
+    edges = np.empty((most, dimension))
+    matrix = np.empty((rows, most))
+    contact_of = np.empty(most, dtype=np.int64)
+    tableau = np.empty((rows + 1, most + rows + 1))
+    basis = np.empty(rows, dtype=np.int64)
+    x = np.empty(most)
+    target = np.empty(rows)
+    for a in range(rows):
+        target[a] = -wrench[a]
+    value = np.full(batch, np.inf)
+    status = np.empty(batch, dtype=np.int64)
+    for b in range(batch):
+        columns = 0
+        for i in range(count):
+            columns += per_contact if friction[b, i] > 0.0 else 1
+        if columns == most:
+            grasp_wrenches(points[b], normals[b], friction[b], cone_edges, origin, 1.0,
+                           edges, matrix, contact_of)
+            lp_status, objective = solve_standard_lp(matrix, target, tableau, basis, x)
+        else:       # some frictionless contacts: fewer columns
+            own = np.empty((rows, columns))
+            grasp_wrenches(points[b], normals[b], friction[b], cone_edges, origin, 1.0,
+                           np.empty((columns, dimension)), own,
+                           np.empty(columns, dtype=np.int64))
+            lp_status, objective = solve_standard_lp(
+                own, target, np.empty((rows + 1, columns + rows + 1)), basis,
+                np.empty(columns))
+        if lp_status == OPTIMAL:
+            value[b] = objective
+            status[b] = SOLVED
+        elif lp_status == INFEASIBLE:
+            status[b] = NO_BALANCE
+        else:
+            status[b] = UNDECIDED
+    return value, status
+
+
+def _reference_one(points, normals, friction, cone_edges, normal_direction, origin,
+                   wrench) -> float:
+    """One scipy linprog call: the straightforward task force of one grasp."""
+    grasp = make_grasp(points, normals, friction, cone_edges, normal_direction, origin)
+    edges, contact_index = grasp_cone_edges(grasp.normals, grasp.friction, grasp.cone_edges)
+    moments = torques(grasp.points[contact_index] - grasp.torque_origin, edges)
+    matrix = np.concatenate([edges.T, moments.T], axis=0)
+    solution = solve_lp(np.ones(matrix.shape[1]), matrix, -wrench)
+    if solution.status == 'optimal':
+        return solution.objective
+    if solution.status == 'infeasible':
+        return np.inf
+    raise RuntimeError(f'task-force LP ended {solution.status}: {solution.message}')
+
+
+def task_force(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
+               task_wrench: ArrayLike, cone_edges: int = 12, normal_direction: str = 'outward',
+               torque_origin: Optional[ArrayLike] = None, engine: str = 'fast') -> np.ndarray:
+    """
+    Return the task force of each grasp of a group.
+
+    Parameters
+    ----------
+    points, normals : (G, n, d) array_like
+        Contact points and normals of valid grasps.
+    friction : float, (G,) or (G, n) array_like
+        Friction per grasp or contact.
+    task_wrench : (6,) or (3,) array_like
+        ``[fx, fy, fz, tx, ty, tz]``, or ``[fx, fy, tz]`` for planar grasps.
+    cone_edges, normal_direction, torque_origin
+        As for :func:`grasp_quality.evaluate` (the object radius plays no part).
+    engine : {'fast', 'reference'}
+        The compiled simplex or scipy linprog.
+
+    Returns
+    -------
+    (G,) float64 ndarray
+        The task force, inf where nothing balances the wrench, NaN for invalid contacts.
+
+    Raises
+    ------
+    InvalidGraspError
+        For a task wrench of the wrong length, invalid shared arguments or arrays of the
+        wrong shape.
+
+    """
+    if normal_direction not in NORMAL_DIRECTIONS:
+        raise InvalidGraspError(
+            f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    normals = np.ascontiguousarray(normals, dtype=np.float64)
+    if points.ndim != 3 or normals.shape != points.shape or points.shape[2] not in (2, 3):
+        raise InvalidGraspError(f'points and normals must have one shape (G, n, 2 or 3), got '
+                                f'{points.shape} and {normals.shape}')
+    count, n, dimension = points.shape
+    wrench = task_wrench_array(task_wrench, dimension)
+    cone_edges, origin, _ = validate_shared_arguments(cone_edges, torque_origin, None,
+                                                      dimension)
+    friction = np.asarray(friction, dtype=np.float64)
+    if friction.ndim == 1 and friction.shape[0] == count:
+        friction = friction[:, None]
+    friction = np.ascontiguousarray(np.broadcast_to(friction, (count, n)))
+    if engine == 'reference':
+        return np.array([_reference_one(points[b], normals[b], friction[b], cone_edges,
+                                        normal_direction, origin, wrench)
+                         for b in range(count)])
+    if engine != 'fast':
+        raise ValueError(f"engine must be 'fast' or 'reference', got {engine!r}")
+    sign = -1.0 if normal_direction == 'outward' else 1.0
+    good, unit, _ = batched.prepare_group(points, normals, friction, cone_edges, sign, origin,
+                                          1.0)
+    result = np.full(count, np.nan)
+    rows = np.flatnonzero(good)
+    value, status = task_force_kernel(points[rows], unit[rows], friction[rows], cone_edges,
+                                      origin, wrench)
+    for k in np.flatnonzero(status == UNDECIDED).tolist():
+        b = rows[k]
+        value[k] = _reference_one(points[b], normals[b], friction[b], cone_edges,
+                                  normal_direction, origin, wrench)
+    result[rows] = value
+    return result

@@ -1,0 +1,251 @@
+"""
+The contact uncertainty model: :class:`Uncertainty` and its seeded perturbed samples.
+
+A planner executes a grasp with contacts a few millimetres off, normals a few degrees off
+and friction known only roughly.  :func:`perturb` draws ``samples`` perturbed copies of a
+grasp, contact by contact, and :mod:`.robustness` evaluates them.
+
+Perturbation of contact i (point c_i, given normal n_i, inward unit normal z_i = s n_i / |n_i|
+with s = +1 for inward and -1 for outward normals, friction mu_i), one independent draw
+``g = (g_0, ..., g_5)`` of standard normal numbers per contact and sample:
+
+* the point moves in its tangent plane by isotropic Gaussian noise of ``position_sigma``::
+
+      c_i' = c_i + position_sigma (g_0 x_i + g_1 y_i)
+
+  with (x_i, y_i) the fixed tangent frame of z_i (``a = e_x if |z_x| < 0.9 else e_y``,
+  ``x = normalize(a x z)``, ``y = z x x``);
+* the normal tilts by the Gaussian angle ``theta = normal_sigma_deg (pi / 180) g_2`` about the
+  uniformly random tangent axis ``z_i x u``, ``u = (g_3 x_i + g_4 y_i) / |(g_3, g_4)|``::
+
+      z_i' = cos(theta) z_i + sin(theta) u      (n_i' = cos(theta) n_i + sin(theta) s |n_i| u)
+
+* friction is scaled by a log-normal factor, so it stays >= 0 (and 0 stays 0)::
+
+      mu_i' = mu_i exp(friction_sigma g_5).
+
+Planar contacts use the tangent ``t_i = (-z_y, z_x)``: ``c_i' = c_i + position_sigma g_0 t_i``
+and ``z_i' = cos(theta) z_i + sin(theta) t_i`` (the sign of theta picks the direction); g_1,
+g_3 and g_4 are drawn and unused, so that the draws have one layout.  With every sigma 0 a
+sample is the grasp itself, bit for bit (``c + 0 = c``, ``cos 0 = 1``, ``exp 0 = 1``).
+
+Seeding: the draws of a grasp come from a counter-based generator,
+``numpy.random.Generator(numpy.random.Philox(key=(seed, grasp_key)))``, ``standard_normal((S,
+n, 6))``, where ``grasp_key`` is a 64-bit digest (BLAKE2b) of the grasp's own numbers: its
+points, its normals turned inward (not normalised) and its per-contact friction, as float64.
+So a grasp's samples depend on the seed and the grasp alone, never on its position in a batch
+or on the other grasps: :func:`grasp_quality.evaluate` of a grasp and
+:func:`grasp_quality.evaluate_batch` of any batch containing it draw the same samples (a
+grasp repeated in a batch draws the same samples twice), on either engine, on every run
+(for one numpy version; NEP 19 lets ``standard_normal`` change between versions).
+"""
+
+from dataclasses import dataclass
+import hashlib
+import math
+import numbers
+from typing import Tuple
+
+import numpy as np
+
+from .results import InvalidGraspError
+
+#: Draws per contact and sample: g_0 .. g_5 of the module docstring.
+DRAWS_PER_CONTACT = 6
+
+
+def _number(value, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InvalidGraspError(f'{name} must be a number, got {value!r}')
+    value = float(value)
+    if not math.isfinite(value) or value < 0.0:
+        raise InvalidGraspError(f'{name} must be a finite number >= 0, got {value!r}')
+    return value
+
+
+@dataclass(frozen=True, kw_only=True)
+class Uncertainty:
+    """
+    How uncertain a grasp's contacts are, and how many perturbed samples to evaluate.
+
+    Keyword arguments only; every sigma defaults to 0 (no noise of that kind).  The
+    perturbation formulas are in the docstring of :mod:`grasp_quality.core.uncertainty`.
+
+    Attributes
+    ----------
+    samples : int
+        Perturbed samples per grasp, >= 1.
+    position_sigma : float
+        Standard deviation of each tangential coordinate of a contact point, object-frame
+        length units.
+    normal_sigma_deg : float
+        Standard deviation of the tilt of a contact normal, degrees.
+    friction_sigma : float
+        Standard deviation of the log of the friction scale factor.
+    seed : int
+        Seed of the draws, 0 <= seed < 2**64.
+
+    Raises
+    ------
+    InvalidGraspError
+        (a ValueError) for samples that are not a positive integer, a negative or non-finite
+        sigma, or a seed that is not an integer in [0, 2**64).
+
+    """
+
+    samples: int = 100
+    position_sigma: float = 0.0
+    normal_sigma_deg: float = 0.0
+    friction_sigma: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        """Check every field, saying which is wrong."""
+        samples = self.samples
+        if (isinstance(samples, bool) or not isinstance(samples, numbers.Integral)
+                or samples < 1):
+            raise InvalidGraspError(
+                f'uncertainty samples must be a positive integer, got {samples!r}')
+        seed = self.seed
+        if (isinstance(seed, bool) or not isinstance(seed, numbers.Integral)
+                or not 0 <= seed < 2 ** 64):
+            raise InvalidGraspError(
+                f'uncertainty seed must be an integer in [0, 2**64), got {seed!r}')
+        object.__setattr__(self, 'samples', int(samples))
+        object.__setattr__(self, 'seed', int(seed))
+        for name in ('position_sigma', 'normal_sigma_deg', 'friction_sigma'):
+            object.__setattr__(self, name, _number(getattr(self, name), f'uncertainty {name}'))
+
+
+def _canonical(array: np.ndarray) -> np.ndarray:
+    """Return a C-contiguous float64 copy in which -0.0 reads 0.0 (the same number)."""
+    return np.ascontiguousarray(array, dtype=np.float64) + 0.0
+
+
+def grasp_key(points: np.ndarray, normals: np.ndarray, friction: np.ndarray,
+              sign: float) -> int:
+    """
+    Return the 64-bit digest that keys a grasp's draws (see the module docstring).
+
+    Parameters
+    ----------
+    points, normals : (n, d) float64 ndarray
+        The grasp's points and normals as given.
+    friction : (n,) float64 ndarray
+        Its friction coefficient per contact.
+    sign : float
+        +1 for inward normals, -1 for outward ones.
+
+    Returns
+    -------
+    int
+        The digest, in [0, 2**64).
+
+    """
+    digest = hashlib.blake2b(digest_size=8)
+    digest.update(np.array(points.shape, dtype=np.int64).tobytes())
+    for array in (points, sign * normals, friction):
+        digest.update(_canonical(array).tobytes())
+    return int.from_bytes(digest.digest(), 'little')
+
+
+def draws(uncertainty: Uncertainty, key: int, count: int) -> np.ndarray:
+    """
+    Return a grasp's standard normal draws.
+
+    Parameters
+    ----------
+    uncertainty : Uncertainty
+        Its seed and sample count S.
+    key : int
+        The grasp's :func:`grasp_key`.
+    count : int
+        Contacts n.
+
+    Returns
+    -------
+    (S, n, 6) float64 ndarray
+        g_0 .. g_5 per sample and contact.
+
+    """
+    generator = np.random.Generator(np.random.Philox(
+        key=np.array([uncertainty.seed, key], dtype=np.uint64)))
+    return generator.standard_normal((uncertainty.samples, count, DRAWS_PER_CONTACT))
+
+
+def tangent_axes(unit_inward: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """
+    Return the fixed tangent frame (x, y) of unit inward normals, of any leading shape.
+
+    Parameters
+    ----------
+    unit_inward : (..., d) ndarray
+        Unit inward normals, d = 3 (for d = 2 the tangent is ``(-z_y, z_x)`` and y is 0).
+
+    Returns
+    -------
+    x, y : (..., d) ndarray
+
+    """
+    if unit_inward.shape[-1] == 2:
+        tangent = np.stack([-unit_inward[..., 1], unit_inward[..., 0]], axis=-1)
+        return tangent, np.zeros_like(tangent)
+    helper = np.zeros_like(unit_inward)
+    use_x = np.abs(unit_inward[..., 0]) < 0.9
+    helper[..., 0] = use_x
+    helper[..., 1] = ~use_x
+    x_axis = np.cross(helper, unit_inward)
+    x_axis /= np.linalg.norm(x_axis, axis=-1, keepdims=True)
+    return x_axis, np.cross(unit_inward, x_axis)
+
+
+def perturb(points: np.ndarray, normals: np.ndarray, friction: np.ndarray, sign: float,
+            uncertainty: Uncertainty) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Draw the perturbed samples of a group of grasps of one shape.
+
+    Parameters
+    ----------
+    points, normals : (G, n, d) float64 ndarray
+        Points and normals as given (finite, normals not zero).
+    friction : (G, n) float64 ndarray
+        Friction per contact, >= 0.
+    sign : float
+        +1 for inward normals, -1 for outward ones; the samples keep the convention.
+    uncertainty : Uncertainty
+        The model.
+
+    Returns
+    -------
+    points, normals : (G, S, n, d) float64 ndarray
+        The samples' points and normals (normals of the given length and convention).
+    friction : (G, S, n) float64 ndarray
+        The samples' friction.
+
+    """
+    points = _canonical(points)
+    normals = _canonical(normals)
+    friction = _canonical(friction)
+    grasps, count, dimension = points.shape
+    g = np.empty((grasps, uncertainty.samples, count, DRAWS_PER_CONTACT))
+    for b in range(grasps):
+        g[b] = draws(uncertainty, grasp_key(points[b], normals[b], friction[b], sign), count)
+    length = np.linalg.norm(normals, axis=-1, keepdims=True)           # (G, n, 1)
+    inward = sign * normals / length
+    x_axis, y_axis = tangent_axes(inward)
+    x_axis, y_axis = x_axis[:, None], y_axis[:, None]                  # (G, 1, n, d)
+    g = g[..., None]                                                   # (G, S, n, 6, 1)
+    if dimension == 3:
+        shift = g[..., 0, :] * x_axis + g[..., 1, :] * y_axis
+        direction = g[..., 3, :] * x_axis + g[..., 4, :] * y_axis
+        size = np.linalg.norm(direction, axis=-1, keepdims=True)
+        direction = np.where(size > 0.0, direction / np.where(size > 0.0, size, 1.0), x_axis)
+    else:
+        shift = g[..., 0, :] * x_axis
+        direction = np.broadcast_to(x_axis, shift.shape)
+    theta = np.radians(uncertainty.normal_sigma_deg) * g[..., 2, :]
+    new_points = points[:, None] + uncertainty.position_sigma * shift
+    new_normals = (np.cos(theta) * normals[:, None]
+                   + np.sin(theta) * (sign * length[:, None]) * direction)
+    new_friction = friction[:, None] * np.exp(uncertainty.friction_sigma * g[..., 5, 0])
+    return new_points, new_normals, new_friction
