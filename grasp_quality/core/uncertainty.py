@@ -46,6 +46,7 @@ import math
 import numbers
 from typing import Tuple
 
+import numba
 import numpy as np
 
 from .results import InvalidGraspError
@@ -199,6 +200,70 @@ def tangent_axes(unit_inward: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     return x_axis, np.cross(unit_inward, x_axis)
 
 
+@numba.njit(cache=True, nogil=True)
+def perturb_kernel(points, normals, friction, sign, g, position_sigma, normal_sigma_rad,
+                   friction_sigma, new_points, new_normals, new_friction):
+    """
+    Apply the formulas of the module docstring to a group of grasps (see :func:`perturb`).
+
+    ``g`` is (G, S, n, 6); the outputs are (G, S, n, d), (G, S, n, d) and (G, S, n).  One
+    compiled loop: the numpy expression of the same formulas costs ~2 us a sample, a
+    fifth of a p3 sample's whole cost (``robust_p3_grasps_per_s``).
+    """
+    grasps, samples, count, _ = g.shape
+    dimension = points.shape[2]
+    x_axis = np.empty(3)
+    y_axis = np.empty(3)
+    z = np.empty(3)
+    for b in range(grasps):
+        for i in range(count):
+            length = 0.0
+            for a in range(dimension):
+                length += normals[b, i, a] * normals[b, i, a]
+            length = np.sqrt(length)
+            for a in range(dimension):
+                z[a] = sign * normals[b, i, a] / length
+            if dimension == 3:
+                if abs(z[0]) < 0.9:
+                    hx, hy = 1.0, 0.0
+                else:
+                    hx, hy = 0.0, 1.0
+                # x = normalize(a x z), y = z x x, as the cone edges' frame
+                x_axis[0] = hy * z[2]
+                x_axis[1] = -hx * z[2]
+                x_axis[2] = hx * z[1] - hy * z[0]
+                size = np.sqrt(x_axis[0] ** 2 + x_axis[1] ** 2 + x_axis[2] ** 2)
+                for a in range(3):
+                    x_axis[a] /= size
+                y_axis[0] = z[1] * x_axis[2] - z[2] * x_axis[1]
+                y_axis[1] = z[2] * x_axis[0] - z[0] * x_axis[2]
+                y_axis[2] = z[0] * x_axis[1] - z[1] * x_axis[0]
+            else:
+                x_axis[0], x_axis[1] = -z[1], z[0]
+                y_axis[0], y_axis[1] = 0.0, 0.0
+            for s in range(samples):
+                d = g[b, s, i]
+                if dimension == 3:
+                    u0, u1 = d[3], d[4]
+                    size = np.sqrt(u0 * u0 + u1 * u1)
+                    if size > 0.0:
+                        u0, u1 = u0 / size, u1 / size
+                    else:
+                        u0, u1 = 1.0, 0.0
+                else:
+                    u0, u1 = 1.0, 0.0
+                theta = normal_sigma_rad * d[2]
+                cosine, sine = np.cos(theta), np.sin(theta)
+                for a in range(dimension):
+                    shift = d[0] * x_axis[a] + d[1] * y_axis[a] if dimension == 3 else (
+                        d[0] * x_axis[a])
+                    new_points[b, s, i, a] = points[b, i, a] + position_sigma * shift
+                    direction = u0 * x_axis[a] + u1 * y_axis[a]
+                    new_normals[b, s, i, a] = (cosine * normals[b, i, a]
+                                               + sine * (sign * length) * direction)
+                new_friction[b, s, i] = friction[b, i] * np.exp(friction_sigma * d[5])
+
+
 def perturb(points: np.ndarray, normals: np.ndarray, friction: np.ndarray, sign: float,
             uncertainty: Uncertainty) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
@@ -227,25 +292,14 @@ def perturb(points: np.ndarray, normals: np.ndarray, friction: np.ndarray, sign:
     normals = _canonical(normals)
     friction = _canonical(friction)
     grasps, count, dimension = points.shape
-    g = np.empty((grasps, uncertainty.samples, count, DRAWS_PER_CONTACT))
+    samples = uncertainty.samples
+    g = np.empty((grasps, samples, count, DRAWS_PER_CONTACT))
     for b in range(grasps):
         g[b] = draws(uncertainty, grasp_key(points[b], normals[b], friction[b], sign), count)
-    length = np.linalg.norm(normals, axis=-1, keepdims=True)           # (G, n, 1)
-    inward = sign * normals / length
-    x_axis, y_axis = tangent_axes(inward)
-    x_axis, y_axis = x_axis[:, None], y_axis[:, None]                  # (G, 1, n, d)
-    g = g[..., None]                                                   # (G, S, n, 6, 1)
-    if dimension == 3:
-        shift = g[..., 0, :] * x_axis + g[..., 1, :] * y_axis
-        direction = g[..., 3, :] * x_axis + g[..., 4, :] * y_axis
-        size = np.linalg.norm(direction, axis=-1, keepdims=True)
-        direction = np.where(size > 0.0, direction / np.where(size > 0.0, size, 1.0), x_axis)
-    else:
-        shift = g[..., 0, :] * x_axis
-        direction = np.broadcast_to(x_axis, shift.shape)
-    theta = np.radians(uncertainty.normal_sigma_deg) * g[..., 2, :]
-    new_points = points[:, None] + uncertainty.position_sigma * shift
-    new_normals = (np.cos(theta) * normals[:, None]
-                   + np.sin(theta) * (sign * length[:, None]) * direction)
-    new_friction = friction[:, None] * np.exp(uncertainty.friction_sigma * g[..., 5, 0])
+    new_points = np.empty((grasps, samples, count, dimension))
+    new_normals = np.empty((grasps, samples, count, dimension))
+    new_friction = np.empty((grasps, samples, count))
+    perturb_kernel(points, normals, friction, float(sign), g, uncertainty.position_sigma,
+                   math.radians(uncertainty.normal_sigma_deg), uncertainty.friction_sigma,
+                   new_points, new_normals, new_friction)
     return new_points, new_normals, new_friction
