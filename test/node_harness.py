@@ -1,7 +1,20 @@
-"""A test peer of the grasp_quality node: publishes queries, collects results and health."""
+"""
+The one node test harness: the node in this process or in a subprocess, and a peer.
+
+* :class:`Peer`: publishes queries, collects results, markers and /diagnostics, calls the
+  service; in a private context of its own, or in a given one.
+* :class:`Harness`: the node (with parameter overrides) and a peer in one private context
+  and executor, for in-process tests.
+* :class:`NodeProcess`: the node as a subprocess (``grasp_quality_node --ros-args -p ...``),
+  for what only a process shows: signals, exit status, memory.
+
+Every wait is for a condition (an answer, a counter, a file), never a fixed sleep.
+"""
 
 import json
 import os
+from pathlib import Path
+import signal
 import subprocess
 import sys
 import time
@@ -18,6 +31,7 @@ from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
 
 NAMESPACE = '/grasp_quality'
 
@@ -37,9 +51,11 @@ class Peer:
         self.executor = executor or SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         qos = QoSProfile(depth=100)
-        self.results, self.health = [], []
-        self.node.create_subscription(DiagnosticArray, NAMESPACE + '/result',
-                                      self.results.append, qos)
+        self.results, self.health, self.markers = [], [], []
+        self.result_subscription = self.node.create_subscription(
+            DiagnosticArray, NAMESPACE + '/result', self.results.append, qos)
+        self.node.create_subscription(MarkerArray, NAMESPACE + '/markers',
+                                      self.markers.append, qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self.health.append, qos)
         self.publisher = self.node.create_publisher(PointCloud2, NAMESPACE + '/contacts', qos)
         self.trigger_client = self.node.create_client(Trigger, NAMESPACE + '/evaluate')
@@ -52,15 +68,11 @@ class Peer:
                 raise TimeoutError('condition not met in time')
             self.executor.spin_once(timeout_sec=0.02)
 
-    def spin_for(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-
     def wait_connected(self, timeout=20.0):
         self.spin_until(lambda: self.publisher.get_subscription_count() > 0
                         and self.node.count_publishers(NAMESPACE + '/result') > 0, timeout)
-        self.spin_for(0.2)
+        # Matched both ways: this peer's result subscription sees the node's publisher too.
+        self.spin_until(lambda: self.result_subscription.get_publisher_count() > 0, timeout)
 
     def send(self, cloud):
         """Publish a cloud with a fresh stamp (sec) and return that stamp."""
@@ -77,9 +89,10 @@ class Peer:
     def query(self, cloud, timeout=10.0):
         return self.answer(self.send(cloud), timeout)
 
-    def trigger(self, timeout=10.0):
-        self.spin_until(self.trigger_client.service_is_ready, timeout)
-        future = self.trigger_client.call_async(Trigger.Request())
+    def trigger(self, timeout=10.0, client=None):
+        client = client or self.trigger_client
+        self.spin_until(client.service_is_ready, timeout)
+        future = client.call_async(Trigger.Request())
         self.spin_until(future.done, timeout)
         response = future.result()
         return response.success, json.loads(response.message)
@@ -95,12 +108,13 @@ class Peer:
 class Harness(Peer):
     """The node (with parameter overrides) and a peer in one private context and executor."""
 
-    def __init__(self, **parameters):
+    def __init__(self, parameters=(), **named):
+        parameters = list(parameters) + [Parameter(k, value=v) for k, v in named.items()]
         context = Context()
         rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
         self.grasp_node = GraspQualityNode(
             context=context,
-            parameter_overrides=[Parameter(k, value=v) for k, v in parameters.items()])
+            parameter_overrides=parameters)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(self.grasp_node)
         super().__init__(context=context, executor=executor)
@@ -113,10 +127,70 @@ class Harness(Peer):
         super().close()
 
 
-def start_node(*parameters, env=None):
-    """Start the node in a subprocess: ``name:=value`` parameters; return the Popen."""
-    command = [sys.executable, '-m', 'grasp_quality.ros.node', '--ros-args']
-    for parameter in parameters:
-        command += ['-p', parameter]
-    return subprocess.Popen(command, env=dict(env or os.environ), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+class NodeProcess:
+    """
+    The node in a subprocess: ``grasp_quality_node --ros-args -p name:=value ...``.
+
+    Parameters
+    ----------
+    *parameters : str
+        ``name:=value`` settings.
+    env : mapping, optional
+        The environment (this process's by default; discovery stays on localhost).
+    log_dir : path, optional
+        Where stdout and stderr go (files, read by :meth:`log`); pipes otherwise.
+
+    """
+
+    def __init__(self, *parameters, env=None, log_dir=None):
+        script = Path(sys.executable).parent / 'grasp_quality_node'
+        command = ([str(script)] if script.exists()
+                   else [sys.executable, '-m', 'grasp_quality.ros.node'])
+        command.append('--ros-args')
+        for parameter in parameters:
+            command += ['-p', parameter]
+        environment = dict(env or os.environ)
+        environment['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        root = str(Path(__file__).resolve().parent.parent)
+        environment['PYTHONPATH'] = os.pathsep.join(
+            filter(None, [root, environment.get('PYTHONPATH')]))
+        self.stderr_path = Path(log_dir or '/tmp') / f'node-{uuid.uuid4().hex[:8]}.err'
+        self._stderr = open(self.stderr_path, 'w+')
+        self.process = subprocess.Popen(command, env=environment, stdout=subprocess.DEVNULL,
+                                        stderr=self._stderr, text=True)
+
+    @property
+    def pid(self):
+        return self.process.pid
+
+    def log(self):
+        """Return what the node wrote on stderr so far."""
+        self._stderr.flush()
+        return self.stderr_path.read_text()
+
+    def peak_rss_kib(self):
+        """Return the process's peak resident memory (VmHWM of /proc/PID/status), in KiB."""
+        for line in Path(f'/proc/{self.pid}/status').read_text().splitlines():
+            if line.startswith('VmHWM:'):
+                return int(line.split()[1])
+        raise RuntimeError('no VmHWM in /proc status')
+
+    def send_signal(self, signum):
+        self.process.send_signal(signum)
+
+    def wait(self, timeout=30.0):
+        """Wait for the process to exit; return (exit status, stderr)."""
+        status = self.process.wait(timeout=timeout)
+        return status, self.log()
+
+    def stop(self, signum=signal.SIGINT, timeout=30.0):
+        """Stop the node with a signal; return (exit status, stderr)."""
+        if self.process.poll() is None:
+            self.send_signal(signum)
+        return self.wait(timeout)
+
+    def close(self):
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
+        self._stderr.close()

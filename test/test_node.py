@@ -7,10 +7,10 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from grasp_quality import evaluate
 from grasp_quality.core.random_grasps import spheroid_grasps
-from grasp_quality.ros.conversion import (diagnostic_array_to_statuses,
-                                          diagnostic_cdr_to_statuses, make_batch_cloud,
-                                          make_contact_cloud, make_header)
+from grasp_quality.ros.contact_cloud import contacts_to_cloud, grasps_to_cloud
+from grasp_quality.ros.header import stamp_to_header
 from grasp_quality.ros.node import GraspQualityNode
+from grasp_quality.ros.result_message import cdr_to_statuses, diagnostic_array_to_statuses
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -99,8 +99,8 @@ def _values(status: DiagnosticStatus) -> dict:
 
 
 def test_fig2_query_gets_ok_status_with_all_values(harness):
-    cloud = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
-                               frame_id='mug', dtype=np.float64)
+    cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
+                              frame_id='mug', dtype=np.float64)
     result = harness.query(cloud)
     assert result.header.frame_id == 'mug'
     (status,) = result.status
@@ -119,8 +119,8 @@ def test_fig2_query_gets_ok_status_with_all_values(harness):
 def test_not_force_closure_is_warn_and_batch_ids_are_kept(harness):
     points = np.stack([FIG2_POINTS, FIG2_POINTS])
     normals = np.stack([FIG2_OUTWARD, FIG2_OUTWARD])
-    cloud = make_batch_cloud(points, normals, friction=[0.5, 0.3], grasp_ids=[7, 3],
-                             dtype=np.float64)
+    cloud = grasps_to_cloud(points, normals, friction=[0.5, 0.3], grasp_ids=[7, 3],
+                            dtype=np.float64)
     statuses = diagnostic_array_to_statuses(harness.query(cloud))
     assert [s.grasp_id for s in statuses] == [3, 7]
     assert [s.level for s in statuses] == [WARN, OK]
@@ -129,7 +129,7 @@ def test_not_force_closure_is_warn_and_batch_ids_are_kept(harness):
 
 
 def test_markers_follow_the_verdict(harness):
-    harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+    harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
     harness.spin_until(lambda: harness.markers)
     markers = harness.markers[-1].markers
     assert markers[0].action == Marker.DELETEALL
@@ -144,7 +144,7 @@ def test_service_before_any_query_says_so(harness):
 
 
 def test_service_answers_latest_query_and_reevaluates_on_parameter_change(harness):
-    harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+    harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
     success, answer = harness.trigger()
     assert success is True and answer['sequence'] == 1
     assert answer['results'][0]['force_closure'] is True
@@ -182,7 +182,7 @@ def test_method_and_epsilon_parameters_apply(harness):
     harness.node.set_parameters([Parameter('method', value='exact'),
                                  Parameter('compute_epsilon', value=True)])
     statuses = diagnostic_array_to_statuses(
-        harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)))
+        harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)))
     result = statuses[0].result
     assert result.method == 'exact' and result.epsilon > 0
     assert result.quality == pytest.approx(
@@ -192,12 +192,12 @@ def test_method_and_epsilon_parameters_apply(harness):
 def test_inward_normal_parameter(harness):
     harness.node.set_parameters([Parameter('normal_direction', value='inward')])
     statuses = diagnostic_array_to_statuses(
-        harness.query(make_contact_cloud(FIG2_POINTS, -FIG2_OUTWARD, dtype=np.float64)))
+        harness.query(contacts_to_cloud(FIG2_POINTS, -FIG2_OUTWARD, dtype=np.float64)))
     assert statuses[0].result.force_closure
 
 
 def test_health_is_published_on_diagnostics(harness):
-    harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+    harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
     harness.spin_until(lambda: any(a.status and a.status[0].name == 'grasp_quality: node'
                                    and _values(a.status[0])['queries'] == '1'
                                    for a in harness.health), timeout=3.0)
@@ -211,7 +211,7 @@ def test_invalid_grasps_get_error_and_valid_ones_still_answered(harness):
     normals[0, 1] = 0.0                      # zero normal
     points[1, 2, 0] = math.nan               # NaN point
     statuses = diagnostic_array_to_statuses(
-        harness.query(make_batch_cloud(points, normals, dtype=np.float64)))
+        harness.query(grasps_to_cloud(points, normals, dtype=np.float64)))
     assert [s.level for s in statuses] == [ERROR, ERROR, OK]
     assert 'zero' in statuses[0].values['error'] and 'NaN' in statuses[1].values['error']
 
@@ -219,17 +219,17 @@ def test_invalid_grasps_get_error_and_valid_ones_still_answered(harness):
 def test_too_many_points_is_an_error():
     limited = Harness([Parameter('max_points_per_message', value=3)])
     try:
-        (status,) = limited.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)).status
+        (status,) = limited.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)).status
         assert status.level == DiagnosticStatus.ERROR and 'at most 3' in status.message
     finally:
         limited.close()
 
 
 def _malformed_clouds():
-    valid = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)
+    valid = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
 
     def mutate(kind, amount):
-        cloud = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)
+        cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
         if kind == 'truncate':
             cloud.data = bytes(valid.data)[:max(0, len(valid.data) - 1 - amount)]
         elif kind == 'drop_field':
@@ -251,7 +251,7 @@ def _malformed_clouds():
             cloud.row_step = 0
             cloud.data = b''
         elif kind == 'nan_normals':
-            cloud = make_contact_cloud(FIG2_POINTS, np.full((4, 3), math.nan))
+            cloud = contacts_to_cloud(FIG2_POINTS, np.full((4, 3), math.nan))
         return cloud
 
     kinds = ['truncate', 'drop_field', 'retype', 'step', 'row_step', 'count', 'empty',
@@ -273,7 +273,7 @@ def test_malformed_clouds_get_error_and_node_keeps_answering(shared_harness, clo
     assert statuses and all(s.level == ERROR for s in statuses)
     assert all(s.message for s in statuses)
     good = diagnostic_array_to_statuses(
-        shared_harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)))
+        shared_harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)))
     assert good[0].level == OK
 
 
@@ -294,7 +294,7 @@ def test_undecodable_bytes_are_answered(harness):
 def test_many_grasps_in_one_message(harness):
     points, normals = spheroid_grasps(np.random.default_rng(1), 50)
     statuses = diagnostic_array_to_statuses(
-        harness.query(make_batch_cloud(points, normals, friction=0.4, dtype=np.float64)))
+        harness.query(grasps_to_cloud(points, normals, friction=0.4, dtype=np.float64)))
     assert [s.grasp_id for s in statuses] == list(range(50))
     for status, p, n in zip(statuses[:10], points, normals):
         assert status.result.force_closure == evaluate(p, n, friction=0.4).force_closure
@@ -325,7 +325,7 @@ def test_shipped_params_file_matches_the_declared_defaults():
 
 
 def test_header_helper_round_trip():
-    header = make_header('obj', (5, 7))
+    header = stamp_to_header('obj', (5, 7))
     assert (header.frame_id, header.stamp.sec, header.stamp.nanosec) == ('obj', 5, 7)
 
 
@@ -357,7 +357,7 @@ def test_node_process_exits_2_on_bad_start_up_parameters(setting, reason):
 
 def test_truncated_message_is_answered_with_its_own_header(harness):
     from rclpy.serialization import serialize_message
-    cloud = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='cup')
+    cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='cup')
     cloud.header.stamp.sec, cloud.header.stamp.nanosec = 4242, 17
     data = serialize_message(cloud)[:40]             # header intact, the rest cut off
     raw_publisher = harness.peer.create_publisher(
@@ -385,14 +385,14 @@ def test_query_bytes_and_message_give_one_outcome(kwargs):
     from grasp_quality.ros.query import (evaluate_message, evaluate_query, outcome_to_cdr,
                                          outcome_to_diagnostic_array)
     from rclpy.serialization import deserialize_message, serialize_message
-    msg = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='mug', stamp=(7, 8),
-                             **kwargs)
+    msg = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='mug', stamp=(7, 8),
+                            **kwargs)
     settings = default_settings()
     from_bytes = evaluate_query(serialize_message(msg), settings)
     from_message = evaluate_message(msg, settings)
     assert (from_bytes.stamp, from_bytes.frame_id) == (from_message.stamp, 'mug') == \
         ((7, 8), 'mug')
-    assert from_bytes.header == make_header('mug', (7, 8))
+    assert from_bytes.header == stamp_to_header('mug', (7, 8))
     assert from_bytes.grasps.ids.tolist() == sorted(set(kwargs.get('grasp_ids', [0])))
     built = outcome_to_diagnostic_array(from_bytes)
     assert deserialize_message(outcome_to_cdr(from_bytes), DiagnosticArray) == built
@@ -419,7 +419,7 @@ def test_a_one_grasp_query_is_answered_as_its_grasp_with_id_0(kind):
         normals[1] = 0.0
     if kind == 'all methods':
         settings = replace(settings, methods=('exact', 'p3', 'p4', 'ray_shooting', 'epsilon'))
-    one, general = (evaluate_query(serialize_message(make_contact_cloud(
+    one, general = (evaluate_query(serialize_message(contacts_to_cloud(
         points, normals, grasp_ids=ids, friction=friction, frame_id='mug', stamp=(7, 8),
         dtype=np.float64)), settings) for ids in (None, [0, 0, 0, 0]))
     assert one.result is not None and general.result is None
@@ -428,8 +428,8 @@ def test_a_one_grasp_query_is_answered_as_its_grasp_with_id_0(kind):
         return [(s.grasp_id, s.level, s.message, {k: v for k, v in s.values.items()
                                                   if k != 'eval_time_us'})
                 for s in statuses]
-    assert untimed(diagnostic_cdr_to_statuses(outcome_to_cdr(one))[2]) == untimed(
-        diagnostic_cdr_to_statuses(outcome_to_cdr(general))[2])
+    assert untimed(cdr_to_statuses(outcome_to_cdr(one))[2]) == untimed(
+        cdr_to_statuses(outcome_to_cdr(general))[2])
     # Built on demand, after the answer: the grouped contacts and the batch of one.
     assert one.grasps.ids.tolist() == general.grasps.ids.tolist() == [0]
     np.testing.assert_array_equal(one.grasps.points[0], general.grasps.points[0])
@@ -461,7 +461,7 @@ import rclpy
 from rclpy.serialization import serialize_message
 from grasp_quality.core import batched, simplex
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
-from grasp_quality.ros.conversion import contact_cloud_cdr, make_batch_cloud
+from grasp_quality.ros.contact_cloud import contacts_to_cdr, grasps_to_cloud
 from grasp_quality.ros.node import GraspQualityNode
 from grasp_quality.ros.query import evaluate_query
 
@@ -475,10 +475,10 @@ node = GraspQualityNode()
 after_start = compiled()
 bad = FIG2_OUTWARD.copy()
 bad[1] = 0.0
-queries = [contact_cloud_cdr(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
-           contact_cloud_cdr(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float32),
-           contact_cloud_cdr(FIG2_POINTS, bad, friction=[0.5, 0.4, 0.5, 0.5], dtype=np.float64),
-           serialize_message(make_batch_cloud(np.stack([FIG2_POINTS] * 3),
+queries = [contacts_to_cdr(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
+           contacts_to_cdr(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float32),
+           contacts_to_cdr(FIG2_POINTS, bad, friction=[0.5, 0.4, 0.5, 0.5], dtype=np.float64),
+           serialize_message(grasps_to_cloud(np.stack([FIG2_POINTS] * 3),
                                               np.stack([FIG2_OUTWARD, bad, FIG2_OUTWARD]),
                                               friction=0.5))]
 for query in queries:

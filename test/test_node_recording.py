@@ -12,17 +12,17 @@ from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality.bag import bag_info, message_definition, read_bag, type_description_hash
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.replay.replay import replay_bag
-from grasp_quality.ros.conversion import (diagnostic_array_to_statuses, make_batch_cloud,
-                                          make_contact_cloud)
-from grasp_quality.ros.node import PARAMETERS
+from grasp_quality.ros.contact_cloud import contacts_to_cloud, grasps_to_cloud
+from grasp_quality.ros.parameters import PARAMETERS
+from grasp_quality.ros.result_message import diagnostic_array_to_statuses
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
+from node_harness import Harness, NodeProcess, Peer
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
-from ros_peer import Harness, Peer, start_node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 import yaml
@@ -41,12 +41,12 @@ QOS_KEYS = ['history', 'depth', 'reliability', 'durability', 'deadline', 'lifesp
             'liveliness', 'liveliness_lease_duration', 'avoid_ros_namespace_conventions']
 FIG2_POINTS = np.array([(2.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.0, 0.0, 2.0), (1.2, -2.0, 0.0)])
 FIG2_OUTWARD = np.array([(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, -1.0, 0.0)])
-REQUEST_RECEIVED, RESPONSE_SENT = 1, 2
+REQUEST_SENT, REQUEST_RECEIVED, RESPONSE_SENT, RESPONSE_RECEIVED = 0, 1, 2, 3
 
 
 def _batch(seed, count, friction=0.4):
     points, normals = spheroid_grasps(np.random.default_rng(seed), count)
-    return make_batch_cloud(points, normals, friction=friction, dtype=np.float64)
+    return grasps_to_cloud(points, normals, friction=friction, dtype=np.float64)
 
 
 def _environment():
@@ -62,10 +62,10 @@ def recorded(tmp_path_factory):
     harness = Harness(record_bag=str(path), qos_depth=20)
     sent = {'stamps': [], 'clouds': [], 'calls': 0, 'answers': 0}
     try:
-        clouds = [make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
-                                     frame_id='mug', dtype=np.float64),
+        clouds = [contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
+                                    frame_id='mug', dtype=np.float64),
                   _batch(1, 40), _batch(2, 25, friction=None)]
-        bad = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)
+        bad = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
         bad.data = bytes(bad.data)[:-3]
         clouds.append(bad)
         for cloud in clouds:
@@ -81,6 +81,8 @@ def recorded(tmp_path_factory):
         harness.trigger()                           # re-evaluates: exact + epsilon
         success, answer = harness.trigger()         # settings unchanged: no re-evaluation
         sent['calls'] = 3
+        # The events reach the recorder through the middleware, as any subscriber's.
+        harness.spin_until(lambda: harness.grasp_node.service_events == 2 * sent['calls'])
         sent['last_answer'] = answer
         sent['answers'] = len(harness.results)
         assert sent['answers'] == 6
@@ -180,15 +182,47 @@ def test_service_events_are_recorded_as_rosbag2_would(recorded):
     assert [m.info.event_type for _, _, m in events] == [REQUEST_RECEIVED, RESPONSE_SENT] * 3
     sequences = [m.info.sequence_number for _, _, m in events]
     assert sequences[0::2] == sequences[1::2] and sequences[0::2] == sorted(set(sequences))
-    for log_time, _, msg in events:
-        assert msg.info.stamp.sec * 10**9 + msg.info.stamp.nanosec == log_time
-        assert len(msg.info.client_gid) == 16
+    for log_time, publish_time, msg in events:
+        # rcl stamps the event when it publishes it; the bag logs it when received.
+        assert msg.info.stamp.sec * 10**9 + msg.info.stamp.nanosec <= log_time
+        assert len(msg.info.client_gid) == 16 and any(msg.info.client_gid)
+    gids = {tuple(int(v) for v in m.info.client_gid) for _, _, m in events}
+    assert len(gids) == 1                   # one client made every call
     for _, _, request in events[0::2]:
         assert len(request.request) == 1 and request.response == []
     for _, _, response in events[1::2]:
         assert response.request == [] and len(response.response) == 1
     last = events[-1][2].response[0]
     assert last.success is False and json.loads(last.message) == sent['last_answer']
+
+
+def test_recorded_client_gid_is_the_clients(tmp_path):
+    from rclpy.qos import qos_profile_services_default
+    from rclpy.service_introspection import ServiceIntrospectionState
+    from std_srvs.srv import Trigger
+    harness = Harness(record_bag=str(tmp_path / 'gid'))
+    try:
+        client = harness.node.create_client(Trigger, '/grasp_quality/evaluate')
+        # The client publishes its own events (REQUEST_SENT, RESPONSE_RECEIVED) with its GID.
+        client.configure_introspection(harness.node.get_clock(), qos_profile_services_default,
+                                       ServiceIntrospectionState.CONTENTS)
+        harness.trigger(client=client)
+        harness.spin_until(lambda: harness.grasp_node.service_events == 4)
+    finally:
+        harness.close()
+    events = [deserialize_message(m.data, Trigger.Event)
+              for m in read_bag(tmp_path / 'gid', topics=[EVENTS])]
+    kinds = sorted(e.info.event_type for e in events)
+    assert kinds == [REQUEST_SENT, REQUEST_RECEIVED, RESPONSE_SENT, RESPONSE_RECEIVED]
+    assert len({e.info.sequence_number for e in events}) == 1
+    server = {bytes(e.info.client_gid) for e in events
+              if e.info.event_type in (REQUEST_RECEIVED, RESPONSE_SENT)}
+    client = {bytes(e.info.client_gid) for e in events
+              if e.info.event_type in (REQUEST_SENT, RESPONSE_RECEIVED)}
+    assert len(server) == 1 and len(client) == 1 and any(next(iter(server)))
+    # The server's events name the requesting client's endpoint: the client's participant
+    # (GUID prefix, the first 12 bytes), one of its entities.
+    assert next(iter(server))[:12] == next(iter(client))[:12]
 
 
 def test_metadata_yaml_is_complete(recorded):
@@ -239,7 +273,7 @@ def test_diagnostics_report_the_recorder(recorded):
 def test_recording_is_off_by_default():
     harness = Harness()
     try:
-        harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD))
+        harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD))
         harness.spin_until(lambda: harness.health, timeout=3.0)
         values = {kv.key: kv.value for kv in harness.health[-1].status[0].values}
         assert values['recorder'] == 'off' and values['recorded_messages'] == '0'
@@ -254,7 +288,7 @@ def test_existing_directory_is_kept_and_a_fresh_name_used(tmp_path):
     harness = Harness(record_bag=str(tmp_path / 'bag'))
     try:
         assert harness.grasp_node.bag_path == str(tmp_path / 'bag_1')
-        harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD))
+        harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD))
     finally:
         harness.close()
     assert os.listdir(tmp_path / 'bag') == ['keep.txt']
@@ -267,7 +301,7 @@ def test_unusable_bag_path_is_reported_and_queries_still_answered(tmp_path):
     harness = Harness(record_bag=str(blocker / 'bag'))
     try:
         statuses = diagnostic_array_to_statuses(
-            harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)))
+            harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)))
         assert statuses[0].result.force_closure
         harness.spin_until(lambda: harness.health, timeout=3.0)
         status = harness.health[-1].status[0]
@@ -324,38 +358,32 @@ def test_split_bag_replays_whole(tmp_path):
     assert report.ok and report.queries == 8 and report.grasps == report.matches == 240
 
 
-def _stream(peer, process, seconds, grasps=20):
-    """Send queries for ``seconds`` (waiting for each answer); return [(stamp, time)]."""
+def _stream(peer, node, queries, grasps=20):
+    """Send ``queries`` queries, each once the previous one was answered: [(stamp, time)]."""
     sent = []
-    end = time.monotonic() + seconds
-    seed = 0
-    while time.monotonic() < end:
-        seed += 1
+    for seed in range(1, queries + 1):
         stamp = peer.send(_batch(seed, grasps))
         sent.append((stamp, time.monotonic()))
         peer.answer(stamp)
-        assert process.poll() is None
+        assert node.process.poll() is None
     return sent
 
 
 @pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_signal_closes_the_bag_completely(tmp_path, signum):
     bag = tmp_path / 'signalled'
-    process = start_node(f'record_bag:={bag}', env=_environment())
+    node = NodeProcess(f'record_bag:={bag}', env=_environment(), log_dir=tmp_path)
     peer = Peer()
     try:
-        peer.wait_connected()
-        sent = _stream(peer, process, 1.0)
+        peer.wait_connected(timeout=90.0)
+        sent = _stream(peer, node, 20)
         for _ in range(20):            # a stream still arriving when the signal comes
             peer.send(_batch(7, 20))
-        process.send_signal(signum)
-        _, stderr = process.communicate(timeout=30)
+        status, stderr = node.stop(signum)
     finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait()
+        node.close()
         peer.close()
-    assert process.returncode == 0, stderr
+    assert status == 0, stderr
     assert 'Traceback' not in stderr and 'closed bag' in stderr
     info = bag_info(bag)
     assert info.closed and info.has_metadata_yaml      # no recovery needed
@@ -366,18 +394,20 @@ def test_signal_closes_the_bag_completely(tmp_path, signum):
 
 def test_sigkill_mid_stream_then_recover_keeps_everything_older_than_one_second(tmp_path):
     bag = tmp_path / 'killed'
-    process = start_node(f'record_bag:={bag}', env=_environment())
+    node = NodeProcess(f'record_bag:={bag}', env=_environment(), log_dir=tmp_path)
     peer = Peer()
     try:
-        peer.wait_connected()
-        sent = _stream(peer, process, 2.5)
+        peer.wait_connected(timeout=90.0)
+        sent = _stream(peer, node, 40)
+        # Killed once the bag file holds data (its first chunks written), not after a delay.
+        mcap_file = bag / 'killed_0.mcap'
+        peer.spin_until(lambda: mcap_file.exists() and mcap_file.stat().st_size > 4096,
+                        timeout=30.0)
         killed_at = time.monotonic()
-        process.kill()
-        process.wait(timeout=10)
+        node.process.kill()
+        node.process.wait(timeout=10)
     finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait()
+        node.close()
         peer.close()
     assert not bag_info(bag).closed
     done = subprocess.run([sys.executable, '-m', 'grasp_quality.cli', 'bag', 'recover',
@@ -405,7 +435,7 @@ def test_sigkill_mid_stream_then_recover_keeps_everything_older_than_one_second(
 def test_offered_qos_follows_the_qos_depth_parameter(tmp_path):
     harness = Harness(record_bag=str(tmp_path / 'qos'), qos_depth=3)
     try:
-        harness.query(make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD))
+        harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD))
     finally:
         harness.close()
     topics = {t.name: t for t in bag_info(tmp_path / 'qos').topics}

@@ -13,10 +13,12 @@ from grasp_quality.bag import bag_info, BagWriter, read_bag
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.replay.replay import (_close, NodeNotAnsweringError, replay_bag,
                                          replay_bag_publish)
-from grasp_quality.ros.conversion import diagnostic_array_to_statuses, make_batch_cloud
+from grasp_quality.ros.contact_cloud import grasps_to_cloud
+from grasp_quality.ros.result_message import diagnostic_array_to_statuses
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
+from node_harness import Harness
 import numpy as np
 import pytest
 import rclpy
@@ -24,7 +26,6 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
-from ros_peer import Harness
 
 REGRESSION_BAG = Path(__file__).resolve().parent / 'data' / 'regression_bag'
 EXAMPLES = Path(__file__).resolve().parent.parent / 'msg_examples'
@@ -258,8 +259,7 @@ def default_bag(tmp_path_factory):
     try:
         for seed in range(4):
             points, normals = spheroid_grasps(np.random.default_rng(seed), 15)
-            harness.query(make_batch_cloud(points, normals, dtype=np.float64))
-            harness.spin_for(0.05)
+            harness.query(grasps_to_cloud(points, normals, dtype=np.float64))
     finally:
         harness.close()
     return path

@@ -67,12 +67,13 @@ from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .conversion import results_to_marker_array
 from .health import health_status, Statistics
+from .markers import results_to_marker_array
 from .parameters import (parameter_to_json, ParameterError, PARAMETERS,
                          settings_from_parameters, validate_parameter)
 from .query import (answer_header, evaluate_query, outcome_to_cdr, outcome_to_json,
                     QueryInterrupted, QueryOutcome, warm_up_queries)
+from .result_message import read_key_file, sign_result
 from ..bag import BackgroundRecorder, BagError, BagWriter
 from ..files.report import to_json
 
@@ -125,6 +126,8 @@ class GraspQualityNode(Node):
         self._recorder: Optional[BackgroundRecorder] = None
         self._recorder_error = ''
         self._locked = bool(self.get_parameter('lock_parameters').value)
+        self._key = self._read_key()
+        self._service_events = 0
         # Before the topics exist: nobody finds the node until it can answer at once.
         self._warm_up()
 
@@ -229,7 +232,22 @@ class GraspQualityNode(Node):
         received = int(info.get('received_timestamp') or 0) if info else 0
         log_ns = received or self._now_ns()
         sent = int(info.get('source_timestamp') or 0) if info else 0
+        self._service_events += 1
         self._record(self._event_topic, data, log_ns, sent or log_ns)
+
+    @property
+    def service_events(self) -> int:
+        """Return how many ``~/evaluate`` events the recorder received (0 when not recording)."""
+        return self._service_events
+
+    def _read_key(self) -> Optional[bytes]:
+        path = self.get_parameter('auth_key_file').value
+        if not path:
+            return None
+        try:
+            return read_key_file(os.path.expanduser(path))
+        except (OSError, ValueError) as error:
+            raise ParameterError(f'auth_key_file {path!r}: {error}') from None
 
     def stop_recording(self, timeout: float = RECORDER_CLOSE_TIMEOUT_S) -> bool:
         """
@@ -348,6 +366,8 @@ class GraspQualityNode(Node):
 
     def _publish(self, outcome: QueryOutcome) -> None:
         data = outcome_to_cdr(outcome)
+        if self._key is not None:
+            data = sign_result(data, self._key)
         self._result_publisher.publish(data)       # the answer first; bookkeeping after
         if self._recorder is not None:
             now = self._now_ns()

@@ -1,0 +1,163 @@
+"""
+The node under a careless or hostile peer: query limits, locked parameters, signals, memory.
+
+Probe style: the node runs in a subprocess (:class:`node_harness.NodeProcess`); this process
+sends the queries and changes the parameters over the middleware, as any other would.
+"""
+
+import signal
+import time
+
+from grasp_quality.bag import bag_info
+from grasp_quality.core.random_grasps import ellipsoid_contacts, spheroid_grasps
+from grasp_quality.ros.contact_cloud import grasps_to_cloud
+from grasp_quality.ros.result_message import diagnostic_array_to_statuses
+from node_harness import NodeProcess, Peer
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+
+pytestmark = pytest.mark.ros
+
+ERROR = 2
+START_TIMEOUT = 90.0
+
+
+def _grasps(sizes, seed=0):
+    """Return a batch cloud of grasps with the given numbers of contacts (on an ellipsoid)."""
+    rng = np.random.default_rng(seed)
+    points, normals = zip(*(ellipsoid_contacts(rng, n) for n in sizes))
+    return grasps_to_cloud([p.reshape(-1, 3) for p in points],
+                           [n.reshape(-1, 3) for n in normals], friction=0.5,
+                           dtype=np.float64)
+
+
+def _set(peer, **values):
+    """Set parameters of the node from this process; return the SetParametersResult list."""
+    client = AsyncParameterClient(peer.node, '/grasp_quality')
+    peer.spin_until(lambda: client.wait_for_services(timeout_sec=0.0), timeout=20.0)
+    future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+    peer.spin_until(future.done, timeout=20.0)
+    return future.result().results
+
+
+@pytest.fixture(scope='module')
+def probe(tmp_path_factory):
+    node = NodeProcess(log_dir=tmp_path_factory.mktemp('limits'))
+    peer = Peer()
+    try:
+        peer.wait_connected(timeout=START_TIMEOUT)
+        yield node, peer
+    finally:
+        peer.close()
+        status, log = node.stop()
+        node.close()
+        assert status == 0, log
+
+
+def test_a_grasp_over_a_limit_gets_an_error_naming_it(probe):
+    _, peer = probe
+    statuses = diagnostic_array_to_statuses(peer.query(_grasps([4, 65, 5])))
+    assert [s.level for s in statuses][0] != ERROR and statuses[2].level != ERROR
+    assert statuses[1].level == ERROR
+    assert statuses[1].values['error'] == ('grasp has 65 contacts, more than '
+                                           'max_contacts_per_grasp = 64')
+    assert statuses[1].values['n_contacts'] == 65
+
+
+def test_the_limits_are_read_only(probe):
+    _, peer = probe
+    for name, value in [('max_points_per_message', 10 ** 8), ('max_query_work', 2 ** 62),
+                        ('max_contacts_per_grasp', 10 ** 6), ('max_lp_columns', 10 ** 8),
+                        ('max_hull_points', 10 ** 8), ('lock_parameters', True)]:
+        (result,) = _set(peer, **{name: value})
+        assert not result.successful and 'read-only' in result.reason
+
+
+def test_limits_hold_for_every_method(probe):
+    _, peer = probe
+    try:
+        assert all(r.successful for r in _set(peer, method='epsilon'))
+        statuses = diagnostic_array_to_statuses(peer.query(_grasps([4, 11])))
+        assert statuses[0].level != ERROR
+        assert statuses[1].values['error'] == ('epsilon: 11 contacts x 12 cone edges = 132 '
+                                               'hull points, more than max_hull_points = 128')
+        (status,) = diagnostic_array_to_statuses(peer.query(_grasps([4] * 60)))
+        assert status.level == ERROR and status.is_query_error
+        assert 'is more than max_query_work = 12000000' in status.values['error']
+        assert all(r.successful for r in _set(peer, method='p4', cone_edges=256))
+        statuses = diagnostic_array_to_statuses(peer.query(_grasps([16, 17])))
+        assert statuses[0].level != ERROR
+        assert statuses[1].values['error'] == ('grasp has 17 contacts x 256 cone edges = '
+                                               '4352 wrenches, more than max_lp_columns = 4096')
+    finally:
+        _set(peer, method='p3', cone_edges=12)
+
+
+def test_locked_parameters_refuse_every_change(tmp_path):
+    node = NodeProcess('lock_parameters:=true', 'method:=p4', log_dir=tmp_path)
+    peer = Peer()
+    try:
+        peer.wait_connected(timeout=START_TIMEOUT)
+        (result,) = _set(peer, method='p3')
+        assert not result.successful
+        assert result.reason == ('parameters are locked (lock_parameters was set at start): '
+                                 'method not changed')
+        statuses = diagnostic_array_to_statuses(peer.query(_grasps([4])))
+        assert statuses[0].values['method'] == 'p4'
+    finally:
+        peer.close()
+        status, log = node.stop()
+        node.close()
+    assert status == 0, log
+
+
+def _heaviest_query():
+    """Return the largest admitted query at the defaults: 1,000,000 points of 4-contact grasps."""
+    points, normals = spheroid_grasps(np.random.default_rng(3), 250_000)
+    return grasps_to_cloud(points, normals, friction=0.5, dtype=np.float64)
+
+
+def test_the_heaviest_admitted_query_is_answered_within_800_mb(probe):
+    node, peer = probe
+    cloud = _heaviest_query()
+    peer.query(_grasps([4]))                      # every path warmed up
+    before = node.peak_rss_kib()
+    started = time.monotonic()
+    answer = peer.query(cloud, timeout=120.0)
+    busy = time.monotonic() - started
+    rise_mb = (node.peak_rss_kib() - before) / 1024
+    print(f'1,000,000-point query: answered in {busy:.2f} s (send to answer), '
+          f'peak RSS rise {rise_mb:.0f} MB')
+    assert len(answer.status) == 250_000
+    assert rise_mb < 800
+
+
+@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGINT], ids=['SIGTERM', 'SIGINT'])
+def test_a_signal_during_the_heaviest_query_stops_the_node(tmp_path, signum):
+    bag = tmp_path / 'busy'
+    node = NodeProcess(f'record_bag:={bag}', log_dir=tmp_path)
+    peer = Peer()
+    try:
+        peer.wait_connected(timeout=START_TIMEOUT)
+        cloud = _heaviest_query()
+        size = len(cloud.data)
+        peer.send(cloud)
+        # Busy: the recorder thread has written the query while the executor evaluates it.
+        mcap_file = bag / 'busy_0.mcap'
+        peer.spin_until(lambda: mcap_file.exists() and mcap_file.stat().st_size > size,
+                        timeout=60.0)
+        signalled = time.monotonic()
+        status, log = node.stop(signum, timeout=30.0)
+        print(f'{signal.Signals(signum).name} while busy: exited {status} '
+              f'{time.monotonic() - signalled:.2f} s after the signal')
+    finally:
+        peer.close()
+        node.close()
+    assert status == 0, log
+    assert 'Traceback' not in log and 'closed bag' in log
+    info = bag_info(bag)
+    assert info.closed and info.has_metadata_yaml
+    counts = {t.name: t.message_count for t in info.topics}
+    assert counts['/grasp_quality/contacts'] == 1 and counts['/grasp_quality/result'] == 1
