@@ -6,7 +6,7 @@ the node, client and recorder live in their own modules.
 """
 
 from .core import (BatchEvaluator, BatchResult, evaluate, evaluate_batch, GraspResult,
-                   InvalidGraspError, METHODS)
+                   InvalidGraspError, METHODS, Uncertainty)
 
 __all__ = ['BatchEvaluator', 'BatchResult', 'evaluate', 'evaluate_batch', 'GraspResult',
-           'InvalidGraspError', 'METHODS']
+           'InvalidGraspError', 'METHODS', 'Uncertainty']

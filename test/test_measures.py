@@ -1,14 +1,18 @@
 """Planner measures: robustness under uncertainty, minimum friction, task force (issue 14)."""
 
+import json
 import math
 import re
 
+import grasp_quality
 from grasp_quality.core import evaluate, InvalidGraspError, make_grasp, primitive_wrenches
 from grasp_quality.core.min_friction import min_friction, MU_MAX
 from grasp_quality.core.random_grasps import ellipsoid_contacts, spheroid_grasps
+from grasp_quality.core.results import MEASURE_FIELDS
 from grasp_quality.core.robustness import robustness, wilson_interval
 from grasp_quality.core.task_force import task_force
 from grasp_quality.core.uncertainty import perturb, tangent_axes, Uncertainty
+from grasp_quality.files.report import result_to_dict
 from grasp_strategies import grasps
 from hypothesis import assume, given, settings, strategies as st
 import numpy as np
@@ -223,3 +227,71 @@ def test_invalid_task_wrench_says_what_is_wrong(wrench, dimension, message):
     points = np.zeros((1, 3, dimension)) + np.eye(3)[:, :dimension]
     with pytest.raises(InvalidGraspError, match=message):
         task_force(points, points, 0.5, wrench)
+
+
+# --------------------------------------------------------------------------- integration
+
+
+MEASURES = {'uncertainty': NOISE, 'min_friction': True, 'task_wrench': [0, 0, -1, 0, 0, 0]}
+
+
+def test_nominal_results_carry_no_measures():
+    points, normals = spheroid_grasps(np.random.default_rng(2), 3)
+    single = grasp_quality.evaluate(points[0], normals[0], 0.4)
+    batch = grasp_quality.evaluate_batch(points, normals, 0.4)
+    for name in MEASURE_FIELDS:
+        assert getattr(single, name) is None and getattr(batch, name) is None
+        assert getattr(batch[1], name) is None
+    assert 'p_force_closure' not in result_to_dict(0, single)
+
+
+def test_evaluate_of_a_grasp_equals_that_grasp_in_any_batch_on_either_engine():
+    points, normals = spheroid_grasps(np.random.default_rng(5), 4)
+    five = spheroid_grasps(np.random.default_rng(6), 1, count=5)
+    ragged_points = [points[0], five[0][0], points[1], points[2], points[3]]
+    ragged_normals = [normals[0], five[1][0], normals[1], normals[2], normals[3]]
+    batch = grasp_quality.evaluate_batch(points, normals, 0.4, **MEASURES)
+    ragged = grasp_quality.evaluate_batch(ragged_points, ragged_normals, 0.4, **MEASURES)
+    evaluator = grasp_quality.BatchEvaluator(**MEASURES)
+    for index in range(4):
+        single = grasp_quality.evaluate(points[index], normals[index], 0.4, **MEASURES)
+        for other in (batch[index], ragged[index + (index > 0)],
+                      evaluator.evaluate_one(points[index], normals[index], 0.4)):
+            assert [getattr(other, n) for n in MEASURE_FIELDS] == [
+                getattr(single, n) for n in MEASURE_FIELDS]
+        assert single.force_closure == grasp_quality.evaluate(points[index], normals[index],
+                                                              0.4).force_closure
+    reference = grasp_quality.evaluate(points[1], normals[1], 0.4, engine='reference',
+                                       **MEASURES)
+    fast = batch[1]
+    assert reference.p_force_closure == fast.p_force_closure
+    assert reference.p_force_closure_low == fast.p_force_closure_low
+    assert reference.expected_margin == pytest.approx(fast.expected_margin, abs=1e-9)
+    assert reference.min_friction == pytest.approx(fast.min_friction, rel=1e-6)
+    assert reference.task_force == pytest.approx(fast.task_force, rel=1e-6)
+
+
+def test_measures_reach_the_json_report_and_invalid_grasps_get_none():
+    points, normals = spheroid_grasps(np.random.default_rng(5), 2)
+    bad = normals.copy()
+    bad[1, 0] = 0.0
+    batch = grasp_quality.evaluate_batch(points, bad, 0.4, uncertainty=NOISE,
+                                         task_wrench=[0, 0, 50, 0, 0, 0])
+    good = result_to_dict(0, batch[0])
+    assert set(MEASURE_FIELDS) - set(good) == {'min_friction'}
+    assert 0 <= good['p_force_closure_low'] <= good['p_force_closure'] <= 1
+    assert np.isnan(batch.p_force_closure[1]) and batch[1].p_force_closure is None
+    assert 'p_force_closure' not in result_to_dict(1, batch[1])
+    json.dumps(good, allow_nan=False)
+    assert grasp_quality.Uncertainty is Uncertainty
+
+
+def test_invalid_measure_arguments_say_what_is_wrong():
+    points, normals = spheroid_grasps(np.random.default_rng(5), 1)
+    with pytest.raises(InvalidGraspError, match='task_wrench must be 6 finite numbers'):
+        grasp_quality.evaluate(points[0], normals[0], task_wrench=[0, 0, 1, 0])
+    with pytest.raises(InvalidGraspError, match='uncertainty must be an Uncertainty'):
+        grasp_quality.evaluate_batch(points, normals, uncertainty=100)
+    with pytest.raises(InvalidGraspError, match='task_wrench must have 3 components'):
+        grasp_quality.evaluate(points[0, :, :2], normals[0, :, :2],
+                               task_wrench=[0, 0, 1, 0, 0, 0])

@@ -12,10 +12,11 @@ from .evaluator import BatchEvaluator
 from .methods import resolve_methods
 from .reference import evaluate_grasp
 from .results import BatchResult, GraspResult, MethodOutcome, METHODS
+from .uncertainty import Uncertainty
 from .wrenches import primitive_wrenches, WrenchSet
 
 __all__ = [
     'BatchEvaluator', 'BatchResult', 'evaluate', 'evaluate_batch', 'evaluate_grasp', 'Grasp',
     'GraspResult', 'InvalidGraspError', 'make_grasp', 'METHODS', 'MethodOutcome',
-    'primitive_wrenches', 'resolve_methods', 'WrenchSet',
+    'primitive_wrenches', 'resolve_methods', 'Uncertainty', 'WrenchSet',
 ]

@@ -20,10 +20,12 @@ from numpy.typing import ArrayLike
 from .columns import BatchColumns
 from .contacts import InvalidGraspError, NORMAL_DIRECTIONS
 from .groups import batch_to_groups, evaluate_group, per_grasp
+from .measures import PlannerMeasures
 from .methods import MethodSpec, resolve_methods
 from .one_grasp import evaluate_one_grasp
 from .results import BatchResult, GraspResult
 from .shared_arguments import SharedArguments
+from .uncertainty import Uncertainty
 
 ENGINES = ('fast', 'reference')
 #: Grasps per kernel call at most (``slice_size``): bounds the engine's memory.
@@ -43,19 +45,23 @@ class BatchEvaluator:
     ----------
     cone_edges, method, normal_direction, torque_origin, object_radius, engine, slice_size
         As for :func:`~.evaluate.evaluate_batch`.
+    uncertainty, min_friction, task_wrench
+        The planner measures, as for :func:`~.evaluate.evaluate_batch`.
 
     Raises
     ------
     ValueError
         For an unknown method, normal direction or engine (an :class:`InvalidGraspError`
-        for the normal direction, as :func:`~.evaluate.evaluate_batch` raises it).
+        for the normal direction, as :func:`~.evaluate.evaluate_batch` raises it, and for
+        invalid planner measure arguments).
 
     """
 
     def __init__(self, cone_edges: int = 12, method: MethodSpec = 'p3',
                  normal_direction: str = 'outward', torque_origin: Optional[ArrayLike] = None,
                  object_radius: Optional[float] = None, engine: str = 'fast',
-                 slice_size: int = DEFAULT_SLICE) -> None:
+                 slice_size: int = DEFAULT_SLICE, *, uncertainty: Optional[Uncertainty] = None,
+                 min_friction: bool = False, task_wrench: Optional[ArrayLike] = None) -> None:
         methods = resolve_methods(method)
         if normal_direction not in NORMAL_DIRECTIONS:
             raise InvalidGraspError(
@@ -69,6 +75,9 @@ class BatchEvaluator:
                                           object_radius, methods)
         # One grasp goes straight to the kernels, unless epsilon (qhull) is asked for.
         self._one_grasp = engine == 'fast' and 'epsilon' not in methods
+        self._measures = PlannerMeasures(uncertainty, min_friction, task_wrench, methods[0],
+                                         cone_edges, normal_direction, torque_origin,
+                                         object_radius, engine)
 
     def evaluate_one(self, points: ArrayLike, normals: ArrayLike,
                      friction: ArrayLike = 0.5) -> GraspResult:
@@ -93,8 +102,9 @@ class BatchEvaluator:
         if self._one_grasp:
             result = evaluate_one_grasp(points, normals, friction, self._arguments)
             if result is not None:
-                return result
-        return self._evaluate([points], [normals], [friction], None)[0]
+                return self._measures.add_to_one(result, points, normals, friction)
+        result = self._evaluate([points], [normals], [friction], None)[0]
+        return self._measures.add_to_one(result, points, normals, friction)
 
     def stack(self, results: Sequence[GraspResult]) -> BatchResult:
         """
@@ -149,8 +159,10 @@ class BatchEvaluator:
             if result is not None:
                 if progress is not None:
                     progress(1, 1)
-                return self.stack([result])
-        return self._evaluate(points, normals, friction, progress)
+                return self._measures.add_to_batch(self.stack([result]), points, normals,
+                                                   friction)
+        return self._measures.add_to_batch(self._evaluate(points, normals, friction, progress),
+                                           points, normals, friction)
 
     def _evaluate(self, points, normals, friction,
                   progress: Optional[ProgressCallback]) -> BatchResult:

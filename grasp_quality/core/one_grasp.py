@@ -23,7 +23,7 @@ import numpy as np
 from . import batched, kernels
 from .methods import METHOD_INDEX, VALUE_COLUMNS
 from .reasons import kernel_reason, MARGIN_METHODS
-from .results import construct, GraspResult, METHODS, VALUE_FIELDS
+from .results import construct, GraspResult, METHODS, NO_MEASURES, VALUE_FIELDS
 from .shared_arguments import SharedArguments
 
 
@@ -98,4 +98,5 @@ def evaluate_one_grasp(points, normals, friction,
         'reasons': reasons, 'n_contacts': count, 'dimension': dimension,
         'friction': first if same else tuple(f.tolist()), 'cone_edges': shared['cone_edges'],
         'torque_origin': shared['torque_origin'] or (0.0,) * dimension,
-        'object_radius': radius, 'eval_time_us': elapsed_us, 'error': None, **fields})
+        'object_radius': radius, 'eval_time_us': elapsed_us, 'error': None, **fields,
+        **NO_MEASURES})

@@ -26,6 +26,14 @@ VALUE_FIELDS: Mapping[str, str] = {
 }
 
 
+#: The planner measures (issue 14): None unless the call asked for them.
+MEASURE_FIELDS: Tuple[str, ...] = ('p_force_closure', 'p_force_closure_low',
+                                   'p_force_closure_high', 'expected_margin', 'min_friction',
+                                   'task_force')
+#: Every measure field at None, for results built without the dataclass's __init__.
+NO_MEASURES: Mapping[str, None] = dict.fromkeys(MEASURE_FIELDS)
+
+
 class InvalidGraspError(ValueError):
     """Raised by :func:`grasp_quality.evaluate` for invalid contacts or parameters."""
 
@@ -130,6 +138,18 @@ class GraspResult:
         Wall time of the evaluation, in microseconds.
     error : str or None
         For invalid input, what was wrong; None otherwise.
+    p_force_closure, p_force_closure_low, p_force_closure_high : float or None
+        Under an ``uncertainty``: the fraction of perturbed samples the primary method calls
+        force closure, and its Wilson 95 % interval (see :mod:`.robustness`).
+    expected_margin : float or None
+        Under an ``uncertainty``: the mean of the exact test's N t* over the samples (0 for a
+        sample that is not force closure).
+    min_friction : float or None
+        With ``min_friction=True``: the least common friction coefficient at which the grasp
+        is force closure (0: without friction; inf: not at 10), see :mod:`.min_friction`.
+    task_force : float or None
+        With a ``task_wrench``: the least total normal force balancing it (inf: none does),
+        see :mod:`.task_force`.
 
     """
 
@@ -152,6 +172,12 @@ class GraspResult:
     object_radius: float = math.nan
     eval_time_us: float = 0.0
     error: Optional[str] = None
+    p_force_closure: Optional[float] = None
+    p_force_closure_low: Optional[float] = None
+    p_force_closure_high: Optional[float] = None
+    expected_margin: Optional[float] = None
+    min_friction: Optional[float] = None
+    task_force: Optional[float] = None
 
     @property
     def valid(self) -> bool:
@@ -195,6 +221,10 @@ class BatchResult:
     errors : list of (str or None), length B
     cone_edges : int
     torque_origin : tuple of float
+    p_force_closure, p_force_closure_low, p_force_closure_high : (B,) ndarray or None
+    expected_margin, min_friction, task_force : (B,) ndarray or None
+        The planner measures of :class:`GraspResult`, None when not asked for (NaN for
+        invalid grasps).
 
     """
 
@@ -219,6 +249,12 @@ class BatchResult:
     errors: List[Optional[str]]
     cone_edges: int = 0
     torque_origin: Tuple[float, ...] = ()
+    p_force_closure: Optional[np.ndarray] = None
+    p_force_closure_low: Optional[np.ndarray] = None
+    p_force_closure_high: Optional[np.ndarray] = None
+    expected_margin: Optional[np.ndarray] = None
+    min_friction: Optional[np.ndarray] = None
+    task_force: Optional[np.ndarray] = None
 
     def __len__(self) -> int:
         return int(self.force_closure.shape[0])
@@ -245,7 +281,9 @@ class BatchResult:
             n_contacts=int(self.n_contacts[index]), dimension=int(self.dimension[index]),
             friction=self.friction[index], cone_edges=self.cone_edges,
             torque_origin=tuple(origin), object_radius=float(self.object_radius[index]),
-            eval_time_us=float(self.eval_time_us[index]), **values)
+            eval_time_us=float(self.eval_time_us[index]), **values,
+            **{name: None if getattr(self, name) is None else float(getattr(self, name)[index])
+               for name in MEASURE_FIELDS})
 
     def __iter__(self) -> Iterator[GraspResult]:
         return (self[i] for i in range(len(self)))

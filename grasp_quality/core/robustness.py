@@ -29,20 +29,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import batched
-from .central_axis import p3, p4
 from .contacts import (Grasp, InvalidGraspError, make_grasp, NORMAL_DIRECTIONS,
                        validate_shared_arguments)
-from .epsilon import epsilon
 from .exact import exact
 from .kernels import CLOSURE, NEEDS_REFERENCE
-from .ray_shooting import ray_shooting
+from .methods import METHOD_FUNCTIONS
 from .results import METHODS
 from .uncertainty import perturb, Uncertainty
 from .wrenches import primitive_wrenches
 
-#: The reference function of each method.
-REFERENCE_FUNCTIONS = {'p3': p3, 'p4': p4, 'exact': exact, 'ray_shooting': ray_shooting,
-                       'epsilon': epsilon}
 #: Methods the compiled kernels decide (epsilon is qhull's).
 _KERNEL_METHODS = ('p3', 'p4', 'exact', 'ray_shooting')
 #: Samples evaluated at once: bounds the memory of a large batch (~100 MB of temporaries).
@@ -123,7 +118,7 @@ def _reference_sample(points, normals, friction, method: str, cone_edges, normal
         return False, 0.0
     wrenches = primitive_wrenches(grasp)
     truth = exact(wrenches)
-    verdict = truth if method == 'exact' else REFERENCE_FUNCTIONS[method](wrenches)
+    verdict = truth if method == 'exact' else METHOD_FUNCTIONS[method](wrenches)
     margin = wrenches.count * truth.value if truth.force_closure else 0.0
     return bool(verdict.force_closure), float(margin)
 
@@ -134,7 +129,7 @@ def prepared_outcome(method: str, points, unit, friction, cone_edges, origin, ra
                   friction=np.array(friction), cone_edges=int(cone_edges),
                   torque_origin=np.array(origin, dtype=np.float64), object_radius=float(radius))
     wrenches = primitive_wrenches(grasp)
-    return REFERENCE_FUNCTIONS[method](wrenches), wrenches.count
+    return METHOD_FUNCTIONS[method](wrenches), wrenches.count
 
 
 def _decide(method: str, rows: np.ndarray, points, unit, friction, cone_edges, origin,
