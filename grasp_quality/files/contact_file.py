@@ -559,8 +559,8 @@ def load_contact_file(path: Union[str, 'os.PathLike[str]']) -> ContactFile:
 
 def evaluate_contact_file(contact_file: ContactFile, method: Union[str, Sequence[str]] = 'p3',
                           friction: Optional[float] = None, cone_edges: Optional[int] = None,
-                          progress: Optional[Callable[[int, int], None]] = None
-                          ) -> List[Tuple[GraspId, GraspResult]]:
+                          progress: Optional[Callable[[int, int], None]] = None,
+                          **measures) -> List[Tuple[GraspId, GraspResult]]:
     """
     Evaluate every grasp of a contact file with :func:`grasp_quality.evaluate_batch`.
 
@@ -581,6 +581,9 @@ def evaluate_contact_file(contact_file: ContactFile, method: Union[str, Sequence
         Cone edges, overriding the file.
     progress : callable(done, total), optional
         Passed to :func:`grasp_quality.evaluate_batch`.
+    **measures
+        The planner measures (``uncertainty``, ``min_friction``, ``task_wrench``), passed to
+        :func:`grasp_quality.evaluate_batch`.
 
     Returns
     -------
@@ -624,7 +627,7 @@ def evaluate_contact_file(contact_file: ContactFile, method: Union[str, Sequence
             np.stack([spec.normals for spec in specs]), frictions, cone_edges=edges,
             method=methods, normal_direction=contact_file.normals,
             torque_origin=contact_file.torque_origin,
-            object_radius=contact_file.object_radius, progress=report)
+            object_radius=contact_file.object_radius, progress=report, **measures)
         for index, result in zip(indices, batch):
             results[index] = result
         done += len(indices)

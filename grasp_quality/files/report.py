@@ -25,13 +25,18 @@ a finite number becomes ``null``:
 
 ``epsilon`` is ``0.0`` when not force closure, as the core reports it.  ``force_closure``
 is ``null`` for an invalid grasp, and ``verdicts`` is then ``{}``.
+
+The planner measures, when the evaluation computed them (issue 14), follow ``marginal``:
+``p_force_closure``, ``p_force_closure_low``, ``p_force_closure_high``, ``expected_margin``,
+``min_friction`` (``null`` when not force closure at friction 10, i.e. infinite) and
+``task_force`` (``null`` when no contact forces balance the task wrench, i.e. infinite).
 """
 
 import json
 import math
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
-from ..core.results import GraspResult, METHODS, VALUE_FIELDS
+from ..core.results import GraspResult, MEASURE_FIELDS, METHODS, VALUE_FIELDS
 
 __all__ = ['RESULT_KEYS', 'json_number', 'result_to_dict', 'results_document', 'to_json',
            'format_table', 'format_summary']
@@ -92,7 +97,8 @@ def result_to_dict(grasp_id: GraspId, result: GraspResult) -> Dict[str, Any]:
     Returns
     -------
     dict
-        Keys :data:`RESULT_KEYS`, in that order; JSON-serialisable with
+        Keys :data:`RESULT_KEYS`, in that order, then the planner measures computed
+        (:data:`~grasp_quality.core.results.MEASURE_FIELDS`); JSON-serialisable with
         ``allow_nan=False`` (non-finite values are None, see the module docstring).
 
     """
@@ -114,6 +120,10 @@ def result_to_dict(grasp_id: GraspId, result: GraspResult) -> Dict[str, Any]:
             value = None
         entry[VALUE_FIELDS[method]] = value
     entry['marginal'] = bool(result.marginal)
+    for name in MEASURE_FIELDS:
+        value = getattr(result, name)
+        if value is not None:
+            entry[name] = json_number(value)
     return entry
 
 
