@@ -29,9 +29,10 @@ from .store import finished_partitions, prepare_output, write_manifest, write_pa
 __all__ = ['DEFAULT_PARTITION_GRASPS', 'LabelSummary', 'PartitionTask', 'label',
            'label_partition']
 
-#: Grasps per partition by default: about half a second of p3 work for 4 contacts, a few
-#: tens of MB of contacts in a worker's memory.
-DEFAULT_PARTITION_GRASPS = 100_000
+#: Grasps per partition by default: a second or two of p3 work for 4 contacts, some 250 MB
+#: of a worker's memory; with 4 contacts, 1,000,000 rows, about a row group of pyarrow's
+#: default size (a partition decodes its first row group from the group's start).
+DEFAULT_PARTITION_GRASPS = 250_000
 
 PathLike = Union[str, 'os.PathLike[str]']
 

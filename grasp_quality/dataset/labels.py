@@ -161,6 +161,14 @@ def _grasp_ids(contacts: pa.Table, source: str) -> np.ndarray:
     return np.asarray(column.to_numpy(), dtype=np.int64)
 
 
+def _gather(columns, rows: np.ndarray) -> np.ndarray:
+    """Gather coordinate columns (each (N,)) at (B, n) row indices into a (B, n, 3) array."""
+    gathered = np.empty(rows.shape + (len(columns),))
+    for axis, column in enumerate(columns):
+        gathered[..., axis] = column[rows]
+    return gathered
+
+
 def contacts_to_labels(contacts: pa.Table, options: LabelOptions,
                        source: str = 'table') -> pa.Table:
     """
@@ -200,8 +208,8 @@ def contacts_to_labels(contacts: pa.Table, options: LabelOptions,
                                f'{ids[row - 1]}); the contacts must be sorted by grasp_id')
     starts = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]]) if ids.size else ids
     counts = np.diff(np.r_[starts, ids.size])
-    points = np.column_stack([_float_column(contacts, name) for name in POINT_COLUMNS])
-    normals = np.column_stack([_float_column(contacts, name) for name in NORMAL_COLUMNS])
+    points = [_float_column(contacts, name) for name in POINT_COLUMNS]
+    normals = [_float_column(contacts, name) for name in NORMAL_COLUMNS]
     friction = _float_column(contacts, FRICTION) if has_friction else None
     evaluator = options.evaluator()
     grasps = starts.size
@@ -214,7 +222,7 @@ def contacts_to_labels(contacts: pa.Table, options: LabelOptions,
     for count in np.unique(counts):
         selected = np.flatnonzero(counts == count)
         rows = starts[selected, None] + np.arange(count)
-        result = evaluator(points[rows], normals[rows],
+        result = evaluator(_gather(points, rows), _gather(normals, rows),
                            options.friction if friction is None else friction[rows])
         for name in ('valid', 'force_closure', 'marginal', 'quality'):
             columns[name][selected] = getattr(result, name)

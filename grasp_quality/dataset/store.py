@@ -81,7 +81,10 @@ def write_atomically(target: Path, write) -> None:
 def write_partition(output: Path, index: int, table: pa.Table) -> Path:
     """Write partition ``index``'s labels atomically; return the file's path."""
     target = partition_path(output, index)
-    write_atomically(target, lambda stream: pq.write_table(table, stream))
+    # Dictionary encoding only for the errors, which repeat: measured values hardly do, and
+    # trying a dictionary on them first made the write 3x slower and the file 20 % larger.
+    write_atomically(target, lambda stream: pq.write_table(table, stream,
+                                                           use_dictionary=['error']))
     return target
 
 
