@@ -11,7 +11,8 @@ from grasp_quality.core.random_grasps import ellipsoid_contacts, spheroid_grasps
 from grasp_quality.core.results import MEASURE_FIELDS
 from grasp_quality.core.robustness import robustness, wilson_interval
 from grasp_quality.core.task_force import task_force
-from grasp_quality.core.uncertainty import perturb, tangent_axes, Uncertainty
+from grasp_quality.core.uncertainty import perturb, Uncertainty
+from grasp_quality.core.wrenches import tangent_frames
 from grasp_quality.files.report import result_to_dict
 from grasp_strategies import grasps
 from hypothesis import assume, given, settings, strategies as st
@@ -55,7 +56,8 @@ def test_perturbation_follows_its_formulas():
     points, normals = spheroid_grasps(np.random.default_rng(3), 2)
     friction = np.full((2, 4), 0.5)
     inward = -normals
-    x_axis, y_axis = tangent_axes(inward)
+    frames = tangent_frames(inward.reshape(-1, 3)).reshape(2, 4, 3, 3)   # the cones' frames
+    x_axis, y_axis = frames[..., 0], frames[..., 1]
     model = Uncertainty(samples=3000, position_sigma=0.02, seed=5)
     moved, tilted, scaled = perturb(points, normals, friction, -1.0, model)
     shift = moved - points[:, None]

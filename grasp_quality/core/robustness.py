@@ -23,6 +23,7 @@ Two engines evaluate the same samples:
   of the primary method and of the exact test, on every sample.
 """
 
+import math
 from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
@@ -35,7 +36,8 @@ from .exact import exact
 from .kernels import CLOSURE, NEEDS_REFERENCE
 from .methods import METHOD_FUNCTIONS
 from .results import METHODS
-from .uncertainty import perturb, Uncertainty
+from .robust_kernel import robust_kernel
+from .uncertainty import canonical_group, grasp_draws, perturb, Uncertainty
 from .wrenches import primitive_wrenches
 
 #: Methods the compiled kernels decide (epsilon is qhull's).
@@ -199,6 +201,25 @@ def _fast_samples(points, normals, friction, method, cone_edges, sign, origin,
     return verdict, margin
 
 
+def _fused_samples(points, normals, friction, uncertainty, method, cone_edges, sign, origin,
+                   object_radius, normal_direction):
+    """Primary verdicts and m_s of a slice of grasps by :func:`.robust_kernel.robust_kernel`."""
+    points, normals, friction = canonical_group(points, normals, friction)
+    g = grasp_draws(points, normals, friction, sign, uncertainty)
+    verdict, margin, undecided = robust_kernel(
+        points, normals, friction, sign, g, uncertainty.position_sigma,
+        math.radians(uncertainty.normal_sigma_deg), uncertainty.friction_sigma, cone_edges,
+        origin, object_radius, method == 'exact')
+    for b in np.flatnonzero(undecided.any(axis=1)).tolist():
+        sample_points, sample_normals, sample_friction = perturb(
+            points[b:b + 1], normals[b:b + 1], friction[b:b + 1], sign, uncertainty)
+        for s in np.flatnonzero(undecided[b]).tolist():
+            verdict[b, s], margin[b, s] = _reference_sample(
+                sample_points[0, s], sample_normals[0, s], sample_friction[0, s], method,
+                cone_edges, normal_direction, origin, object_radius)
+    return verdict, margin
+
+
 def robustness(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
                uncertainty: Uncertainty, method: str = 'p3', cone_edges: int = 12,
                normal_direction: str = 'outward', torque_origin: Optional[ArrayLike] = None,
@@ -259,6 +280,11 @@ def robustness(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
     step = max(1, SLICE_SAMPLES // samples)
     for start in range(0, grasps, step):
         end = min(grasps, start + step)
+        if engine == 'fast' and method in ('p3', 'exact'):
+            verdicts[start:end], margins[start:end] = _fused_samples(
+                points[start:end], normals[start:end], friction[start:end], uncertainty,
+                method, cone_edges, sign, origin, radius, normal_direction)
+            continue
         sample_points, sample_normals, sample_friction = perturb(
             points[start:end], normals[start:end], friction[start:end], sign, uncertainty)
         flat = ((end - start) * samples, count)

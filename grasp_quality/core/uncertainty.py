@@ -123,6 +123,11 @@ def _canonical(array: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(array, dtype=np.float64) + 0.0
 
 
+def canonical_group(points, normals, friction) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return a group's arrays as the perturbation reads them: float64, -0.0 as 0.0."""
+    return _canonical(points), _canonical(normals), _canonical(friction)
+
+
 def grasp_key(points: np.ndarray, normals: np.ndarray, friction: np.ndarray,
               sign: float) -> int:
     """
@@ -174,94 +179,136 @@ def draws(uncertainty: Uncertainty, key: int, count: int) -> np.ndarray:
     return generator.standard_normal((uncertainty.samples, count, DRAWS_PER_CONTACT))
 
 
-def tangent_axes(unit_inward: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+@numba.njit(cache=True, nogil=True)
+def contact_frames(normals, sign, frames, lengths):
     """
-    Return the fixed tangent frame (x, y) of unit inward normals, of any leading shape.
+    Fill the tangent frame of each contact of one grasp, for :func:`perturb_sample`.
 
     Parameters
     ----------
-    unit_inward : (..., d) ndarray
-        Unit inward normals, d = 3 (for d = 2 the tangent is ``(-z_y, z_x)`` and y is 0).
-
-    Returns
-    -------
-    x, y : (..., d) ndarray
+    normals : (n, d) float64 ndarray
+        Normals as given.
+    sign : float
+        +1 for inward normals, -1 for outward ones.
+    frames : (n, 3, d) float64 ndarray
+        Output: x, y (0 for planar contacts) and the unit inward normal z of each contact.
+    lengths : (n,) float64 ndarray
+        Output: the given normals' lengths.
 
     """
-    if unit_inward.shape[-1] == 2:
-        tangent = np.stack([-unit_inward[..., 1], unit_inward[..., 0]], axis=-1)
-        return tangent, np.zeros_like(tangent)
-    helper = np.zeros_like(unit_inward)
-    use_x = np.abs(unit_inward[..., 0]) < 0.9
-    helper[..., 0] = use_x
-    helper[..., 1] = ~use_x
-    x_axis = np.cross(helper, unit_inward)
-    x_axis /= np.linalg.norm(x_axis, axis=-1, keepdims=True)
-    return x_axis, np.cross(unit_inward, x_axis)
+    count, dimension = normals.shape
+    for i in range(count):
+        length = 0.0
+        for a in range(dimension):
+            length += normals[i, a] * normals[i, a]
+        length = np.sqrt(length)
+        lengths[i] = length
+        z = frames[i, 2]
+        for a in range(dimension):
+            z[a] = sign * normals[i, a] / length
+        x_axis, y_axis = frames[i, 0], frames[i, 1]
+        if dimension == 3:
+            if abs(z[0]) < 0.9:
+                hx, hy = 1.0, 0.0
+            else:
+                hx, hy = 0.0, 1.0
+            # x = normalize(a x z), y = z x x, as the cone edges' frame
+            x_axis[0] = hy * z[2]
+            x_axis[1] = -hx * z[2]
+            x_axis[2] = hx * z[1] - hy * z[0]
+            size = np.sqrt(x_axis[0] ** 2 + x_axis[1] ** 2 + x_axis[2] ** 2)
+            for a in range(3):
+                x_axis[a] /= size
+            y_axis[0] = z[1] * x_axis[2] - z[2] * x_axis[1]
+            y_axis[1] = z[2] * x_axis[0] - z[0] * x_axis[2]
+            y_axis[2] = z[0] * x_axis[1] - z[1] * x_axis[0]
+        else:
+            x_axis[0], x_axis[1] = -z[1], z[0]
+            y_axis[0], y_axis[1] = 0.0, 0.0
+
+
+@numba.njit(cache=True, nogil=True)
+def perturb_sample(points, normals, friction, sign, frames, lengths, g, position_sigma,
+                   normal_sigma_rad, friction_sigma, new_points, new_normals, new_friction):
+    """
+    Apply the formulas of the module docstring to one sample of one grasp.
+
+    ``points``, ``normals`` (n, d) and ``friction`` (n,) are the grasp as given, ``frames``
+    and ``lengths`` its :func:`contact_frames`, ``g`` (n, 6) the sample's draws; the sample
+    goes to ``new_points``, ``new_normals`` (n, d) and ``new_friction`` (n,).
+    """
+    count, dimension = points.shape
+    for i in range(count):
+        d = g[i]
+        x_axis, y_axis = frames[i, 0], frames[i, 1]
+        if dimension == 3:
+            u0, u1 = d[3], d[4]
+            size = np.sqrt(u0 * u0 + u1 * u1)
+            if size > 0.0:
+                u0, u1 = u0 / size, u1 / size
+            else:
+                u0, u1 = 1.0, 0.0
+        else:
+            u0, u1 = 1.0, 0.0
+        theta = normal_sigma_rad * d[2]
+        cosine, sine = np.cos(theta), np.sin(theta)
+        for a in range(dimension):
+            if dimension == 3:
+                shift = d[0] * x_axis[a] + d[1] * y_axis[a]
+            else:
+                shift = d[0] * x_axis[a]
+            new_points[i, a] = points[i, a] + position_sigma * shift
+            direction = u0 * x_axis[a] + u1 * y_axis[a]
+            new_normals[i, a] = cosine * normals[i, a] + sine * (sign * lengths[i]) * direction
+        new_friction[i] = friction[i] * np.exp(friction_sigma * d[5])
 
 
 @numba.njit(cache=True, nogil=True)
 def perturb_kernel(points, normals, friction, sign, g, position_sigma, normal_sigma_rad,
                    friction_sigma, new_points, new_normals, new_friction):
     """
-    Apply the formulas of the module docstring to a group of grasps (see :func:`perturb`).
+    Draw every sample of a group of grasps (see :func:`perturb`).
 
-    ``g`` is (G, S, n, 6); the outputs are (G, S, n, d), (G, S, n, d) and (G, S, n).  One
-    compiled loop: the numpy expression of the same formulas costs ~2 us a sample, a
-    fifth of a p3 sample's whole cost (``robust_p3_grasps_per_s``).
+    ``g`` is (G, S, n, 6); the outputs are (G, S, n, d), (G, S, n, d) and (G, S, n).
     """
     grasps, samples, count, _ = g.shape
     dimension = points.shape[2]
-    x_axis = np.empty(3)
-    y_axis = np.empty(3)
-    z = np.empty(3)
+    frames = np.zeros((count, 3, dimension))
+    lengths = np.empty(count)
     for b in range(grasps):
-        for i in range(count):
-            length = 0.0
-            for a in range(dimension):
-                length += normals[b, i, a] * normals[b, i, a]
-            length = np.sqrt(length)
-            for a in range(dimension):
-                z[a] = sign * normals[b, i, a] / length
-            if dimension == 3:
-                if abs(z[0]) < 0.9:
-                    hx, hy = 1.0, 0.0
-                else:
-                    hx, hy = 0.0, 1.0
-                # x = normalize(a x z), y = z x x, as the cone edges' frame
-                x_axis[0] = hy * z[2]
-                x_axis[1] = -hx * z[2]
-                x_axis[2] = hx * z[1] - hy * z[0]
-                size = np.sqrt(x_axis[0] ** 2 + x_axis[1] ** 2 + x_axis[2] ** 2)
-                for a in range(3):
-                    x_axis[a] /= size
-                y_axis[0] = z[1] * x_axis[2] - z[2] * x_axis[1]
-                y_axis[1] = z[2] * x_axis[0] - z[0] * x_axis[2]
-                y_axis[2] = z[0] * x_axis[1] - z[1] * x_axis[0]
-            else:
-                x_axis[0], x_axis[1] = -z[1], z[0]
-                y_axis[0], y_axis[1] = 0.0, 0.0
-            for s in range(samples):
-                d = g[b, s, i]
-                if dimension == 3:
-                    u0, u1 = d[3], d[4]
-                    size = np.sqrt(u0 * u0 + u1 * u1)
-                    if size > 0.0:
-                        u0, u1 = u0 / size, u1 / size
-                    else:
-                        u0, u1 = 1.0, 0.0
-                else:
-                    u0, u1 = 1.0, 0.0
-                theta = normal_sigma_rad * d[2]
-                cosine, sine = np.cos(theta), np.sin(theta)
-                for a in range(dimension):
-                    shift = d[0] * x_axis[a] + d[1] * y_axis[a] if dimension == 3 else (
-                        d[0] * x_axis[a])
-                    new_points[b, s, i, a] = points[b, i, a] + position_sigma * shift
-                    direction = u0 * x_axis[a] + u1 * y_axis[a]
-                    new_normals[b, s, i, a] = (cosine * normals[b, i, a]
-                                               + sine * (sign * length) * direction)
-                new_friction[b, s, i] = friction[b, i] * np.exp(friction_sigma * d[5])
+        contact_frames(normals[b], sign, frames, lengths)
+        for s in range(samples):
+            perturb_sample(points[b], normals[b], friction[b], sign, frames, lengths, g[b, s],
+                           position_sigma, normal_sigma_rad, friction_sigma, new_points[b, s],
+                           new_normals[b, s], new_friction[b, s])
+
+
+def grasp_draws(points: np.ndarray, normals: np.ndarray, friction: np.ndarray, sign: float,
+                uncertainty: Uncertainty) -> np.ndarray:
+    """
+    Return the draws of a group of grasps of one shape, each from its own key.
+
+    Parameters
+    ----------
+    points, normals : (G, n, d) float64 ndarray
+        As given, canonical (see :func:`perturb`).
+    friction : (G, n) float64 ndarray
+        Friction per contact.
+    sign : float
+        +1 for inward normals, -1 for outward ones.
+    uncertainty : Uncertainty
+        The seed and sample count S.
+
+    Returns
+    -------
+    (G, S, n, 6) float64 ndarray
+
+    """
+    grasps, count, _ = points.shape
+    g = np.empty((grasps, uncertainty.samples, count, DRAWS_PER_CONTACT))
+    for b in range(grasps):
+        g[b] = draws(uncertainty, grasp_key(points[b], normals[b], friction[b], sign), count)
+    return g
 
 
 def perturb(points: np.ndarray, normals: np.ndarray, friction: np.ndarray, sign: float,
@@ -288,14 +335,10 @@ def perturb(points: np.ndarray, normals: np.ndarray, friction: np.ndarray, sign:
         The samples' friction.
 
     """
-    points = _canonical(points)
-    normals = _canonical(normals)
-    friction = _canonical(friction)
+    points, normals, friction = canonical_group(points, normals, friction)
     grasps, count, dimension = points.shape
     samples = uncertainty.samples
-    g = np.empty((grasps, samples, count, DRAWS_PER_CONTACT))
-    for b in range(grasps):
-        g[b] = draws(uncertainty, grasp_key(points[b], normals[b], friction[b], sign), count)
+    g = grasp_draws(points, normals, friction, sign, uncertainty)
     new_points = np.empty((grasps, samples, count, dimension))
     new_normals = np.empty((grasps, samples, count, dimension))
     new_friction = np.empty((grasps, samples, count))

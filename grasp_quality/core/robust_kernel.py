@@ -1,0 +1,242 @@
+"""
+The compiled sampler of :mod:`.robustness`: perturb, test and measure every sample in one loop.
+
+For a primary method of p3 or exact, :func:`robust_kernel` draws each sample of each grasp
+(:func:`.uncertainty.perturb_sample`), validates it as :func:`.batched.prepare_group` does,
+builds its cone edges and decides it exactly as :func:`.kernels.p3_kernel` (LP (11) about
+contact 0, then Prop. 5's completion, :func:`.kernels.complete`) and, where the primary
+method calls it force closure, solves the exact test's LP (the centroid form of
+:func:`.kernels.margin_kernel`) for ``m_s = N t*``.  The arithmetic is that of the batched
+kernels, operation for operation, so the verdicts are theirs; what they would leave
+undecided (NEEDS_REFERENCE, an LP at its iteration cap, a sample mixing frictional and
+frictionless contacts or one :func:`.contacts.make_grasp` would reject) is flagged for the
+reference functions.
+
+Against perturbing into (G S, n, d) arrays and running the batched kernels on them (the path
+for the other primary methods), it saves the arrays, a second validation pass, the cone's
+cosines and sines (a table per call) and the origin moments p3 does not use: about a third of
+``robust_p3_grasps_per_s``'s cost per sample.  Inside the exact test's marginal band the
+verdict is *not force closure* and ``m_s = 0`` whatever the band's further classification
+(marginal or in equilibrium only), which is therefore not run.
+"""
+
+import numba
+import numpy as np
+
+from .kernels import CLOSURE, complete, moments_about, NEEDS_REFERENCE
+from .qr_rank import fast_rank
+from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
+from .tolerances import MAGNITUDE_LIMIT, MARGIN_TOL
+from .uncertainty import contact_frames, perturb_sample
+
+
+@numba.njit(cache=True, nogil=True)
+def _edges(normals, friction, cone_edges, cosines, sines, edges, contact_of):
+    """Fill the cone edges of one prepared sample, as :func:`.kernels.grasp_wrenches`."""
+    count, dimension = normals.shape
+    column = 0
+    for i in range(count):
+        z = normals[i]
+        mu = friction[i]
+        if dimension == 3:
+            per_contact = 1 if mu == 0.0 else cone_edges
+            if abs(z[0]) < 0.9:
+                ax, ay, az = 1.0, 0.0, 0.0
+            else:
+                ax, ay, az = 0.0, 1.0, 0.0
+            xx = ay * z[2] - az * z[1]
+            xy = az * z[0] - ax * z[2]
+            xz = ax * z[1] - ay * z[0]
+            length = np.sqrt(xx * xx + xy * xy + xz * xz)
+            xx, xy, xz = xx / length, xy / length, xz / length
+            yx = z[1] * xz - z[2] * xy
+            yy = z[2] * xx - z[0] * xz
+            yz = z[0] * xy - z[1] * xx
+            for j in range(per_contact):
+                if mu == 0.0:
+                    c, s = 0.0, 0.0
+                else:
+                    c, s = mu * cosines[j], mu * sines[j]
+                edges[column, 0] = c * xx + s * yx + z[0]
+                edges[column, 1] = c * xy + s * yy + z[1]
+                edges[column, 2] = c * xz + s * yz + z[2]
+                contact_of[column] = i
+                column += 1
+        else:
+            per_contact = 1 if mu == 0.0 else 2
+            for j in range(per_contact):
+                sign = 1.0 if j == 0 else -1.0
+                edges[column, 0] = z[0] - sign * mu * z[1]
+                edges[column, 1] = z[1] + sign * mu * z[0]
+                contact_of[column] = i
+                column += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _prepare(points, normals, friction, sign, origin, object_radius, unit):
+    """
+    Validate and normalise one sample as :func:`.batched.prepare_group`.
+
+    Returns (layout, radius): layout 1 all frictional, 0 all frictionless, -1 for the
+    reference (mixed, or rejected).
+    """
+    count, dimension = points.shape
+    largest = 0.0
+    frictional = 0
+    for i in range(count):
+        length = 0.0
+        distance = 0.0
+        for a in range(dimension):
+            if not (abs(points[i, a]) <= MAGNITUDE_LIMIT
+                    and abs(normals[i, a]) <= MAGNITUDE_LIMIT):
+                return -1, 1.0
+            length += normals[i, a] * normals[i, a]
+            offset = points[i, a] - origin[a]
+            distance += offset * offset
+        length = np.sqrt(length)
+        if not length >= 1e-12:
+            return -1, 1.0
+        mu = friction[i]
+        if not (0.0 <= mu <= MAGNITUDE_LIMIT):
+            return -1, 1.0
+        if mu > 0.0:
+            frictional += 1
+        for a in range(dimension):
+            unit[i, a] = sign * (normals[i, a] / length)
+        largest = max(largest, distance)
+    if object_radius > 0.0:
+        radius = object_radius
+    else:
+        radius = np.sqrt(largest) if largest > 0.0 else 1.0
+    if frictional == count:
+        return 1, radius
+    if frictional == 0:
+        return 0, radius
+    return -1, radius
+
+
+@numba.njit(cache=True, nogil=True)
+def _workspace(rows, columns, dimension):
+    return (np.empty((columns, dimension)), np.empty(columns, dtype=np.int64),
+            np.empty((rows, columns)), np.empty((rows, columns)),
+            np.empty((rows + 1, columns + rows + 1)), np.empty(rows, dtype=np.int64),
+            np.empty(columns), np.empty(rows))
+
+
+@numba.njit(cache=True, nogil=True)
+def _decide(points, unit, friction, radius, origin, cone_edges, cosines, sines, primary_exact,
+            edges, contact_of, matrix, lp, tableau, basis, x, target):
+    """
+    Decide one prepared sample; return (verdict, m_s, undecided).
+
+    ``matrix`` and ``lp`` are (D, N) workspaces of the sample's width N.
+    """
+    count, dimension = points.shape
+    rows, columns = matrix.shape
+    _edges(unit, friction, cone_edges, cosines, sines, edges, contact_of)
+    if columns < rows + 1:
+        return False, 0.0, False                 # too few wrenches: neither test passes
+    if not primary_exact:
+        moments_about(points, edges, contact_of, points[0], radius, lp, 0)
+        for a in range(rows):
+            target[a] = -unit[0, a] if a < dimension else 0.0
+        status, _ = solve_standard_lp(lp, target, tableau, basis, x)
+        if status == INFEASIBLE:
+            return False, 0.0, False
+        if status != OPTIMAL:
+            return False, 0.0, True
+        code, _ = complete(lp, x, 0, contact_of, dimension, friction[0] > 0.0)
+        if code == NEEDS_REFERENCE:
+            return False, 0.0, True
+        if code != CLOSURE:
+            return False, 0.0, False
+    moments_about(points, edges, contact_of, origin, radius, matrix, -1)
+    for a in range(rows):
+        centroid = matrix[a].mean()
+        target[a] = -centroid
+        for j in range(columns):
+            lp[a, j] = matrix[a, j] - centroid
+    status, objective = solve_standard_lp(lp, target, tableau, basis, x)
+    if status == INFEASIBLE:
+        return not primary_exact, 0.0, False
+    if status != OPTIMAL:
+        return False, 0.0, True
+    gap = 1.0 - objective                        # N t* = 1 - z*
+    closure = gap > MARGIN_TOL and fast_rank(matrix) == rows
+    margin = gap if closure else 0.0
+    return (closure if primary_exact else True), margin, False
+
+
+@numba.njit(cache=True, nogil=True)
+def robust_kernel(points, normals, friction, sign, g, position_sigma, normal_sigma_rad,
+                  friction_sigma, cone_edges, origin, object_radius, primary_exact):
+    """
+    Draw, decide and measure every sample of a group of grasps of one shape.
+
+    Parameters
+    ----------
+    points, normals : (G, n, d) float64 ndarray
+        The grasps as given (canonical, see :func:`.uncertainty.perturb`).
+    friction : (G, n) float64 ndarray
+        Friction per contact.
+    sign : float
+        +1 for inward normals, -1 for outward ones.
+    g : (G, S, n, 6) float64 ndarray
+        The draws (:func:`.uncertainty.grasp_draws`).
+    position_sigma, normal_sigma_rad, friction_sigma : float
+        The noise.
+    cone_edges : int
+        Edges of a spatial frictional cone.
+    origin : (d,) float64 ndarray
+        Torque origin.
+    object_radius : float
+        Torque scale, or 0 for each sample's largest contact distance.
+    primary_exact : bool
+        The primary method is the exact test (else p3).
+
+    Returns
+    -------
+    verdict : (G, S) bool ndarray
+        The primary method's verdict.
+    margin : (G, S) float64 ndarray
+        m_s.
+    undecided : (G, S) bool ndarray
+        Samples for the reference functions.
+
+    """
+    grasps, samples, count, _ = g.shape
+    dimension = points.shape[2]
+    rows = 6 if dimension == 3 else 3
+    per_contact = cone_edges if dimension == 3 else 2
+    cosines = np.empty(max(cone_edges, 1))
+    sines = np.empty(max(cone_edges, 1))
+    for j in range(cone_edges):
+        angle = 2.0 * np.pi * j / cone_edges
+        cosines[j], sines[j] = np.cos(angle), np.sin(angle)
+    cone = _workspace(rows, count * per_contact, dimension)
+    bare = _workspace(rows, count, dimension)
+    frames = np.zeros((count, 3, dimension))
+    lengths = np.empty(count)
+    sample_points = np.empty((count, dimension))
+    sample_normals = np.empty((count, dimension))
+    sample_friction = np.empty(count)
+    unit = np.empty((count, dimension))
+    verdict = np.zeros((grasps, samples), dtype=np.bool_)
+    margin = np.zeros((grasps, samples))
+    undecided = np.zeros((grasps, samples), dtype=np.bool_)
+    for b in range(grasps):
+        contact_frames(normals[b], sign, frames, lengths)
+        for s in range(samples):
+            perturb_sample(points[b], normals[b], friction[b], sign, frames, lengths, g[b, s],
+                           position_sigma, normal_sigma_rad, friction_sigma, sample_points,
+                           sample_normals, sample_friction)
+            layout, radius = _prepare(sample_points, sample_normals, sample_friction, sign,
+                                      origin, object_radius, unit)
+            if layout < 0 or (dimension == 3 and layout == 1 and cone_edges < 3):
+                undecided[b, s] = True
+                continue
+            work = cone if layout == 1 else bare
+            verdict[b, s], margin[b, s], undecided[b, s] = _decide(
+                sample_points, unit, sample_friction, radius, origin, cone_edges, cosines,
+                sines, primary_exact, *work)
+    return verdict, margin, undecided
