@@ -34,13 +34,15 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
         'bench', help='benchmarks: the batched engine (default) or the paper experiments',
         description='engine: the batched engine against the scipy reference, and with '
                     '--node the ROS node;\n'
-                    "paper: the paper's Fig. 2, Fig. 3, Table I and Fig. 5.",
+                    "paper: the paper's Fig. 2, Fig. 3, Table I and Fig. 5;\n"
+                    'robustness: the planner measures (issue 14) on the Fig. 3 and Table I '
+                    'grasps.',
         formatter_class=argparse.RawTextHelpFormatter)
-    parser.add_argument('suite', nargs='?', choices=('engine', 'paper'), default='engine',
-                        help='what to measure (default: engine)')
+    parser.add_argument('suite', nargs='?', choices=('engine', 'paper', 'robustness'),
+                        default='engine', help='what to measure (default: engine)')
     parser.add_argument('--out', type=Path, default=None,
                         help='output directory (default: bench-out/ for engine, '
-                             'docs/results/ for paper)')
+                             'docs/results/ for paper and robustness)')
     parser.add_argument('--quick', action='store_true',
                         help='small batches: a smoke run, not figures to report')
     parser.add_argument('--node', action='store_true',
@@ -76,6 +78,12 @@ def run(args: argparse.Namespace) -> int:
         out = args.out or Path('docs/results')
         paper.run(out, quick=args.quick)
         print(f"wrote {out / 'paper.md'} and its figures")
+        return 0
+    if args.suite == 'robustness':
+        from ..bench import robustness
+        out = args.out or Path('docs/results')
+        robustness.run(out, quick=args.quick, seed=args.seed)
+        print(f"wrote {out / 'robustness.md'} and its figures")
         return 0
     out = args.out or Path('bench-out')
     report = engine.run(out, quick=args.quick, node=args.node, seed=args.seed)
