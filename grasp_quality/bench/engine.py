@@ -32,6 +32,7 @@ import sys
 import time
 from typing import Any, Callable, Dict, List, Optional, Sequence
 
+from . import robustness
 from .engine_report import markdown, plot_growth
 from .strict_json import to_strict_json
 
@@ -215,6 +216,8 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
     figures['million_peak_rss_mb'] = report['memory']['peak_rss_mb']
     figures['verdict_mismatches'] = sum(engine[m]['verdict_mismatches']
                                         for m in ('p3', 'p4', 'exact', 'ray_shooting'))
+    if 'measures' in report:        # issue 14: the planner measures beside their references
+        figures.update(robustness.speed_figures(report['measures']))
     node = report.get('node', {})
     if 'recording' in node:
         figures['node_recording_grasps_per_s'] = (
@@ -266,6 +269,7 @@ def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
     report['growth'] = measure_growth(
         (3, 4, 6, 8, 12, 16, 20), (4, 8, 12, 16, 24, 32, 48, 64),
         500 if quick else 4000, 20 if quick else 60, seed, progress)
+    report['measures'] = robustness.measure_speed(quick, seed, progress)
     if node:
         report['node'] = _measure_node(progress)
     report['plots'] = plot_growth(report['growth'], out)
@@ -273,7 +277,8 @@ def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
     report['seconds'] = time.perf_counter() - started
     report['self_peak_rss_mb'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     (out / 'bench.json').write_text(to_strict_json(report, indent=2))
-    (out / 'bench.md').write_text(markdown(report, TARGETS + NODE_TARGETS))
+    (out / 'bench.md').write_text(markdown(report, TARGETS + robustness.SPEED_TARGETS
+                                           + NODE_TARGETS))
     return report
 
 
