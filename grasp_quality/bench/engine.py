@@ -32,7 +32,6 @@ import sys
 import time
 from typing import Any, Callable, Dict, List, Optional, Sequence
 
-from . import robustness
 from .engine_report import markdown, plot_growth
 from .strict_json import to_strict_json
 
@@ -217,7 +216,8 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
     figures['verdict_mismatches'] = sum(engine[m]['verdict_mismatches']
                                         for m in ('p3', 'p4', 'exact', 'ray_shooting'))
     if 'measures' in report:        # issue 14: the planner measures beside their references
-        figures.update(robustness.speed_figures(report['measures']))
+        from .robustness import speed_figures
+        figures.update(speed_figures(report['measures']))
     node = report.get('node', {})
     if 'recording' in node:
         figures['node_recording_grasps_per_s'] = (
@@ -269,6 +269,7 @@ def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
     report['growth'] = measure_growth(
         (3, 4, 6, 8, 12, 16, 20), (4, 8, 12, 16, 24, 32, 48, 64),
         500 if quick else 4000, 20 if quick else 60, seed, progress)
+    from . import robustness        # imports numpy: only once the threads are pinned
     report['measures'] = robustness.measure_speed(quick, seed, progress)
     if node:
         report['node'] = _measure_node(progress)
