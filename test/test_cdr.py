@@ -5,11 +5,13 @@ import struct
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_quality.core import evaluate_batch
 from grasp_quality.core.random_grasps import spheroid_grasps
-from grasp_quality.ros.cdr import (CdrError, CdrReader, read_diagnostic_array, read_point_cloud2,
+from grasp_quality.ros.cdr import (CdrError, CdrReader, read_diagnostic_array, read_header,
+                                   read_point_cloud2, write_diagnostic_array,
                                    write_point_cloud2)
-from grasp_quality.ros.conversion import (contact_cloud_cdr, diagnostic_array_to_statuses,
-                                          diagnostic_cdr_to_statuses, make_contact_cloud,
-                                          make_header, results_to_diagnostic_cdr)
+from grasp_quality.ros.contact_cloud import contacts_to_cdr, contacts_to_cloud
+from grasp_quality.ros.header import stamp_to_header
+from grasp_quality.ros.result_message import (cdr_to_statuses, diagnostic_array_to_statuses,
+                                              results_to_cdr)
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -27,8 +29,8 @@ def clouds(draw):
         PointField, name=TEXT, offset=st.integers(0, 2 ** 32 - 1),
         datatype=st.integers(0, 255), count=st.integers(0, 2 ** 32 - 1)), max_size=8))
     msg = PointCloud2(
-        header=make_header(draw(TEXT), (draw(st.integers(-2 ** 31, 2 ** 31 - 1)),
-                                        draw(st.integers(0, 2 ** 32 - 1)))),
+        header=stamp_to_header(draw(TEXT), (draw(st.integers(-2 ** 31, 2 ** 31 - 1)),
+                                            draw(st.integers(0, 2 ** 32 - 1)))),
         height=draw(st.integers(0, 2 ** 32 - 1)), width=draw(st.integers(0, 2 ** 32 - 1)),
         fields=fields, is_bigendian=draw(st.booleans()),
         point_step=draw(st.integers(0, 2 ** 32 - 1)), row_step=draw(st.integers(0, 2 ** 32 - 1)),
@@ -56,13 +58,10 @@ def test_point_cloud2_reads_what_rclpy_writes_and_writes_what_it_reads(msg):
         msg.is_bigendian, msg.point_step, msg.row_step, msg.is_dense)
     assert bytes(layout.data) == bytes(msg.data)
     assert deserialize_message(_write(layout), PointCloud2) == msg
-    # Read again, its layout is remembered bytes; the data, the tail and the values are not.
-    assert read_point_cloud2(serialize_message(msg)) == layout
 
 
-def test_a_repeated_layout_writes_each_cloud_exactly():
-    # The bytes between stamp and data are kept per layout; stamps, data, density, frames
-    # and lengths that change must still come out exactly (rclpy decodes the bytes).
+def test_clouds_of_one_layout_are_written_exactly():
+    # Stamps, data, density, frames and lengths that change come out exactly.
     fields = ((('x', 0, 7, 1), ('y', 4, 7, 1), ('z', 8, 7, 1)))
     for frame, stamp, count, dense in [('a', (1, 2), 2, True), ('a', (3, 4), 2, False),
                                        ('a', (-5, 6), 3, True), ('bcd', (1, 2), 2, True),
@@ -79,8 +78,8 @@ def test_a_repeated_layout_writes_each_cloud_exactly():
 
 
 def test_every_truncation_is_a_cdr_error():
-    msg = make_contact_cloud(np.eye(3), np.eye(3), grasp_ids=[0, 0, 1], friction=0.3,
-                             frame_id='cup', stamp=(4, 5))
+    msg = contacts_to_cloud(np.eye(3), np.eye(3), grasp_ids=[0, 0, 1], friction=0.3,
+                            frame_id='cup', stamp=(4, 5))
     data = _write(read_point_cloud2(serialize_message(msg)))
     for end in range(len(data)):
         with pytest.raises(CdrError):
@@ -114,7 +113,7 @@ def diagnostic_arrays(draw):
         DiagnosticStatus, level=st.sampled_from([b'\x00', b'\x01', b'\x02', b'\x03']),
         name=TEXT, message=TEXT, hardware_id=TEXT,
         values=st.lists(st.builds(KeyValue, key=TEXT, value=TEXT), max_size=5)), max_size=4))
-    return DiagnosticArray(header=make_header(draw(TEXT), (draw(st.integers(0, 99)), 1)),
+    return DiagnosticArray(header=stamp_to_header(draw(TEXT), (draw(st.integers(0, 99)), 1)),
                            status=statuses)
 
 
@@ -134,8 +133,8 @@ def test_result_statuses_from_bytes_equal_those_from_the_message(methods):
     points, normals = spheroid_grasps(rng, 12)
     normals[2, 1] = 0.0                             # one invalid grasp
     results = evaluate_batch(points, normals, friction=0.4, method=methods)
-    data = results_to_diagnostic_cdr(results, np.arange(12) * 3, make_header('mug', (8, 9)))
-    stamp, frame_id, statuses = diagnostic_cdr_to_statuses(data)
+    data = results_to_cdr(results, np.arange(12) * 3, (8, 9), 'mug')
+    stamp, frame_id, statuses = cdr_to_statuses(data)
     assert (stamp, frame_id) == ((8, 9), 'mug')
     assert statuses == diagnostic_array_to_statuses(deserialize_message(data, DiagnosticArray))
     assert [s.grasp_id for s in statuses] == list(range(0, 36, 3))
@@ -146,113 +145,90 @@ def test_result_statuses_from_bytes_equal_those_from_the_message(methods):
     {'grasp_ids': [-1, 0, 1, 2], 'friction': 0.2, 'dtype': np.float64},
     {'dtype': np.float64, 'big_endian': True}, {'frame_id': 'ünïcode'},
 ])
-def test_contact_cloud_bytes_decode_to_the_built_message(kwargs):
+def test_contact_cloud_bytes_decode_to_the_arrays(kwargs):
     rng = np.random.default_rng(4)
     points, normals = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
     points[1, 2] = np.nan
-    data = contact_cloud_cdr(points, normals, stamp=(11, 12), **kwargs)
-    expected = make_contact_cloud(points, normals, stamp=(11, 12), **kwargs)
-    assert deserialize_message(data, PointCloud2) == expected
-
-
-PLAIN_FLOATS = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.just(-0.0),
-                         st.integers(-2 ** 70, 2 ** 70),
-                         st.sampled_from([float('nan'), float('inf'), float('-inf')]))
+    msg = deserialize_message(contacts_to_cdr(points, normals, stamp=(11, 12), **kwargs),
+                              PointCloud2)
+    order = '>' if kwargs.get('big_endian') else '<'
+    code = 'f8' if kwargs.get('dtype') is np.float64 else 'f4'
+    names = ['x', 'y', 'z', 'normal_x', 'normal_y', 'normal_z']
+    types = {'x': order + code}
+    grasp_ids, friction = kwargs.get('grasp_ids'), kwargs.get('friction')
+    if grasp_ids is not None:
+        names.append('grasp_id')
+    if friction is not None:
+        names.append('friction')
+    assert [f.name for f in msg.fields] == names
+    assert (msg.height, msg.width, msg.row_step, msg.is_dense) == (
+        1, 4, 4 * msg.point_step, False)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (11, 12)
+    assert msg.header.frame_id == kwargs.get('frame_id', 'object')
+    dtype = np.dtype({'names': [f.name for f in msg.fields],
+                      'formats': [types['x'] if f.datatype in (7, 8) else
+                                  order + ('i4' if f.datatype == 5 else 'u4')
+                                  for f in msg.fields],
+                      'offsets': [f.offset for f in msg.fields], 'itemsize': msg.point_step})
+    records = np.frombuffer(bytes(msg.data), dtype=dtype)
+    columns = np.stack([records[n] for n in names[:6]], axis=1)
+    np.testing.assert_array_equal(columns, np.hstack([points, normals]).astype(code))
+    if grasp_ids is not None:
+        assert records['grasp_id'].tolist() == grasp_ids
+    if friction is not None:
+        np.testing.assert_array_equal(records['friction'],
+                                      np.broadcast_to(friction, (4,)).astype(code))
 
 
 @st.composite
-def plain_queries(draw):
-    """Small float64 queries as lists or arrays, some of a shape or type numpy must judge."""
-    count = draw(st.integers(0, 6))
-    width = draw(st.sampled_from([3, 3, 3, 2]))
-    rows = draw(st.lists(st.lists(PLAIN_FLOATS, min_size=width, max_size=width),
-                         min_size=count, max_size=count))
-    normals = draw(st.lists(st.lists(PLAIN_FLOATS, min_size=3, max_size=3),
-                            min_size=count, max_size=count + draw(st.sampled_from([0, 0, 1]))))
-    friction = draw(st.one_of(
-        st.none(), PLAIN_FLOATS, st.lists(PLAIN_FLOATS, min_size=count, max_size=count),
-        st.lists(PLAIN_FLOATS, min_size=count + 1, max_size=count + 1), st.just(True)))
-    as_array = draw(st.sampled_from(['lists', 'arrays', 'tuples', 'float32 arrays']))
-    if as_array != 'lists':
-        def convert(value):
-            if as_array == 'tuples':
-                return tuple(tuple(row) for row in value)
-            dtype = np.float64 if as_array == 'arrays' else np.float32
-            with np.errstate(over='ignore'):
-                return np.array(value, dtype=dtype).reshape(len(value), len(value[0]) if value
-                                                            else 3)
-        try:
-            rows, normals = convert(rows), convert(normals)
-        except OverflowError:
-            pass
-    return rows, normals, friction
+def column_arrays(draw):
+    """Result-like messages: statuses of one hardware_id and one key list, any texts."""
+    count = draw(st.integers(0, 5))
+    keys = draw(st.lists(TEXT, max_size=4))
+
+    def texts():
+        return draw(st.lists(TEXT, min_size=count, max_size=count))
+    return (draw(st.tuples(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 2 ** 32 - 1))),
+            draw(TEXT), draw(st.lists(st.integers(0, 255), min_size=count, max_size=count)),
+            texts(), texts(), draw(TEXT), keys, [texts() for _ in keys])
 
 
-@settings(max_examples=400, suppress_health_check=[HealthCheck.too_slow])
-@given(plain_queries())
-def test_small_float64_queries_pack_as_numpy_packs_them(query):
-    # The client packs its small queries without numpy; bytes, errors and all, must not
-    # change.  _pack_contacts is the numpy packer, the one every other query takes.
-    from grasp_quality.ros.conversion import _pack_contacts
-    points, normals, friction = query
-
-    def numpy_bytes():
-        with np.errstate(over='ignore', invalid='ignore'):
-            packed = _pack_contacts(points, normals, None, friction, np.float64, False)
-        return write_point_cloud2((11, 12), 'obj', 1, packed.width, packed.fields, False,
-                                  packed.point_step, packed.point_step * packed.width,
-                                  packed.data, packed.is_dense)
-    try:
-        expected = numpy_bytes()
-    except (ValueError, TypeError, OverflowError) as error:
-        with pytest.raises(type(error)):
-            contact_cloud_cdr(points, normals, friction=friction, frame_id='obj',
-                              stamp=(11, 12), dtype=np.float64)
-        return
-    assert contact_cloud_cdr(points, normals, friction=friction, frame_id='obj',
-                             stamp=(11, 12), dtype=np.float64) == expected
+@settings(max_examples=200, suppress_health_check=[HealthCheck.too_slow])
+@given(column_arrays())
+def test_diagnostic_array_writes_what_rclpy_reads(case):
+    stamp, frame, levels, names, messages, hardware_id, keys, columns = case
+    data = write_diagnostic_array(stamp, frame, levels, names, messages, hardware_id, keys,
+                                  columns)
+    msg = deserialize_message(data, DiagnosticArray)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id) == (
+        stamp[0], stamp[1], frame)
+    assert [(s.level[0], s.name, s.message, s.hardware_id,
+             [(kv.key, kv.value) for kv in s.values]) for s in msg.status] == [
+        (levels[i], names[i], messages[i], hardware_id,
+         [(key, column[i]) for key, column in zip(keys, columns)]) for i in range(len(levels))]
+    assert read_diagnostic_array(serialize_message(msg)) == read_diagnostic_array(data)
+    assert read_header(data) == (stamp[0], stamp[1], frame)
 
 
-def test_the_plain_packer_takes_the_usual_queries():
-    from grasp_quality.ros.conversion import _pack_plain_float64
-    points, normals = np.random.default_rng(2).normal(size=(2, 4, 3))
-    for friction in (None, 0.5, 1, [0.1, 0.2, 0.3, 0.4]):
-        assert _pack_plain_float64(points, normals, friction) is not None
-        assert _pack_plain_float64(points.tolist(), normals.tolist(), friction) is not None
-    # Left to numpy: other dtypes, shapes, sizes and scalar types.
-    assert _pack_plain_float64(points.astype(np.float32), normals, None) is None
-    assert _pack_plain_float64(points[:, :2], normals, None) is None
-    assert _pack_plain_float64(np.zeros((65, 3)), np.zeros((65, 3)), None) is None
-    assert _pack_plain_float64(points, normals, np.float64(0.5)) is None
-    assert _pack_plain_float64([], [], None) is None
-
-
-def test_a_repeated_field_layout_reads_the_same_from_its_remembered_bytes():
-    rng = np.random.default_rng(5)
-    first = serialize_message(make_contact_cloud(rng.normal(size=(4, 3)), rng.normal(size=(4, 3)),
-                                                 friction=0.5, frame_id='a', stamp=(1, 2)))
-    again = serialize_message(make_contact_cloud(rng.normal(size=(6, 3)), rng.normal(size=(6, 3)),
-                                                 friction=0.5, frame_id='abcde', stamp=(3, 4)))
-    cold = read_point_cloud2(first)
-    for data in (first, again, first):      # the layout is remembered after the first read
-        warm = read_point_cloud2(data)
-        assert deserialize_message(_write(warm), PointCloud2) == deserialize_message(
-            data, PointCloud2)
-    assert read_point_cloud2(first) == cold
-    with pytest.raises(CdrError, match='truncated PointCloud2: data needs'):
-        read_point_cloud2(first[:-10])       # a remembered layout, but data cut short
-    # Same field names and types at other offsets: not the remembered bytes.
-    other = make_contact_cloud(np.eye(3), np.eye(3), friction=0.5, dtype=np.float64)
-    assert read_point_cloud2(serialize_message(other)).fields == tuple(
-        (f.name, f.offset, f.datatype, f.count) for f in other.fields)
+def test_diagnostic_array_writer_checks_its_columns():
+    with pytest.raises(ValueError, match='do not fit'):
+        write_diagnostic_array((0, 0), '', [0, 1], ['a'], ['m', 'm'], '', ['k'], [['v', 'v']])
 
 
 def test_every_truncated_diagnostic_array_is_a_cdr_error():
-    msg = DiagnosticArray(header=make_header('cup', (1, 2)), status=[DiagnosticStatus(
+    msg = DiagnosticArray(header=stamp_to_header('cup', (1, 2)), status=[DiagnosticStatus(
         level=b'\x01', name='g/1', message='m', hardware_id='cup',
         values=[KeyValue(key='k', value='v'), KeyValue(key='key2', value='')])])
     data = serialize_message(msg)
     assert read_diagnostic_array(data).status[0].values == [('k', 'v'), ('key2', '')]
     for end in range(len(data) - 3):         # DDS may pad the end to 4 bytes
-        with pytest.raises(CdrError):
+        with pytest.raises(CdrError, match='truncated DiagnosticArray: |encapsulation'):
             read_diagnostic_array(data[:end])
+
+
+@pytest.mark.parametrize('frame_id', ['object', '', 'tool0/Becher_ü', 'x' * 300])
+def test_a_header_is_read_from_the_raw_bytes(frame_id):
+    header = stamp_to_header(frame_id, (1797000000, 999999999))
+    data = serialize_message(DiagnosticArray(header=header))
+    assert read_header(data) == (1797000000, 999999999, frame_id)
+    assert read_header(b'\x00\x07junk') is None

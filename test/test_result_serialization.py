@@ -1,65 +1,105 @@
-"""The direct CDR serializer writes exactly the message the object builder makes."""
+"""The result writer and reader: bytes rclpy reads, results read back, MACs that hold."""
+
+import math
 
 from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import evaluate_batch
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from grasp_quality.core.random_grasps import spheroid_grasps
-from grasp_quality.ros.conversion import (diagnostic_cdr_to_results,
-                                          diagnostic_cdr_to_statuses, grasp_result_cdr,
-                                          make_header,
-                                          query_error_to_diagnostic_array,
-                                          results_to_diagnostic_array,
-                                          results_to_diagnostic_cdr, stamped_results_cdr)
+from grasp_quality.ros.cdr import CdrError
+from grasp_quality.ros.result_message import (AnswerAuthenticationError, AUTH_STATUS_NAME,
+                                              cdr_to_statuses, query_error_to_cdr,
+                                              read_key_file, results_to_cdr, sign_result,
+                                              statuses_to_batch, verify_result)
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
+FLOAT_FIELDS = ('q_p3', 'q_p4', 'epsilon', 'margin')
+
+
+def _same(a, b):
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    if isinstance(a, tuple) and isinstance(b, tuple):
+        return len(a) == len(b) and all(map(_same, a, b))
+    return a == b
+
+
+def _assert_read_back(result, back):
+    """Check that a status' result carries what the writer sent of ``result``, exactly."""
+    assert (back.method, back.force_closure, back.marginal, back.error, back.n_contacts) == (
+        result.method, result.force_closure, result.marginal, result.error, result.n_contacts)
+    assert back.eval_time_us == result.eval_time_us
+    if result.error is None:
+        assert _same(back.quality, result.quality)
+        assert _same(back.friction, result.friction)
+        assert back.cone_edges == result.cone_edges
+        assert back.verdicts == {result.method: result.force_closure}
+        reason = result.reasons.get(result.method, '')
+        assert back.reasons == ({result.method: reason} if reason and not result.force_closure
+                                else {})
+    for name in FLOAT_FIELDS:
+        sent = getattr(result, name)
+        assert _same(getattr(back, name), sent if result.error is None else None), name
+
 
 @settings(max_examples=40)
-@given(count=st.integers(1, 12), seed=st.integers(0, 2 ** 32 - 1),
+@given(count=st.integers(0, 12), seed=st.integers(0, 2 ** 32 - 1),
        method=st.sampled_from(['p3', 'p4', 'exact', 'ray_shooting', 'p3,epsilon',
                                'epsilon,exact']),
-       frame=st.text(max_size=12),
+       frame=st.text(st.characters(blacklist_categories=('Cs',), blacklist_characters='\x00'),
+                     max_size=12),
        stamp=st.tuples(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 999_999_999)),
        per_contact=st.booleans(), invalid=st.booleans())
-def test_cdr_decodes_to_the_built_message(count, seed, method, frame, stamp, per_contact,
-                                          invalid):
+def test_results_read_back_through_rclpy(count, seed, method, frame, stamp, per_contact,
+                                         invalid):
     rng = np.random.default_rng(seed)
-    points, normals = spheroid_grasps(rng, count)
+    points, normals = spheroid_grasps(rng, max(count, 1))
+    points, normals = points[:count], normals[:count]
     friction = rng.uniform(0.1, 1.0, (count, 4)) if per_contact else 0.4
-    if invalid:
+    if invalid and count:
         normals[0, 1] = 0.0
     results = evaluate_batch(points, normals, friction=friction, method=method)
     ids = rng.integers(-1000, 1000, count)
-    header = make_header(frame, stamp)
-    built = results_to_diagnostic_array(results, ids, header)
-    decoded = deserialize_message(results_to_diagnostic_cdr(results, ids, header),
-                                  DiagnosticArray)
-    assert decoded == built
-
-
-def test_cdr_checks_lengths():
-    points, normals = spheroid_grasps(np.random.default_rng(0), 2)
-    with pytest.raises(ValueError, match='2 results but 1 grasp ids'):
-        results_to_diagnostic_cdr(evaluate_batch(points, normals), [0], make_header())
-
-
-def _general_pairs(data):
-    """Read a result as the client does in general: statuses, then their results."""
-    return [(s.grasp_id, s.result) for s in diagnostic_cdr_to_statuses(data)[2]]
-
-
-def _marginal_pinch():
-    """
-    Return a planar pinch a hair inside force closure: ``N t* = 2e-8``, marginal.
-
-    The line between the fingers makes atan(1/2) with the normals; friction 0.5 + 1e-8
-    puts it just inside both cones (msg_examples/planar.yaml has the same pinch).
-    """
-    points = np.array([[[-1.0, 0.5], [1.0, -0.5]]])
-    normals = np.array([[[-1.0, 0.0], [1.0, 0.0]]])
-    return points, normals, 0.5 + 1e-8
+    data = results_to_cdr(results, ids, stamp, frame)
+    # rclpy reads the bytes, and its own bytes of that message (padding not zeroed) read the
+    # same as ours.
+    msg = deserialize_message(data, DiagnosticArray)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id) == (
+        stamp[0], stamp[1], frame)
+    assert len(msg.status) == count
+    read = cdr_to_statuses(data)
+    assert read == cdr_to_statuses(serialize_message(msg))
+    assert read[:2] == (stamp, frame)
+    statuses = read[2]
+    assert [s.grasp_id for s in statuses] == ids.tolist()
+    assert [s.level for s in statuses] == [
+        (0 if fc else 1) if ok else 2 for fc, ok in zip(results.force_closure, results.valid)]
+    for index, status in enumerate(statuses):
+        _assert_read_back(results[index], status.result)
+    # The same answer, gathered column-wise.
+    back_ids, batch = statuses_to_batch(statuses)
+    assert back_ids.tolist() == ids.tolist() and len(batch) == count
+    np.testing.assert_array_equal(batch.force_closure, results.force_closure)
+    np.testing.assert_array_equal(batch.valid, results.valid)
+    np.testing.assert_array_equal(batch.marginal, results.marginal)
+    np.testing.assert_array_equal(batch.eval_time_us, results.eval_time_us)
+    np.testing.assert_array_equal(batch.n_contacts, results.n_contacts)
+    valid = results.valid
+    np.testing.assert_array_equal(batch.quality[valid], results.quality[valid])
+    assert np.isnan(batch.quality[~valid]).all()
+    for name, method_name in zip(FLOAT_FIELDS, ('p3', 'p4', 'epsilon', 'exact')):
+        if method_name in results.methods:
+            np.testing.assert_array_equal(getattr(batch, name)[valid],
+                                          getattr(results, name)[valid])
+        else:
+            assert np.isnan(getattr(batch, name)).all()
+    assert batch.errors == results.errors
+    assert batch.methods == ((results.method,) if count else ('',))
+    for index in range(count):
+        assert batch[index].force_closure == results[index].force_closure
 
 
 def _results_kinds(seed, kind):
@@ -80,8 +120,11 @@ def _results_kinds(seed, kind):
     elif kind == 'all methods':
         method = 'exact,p4,ray_shooting,p3,epsilon'
     elif kind == 'marginal':
-        points, normals, friction = _marginal_pinch()
-        method = 'exact'
+        # A planar pinch a hair inside force closure (N t* = 2e-8): the line between the
+        # fingers makes atan(1/2) with the normals, friction 0.5 + 1e-8 puts it just inside.
+        points = np.array([[[-1.0, 0.5], [1.0, -0.5]]])
+        normals = np.array([[[-1.0, 0.0], [1.0, 0.0]]])
+        friction, method = 0.5 + 1e-8, 'exact'
     results = evaluate_batch(points, normals, friction=friction, method=method,
                              cone_edges=cone_edges)
     expected = {'closure': (True, True, False), 'not closure': (False, True, False),
@@ -100,89 +143,108 @@ KINDS = ['closure', 'not closure', 'invalid', 'frictionless', 'per contact', 'al
 # Each kind is a parameter, not a drawn value: derandomized draws once left one out for good.
 @pytest.mark.parametrize('kind', KINDS)
 @settings(max_examples=12)
-@given(seed=st.integers(0, 2 ** 32 - 1),
-       grasp_id=st.integers(-2 ** 31, 2 ** 31 - 1),
-       frame=st.text(st.characters(blacklist_categories=('Cs',), blacklist_characters='\x00'),
-                     max_size=12),
+@given(seed=st.integers(0, 2 ** 32 - 1), grasp_id=st.integers(-2 ** 31, 2 ** 31 - 1),
        stamp=st.tuples(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 999_999_999)))
-def test_one_result_is_serialized_as_the_built_message(seed, kind, grasp_id, frame, stamp):
-    # A batch of one takes its own text path (no column bookkeeping); it must write the
-    # message the object builder makes, and the one-pass reader must read it back.
+def test_one_result_writes_as_a_batch_of_one(seed, kind, grasp_id, stamp):
+    # The node answers a query of one grasp from its GraspResult: the same bytes as the
+    # batch of one, read back as that result.
     results = _results_kinds(seed, kind)
-    header = make_header(frame, stamp)
-    data = results_to_diagnostic_cdr(results, [grasp_id], header)
-    assert deserialize_message(data, DiagnosticArray) == results_to_diagnostic_array(
-        results, [grasp_id], header)
-    assert stamped_results_cdr(results, [grasp_id], stamp, frame) == data
-    assert grasp_result_cdr(results[0], grasp_id, stamp, frame) == data
-    fast = diagnostic_cdr_to_results(data)
-    assert fast is not None and fast == _general_pairs(data)
+    data = results_to_cdr(results, [grasp_id], stamp, 'cup')
+    assert results_to_cdr([results[0]], [grasp_id], stamp, 'cup') == data
+    (status,) = cdr_to_statuses(data)[2]
+    assert status.grasp_id == grasp_id
+    _assert_read_back(results[0], status.result)
 
 
-@settings(max_examples=40)
-@given(count=st.integers(0, 9), seed=st.integers(0, 2 ** 32 - 1),
-       method=st.sampled_from(['p3', 'p4,exact', 'ray_shooting,epsilon']),
-       per_contact=st.booleans(), invalid=st.booleans(), through_rclpy=st.booleans())
-def test_one_pass_reader_equals_the_general_reader(count, seed, method, per_contact, invalid,
-                                                   through_rclpy):
-    rng = np.random.default_rng(seed)
-    points, normals = spheroid_grasps(rng, max(count, 1))
-    points, normals = points[:count], normals[:count]
-    friction = rng.uniform(0.1, 1.0, (count, 4)) if per_contact else 0.4
-    if invalid and count:
-        normals[0, 1] = 0.0
-    results = evaluate_batch(points, normals, friction=friction, method=method)
-    header = make_header('mug', (3, 4))
-    data = results_to_diagnostic_cdr(results, rng.integers(-9, 9, count), header)
-    if through_rclpy:       # rclpy's own bytes (its padding need not be zero)
-        data = serialize_message(deserialize_message(data, DiagnosticArray))
-    fast = diagnostic_cdr_to_results(data)
-    assert fast is not None and fast == _general_pairs(data)
+def test_writer_checks_lengths():
+    points, normals = spheroid_grasps(np.random.default_rng(0), 2)
+    with pytest.raises(ValueError, match='2 results but 1 grasp ids'):
+        results_to_cdr(evaluate_batch(points, normals), [0], (0, 0), '')
 
 
-def test_one_pass_reader_leaves_everything_unusual_to_the_general_reader():
-    points, normals = spheroid_grasps(np.random.default_rng(1), 1)
-    data = results_to_diagnostic_cdr(evaluate_batch(points, normals), [7], make_header())
-    error = serialize_message(query_error_to_diagnostic_array('no points', make_header(),
-                                                              'p3'))
-    assert diagnostic_cdr_to_results(error) is None            # a query-level error
-    big_endian = b'\x00\x00' + data[2:]
-    assert diagnostic_cdr_to_results(big_endian) is None
-    for end in range(len(data)):                # every truncation
-        fast = diagnostic_cdr_to_results(data[:end])
-        try:
-            general = _general_pairs(data[:end])
-        except ValueError:
-            assert fast is None
-        else:
-            assert fast is None or fast == general
+def test_every_truncated_answer_is_a_cdr_error_saying_where():
+    points, normals = spheroid_grasps(np.random.default_rng(1), 2)
+    data = results_to_cdr(evaluate_batch(points, normals), [7, 8], (1, 2), 'cup')
+    for end in range(len(data)):
+        with pytest.raises(CdrError, match=r'truncated DiagnosticArray: \S+ (length )?'
+                                           r'(of status \d|needs)|encapsulation header'):
+            cdr_to_statuses(data[:end])
 
 
 @settings(max_examples=300)
 @given(position=st.integers(0, 10_000), value=st.integers(0, 255))
-def test_damaged_bytes_read_as_the_general_reader_reads_them(position, value):
+def test_damaged_bytes_read_as_rclpy_reads_them_or_raise(position, value):
     points, normals = spheroid_grasps(np.random.default_rng(2), 1)
-    data = bytearray(results_to_diagnostic_cdr(
-        evaluate_batch(points, normals, method='p3,exact'), [7], make_header('cup', (1, 2))))
+    data = bytearray(results_to_cdr(evaluate_batch(points, normals, method='p3,exact'), [7],
+                                    (1, 2), 'cup'))
     data[position % len(data)] = value
     data = bytes(data)
-    fast = diagnostic_cdr_to_results(data)
     try:
-        general = _general_pairs(data)
+        statuses = cdr_to_statuses(data)
     except ValueError:
-        assert fast is None
-    else:
-        assert fast is None or fast == general
+        return
+    # What we read, rclpy reads the same way (its bytes of the message read equal).
+    assert cdr_to_statuses(serialize_message(deserialize_message(data, DiagnosticArray))) == \
+        statuses
 
 
-def test_encoded_texts_kept_between_messages_stay_bounded():
-    from grasp_quality import ros_conversion
-    points, normals = spheroid_grasps(np.random.default_rng(6), 6000)
-    for start in range(0, 6000, 500):     # ~6,000 distinct qualities in 12 messages
-        rows = slice(start, start + 500)
-        results = evaluate_batch(points[rows], normals[rows], friction=1.0)
-        data = results_to_diagnostic_cdr(results, np.arange(500), make_header())
-        assert deserialize_message(data, DiagnosticArray) == results_to_diagnostic_array(
-            results, np.arange(500), make_header())
-    sizes = [len(cache) for cache in ros_conversion._CHUNK_CACHES]
-    assert max(sizes) <= ros_conversion._MAX_TEXT_CHUNKS + 500, sizes
+def test_query_error_reads_back_as_one_query_status():
+    data = query_error_to_cdr('no points', (3, 4), 'bin', 'p4')
+    (status,) = cdr_to_statuses(data)[2]
+    assert status.is_query_error and status.grasp_id is None and status.level == 2
+    assert status.message == 'invalid input: no points'
+    assert status.values['method'] == 'p4' and status.values['error'] == 'no points'
+    with pytest.raises(ValueError, match='query-level error'):
+        statuses_to_batch([status])
+
+
+# ---------------------------------------------------------------------------------------------
+# Signed answers
+
+
+def _answers():
+    points, normals = spheroid_grasps(np.random.default_rng(3), 3)
+    batch = evaluate_batch(points, normals, friction=0.4)
+    return [results_to_cdr(batch, [1, 2, 3], (5, 6), 'mug'),
+            results_to_cdr([batch[0]], [0], (5, 7), 'ab'),
+            query_error_to_cdr('bad cloud', (5, 8), 'abc', 'p3'),
+            results_to_cdr([], [], (5, 9), '')]
+
+
+@pytest.mark.parametrize('index', range(4))
+def test_a_signed_answer_verifies_and_reads_as_the_unsigned_one(index):
+    data = _answers()[index]
+    signed = sign_result(data, b'k3y')
+    verify_result(signed, b'k3y')
+    verify_result(signed + b'\x00\x00', b'k3y')       # DDS may pad the end to 4 bytes
+    assert cdr_to_statuses(signed) == cdr_to_statuses(data)
+    # rclpy reads it too (its own bytes of the message need not verify: it leaves padding
+    # bytes as they come, and the MAC is over the bytes sent, which DDS passes unchanged).
+    assert deserialize_message(signed, DiagnosticArray).status[-1].name == AUTH_STATUS_NAME
+    with pytest.raises(AnswerAuthenticationError, match='does not match'):
+        verify_result(signed, b'other key')
+    with pytest.raises(AnswerAuthenticationError, match='carries no hmac_sha256'):
+        verify_result(data, b'k3y')
+
+
+@settings(max_examples=200)
+@given(position=st.integers(0, 10_000), flip=st.integers(1, 255))
+def test_any_changed_byte_fails_verification(position, flip):
+    signed = bytearray(sign_result(_answers()[0], b'k3y'))
+    position %= len(signed)
+    signed[position] ^= flip
+    try:
+        verify_result(bytes(signed), b'k3y')
+    except AnswerAuthenticationError:
+        return
+    # Only a padding byte may change unnoticed: what the answer says is then unchanged.
+    assert cdr_to_statuses(bytes(signed)) == cdr_to_statuses(_answers()[0])
+
+
+def test_key_files(tmp_path):
+    path = tmp_path / 'key'
+    path.write_bytes(b'  s3cret\n')
+    assert read_key_file(path) == b's3cret'
+    path.write_bytes(b'\n')
+    with pytest.raises(ValueError, match='is empty'):
+        read_key_file(path)

@@ -1,4 +1,4 @@
-"""Tests of grasp_quality.ros.conversion: PointCloud2, DiagnosticArray and MarkerArray."""
+"""Tests of the contact cloud, grouping, result message and marker modules of grasp_quality.ros."""
 
 import math
 import re
@@ -8,11 +8,17 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_quality.core import evaluate_batch
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.core.results import GraspResult
-from grasp_quality.ros.conversion import (
-    CloudFormatError, ContactCloud, diagnostic_array_to_statuses, GRASP_STATUS_PREFIX,
-    group_contacts, make_batch_cloud, make_contact_cloud, make_header, parse_contact_cdr,
-    parse_contact_cloud, query_error_to_diagnostic_array, QUERY_STATUS_NAME, REQUIRED_FIELDS,
-    results_to_diagnostic_array, results_to_marker_array, VALUE_KEYS)
+from grasp_quality.ros.contact_cloud import (cdr_to_contacts, cloud_to_contacts,
+                                             CloudFormatError, ContactCloud, contacts_to_cloud,
+                                             grasps_to_cloud, REQUIRED_FIELDS)
+from grasp_quality.ros.grouping import group_contacts
+from grasp_quality.ros.header import stamp_to_header
+from grasp_quality.ros.markers import results_to_marker_array
+from grasp_quality.ros.result_message import (diagnostic_array_to_statuses,
+                                              GRASP_STATUS_PREFIX,
+                                              query_error_to_diagnostic_array,
+                                              QUERY_STATUS_NAME, results_to_diagnostic_array,
+                                              VALUE_KEYS)
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -56,7 +62,7 @@ def _layout_cloud(layout, values, height, width, point_step, row_step, big_endia
     raw = np.frombuffer(points.tobytes(), dtype=np.uint8).reshape(height, width * point_step)
     rows[:, :width * point_step] = raw
     msg = PointCloud2()
-    msg.header = make_header(frame_id, stamp)
+    msg.header = stamp_to_header(frame_id, stamp)
     msg.height, msg.width = height, width
     msg.fields = [PointField(name=n, datatype=t, offset=o, count=1) for n, t, o in layout]
     msg.is_bigendian = big_endian
@@ -184,17 +190,17 @@ def test_round_trip(dtype, big_endian):
     points, normals = _random_contacts(17)
     ids = np.arange(17) // 4
     friction = np.linspace(0.1, 0.9, 17)
-    msg = make_contact_cloud(points, normals, grasp_ids=ids, friction=friction,
-                             frame_id='mug', stamp=(12, 345), dtype=dtype,
-                             big_endian=big_endian)
+    msg = contacts_to_cloud(points, normals, grasp_ids=ids, friction=friction,
+                            frame_id='mug', stamp=(12, 345), dtype=dtype,
+                            big_endian=big_endian)
     assert msg.is_bigendian == big_endian
     assert (msg.height, msg.width) == (1, 17)
     assert [f.name for f in msg.fields] == list(REQUIRED_FIELDS) + ['grasp_id', 'friction']
     assert len(msg.data) == msg.row_step == 17 * msg.point_step
-    cloud = parse_contact_cloud(msg)
+    cloud = cloud_to_contacts(msg)
     _check_against_reference(msg, cloud)
     np.testing.assert_array_equal(cloud.points, points.astype(dtype))
-    _same_clouds(parse_contact_cdr(serialize_message(msg)), cloud)
+    _same_clouds(cdr_to_contacts(serialize_message(msg)), cloud)
     np.testing.assert_array_equal(cloud.normals, normals.astype(dtype))
     np.testing.assert_array_equal(cloud.friction, friction.astype(dtype))
     np.testing.assert_array_equal(cloud.grasp_ids, ids)
@@ -204,10 +210,10 @@ def test_round_trip(dtype, big_endian):
 
 def test_round_trip_minimal_fields():
     points, normals = _random_contacts(5)
-    msg = make_contact_cloud(points, normals, dtype=np.float64)
+    msg = contacts_to_cloud(points, normals, dtype=np.float64)
     assert [f.name for f in msg.fields] == list(REQUIRED_FIELDS)
     assert msg.point_step == 48 and msg.is_dense
-    cloud = parse_contact_cloud(msg)
+    cloud = cloud_to_contacts(msg)
     np.testing.assert_array_equal(cloud.points, points)
     np.testing.assert_array_equal(cloud.normals, normals)
     np.testing.assert_array_equal(cloud.grasp_ids, np.zeros(5, dtype=np.int64))
@@ -217,10 +223,10 @@ def test_round_trip_minimal_fields():
 
 def test_round_trip_through_cdr():
     points, normals = _random_contacts(9)
-    msg = make_contact_cloud(points, normals, grasp_ids=[0, 0, 0, 1, 1, 1, 2, 2, 2],
-                             friction=0.3, big_endian=True)
+    msg = contacts_to_cloud(points, normals, grasp_ids=[0, 0, 0, 1, 1, 1, 2, 2, 2],
+                            friction=0.3, big_endian=True)
     again = deserialize_message(serialize_message(msg), PointCloud2)
-    cloud = parse_contact_cloud(again)
+    cloud = cloud_to_contacts(again)
     np.testing.assert_array_equal(cloud.points, points.astype(np.float32))
     np.testing.assert_array_equal(cloud.grasp_ids, [0, 0, 0, 1, 1, 1, 2, 2, 2])
     np.testing.assert_array_equal(cloud.friction, np.full(9, np.float32(0.3)))
@@ -229,9 +235,9 @@ def test_round_trip_through_cdr():
 def test_non_finite_values_pass_through():
     points = np.array([[np.nan, 0.0, 1.0], [np.inf, -np.inf, 0.0]])
     normals = np.array([[0.0, 0.0, 0.0], [np.nan, 1.0, 0.0]])
-    msg = make_contact_cloud(points, normals, dtype=np.float64)
+    msg = contacts_to_cloud(points, normals, dtype=np.float64)
     assert not msg.is_dense
-    cloud = parse_contact_cloud(msg)
+    cloud = cloud_to_contacts(msg)
     np.testing.assert_array_equal(cloud.points, points)
     np.testing.assert_array_equal(cloud.normals, normals)
 
@@ -249,7 +255,7 @@ def test_shuffled_fields_with_padding(big_endian):
               ('normal_x', FLOAT32, 36), ('z', FLOAT64, 41), ('normal_y', FLOAT64, 50)]
     msg = _layout_cloud(layout, values, 1, 6, point_step=61, row_step=6 * 61,
                         big_endian=big_endian)
-    cloud = parse_contact_cloud(msg)
+    cloud = cloud_to_contacts(msg)
     _check_against_reference(msg, cloud)
     np.testing.assert_array_equal(cloud.points[:, 0], points[:, 0])
     np.testing.assert_array_equal(cloud.points[:, 1], points[:, 1].astype(np.float32))
@@ -267,7 +273,7 @@ def test_height_greater_than_one_with_padded_rows():
     layout = [(name, FLOAT32, 4 * k) for k, name in enumerate(REQUIRED_FIELDS)]
     layout.append(('grasp_id', PointField.UINT8, 24))
     msg = _layout_cloud(layout, values, height, width, point_step=28, row_step=5 * 28 + 13)
-    cloud = parse_contact_cloud(msg)
+    cloud = cloud_to_contacts(msg)
     _check_against_reference(msg, cloud)
     np.testing.assert_array_equal(cloud.points, points.astype(np.float32))
     np.testing.assert_array_equal(cloud.grasp_ids, values['grasp_id'])
@@ -287,7 +293,7 @@ def test_grasp_id_integer_types(datatype, big_endian):
     layout += [(n, FLOAT64, 8 + 8 * k) for k, n in enumerate(REQUIRED_FIELDS)]
     msg = _layout_cloud(layout, values, 1, ids.size, point_step=56, row_step=56 * ids.size,
                         big_endian=big_endian)
-    cloud = parse_contact_cloud(msg)
+    cloud = cloud_to_contacts(msg)
     np.testing.assert_array_equal(cloud.grasp_ids, ids.astype(np.int64))
     grouped = group_contacts(cloud)
     np.testing.assert_array_equal(grouped.ids, np.unique(ids))
@@ -295,12 +301,12 @@ def test_grasp_id_integer_types(datatype, big_endian):
 
 def test_builder_grasp_id_types():
     points, normals = _random_contacts(4)
-    unsigned = make_contact_cloud(points, normals, grasp_ids=[0, 1, 2, 4294967295])
+    unsigned = contacts_to_cloud(points, normals, grasp_ids=[0, 1, 2, 4294967295])
     assert unsigned.fields[6].datatype == PointField.UINT32
-    assert parse_contact_cloud(unsigned).grasp_ids[-1] == 4294967295
-    signed = make_contact_cloud(points, normals, grasp_ids=[-5, 1, 2, 2147483647])
+    assert cloud_to_contacts(unsigned).grasp_ids[-1] == 4294967295
+    signed = contacts_to_cloud(points, normals, grasp_ids=[-5, 1, 2, 2147483647])
     assert signed.fields[6].datatype == PointField.INT32
-    np.testing.assert_array_equal(parse_contact_cloud(signed).grasp_ids,
+    np.testing.assert_array_equal(cloud_to_contacts(signed).grasp_ids,
                                   [-5, 1, 2, 2147483647])
 
 
@@ -318,13 +324,13 @@ def test_builder_rejects_bad_input(kwargs, match):
     args = {'points': np.zeros((3, 3)), 'normals': np.ones((3, 3))}
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
-        make_contact_cloud(**args)
+        contacts_to_cloud(**args)
 
 
 def test_empty_builder_cloud_is_rejected_by_parser():
-    msg = make_contact_cloud(np.empty((0, 3)), np.empty((0, 3)))
+    msg = contacts_to_cloud(np.empty((0, 3)), np.empty((0, 3)))
     with pytest.raises(CloudFormatError, match=r'cloud has no points \(height=1, width=0\)'):
-        parse_contact_cloud(msg)
+        cloud_to_contacts(msg)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -403,6 +409,24 @@ REJECTIONS = [
      r'^data has 0 bytes; height\*row_step needs 120 \(truncated\?\)$'),
     (lambda: _cloud_from(_base_fields(), height=2, width=5, row_step=130, length=261), None,
      r'^data has 261 bytes; height\*row_step is 260 \(inconsistent: 1 bytes too many\)$'),
+    # Values that fit the message but overflow C integers or 64-bit products.
+    (lambda: _cloud_from(_base_fields(), width=1, point_step=2 ** 31, length=96), None,
+     r'^data has 96 bytes; height\*row_step needs 2147483648 \(truncated\?\)$'),
+    (lambda: _cloud_from(_base_fields(), width=1, point_step=2 ** 32 - 1, length=24), None,
+     r'^data has 24 bytes; height\*row_step needs 4294967295 \(truncated\?\)$'),
+    (lambda: _cloud_from(_base_fields(), height=2 ** 32 - 1, width=1, point_step=2 ** 32 - 1,
+                         length=24), 2 ** 64,
+     r'^data has 24 bytes; height\*row_step needs 18446744065119617025 \(truncated\?\)$'),
+    (lambda: _cloud_from(_base_fields(), height=1, width=2 ** 32 - 1, point_step=2 ** 32 - 1,
+                         row_step=2 ** 32 - 1, length=24), 2 ** 64,
+     r'^row_step 4294967295 is smaller than width\*point_step = 4294967295\*4294967295 = '
+     r'18446744065119617025$'),
+    (lambda: _cloud_from(_base_fields(), height=2 ** 32 - 1, width=2 ** 32 - 1, length=24), None,
+     r'^cloud has 18446744065119617025 points \(height\*width = 4294967295\*4294967295\); '
+     r'at most 1000000 are accepted$'),
+    (lambda: _cloud_from(_with(_base_fields(), 'x', offset=2 ** 32 - 1)), None,
+     r"^field 'x' \(offset 4294967295, 4 bytes\) ends at byte 4294967299, beyond point_step "
+     r'24$'),
 ]
 
 
@@ -411,13 +435,10 @@ def test_rejections_have_specific_messages(build, max_points, pattern):
     msg = build()
     kwargs = {} if max_points is None else {'max_points': max_points}
     with pytest.raises(CloudFormatError) as info:
-        parse_contact_cloud(msg, **kwargs)
+        cdr_to_contacts(serialize_message(msg), **kwargs)
     assert re.search(pattern, str(info.value)), str(info.value)
     assert isinstance(info.value, ValueError)
     assert not _reference_valid(msg, max_points)
-    with pytest.raises(CloudFormatError) as from_bytes:
-        parse_contact_cdr(serialize_message(msg), **kwargs)
-    assert str(from_bytes.value) == str(info.value)
 
 
 def test_overlap_message_exact():
@@ -425,19 +446,19 @@ def test_overlap_message_exact():
     msg = _cloud_from(fields, point_step=48)
     with pytest.raises(CloudFormatError, match=r"fields 'z' \(bytes 16-23\) and 'normal_x' "
                                                r'\(bytes 20-23\) overlap'):
-        parse_contact_cloud(msg)
+        cloud_to_contacts(msg)
 
 
 def test_unknown_fields_are_ignored():
     fields = _base_fields() + [('rgb', 42, 2, 7), ('rgb', 42, 2, 7)]
-    cloud = parse_contact_cloud(_cloud_from(fields))
+    cloud = cloud_to_contacts(_cloud_from(fields))
     assert cloud.points.shape == (4, 3)
 
 
 def test_max_points_none_and_boundary():
     msg = _cloud_from(_base_fields(), width=5, height=3)
-    assert len(parse_contact_cloud(msg, max_points=15)) == 15
-    assert len(parse_contact_cloud(msg, max_points=None)) == 15
+    assert len(cloud_to_contacts(msg, max_points=15)) == 15
+    assert len(cloud_to_contacts(msg, max_points=None)) == 15
 
 
 # ---------------------------------------------------------------------------------------------
@@ -530,19 +551,14 @@ def _same_clouds(a, b):
 
 def _check_malformed(msg, max_points):
     valid = _reference_valid(msg, max_points)
-    data = serialize_message(msg)
     try:
-        cloud = parse_contact_cloud(msg, max_points=max_points)
+        cloud = cdr_to_contacts(serialize_message(msg), max_points=max_points)
     except CloudFormatError as error:
         assert str(error)
         assert not valid, f'valid cloud rejected: {error}'
-        with pytest.raises(CloudFormatError) as from_bytes:
-            parse_contact_cdr(data, max_points=max_points)
-        assert str(from_bytes.value) == str(error)
         return
     assert valid, 'invalid cloud accepted'
     _check_against_reference(msg, cloud)
-    _same_clouds(parse_contact_cdr(data, max_points=max_points), cloud)
     grouped = group_contacts(cloud)
     assert int(grouped.counts.sum()) == len(cloud)
     assert np.all(np.diff(grouped.ids) > 0)
@@ -569,8 +585,8 @@ def test_group_unsorted_ids_keeps_contact_order():
     normals = -points
     ids = np.array([5, -2, 5, 0, -2, 5, 0])
     friction = np.arange(7) / 10
-    cloud = parse_contact_cloud(make_contact_cloud(points, normals, grasp_ids=ids,
-                                                   friction=friction, dtype=np.float64))
+    cloud = cloud_to_contacts(contacts_to_cloud(points, normals, grasp_ids=ids,
+                                                friction=friction, dtype=np.float64))
     grouped = group_contacts(cloud)
     np.testing.assert_array_equal(grouped.ids, [-2, 0, 5])
     np.testing.assert_array_equal(grouped.counts, [2, 2, 3])
@@ -604,7 +620,7 @@ def test_group_matches_masks(ids, huge):
 
 def test_group_without_ids_is_one_grasp():
     points, normals = _random_contacts(4)
-    grouped = group_contacts(parse_contact_cloud(make_contact_cloud(points, normals)))
+    grouped = group_contacts(cloud_to_contacts(contacts_to_cloud(points, normals)))
     np.testing.assert_array_equal(grouped.ids, [0])
     assert grouped.points[0].shape == (4, 3) and grouped.friction is None
 
@@ -612,8 +628,8 @@ def test_group_without_ids_is_one_grasp():
 def test_group_uniform_stacks():
     rng = np.random.default_rng(1)
     points, normals = rng.normal(size=(6, 4, 3)), rng.normal(size=(6, 4, 3))
-    cloud = parse_contact_cloud(make_batch_cloud(points, normals, friction=np.arange(6) / 10,
-                                                 dtype=np.float64))
+    cloud = cloud_to_contacts(grasps_to_cloud(points, normals, friction=np.arange(6) / 10,
+                                              dtype=np.float64))
     grouped = group_contacts(cloud)
     assert grouped.uniform
     stacked_points, stacked_normals, stacked_friction = grouped.stacked()
@@ -646,15 +662,15 @@ def test_batch_cloud_ragged_list_and_friction_forms():
                        [np.full(3, 0.4), np.array([0.1, 0.2, 0.3, 0.4, 0.5]), np.full(4, 0.6)]),
     }
     for given_friction, expected in frictions.values():
-        msg = make_batch_cloud(points, normals, friction=given_friction,
-                               grasp_ids=[10, 20, 30], dtype=np.float64)
-        grouped = group_contacts(parse_contact_cloud(msg))
+        msg = grasps_to_cloud(points, normals, friction=given_friction,
+                              grasp_ids=[10, 20, 30], dtype=np.float64)
+        grouped = group_contacts(cloud_to_contacts(msg))
         np.testing.assert_array_equal(grouped.ids, [10, 20, 30])
         for g in range(3):
             np.testing.assert_array_equal(grouped.points[g], points[g])
             np.testing.assert_array_equal(grouped.normals[g], normals[g])
             np.testing.assert_array_equal(grouped.friction[g], expected[g])
-    grouped = group_contacts(parse_contact_cloud(make_batch_cloud(points, normals)))
+    grouped = group_contacts(cloud_to_contacts(grasps_to_cloud(points, normals)))
     np.testing.assert_array_equal(grouped.ids, [0, 1, 2])
     assert grouped.friction is None
 
@@ -662,8 +678,8 @@ def test_batch_cloud_ragged_list_and_friction_forms():
 def test_batch_cloud_per_contact_array():
     points, normals = np.ones((2, 3, 3)), np.ones((2, 3, 3))
     friction = np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]])
-    cloud = parse_contact_cloud(make_batch_cloud(points, normals, friction=friction,
-                                                 dtype=np.float64))
+    cloud = cloud_to_contacts(grasps_to_cloud(points, normals, friction=friction,
+                                              dtype=np.float64))
     np.testing.assert_array_equal(cloud.friction, friction.ravel())
 
 
@@ -682,15 +698,15 @@ def test_batch_cloud_rejects_bad_input(kwargs, match):
     args = {'points': np.zeros((2, 3, 3)), 'normals': np.ones((2, 3, 3))}
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
-        make_batch_cloud(**args)
+        grasps_to_cloud(**args)
 
 
 def test_large_cloud_is_vectorised():
     """Parse and group 100,000 contacts (25,000 grasps): only runs, no timing assertion."""
     rng = np.random.default_rng(5)
     points, normals = rng.normal(size=(25_000, 4, 3)), rng.normal(size=(25_000, 4, 3))
-    msg = make_batch_cloud(points, normals, friction=0.5)
-    cloud = parse_contact_cloud(msg)
+    msg = grasps_to_cloud(points, normals, friction=0.5)
+    cloud = cloud_to_contacts(msg)
     assert cloud.points.shape == (100_000, 3)
     grouped = group_contacts(cloud)
     assert len(grouped) == 25_000 and grouped.uniform
@@ -719,7 +735,7 @@ def _results():
 
 
 def test_diagnostic_array_content():
-    header = make_header('mug', (7, 8))
+    header = stamp_to_header('mug', (7, 8))
     msg = results_to_diagnostic_array(_results(), [4, 9, -1], header)
     assert isinstance(msg, DiagnosticArray)
     assert msg.header.frame_id == 'mug' and (msg.header.stamp.sec,
@@ -758,7 +774,7 @@ def test_diagnostic_array_content():
 
 
 def test_diagnostic_messages_for_other_methods():
-    header = make_header()
+    header = stamp_to_header()
     results = [GraspResult(method='exact', force_closure=True, quality=0.01, margin=0.01),
                GraspResult(method='epsilon', force_closure=False, quality=0.0, epsilon=0.0)]
     ok, warn = results_to_diagnostic_array(results, [0, 1], header).status
@@ -770,17 +786,17 @@ def test_diagnostic_array_accepts_batch_result_and_checks_lengths():
     results = _results()
     points, normals = spheroid_grasps(np.random.default_rng(0), 3)
     batch = evaluate_batch(points, normals, friction=0.4)
-    msg = results_to_diagnostic_array(batch, np.array([1, 2, 3]), make_header())
+    msg = results_to_diagnostic_array(batch, np.array([1, 2, 3]), stamp_to_header())
     assert [s.name for s in msg.status] == [f'grasp_quality/grasp/{i}' for i in (1, 2, 3)]
     assert [s.level for s in msg.status] == [
         DiagnosticStatus.OK if fc else DiagnosticStatus.WARN for fc in batch.force_closure]
     with pytest.raises(ValueError, match='3 results but 2 grasp ids'):
-        results_to_diagnostic_array(results, [1, 2], make_header())
+        results_to_diagnostic_array(results, [1, 2], stamp_to_header())
 
 
 def test_diagnostic_array_round_trip():
     results = _results()
-    msg = results_to_diagnostic_array(results, [4, 9, -1], make_header('mug', (1, 2)))
+    msg = results_to_diagnostic_array(results, [4, 9, -1], stamp_to_header('mug', (1, 2)))
     msg = deserialize_message(serialize_message(msg), DiagnosticArray)
     statuses = diagnostic_array_to_statuses(msg)
     assert [s.grasp_id for s in statuses] == [4, 9, -1]
@@ -812,7 +828,7 @@ def test_diagnostic_array_round_trip():
 
 
 def test_query_error_array_and_inverse():
-    header = make_header('bin', (3, 0))
+    header = stamp_to_header('bin', (3, 0))
     error = CloudFormatError("field 'x' has count 3; expected 1")
     msg = query_error_to_diagnostic_array(error, header, method='p4')
     assert msg.header.frame_id == 'bin'
@@ -831,7 +847,7 @@ def test_query_error_array_and_inverse():
 
 def test_inverse_skips_foreign_statuses_and_rejects_bad_values():
     foreign = DiagnosticStatus(name='other/thing', level=DiagnosticStatus.OK)
-    msg = results_to_diagnostic_array(_results()[:1], [0], make_header())
+    msg = results_to_diagnostic_array(_results()[:1], [0], stamp_to_header())
     msg.status = [foreign] + list(msg.status)
     assert [s.grasp_id for s in diagnostic_array_to_statuses(msg)] == [0]
     msg.status[1].values[1] = KeyValue(key='force_closure', value='yes')
@@ -850,9 +866,9 @@ def _marker_query():
     normals = [p / np.linalg.norm(p, axis=1, keepdims=True) for p in points]
     normals[2] = normals[2].copy()
     normals[2][1] = 0.0  # a zero normal: drawn as a point only
-    msg = make_batch_cloud(points, normals, grasp_ids=[3, 5, 8], frame_id='box',
-                           stamp=(5, 6), dtype=np.float64)
-    grouped = group_contacts(parse_contact_cloud(msg))
+    msg = grasps_to_cloud(points, normals, grasp_ids=[3, 5, 8], frame_id='box',
+                          stamp=(5, 6), dtype=np.float64)
+    grouped = group_contacts(cloud_to_contacts(msg))
     results = [
         GraspResult(method='p3', force_closure=True, quality=0.5, friction=0.5,
                     cone_edges=6, n_contacts=4),
@@ -921,8 +937,8 @@ def test_cone_edges_follow_conventions(direction):
     c = np.array([[0.0, 0.0, 0.1], [0.1, 0.0, 0.0], [0.0, -0.1, 0.0]])
     outward = c / np.linalg.norm(c, axis=1, keepdims=True)
     given_normals = outward if direction == 'outward' else -outward
-    grouped = group_contacts(parse_contact_cloud(
-        make_contact_cloud(c, given_normals, dtype=np.float64)))
+    grouped = group_contacts(cloud_to_contacts(
+        contacts_to_cloud(c, given_normals, dtype=np.float64)))
     mu, m = 0.4, 6
     result = GraspResult(method='p3', force_closure=True, quality=1.0, friction=mu,
                          cone_edges=m)
@@ -959,7 +975,7 @@ def test_marker_cap_and_errors():
     assert {m.ns for m in capped.markers[1:]} == {GRASP_STATUS_PREFIX + '3'}
     only_delete = results_to_marker_array(grouped, results, max_grasps=0)
     assert [m.action for m in only_delete.markers] == [Marker.DELETEALL]
-    header = make_header('other', (9, 9))
+    header = stamp_to_header('other', (9, 9))
     assert results_to_marker_array(grouped, results, header=header).markers[1].header \
         .frame_id == 'other'
     with pytest.raises(ValueError, match='2 results but 3 grasps'):
@@ -972,7 +988,7 @@ def test_marker_cap_and_errors():
 def test_marker_non_finite_points_are_skipped():
     points = np.array([[np.nan, 0, 0], [0.1, 0, 0], [0, 0.1, 0]])
     normals = np.array([[1.0, 0, 0], [1.0, 0, 0], [np.nan, 1, 0]])
-    grouped = group_contacts(parse_contact_cloud(make_contact_cloud(points, normals)))
+    grouped = group_contacts(cloud_to_contacts(contacts_to_cloud(points, normals)))
     msg = results_to_marker_array(grouped, [GraspResult.invalid('p3', 'nan point')])
     spheres, cones, *arrows = msg.markers[1:]
     assert len(spheres.points) == 2

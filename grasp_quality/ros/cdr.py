@@ -8,8 +8,9 @@ The node's query path handles one ``sensor_msgs/msg/PointCloud2`` in and one
 so the query path reads and writes the serialized bytes here instead:
 
 * :func:`read_point_cloud2` and :func:`write_point_cloud2` for the query,
-* :func:`read_diagnostic_array` for the result (the writer, which formats the result values,
-  is :func:`grasp_quality.ros.conversion.results_to_diagnostic_cdr`).
+* :func:`read_diagnostic_array` and :func:`write_diagnostic_array` for the result (the
+  values' texts are formatted and parsed in :mod:`grasp_quality.ros.result_message`),
+* :func:`read_header` for the stamp and frame of any message that starts with a Header.
 
 The format is plain CDR (XCDR1, as rmw_fastrtps and rmw_cyclonedds write ROS 2 messages):
 a 4-byte encapsulation header (``00 01`` little endian, ``00 00`` big endian, then two
@@ -24,11 +25,12 @@ equal messages need not be equal bytes).
 """
 
 import struct
-from typing import List, NamedTuple, Sequence, Tuple
+from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
 
 __all__ = ['CdrError', 'CdrReader', 'PointFieldLayout', 'PointCloud2Layout', 'StatusLayout',
            'DiagnosticArrayLayout', 'read_point_cloud2', 'write_point_cloud2',
-           'read_diagnostic_array', 'ENCAPSULATION_LE']
+           'read_diagnostic_array', 'write_diagnostic_array', 'write_diagnostic_array_slices',
+           'read_header', 'ENCAPSULATION_LE']
 
 #: Encapsulation header of little-endian plain CDR (what this module writes).
 ENCAPSULATION_LE = b'\x00\x01\x00\x00'
@@ -134,6 +136,9 @@ class CdrReader:
         self._position = start + size
         if size == 0:  # some writers send an empty string as length 0
             return ''
+        if data[start + size - 1] != 0 or data.find(b'\x00', start, start + size - 1) >= 0:
+            raise CdrError(f'{what} at byte {start} does not end with its NUL terminator '
+                           'or has a NUL inside')
         try:
             return data[start:start + size - 1].decode('utf-8')
         except UnicodeDecodeError as error:
@@ -214,36 +219,16 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
     """
     reader = CdrReader(data, 'PointCloud2')
     stamp, frame_id = reader.header()
-    raw, big_endian = reader._data, reader.big_endian
-    start = reader._position + (-reader._position & 3)
-    for encoded, order, layout in _KNOWN_LAYOUTS:
-        if order == big_endian and raw.startswith(encoded, start):
-            reader._position = start + len(encoded)
-            height, width, fields, is_bigendian, point_step, row_step, size = layout
-            break
-    else:
-        height = reader.uint32('height')
-        width = reader.uint32('width')
-        fields = _read_fields(reader)
-        is_bigendian = bool(reader.uint8('is_bigendian'))
-        point_step = reader.uint32('point_step')
-        row_step = reader.uint32('row_step')
-        size = reader.uint32('data length')
-        _KNOWN_LAYOUTS.insert(0, (raw[start:reader._position], big_endian, (
-            height, width, fields, is_bigendian, point_step, row_step, size)))
-        del _KNOWN_LAYOUTS[_MAX_KNOWN_LAYOUTS:]
-    payload = reader.sequence_body(size, 'data')
+    height = reader.uint32('height')
+    width = reader.uint32('width')
+    fields = _read_fields(reader)
+    is_bigendian = bool(reader.uint8('is_bigendian'))
+    point_step = reader.uint32('point_step')
+    row_step = reader.uint32('row_step')
+    payload = reader.octets('data')
     is_dense = bool(reader.uint8('is_dense'))
     return PointCloud2Layout(stamp, frame_id, height, width, fields, is_bigendian,
                              point_step, row_step, payload, is_dense)
-
-
-# The encoded layouts seen last (from ``height`` to the length of ``data``, 4-aligned) and
-# what they decode to, newest first: a sender's queries nearly always repeat one layout,
-# whose bytes are then compared, not parsed.  Equal bytes at the same alignment and in the
-# same byte order decode to equal values.
-_KNOWN_LAYOUTS: List[Tuple[bytes, bool, tuple]] = []
-_MAX_KNOWN_LAYOUTS = 8
 
 
 def _read_fields(reader: CdrReader) -> Tuple[PointFieldLayout, ...]:
@@ -257,40 +242,24 @@ def _read_fields(reader: CdrReader) -> Tuple[PointFieldLayout, ...]:
     return tuple(parsed)
 
 
-def _string(text: str, offset: int) -> Tuple[bytes, int]:
-    """Encode a string at payload offset ``offset`` (4-aligned): bytes and the new offset."""
+def _string(text: str) -> bytes:
+    """Encode a string that starts 4-aligned: length, text and terminator, unpadded."""
     encoded = text.encode('utf-8') + b'\x00'
-    chunk = struct.pack('<I', len(encoded)) + encoded
-    return chunk, offset + len(chunk)
+    return _U32.pack(len(encoded)) + encoded
 
 
-_FIELDS_CACHE: dict = {}
+def _padded(text: str) -> bytes:
+    """Encode a string that starts 4-aligned, padded so that what follows is aligned too."""
+    encoded = _string(text)
+    return encoded + _PADDING[len(encoded) & 3]
 
 
 def _encode_fields(fields: Sequence[Tuple[str, int, int, int]]) -> bytes:
     """Encode the ``fields`` sequence starting 4-aligned; it also ends 4-aligned."""
-    key = fields if isinstance(fields, tuple) else tuple(map(tuple, fields))
-    try:
-        cached = _FIELDS_CACHE.get(key)
-    except TypeError:  # a tuple of lists
-        key = tuple(map(tuple, fields))
-        cached = _FIELDS_CACHE.get(key)
-    if cached is not None:
-        return cached
-    parts = [struct.pack('<I', len(key))]
-    offset = 4
-    for name, field_offset, datatype, count in key:
-        chunk, offset = _string(name, offset)
-        padding = _PADDING[offset & 3]
-        parts += [chunk, padding, struct.pack('<IB', field_offset, datatype)]
-        offset += len(padding) + 5
-        padding = _PADDING[offset & 3]
-        parts += [padding, struct.pack('<I', count)]
-        offset += len(padding) + 4
-    encoded = b''.join(parts)
-    if len(_FIELDS_CACHE) < 64:
-        _FIELDS_CACHE[key] = encoded
-    return encoded
+    # Each PointField is name (padded to 4), offset, datatype, 3 bytes of padding, count.
+    return _U32.pack(len(fields)) + b''.join(
+        _padded(name) + _FIELD_TAIL.pack(offset, datatype, count)
+        for name, offset, datatype, count in fields)
 
 
 def write_point_cloud2(stamp: Tuple[int, int], frame_id: str, height: int, width: int,
@@ -325,29 +294,18 @@ def write_point_cloud2(stamp: Tuple[int, int], frame_id: str, height: int, width
         that padding bytes are zero.
 
     """
-    # Everything between the stamp and the data repeats from query to query of one sender;
-    # it is kept, keyed by what it encodes (only for fields given as a tuple: hashable).
-    key = (frame_id, height, width, fields, bool(is_bigendian), point_step, row_step,
-           len(data)) if isinstance(fields, tuple) else None
-    middle = _MIDDLES.get(key) if key is not None else None
-    if middle is None:
-        frame, offset = _string(frame_id, 8)
-        middle = b''.join((frame, _PADDING[offset & 3], struct.pack('<II', height, width),
-                           _encode_fields(fields), struct.pack('<?', bool(is_bigendian)),
-                           b'\x00\x00\x00',
-                           struct.pack('<III', point_step, row_step, len(data))))
-        if key is not None:
-            if len(_MIDDLES) >= _MAX_MIDDLES:
-                _MIDDLES.clear()
-            _MIDDLES[key] = middle
-    return b''.join((ENCAPSULATION_LE, _STAMP.pack(*stamp), middle, data,
+    return b''.join((ENCAPSULATION_LE, _STAMP.pack(*stamp), _padded(frame_id),
+                     _SHAPE.pack(height, width), _encode_fields(fields),
+                     b'\x01\x00\x00\x00' if is_bigendian else b'\x00\x00\x00\x00',
+                     _STEPS.pack(point_step, row_step, len(data)), data,
                      b'\x01' if is_dense else b'\x00'))
 
 
+_U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
-# The encoded middles of the clouds written last (see write_point_cloud2), bounded.
-_MIDDLES: dict = {}
-_MAX_MIDDLES = 64
+_SHAPE = struct.Struct('<II')
+_STEPS = struct.Struct('<III')
+_FIELD_TAIL = struct.Struct('<IB3xI')
 
 
 def read_diagnostic_array(data: bytes) -> DiagnosticArrayLayout:
@@ -366,18 +324,217 @@ def read_diagnostic_array(data: bytes) -> DiagnosticArrayLayout:
     Raises
     ------
     CdrError
-        The bytes end early, a string is not UTF-8, or the encapsulation is not plain CDR.
+        The bytes end early, a string is not UTF-8, or the encapsulation is not plain CDR;
+        the message names the field and the byte.
 
     """
     reader = CdrReader(data, 'DiagnosticArray')
     stamp, frame_id = reader.header()
+    count = reader.uint32('status length')
+    raw, size, position, u32 = reader._data, reader._size, reader._position, reader._u32
+    find = raw.find
     statuses = []
-    string = reader.string
-    for _ in range(reader.uint32('status length')):
-        level = reader.uint8('status.level')
-        name = string('status.name')
-        message = string('status.message')
-        hardware_id = string('status.hardware_id')
-        values = [(string('key'), string('value')) for _ in range(reader.uint32('values'))]
-        statuses.append(StatusLayout(level, name, message, hardware_id, values))
+    what = 'status.level'
+    # The strings of a status are read inline, not through CdrReader.string: a result of
+    # 10,000 grasps has 310,000 of them, and a method call each would double the cost.
+    try:
+        for _ in range(count):
+            what = 'status.level'
+            level = raw[position]
+            position += 1
+            texts = []
+            for what in _STATUS_STRINGS:
+                position += -position & 3
+                length = u32.unpack_from(raw, position)[0]
+                start = position + 4
+                position = start + length
+                if position > size:
+                    raise IndexError
+                if length and (raw[position - 1] or find(b'\x00', start, position - 1) >= 0):
+                    raise _Unterminated(start)
+                texts.append(raw[start:position - 1].decode() if length else '')
+            what = 'status.values length'
+            position += -position & 3
+            pairs = u32.unpack_from(raw, position)[0]
+            position += 4
+            values = []
+            for _ in range(pairs):
+                pair = []
+                for what in _VALUE_STRINGS:
+                    position += -position & 3
+                    length = u32.unpack_from(raw, position)[0]
+                    start = position + 4
+                    position = start + length
+                    if position > size:
+                        raise IndexError
+                    if length and (raw[position - 1]
+                                   or find(b'\x00', start, position - 1) >= 0):
+                        raise _Unterminated(start)
+                    pair.append(raw[start:position - 1].decode() if length else '')
+                values.append(tuple(pair))
+            statuses.append(StatusLayout(level, texts[0], texts[1], texts[2], values))
+    except (IndexError, struct.error):
+        raise CdrError(f'truncated DiagnosticArray: {what} of status {len(statuses)} ends '
+                       f'beyond the {size} bytes') from None
+    except UnicodeDecodeError as error:
+        raise CdrError(f'{what} of status {len(statuses)} is not UTF-8: {error}') from None
+    except _Unterminated as error:
+        raise CdrError(f'{what} of status {len(statuses)} at byte {error.args[0]} does not '
+                       'end with its NUL terminator or has a NUL inside') from None
     return DiagnosticArrayLayout(stamp, frame_id, statuses)
+
+
+class _Unterminated(Exception):
+    """A string whose last byte is not NUL (args: where it starts)."""
+
+
+_STATUS_STRINGS = ('status.name', 'status.message', 'status.hardware_id')
+_VALUE_STRINGS = ('values.key', 'values.value')
+
+
+def write_diagnostic_array(stamp: Tuple[int, int], frame_id: str, levels: Sequence[int],
+                           names: Sequence[str], messages: Sequence[str], hardware_id: str,
+                           keys: Sequence[str], columns: Sequence[Sequence[str]]) -> bytes:
+    """
+    Serialize a ``diagnostic_msgs/msg/DiagnosticArray`` given column-wise (little endian).
+
+    Every status has the same ``hardware_id`` and the same keys, in order; status ``i``'s
+    value of key ``k`` is ``columns[k][i]``.  The result message of a query has that form.
+
+    Parameters
+    ----------
+    stamp : (int, int)
+        ``header.stamp``.
+    frame_id : str
+        ``header.frame_id``.
+    levels : sequence of int
+        The level of each of S statuses (0 to 255).
+    names, messages : sequence of str
+        S names and S messages.
+    hardware_id : str
+        Every status' ``hardware_id``.
+    keys : sequence of str
+        K keys.
+    columns : sequence of K sequences of S str
+        The values, key by key.
+
+    Returns
+    -------
+    bytes
+        What ``rclpy.serialization.serialize_message`` writes for the same message, except
+        that padding bytes are zero.
+
+    """
+    return write_diagnostic_array_slices(stamp, frame_id, len(levels), hardware_id, keys,
+                                         [(levels, names, messages, columns)])
+
+
+def write_diagnostic_array_slices(
+        stamp: Tuple[int, int], frame_id: str, count: int, hardware_id: str,
+        keys: Sequence[str],
+        slices: Iterable[Tuple[Sequence[int], Sequence[str], Sequence[str],
+                               Sequence[Sequence[str]]]]) -> bytes:
+    """
+    Serialize a ``DiagnosticArray`` of ``count`` statuses given slice by slice.
+
+    As :func:`write_diagnostic_array`, whose arguments each slice carries for its statuses;
+    a slice's texts are encoded, joined and dropped before the next slice is taken, so a
+    large message costs its bytes and one slice's texts, not a Python object per value.
+
+    Parameters
+    ----------
+    stamp, frame_id, hardware_id, keys
+        As for :func:`write_diagnostic_array`.
+    count : int
+        Statuses in all slices together.
+    slices : iterable of (levels, names, messages, columns)
+        Consecutive statuses, each slice as :func:`write_diagnostic_array` takes them.
+
+    Returns
+    -------
+    bytes
+        The serialized message, as :func:`write_diagnostic_array` writes it.
+
+    Raises
+    ------
+    ValueError
+        A slice's sequences differ in length, or the slices hold other than ``count``
+        statuses.
+
+    """
+    parts = [ENCAPSULATION_LE, _STAMP.pack(*stamp), _padded(frame_id), _U32.pack(count)]
+    written = 0
+    end = 0          # where the previous status ended, modulo 4 (the count is 4-aligned)
+    for levels, names, messages, columns in slices:
+        piece, end = _write_statuses(levels, names, messages, hardware_id, keys, columns, end)
+        parts.append(piece)
+        written += len(levels)
+    if written != count:
+        raise ValueError(f'{written} statuses in the slices, {count} announced')
+    return b''.join(parts)
+
+
+def _write_statuses(levels: Sequence[int], names: Sequence[str], messages: Sequence[str],
+                    hardware_id: str, keys: Sequence[str], columns: Sequence[Sequence[str]],
+                    end: int) -> Tuple[bytes, int]:
+    """Return consecutive statuses' bytes and where they end mod 4, given where they start."""
+    count = len(levels)
+    if not len(names) == len(messages) == count or len(columns) != len(keys) or any(
+            len(column) != count for column in columns):
+        raise ValueError(f'{count} levels, {len(names)} names, {len(messages)} messages, '
+                         f'{len(keys)} keys and columns of '
+                         f'{sorted({len(column) for column in columns})} values do not fit')
+    if not count:
+        return b'', end
+    # Inside a status every string starts 4-aligned, so each is written padded to 4, except
+    # the status' last one: the next status' level byte follows it directly, and the
+    # padding after that byte depends on where the last string ended.
+    padded = _padded
+    texts = [[padded(name) for name in names], [padded(message) for message in messages],
+             [padded(hardware_id) + _U32.pack(len(keys))] * count]
+    for key, column in zip(keys[:-1], columns[:-1]):
+        prefix = padded(key)
+        # A column's values repeat (booleans, the method, counts, '' for values not
+        # computed): each distinct text is encoded once per slice.
+        encoded: Dict[str, bytes] = {}
+        texts.append([encoded.get(value) or encoded.setdefault(value, prefix + padded(value))
+                      for value in column])
+    if keys:
+        last_key = padded(keys[-1])
+        last = [last_key + _string(value) for value in columns[-1]]
+    else:
+        last = [b''] * count
+    ends = [len(piece) & 3 for piece in last]
+    # The level byte follows the previous status's end.
+    starts = [bytes((level,)) + _PADDING[(previous + 1) & 3]
+              for level, previous in zip(levels, [end] + ends[:-1])]
+    return b''.join([piece for status in zip(starts, *texts, last) for piece in status]), ends[-1]
+
+
+def read_header(data: bytes) -> Optional[Tuple[int, int, str]]:
+    """
+    Read ``(sec, nanosec, frame_id)`` from a serialized message that starts with a Header.
+
+    Parameters
+    ----------
+    data : bytes-like
+        The CDR bytes of a ``PointCloud2``, a ``DiagnosticArray`` or any message whose first
+        field is a ``std_msgs/Header``.
+
+    Returns
+    -------
+    tuple or None
+        The stamp and frame id, or None when the bytes are not plain CDR or end early.
+
+    """
+    order = _BYTE_ORDERS.get(bytes(data[:2]))
+    if order is None or len(data) < 16:
+        return None
+    sec, nanosec, length = struct.unpack_from(order + 'iII', data, 4)
+    if length == 0 or 16 + length > len(data):
+        return None
+    try:
+        frame_id = bytes(data[16:16 + length - 1]).decode('utf-8')
+    except UnicodeDecodeError:
+        return None
+    return sec, nanosec, frame_id

@@ -1,0 +1,42 @@
+"""The ``std_msgs/Header`` of the node's messages: a stamp that names a query, and its frame."""
+
+from typing import Any, Tuple, Union
+
+from builtin_interfaces.msg import Time
+from std_msgs.msg import Header
+
+__all__ = ['StampLike', 'stamp_to_header', 'stamp_to_tuple']
+
+#: A stamp as a message or as ``(sec, nanosec)``; None is zero.
+StampLike = Union[Time, Tuple[int, int], None]
+
+
+def stamp_to_tuple(stamp: Any) -> Tuple[int, int]:
+    """Return a ``builtin_interfaces/Time`` (or anything with sec, nanosec) as a tuple."""
+    return int(stamp.sec), int(stamp.nanosec)
+
+
+def stamp_to_header(frame_id: str = 'object', stamp: StampLike = None) -> Header:
+    """
+    Build the ``std_msgs/msg/Header`` of a query or its answer.
+
+    Parameters
+    ----------
+    frame_id : str
+        The object frame.
+    stamp : builtin_interfaces.msg.Time or (sec, nanosec) tuple, optional
+        The query stamp; zero when omitted.
+
+    Returns
+    -------
+    std_msgs.msg.Header
+
+    """
+    if stamp is None:
+        time = Time()
+    elif isinstance(stamp, Time):
+        time = Time(sec=stamp.sec, nanosec=stamp.nanosec)
+    else:
+        sec, nanosec = stamp
+        time = Time(sec=int(sec), nanosec=int(nanosec))
+    return Header(frame_id=str(frame_id), stamp=time)
