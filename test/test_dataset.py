@@ -20,7 +20,7 @@ import sys
 import time
 
 import grasp_quality
-from grasp_quality import evaluate_batch
+from grasp_quality import evaluate_batch, Uncertainty
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.dataset import (cluster_map, dask_client, DatasetError, label,
                                    label_table)
@@ -33,6 +33,13 @@ REPO_ROOT = Path(grasp_quality.__file__).resolve().parent.parent
 # Every method but epsilon (qhull, some 40 ms a grasp here): kept lean.
 METHODS = ('p3', 'p4', 'exact', 'ray_shooting')
 VALUES = ('q_p3', 'q_p4', 'margin', 'z_star')
+MEASURES = ('p_force_closure', 'p_force_closure_low', 'p_force_closure_high',
+            'expected_margin', 'min_friction', 'task_force')
+#: Planner measures, small: 8 samples a grasp.
+PLANNER_MEASURES = {'uncertainty': Uncertainty(samples=8, position_sigma=0.02,
+                                               normal_sigma_deg=3.0, friction_sigma=0.1,
+                                               seed=11),
+                    'min_friction': True, 'task_wrench': (0.0, 0.0, -1.0, 0.0, 0.0, 0.2)}
 
 
 def _environment() -> dict:
@@ -109,11 +116,12 @@ class Contacts:
             table = self.table(rows, number in float32, number in friction)
             pq.write_table(table, directory / f'{chr(97 + number)}.parquet', row_group_size=7)
 
-    def expected(self, method=METHODS, friction=None) -> dict:
+    def expected(self, method=METHODS, friction=None, **measures) -> dict:
         """Evaluate every grasp with evaluate_batch, one call per contact count."""
         starts = np.r_[0, np.cumsum(self.counts)[:-1]]
         grasps = self.counts.size
-        columns = {name: np.full(grasps, math.nan) for name in ('quality',) + VALUES}
+        columns = {name: np.full(grasps, math.nan)
+                   for name in ('quality',) + VALUES + MEASURES}
         columns.update({name: np.zeros(grasps, bool)
                         for name in ('valid', 'force_closure', 'marginal')})
         columns['error'] = np.full(grasps, None, object)
@@ -122,9 +130,10 @@ class Contacts:
             rows = starts[chosen, None] + np.arange(count)
             result = evaluate_batch(self.points[rows], self.normals[rows],
                                     self.friction[rows] if friction is None else friction,
-                                    method=method)
-            for name in ('valid', 'force_closure', 'marginal', 'quality') + VALUES:
-                columns[name][chosen] = getattr(result, name)
+                                    method=method, **measures)
+            for name in ('valid', 'force_closure', 'marginal', 'quality') + VALUES + MEASURES:
+                if getattr(result, name) is not None:
+                    columns[name][chosen] = getattr(result, name)
             columns['error'][chosen] = result.errors
         columns['grasp_id'] = self.ids[starts]
         columns['n_contacts'] = self.counts
@@ -197,10 +206,11 @@ def test_label_table_groups_shuffled_rows(dataset):
         keys[start:start + count] = np.sort(keys[start:start + count])
     order = np.argsort(keys)
     assert (np.diff(contacts.ids[order]) < 0).any()
-    labels = label_table(table.take(pa.array(order)), method='p3,exact')
-    assert_labels_equal(labels, contacts.expected(('p3', 'exact')),
-                        values=('q_p3', 'margin'))
-    assert labels.schema.names[-2:] == ['q_p3', 'margin']
+    labels = label_table(table.take(pa.array(order)), method='p3,exact', **PLANNER_MEASURES)
+    assert_labels_equal(labels, contacts.expected(('p3', 'exact'), **PLANNER_MEASURES),
+                        values=('q_p3', 'margin') + MEASURES)
+    assert labels.schema.names[-8:] == ['q_p3', 'margin'] + list(MEASURES)
+    assert 0 < np.nanmean(labels.column('p_force_closure').to_numpy()) < 1
 
 
 def test_other_options_are_refused_then_overwritten(client, tmp_path):
@@ -273,7 +283,8 @@ def test_a_run_killed_mid_way_resumes_with_one_row_per_grasp(client, tmp_path):
     finally:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
-        process.communicate()
+        _, stderr = process.communicate()
+    assert b'label: 0/400 grasps' in stderr      # the progress line, plain (not a tty)
     written = len(_part_files(output))
     assert process.returncode == -signal.SIGKILL
 
@@ -323,7 +334,8 @@ def test_label_through_a_dask_scheduler_and_worker_equals_evaluate_batch(schedul
     contacts = Contacts(seed=21, grasps=60)
     contacts.write(tmp_path / 'in', cuts=(90,), float32=(0,))
     summary = label(tmp_path / 'in', tmp_path / 'out', method='p3,exact', partition_grasps=9,
-                    scheduler=scheduler)
+                    scheduler=scheduler, **PLANNER_MEASURES)
     assert summary.partitions == len(list((tmp_path / 'out').glob('part-*.parquet'))) >= 7
-    assert_labels_equal(pq.read_table(tmp_path / 'out'), contacts.expected(('p3', 'exact')),
-                        values=('q_p3', 'margin'))
+    assert_labels_equal(pq.read_table(tmp_path / 'out'),
+                        contacts.expected(('p3', 'exact'), **PLANNER_MEASURES),
+                        values=('q_p3', 'margin') + MEASURES)

@@ -221,7 +221,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parser.parse_args(argv)
     from .engine import pin_threads
     if pin_threads():       # one BLAS / numba thread here too, as in the workers
-        os.execv(sys.executable, [sys.executable, '-m', 'grasp_quality.bench.label'] + sys.argv[1:])
+        command = [sys.executable, '-m', 'grasp_quality.bench.label'] + sys.argv[1:]
+        os.execv(sys.executable, command)
     report = measure_label(args.grasps, args.seed, args.partition_grasps)
     print(json.dumps(report, indent=2, allow_nan=False))
     return 0
