@@ -11,14 +11,14 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality.bag import bag_info, message_definition, read_bag, type_description_hash
 from grasp_quality.core.random_grasps import spheroid_grasps
-from grasp_quality.replay.replay import replay_bag
+from grasp_quality.replay import replay_bag
 from grasp_quality.ros.contact_cloud import contacts_to_cloud, grasps_to_cloud
 from grasp_quality.ros.parameters import PARAMETERS
 from grasp_quality.ros.result_message import diagnostic_array_to_statuses
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
-from node_harness import Harness, NodeProcess, Peer
+from node_harness import Harness, NodeProcess
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
@@ -373,7 +373,7 @@ def _stream(peer, node, queries, grasps=20):
 def test_signal_closes_the_bag_completely(tmp_path, signum):
     bag = tmp_path / 'signalled'
     node = NodeProcess(f'record_bag:={bag}', env=_environment(), log_dir=tmp_path)
-    peer = Peer()
+    peer = node.peer()
     try:
         peer.wait_connected(timeout=90.0)
         sent = _stream(peer, node, 20)
@@ -395,7 +395,7 @@ def test_signal_closes_the_bag_completely(tmp_path, signum):
 def test_sigkill_mid_stream_then_recover_keeps_everything_older_than_one_second(tmp_path):
     bag = tmp_path / 'killed'
     node = NodeProcess(f'record_bag:={bag}', env=_environment(), log_dir=tmp_path)
-    peer = Peer()
+    peer = node.peer()
     try:
         peer.wait_connected(timeout=90.0)
         sent = _stream(peer, node, 40)

@@ -11,8 +11,8 @@ from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from grasp_quality import cli
 from grasp_quality.bag import bag_info, BagWriter, read_bag
 from grasp_quality.core.random_grasps import spheroid_grasps
-from grasp_quality.replay.replay import (_close, NodeNotAnsweringError, replay_bag,
-                                         replay_bag_publish)
+from grasp_quality.replay import (NodeNotAnsweringError, replay_bag, replay_bag_publish,
+                                  values_close)
 from grasp_quality.ros.contact_cloud import grasps_to_cloud
 from grasp_quality.ros.result_message import diagnostic_array_to_statuses
 from mcap.reader import make_reader
@@ -188,10 +188,10 @@ def test_altered_verdict_and_missing_grasp_are_detected(tmp_path):
     (1.0, 1.0 + 1e-8, False), (0.0, 1e-300, False), ((0.5, 0.6), (0.5, 0.6), True),
     ((0.5, 0.6), 0.5, False), (1e-20, -1e-20, False)])
 def test_float_comparison_rules(a, b, same):
-    assert _close(a, b, 1e-9) is same
+    assert values_close(a, b, 1e-9) is same
 
 
-def test_unreadable_bag_exits_2(tmp_path, capsys):
+def test_unreadable_bag_exits_2_and_a_truncated_one_1(tmp_path, capsys):
     assert cli.main(['replay', str(tmp_path / 'missing')]) == 2
     assert 'cannot read the bag' in capsys.readouterr().err
     broken = tmp_path / 'broken'
@@ -199,6 +199,10 @@ def test_unreadable_bag_exits_2(tmp_path, capsys):
     mcap_file = broken / 'regression_bag_0.mcap'
     data = mcap_file.read_bytes()
     mcap_file.write_bytes(data[:len(data) // 2])
+    assert cli.main(['replay', str(broken)]) == 1      # what it holds is read and compared
+    out = capsys.readouterr().out
+    assert 'was never closed' in out and 'recover' in out
+    mcap_file.write_bytes(data[:32])
     assert cli.main(['replay', str(broken)]) == 2
     assert 'recover' in capsys.readouterr().err
 
@@ -266,21 +270,26 @@ def default_bag(tmp_path_factory):
 
 
 @pytest.mark.ros
-def test_publish_replay_into_a_live_node(default_bag, capsys):
+def test_publish_replay_into_a_live_node(default_bag, capsys, monkeypatch):
     node = NodeThread()
+    context = Context()     # on the node's domain (the harness gives each node its own)
+    rclpy.init(context=context, args=[], domain_id=node.harness.domain_id,
+               signal_handler_options=SignalHandlerOptions.NO)
     try:
-        report = replay_bag_publish(default_bag, rate=4.0, timeout=10.0)
+        report = replay_bag_publish(default_bag, rate=4.0, timeout=10.0, context=context)
         assert report.ok, report.to_text()
         assert report.mode == 'publish' and report.queries == report.results == 4
         assert report.grasps == report.matches == 60 and not report.notes
+        monkeypatch.setenv('ROS_DOMAIN_ID', str(node.harness.domain_id))
         assert cli.main(['replay', str(default_bag), '--publish', '--rate', '0']) == 0
         assert 'replay (publish)' in capsys.readouterr().out
         node.harness.grasp_node.set_parameters([Parameter('friction_coefficient', value=0.9)])
-        changed = replay_bag_publish(default_bag, rate=0.0, timeout=10.0)
+        changed = replay_bag_publish(default_bag, rate=0.0, timeout=10.0, context=context)
         assert not changed.ok
         assert {m.field for m in changed.mismatches} >= {'friction'}
         assert any('evaluates with' in note for note in changed.notes)
     finally:
+        rclpy.try_shutdown(context=context)
         node.close()
 
 

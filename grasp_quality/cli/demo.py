@@ -8,7 +8,7 @@ send FILE`` for each contact file (``msg_examples/*.yaml`` by default) and final
 node with SIGINT and waits for it, also when a send failed or the demo was interrupted.  The
 node records everything into a bag (``--bag``, default :data:`DEFAULT_BAG`, or ``<bag>_1``,
 ``_2``, ... when that exists), which the demo replays once the node has stopped
-(:func:`grasp_quality.replay.replay.replay_bag`), printing the summary.
+(:func:`grasp_quality.replay.replay_bag`), printing the summary.
 Discovery stays on this machine: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to
 ``LOCALHOST`` and ``ROS_DOMAIN_ID`` to one derived from the process id.
 """
@@ -72,7 +72,7 @@ def _fresh_bag_path(directory: str) -> str:
 
 def _replay_demo_bag(bag: str) -> List[str]:
     """Replay the bag the demo's node recorded; return the failures (none if it matches)."""
-    from ..replay.replay import replay_bag, UnreadableBagError
+    from ..replay import replay_bag, UnreadableBagError
     print(f'\n$ grasp-quality replay {bag}', flush=True)
     try:
         report = replay_bag(bag)

@@ -2,9 +2,12 @@
 ``grasp-quality replay``: re-evaluate a recorded bag and compare with what it recorded.
 
 Without ``--publish`` the queries are evaluated in this process through the query path
-(:mod:`grasp_quality.replay.replay`); with it they are played into a running node.
-Exit status: 0 when every result matches, 1 on any mismatch (or when no node answers
-``--publish``), 2 when the bag cannot be read.
+(:mod:`grasp_quality.replay.offline`); with it they are played into a running node
+(:mod:`grasp_quality.replay.live`).  Exit status: 0 when every result matches; 1 on any
+mismatch (a value that differs, a message that cannot be read, a query without a result, a
+result without a query, a truncated bag, a foreign type on the node's topics; also when no
+node answers ``--publish``); 2 when nothing of the bag can be read; 3 when the bag holds no
+grasp_quality query to compare (the report names the topics it found).
 """
 
 import argparse
@@ -26,7 +29,16 @@ into a running node, at the recorded pace or RATE times faster, and its answers 
 that node evaluates with its own parameters (the report notes when they differ from those
 recorded), so start it with the recorded ones.
 
-Exit status: 0 when everything matches, 1 on any mismatch, 2 when BAG cannot be read.
+Whatever cannot be compared is a mismatch too, naming the query (index and stamp), the
+grasp and what was wrong: a recorded message that cannot be read, a value the result
+reader does not accept, a query without a result, a result without a query, a foreign type
+on the node's topics, a bag file that was never closed (what it holds is read from a
+recovered copy; BAG itself is not changed). An answer the node gave as "interrupted: ..."
+(it was stopping) is listed as not compared, and is not a mismatch.
+
+Exit status: 0 when everything matches; 1 on any mismatch (or when no node answers
+--publish); 2 when nothing of BAG can be read; 3 when BAG holds no grasp_quality query to
+compare (e.g. only other nodes' topics; the report names the topics it found).
 """
 
 
@@ -77,15 +89,15 @@ def run(args: argparse.Namespace) -> int:
     -------
     int
         0 when every result matches, 1 on a mismatch or an absent node, 2 for an
-        unreadable bag.
+        unreadable bag, 3 for a bag without a query (module documentation).
 
     """
     name = f'{PROG} replay'
     if args.publish:
         from ..ros.environment import keep_discovery_local
         keep_discovery_local()
-    from ..replay.replay import (NodeNotAnsweringError, replay_bag, replay_bag_publish,
-                                 UnreadableBagError)
+    from ..replay import (NodeNotAnsweringError, replay_bag, replay_bag_publish,
+                          UnreadableBagError)
     try:
         if args.publish:
             report = replay_bag_publish(args.bag, rate=args.rate, timeout=args.timeout,
@@ -102,4 +114,6 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(report.to_dict(), allow_nan=False), flush=True)
     else:
         print(report.to_text(), flush=True)
+    if report.compared_nothing:
+        return 3
     return 0 if report.ok else 1

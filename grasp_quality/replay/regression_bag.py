@@ -2,7 +2,7 @@
 Record the regression bag: the node's answers to the example queries and random grasps.
 
 ``test/data/regression_bag`` is such a bag, committed; ``test/test_replay.py`` replays it
-(:func:`grasp_quality.replay.replay.replay_bag`), so a change that alters any answer of the node
+(:func:`grasp_quality.replay.replay_bag`), so a change that alters any answer of the node
 fails the suite.  When an answer is *meant* to change, first look at exactly which answers
 change (``.venv/bin/grasp-quality replay test/data/regression_bag`` lists every mismatch),
 then regenerate the bag on purpose and commit it::
@@ -109,7 +109,7 @@ def record_examples(directory: Any, files: Optional[Sequence[Any]] = None, *,
 
     """
     from ..files.examples import example_files
-    from .replay import replay_bag
+    from .offline import replay_bag
 
     target = os.path.abspath(os.fspath(directory))
     paths = [os.fspath(f) for f in files] if files else [str(f) for f in example_files()]
@@ -152,7 +152,7 @@ def _record(target: str, paths: List[str], seed: int,
     from ..ros.client import GraspQualityClient, QueryError
     from ..ros.node import GraspQualityNode
     from ..core.random_grasps import ellipsoid_contacts, spheroid_grasps
-    from ..ros.conversion import make_contact_cloud
+    from ..ros.contact_cloud import contacts_to_cloud
 
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))
@@ -182,7 +182,7 @@ def _record(target: str, paths: List[str], seed: int,
         nonlocal sent
         pairs = client.evaluate_batch(points, normals, **kwargs)
         sent += 1
-        closure = sum(1 for _, r in pairs if r.force_closure)
+        closure = sum(1 for r in pairs if r.force_closure)
         log(f'{label}: {len(pairs)} grasps, {closure} force closure')
 
     try:
@@ -229,7 +229,7 @@ def _record(target: str, paths: List[str], seed: int,
         points, normals = ellipsoid_contacts(rng, 3, (2.0, 1.0, 1.0), share)
         answer('spheroid ray shooting, 3 contacts', points, normals, friction=0.8)
 
-        short = make_contact_cloud(points[0], normals[0])
+        short = contacts_to_cloud(points[0], normals[0])
         short.data = bytes(short.data)[:-5]
         try:
             client.evaluate_cloud(short)
