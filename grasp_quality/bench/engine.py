@@ -215,6 +215,9 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
     figures['million_peak_rss_mb'] = report['memory']['peak_rss_mb']
     figures['verdict_mismatches'] = sum(engine[m]['verdict_mismatches']
                                         for m in ('p3', 'p4', 'exact', 'ray_shooting'))
+    if 'label' in report:           # issue 15: grasp-quality label on 1 and 2 workers
+        from .label import label_figures
+        figures.update(label_figures(report['label']))
     if 'measures' in report:        # issue 14: the planner measures beside their references
         from .robustness import speed_figures
         figures.update(speed_figures(report['measures']))
@@ -228,7 +231,8 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
 
 
 def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
-        progress: Optional[Callable[[str], None]] = None) -> Dict[str, Any]:
+        progress: Optional[Callable[[str], None]] = None,
+        label: bool = False) -> Dict[str, Any]:
     """
     Run every measurement and write bench.json, bench.md and the growth plots.
 
@@ -244,6 +248,8 @@ def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
         Seed of the random grasps.
     progress : callable(str), optional
         Receives a line per step.
+    label : bool
+        Also measure ``grasp-quality label`` (:mod:`.label`, 5,000,000 grasps).
 
     Returns
     -------
@@ -273,13 +279,17 @@ def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
     report['measures'] = robustness.measure_speed(quick, seed, progress)
     if node:
         report['node'] = _measure_node(progress)
+    from . import label as label_bench
+    if label:
+        report['label'] = label_bench.measure_label(
+            50_000 if quick else label_bench.GRASPS, progress=progress)
     report['plots'] = plot_growth(report['growth'], out)
     report['figures'] = summary_figures(report)
     report['seconds'] = time.perf_counter() - started
     report['self_peak_rss_mb'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     (out / 'bench.json').write_text(to_strict_json(report, indent=2))
     (out / 'bench.md').write_text(markdown(report, TARGETS + robustness.SPEED_TARGETS
-                                           + NODE_TARGETS))
+                                           + NODE_TARGETS + label_bench.LABEL_TARGETS))
     return report
 
 

@@ -142,7 +142,7 @@ def _time_label(source: Path, workers: int, partition_grasps: int,
 
 
 def measure_label(grasps: int = GRASPS, seed: int = 2015,
-                  partition_grasps: int = DEFAULT_PARTITION_GRASPS,
+                  partition_grasps: Optional[int] = None,
                   directory: Optional[Path] = None,
                   progress: Optional[Callable[[str], None]] = None) -> Dict[str, Any]:
     """
@@ -154,8 +154,9 @@ def measure_label(grasps: int = GRASPS, seed: int = 2015,
         Grasps of the dataset (>= 5,000,000 for the figures that count).
     seed : int
         Seed of the spheroid grasps.
-    partition_grasps : int
-        Grasps per partition.
+    partition_grasps : int, optional
+        Grasps per partition (default: label's, or an eighth of the grasps if smaller, so
+        that both workers have partitions to share).
     directory : pathlib.Path, optional
         Where the input is kept between runs.
     progress : callable(str), optional
@@ -170,6 +171,8 @@ def measure_label(grasps: int = GRASPS, seed: int = 2015,
 
     """
     progress = progress or (lambda text: print(text, file=sys.stderr, flush=True))
+    if partition_grasps is None:
+        partition_grasps = max(1, min(DEFAULT_PARTITION_GRASPS, grasps // 8))
     progress(f'label: the input, {grasps:,} spheroid grasps (written once, then reused)')
     source = bench_input(grasps, seed, directory)
     progress('label: evaluate_batch in this process')
@@ -216,7 +219,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog='python -m grasp_quality.bench.label',
                                      description=__doc__.split('\n\n')[0])
     parser.add_argument('--grasps', type=int, default=GRASPS)
-    parser.add_argument('--partition-grasps', type=int, default=DEFAULT_PARTITION_GRASPS)
+    parser.add_argument('--partition-grasps', type=int, default=None)
     parser.add_argument('--seed', type=int, default=2015)
     args = parser.parse_args(argv)
     from .engine import pin_threads

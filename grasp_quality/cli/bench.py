@@ -48,6 +48,9 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
     parser.add_argument('--node', action='store_true',
                         help='also measure the ROS node (starts it in subprocesses)')
     parser.add_argument('--seed', type=int, default=2008, help='seed of the random grasps')
+    parser.add_argument('--label', action='store_true',
+                        help='also measure grasp-quality label on 1 and 2 workers (5,000,000 '
+                             'grasps; figures label_scaling, label_overhead)')
     parser.set_defaults(handler=run)
     return parser
 
@@ -62,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed arguments: ``suite``, ``out``, ``quick``, ``node``, ``seed``.
+        Parsed arguments: ``suite``, ``out``, ``quick``, ``node``, ``seed``, ``label``.
 
     Returns
     -------
@@ -86,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {out / 'robustness.md'} and its figures")
         return 0
     out = args.out or Path('bench-out')
-    report = engine.run(out, quick=args.quick, node=args.node, seed=args.seed)
+    report = engine.run(out, quick=args.quick, node=args.node, seed=args.seed,
+                        label=args.label)
     print((out / 'bench.md').read_text())
     print(f"wrote {out / 'bench.json'}, {out / 'bench.md'} and "
           f"{', '.join(report['plots']) or 'no plots (matplotlib missing)'} "
