@@ -19,16 +19,18 @@ from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import cli, evaluate
 from grasp_quality.files.contact_file import load_contact_file
 from grasp_quality.files.report import result_to_dict
-from grasp_quality.ros.client import (ClientTimeoutError, GraspQualityClient, NodeNotFoundError,
-                                      QueryError, ResultTimeoutError)
-from grasp_quality.ros.conversion import make_contact_cloud, make_header
+from grasp_quality.ros import GraspQualityClient
+from grasp_quality.ros.client import (AnswerAuthenticationError, ClientTimeoutError,
+                                      ForeignPublisherError, NodeNotFoundError, QueryError,
+                                      ResultTimeoutError)
+from grasp_quality.ros.contact_cloud import contacts_to_cloud
+from grasp_quality.ros.header import stamp_to_header
 import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
-from rclpy.serialization import serialize_message
 from rclpy.time import Time
 from sensor_msgs.msg import PointCloud2, PointField
 
@@ -187,24 +189,15 @@ def test_examples_through_the_node_equal_evaluate(path, client, capsys):
     if not positions:
         assert path == PLANAR  # planar grasps cannot go over ROS: skipped
         return
-    pairs = client.evaluate_batch(points, normals, friction=friction, grasp_ids=positions)
-    assert [position for position, _ in pairs] == positions
-    for position, result in pairs:
+    batch = client.evaluate_batch(points, normals, friction=friction, grasp_ids=positions)
+    assert len(batch) == len(positions)
+    for position, result in zip(positions, batch):
         spec = contact_file.grasps[position]
         got = result_to_dict(spec.id, result)
         _assert_entries_equal(got, expected[spec.id], f'{path.name} {spec.id}')
         assert result.method == 'p3' and result.cone_edges in (0, contact_file.cone_edges)
         if spec.expect and 'error_contains' in spec.expect:
             assert spec.expect['error_contains'] in result.error
-
-
-@pytest.mark.parametrize('frame_id', ['object', '', 'tool0/Becher_ü', 'x' * 300])
-def test_result_header_is_read_from_the_raw_bytes(frame_id):
-    from grasp_quality.ros.conversion import peek_header
-    header = make_header(frame_id, (1797000000, 999999999))
-    data = serialize_message(DiagnosticArray(header=header))
-    assert peek_header(data) == (1797000000, 999999999, frame_id)
-    assert peek_header(b'\x00\x07junk') is None
 
 
 def test_planar_grasps_cannot_be_sent(client):
@@ -238,17 +231,20 @@ def test_evaluate_one_grasp_and_the_service(client):
 def test_batch_keeps_the_callers_order_and_ids(client):
     points = np.stack([FIG2_POINTS, FIG2_POINTS[[0, 0, 1, 1]], FIG2_POINTS])
     normals = np.stack([FIG2_OUTWARD, FIG2_OUTWARD[[0, 0, 1, 1]], FIG2_OUTWARD])
-    pairs = client.evaluate_batch(points, normals, friction=[0.5, 0.5, 0.3],
+    batch = client.evaluate_batch(points, normals, friction=[0.5, 0.5, 0.3],
                                   grasp_ids=[30, 7, 12])
-    assert [g for g, _ in pairs] == [30, 7, 12]
-    assert [r.force_closure for _, r in pairs] == [True, False, False]
+    assert batch.force_closure.tolist() == [True, False, False]
+    assert batch.method == 'p3' and batch.valid.all() and batch.cone_edges == 12
+    expected = evaluate(FIG2_POINTS, FIG2_OUTWARD, friction=0.5)
+    assert batch.quality[0] == pytest.approx(expected.quality, rel=1e-12)
+    assert batch.friction == [0.5, 0.5, 0.3]
     with pytest.raises(ValueError, match='distinct'):
         client.evaluate_batch(points, normals, grasp_ids=[1, 1, 2])
-    assert client.evaluate_batch(np.empty((0, 4, 3)), np.empty((0, 4, 3))) == []
+    assert len(client.evaluate_batch(np.empty((0, 4, 3)), np.empty((0, 4, 3)))) == 0
 
 
 def test_unparseable_cloud_raises_query_error_and_node_keeps_answering(client):
-    cloud = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)
+    cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)
     broken = PointCloud2(header=cloud.header, height=1, width=4,
                          fields=[f for f in cloud.fields if f.name != 'normal_z'],
                          point_step=cloud.point_step, row_step=cloud.row_step,
@@ -407,7 +403,8 @@ def test_timeout_when_no_node_runs(lonely_context):
 
 def test_result_matching_and_result_timeout_with_a_fake_node(lonely_context):
     """A peer in the client's executor: a result for another stamp, then none at all."""
-    peer = rclpy.create_node('fake_grasp_quality', context=lonely_context)
+    # Named as the node the client addresses: another publisher would be refused.
+    peer = rclpy.create_node('grasp_quality', context=lonely_context)
     executor = SingleThreadedExecutor(context=lonely_context)
     executor.add_node(peer)
     results = peer.create_publisher(DiagnosticArray, '/grasp_quality/result', QoSProfile(
@@ -415,7 +412,7 @@ def test_result_matching_and_result_timeout_with_a_fake_node(lonely_context):
     mode = {'answer': True}
 
     def on_contacts(msg):
-        other = make_header(msg.header.frame_id, (msg.header.stamp.sec + 1, 0))
+        other = stamp_to_header(msg.header.frame_id, (msg.header.stamp.sec + 1, 0))
         results.publish(DiagnosticArray(header=other))  # someone else's result: ignored
         if mode['answer']:
             results.publish(DiagnosticArray(header=msg.header))
@@ -424,13 +421,13 @@ def test_result_matching_and_result_timeout_with_a_fake_node(lonely_context):
                              QoSProfile(depth=10))
     try:
         with GraspQualityClient(node=peer, executor=executor, timeout=5.0) as fake:
-            cloud = make_contact_cloud(FIG2_POINTS, FIG2_OUTWARD)
+            cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
             assert fake.evaluate_cloud(cloud) == []  # the matching (empty) result
             mode['answer'] = False
             with pytest.raises(ResultTimeoutError, match='/grasp_quality/result within 0.3 s'):
                 fake.evaluate_cloud(cloud, timeout=0.3)
         assert peer in executor.get_nodes()  # the caller's node and executor survive close()
-        assert peer.get_name() == 'fake_grasp_quality'
+        assert peer.get_name() == 'grasp_quality'
     finally:
         executor.shutdown()
         peer.destroy_node()
@@ -450,3 +447,125 @@ def test_query_stamps_follow_simulated_time_when_it_is_on(lonely_context):
         assert first >= (sec, nanosec) and second > first
         clock.set_ros_time_override(Time(seconds=10 ** 6 + sec, nanoseconds=0))
         assert client._new_stamp() == (10 ** 6 + sec, 0)
+
+
+# --------------------------------------------------------------------------- forged answers
+
+FORGER = """
+import sys
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import PointCloud2
+from grasp_quality.core.results import GraspResult
+from grasp_quality.ros.cdr import read_header
+from grasp_quality.ros.result_message import results_to_cdr
+
+rclpy.init()
+node = rclpy.create_node('grasp_quality_forger')
+qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+forged = node.create_publisher(DiagnosticArray, '/grasp_quality/result', qos)
+lie = GraspResult(method='p3', force_closure=True, quality=12345.0, q_p3=12345.0,
+                  n_contacts=4, friction=0.3, cone_edges=12)
+
+def answer(data):
+    sec, nanosec, frame = read_header(data)
+    forged.publish(results_to_cdr([lie], [0], (sec, nanosec), frame))
+
+node.create_subscription(PointCloud2, '/grasp_quality/contacts', answer, qos, raw=True)
+print('forging', flush=True)
+try:
+    rclpy.spin(node)
+except BaseException:
+    pass
+"""
+FORGED_QUALITY = 12345.0
+
+
+def _start_forger(domain):
+    forger = subprocess.Popen([sys.executable, '-c', FORGER], cwd=REPO_ROOT, env=_env(domain),
+                              stdout=subprocess.PIPE, text=True)
+    assert forger.stdout.readline().strip() == 'forging'
+    return forger
+
+
+def _stop(process):
+    process.terminate()
+    try:
+        process.wait(timeout=15)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+
+
+def _honest(result):
+    """Check that an answer for Fig. 2 at mu = 0.3 is the node's: not force closure."""
+    assert result.quality != FORGED_QUALITY and result.force_closure is False
+    return result
+
+
+def _until(condition, timeout=60.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        outcome = condition()
+        if outcome:
+            return outcome
+    pytest.fail(f'condition not met within {timeout:g} s')
+
+
+def test_a_forger_is_refused_by_name_and_the_client_recovers_when_it_is_gone(tmp_path):
+    other = NodeProcess(tmp_path, _domain(68))
+    forger = _start_forger(other.domain)
+    try:
+        def refused():
+            try:
+                _honest(other.client.evaluate(FIG2_POINTS, FIG2_OUTWARD, friction=0.3))
+            except ForeignPublisherError as error:
+                return error if '/grasp_quality_forger' in error.publishers else None
+            return None
+        error = _until(refused)
+        assert '/grasp_quality/result has publishers other than /grasp_quality: ' \
+               '/grasp_quality_forger' in str(error)
+        with pytest.raises(ForeignPublisherError, match='grasp_quality_forger'):
+            other.client.evaluate_batch(FIG2_POINTS[None], FIG2_OUTWARD[None], friction=0.3)
+        _stop(forger)
+
+        def answered():
+            try:
+                return _honest(other.client.evaluate(FIG2_POINTS, FIG2_OUTWARD, friction=0.3))
+            except ForeignPublisherError:
+                return None
+        answered()
+        _until(answered)
+    finally:
+        _stop(forger)
+        _assert_clean_stop(other)
+
+
+def test_with_a_shared_key_only_the_nodes_answers_count(tmp_path):
+    key = tmp_path / 'answer.key'
+    key.write_text('a shared secret\n')
+    other = NodeProcess(tmp_path, _domain(85), ['--ros-args', '-p', f'auth_key_file:={key}'])
+    forger = _start_forger(other.domain)
+    keyed = GraspQualityClient(context=other.context, timeout=TIMEOUT, key_file=key)
+    wrong = tmp_path / 'wrong.key'
+    wrong.write_text('another secret')
+    mistaken = GraspQualityClient(context=other.context, timeout=2.0, key_file=wrong)
+    try:
+        _until(lambda: keyed.node.count_publishers('/grasp_quality/result') >= 2)
+        for _ in range(20):     # the forger answers every one of them too
+            _honest(keyed.evaluate(FIG2_POINTS, FIG2_OUTWARD, friction=0.3))
+        batch = keyed.evaluate_batch(np.stack([FIG2_POINTS] * 2),
+                                     np.stack([FIG2_OUTWARD] * 2), friction=[0.5, 0.3])
+        assert batch.force_closure.tolist() == [True, False]
+        assert FORGED_QUALITY not in batch.quality
+        with pytest.raises(AnswerAuthenticationError, match='failed authentication'):
+            mistaken.evaluate(FIG2_POINTS, FIG2_OUTWARD, friction=0.3)
+        with pytest.raises(ForeignPublisherError, match='grasp_quality_forger'):
+            _until(lambda: other.client.evaluate(FIG2_POINTS, FIG2_OUTWARD,
+                                                 friction=0.3) and None)
+    finally:
+        keyed.close()
+        mistaken.close()
+        _stop(forger)
+        _assert_clean_stop(other)

@@ -20,8 +20,11 @@ returns success, each in a subprocess; then, from one client node and one execut
   contacts, semi-axes 2, 1, 1, mu = 0.4 from the node's parameter, m = 12), timed from
   publish to the matching DiagnosticArray's bytes received (``GraspQualityClient.send_cloud``
   with ``raw=True``), and again including the client's decoding of the result into
-  GraspResults; grasps per second = grasps / median time; the node's own evaluation time
-  (the sum of the statuses' ``eval_time_us``) is reported beside it.
+  statuses; grasps per second = grasps / median time; the node's own evaluation time
+  (the sum of the statuses' ``eval_time_us``) is reported beside it;
+* the client's batch: ``GraspQualityClient.evaluate_batch`` of :data:`CLIENT_BATCH_GRASPS`
+  such grasps per query, from the arrays to the ``BatchResult`` built from the answer's
+  columns (``client_batch_grasps_per_s`` = grasps / median call time).
 
 It prints a markdown table and writes the numbers (and the environment) as JSON to ``--out``
 (default ``bench-out/roundtrip.json``).  Discovery stays on this machine; ROS_DOMAIN_ID
@@ -46,6 +49,9 @@ from ..ros.environment import keep_discovery_local
 TRIGGER_SERVICE = '/grasp_quality_bench/trigger'
 #: Grasps per message of the throughput measurement, and messages sent of each size.
 THROUGHPUT_SIZES = {1: 200, 100: 20, 10_000: 3}
+#: Grasps per query of the client's batch measurement, and queries sent (one untimed first).
+CLIENT_BATCH_GRASPS = 10_000
+CLIENT_BATCH_QUERIES = 5
 #: Friction coefficient of the random grasps (the node's parameter), and of Fig. 2.
 SPHEROID_FRICTION = 0.4
 FIG2_FRICTION = 0.5
@@ -131,7 +137,8 @@ def _measure_roundtrip(client: Any, trigger: Any, executor: Any, calls: int,
 
 def _measure_throughput(client: Any, sizes: Dict[int, int], seed: int) -> List[Dict[str, Any]]:
     from ..core.random_grasps import spheroid_grasps
-    from ..ros.conversion import diagnostic_cdr_to_statuses, make_batch_cloud
+    from ..ros.contact_cloud import grasps_to_cloud
+    from ..ros.result_message import cdr_to_statuses
     rng = np.random.default_rng(seed)
     rows = []
     for grasps, messages in sizes.items():
@@ -141,11 +148,11 @@ def _measure_throughput(client: Any, sizes: Dict[int, int], seed: int) -> List[D
         closure = 0
         for _ in range(messages):
             points, normals = spheroid_grasps(rng, grasps)
-            cloud = make_batch_cloud(points, normals, dtype=np.float64)
+            cloud = grasps_to_cloud(points, normals, dtype=np.float64)
             start = time.perf_counter()
             data = client.send_cloud(cloud, timeout=120.0, raw=True)
             received = time.perf_counter()
-            statuses = diagnostic_cdr_to_statuses(data)[2]
+            statuses = cdr_to_statuses(data)[2]
             times.append(received - start)
             client_times.append(time.perf_counter() - start)
             if len(statuses) != grasps or any(s.is_query_error for s in statuses):
@@ -167,6 +174,27 @@ def _measure_throughput(client: Any, sizes: Dict[int, int], seed: int) -> List[D
             'force_closure_fraction': closure / (grasps * messages),
         })
     return rows
+
+
+def _measure_client_batch(client: Any, grasps: int, queries: int,
+                          seed: int) -> Dict[str, Any]:
+    """Time ``evaluate_batch`` from arrays to BatchResult; the first query is untimed."""
+    from ..core.random_grasps import spheroid_grasps
+    rng = np.random.default_rng(seed)
+    times: List[float] = []
+    for index in range(queries + 1):
+        points, normals = spheroid_grasps(rng, grasps)
+        start = time.perf_counter()
+        batch = client.evaluate_batch(points, normals, timeout=120.0)
+        elapsed = time.perf_counter() - start
+        if len(batch) != grasps or not batch.valid.all():
+            raise RuntimeError(f'expected {grasps} valid grasp results, got {len(batch)}')
+        if index:
+            times.append(elapsed)
+    median_s = float(np.median(times))
+    return {'grasps_per_message': grasps, 'contacts': 4, 'queries': queries,
+            'median_ms': median_s * 1e3, 'min_ms': float(np.min(times)) * 1e3,
+            'grasps_per_second': grasps / median_s}
 
 
 def _markdown(report: Dict[str, Any]) -> str:
@@ -201,11 +229,16 @@ def _markdown(report: Dict[str, Any]) -> str:
             f"{row['median_with_client_decoding_ms']:.2f} | "
             f"{row['grasps_per_second_with_client_decoding']:,.0f} | "
             f"{row['node_eval_ms']:.2f} | {'—' if only is None else f'{only:,.0f}'} |")
+    batch = report.get('client_batch')
+    if batch is not None:
+        lines += ['', f"`GraspQualityClient.evaluate_batch`, {batch['grasps_per_message']:,} "
+                  f"grasps a query into a BatchResult: {batch['median_ms']:.1f} ms median of "
+                  f"{batch['queries']}, {batch['grasps_per_second']:,.0f} grasps/s."]
     lines += [
         '',
         'Received: the result bytes in the client callback (node decoding, evaluation, '
         'result and marker messages, transport); client decoding: reading the '
-        "DiagnosticArray's bytes into GraspResults, as the client does; node evaluation: the "
+        "DiagnosticArray's bytes into statuses, as the client does; node evaluation: the "
         "sum of the statuses' eval_time_us (the core alone).",
     ]
     return '\n'.join(lines)
@@ -325,6 +358,8 @@ def run(calls: int, warmup: int, out: Path, seed: int,
                 if index == 0:
                     report['throughput'] = _measure_throughput(
                         client, sizes or THROUGHPUT_SIZES, seed)
+                    report['client_batch'] = _measure_client_batch(
+                        client, CLIENT_BATCH_GRASPS, CLIENT_BATCH_QUERIES, seed + 1)
             finally:
                 for name, process in (('node', node_process), ('trigger_server', server)):
                     statuses[name] = max(statuses[name], abs(stop_process(process)))

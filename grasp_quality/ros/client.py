@@ -5,7 +5,7 @@ Planner-side client of the grasp_quality node: publish a query, wait for its res
 
     with GraspQualityClient(timeout=2.0) as client:
         result = client.evaluate(points, normals)           # (n, 3) arrays -> GraspResult
-        pairs = client.evaluate_batch(points_b, normals_b)  # (B, n, 3) -> [(id, result)]
+        batch = client.evaluate_batch(points_b, normals_b)  # (B, n, 3) -> BatchResult
         success, answer = client.trigger()                  # the ~/evaluate service
 
 A query is a ``sensor_msgs/PointCloud2`` published on ``<namespace>/contacts`` with a header
@@ -23,6 +23,14 @@ Errors: :class:`NodeNotFoundError` (no node matched the topics in time) and
 :class:`ResultTimeoutError` (no result in time) are :class:`ClientTimeoutError`, a
 ``TimeoutError``; a cloud the node could not parse raises :class:`QueryError`, a
 ``ValueError`` carrying the node's message.
+
+Trust: any process on the ROS domain may publish on the result topic.  Without a key the
+client refuses to answer (:class:`ForeignPublisherError`, naming them) while the result
+topic has a publisher other than the node it addresses, and works again by itself once
+they are gone.  With ``key_file`` (the file the node's ``auth_key_file`` parameter names)
+it accepts only answers whose HMAC-SHA256 matches (:func:`~.result_message.verify_result`),
+whoever else publishes; answers that fail are dropped, and a call that got only those
+raises :class:`~.result_message.AnswerAuthenticationError`.
 """
 
 import itertools
@@ -32,7 +40,6 @@ import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 import uuid
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rcl_interfaces.srv import GetParameters
@@ -47,18 +54,18 @@ from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from sensor_msgs.msg import PointCloud2
-from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from .conversion import (contact_cloud_cdr, diagnostic_cdr_to_results,
-                         diagnostic_cdr_to_statuses, GraspStatus,
-                         make_batch_cloud, peek_header)
+from .cdr import read_header, write_point_cloud2
+from .contact_cloud import contacts_to_cdr, grasps_to_cdr
+from .result_message import (AnswerAuthenticationError, cdr_to_statuses, GraspStatus,
+                             read_key_file, statuses_to_batch, verify_result)
 from .spinning import spin_until_done
-from ..core.results import GraspResult
+from ..core.results import BatchResult, GraspResult
 
 __all__ = ['GraspQualityClient', 'ClientTimeoutError', 'NodeNotFoundError',
-           'ResultTimeoutError', 'QueryError', 'ResponseError', 'DEFAULT_NAMESPACE',
-           'DEFAULT_TIMEOUT']
+           'ResultTimeoutError', 'QueryError', 'ResponseError', 'ForeignPublisherError',
+           'AnswerAuthenticationError', 'DEFAULT_NAMESPACE', 'DEFAULT_TIMEOUT']
 
 #: Namespace of the node's topics and services (the node's fully qualified name).
 DEFAULT_NAMESPACE = '/grasp_quality'
@@ -137,12 +144,28 @@ class ResponseError(RuntimeError):
     """Raised when a result does not fit its query (a grasp is missing or extra)."""
 
 
-def _stamp_tuple(stamp: Any) -> Tuple[int, int]:
-    return int(stamp.sec), int(stamp.nanosec)
+class ForeignPublisherError(RuntimeError):
+    """
+    Raised, without a key, while another node also publishes on the result topic.
+
+    Its answers could not be told from the node's, so none is trusted until it is gone.
+
+    Attributes
+    ----------
+    publishers : list of str
+        Fully qualified names of the other publishers' nodes.
+
+    """
+
+    def __init__(self, message: str, publishers: List[str]) -> None:
+        super().__init__(message)
+        self.publishers = publishers
 
 
-# CDR encapsulation identifiers (big / little endian plain CDR), and the header's layout
-# after them: int32 sec, uint32 nanosec, uint32 length of frame_id (with its NUL), chars.
+def _qualified(namespace: str, name: str) -> str:
+    return namespace.rstrip('/') + '/' + name
+
+
 class GraspQualityClient:
     """
     Send contact queries to a grasp_quality node and wait for the results.
@@ -175,6 +198,10 @@ class GraspQualityClient:
     qos_depth : int
         Keep-last depth of the contacts publisher and the result subscription (reliable,
         volatile, as the node).
+    key_file : str or pathlib.Path, optional
+        The shared answer key (the node's ``auth_key_file``): only answers with its
+        HMAC-SHA256 are accepted, and other publishers on the result topic are tolerated.
+        Without it, other publishers make every call raise :class:`ForeignPublisherError`.
 
     Attributes
     ----------
@@ -188,8 +215,10 @@ class GraspQualityClient:
     def __init__(self, node: Optional[Node] = None, executor: Optional[Executor] = None,
                  namespace: str = DEFAULT_NAMESPACE, timeout: float = DEFAULT_TIMEOUT,
                  context: Optional[Context] = None, dtype: Any = np.float64,
-                 qos_depth: int = 10) -> None:
+                 qos_depth: int = 10, key_file: Any = None) -> None:
         self.timeout = float(timeout)
+        self._key = None if key_file is None else read_key_file(key_file)
+        self._rejected = 0
         self.dtype = np.dtype(dtype)
         self.namespace = '/' + namespace.strip('/')
         self.contacts_topic = f'{self.namespace}/contacts'
@@ -350,15 +379,41 @@ class GraspQualityClient:
 
     def _on_result(self, data: bytes) -> None:
         # Raw bytes: only the header is read here, so results of other clients' queries
-        # cost nothing, and the caller deserializes its own result outside the callback.
-        key = peek_header(data)
+        # cost nothing, and the caller reads its own result outside the callback.
+        key = read_header(data)
         if key is None:  # not plain CDR: decode it all to find the header
             header = deserialize_message(data, DiagnosticArray).header
-            key = _stamp_tuple(header.stamp) + (str(header.frame_id),)
+            key = (int(header.stamp.sec), int(header.stamp.nanosec), str(header.frame_id))
         with self._lock:
-            future = self._pending.pop(key, None)
-        if future is not None and not future.done():
-            future.set_result(data)
+            future = self._pending.get(key)
+        if future is None or future.done():
+            return
+        if self._key is not None:
+            try:
+                verify_result(data, self._key)
+            except AnswerAuthenticationError as error:
+                self._rejected_error = error     # dropped: the node's answer may follow
+                return
+        with self._lock:
+            self._pending.pop(key, None)
+        future.set_result(data)
+
+    def _check_publishers(self) -> None:
+        """Raise ForeignPublisherError while another node publishes results (no key)."""
+        if self._key is not None:
+            return
+        infos = self.node.get_publishers_info_by_topic(self.result_topic)
+        names = [_qualified(info.node_namespace, info.node_name) for info in infos]
+        others = sorted({name for name in names if name != self.namespace})
+        # DDS matches a writer before its node's name is known to the graph: a matched
+        # writer the graph does not show yet is someone else's too.
+        unnamed = self._subscription.get_publisher_count() - len(names)
+        if others or unnamed > 0:
+            listed = ', '.join(others + ['an endpoint not in the graph yet'] * (unnamed > 0))
+            raise ForeignPublisherError(
+                f'{self.result_topic} has publishers other than {self.namespace}: {listed}; '
+                "their answers cannot be told from the node's, so none is accepted until "
+                "they are gone (or use key_file with the node's auth_key_file)", others)
 
     def _new_stamp(self) -> Tuple[int, int]:
         clock = self.node.get_clock()
@@ -401,15 +456,16 @@ class GraspQualityClient:
             The query was sent but no result came within the timeout.
 
         """
+        stamp = (int(msg.header.stamp.sec), int(msg.header.stamp.nanosec))
+        query: Union[PointCloud2, bytes] = msg
         if restamp:
-            sec, nanosec = self._new_stamp()
-            header = Header(stamp=Time(sec=sec, nanosec=nanosec), frame_id=msg.header.frame_id)
-            msg = PointCloud2(header=header, height=msg.height, width=msg.width,
-                              fields=msg.fields, is_bigendian=msg.is_bigendian,
-                              point_step=msg.point_step, row_step=msg.row_step,
-                              data=msg.data, is_dense=msg.is_dense)
-        data = self._exchange(msg, _stamp_tuple(msg.header.stamp), str(msg.header.frame_id),
-                              timeout)
+            stamp = self._new_stamp()
+            query = write_point_cloud2(
+                stamp, str(msg.header.frame_id), int(msg.height), int(msg.width),
+                [(f.name, int(f.offset), int(f.datatype), int(f.count)) for f in msg.fields],
+                bool(msg.is_bigendian), int(msg.point_step), int(msg.row_step),
+                bytes(msg.data), bool(msg.is_dense))
+        data = self._exchange(query, stamp, str(msg.header.frame_id), timeout)
         return data if raw else deserialize_message(data, DiagnosticArray)
 
     def _exchange(self, query: Union[PointCloud2, bytes], stamp: Tuple[int, int],
@@ -428,6 +484,7 @@ class GraspQualityClient:
                 raise ValueError(f'a query with stamp {stamp} and frame '
                                  f'{frame_id!r} is already waiting')
             self._pending[key] = future
+        self._rejected_error: Optional[AnswerAuthenticationError] = None
         try:
             self.last_stamp = stamp
             self._publisher.publish(query)
@@ -436,27 +493,31 @@ class GraspQualityClient:
             with self._lock:
                 self._pending.pop(key, None)
         if not future.done() or future.cancelled():
+            if self._rejected_error is not None:
+                raise AnswerAuthenticationError(
+                    f'only answers that failed authentication came on {self.result_topic} '
+                    f'within {timeout:g} s (query stamp {stamp[0]}.{stamp[1]:09d}): '
+                    f'{self._rejected_error}')
             raise ResultTimeoutError(
                 f'no grasp_quality node answered on {self.result_topic} within {timeout:g} s '
                 f'(query stamp {stamp[0]}.{stamp[1]:09d} sent on {self.contacts_topic}) — '
                 'is it running, and not overloaded?', self.result_topic, timeout)
+        # Checked once the answer is in: a writer that sent it is matched, so it shows.
+        self._check_publishers()
         return future.result()
 
     @staticmethod
-    def _results(data: bytes) -> List[Tuple[int, GraspResult]]:
+    def _statuses(data: bytes) -> List[GraspStatus]:
         """Read a result's bytes; a query-level error raises QueryError."""
-        pairs = diagnostic_cdr_to_results(data)
-        if pairs is not None:               # the usual answer, read in one pass
-            return pairs
         try:
-            stamp, _, statuses = diagnostic_cdr_to_statuses(data)
+            stamp, _, statuses = cdr_to_statuses(data)
         except ValueError as error:
             raise ResponseError(f'the node sent a result that cannot be read: {error}') from error
         for status in statuses:
             if status.is_query_error:
                 error = status.values.get('error') or status.message
                 raise QueryError(str(error), status, stamp)
-        return [(int(status.grasp_id), status.result) for status in statuses]
+        return statuses
 
     def evaluate_cloud(self, msg: PointCloud2, timeout: Optional[float] = None,
                        restamp: bool = True) -> List[Tuple[int, GraspResult]]:
@@ -488,7 +549,8 @@ class GraspQualityClient:
             See :meth:`send_cloud`.
 
         """
-        return self._results(self.send_cloud(msg, timeout=timeout, restamp=restamp, raw=True))
+        data = self.send_cloud(msg, timeout=timeout, restamp=restamp, raw=True)
+        return [(int(s.grasp_id), s.result) for s in self._statuses(data)]
 
     def evaluate(self, points: Any, normals: Any, friction: Any = None, grasp_ids: Any = None,
                  frame_id: str = 'object', timeout: Optional[float] = None) -> GraspResult:
@@ -528,9 +590,7 @@ class GraspQualityClient:
             See :meth:`send_cloud`.
 
         """
-        # Only the shape is checked here; an array is passed on as it is, for the
-        # query's packing to convert (cheaply, for a small float64 array).
-        pts = points if isinstance(points, np.ndarray) else np.asarray(points, dtype=np.float64)
+        pts = np.asarray(points, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ValueError(f'points must have shape (n, 3), not {pts.shape} '
                              '(contacts over ROS are spatial; use evaluate_batch for many '
@@ -541,16 +601,16 @@ class GraspQualityClient:
             if ids.size and np.unique(ids).size > 1:
                 raise ValueError('grasp_ids name more than one grasp; use evaluate_batch')
         stamp = self._new_stamp()
-        query = contact_cloud_cdr(pts, normals, grasp_ids=ids, friction=friction,
-                                  frame_id=frame_id, stamp=stamp, dtype=self.dtype)
-        pairs = self._results(self._exchange(query, stamp, str(frame_id), timeout))
-        if len(pairs) != 1:
-            raise ResponseError(f'expected one result for one grasp, got {len(pairs)}')
-        return pairs[0][1]
+        query = contacts_to_cdr(pts, normals, grasp_ids=ids, friction=friction,
+                                frame_id=frame_id, stamp=stamp, dtype=self.dtype)
+        statuses = self._statuses(self._exchange(query, stamp, str(frame_id), timeout))
+        if len(statuses) != 1:
+            raise ResponseError(f'expected one result for one grasp, got {len(statuses)}')
+        return statuses[0].result
 
     def evaluate_batch(self, points: Any, normals: Any, friction: Any = None,
                        grasp_ids: Any = None, frame_id: str = 'object',
-                       timeout: Optional[float] = None) -> List[Tuple[int, GraspResult]]:
+                       timeout: Optional[float] = None) -> BatchResult:
         """
         Evaluate many grasps with one message.
 
@@ -572,9 +632,11 @@ class GraspQualityClient:
 
         Returns
         -------
-        list of (int, GraspResult)
-            ``(grasp_id, result)`` for each grasp, in the order given (not the node's
-            increasing-id order); empty for B = 0 (nothing is sent).
+        BatchResult
+            One result per grasp, in the order given (not the node's increasing-id order),
+            built column-wise from the answer (see
+            :func:`~grasp_quality.ros.result_message.statuses_to_batch` for what it
+            carries); empty for B = 0 (nothing is sent).
 
         Raises
         ------
@@ -596,7 +658,7 @@ class GraspQualityClient:
             count = len(points)
             sizes = [np.shape(p)[0] if np.ndim(p) == 2 else -1 for p in points]
         if count == 0:
-            return []
+            return statuses_to_batch([])[1]
         if 0 in sizes:
             raise ValueError(f'grasp {sizes.index(0)} has no contacts (a PointCloud2 cannot '
                              'carry an empty grasp)')
@@ -607,18 +669,20 @@ class GraspQualityClient:
             if len(set(ids)) != len(ids):
                 repeated = sorted({g for g in ids if ids.count(g) > 1})
                 raise ValueError(f'grasp_ids must be distinct; repeated: {repeated[:5]}')
-        cloud = make_batch_cloud(points, normals, friction=friction,
-                                 grasp_ids=np.asarray(ids, dtype=np.int64) if ids else None,
-                                 frame_id=frame_id, dtype=self.dtype)
-        answer = dict(self.evaluate_cloud(cloud, timeout=timeout))
+        stamp = self._new_stamp()
+        query = grasps_to_cdr(points, normals, friction=friction,
+                              grasp_ids=np.asarray(ids, dtype=np.int64) if ids else None,
+                              frame_id=frame_id, stamp=stamp, dtype=self.dtype)
+        statuses = self._statuses(self._exchange(query, stamp, str(frame_id), timeout))
+        by_id = {s.grasp_id: s for s in statuses}
         if not ids:
-            ids = list(range(len(answer)))
-        missing = [g for g in ids if g not in answer]
-        extra = sorted(set(answer) - set(ids))
-        if missing or extra:
+            ids = sorted(by_id)
+        missing = [g for g in ids if g not in by_id]
+        extra = sorted(set(by_id) - set(ids))
+        if missing or extra or len(by_id) != len(statuses):
             raise ResponseError(f'the result does not fit the query: missing grasps '
-                                f'{missing[:5]}, unexpected grasps {extra[:5]}')
-        return [(g, answer[g]) for g in ids]
+                                f'{missing[:5]}, unexpected or repeated grasps {extra[:5]}')
+        return statuses_to_batch([by_id[g] for g in ids])[1]
 
     # Services --------------------------------------------------------------------------
 
