@@ -6,11 +6,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import evaluate_batch
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from grasp_quality.core.random_grasps import spheroid_grasps
+from grasp_quality.ros.answer_auth import (AnswerAuthenticationError, AUTH_STATUS_NAME,
+                                           read_key_file, sign_result, verify_result)
 from grasp_quality.ros.cdr import CdrError
-from grasp_quality.ros.result_message import (AnswerAuthenticationError, AUTH_STATUS_NAME,
-                                              cdr_to_statuses, query_error_to_cdr,
-                                              read_key_file, results_to_cdr, sign_result,
-                                              statuses_to_batch, verify_result)
+from grasp_quality.ros.result_message import (cdr_to_statuses, query_error_to_cdr,
+                                              results_to_cdr, statuses_to_batch)
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest

@@ -363,7 +363,7 @@ REJECTIONS = [
     (lambda: _cloud_from(_base_fields(), height=0, width=3), None,
      r'^cloud has no points \(height=0, width=3\)$'),
     (lambda: _cloud_from(_base_fields(), width=5, height=3), 14,
-     r'^cloud has 15 points \(height\*width = 3\*5\); at most 14 are accepted$'),
+     r'^cloud has 15 points \(height\*width = 3\*5\), more than max_points_per_message = 14$'),
     (lambda: _cloud_from(_base_fields()[:5]), None,
      r"^missing required field 'normal_z' \(fields present: x, y, z, normal_x, normal_y\)$"),
     (lambda: _cloud_from(_base_fields()[:3]), None,
@@ -422,8 +422,8 @@ REJECTIONS = [
      r'^row_step 4294967295 is smaller than width\*point_step = 4294967295\*4294967295 = '
      r'18446744065119617025$'),
     (lambda: _cloud_from(_base_fields(), height=2 ** 32 - 1, width=2 ** 32 - 1, length=24), None,
-     r'^cloud has 18446744065119617025 points \(height\*width = 4294967295\*4294967295\); '
-     r'at most 1000000 are accepted$'),
+     r'^cloud has 18446744065119617025 points \(height\*width = 4294967295\*4294967295\), '
+     r'more than max_points_per_message = 1000000$'),
     (lambda: _cloud_from(_with(_base_fields(), 'x', offset=2 ** 32 - 1)), None,
      r"^field 'x' \(offset 4294967295, 4 bytes\) ends at byte 4294967299, beyond point_step "
      r'24$'),

@@ -28,9 +28,9 @@ Trust: any process on the ROS domain may publish on the result topic.  Without a
 client refuses to answer (:class:`ForeignPublisherError`, naming them) while the result
 topic has a publisher other than the node it addresses, and works again by itself once
 they are gone.  With ``key_file`` (the file the node's ``auth_key_file`` parameter names)
-it accepts only answers whose HMAC-SHA256 matches (:func:`~.result_message.verify_result`),
+it accepts only answers whose HMAC-SHA256 matches (:func:`~.answer_auth.verify_result`),
 whoever else publishes; answers that fail are dropped, and a call that got only those
-raises :class:`~.result_message.AnswerAuthenticationError`.
+raises :class:`~.answer_auth.AnswerAuthenticationError`.
 """
 
 import itertools
@@ -56,10 +56,10 @@ from rclpy.task import Future
 from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import Trigger
 
+from .answer_auth import AnswerAuthenticationError, read_key_file, verify_result
 from .cdr import read_header, write_point_cloud2
 from .contact_cloud import contacts_to_cdr, grasps_to_cdr
-from .result_message import (AnswerAuthenticationError, cdr_to_statuses, GraspStatus,
-                             read_key_file, statuses_to_batch, verify_result)
+from .result_message import cdr_to_statuses, GraspStatus, statuses_to_batch
 from .spinning import spin_until_done
 from ..core.results import BatchResult, GraspResult
 

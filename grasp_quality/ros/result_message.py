@@ -9,9 +9,8 @@ each (:attr:`GraspStatus.result`) or one :class:`~grasp_quality.core.BatchResult
 ``rclpy.serialization`` away: :func:`results_to_diagnostic_array` and
 :func:`diagnostic_array_to_statuses` are exactly that.
 
-An answer may carry an HMAC-SHA256 of its bytes (:func:`sign_result`,
-:func:`verify_result`): a last status named :data:`AUTH_STATUS_NAME` whose one value is the
-hex MAC, keyed by a secret the node and its clients read from a file (:func:`read_key_file`).
+An answer may carry an HMAC-SHA256 of its bytes, as one more status that this reader skips
+(:mod:`grasp_quality.ros.answer_auth`).
 
 The message: one status per grasp, named ``grasp_quality/grasp/<id>``, level OK (force
 closure), WARN (not force closure) or ERROR (invalid input), ``hardware_id`` the object
@@ -21,11 +20,7 @@ and ``''`` for values not computed (also ``quality``, ``friction`` and ``cone_ed
 invalid grasp).
 """
 
-import hashlib
-import hmac
 import math
-from pathlib import Path
-import struct
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -33,17 +28,16 @@ import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Header
 
-from .cdr import (CdrError, read_diagnostic_array, write_diagnostic_array,
+from .cdr import (read_diagnostic_array, write_diagnostic_array,
                   write_diagnostic_array_slices)
 from .header import stamp_to_tuple
 from ..core.results import BatchResult, GraspResult
 
 __all__ = [
-    'GraspStatus', 'AnswerAuthenticationError', 'GRASP_STATUS_PREFIX', 'QUERY_STATUS_NAME',
-    'AUTH_STATUS_NAME', 'AUTH_KEY', 'VALUE_KEYS', 'results_to_cdr', 'query_error_to_cdr',
-    'query_error_to_diagnostic_array',
+    'GraspStatus', 'GRASP_STATUS_PREFIX', 'QUERY_STATUS_NAME', 'VALUE_KEYS', 'results_to_cdr',
+    'query_error_to_cdr', 'query_error_to_diagnostic_array',
     'cdr_to_statuses', 'statuses_to_batch', 'results_to_diagnostic_array',
-    'diagnostic_array_to_statuses', 'sign_result', 'verify_result', 'read_key_file',
+    'diagnostic_array_to_statuses',
 ]
 
 #: Status name of one grasp is this prefix followed by its id.
@@ -51,11 +45,6 @@ GRASP_STATUS_PREFIX = 'grasp_quality/grasp/'
 
 #: Status name of a whole query whose cloud could not be used.
 QUERY_STATUS_NAME = 'grasp_quality/query'
-
-#: Status name of an answer's MAC (:func:`sign_result`); its one value is :data:`AUTH_KEY`.
-AUTH_STATUS_NAME = 'grasp_quality/auth'
-#: Key of the hex HMAC-SHA256 in the :data:`AUTH_STATUS_NAME` status.
-AUTH_KEY = 'hmac_sha256'
 
 #: Keys of every status' ``values``, in this order.
 VALUE_KEYS: Tuple[str, ...] = (
@@ -77,10 +66,6 @@ ResultsLike = Union[BatchResult, Sequence[GraspResult]]
 #: Statuses written at a time: a large answer costs its bytes and this many statuses'
 #: Python texts, not a Python object per value of every status.
 STATUS_SLICE = 4096
-
-
-class AnswerAuthenticationError(ValueError):
-    """An answer's MAC is missing or does not match the shared key; the message says which."""
 
 
 class GraspStatus:
@@ -128,7 +113,7 @@ class GraspStatus:
 
     @property
     def result(self) -> GraspResult:
-        """The status as a :class:`~grasp_quality.core.GraspResult`."""
+        """Return the status as a :class:`~grasp_quality.core.GraspResult`."""
         if self._result is None:
             values = self.values
             method = values.get('method') or ''
@@ -413,8 +398,8 @@ def cdr_to_statuses(data: bytes) -> Tuple[Tuple[int, int], str, List[GraspStatus
     Read a serialized result message back (the inverse of :func:`results_to_cdr`).
 
     Statuses whose name is neither ``grasp_quality/grasp/<id>`` nor ``grasp_quality/query``
-    (the MAC of :func:`sign_result`, say) are skipped.  Values are parsed back exactly
-    (``repr`` round-trips a float64), key by key over all statuses.
+    (the MAC of :func:`~.answer_auth.sign_result`, say) are skipped.  Values are parsed back
+    exactly (``repr`` round-trips a float64), key by key over all statuses.
 
     Parameters
     ----------
@@ -528,112 +513,3 @@ def statuses_to_batch(statuses: Sequence[GraspStatus]) -> Tuple[np.ndarray, Batc
         reasons={method: [_reason(s.message, e) for s, e in zip(statuses, errors)]},
         errors=errors, cone_edges=int(edges[0]) if edges else 0)
     return np.array([s.grasp_id for s in statuses], dtype=np.int64), results
-
-
-# ---------------------------------------------------------------------------------------------
-# Authentication
-
-_MAC_HEX_LENGTH = 2 * hashlib.sha256().digest_size
-# The MAC's value as the writer encodes it: length (with terminator), 64 hex digits, NUL.
-_MAC_LENGTH_BYTES = struct.pack('<I', _MAC_HEX_LENGTH + 1)
-
-
-def read_key_file(path: Union[str, Path]) -> bytes:
-    """
-    Read a shared answer key: the file's bytes, surrounding whitespace removed.
-
-    Parameters
-    ----------
-    path : str or pathlib.Path
-        A file only the node and its clients can read.
-
-    Returns
-    -------
-    bytes
-
-    Raises
-    ------
-    ValueError
-        The file is empty (or only whitespace).
-    OSError
-        The file cannot be read.
-
-    """
-    key = Path(path).read_bytes().strip()
-    if not key:
-        raise ValueError(f'the key file {path} is empty')
-    return key
-
-
-def _mac(key: bytes, signed: bytes) -> str:
-    return hmac.new(key, signed, hashlib.sha256).hexdigest()
-
-
-def sign_result(data: bytes, key: bytes) -> bytes:
-    """
-    Append the HMAC-SHA256 of a serialized result message to it, as one more status.
-
-    The status, named :data:`AUTH_STATUS_NAME`, comes last and holds one value,
-    :data:`AUTH_KEY`: the hex MAC of every byte of the message before that value's text
-    (header, stamp, every status, the MAC status' own name and key).
-
-    Parameters
-    ----------
-    data : bytes
-        What :func:`results_to_cdr` or :func:`query_error_to_cdr` wrote.
-    key : bytes
-        The shared key (:func:`read_key_file`).
-
-    Returns
-    -------
-    bytes
-        The signed message; :func:`cdr_to_statuses` reads the same statuses from it.
-
-    """
-    frame_length = struct.unpack_from('<I', data, 12)[0]
-    count_at = 16 + frame_length + (-(16 + frame_length) & 3)
-    count = struct.unpack_from('<I', data, count_at)[0]
-    # The status written after an empty frame: its level byte at payload offset 20, its
-    # name from 24 on (4 + 8 + 8 + 4 bytes of encapsulation, stamp, frame and count).
-    alone = write_diagnostic_array((0, 0), '', [0], [AUTH_STATUS_NAME], [''], '',
-                                   (AUTH_KEY,), [['0' * _MAC_HEX_LENGTH]])
-    # The level byte follows the last status directly; the name starts 4-aligned after it.
-    level = b'\x00' + b'\x00' * (-(len(data) - 4 + 1) & 3)
-    body = (data[:count_at] + struct.pack('<I', count + 1) + data[count_at + 4:] + level
-            + alone[28:-(_MAC_HEX_LENGTH + 1)])
-    return body + _mac(key, body).encode() + b'\x00'
-
-
-def verify_result(data: bytes, key: bytes) -> None:
-    """
-    Check the MAC of a signed result message (:func:`sign_result`).
-
-    Parameters
-    ----------
-    data : bytes
-        The CDR bytes received on ``~/result``.
-    key : bytes
-        The shared key.
-
-    Raises
-    ------
-    AnswerAuthenticationError
-        The message has no MAC status last, or its MAC does not match.
-
-    """
-    try:
-        statuses = read_diagnostic_array(data).status
-    except CdrError as error:
-        raise AnswerAuthenticationError(f'the answer cannot be read: {error}') from None
-    if not statuses or statuses[-1].name != AUTH_STATUS_NAME or len(
-            statuses[-1].values) != 1 or statuses[-1].values[0][0] != AUTH_KEY:
-        raise AnswerAuthenticationError(
-            f'the answer carries no {AUTH_KEY} status ({AUTH_STATUS_NAME}) last: the node '
-            'has no key, or someone else sent it')
-    sent = statuses[-1].values[0][1]
-    end = bytes(data).rfind(_MAC_LENGTH_BYTES + sent.encode() + b'\x00')
-    if len(sent) != _MAC_HEX_LENGTH or end < 0 or not hmac.compare_digest(
-            _mac(key, bytes(data[:end + 4])), sent):
-        raise AnswerAuthenticationError(
-            f"the answer's {AUTH_KEY} does not match the shared key: it was not sent by a "
-            'node with this key, or was changed on the way')
