@@ -3,20 +3,20 @@ The minimum friction coefficient at which a grasp is force closure.
 
 ``min_friction`` is the smallest mu, common to all contacts, at which the grasp with m-edge
 cones is force closure by the exact test (``rank(W) = D`` and ``N t*(mu) > MARGIN_TOL``),
-within ``RELATIVE_TOL`` (1e-7) relative: 0 when the grasp is force closure without friction,
+within ``RELATIVE_TOL`` (5e-7) relative: 0 when the grasp is force closure without friction,
 ``inf`` when it is not at ``MU_MAX`` = 10.  Force closure is monotone in mu (the cone at mu_1
 < mu_2 lies inside the cone at mu_2: its edges are convex combinations of z and mu_2's
 edges), so the set of force-closure mu is an interval ``(mu*, inf)`` and the answer is the
 upper end of a bracket ``[low, high]``, ``high - low <= RELATIVE_TOL * high``, with the grasp
 force closure at ``high`` and not at ``low``.
 
-* ``engine='fast'``: a safeguarded Illinois (regula falsi) search on ``g(mu) = N t*(mu) -
-  MARGIN_TOL``, grasp by grasp in one compiled loop (:func:`search_kernel`), each trial the
-  exact test's LP (:mod:`.kernels`' margin LP) at that mu.  The secant step of the bracket's
-  two ends is taken in 1 / mu, in which g is nearly linear, and converges superlinearly; a trial is
-  kept ``RELATIVE_TOL / 2`` inside the bracket so that a good estimate closes it, and every
-  fourth round bisects, so the bracket at least halves every four rounds.  About 8 to 12
-  exact LPs per grasp, against about 27 for bisection.
+* ``engine='fast'``: a safeguarded secant search on ``g(mu) = N t*(mu) - MARGIN_TOL``,
+  grasp by grasp in one compiled loop (:func:`search_kernel`), each trial the exact test's LP
+  (the centroid form of :mod:`.kernels`' margin LP) at that mu.  g is close to ``a - C / mu``
+  (measured on the Fig. 3 grasps), so secants are taken in 1 / mu, through two trials on
+  the same side of the root (g is usually kinked at the root, where the LP's optimal basis
+  changes), with regula falsi and bisection as safeguards (see :func:`_bracket`).  About 13
+  exact LPs per Fig. 3 grasp, against about 27 for bisection.
 * ``engine='reference'``: bisection with the scipy exact test (:func:`.exact.exact`), the
   straightforward way.
 """
@@ -40,8 +40,8 @@ from .wrenches import primitive_wrenches
 
 #: Friction above which the search gives up: ``min_friction`` is inf if not force closure here.
 MU_MAX = 10.0
-#: Width of the final bracket, relative to its upper end.
-RELATIVE_TOL = 1e-7
+#: Width of the final bracket, relative to its upper end (the issue asks for 1e-6).
+RELATIVE_TOL = 5e-7
 #: |N t*| below which a trial is taken as flat (equilibrium only, t* = 0 over a range of mu).
 FLAT_MARGIN = 1e-12
 
@@ -59,6 +59,8 @@ def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, edges
     which costs N more LPs and does not change the verdict.
     """
     rows, columns = matrix.shape
+    if columns < rows + 1:
+        return 0, False, -np.inf                 # too few wrenches to positively span
     friction[:] = mu
     grasp_wrenches(points, normals, friction, cone_edges, origin, radius, edges, matrix,
                    contact_of)
@@ -73,7 +75,7 @@ def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, edges
     if status != OPTIMAL:
         return 1, False, np.nan
     gap = (1.0 - objective) - MARGIN_TOL       # N t* = 1 - z*
-    if gap <= 0.0 or columns < rows + 1:
+    if gap <= 0.0:
         return 0, False, gap
     return 0, fast_rank(matrix) == rows, gap
 
@@ -129,52 +131,84 @@ def search_kernel(points, normals, cone_edges, origin, radius, mu_max, relative_
         if failed or not closure:
             status[b] = failed
             continue
-        low, high, low_gap, last = 0.0, mu_max, np.nan, 0
-        previous, previous_gap = np.nan, np.nan     # the high before this one
-        step, since_halved, reference_width = 0, 0, high
-        while high - low > relative_tol * high:
-            if low > 0.0 and np.isfinite(low_gap) and high_gap > low_gap and since_halved < 3:
-                # Regula falsi in 1 / mu: g is close to a - C / mu (measured on the Fig. 3
-                # grasps), so the step lands near the root at once.
-                inverse = 1.0 / high + high_gap * (1.0 / low - 1.0 / high) / (high_gap - low_gap)
-                trial = 1.0 / inverse
-            elif np.isfinite(previous_gap) and previous_gap > high_gap and since_halved < 3:
-                # No informative lower end: extrapolate the last two force-closure trials in
-                # 1 / mu (below the root g can be flat at N t* = 0, equilibrium only).
-                inverse = 1.0 / high + high_gap * (1.0 / high - 1.0 / previous) / (
-                    previous_gap - high_gap)
-                trial = max(1.0 / inverse, 0.0625 * high)
-            elif low > 0.0:
-                trial = 0.5 * (low + high)
-            else:
-                trial = 0.1 * high
-            margin = 0.5 * relative_tol * high
-            trial = min(max(trial, low + margin), high - margin)
-            failed, closure, gap = _closure_at(p, z, trial, cone_edges, origin, r, friction,
-                                               *cone)
-            step += 1
-            if failed:
-                status[b] = 1
-                break
-            if closure:
-                if last == 1:
-                    low_gap *= 0.5        # Illinois: the end kept twice has its g halved
-                previous, previous_gap = high, high_gap
-                high, high_gap, last = trial, max(gap, 0.0), 1
-            else:
-                if last == -1:
-                    high_gap *= 0.5
-                # A trial with N t* ~ 0 (flat: equilibrium only) or not force closure with
-                # g > 0 (rank-deficient) tells the secant nothing.
-                informative = abs(gap + MARGIN_TOL) > FLAT_MARGIN
-                low, low_gap, last = trial, (gap if informative else np.nan), -1
-            if high - low <= 0.5 * reference_width:
-                reference_width, since_halved = high - low, 0
-            else:
-                since_halved += 1
-        rounds[b] += step
-        value[b] = high
+        value[b], status[b], steps = _bracket(p, z, cone_edges, origin, r, friction, cone,
+                                              mu_max, high_gap, relative_tol)
+        rounds[b] += steps
     return value, status, rounds
+
+
+@numba.njit(cache=True, nogil=True)
+def _secant(mu_a, gap_a, mu_b, gap_b):
+    """Return the root of the line through (1/mu_a, g_a) and (1/mu_b, g_b), as a mu."""
+    inverse = 1.0 / mu_b - gap_b * (1.0 / mu_b - 1.0 / mu_a) / (gap_b - gap_a)
+    return 1.0 / inverse if inverse > 0.0 else np.inf
+
+
+@numba.njit(cache=True, nogil=True)
+def _side_step(mu_a, gap_a, mu_b, gap_b, high):
+    """Return the secant root of two trials on one side; a short step is doubled, to cross."""
+    if not (np.isfinite(gap_a) and np.isfinite(gap_b)) or gap_a == gap_b:
+        return np.nan
+    candidate = _secant(mu_a, gap_a, mu_b, gap_b)
+    if abs(candidate - mu_b) < 0.05 * high:
+        candidate = mu_b + 2.0 * (candidate - mu_b)
+    return candidate
+
+
+@numba.njit(cache=True, nogil=True)
+def _bracket(p, z, cone_edges, origin, r, friction, cone, mu_max, high_gap, relative_tol):
+    """
+    Narrow [0, mu_max] to the force-closure threshold; return (high, status, trials).
+
+    g is smooth on each side of the root but usually kinked at it (the LP's optimal basis
+    changes there), so a trial is the secant, in 1/mu, through the last two force-closure
+    trials, else through the last two trials below the root (a short step is doubled, to land
+    across), whichever falls inside the bracket; else regula falsi between the bracket's ends
+    (Illinois: an end kept twice has its g halved); else a bisection; and a bisection whenever
+    the bracket has not halved in three trials.  Trials with N t* ~ 0 over a range of mu
+    (equilibrium only, flat) or an infeasible LP carry no slope and take no part in secants.
+    """
+    low, high, low_gap = 0.0, mu_max, np.nan
+    above_mu, above_gap = np.nan, np.nan          # the force-closure trial before ``high``
+    high_raw = high_gap
+    below_mu, below_gap = np.nan, np.nan          # the informative trial before ``low``
+    low_raw = np.nan
+    last = 0
+    step, since_halved, reference_width = 0, 0, high
+    while high - low > relative_tol * high:
+        margin = 0.5 * relative_tol * high
+        trial = np.nan
+        if since_halved < 3:
+            trial = _side_step(above_mu, above_gap, high, high_raw, high)
+            if not (low + margin < trial < high - margin):
+                trial = _side_step(below_mu, below_gap, low, low_raw, high)
+            if not (low + margin < trial < high - margin) and low > 0.0 and np.isfinite(
+                    low_gap):
+                trial = _secant(low, low_gap, high, high_gap)
+        if not (low < trial < high):
+            trial = 0.5 * (low + high) if low > 0.0 else 0.1 * high
+        trial = min(max(trial, low + margin), high - margin)
+        failed, closure, gap = _closure_at(p, z, trial, cone_edges, origin, r, friction, *cone)
+        step += 1
+        if failed:
+            return high, 1, step
+        if closure:
+            if last == 1:
+                low_gap *= 0.5
+            above_mu, above_gap = high, high_raw
+            high, high_gap, high_raw, last = trial, max(gap, 0.0), gap, 1
+        else:
+            if last == -1:
+                high_gap *= 0.5
+            informative = np.isfinite(gap) and abs(gap + MARGIN_TOL) > FLAT_MARGIN
+            below_mu, below_gap = low, low_raw
+            low, last = trial, -1
+            low_gap = low_raw = gap if informative else np.nan
+        if high - low <= 0.5 * reference_width:
+            reference_width, since_halved = high - low, 0
+        elif low > 0.0:
+            since_halved += 1
+    return high, 0, step
 
 
 def _reference_one(points, normals, cone_edges, normal_direction, torque_origin,
