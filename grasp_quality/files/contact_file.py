@@ -41,14 +41,12 @@ much faster to read as JSON than as YAML (PyYAML parses about 1 MB per second).
 
 from dataclasses import dataclass, field
 import difflib
-import json
 import os
-import re
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
-import yaml
 
+from .document_text import DocumentSyntaxError, load_text, yaml_line
 from ..core import evaluate_batch, GraspResult, resolve_methods
 
 __all__ = ['ContactFile', 'ContactFileError', 'GraspSpec', 'evaluate_contact_file',
@@ -187,100 +185,6 @@ class _Problem(Exception):
         super().__init__(problem)
         self.path = path
         self.problem = problem
-
-
-# --------------------------------------------------------------------------- parsing
-
-_BaseYamlLoader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
-
-
-class _YamlLoader(_BaseYamlLoader):
-    """Safe YAML loader that rejects duplicate keys and reads ``1e-3`` as a float."""
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> Dict:
-        seen = {}
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=True)
-            try:
-                hash(key)
-            except TypeError:
-                continue  # the base class reports unhashable keys
-            if key in seen:
-                raise yaml.constructor.ConstructorError(
-                    'while constructing a mapping', node.start_mark,
-                    f'duplicate key {key!r} (first at line {seen[key].line + 1})',
-                    key_node.start_mark)
-            seen[key] = key_node.start_mark
-        return super().construct_mapping(node, deep=deep)
-
-
-# YAML 1.1 (and so PyYAML) needs a dot and a signed exponent: '1e-3' and '1.5e3' would be
-# strings.  Read them as floats, as YAML 1.2 and JSON do.
-_YamlLoader.add_implicit_resolver(
-    'tag:yaml.org,2002:float',
-    re.compile(r'^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$'),
-    list('-+0123456789.'))
-
-
-def _json_object(pairs: List[Tuple[str, Any]]) -> Dict[str, Any]:
-    result: Dict[str, Any] = {}
-    for key, value in pairs:
-        if key in result:
-            raise ValueError(f'duplicate key {key!r}')
-        result[key] = value
-    return result
-
-
-def _parse_text(text: str, path: str, as_json: bool) -> Any:
-    if as_json:
-        try:
-            return json.loads(text, object_pairs_hook=_json_object)
-        except json.JSONDecodeError as exc:
-            raise ContactFileError(path, f'JSON syntax error: {exc.msg}', line=exc.lineno,
-                                   column=exc.colno) from None
-        except ValueError as exc:  # duplicate key, from _json_object
-            raise ContactFileError(path, f'JSON error: {exc}') from None
-    try:
-        return yaml.load(text, Loader=_YamlLoader)  # noqa: S506 (a safe loader)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        problem = exc.problem or exc.context or 'invalid document'
-        if exc.context and exc.problem:
-            problem = f'{exc.problem} ({exc.context})'
-        kind = ('YAML error' if isinstance(exc, yaml.constructor.ConstructorError)
-                else 'YAML syntax error')
-        line = column = None
-        if mark is not None:
-            line, column = mark.line + 1, mark.column + 1
-        raise ContactFileError(path, f'{kind}: {problem}', line=line, column=column) from None
-    except yaml.YAMLError as exc:
-        raise ContactFileError(path, f'YAML error: {exc}') from None
-
-
-def _yaml_line(text: str, path: _Path) -> Optional[int]:
-    """Return the 1-based line of the node at ``path`` in a YAML document, if found."""
-    try:
-        node = yaml.compose(text, Loader=_BaseYamlLoader)
-    except yaml.YAMLError:
-        return None
-    line = None
-    for step in path:
-        if isinstance(node, yaml.MappingNode):
-            for key_node, value_node in node.value:
-                if isinstance(key_node, yaml.ScalarNode) and key_node.value == str(step):
-                    line = key_node.start_mark.line + 1
-                    node = value_node
-                    break
-            else:
-                return line
-        elif isinstance(node, yaml.SequenceNode) and isinstance(step, int):
-            if not 0 <= step < len(node.value):
-                return line
-            node = node.value[step]
-            line = node.start_mark.line + 1
-        else:
-            return line
-    return line
 
 
 # --------------------------------------------------------------------------- validation
@@ -509,11 +413,15 @@ def parse_contact_document(text: str, path: str = '<string>',
     """
     if as_json is None:
         as_json = path.lower().endswith('.json')
-    data = _parse_text(text, path, as_json)
+    try:
+        data = load_text(text, as_json)
+    except DocumentSyntaxError as error:
+        raise ContactFileError(path, error.problem, line=error.line,
+                               column=error.column) from None
     try:
         return _document(data, path)
     except _Problem as problem:
-        line = None if as_json else _yaml_line(text, problem.path)
+        line = None if as_json else yaml_line(text, problem.path)
         raise ContactFileError(path, problem.problem, location=_format_path(problem.path),
                                line=line) from None
 
