@@ -126,7 +126,7 @@ def test_m_ball_branch_decides_antipodal_grasps(third_point, third_normal, closu
 
 
 def _naive_p3(points, normals, friction):
-    """Alg. 1 with M built from all torques, the variant CONVENTIONS.md warns against."""
+    """Alg. 1 with M built from all torques, the variant docs/conventions.md warns against."""
     wrenches = primitive_wrenches(make_grasp(points, normals, friction, 12))
     matrix, solution = central_axis_lp(wrenches, 0)
     return solution.status == 'optimal' and rank(matrix[3:]) == 3

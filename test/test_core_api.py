@@ -94,7 +94,7 @@ def test_rigid_motion_leaves_everything_unchanged(grasp, seed):
     """
     Move contacts and torque origin together: verdicts and qualities stay.
 
-    The tangent frame is fixed in the object frame (CONVENTIONS.md), so a general 3-D
+    The tangent frame is fixed in the object frame (docs/conventions.md), so a general 3-D
     rotation turns each polyhedral cone about its axis and changes finite-m qualities.
     Exact invariance holds for translations, for rotations about x of contacts that all
     use e_x as helper, for frictionless grasps (no frame) and for planar grasps.

@@ -1,7 +1,7 @@
 """
 Friction cones and primitive contact wrenches (eq. 2 and eq. 4 of the paper).
 
-Conventions (``shared/CONVENTIONS.md``): at a contact with inward unit normal z the
+Conventions (``docs/conventions.md``): at a contact with inward unit normal z the
 tangent frame is ``a = e_x if |z_x| < 0.9 else e_y``, ``x = normalize(a x z)``,
 ``y = z x x``; cone edge j is ``mu cos(2 pi j / m) x + mu sin(2 pi j / m) y + z`` (not a
 unit vector: its z component is 1).  A frictionless contact has the single edge z.  Planar
