@@ -8,9 +8,13 @@ The one node test harness: the node in this process or in a subprocess, and a pe
 * :class:`NodeProcess`: the node as a subprocess (``grasp_quality_node --ros-args -p ...``),
   for what only a process shows: signals, exit status, memory.
 
-Every wait is for a condition (an answer, a counter, a file), never a fixed sleep.
+Every node gets a ROS domain of its own (:func:`fresh_domain`: ``ROS_DOMAIN_ID`` to
+``ROS_DOMAIN_ID + 9``, in turn), and its peer joins that domain: two nodes alive at once (a
+module's shared node and a test's own) never answer each other's peers, nor their parameter
+requests.  Every wait is for a condition (an answer, a counter, a file), never a fixed sleep.
 """
 
+import itertools
 import json
 import os
 from pathlib import Path
@@ -22,6 +26,7 @@ import uuid
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
+from grasp_quality.ros.cdr import read_header
 from grasp_quality.ros.node import GraspQualityNode
 import rclpy
 from rclpy.context import Context
@@ -34,16 +39,29 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 NAMESPACE = '/grasp_quality'
+#: Domains used in turn, from ROS_DOMAIN_ID on (at most this many nodes are alive at once).
+DOMAIN_SPAN = 10
+_DOMAIN_OFFSETS = itertools.cycle(range(DOMAIN_SPAN))
+
+
+def fresh_domain():
+    """Return the next ROS domain id of this test process (``ROS_DOMAIN_ID`` + 0..9)."""
+    return (int(os.environ.get('ROS_DOMAIN_ID', '0')) + next(_DOMAIN_OFFSETS)) % 102
 
 
 class Peer:
-    """Publisher of contacts, subscriber of results and /diagnostics, service client."""
+    """
+    Publisher of contacts, subscriber of results and /diagnostics, service client.
 
-    def __init__(self, context=None, executor=None):
+    With ``raw_results`` the results are kept as the bytes received (a 250,000-grasp answer
+    takes rclpy a minute to turn into message objects, and the node's time is what counts).
+    """
+
+    def __init__(self, context=None, executor=None, domain_id=None, raw_results=False):
         self.owned = context is None
         if context is None:
             context = Context()
-            rclpy.init(context=context, args=[],
+            rclpy.init(context=context, args=[], domain_id=domain_id,
                        signal_handler_options=SignalHandlerOptions.NO)
         self.context = context
         self.node = rclpy.create_node(f'test_peer_{uuid.uuid4().hex[:8]}', context=context,
@@ -52,8 +70,9 @@ class Peer:
         self.executor.add_node(self.node)
         qos = QoSProfile(depth=100)
         self.results, self.health, self.markers = [], [], []
+        self.raw_results = raw_results
         self.result_subscription = self.node.create_subscription(
-            DiagnosticArray, NAMESPACE + '/result', self.results.append, qos)
+            DiagnosticArray, NAMESPACE + '/result', self.results.append, qos, raw=raw_results)
         self.node.create_subscription(MarkerArray, NAMESPACE + '/markers',
                                       self.markers.append, qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self.health.append, qos)
@@ -81,10 +100,21 @@ class Peer:
         self.publisher.publish(cloud)
         return self.stamp_sec
 
+    def _stamp_sec(self, result):
+        return read_header(result)[0] if self.raw_results else result.header.stamp.sec
+
     def answer(self, stamp_sec, timeout=10.0):
-        self.spin_until(lambda: any(r.header.stamp.sec == stamp_sec for r in self.results),
+        self.spin_until(lambda: any(self._stamp_sec(r) == stamp_sec for r in self.results),
                         timeout)
-        return next(r for r in self.results if r.header.stamp.sec == stamp_sec)
+        return next(r for r in self.results if self._stamp_sec(r) == stamp_sec)
+
+    def health_values(self):
+        """Return the values of the latest /diagnostics status of the node (or {})."""
+        for array in reversed(self.health):
+            for status in array.status:
+                if status.name == 'grasp_quality: node':
+                    return {kv.key: kv.value for kv in status.values}
+        return {}
 
     def query(self, cloud, timeout=10.0):
         return self.answer(self.send(cloud), timeout)
@@ -111,7 +141,9 @@ class Harness(Peer):
     def __init__(self, parameters=(), **named):
         parameters = list(parameters) + [Parameter(k, value=v) for k, v in named.items()]
         context = Context()
-        rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
+        self.domain_id = fresh_domain()
+        rclpy.init(context=context, args=[], domain_id=self.domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
         self.grasp_node = GraspQualityNode(
             context=context,
             parameter_overrides=parameters)
@@ -136,9 +168,15 @@ class NodeProcess:
     *parameters : str
         ``name:=value`` settings.
     env : mapping, optional
-        The environment (this process's by default; discovery stays on localhost).
+        The environment (this process's by default; discovery stays on localhost and
+        ``ROS_DOMAIN_ID`` is :attr:`domain_id`).
     log_dir : path, optional
-        Where stdout and stderr go (files, read by :meth:`log`); pipes otherwise.
+        Where stderr goes (a file, read by :meth:`log`); ``/tmp`` otherwise.
+
+    Attributes
+    ----------
+    domain_id : int
+        The node's ROS domain (:func:`fresh_domain`); :meth:`peer` joins it.
 
     """
 
@@ -151,6 +189,8 @@ class NodeProcess:
             command += ['-p', parameter]
         environment = dict(env or os.environ)
         environment['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self.domain_id = fresh_domain()
+        environment['ROS_DOMAIN_ID'] = str(self.domain_id)
         root = str(Path(__file__).resolve().parent.parent)
         environment['PYTHONPATH'] = os.pathsep.join(
             filter(None, [root, environment.get('PYTHONPATH')]))
@@ -158,6 +198,10 @@ class NodeProcess:
         self._stderr = open(self.stderr_path, 'w+')
         self.process = subprocess.Popen(command, env=environment, stdout=subprocess.DEVNULL,
                                         stderr=self._stderr, text=True)
+
+    def peer(self, **options):
+        """Return a new :class:`Peer` in this node's domain (options as for :class:`Peer`)."""
+        return Peer(domain_id=self.domain_id, **options)
 
     @property
     def pid(self):

@@ -1,8 +1,6 @@
 """In-process tests of the node: topics, service, parameters and bad input."""
 
-import json
 import math
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from grasp_quality import evaluate
@@ -12,16 +10,15 @@ from grasp_quality.ros.header import stamp_to_header
 from grasp_quality.ros.node import GraspQualityNode
 from grasp_quality.ros.result_message import cdr_to_statuses, diagnostic_array_to_statuses
 from hypothesis import given, HealthCheck, settings, strategies as st
+from node_harness import Harness
 import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import PointCloud2, PointField
-from std_srvs.srv import Trigger
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import Marker
 
 pytestmark = pytest.mark.ros
 
@@ -30,61 +27,6 @@ OK, WARN, ERROR = (int.from_bytes(level, 'little') for level in (
     DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR))
 FIG2_POINTS = np.array([(2.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.0, 0.0, 2.0), (1.2, -2.0, 0.0)])
 FIG2_OUTWARD = np.array([(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, -1.0, 0.0)])
-
-
-class Harness:
-    """The node and a test peer in one private context and executor."""
-
-    def __init__(self, parameters=()):
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = GraspQualityNode(context=self.context,
-                                     parameter_overrides=list(parameters))
-        self.peer = rclpy.create_node('grasp_quality_test_peer', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.executor.add_node(self.peer)
-        qos = QoSProfile(depth=10)
-        self.results, self.markers, self.health = [], [], []
-        self.peer.create_subscription(DiagnosticArray, '/grasp_quality/result',
-                                      self.results.append, qos)
-        self.peer.create_subscription(MarkerArray, '/grasp_quality/markers',
-                                      self.markers.append, qos)
-        self.peer.create_subscription(DiagnosticArray, '/diagnostics', self.health.append, qos)
-        self.publisher = self.peer.create_publisher(PointCloud2, '/grasp_quality/contacts',
-                                                    qos)
-        self.trigger_client = self.peer.create_client(Trigger, '/grasp_quality/evaluate')
-        self.stamp = 1
-
-    def spin_until(self, condition, timeout=5.0):
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                raise TimeoutError('condition not met in time')
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def query(self, cloud: PointCloud2) -> DiagnosticArray:
-        self.stamp += 1
-        cloud.header.stamp.sec = self.stamp
-        self.spin_until(lambda: self.publisher.get_subscription_count() > 0)
-        count = len(self.results)
-        self.publisher.publish(cloud)
-        self.spin_until(lambda: any(r.header.stamp.sec == self.stamp
-                                    for r in self.results[count:]))
-        return next(r for r in self.results[count:] if r.header.stamp.sec == self.stamp)
-
-    def trigger(self):
-        self.spin_until(lambda: self.trigger_client.service_is_ready())
-        future = self.trigger_client.call_async(Trigger.Request())
-        self.spin_until(future.done)
-        response = future.result()
-        return response.success, json.loads(response.message)
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.peer.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 @pytest.fixture
@@ -151,7 +93,7 @@ def test_service_answers_latest_query_and_reevaluates_on_parameter_change(harnes
     assert answer['results'][0]['id'] == 0
     assert answer['parameters']['friction'] == 0.5
     count = len(harness.results)
-    harness.node.set_parameters([Parameter('friction_coefficient', value=0.3)])
+    harness.grasp_node.set_parameters([Parameter('friction_coefficient', value=0.3)])
     success, answer = harness.trigger()
     assert success is False and answer['results'][0]['force_closure'] is False
     assert answer['parameters']['friction'] == 0.3
@@ -171,16 +113,16 @@ def test_service_answers_latest_query_and_reevaluates_on_parameter_change(harnes
     ('lock_parameters', True, 'read-only'),
 ])
 def test_bad_parameter_is_refused_and_changes_nothing(harness, name, value, reason):
-    before = harness.node.get_parameter(name).value
-    (outcome,) = harness.node.set_parameters([Parameter(name, value=value)])
+    before = harness.grasp_node.get_parameter(name).value
+    (outcome,) = harness.grasp_node.set_parameters([Parameter(name, value=value)])
     assert not outcome.successful
     assert reason in outcome.reason
-    assert harness.node.get_parameter(name).value == before
+    assert harness.grasp_node.get_parameter(name).value == before
 
 
 def test_method_and_epsilon_parameters_apply(harness):
-    harness.node.set_parameters([Parameter('method', value='exact'),
-                                 Parameter('compute_epsilon', value=True)])
+    harness.grasp_node.set_parameters([Parameter('method', value='exact'),
+                                       Parameter('compute_epsilon', value=True)])
     statuses = diagnostic_array_to_statuses(
         harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)))
     result = statuses[0].result
@@ -190,7 +132,7 @@ def test_method_and_epsilon_parameters_apply(harness):
 
 
 def test_inward_normal_parameter(harness):
-    harness.node.set_parameters([Parameter('normal_direction', value='inward')])
+    harness.grasp_node.set_parameters([Parameter('normal_direction', value='inward')])
     statuses = diagnostic_array_to_statuses(
         harness.query(contacts_to_cloud(FIG2_POINTS, -FIG2_OUTWARD, dtype=np.float64)))
     assert statuses[0].result.force_closure
@@ -217,10 +159,12 @@ def test_invalid_grasps_get_error_and_valid_ones_still_answered(harness):
 
 
 def test_too_many_points_is_an_error():
-    limited = Harness([Parameter('max_points_per_message', value=3)])
+    limited = Harness(max_points_per_message=3)
     try:
         (status,) = limited.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)).status
-        assert status.level == DiagnosticStatus.ERROR and 'at most 3' in status.message
+        assert status.level == DiagnosticStatus.ERROR
+        assert _values(status)['error'] == ('cloud has 4 points (height*width = 1*4), more '
+                                            'than max_points_per_message = 3')
     finally:
         limited.close()
 
@@ -278,8 +222,8 @@ def test_malformed_clouds_get_error_and_node_keeps_answering(shared_harness, clo
 
 
 def test_undecodable_bytes_are_answered(harness):
-    harness.spin_until(lambda: harness.node.count_publishers('/grasp_quality/contacts') >= 0)
-    raw_publisher = harness.peer.create_publisher(
+    harness.spin_until(lambda: harness.grasp_node.count_publishers('/grasp_quality/contacts') >= 0)
+    raw_publisher = harness.node.create_publisher(
         PointCloud2, '/grasp_quality/contacts', QoSProfile(depth=10))
     harness.spin_until(lambda: raw_publisher.get_subscription_count() > 0)
     count = len(harness.results)
@@ -360,7 +304,7 @@ def test_truncated_message_is_answered_with_its_own_header(harness):
     cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='cup')
     cloud.header.stamp.sec, cloud.header.stamp.nanosec = 4242, 17
     data = serialize_message(cloud)[:40]             # header intact, the rest cut off
-    raw_publisher = harness.peer.create_publisher(
+    raw_publisher = harness.node.create_publisher(
         PointCloud2, '/grasp_quality/contacts', QoSProfile(depth=10))
     harness.spin_until(lambda: raw_publisher.get_subscription_count() > 0)
     raw_publisher.publish(data)

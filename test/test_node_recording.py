@@ -339,7 +339,13 @@ def test_queue_overflow_is_counted_and_every_query_answered(tmp_path):
     assert info.closed
     assert info.message_count + dropped == 1 + 2 * len(stamps)   # parameters + 12 x 2
     report = replay_bag(tmp_path / 'slow')
-    assert report.ok, report.to_text()
+    # A dropped query leaves its result unpaired, a dropped result its query: each is
+    # reported, and every result that was paired matches.
+    unpaired = len(report.unanswered) + report.orphan_results
+    assert 0 < unpaired <= dropped, report.to_text()
+    assert sorted(m.field for m in report.mismatches) == sorted(
+        ['result'] * len(report.unanswered) + ['query'] * report.orphan_results)
+    assert report.results > 0 and report.matches == report.grasps, report.to_text()
 
 
 def test_split_bag_replays_whole(tmp_path):
