@@ -19,6 +19,13 @@ class Statistics:
         self.interrupted = 0
         self.eval_time_total_us = 0.0
         self.eval_time_max_us = 0.0
+        self.busy_last_s = 0.0
+        self.busy_max_s = 0.0
+
+    def busy(self, seconds: float) -> None:
+        """Count how long one query kept the executor: from its bytes to its answer sent."""
+        self.busy_last_s = seconds
+        self.busy_max_s = max(self.busy_max_s, seconds)
 
     def add(self, outcome: QueryOutcome) -> None:
         """Count one answered query."""
@@ -70,6 +77,7 @@ def health_status(name: str, statistics: Statistics,
         'internal_errors': statistics.internal_errors,
         'interrupted_queries': statistics.interrupted,
         'mean_eval_time_us': mean, 'max_eval_time_us': statistics.eval_time_max_us,
+        'last_query_busy_s': statistics.busy_last_s, 'max_query_busy_s': statistics.busy_max_s,
         **recording,
     }
     message = f'{statistics.queries} queries, {statistics.grasps} grasps'

@@ -67,13 +67,13 @@ from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from .answer_auth import read_key_file, sign_result
 from .health import health_status, Statistics
 from .markers import results_to_marker_array
 from .parameters import (parameter_to_json, ParameterError, PARAMETERS,
                          settings_from_parameters, validate_parameter)
 from .query import (answer_header, evaluate_query, outcome_to_cdr, outcome_to_json,
                     QueryInterrupted, QueryOutcome, warm_up_queries)
-from .result_message import read_key_file, sign_result
 from ..bag import BackgroundRecorder, BagError, BagWriter
 from ..files.report import to_json
 
@@ -348,6 +348,7 @@ class GraspQualityNode(Node):
         self._evaluate_and_publish(data)
 
     def _evaluate_and_publish(self, data: bytes) -> QueryOutcome:
+        started = time.perf_counter()
         try:
             outcome = evaluate_query(data, self._settings, self._clock_ns, self._interrupted)
         except QueryInterrupted as stopped:
@@ -362,6 +363,7 @@ class GraspQualityNode(Node):
                                             self._settings, f'internal error: {error!r}')
         self._latest = outcome
         self._publish(outcome)
+        self._statistics.busy(time.perf_counter() - started)
         return outcome
 
     def _publish(self, outcome: QueryOutcome) -> None:
