@@ -21,17 +21,19 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
-from .conversion import (CloudFormatError, contact_cloud_cdr, ContactCloud,
-                         grasp_result_cdr, group_contacts, GroupedContacts,
-                         make_batch_cloud, make_header, parse_contact_cdr,
-                         parse_contact_cloud, peek_header, query_error_to_diagnostic_array,
-                         results_to_diagnostic_array, stamped_results_cdr)
+from .cdr import read_header
+from .contact_cloud import (cdr_to_contacts, cloud_to_contacts, CloudFormatError,
+                            ContactCloud, contacts_to_cdr, grasps_to_cdr)
+from .grouping import group_contacts, GroupedContacts
+from .header import stamp_to_header
 from .limits import (grasp_refusal, LIMIT_NAMES, limits_from_record, query_refusal,
                      QueryLimits)
+from .result_message import (query_error_to_cdr, query_error_to_diagnostic_array,
+                             results_to_cdr, results_to_diagnostic_array)
 from ..core import BatchEvaluator, BatchResult, GraspResult
 from ..core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from ..files.report import result_to_dict, to_json
@@ -222,7 +224,7 @@ class QueryOutcome:
     @property
     def header(self) -> Header:
         """Return the query's header as a message, built on each call."""
-        return make_header(self.frame_id, self.stamp)
+        return stamp_to_header(self.frame_id, self.stamp)
 
     @property
     def all_force_closure(self) -> bool:
@@ -378,7 +380,7 @@ def evaluate_message(msg: PointCloud2, settings: EvaluationSettings) -> QueryOut
 
     """
     try:
-        cloud = parse_contact_cloud(msg, max_points=settings.limits.max_points)
+        cloud = cloud_to_contacts(msg, max_points=settings.limits.max_points)
     except CloudFormatError as error:
         return QueryOutcome.rejected(msg.header, settings, str(error))
     return evaluate_contacts(cloud, settings)
@@ -390,7 +392,7 @@ def evaluate_query(data: bytes, settings: EvaluationSettings,
     """
     Evaluate a serialized contacts message, as the node does with what it receives.
 
-    The bytes are read directly (:func:`~grasp_quality.ros.conversion.parse_contact_cdr`);
+    The bytes are read directly (:func:`~grasp_quality.ros.contact_cloud.cdr_to_contacts`);
     the outcome equals :func:`evaluate_message` of the deserialized message.
 
     Parameters
@@ -416,7 +418,7 @@ def evaluate_query(data: bytes, settings: EvaluationSettings,
 
     """
     try:
-        cloud = parse_contact_cdr(data, max_points=settings.limits.max_points)
+        cloud = cdr_to_contacts(data, max_points=settings.limits.max_points)
     except CloudFormatError as error:
         return QueryOutcome.rejected(answer_header(data, clock_ns), settings, str(error))
     return evaluate_contacts(cloud, settings, interrupted)
@@ -431,11 +433,11 @@ def warm_up_queries() -> List[bytes]:
     """Return queries that reach every compiled kernel: one grasp, a batch, an invalid grasp."""
     invalid = FIG2_OUTWARD.copy()
     invalid[1] = 0.0
-    batch = make_batch_cloud(np.stack([FIG2_POINTS] * 2), np.stack([FIG2_OUTWARD, invalid]),
-                             friction=0.5)
-    return [contact_cloud_cdr(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
-            contact_cloud_cdr(FIG2_POINTS, invalid, dtype=np.float64),
-            serialize_message(batch)]
+    batch = grasps_to_cdr(np.stack([FIG2_POINTS] * 2), np.stack([FIG2_OUTWARD, invalid]),
+                          friction=0.5)
+    return [contacts_to_cdr(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
+            contacts_to_cdr(FIG2_POINTS, invalid, dtype=np.float64),
+            batch]
 
 
 def answer_header(data: bytes, clock_ns: Callable[[], int]) -> Header:
@@ -456,10 +458,10 @@ def answer_header(data: bytes, clock_ns: Callable[[], int]) -> Header:
         match the answer; else the current time and no frame.
 
     """
-    peeked = peek_header(data)
+    peeked = read_header(data)
     if peeked is None:
         return Header(stamp=_to_time(clock_ns()))
-    return make_header(peeked[2], peeked[:2])
+    return stamp_to_header(peeked[2], peeked[:2])
 
 
 def decode_contacts(data: bytes) -> Tuple[Optional[PointCloud2], Optional[str]]:
@@ -510,9 +512,9 @@ def outcome_to_cdr(outcome: QueryOutcome) -> bytes:
     """
     Serialise the ``~/result`` message of a query outcome, as the node publishes it.
 
-    Results go through :func:`grasp_quality.ros.conversion.stamped_results_cdr`
+    Results go through :func:`grasp_quality.ros.result_message.results_to_cdr`
     (column-wise, no message objects); a rejected query's one status through
-    :func:`rclpy.serialization.serialize_message`.  Either decodes to
+    :func:`grasp_quality.ros.result_message.query_error_to_cdr`.  Either decodes to
     :func:`outcome_to_diagnostic_array`.
 
     Parameters
@@ -527,11 +529,12 @@ def outcome_to_cdr(outcome: QueryOutcome) -> bytes:
 
     """
     if outcome.error is not None:
-        return serialize_message(outcome_to_diagnostic_array(outcome))
+        return query_error_to_cdr(outcome.error, outcome.stamp, outcome.frame_id,
+                                  outcome.settings.methods[0])
     if outcome.result is not None:
-        return grasp_result_cdr(outcome.result, 0, outcome.stamp, outcome.frame_id)
-    return stamped_results_cdr(outcome.results, outcome.grasps.ids, outcome.stamp,
-                               outcome.frame_id)
+        return results_to_cdr([outcome.result], [0], outcome.stamp, outcome.frame_id)
+    return results_to_cdr(outcome.results, outcome.grasps.ids, outcome.stamp,
+                          outcome.frame_id)
 
 
 def outcome_to_json(outcome: QueryOutcome, sequence: int) -> str:
