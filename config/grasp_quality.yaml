@@ -21,11 +21,14 @@ grasp_quality:
     object_radius: 0.0
     # --- Query limits: what one query may cost, checked before any evaluation; all
     # read-only (set them here or with -p at start: no process can lift them later).
-    # At these defaults no query keeps the node busy for more than about a second, a
-    # 1,000,000-point query of 4-contact grasps (p3, 12 cone edges) is admitted, and
-    # every real grasp is.
+    # These defaults admit every real grasp and a 1,000,000-point query of 4-contact
+    # grasps (p3, 12 cone edges).  The heaviest query they admit takes 1-2 s of the core
+    # with any method (2 cores, loaded: p3 1.6 s, p4 1.6-1.9 s, epsilon 0.8 s, exact and
+    # ray_shooting 0.2-0.4 s); a 250,000-grasp answer (117 MB) takes seconds more to write
+    # and publish.  A node that must answer within a second takes fewer points per message.
+    # A stop signal is honoured within one slice of the core (2048 grasps).
     # Most contacts in one message; a larger query gets one ERROR status
-    # "cloud has N points (height*width = H*W); at most M are accepted".
+    # "cloud has N points (height*width = H*W), more than max_points_per_message = M".
     max_points_per_message: 1000000
     # Most contacts of one grasp; a larger grasp gets an ERROR status
     # "grasp has N contacts, more than max_contacts_per_grasp = 64" (the others are answered).

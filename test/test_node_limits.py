@@ -8,11 +8,13 @@ sends the queries and changes the parameters over the middleware, as any other w
 import signal
 import time
 
-from grasp_quality.bag import bag_info
+from grasp_quality import evaluate
+from grasp_quality.bag import bag_info, read_bag
 from grasp_quality.core.random_grasps import ellipsoid_contacts, spheroid_grasps
 from grasp_quality.ros.contact_cloud import grasps_to_cloud
-from grasp_quality.ros.result_message import diagnostic_array_to_statuses
-from node_harness import NodeProcess, Peer
+from grasp_quality.ros.node import INTERRUPTED_PREFIX
+from grasp_quality.ros.result_message import cdr_to_statuses, diagnostic_array_to_statuses
+from node_harness import NodeProcess
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
@@ -45,7 +47,7 @@ def _set(peer, **values):
 @pytest.fixture(scope='module')
 def probe(tmp_path_factory):
     node = NodeProcess(log_dir=tmp_path_factory.mktemp('limits'))
-    peer = Peer()
+    peer = node.peer()
     try:
         peer.wait_connected(timeout=START_TIMEOUT)
         yield node, peer
@@ -97,7 +99,7 @@ def test_limits_hold_for_every_method(probe):
 
 def test_locked_parameters_refuse_every_change(tmp_path):
     node = NodeProcess('lock_parameters:=true', 'method:=p4', log_dir=tmp_path)
-    peer = Peer()
+    peer = node.peer()
     try:
         peer.wait_connected(timeout=START_TIMEOUT)
         (result,) = _set(peer, method='p3')
@@ -114,23 +116,36 @@ def test_locked_parameters_refuse_every_change(tmp_path):
 
 
 def _heaviest_query():
-    """Return the largest admitted query at the defaults: 1,000,000 points of 4-contact grasps."""
+    """Return the largest query the defaults admit: 1,000,000 points of 4-contact grasps."""
     points, normals = spheroid_grasps(np.random.default_rng(3), 250_000)
-    return grasps_to_cloud(points, normals, friction=0.5, dtype=np.float64)
+    return points, normals, grasps_to_cloud(points, normals, friction=0.5, dtype=np.float64)
 
 
-def test_the_heaviest_admitted_query_is_answered_within_800_mb(probe):
-    node, peer = probe
-    cloud = _heaviest_query()
-    peer.query(_grasps([4]))                      # every path warmed up
-    before = node.peak_rss_kib()
-    started = time.monotonic()
-    answer = peer.query(cloud, timeout=120.0)
-    busy = time.monotonic() - started
-    rise_mb = (node.peak_rss_kib() - before) / 1024
-    print(f'1,000,000-point query: answered in {busy:.2f} s (send to answer), '
-          f'peak RSS rise {rise_mb:.0f} MB')
-    assert len(answer.status) == 250_000
+def test_the_heaviest_admitted_query_is_answered_within_800_mb(tmp_path):
+    node = NodeProcess(log_dir=tmp_path)
+    peer = node.peer(raw_results=True)
+    try:
+        peer.wait_connected(timeout=START_TIMEOUT)
+        points, normals, cloud = _heaviest_query()
+        peer.query(_grasps([4]))                      # every path warmed up
+        before = node.peak_rss_kib()
+        answer = peer.query(cloud, timeout=300.0)
+        rise_mb = (node.peak_rss_kib() - before) / 1024
+        peer.spin_until(lambda: peer.health_values().get('queries') == '2', timeout=10.0)
+        busy = float(peer.health_values()['last_query_busy_s'])
+    finally:
+        peer.close()
+        status, log = node.stop()
+        node.close()
+    print(f'1,000,000-point query ({len(cloud.data) / 1e6:.0f} MB): the node was busy '
+          f'{busy:.2f} s, its peak RSS rose {rise_mb:.0f} MB (answer {len(answer) / 1e6:.0f} MB)')
+    assert status == 0, log
+    _, _, statuses = cdr_to_statuses(answer)
+    assert [s.grasp_id for s in statuses] == list(range(250_000))
+    for index in (0, 123_456, 249_999):
+        expected = evaluate(points[index], normals[index], friction=0.5)
+        assert statuses[index].result.force_closure == expected.force_closure
+        assert statuses[index].result.quality == expected.quality
     assert rise_mb < 800
 
 
@@ -138,18 +153,22 @@ def test_the_heaviest_admitted_query_is_answered_within_800_mb(probe):
 def test_a_signal_during_the_heaviest_query_stops_the_node(tmp_path, signum):
     bag = tmp_path / 'busy'
     node = NodeProcess(f'record_bag:={bag}', log_dir=tmp_path)
-    peer = Peer()
+    peer = node.peer(raw_results=True)
     try:
         peer.wait_connected(timeout=START_TIMEOUT)
-        cloud = _heaviest_query()
+        _, _, cloud = _heaviest_query()
         size = len(cloud.data)
         peer.send(cloud)
-        # Busy: the recorder thread has written the query while the executor evaluates it.
+        # Busy: the recorder thread has written the query (the executor took it), and no
+        # answer has come yet.
         mcap_file = bag / 'busy_0.mcap'
         peer.spin_until(lambda: mcap_file.exists() and mcap_file.stat().st_size > size,
-                        timeout=60.0)
+                        timeout=120.0)
+        assert not peer.results
         signalled = time.monotonic()
-        status, log = node.stop(signum, timeout=30.0)
+        node.send_signal(signum)
+        # "Within a few seconds": the stop flag is checked after every slice of the core.
+        status, log = node.wait(timeout=30.0)
         print(f'{signal.Signals(signum).name} while busy: exited {status} '
               f'{time.monotonic() - signalled:.2f} s after the signal')
     finally:
@@ -161,3 +180,13 @@ def test_a_signal_during_the_heaviest_query_stops_the_node(tmp_path, signum):
     assert info.closed and info.has_metadata_yaml
     counts = {t.name: t.message_count for t in info.topics}
     assert counts['/grasp_quality/contacts'] == 1 and counts['/grasp_quality/result'] == 1
+    (answer,) = [m.data for m in read_bag(bag, topics=['/grasp_quality/result'])]
+    _, _, statuses = cdr_to_statuses(answer)
+    # Stopped while evaluating (one ERROR for the query) or while writing the answer, which
+    # then went out whole.
+    print(f'the answer: {statuses[0].values["error"] if len(statuses) == 1 else "whole"}')
+    if len(statuses) == 1:
+        assert statuses[0].is_query_error
+        assert statuses[0].values['error'].startswith(INTERRUPTED_PREFIX)
+    else:
+        assert len(statuses) == 250_000
