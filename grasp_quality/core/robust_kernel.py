@@ -27,7 +27,7 @@ from .kernels import CLOSURE, complete, moments_about, NEEDS_REFERENCE
 from .qr_rank import fast_rank
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .tolerances import MAGNITUDE_LIMIT, MARGIN_TOL
-from .uncertainty import contact_frames, perturb_sample
+from .uncertainty import contact_frames, DRAWS_PER_CONTACT, perturb_sample, sample_draws
 
 
 @numba.njit(cache=True, nogil=True)
@@ -168,8 +168,9 @@ def _decide(points, unit, friction, radius, origin, cone_edges, cosines, sines, 
 
 
 @numba.njit(cache=True, nogil=True)
-def robust_kernel(points, normals, friction, sign, g, position_sigma, normal_sigma_rad,
-                  friction_sigma, cone_edges, origin, object_radius, primary_exact):
+def robust_kernel(points, normals, friction, sign, states, samples, position_sigma,
+                  normal_sigma_rad, friction_sigma, cone_edges, origin, object_radius,
+                  primary_exact):
     """
     Draw, decide and measure every sample of a group of grasps of one shape.
 
@@ -181,8 +182,10 @@ def robust_kernel(points, normals, friction, sign, g, position_sigma, normal_sig
         Friction per contact.
     sign : float
         +1 for inward normals, -1 for outward ones.
-    g : (G, S, n, 6) float64 ndarray
-        The draws (:func:`.uncertainty.grasp_draws`).
+    states : (G,) uint64 ndarray
+        The grasps' draw streams (:func:`.uncertainty.grasp_states`).
+    samples : int
+        S.
     position_sigma, normal_sigma_rad, friction_sigma : float
         The noise.
     cone_edges : int
@@ -204,8 +207,7 @@ def robust_kernel(points, normals, friction, sign, g, position_sigma, normal_sig
         Samples for the reference functions.
 
     """
-    grasps, samples, count, _ = g.shape
-    dimension = points.shape[2]
+    grasps, count, dimension = points.shape
     rows = 6 if dimension == 3 else 3
     per_contact = cone_edges if dimension == 3 else 2
     cosines = np.empty(max(cone_edges, 1))
@@ -221,13 +223,15 @@ def robust_kernel(points, normals, friction, sign, g, position_sigma, normal_sig
     sample_normals = np.empty((count, dimension))
     sample_friction = np.empty(count)
     unit = np.empty((count, dimension))
+    g = np.empty((count, DRAWS_PER_CONTACT))
     verdict = np.zeros((grasps, samples), dtype=np.bool_)
     margin = np.zeros((grasps, samples))
     undecided = np.zeros((grasps, samples), dtype=np.bool_)
     for b in range(grasps):
         contact_frames(normals[b], sign, frames, lengths)
         for s in range(samples):
-            perturb_sample(points[b], normals[b], friction[b], sign, frames, lengths, g[b, s],
+            sample_draws(states[b], s, g)
+            perturb_sample(points[b], normals[b], friction[b], sign, frames, lengths, g,
                            position_sigma, normal_sigma_rad, friction_sigma, sample_points,
                            sample_normals, sample_friction)
             layout, radius = _prepare(sample_points, sample_normals, sample_friction, sign,

@@ -37,7 +37,7 @@ from .kernels import CLOSURE, NEEDS_REFERENCE
 from .methods import METHOD_FUNCTIONS
 from .results import METHODS
 from .robust_kernel import robust_kernel
-from .uncertainty import canonical_group, grasp_draws, perturb, Uncertainty
+from .uncertainty import canonical_group, grasp_states, perturb, Uncertainty
 from .wrenches import primitive_wrenches
 
 #: Methods the compiled kernels decide (epsilon is qhull's).
@@ -205,9 +205,9 @@ def _fused_samples(points, normals, friction, uncertainty, method, cone_edges, s
                    object_radius, normal_direction):
     """Primary verdicts and m_s of a slice of grasps by :func:`.robust_kernel.robust_kernel`."""
     points, normals, friction = canonical_group(points, normals, friction)
-    g = grasp_draws(points, normals, friction, sign, uncertainty)
+    states = grasp_states(points, normals, friction, sign, uncertainty)
     verdict, margin, undecided = robust_kernel(
-        points, normals, friction, sign, g, uncertainty.position_sigma,
+        points, normals, friction, sign, states, uncertainty.samples, uncertainty.position_sigma,
         math.radians(uncertainty.normal_sigma_deg), uncertainty.friction_sigma, cone_edges,
         origin, object_radius, method == 'exact')
     for b in np.flatnonzero(undecided.any(axis=1)).tolist():

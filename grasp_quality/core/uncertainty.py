@@ -29,15 +29,21 @@ and ``z_i' = cos(theta) z_i + sin(theta) t_i`` (the sign of theta picks the dire
 g_3 and g_4 are drawn and unused, so that the draws have one layout.  With every sigma 0 a
 sample is the grasp itself, bit for bit (``c + 0 = c``, ``cos 0 = 1``, ``exp 0 = 1``).
 
-Seeding: the draws of a grasp come from a counter-based generator,
-``numpy.random.Generator(numpy.random.Philox(key=(seed, grasp_key)))``, ``standard_normal((S,
-n, 6))``, where ``grasp_key`` is a 64-bit digest (BLAKE2b) of the grasp's own numbers: its
-points, its normals turned inward (not normalised) and its per-contact friction, as float64.
-So a grasp's samples depend on the seed and the grasp alone, never on its position in a batch
-or on the other grasps: :func:`grasp_quality.evaluate` of a grasp and
-:func:`grasp_quality.evaluate_batch` of any batch containing it draw the same samples (a
-grasp repeated in a batch draws the same samples twice), on either engine, on every run
-(for one numpy version; NEP 19 lets ``standard_normal`` change between versions).
+Seeding: the draws are counter-based, so that any one of them is computed from its
+coordinates alone.  Draw k (0..5) of contact i in sample s of a grasp is a standard normal from
+the Box-Muller transform of two uniforms, ``u = ((x >> 11) + 1) 2^-53`` in (0, 1], each ``x``
+the SplitMix64 output number ``c`` of the stream ``state = mix(mix(seed) ^ grasp_key)``, i.e.
+``x = mix(state + (c + 1) 0x9E3779B97F4A7C15)`` with ``c = 2 (3 (n s + i) + k // 2)`` and
+``c + 1`` (``mix``: SplitMix64's finaliser); ``g_2j = sqrt(-2 ln u_1) cos(2 pi u_2)`` and
+``g_2j+1 = sqrt(-2 ln u_1) sin(2 pi u_2)``.  ``grasp_key`` is a 64-bit digest (BLAKE2b) of
+the grasp's own numbers: its points, its normals turned inward (not normalised) and its
+per-contact friction, as float64.  So a grasp's samples depend on the seed and the grasp
+alone, never on its position in a batch or on the other grasps: :func:`grasp_quality.evaluate`
+of a grasp and :func:`grasp_quality.evaluate_batch` of any batch containing it draw the same
+samples (a grasp repeated in a batch draws the same samples twice), on either engine, on every
+run and with any numpy version.  They are computed inside the compiled loops: a numpy
+Generator per grasp cost 0.8 us a sample (``robust_p3_grasps_per_s`` 1,480 against 1,940 in
+one session).
 """
 
 from dataclasses import dataclass
@@ -155,28 +161,59 @@ def grasp_key(points: np.ndarray, normals: np.ndarray, friction: np.ndarray,
     return int.from_bytes(digest.digest(), 'little')
 
 
-def draws(uncertainty: Uncertainty, key: int, count: int) -> np.ndarray:
-    """
-    Return a grasp's standard normal draws.
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX_1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX_2 = np.uint64(0x94D049BB133111EB)
 
-    Parameters
-    ----------
-    uncertainty : Uncertainty
-        Its seed and sample count S.
-    key : int
-        The grasp's :func:`grasp_key`.
-    count : int
-        Contacts n.
+
+@numba.njit(cache=True, nogil=True)
+def _mix(value):
+    """Return SplitMix64's finaliser of a uint64."""
+    value = (value ^ (value >> np.uint64(30))) * _MIX_1
+    value = (value ^ (value >> np.uint64(27))) * _MIX_2
+    return value ^ (value >> np.uint64(31))
+
+
+@numba.njit(cache=True, nogil=True)
+def stream_state(seed, key):
+    """Return the SplitMix64 state of a grasp's draws (see the module docstring)."""
+    return _mix(_mix(np.uint64(seed)) ^ np.uint64(key))
+
+
+@numba.njit(cache=True, nogil=True)
+def _uniform(state, counter):
+    """Return uniform number ``counter`` of a stream, in (0, 1]."""
+    x = _mix(state + (np.uint64(counter) + np.uint64(1)) * _GOLDEN)
+    return (float(x >> np.uint64(11)) + 1.0) * (1.0 / 9007199254740992.0)
+
+
+@numba.njit(cache=True, nogil=True)
+def sample_draws(state, sample, g):
+    """Fill ``g`` (n, 6) with the standard normal draws of one sample of a grasp's stream."""
+    count = g.shape[0]
+    for i in range(count):
+        for pair in range(DRAWS_PER_CONTACT // 2):
+            counter = 2 * (3 * (count * sample + i) + pair)
+            radius = np.sqrt(-2.0 * np.log(_uniform(state, counter)))
+            angle = 2.0 * np.pi * _uniform(state, counter + 1)
+            g[i, 2 * pair] = radius * np.cos(angle)
+            g[i, 2 * pair + 1] = radius * np.sin(angle)
+
+
+def grasp_states(points: np.ndarray, normals: np.ndarray, friction: np.ndarray, sign: float,
+                 uncertainty: Uncertainty) -> np.ndarray:
+    """
+    Return the stream state of each grasp of a group (canonical arrays, see :func:`perturb`).
 
     Returns
     -------
-    (S, n, 6) float64 ndarray
-        g_0 .. g_5 per sample and contact.
+    (G,) uint64 ndarray
 
     """
-    generator = np.random.Generator(np.random.Philox(
-        key=np.array([uncertainty.seed, key], dtype=np.uint64)))
-    return generator.standard_normal((uncertainty.samples, count, DRAWS_PER_CONTACT))
+    seed = np.uint64(uncertainty.seed)
+    return np.array([stream_state(seed, np.uint64(grasp_key(points[b], normals[b], friction[b],
+                                                            sign)))
+                     for b in range(points.shape[0])], dtype=np.uint64)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -264,51 +301,25 @@ def perturb_sample(points, normals, friction, sign, frames, lengths, g, position
 
 
 @numba.njit(cache=True, nogil=True)
-def perturb_kernel(points, normals, friction, sign, g, position_sigma, normal_sigma_rad,
-                   friction_sigma, new_points, new_normals, new_friction):
+def perturb_kernel(points, normals, friction, sign, states, samples, position_sigma,
+                   normal_sigma_rad, friction_sigma, new_points, new_normals, new_friction):
     """
     Draw every sample of a group of grasps (see :func:`perturb`).
 
-    ``g`` is (G, S, n, 6); the outputs are (G, S, n, d), (G, S, n, d) and (G, S, n).
+    ``states`` (G,) are the grasps' :func:`stream_state`; the outputs are (G, S, n, d),
+    (G, S, n, d) and (G, S, n).
     """
-    grasps, samples, count, _ = g.shape
-    dimension = points.shape[2]
+    grasps, count, dimension = points.shape
     frames = np.zeros((count, 3, dimension))
     lengths = np.empty(count)
+    g = np.empty((count, DRAWS_PER_CONTACT))
     for b in range(grasps):
         contact_frames(normals[b], sign, frames, lengths)
         for s in range(samples):
-            perturb_sample(points[b], normals[b], friction[b], sign, frames, lengths, g[b, s],
+            sample_draws(states[b], s, g)
+            perturb_sample(points[b], normals[b], friction[b], sign, frames, lengths, g,
                            position_sigma, normal_sigma_rad, friction_sigma, new_points[b, s],
                            new_normals[b, s], new_friction[b, s])
-
-
-def grasp_draws(points: np.ndarray, normals: np.ndarray, friction: np.ndarray, sign: float,
-                uncertainty: Uncertainty) -> np.ndarray:
-    """
-    Return the draws of a group of grasps of one shape, each from its own key.
-
-    Parameters
-    ----------
-    points, normals : (G, n, d) float64 ndarray
-        As given, canonical (see :func:`perturb`).
-    friction : (G, n) float64 ndarray
-        Friction per contact.
-    sign : float
-        +1 for inward normals, -1 for outward ones.
-    uncertainty : Uncertainty
-        The seed and sample count S.
-
-    Returns
-    -------
-    (G, S, n, 6) float64 ndarray
-
-    """
-    grasps, count, _ = points.shape
-    g = np.empty((grasps, uncertainty.samples, count, DRAWS_PER_CONTACT))
-    for b in range(grasps):
-        g[b] = draws(uncertainty, grasp_key(points[b], normals[b], friction[b], sign), count)
-    return g
 
 
 def perturb(points: np.ndarray, normals: np.ndarray, friction: np.ndarray, sign: float,
@@ -338,11 +349,11 @@ def perturb(points: np.ndarray, normals: np.ndarray, friction: np.ndarray, sign:
     points, normals, friction = canonical_group(points, normals, friction)
     grasps, count, dimension = points.shape
     samples = uncertainty.samples
-    g = grasp_draws(points, normals, friction, sign, uncertainty)
+    states = grasp_states(points, normals, friction, sign, uncertainty)
     new_points = np.empty((grasps, samples, count, dimension))
     new_normals = np.empty((grasps, samples, count, dimension))
     new_friction = np.empty((grasps, samples, count))
-    perturb_kernel(points, normals, friction, float(sign), g, uncertainty.position_sigma,
-                   math.radians(uncertainty.normal_sigma_deg), uncertainty.friction_sigma,
-                   new_points, new_normals, new_friction)
+    perturb_kernel(points, normals, friction, float(sign), states, samples,
+                   uncertainty.position_sigma, math.radians(uncertainty.normal_sigma_deg),
+                   uncertainty.friction_sigma, new_points, new_normals, new_friction)
     return new_points, new_normals, new_friction
