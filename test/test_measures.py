@@ -102,12 +102,12 @@ def test_zero_noise_gives_the_nominal_verdict(drawn, method):
     assert result.verdicts.all() == nominal.force_closure
 
 
-@settings(max_examples=12)
-@given(grasps(frictionless=False))
-def test_batched_samples_have_the_reference_verdicts(drawn):
+@settings(max_examples=15)
+@given(grasps(frictionless=False), st.sampled_from(['p3', 'p3', 'exact', 'ray_shooting']))
+def test_batched_samples_have_the_reference_verdicts(drawn, method):
     points, normals = _batch(drawn)
-    fast = robustness(points, normals, drawn.friction, NOISE, 'p3', drawn.cone_edges)
-    reference = robustness(points, normals, drawn.friction, NOISE, 'p3', drawn.cone_edges,
+    fast = robustness(points, normals, drawn.friction, NOISE, method, drawn.cone_edges)
+    reference = robustness(points, normals, drawn.friction, NOISE, method, drawn.cone_edges,
                            engine='reference')
     assert np.array_equal(fast.verdicts, reference.verdicts)
     assert np.allclose(fast.margins, reference.margins, rtol=0, atol=1e-8)

@@ -30,9 +30,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import batched
-from .contacts import (Grasp, InvalidGraspError, make_grasp, NORMAL_DIRECTIONS,
-                       validate_shared_arguments)
+from .contacts import InvalidGraspError, make_grasp, NORMAL_DIRECTIONS, validate_shared_arguments
 from .exact import exact
+from .groups import arrays_to_grasp
 from .kernels import CLOSURE, NEEDS_REFERENCE
 from .methods import METHOD_FUNCTIONS
 from .results import METHODS
@@ -125,12 +125,10 @@ def _reference_sample(points, normals, friction, method: str, cone_edges, normal
     return bool(verdict.force_closure), float(margin)
 
 
-def prepared_outcome(method: str, points, unit, friction, cone_edges, origin, radius):
+def _prepared_outcome(method: str, points, unit, friction, cone_edges, origin, radius):
     """Run one reference function on a sample the batched engine has already prepared."""
-    grasp = Grasp(points=np.array(points), normals=np.array(unit),
-                  friction=np.array(friction), cone_edges=int(cone_edges),
-                  torque_origin=np.array(origin, dtype=np.float64), object_radius=float(radius))
-    wrenches = primitive_wrenches(grasp)
+    wrenches = primitive_wrenches(arrays_to_grasp(points, unit, friction, cone_edges, origin,
+                                                  radius))
     return METHOD_FUNCTIONS[method](wrenches), wrenches.count
 
 
@@ -163,8 +161,8 @@ def _decide(method: str, rows: np.ndarray, points, unit, friction, cone_edges, o
         columns = np.zeros(count)
         undecided = np.arange(count)
     for row in undecided.tolist():
-        outcome, columns[row] = prepared_outcome(method, p[row], u[row], f[row], cone_edges,
-                                                 origin, r[row])
+        outcome, columns[row] = _prepared_outcome(method, p[row], u[row], f[row], cone_edges,
+                                                  origin, r[row])
         verdict[row] = outcome.force_closure
         value[row] = outcome.value
     return verdict, value, columns
