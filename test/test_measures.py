@@ -255,6 +255,9 @@ def test_evaluate_of_a_grasp_equals_that_grasp_in_any_batch_on_either_engine():
     batch = grasp_quality.evaluate_batch(points, normals, 0.4, **MEASURES)
     ragged = grasp_quality.evaluate_batch(ragged_points, ragged_normals, 0.4, **MEASURES)
     evaluator = grasp_quality.BatchEvaluator(**MEASURES)
+    stacked = evaluator.stack([evaluator.evaluate_one(p, q, 0.4) for p, q in zip(points, normals)])
+    for name in MEASURE_FIELDS:
+        assert np.array_equal(getattr(stacked, name), getattr(batch, name))
     for index in range(4):
         single = grasp_quality.evaluate(points[index], normals[index], 0.4, **MEASURES)
         for other in (batch[index], ragged[index + (index > 0)],

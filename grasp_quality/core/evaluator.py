@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike
 from .columns import BatchColumns
 from .contacts import InvalidGraspError, NORMAL_DIRECTIONS
 from .groups import batch_to_groups, evaluate_group, per_grasp
-from .measures import PlannerMeasures
+from .measures import PlannerMeasures, stack_measures
 from .methods import MethodSpec, resolve_methods
 from .one_grasp import evaluate_one_grasp
 from .results import BatchResult, GraspResult
@@ -124,7 +124,7 @@ class BatchEvaluator:
         columns = BatchColumns(len(results), self.methods)
         for index, result in enumerate(results):
             columns.put_result(index, result)
-        return columns.to_result(self._arguments.result_fields)
+        return stack_measures(columns.to_result(self._arguments.result_fields), results)
 
     def __call__(self, points: Union[ArrayLike, Sequence[ArrayLike]],
                  normals: Union[ArrayLike, Sequence[ArrayLike]],

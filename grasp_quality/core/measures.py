@@ -10,7 +10,7 @@ Fields not asked for stay None, so nominal results are unchanged.
 """
 
 import dataclasses
-from typing import Any, Dict, Optional
+from typing import Any, Dict, Optional, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 from .contacts import InvalidGraspError
 from .groups import batch_to_groups
 from .min_friction import min_friction
-from .results import BatchResult, GraspResult
+from .results import BatchResult, GraspResult, MEASURE_FIELDS
 from .robustness import robustness
 from .task_force import task_force
 from .uncertainty import Uncertainty
@@ -173,3 +173,28 @@ class PlannerMeasures:
                              np.ascontiguousarray(friction[None]))
         values: Dict[str, Any] = {name: float(value[0]) for name, value in fields.items()}
         return dataclasses.replace(result, **values)
+
+
+def stack_measures(batch: BatchResult, results: Sequence[GraspResult]) -> BatchResult:
+    """
+    Return ``batch`` with the measure columns of the results it was stacked from.
+
+    Parameters
+    ----------
+    batch : BatchResult
+        The nominal columns of ``results``.
+    results : sequence of GraspResult
+        The results, some of which may carry planner measures.
+
+    Returns
+    -------
+    BatchResult
+        A column for each measure some result carries (NaN where one does not).
+
+    """
+    columns = {}
+    for name in MEASURE_FIELDS:
+        values = [getattr(result, name) for result in results]
+        if any(value is not None for value in values):
+            columns[name] = np.array([np.nan if v is None else v for v in values], dtype=float)
+    return dataclasses.replace(batch, **columns) if columns else batch
