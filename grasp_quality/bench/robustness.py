@@ -265,7 +265,7 @@ def agreement(sizes: Dict[str, int], fig3: Dict[str, Any], hands: Dict[str, Any]
         the largest relative min_friction difference, and the task-force differences.
 
     """
-    from ..core import Uncertainty
+    from ..core import evaluate, Uncertainty
     from ..core.min_friction import min_friction
     from ..core.random_grasps import spheroid_grasps
     from ..core.robustness import robustness
@@ -302,11 +302,19 @@ def agreement(sizes: Dict[str, int], fig3: Dict[str, Any], hands: Dict[str, Any]
     fast_mu = min_friction(points, normals)
     reference_mu = min_friction(points, normals, engine='reference')
     both = np.isfinite(fast_mu) & np.isfinite(reference_mu) & (reference_mu > 0)
+    relative = np.zeros(count)
+    relative[both] = np.abs(fast_mu[both] - reference_mu[both]) / reference_mu[both]
+    beyond = []
+    for k in np.flatnonzero(relative > 1e-6).tolist():
+        # Is the reference's exact test itself at its boundary there (marginal)?
+        at_fast = evaluate(points[k], normals[k], float(fast_mu[k]), method='exact',
+                           engine='reference')
+        beyond.append({'fast': float(fast_mu[k]), 'reference': float(reference_mu[k]),
+                       'reference_marginal_at_fast': bool(at_fast.marginal)})
     rows['min_friction'] = {
         'grasps': count, 'same_kind': int((np.isinf(fast_mu) == np.isinf(reference_mu)).sum()),
-        'max_relative_difference': float(np.max(
-            np.abs(fast_mu[both] - reference_mu[both]) / reference_mu[both]))
-        if both.any() else 0.0}
+        'within_1e_6': int(count - len(beyond)), 'beyond_1e_6': beyond,
+        'max_relative_difference': float(relative.max()) if count else 0.0}
     count = sizes['agreement_task']
     progress(f'agreement: task_force, {count} spheroid grasps (linprog)')
     points, normals = spheroid_grasps(np.random.default_rng(SEED + 1), count)

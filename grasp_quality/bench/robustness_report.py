@@ -106,6 +106,16 @@ def plot(fig3: Dict[str, Any], hands: Dict[str, Any], out: Path) -> List[str]:
     return written
 
 
+def _beyond(rows: List[Dict[str, Any]]) -> str:
+    """Explain the min_friction values further than 1e-6 from the reference's."""
+    if not rows:
+        return ''
+    marginal = sum(row['reference_marginal_at_fast'] for row in rows)
+    return (f' Of the {len(rows)} further apart, {marginal} sit where the reference exact test '
+            "itself calls the compiled answer marginal: the two LP solvers' t* differ by about "
+            "HiGHS's feasibility tolerance there, which moves the threshold.")
+
+
 def _n(value: Any, digits: int = 3) -> str:
     if value is None or (isinstance(value, float) and not np.isfinite(value)):
         return '—'
@@ -137,7 +147,7 @@ def markdown(report: Dict[str, Any], targets) -> str:
                      f"{row['speedup']:,.0f}x | {comparison} {threshold:,} {unit}: {met} |")
     lines += ['', 'robust_p3: 100 perturbed samples per grasp, p3 primary and the exact margin '
               'of every sample p3 calls force closure; the reference solves p3 and the exact '
-              'LP with scipy on every sample. min_friction: the compiled Illinois search in '
+              'LP with scipy on every sample. min_friction: the compiled secant search in '
               '1/mu against scipy bisection. task_force: one compiled LP against one linprog.',
               '']
     lines += [f"## p_force_closure against noise (Fig. 3: {fig3['grasps']:,} spheroid grasps, "
@@ -194,8 +204,9 @@ def markdown(report: Dict[str, Any], targets) -> str:
               f"{robust['p_mismatches']} p_force_closure mismatches, largest expected-margin "
               f"sample difference {robust['max_margin_difference']:.2g}.",
               f"* min_friction: {friction['grasps']} grasps against scipy bisection: "
-              f"{friction['same_kind']} agree on finite / infinite, largest relative "
-              f"difference {friction['max_relative_difference']:.2g} (bound 1e-6).",
+              f"{friction['same_kind']} agree on finite / infinite, {friction['within_1e_6']} "
+              f"within 1e-6 relative, largest relative difference "
+              f"{friction['max_relative_difference']:.2g}." + _beyond(friction['beyond_1e_6']),
               f"* task_force: {task['grasps']} grasps against one linprog each: "
               f"{task['infinite_agree']} agree on finite / infinite ({task['finite']} finite), "
               f"largest relative difference {task['max_relative_difference']:.2g}.", '',

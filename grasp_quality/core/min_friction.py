@@ -3,7 +3,7 @@ The minimum friction coefficient at which a grasp is force closure.
 
 ``min_friction`` is the smallest mu, common to all contacts, at which the grasp with m-edge
 cones is force closure by the exact test (``rank(W) = D`` and ``N t*(mu) > MARGIN_TOL``),
-within ``RELATIVE_TOL`` (5e-7) relative: 0 when the grasp is force closure without friction,
+within ``RELATIVE_TOL`` (1e-7) relative: 0 when the grasp is force closure without friction,
 ``inf`` when it is not at ``MU_MAX`` = 10.  Force closure is monotone in mu (the cone at mu_1
 < mu_2 lies inside the cone at mu_2: its edges are convex combinations of z and mu_2's
 edges), so the set of force-closure mu is an interval ``(mu*, inf)`` and the answer is the
@@ -15,8 +15,8 @@ force closure at ``high`` and not at ``low``.
   (the centroid form of :mod:`.kernels`' margin LP) at that mu.  g is close to ``a - C / mu``
   (measured on the Fig. 3 grasps), so secants are taken in 1 / mu, through two trials on
   the same side of the root (g is usually kinked at the root, where the LP's optimal basis
-  changes), with regula falsi and bisection as safeguards (see :func:`_bracket`).  About 13
-  exact LPs per Fig. 3 grasp, against about 27 for bisection.
+  changes), with regula falsi and bisection as safeguards (see :func:`_bracket`).  About 14
+  exact LPs per Fig. 3 grasp, against about 30 for bisection.
 * ``engine='reference'``: bisection with the scipy exact test (:func:`.exact.exact`), the
   straightforward way.
 """
@@ -40,8 +40,10 @@ from .wrenches import primitive_wrenches
 
 #: Friction above which the search gives up: ``min_friction`` is inf if not force closure here.
 MU_MAX = 10.0
-#: Width of the final bracket, relative to its upper end (the issue asks for 1e-6).
-RELATIVE_TOL = 5e-7
+#: Width of the final bracket, relative to its upper end (the issue asks for 1e-6; 1e-7 leaves
+#: room for the reference's own LP tolerance when the two are compared: HiGHS's t* can be off
+#: by ~1e-7 / N at the boundary, which moves its threshold by ~5e-7 on some grasps).
+RELATIVE_TOL = 1e-7
 #: |N t*| below which a trial is taken as flat (equilibrium only, t* = 0 over a range of mu).
 FLAT_MARGIN = 1e-12
 
