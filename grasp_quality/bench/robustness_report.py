@@ -205,7 +205,7 @@ def markdown(report: Dict[str, Any], targets) -> str:
               f"sample difference {robust['max_margin_difference']:.2g}.",
               f"* min_friction: {friction['grasps']} grasps against scipy bisection: "
               f"{friction['same_kind']} agree on finite / infinite, {friction['within_1e_6']} "
-              f"within 1e-6 relative, largest relative difference "
+              'within 1e-6 relative, largest relative difference '
               f"{friction['max_relative_difference']:.2g}." + _beyond(friction['beyond_1e_6']),
               f"* task_force: {task['grasps']} grasps against one linprog each: "
               f"{task['infinite_agree']} agree on finite / infinite ({task['finite']} finite), "
