@@ -300,3 +300,26 @@ def test_invalid_measure_arguments_say_what_is_wrong():
     with pytest.raises(InvalidGraspError, match='task_wrench must have 3 components'):
         grasp_quality.evaluate(points[0, :, :2], normals[0, :, :2],
                                task_wrench=[0, 0, 1, 0, 0, 0])
+
+
+def test_min_friction_on_hand_grasps_with_few_contacts():
+    # Three- to five-contact grasps of the Table I hand on the cube: rank-deficient and flat
+    # cases (N t* = 0 over a range of mu) the spheroid grasps rarely give.
+    from grasp_quality.bench.barrett import generate_grasps
+    from grasp_quality.bench.objects import paper_objects
+    cube = paper_objects()[1]
+    grasps = generate_grasps(cube, 12, seed=2010, backoffs=1)
+    checked = 0
+    for grasp in grasps:
+        value = min_friction(grasp.points[None], grasp.normals[None])[0]
+        if not 0 < value < math.inf:
+            continue
+        above = evaluate(grasp.points, grasp.normals, value * (1 + 1e-5), method='exact',
+                         engine='reference')
+        below = evaluate(grasp.points, grasp.normals, value * (1 - 1e-5), method='exact',
+                         engine='reference')
+        if above.marginal or below.marginal:
+            continue
+        assert above.force_closure and not below.force_closure
+        checked += 1
+    assert checked >= 5

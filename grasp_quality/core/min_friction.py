@@ -141,7 +141,9 @@ def search_kernel(points, normals, cone_edges, origin, radius, mu_max, relative_
 
 @numba.njit(cache=True, nogil=True)
 def _secant(mu_a, gap_a, mu_b, gap_b):
-    """Return the root of the line through (1/mu_a, g_a) and (1/mu_b, g_b), as a mu."""
+    """Return the root of the line through (1/mu_a, g_a) and (1/mu_b, g_b), as a mu (or NaN)."""
+    if gap_b == gap_a or mu_a == 0.0 or mu_b == 0.0:
+        return np.nan
     inverse = 1.0 / mu_b - gap_b * (1.0 / mu_b - 1.0 / mu_a) / (gap_b - gap_a)
     return 1.0 / inverse if inverse > 0.0 else np.inf
 
@@ -149,7 +151,7 @@ def _secant(mu_a, gap_a, mu_b, gap_b):
 @numba.njit(cache=True, nogil=True)
 def _side_step(mu_a, gap_a, mu_b, gap_b, high):
     """Return the secant root of two trials on one side; a short step is doubled, to cross."""
-    if not (np.isfinite(gap_a) and np.isfinite(gap_b)) or gap_a == gap_b:
+    if not (np.isfinite(gap_a) and np.isfinite(gap_b)):
         return np.nan
     candidate = _secant(mu_a, gap_a, mu_b, gap_b)
     if abs(candidate - mu_b) < 0.05 * high:
