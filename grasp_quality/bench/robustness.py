@@ -18,6 +18,7 @@ It writes ``robustness.md``, ``robustness.json`` and the plots ``robustness_nois
 Benchmarks are not tests: nothing here judges a time.
 """
 
+import os
 import time
 from typing import Any, Callable, Dict, List, Optional, Tuple
 
@@ -369,7 +370,8 @@ def run(out, quick: bool = False, seed: int = SEED,
     out.mkdir(parents=True, exist_ok=True)
     sizes = _settings(quick)
     started = time.perf_counter()
-    report: Dict[str, Any] = {'quick': quick, 'sizes': sizes, 'environment': environment()}
+    report: Dict[str, Any] = {'quick': quick, 'sizes': sizes, 'environment': environment(),
+                              'load_average_start': os.getloadavg()[0]}
     report['speed'] = measure_speed(quick, seed, progress)
     report['figures'] = speed_figures(report['speed'])
     fig3 = fig3_study(sizes, progress)
@@ -379,6 +381,7 @@ def run(out, quick: bool = False, seed: int = SEED,
     report['hands'] = robustness_report.summarise_hands(hands)
     report['plots'] = robustness_report.plot(fig3, hands, out)
     report['seconds'] = time.perf_counter() - started
+    report['load_average_end'] = os.getloadavg()[0]
     (out / 'robustness.json').write_text(to_strict_json(report, indent=2))
     (out / 'robustness.md').write_text(robustness_report.markdown(report, SPEED_TARGETS))
     return report

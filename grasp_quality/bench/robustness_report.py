@@ -132,7 +132,10 @@ def markdown(report: Dict[str, Any], targets) -> str:
     environment = report['environment']
     lines += [f"Measured by `grasp-quality bench robustness` on {environment.get('cpu', '?')}, "
               f"Python {environment.get('python', '?')}, one thread, in "
-              f"{report['seconds']:.0f} s.", '',
+              f"{report['seconds']:.0f} s; the machine's load average (1 min) was "
+              f"{report['load_average_start']:.1f} at the start and "
+              f"{report['load_average_end']:.1f} at the end (above 1, other processes shared "
+              'the cores and the rates are low).', '',
               '## Speed (one core, 4 contacts, m = 12; the measure functions themselves)', '',
               '| measure | compiled | reference | ratio | target |',
               '| --- | --- | --- | --- | --- |']
