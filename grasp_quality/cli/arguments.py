@@ -11,8 +11,8 @@ from typing import Tuple
 
 from ..core import resolve_methods
 
-__all__ = ['methods', 'friction', 'cone_edges', 'positive_seconds', 'positive_float',
-           'non_negative_float']
+__all__ = ['methods', 'friction', 'cone_edges', 'positive_seconds', 'positive_int',
+           'positive_float', 'non_negative_float']
 
 
 def methods(text: str) -> Tuple[str, ...]:
@@ -54,6 +54,17 @@ def positive_seconds(text: str) -> float:
                                          ) from None
     if not math.isfinite(value) or value <= 0:
         raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text!r}')
+    return value
+
+
+def positive_int(text: str) -> int:
+    """Parse an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected an integer, got {text!r}') from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'must be at least 1, got {value}')
     return value
 
 

@@ -74,11 +74,11 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
                         help='edges of each linearised friction cone (default 12)')
     parser.add_argument('--normals', choices=('outward', 'inward'), default='outward',
                         help='direction of the normals (default outward)')
-    parser.add_argument('--partition-grasps', type=_positive_int,
+    parser.add_argument('--partition-grasps', type=arguments.positive_int,
                         default=DEFAULT_PARTITION_GRASPS, metavar='K',
                         help=f'grasps per partition (default {DEFAULT_PARTITION_GRASPS})')
     where = parser.add_mutually_exclusive_group()
-    where.add_argument('--workers', type=_positive_int, metavar='N',
+    where.add_argument('--workers', type=arguments.positive_int, metavar='N',
                        help="worker processes of an embedded cluster (default: the machine's "
                             'cores)')
     where.add_argument('--scheduler', metavar='ADDRESS',
@@ -108,16 +108,6 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
                                'task_force')
     parser.set_defaults(handler=run)
     return parser
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected an integer, got {text!r}') from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f'must be at least 1, got {value}')
-    return value
 
 
 def _duration(seconds: float) -> str:

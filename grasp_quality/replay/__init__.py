@@ -4,8 +4,9 @@ Re-evaluate recorded bags, or play them into a live node, and compare the answer
 One module per concept: :mod:`.recorded` (a bag's queries paired with their results, and
 what cannot be read), :mod:`.compare` (a recorded result against a fresh one; the report),
 :mod:`.offline` (``grasp-quality replay BAG``: evaluate again in this process), :mod:`.live`
-(``--publish``: play the queries into a running node), :mod:`.regression_bag` (record the
-committed regression bag).
+(``--publish``: play the queries into a running node), :mod:`.fleet` (several bags, one
+Dask task each, a table of them), :mod:`.regression_bag` (record the committed regression
+bag).
 
 ``grasp-quality replay`` exits with 0 when every result matches, 1 on any mismatch (a
 value that differs, a message that cannot be read, a query without a result, a result
@@ -16,11 +17,12 @@ grasp_quality query to compare (the report then names the topics it found).
 
 from .compare import (check_rtol, compare_statuses, DEFAULT_RTOL, Mismatch, ReplayReport,
                       values_close)
+from .fleet import BagReplay, find_bags, FleetReport, replay_bags
 from .live import DEFAULT_TIMEOUT_S, NodeNotAnsweringError, replay_bag_publish
 from .offline import replay_bag, settings_for_result
 from .recorded import load_bag, read_result, UnreadableBagError
 
-__all__ = ['DEFAULT_RTOL', 'DEFAULT_TIMEOUT_S', 'Mismatch', 'NodeNotAnsweringError',
-           'ReplayReport', 'UnreadableBagError', 'check_rtol', 'compare_statuses', 'load_bag',
-           'read_result', 'replay_bag', 'replay_bag_publish', 'settings_for_result',
-           'values_close']
+__all__ = ['BagReplay', 'DEFAULT_RTOL', 'DEFAULT_TIMEOUT_S', 'FleetReport', 'Mismatch',
+           'NodeNotAnsweringError', 'ReplayReport', 'UnreadableBagError', 'check_rtol',
+           'compare_statuses', 'find_bags', 'load_bag', 'read_result', 'replay_bag',
+           'replay_bag_publish', 'replay_bags', 'settings_for_result', 'values_close']
