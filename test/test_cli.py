@@ -330,6 +330,7 @@ def test_help(capsys):
     assert status == 0
     assert '--friction overrides everything' in out
     assert 'one per line' in out
+    assert 'Wilson 95 % interval' in out and '%%' not in out and 'issue' not in out
     status, out, _ = run(capsys, '--help')
     assert status == 0 and 'evaluate' in out
 

@@ -90,8 +90,9 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
     parser.add_argument('--json', action='store_true',
                         help='print one JSON document per file (one per line)')
     measures = parser.add_argument_group(
-        'planner measures (issue 14; in the JSON document only)',
-        'robustness under contact uncertainty: p_force_closure, its Wilson 95 %% interval and '
+        'planner measures (in the --json document only)',
+        # A group's description is printed as it is (not %-formatted): one '%'.
+        'robustness under contact uncertainty: p_force_closure, its Wilson 95 % interval and '
         'expected_margin over --samples perturbed copies of each grasp (on when --samples or '
         'a sigma is given; 100 samples by default then)')
     measures.add_argument('--samples', type=int, default=None, metavar='S',
