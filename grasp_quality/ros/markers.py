@@ -15,7 +15,7 @@ from .result_message import GRASP_STATUS_PREFIX
 from ..core import wrenches
 from ..core.results import BatchResult, GraspResult
 
-__all__ = ['results_to_marker_array']
+__all__ = ['grasp_colour', 'results_to_marker_array']
 
 _GREEN = (0.1, 0.8, 0.1)
 _RED = (0.9, 0.15, 0.1)
@@ -44,6 +44,32 @@ def _marker(header: Header, ns: str, marker_id: int, kind: int,
                 lifetime=Duration(), frame_locked=False)
     mk.pose.orientation.w = 1.0
     return mk
+
+
+def grasp_colour(result: GraspResult) -> Tuple[float, float, float]:
+    """
+    Return the colour a grasp is drawn in.
+
+    Parameters
+    ----------
+    result : GraspResult
+        The grasp's result.
+
+    Returns
+    -------
+    (float, float, float)
+        RGB: grey for invalid input; when ``p_force_closure`` was computed (finite), red
+        interpolated linearly to green by it (0: red, 1: green); else green for force
+        closure and red for not.
+
+    """
+    if result.error is not None:
+        return _GREY
+    probability = result.p_force_closure
+    if probability is not None and math.isfinite(probability):
+        weight = min(max(float(probability), 0.0), 1.0)
+        return tuple(r + weight * (g - r) for r, g in zip(_RED, _GREEN))
+    return _GREEN if result.force_closure else _RED
 
 
 def _contact_friction(result: GraspResult, cloud_friction: Optional[np.ndarray], n: int,
@@ -190,12 +216,7 @@ def results_to_marker_array(grasps: GroupedContacts, results: ResultsLike,
     markers = [Marker(header=header, action=Marker.DELETEALL)]
     for g in range(min(max(int(max_grasps), 0), len(grasps))):
         result = results[g]
-        if result.error is not None:
-            rgb = _GREY
-        elif result.force_closure:
-            rgb = _GREEN
-        else:
-            rgb = _RED
+        rgb = grasp_colour(result)
         points = np.asarray(grasps.points[g], dtype=np.float64)
         cloud_mu = None if grasps.friction is None else grasps.friction[g]
         mu = _contact_friction(result, cloud_mu, points.shape[0], friction)
