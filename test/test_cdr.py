@@ -5,10 +5,11 @@ import struct
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_quality.core import evaluate_batch
 from grasp_quality.core.random_grasps import spheroid_grasps
-from grasp_quality.ros.cdr import (CdrError, CdrReader, read_diagnostic_array, read_header,
-                                   read_point_cloud2, write_diagnostic_array,
+from grasp_quality.ros.cdr import (CdrError, CdrReader, read_header, read_point_cloud2,
                                    write_point_cloud2)
 from grasp_quality.ros.contact_cloud import contacts_to_cdr, contacts_to_cloud
+from grasp_quality.ros.diagnostic_cdr import (numbers_to_column, read_diagnostic_array,
+                                              write_diagnostic_array)
 from grasp_quality.ros.header import stamp_to_header
 from grasp_quality.ros.result_message import (cdr_to_statuses, diagnostic_array_to_statuses,
                                               results_to_cdr)
@@ -232,3 +233,46 @@ def test_a_header_is_read_from_the_raw_bytes(frame_id):
     data = serialize_message(DiagnosticArray(header=header))
     assert read_header(data) == (1797000000, 999999999, frame_id)
     assert read_header(b'\x00\x07junk') is None
+
+
+@settings(max_examples=300)
+@given(msg=diagnostic_arrays(), position=st.integers(0, 10_000), value=st.integers(0, 255))
+def test_damaged_diagnostic_arrays_read_as_rclpy_reads_them_or_raise(msg, position, value):
+    data = bytearray(serialize_message(msg))
+    data[position % len(data)] = value
+    try:
+        array = read_diagnostic_array(bytes(data))
+    except CdrError:
+        return
+    # What the scan accepts, rclpy decodes to the same message.
+    back = deserialize_message(bytes(data), DiagnosticArray)
+    assert [(s.level, s.name, s.message, s.hardware_id, s.values) for s in array.status] == [
+        (s.level[0], s.name, s.message, s.hardware_id, [(kv.key, kv.value) for kv in s.values])
+        for s in back.status]
+
+
+@pytest.mark.parametrize('text, what', [
+    (b'\xff\x00', 'not UTF-8'), (b'\xed\xa0\x80\x00', 'not UTF-8'),
+    (b'\xc0\xaf\x00', 'not UTF-8'), (b'a\x00b\x00', 'NUL'), (b'ab', 'NUL')])
+def test_a_bad_status_string_is_a_cdr_error_naming_it(text, what):
+    data = (b'\x00\x01\x00\x00' + struct.pack('<iII', 0, 0, 1) + b'\x00' + b'\x00' * 3
+            + struct.pack('<I', 1) + b'\x02\x00\x00\x00' + struct.pack('<I', len(text)) + text)
+    data += bytes(16)
+    with pytest.raises(CdrError, match=f'status.name of status 0 .*{what}'):
+        read_diagnostic_array(data)
+
+
+def test_the_writer_refuses_a_nul_in_a_text():
+    with pytest.raises(ValueError, match='NUL'):
+        write_diagnostic_array((0, 0), '', [0], ['a\x00b'], ['m'], '', [], [])
+
+
+@settings(max_examples=100)
+@given(values=st.lists(st.one_of(st.floats(), st.sampled_from([0.0, -0.0, 0.4])),
+                       max_size=20), data=st.data())
+def test_numbers_are_written_as_python_repr(values, data):
+    present = data.draw(st.lists(st.booleans(), min_size=len(values), max_size=len(values)))
+    column = numbers_to_column(np.array(values, dtype=np.float64), np.array(present, bool))
+    texts = [column.blob[s:s + n].decode()
+             for s, n in zip(column.starts.tolist(), column.lengths.tolist())]
+    assert texts == [repr(v) if ok else '' for v, ok in zip(values, present)]

@@ -6,12 +6,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import evaluate_batch
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from grasp_quality.core.random_grasps import spheroid_grasps
+from grasp_quality.core.results import GraspResult
 from grasp_quality.ros.answer_auth import (AnswerAuthenticationError, AUTH_STATUS_NAME,
                                            read_key_file, sign_result, verify_result)
 from grasp_quality.ros.cdr import CdrError
-from grasp_quality.ros.result_message import (cdr_to_statuses, query_error_to_cdr,
-                                              results_to_cdr, statuses_to_batch)
-from hypothesis import given, settings, strategies as st
+from grasp_quality.ros.result_message import (cdr_to_batch, cdr_to_statuses,
+                                              query_error_to_cdr, QueryError, results_to_cdr)
+from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
@@ -79,8 +80,9 @@ def test_results_read_back_through_rclpy(count, seed, method, frame, stamp, per_
         (0 if fc else 1) if ok else 2 for fc, ok in zip(results.force_closure, results.valid)]
     for index, status in enumerate(statuses):
         _assert_read_back(results[index], status.result)
-    # The same answer, gathered column-wise.
-    back_ids, batch = statuses_to_batch(statuses)
+    # The same answer, read column-wise.
+    back_stamp, back_frame, back_ids, batch = cdr_to_batch(data)
+    assert (back_stamp, back_frame) == (stamp, frame)
     assert back_ids.tolist() == ids.tolist() and len(batch) == count
     np.testing.assert_array_equal(batch.force_closure, results.force_closure)
     np.testing.assert_array_equal(batch.valid, results.valid)
@@ -100,6 +102,115 @@ def test_results_read_back_through_rclpy(count, seed, method, frame, stamp, per_
     assert batch.methods == ((results.method,) if count else ('',))
     for index in range(count):
         assert batch[index].force_closure == results[index].force_closure
+
+
+def _assert_batch_is_the_statuses(batch, results, method, sent):
+    """
+    Check a column-wise BatchResult row by row against per-status results.
+
+    ``sent`` is all of them in the answer's order, whose first cone_edges the batch carries.
+    """
+    assert len(batch) == len(results)
+    nan = math.nan
+    assert batch.method == method and batch.methods == (method,)
+    for index, result in enumerate(results):
+        assert bool(batch.force_closure[index]) == result.force_closure
+        assert bool(batch.valid[index]) == (result.error is None)
+        assert bool(batch.marginal[index]) == result.marginal
+        assert bool(batch.verdicts[method][index]) == (result.force_closure
+                                                       and result.error is None)
+        assert batch.errors[index] == result.error
+        assert batch.reasons[method][index] == result.reasons.get(method, '')
+        assert _same(float(batch.quality[index]), float(result.quality))
+        for name in FLOAT_FIELDS:
+            value = getattr(result, name)
+            assert _same(float(getattr(batch, name)[index]), nan if value is None else value)
+        assert _same(batch.friction[index], result.friction)
+        assert int(batch.n_contacts[index]) == result.n_contacts
+        assert _same(float(batch.eval_time_us[index]), result.eval_time_us)
+    edges = [r.cone_edges for r in sent if r.cone_edges]
+    assert batch.cone_edges == (edges[0] if edges else 0)
+
+
+FLOATS = st.one_of(st.floats(), st.sampled_from([math.inf, -math.inf, math.nan, 0.0, -0.0]))
+
+
+@st.composite
+def sent_results(draw):
+    """
+    Draw results as the node sends them.
+
+    Any values, invalid and marginal grasps, friction per grasp or per contact, values of
+    methods not computed left out.
+    """
+    method = draw(st.sampled_from(['p3', 'p4', 'exact', 'epsilon', 'ray_shooting']))
+    count = draw(st.integers(0, 8))
+    results = []
+    for _ in range(count):
+        n_contacts = draw(st.integers(1, 6))
+        if draw(st.booleans()) and draw(st.booleans()):
+            results.append(GraspResult.invalid(method, draw(st.text(
+                st.characters(blacklist_categories=('Cs',), blacklist_characters='\x00'),
+                min_size=1, max_size=20)), n_contacts, 3))
+            continue
+        friction = draw(st.one_of(FLOATS, st.tuples(*[FLOATS] * n_contacts)))
+        closure = draw(st.booleans())
+        values = {name: draw(st.one_of(st.none(), FLOATS)) for name in FLOAT_FIELDS}
+        reason = draw(st.sampled_from(['', 'no strictly positive null vector', 'ünï']))
+        results.append(GraspResult(
+            method=method, force_closure=closure, quality=draw(FLOATS),
+            marginal=draw(st.booleans()), verdicts={method: closure},
+            reasons={method: reason} if reason and not closure else {},
+            n_contacts=n_contacts, friction=friction, cone_edges=draw(st.integers(0, 40)),
+            eval_time_us=draw(st.floats(0.0, 1e6)), **values))
+    return method, results
+
+
+@settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow])
+@given(sent=sent_results(), seed=st.integers(0, 2 ** 32 - 1))
+def test_the_batch_read_column_wise_is_the_statuses_results(sent, seed):
+    method, results = sent
+    ids = np.random.default_rng(seed).permutation(len(results)) * 7 - 3
+    data = results_to_cdr(results, ids, (1, 2), 'cup')
+    statuses = cdr_to_statuses(data)[2]
+    _, _, back_ids, batch = cdr_to_batch(data)
+    assert back_ids.tolist() == [s.grasp_id for s in statuses] == ids.tolist()
+    sent = [s.result for s in statuses]
+    _assert_batch_is_the_statuses(batch, sent, method if results else '', sent)
+    # In an order asked for: the same rows, moved.
+    order = np.argsort(ids)
+    _, _, sorted_ids, ordered = cdr_to_batch(data, ids[order])
+    assert sorted_ids.tolist() == ids[order].tolist()
+    _assert_batch_is_the_statuses(ordered, [sent[i] for i in order.tolist()],
+                                  method if results else '', sent)
+
+
+def test_a_batch_asked_for_other_grasps_says_which():
+    points, normals = spheroid_grasps(np.random.default_rng(5), 3)
+    data = results_to_cdr(evaluate_batch(points, normals), [4, 5, 6], (0, 0), '')
+    with pytest.raises(ValueError, match=r'missing grasps \[7\], unexpected or repeated '
+                                         r'grasps \[6\]'):
+        cdr_to_batch(data, [4, 5, 7])
+
+
+@pytest.mark.parametrize('key, text, match', [
+    ('quality', 'fast', "value 'quality' of status 0 is 'fast'; expected a number"),
+    ('n_contacts', '4.5', "value 'n_contacts' of status 0 is '4.5'"),
+    ('force_closure', 'yes', "value 'force_closure' of status 0 is 'yes'; expected 'true'"),
+    ('quality', '1' * 65, 'is 65 bytes long'),
+    ('friction', '[0.5, x]', 'expected a number or a list of numbers'),
+])
+def test_a_value_that_does_not_parse_says_which(key, text, match):
+    points, normals = spheroid_grasps(np.random.default_rng(6), 1)
+    msg = deserialize_message(results_to_cdr(evaluate_batch(points, normals), [1], (0, 0), ''),
+                              DiagnosticArray)
+    for pair in msg.status[0].values:
+        if pair.key == key:
+            pair.value = text
+    data = serialize_message(msg)
+    for read in (cdr_to_statuses, cdr_to_batch):
+        with pytest.raises(ValueError, match=match.replace('[', r'\[')):
+            read(data)
 
 
 def _results_kinds(seed, kind):
@@ -194,8 +305,9 @@ def test_query_error_reads_back_as_one_query_status():
     assert status.is_query_error and status.grasp_id is None and status.level == 2
     assert status.message == 'invalid input: no points'
     assert status.values['method'] == 'p4' and status.values['error'] == 'no points'
-    with pytest.raises(ValueError, match='query-level error'):
-        statuses_to_batch([status])
+    with pytest.raises(QueryError, match='no points') as raised:
+        cdr_to_batch(data)
+    assert raised.value.status == status and raised.value.stamp == (3, 4)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -851,7 +851,7 @@ def test_inverse_skips_foreign_statuses_and_rejects_bad_values():
     msg.status = [foreign] + list(msg.status)
     assert [s.grasp_id for s in diagnostic_array_to_statuses(msg)] == [0]
     msg.status[1].values[1] = KeyValue(key='force_closure', value='yes')
-    with pytest.raises(ValueError, match="'force_closure' is 'yes'"):
+    with pytest.raises(ValueError, match="'force_closure' of status 1 is 'yes'"):
         diagnostic_array_to_statuses(msg)
 
 

@@ -16,7 +16,8 @@ from pathlib import Path
 import struct
 from typing import Union
 
-from .cdr import CdrError, read_diagnostic_array, write_diagnostic_array
+from .cdr import CdrError
+from .diagnostic_cdr import scan_diagnostic_array, write_diagnostic_array
 
 __all__ = ['AnswerAuthenticationError', 'AUTH_STATUS_NAME', 'AUTH_KEY', 'read_key_file',
            'sign_result', 'verify_result']
@@ -32,8 +33,6 @@ class AnswerAuthenticationError(ValueError):
 
 
 _MAC_HEX_LENGTH = 2 * hashlib.sha256().digest_size
-# The MAC's value as the writer encodes it: length (with terminator), 64 hex digits, NUL.
-_MAC_LENGTH_BYTES = struct.pack('<I', _MAC_HEX_LENGTH + 1)
 
 
 def read_key_file(path: Union[str, Path]) -> bytes:
@@ -122,18 +121,22 @@ def verify_result(data: bytes, key: bytes) -> None:
 
     """
     try:
-        statuses = read_diagnostic_array(data).status
+        scanned = scan_diagnostic_array(data)
     except CdrError as error:
         raise AnswerAuthenticationError(f'the answer cannot be read: {error}') from None
-    if not statuses or statuses[-1].name != AUTH_STATUS_NAME or len(
-            statuses[-1].values) != 1 or statuses[-1].values[0][0] != AUTH_KEY:
+    last = len(scanned.levels) - 1
+    pairs = scanned.values[scanned.first_value[last]:] if last >= 0 else scanned.values[:0]
+    name = scanned.text(*scanned.texts[last, 0].tolist()) if last >= 0 else ''
+    if name != AUTH_STATUS_NAME or len(pairs) != 1 or scanned.text(
+            *pairs[0, 0].tolist()) != AUTH_KEY:
         raise AnswerAuthenticationError(
             f'the answer carries no {AUTH_KEY} status ({AUTH_STATUS_NAME}) last: the node '
             'has no key, or someone else sent it')
-    sent = statuses[-1].values[0][1]
-    end = bytes(data).rfind(_MAC_LENGTH_BYTES + sent.encode() + b'\x00')
-    if len(sent) != _MAC_HEX_LENGTH or end < 0 or not hmac.compare_digest(
-            _mac(key, bytes(data[:end + 4])), sent):
+    start, length = pairs[0, 1].tolist()
+    sent = scanned.text(start, length)
+    # The MAC covers every byte before its text, its length field included.
+    if length != _MAC_HEX_LENGTH or not hmac.compare_digest(
+            _mac(key, bytes(scanned.data[:start])), sent):
         raise AnswerAuthenticationError(
             f"the answer's {AUTH_KEY} does not match the shared key: it was not sent by a "
             'node with this key, or was changed on the way')

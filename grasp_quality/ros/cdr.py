@@ -8,8 +8,8 @@ The node's query path handles one ``sensor_msgs/msg/PointCloud2`` in and one
 so the query path reads and writes the serialized bytes here instead:
 
 * :func:`read_point_cloud2` and :func:`write_point_cloud2` for the query,
-* :func:`read_diagnostic_array` and :func:`write_diagnostic_array` for the result (the
-  values' texts are formatted and parsed in :mod:`grasp_quality.ros.result_message`),
+* :mod:`grasp_quality.ros.diagnostic_cdr` for the result (its compiled scan and layout
+  build on :class:`CdrReader` and :data:`ENCAPSULATION_LE`),
 * :func:`read_header` for the stamp and frame of any message that starts with a Header.
 
 The format is plain CDR (XCDR1, as rmw_fastrtps and rmw_cyclonedds write ROS 2 messages):
@@ -25,12 +25,10 @@ equal messages need not be equal bytes).
 """
 
 import struct
-from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
+from typing import NamedTuple, Optional, Sequence, Tuple
 
-__all__ = ['CdrError', 'CdrReader', 'PointFieldLayout', 'PointCloud2Layout', 'StatusLayout',
-           'DiagnosticArrayLayout', 'read_point_cloud2', 'write_point_cloud2',
-           'read_diagnostic_array', 'write_diagnostic_array', 'write_diagnostic_array_slices',
-           'read_header', 'ENCAPSULATION_LE']
+__all__ = ['CdrError', 'CdrReader', 'PointFieldLayout', 'PointCloud2Layout',
+           'read_point_cloud2', 'write_point_cloud2', 'read_header', 'ENCAPSULATION_LE']
 
 #: Encapsulation header of little-endian plain CDR (what this module writes).
 ENCAPSULATION_LE = b'\x00\x01\x00\x00'
@@ -179,24 +177,6 @@ class PointCloud2Layout(NamedTuple):
     is_dense: bool
 
 
-class StatusLayout(NamedTuple):
-    """One ``diagnostic_msgs/DiagnosticStatus``; ``values`` as ``(key, value)`` pairs."""
-
-    level: int
-    name: str
-    message: str
-    hardware_id: str
-    values: List[Tuple[str, str]]
-
-
-class DiagnosticArrayLayout(NamedTuple):
-    """A ``diagnostic_msgs/DiagnosticArray`` read from bytes."""
-
-    stamp: Tuple[int, int]
-    frame_id: str
-    status: List[StatusLayout]
-
-
 def read_point_cloud2(data: bytes) -> PointCloud2Layout:
     """
     Read a serialized ``sensor_msgs/msg/PointCloud2``.
@@ -306,209 +286,6 @@ _STAMP = struct.Struct('<iI')
 _SHAPE = struct.Struct('<II')
 _STEPS = struct.Struct('<III')
 _FIELD_TAIL = struct.Struct('<IB3xI')
-
-
-def read_diagnostic_array(data: bytes) -> DiagnosticArrayLayout:
-    """
-    Read a serialized ``diagnostic_msgs/msg/DiagnosticArray``.
-
-    Parameters
-    ----------
-    data : bytes-like
-        The CDR bytes as received.
-
-    Returns
-    -------
-    DiagnosticArrayLayout
-
-    Raises
-    ------
-    CdrError
-        The bytes end early, a string is not UTF-8, or the encapsulation is not plain CDR;
-        the message names the field and the byte.
-
-    """
-    reader = CdrReader(data, 'DiagnosticArray')
-    stamp, frame_id = reader.header()
-    count = reader.uint32('status length')
-    raw, size, position, u32 = reader._data, reader._size, reader._position, reader._u32
-    find = raw.find
-    statuses = []
-    what = 'status.level'
-    # The strings of a status are read inline, not through CdrReader.string: a result of
-    # 10,000 grasps has 310,000 of them, and a method call each would double the cost.
-    try:
-        for _ in range(count):
-            what = 'status.level'
-            level = raw[position]
-            position += 1
-            texts = []
-            for what in _STATUS_STRINGS:
-                position += -position & 3
-                length = u32.unpack_from(raw, position)[0]
-                start = position + 4
-                position = start + length
-                if position > size:
-                    raise IndexError
-                if length and (raw[position - 1] or find(b'\x00', start, position - 1) >= 0):
-                    raise _Unterminated(start)
-                texts.append(raw[start:position - 1].decode() if length else '')
-            what = 'status.values length'
-            position += -position & 3
-            pairs = u32.unpack_from(raw, position)[0]
-            position += 4
-            values = []
-            for _ in range(pairs):
-                pair = []
-                for what in _VALUE_STRINGS:
-                    position += -position & 3
-                    length = u32.unpack_from(raw, position)[0]
-                    start = position + 4
-                    position = start + length
-                    if position > size:
-                        raise IndexError
-                    if length and (raw[position - 1]
-                                   or find(b'\x00', start, position - 1) >= 0):
-                        raise _Unterminated(start)
-                    pair.append(raw[start:position - 1].decode() if length else '')
-                values.append(tuple(pair))
-            statuses.append(StatusLayout(level, texts[0], texts[1], texts[2], values))
-    except (IndexError, struct.error):
-        raise CdrError(f'truncated DiagnosticArray: {what} of status {len(statuses)} ends '
-                       f'beyond the {size} bytes') from None
-    except UnicodeDecodeError as error:
-        raise CdrError(f'{what} of status {len(statuses)} is not UTF-8: {error}') from None
-    except _Unterminated as error:
-        raise CdrError(f'{what} of status {len(statuses)} at byte {error.args[0]} does not '
-                       'end with its NUL terminator or has a NUL inside') from None
-    return DiagnosticArrayLayout(stamp, frame_id, statuses)
-
-
-class _Unterminated(Exception):
-    """A string whose last byte is not NUL (args: where it starts)."""
-
-
-_STATUS_STRINGS = ('status.name', 'status.message', 'status.hardware_id')
-_VALUE_STRINGS = ('values.key', 'values.value')
-
-
-def write_diagnostic_array(stamp: Tuple[int, int], frame_id: str, levels: Sequence[int],
-                           names: Sequence[str], messages: Sequence[str], hardware_id: str,
-                           keys: Sequence[str], columns: Sequence[Sequence[str]]) -> bytes:
-    """
-    Serialize a ``diagnostic_msgs/msg/DiagnosticArray`` given column-wise (little endian).
-
-    Every status has the same ``hardware_id`` and the same keys, in order; status ``i``'s
-    value of key ``k`` is ``columns[k][i]``.  The result message of a query has that form.
-
-    Parameters
-    ----------
-    stamp : (int, int)
-        ``header.stamp``.
-    frame_id : str
-        ``header.frame_id``.
-    levels : sequence of int
-        The level of each of S statuses (0 to 255).
-    names, messages : sequence of str
-        S names and S messages.
-    hardware_id : str
-        Every status' ``hardware_id``.
-    keys : sequence of str
-        K keys.
-    columns : sequence of K sequences of S str
-        The values, key by key.
-
-    Returns
-    -------
-    bytes
-        What ``rclpy.serialization.serialize_message`` writes for the same message, except
-        that padding bytes are zero.
-
-    """
-    return write_diagnostic_array_slices(stamp, frame_id, len(levels), hardware_id, keys,
-                                         [(levels, names, messages, columns)])
-
-
-def write_diagnostic_array_slices(
-        stamp: Tuple[int, int], frame_id: str, count: int, hardware_id: str,
-        keys: Sequence[str],
-        slices: Iterable[Tuple[Sequence[int], Sequence[str], Sequence[str],
-                               Sequence[Sequence[str]]]]) -> bytes:
-    """
-    Serialize a ``DiagnosticArray`` of ``count`` statuses given slice by slice.
-
-    As :func:`write_diagnostic_array`, whose arguments each slice carries for its statuses;
-    a slice's texts are encoded, joined and dropped before the next slice is taken, so a
-    large message costs its bytes and one slice's texts, not a Python object per value.
-
-    Parameters
-    ----------
-    stamp, frame_id, hardware_id, keys
-        As for :func:`write_diagnostic_array`.
-    count : int
-        Statuses in all slices together.
-    slices : iterable of (levels, names, messages, columns)
-        Consecutive statuses, each slice as :func:`write_diagnostic_array` takes them.
-
-    Returns
-    -------
-    bytes
-        The serialized message, as :func:`write_diagnostic_array` writes it.
-
-    Raises
-    ------
-    ValueError
-        A slice's sequences differ in length, or the slices hold other than ``count``
-        statuses.
-
-    """
-    parts = [ENCAPSULATION_LE, _STAMP.pack(*stamp), _padded(frame_id), _U32.pack(count)]
-    written = 0
-    end = 0          # where the previous status ended, modulo 4 (the count is 4-aligned)
-    for levels, names, messages, columns in slices:
-        piece, end = _write_statuses(levels, names, messages, hardware_id, keys, columns, end)
-        parts.append(piece)
-        written += len(levels)
-    if written != count:
-        raise ValueError(f'{written} statuses in the slices, {count} announced')
-    return b''.join(parts)
-
-
-def _write_statuses(levels: Sequence[int], names: Sequence[str], messages: Sequence[str],
-                    hardware_id: str, keys: Sequence[str], columns: Sequence[Sequence[str]],
-                    end: int) -> Tuple[bytes, int]:
-    """Return consecutive statuses' bytes and where they end mod 4, given where they start."""
-    count = len(levels)
-    if not len(names) == len(messages) == count or len(columns) != len(keys) or any(
-            len(column) != count for column in columns):
-        raise ValueError(f'{count} levels, {len(names)} names, {len(messages)} messages, '
-                         f'{len(keys)} keys and columns of '
-                         f'{sorted({len(column) for column in columns})} values do not fit')
-    if not count:
-        return b'', end
-    # Inside a status every string starts 4-aligned, so each is written padded to 4, except
-    # the status' last one: the next status' level byte follows it directly, and the
-    # padding after that byte depends on where the last string ended.
-    padded = _padded
-    texts = [[padded(name) for name in names], [padded(message) for message in messages],
-             [padded(hardware_id) + _U32.pack(len(keys))] * count]
-    for key, column in zip(keys[:-1], columns[:-1]):
-        prefix = padded(key)
-        # A column's values repeat (booleans, the method, counts, '' for values not
-        # computed): each distinct text is encoded once per slice.
-        encoded: Dict[str, bytes] = {}
-        texts.append([encoded.get(value) or encoded.setdefault(value, prefix + padded(value))
-                      for value in column])
-    if keys:
-        last_key = padded(keys[-1])
-        last = [last_key + _string(value) for value in columns[-1]]
-    else:
-        last = [b''] * count
-    ends = [len(piece) & 3 for piece in last]
-    # The level byte follows the previous status's end.
-    starts = [bytes((level,)) + _PADDING[(previous + 1) & 3]
-              for level, previous in zip(levels, [end] + ends[:-1])]
-    return b''.join([piece for status in zip(starts, *texts, last) for piece in status]), ends[-1]
 
 
 def read_header(data: bytes) -> Optional[Tuple[int, int, str]]:

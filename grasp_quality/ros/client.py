@@ -35,7 +35,6 @@ raises :class:`~.answer_auth.AnswerAuthenticationError`.
 
 import itertools
 import json
-import threading
 import time
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 import uuid
@@ -44,7 +43,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rcl_interfaces.srv import GetParameters
 import rclpy
-from rclpy.clock_type import ClockType
 from rclpy.context import Context
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
@@ -52,14 +50,17 @@ from rclpy.parameter import parameter_value_to_python
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
-from rclpy.task import Future
 from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import Trigger
 
-from .answer_auth import AnswerAuthenticationError, read_key_file, verify_result
-from .cdr import read_header, write_point_cloud2
+from .answer_auth import AnswerAuthenticationError, read_key_file
+from .answer_exchange import AnswerExchange, POLL_S
+from .cdr import write_point_cloud2
+from .client_errors import (ClientTimeoutError, ForeignPublisherError, NodeNotFoundError,
+                            ResponseError, ResultTimeoutError)
 from .contact_cloud import contacts_to_cdr, grasps_to_cdr
-from .result_message import cdr_to_statuses, GraspStatus, statuses_to_batch
+from .result_message import cdr_to_batch, cdr_to_statuses, results_to_cdr
+from .result_status import GraspStatus, QueryError
 from .spinning import spin_until_done
 from ..core.results import BatchResult, GraspResult
 
@@ -71,99 +72,6 @@ __all__ = ['GraspQualityClient', 'ClientTimeoutError', 'NodeNotFoundError',
 DEFAULT_NAMESPACE = '/grasp_quality'
 #: Seconds a call waits, unless the constructor or the call says otherwise.
 DEFAULT_TIMEOUT = 5.0
-
-# Longest single executor wait while polling for discovery, seconds.
-_POLL_S = 0.01
-# Once the topics have matched, give the node's side of the match this long to complete
-# before the first query goes out (DDS matches each direction separately, and the node's
-# result writer drops a volatile sample for a reader it has not matched yet).
-_SETTLE_S = 0.1
-
-# Stamps are unique within the process, over every client.
-_stamp_lock = threading.Lock()
-_last_stamp_ns = 0
-
-
-def _unique_stamp(now_ns: int) -> Tuple[int, int]:
-    global _last_stamp_ns
-    with _stamp_lock:
-        ns = max(int(now_ns), _last_stamp_ns + 1)
-        _last_stamp_ns = ns
-    return divmod(ns, 1_000_000_000)
-
-
-class ClientTimeoutError(TimeoutError):
-    """
-    Raised when the node does not answer within the timeout.
-
-    Attributes
-    ----------
-    topic : str
-        The topic or service that was waited on.
-    timeout : float
-        The timeout, seconds.
-
-    """
-
-    def __init__(self, message: str, topic: str, timeout: float) -> None:
-        super().__init__(message)
-        self.topic = topic
-        self.timeout = timeout
-
-
-class NodeNotFoundError(ClientTimeoutError):
-    """Raised when no grasp_quality node matched the client's topics within the timeout."""
-
-
-class ResultTimeoutError(ClientTimeoutError):
-    """Raised when a query was sent but its result did not arrive within the timeout."""
-
-
-class QueryError(ValueError):
-    """
-    Raised when the node could not use a query at all (an unparseable cloud).
-
-    The message is the node's.
-
-    Attributes
-    ----------
-    status : GraspStatus
-        The node's ``grasp_quality/query`` ERROR status.
-    stamp : tuple of int
-        ``(sec, nanosec)`` of the query.
-
-    """
-
-    def __init__(self, message: str, status: GraspStatus, stamp: Tuple[int, int]) -> None:
-        super().__init__(message)
-        self.status = status
-        self.stamp = stamp
-
-
-class ResponseError(RuntimeError):
-    """Raised when a result does not fit its query (a grasp is missing or extra)."""
-
-
-class ForeignPublisherError(RuntimeError):
-    """
-    Raised, without a key, while another node also publishes on the result topic.
-
-    Its answers could not be told from the node's, so none is trusted until it is gone.
-
-    Attributes
-    ----------
-    publishers : list of str
-        Fully qualified names of the other publishers' nodes.
-
-    """
-
-    def __init__(self, message: str, publishers: List[str]) -> None:
-        super().__init__(message)
-        self.publishers = publishers
-
-
-def _qualified(namespace: str, name: str) -> str:
-    return namespace.rstrip('/') + '/' + name
 
 
 class GraspQualityClient:
@@ -217,8 +125,7 @@ class GraspQualityClient:
                  context: Optional[Context] = None, dtype: Any = np.float64,
                  qos_depth: int = 10, key_file: Any = None) -> None:
         self.timeout = float(timeout)
-        self._key = None if key_file is None else read_key_file(key_file)
-        self._rejected = 0
+        key = None if key_file is None else read_key_file(key_file)
         self.dtype = np.dtype(dtype)
         self.namespace = '/' + namespace.strip('/')
         self.contacts_topic = f'{self.namespace}/contacts'
@@ -232,9 +139,7 @@ class GraspQualityClient:
         self._owns_executor = executor is None
         self._added_to_executor = False
         self._closed = False
-        self._pending: Dict[Tuple[int, int, str], Future] = {}
-        self._lock = threading.Lock()
-        self._settled = False
+        self._exchange: Optional[AnswerExchange] = None
         self._parameter_client = None
 
         if node is None:
@@ -257,9 +162,7 @@ class GraspQualityClient:
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(qos_depth),
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
-            self._publisher = node.create_publisher(PointCloud2, self.contacts_topic, qos)
-            self._subscription = node.create_subscription(
-                DiagnosticArray, self.result_topic, self._on_result, qos, raw=True)
+            self._exchange = AnswerExchange(node, executor, self.namespace, qos, key)
             self._trigger = node.create_client(Trigger, self.evaluate_service)
         except BaseException:
             self.close()
@@ -278,10 +181,8 @@ class GraspQualityClient:
         if self._closed:
             return
         self._closed = True
-        with self._lock:
-            for future in self._pending.values():
-                future.cancel()
-            self._pending.clear()
+        if self._exchange is not None:
+            self._exchange.cancel()
         node = getattr(self, 'node', None)
         executor = getattr(self, '_executor', None)
         if node is not None:
@@ -290,11 +191,12 @@ class GraspQualityClient:
             if self._owns_node:
                 node.destroy_node()
             else:
-                for name, destroy in (('_publisher', node.destroy_publisher),
-                                      ('_subscription', node.destroy_subscription),
-                                      ('_trigger', node.destroy_client),
-                                      ('_parameter_client', node.destroy_client)):
-                    handle = getattr(self, name, None)
+                exchange = self._exchange
+                for handle, destroy in (
+                        (exchange and exchange.publisher, node.destroy_publisher),
+                        (exchange and exchange.subscription, node.destroy_subscription),
+                        (getattr(self, '_trigger', None), node.destroy_client),
+                        (self._parameter_client, node.destroy_client)):
                     if handle is not None:
                         destroy(handle)
         if self._owns_executor and executor is not None:
@@ -311,30 +213,10 @@ class GraspQualityClient:
         if self._closed:
             raise RuntimeError('the GraspQualityClient is closed')
 
-    def _spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while True:
-            remaining = end - time.monotonic()
-            if remaining <= 0:
-                return
-            self._executor.spin_once(timeout_sec=min(_POLL_S, remaining))
-
     @property
     def connected(self) -> bool:
         """Tell whether a node subscribes to the contacts and publishes the results."""
-        return (self._publisher.get_subscription_count() > 0
-                and self._subscription.get_publisher_count() > 0)
-
-    def _wait_connected(self, deadline: float) -> bool:
-        if self.connected:
-            return True
-        self._settled = False
-        while not self.connected:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                return False
-            self._executor.spin_once(timeout_sec=min(_POLL_S, remaining))
-        return True
+        return self._exchange.connected
 
     def wait_for_node(self, timeout: Optional[float] = None) -> bool:
         """
@@ -353,78 +235,20 @@ class GraspQualityClient:
         """
         self._check_open()
         deadline = time.monotonic() + self._timeout(timeout)
-        if not self._wait_connected(deadline):
+        if not self._exchange.wait_connected(deadline):
             return False
-        self._settle(deadline)
+        self._exchange.settle(deadline)
         return True
 
-    def _settle(self, deadline: float) -> None:
-        if not self._settled:
-            self._spin_for(max(0.0, min(_SETTLE_S, deadline - time.monotonic())))
-            self._settled = True
-
-    def _not_found(self, timeout: float) -> NodeNotFoundError:
-        missing = []
-        if self._publisher.get_subscription_count() == 0:
-            missing.append(f'nothing subscribes to {self.contacts_topic}')
-        if self._subscription.get_publisher_count() == 0:
-            missing.append(f'nothing publishes {self.result_topic}')
-        return NodeNotFoundError(
-            f'no grasp_quality node answered on {self.contacts_topic} within {timeout:g} s '
-            f"— is it running? ({' and '.join(missing)}; the node and this client need the "
-            'same ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE)', self.contacts_topic,
-            timeout)
-
-    # Results ---------------------------------------------------------------------------
-
-    def _on_result(self, data: bytes) -> None:
-        # Raw bytes: only the header is read here, so results of other clients' queries
-        # cost nothing, and the caller reads its own result outside the callback.
-        key = read_header(data)
-        if key is None:  # not plain CDR: decode it all to find the header
-            header = deserialize_message(data, DiagnosticArray).header
-            key = (int(header.stamp.sec), int(header.stamp.nanosec), str(header.frame_id))
-        with self._lock:
-            future = self._pending.get(key)
-        if future is None or future.done():
-            return
-        if self._key is not None:
-            try:
-                verify_result(data, self._key)
-            except AnswerAuthenticationError as error:
-                self._rejected_error = error     # dropped: the node's answer may follow
-                return
-        with self._lock:
-            self._pending.pop(key, None)
-        future.set_result(data)
-
-    def _check_publishers(self) -> None:
-        """Raise ForeignPublisherError while another node publishes results (no key)."""
-        if self._key is not None:
-            return
-        infos = self.node.get_publishers_info_by_topic(self.result_topic)
-        names = [_qualified(info.node_namespace, info.node_name) for info in infos]
-        others = sorted({name for name in names if name != self.namespace})
-        # DDS matches a writer before its node's name is known to the graph: a matched
-        # writer the graph does not show yet is someone else's too.
-        unnamed = self._subscription.get_publisher_count() - len(names)
-        if others or unnamed > 0:
-            listed = ', '.join(others + ['an endpoint not in the graph yet'] * (unnamed > 0))
-            raise ForeignPublisherError(
-                f'{self.result_topic} has publishers other than {self.namespace}: {listed}; '
-                "their answers cannot be told from the node's, so none is accepted until "
-                "they are gone (or use key_file with the node's auth_key_file)", others)
-
     def _new_stamp(self) -> Tuple[int, int]:
-        clock = self.node.get_clock()
-        # The node's ROS clock is the system clock unless simulated time is on; reading
-        # the system clock directly skips building rclpy Time objects on every query.
-        if clock.clock_type == ClockType.ROS_TIME and not clock.ros_time_is_active:
-            return _unique_stamp(time.time_ns())
-        now = clock.now().nanoseconds
-        if now <= 0:  # simulated time before the first /clock message
-            now = time.time_ns()
-        return _unique_stamp(now)
+        return self._exchange.new_stamp()
+
+    def _answer(self, query: Union[PointCloud2, bytes], stamp: Tuple[int, int],
+                frame_id: str, timeout: Optional[float]) -> bytes:
+        """Publish a query (a message or its CDR bytes) and return its answer's bytes."""
+        self._check_open()
+        self.last_stamp = stamp
+        return self._exchange.exchange(query, stamp, frame_id, self._timeout(timeout))
 
     def send_cloud(self, msg: PointCloud2, timeout: Optional[float] = None,
                    restamp: bool = True, raw: bool = False) -> Union[DiagnosticArray, bytes]:
@@ -465,46 +289,8 @@ class GraspQualityClient:
                 [(f.name, int(f.offset), int(f.datatype), int(f.count)) for f in msg.fields],
                 bool(msg.is_bigendian), int(msg.point_step), int(msg.row_step),
                 bytes(msg.data), bool(msg.is_dense))
-        data = self._exchange(query, stamp, str(msg.header.frame_id), timeout)
+        data = self._answer(query, stamp, str(msg.header.frame_id), timeout)
         return data if raw else deserialize_message(data, DiagnosticArray)
-
-    def _exchange(self, query: Union[PointCloud2, bytes], stamp: Tuple[int, int],
-                  frame_id: str, timeout: Optional[float]) -> bytes:
-        """Publish a query (a message or its CDR bytes) and return its result's bytes."""
-        self._check_open()
-        timeout = self._timeout(timeout)
-        deadline = time.monotonic() + timeout
-        if not self._wait_connected(deadline):
-            raise self._not_found(timeout)
-        self._settle(deadline)
-        key = stamp + (frame_id,)
-        future = Future()
-        with self._lock:
-            if key in self._pending:
-                raise ValueError(f'a query with stamp {stamp} and frame '
-                                 f'{frame_id!r} is already waiting')
-            self._pending[key] = future
-        self._rejected_error: Optional[AnswerAuthenticationError] = None
-        try:
-            self.last_stamp = stamp
-            self._publisher.publish(query)
-            spin_until_done(self._executor, future, deadline - time.monotonic())
-        finally:
-            with self._lock:
-                self._pending.pop(key, None)
-        if not future.done() or future.cancelled():
-            if self._rejected_error is not None:
-                raise AnswerAuthenticationError(
-                    f'only answers that failed authentication came on {self.result_topic} '
-                    f'within {timeout:g} s (query stamp {stamp[0]}.{stamp[1]:09d}): '
-                    f'{self._rejected_error}')
-            raise ResultTimeoutError(
-                f'no grasp_quality node answered on {self.result_topic} within {timeout:g} s '
-                f'(query stamp {stamp[0]}.{stamp[1]:09d} sent on {self.contacts_topic}) — '
-                'is it running, and not overloaded?', self.result_topic, timeout)
-        # Checked once the answer is in: a writer that sent it is matched, so it shows.
-        self._check_publishers()
-        return future.result()
 
     @staticmethod
     def _statuses(data: bytes) -> List[GraspStatus]:
@@ -603,7 +389,7 @@ class GraspQualityClient:
         stamp = self._new_stamp()
         query = contacts_to_cdr(pts, normals, grasp_ids=ids, friction=friction,
                                 frame_id=frame_id, stamp=stamp, dtype=self.dtype)
-        statuses = self._statuses(self._exchange(query, stamp, str(frame_id), timeout))
+        statuses = self._statuses(self._answer(query, stamp, str(frame_id), timeout))
         if len(statuses) != 1:
             raise ResponseError(f'expected one result for one grasp, got {len(statuses)}')
         return statuses[0].result
@@ -634,9 +420,9 @@ class GraspQualityClient:
         -------
         BatchResult
             One result per grasp, in the order given (not the node's increasing-id order),
-            built column-wise from the answer (see
-            :func:`~grasp_quality.ros.result_message.statuses_to_batch` for what it
-            carries); empty for B = 0 (nothing is sent).
+            built column-wise from the answer's bytes (see
+            :func:`~grasp_quality.ros.result_reader.cdr_to_batch` for what it carries);
+            empty for B = 0 (nothing is sent).
 
         Raises
         ------
@@ -657,32 +443,32 @@ class GraspQualityClient:
         else:
             count = len(points)
             sizes = [np.shape(p)[0] if np.ndim(p) == 2 else -1 for p in points]
-        if count == 0:
-            return statuses_to_batch([])[1]
+        if count == 0:         # the reader's empty batch, from an empty answer
+            return cdr_to_batch(results_to_cdr([], [], (0, 0), str(frame_id)))[3]
         if 0 in sizes:
             raise ValueError(f'grasp {sizes.index(0)} has no contacts (a PointCloud2 cannot '
                              'carry an empty grasp)')
         if grasp_ids is None:
-            ids = list(range(count)) if count > 0 else []
+            ids = np.arange(count, dtype=np.int64)
         else:
-            ids = [int(g) for g in np.asarray(grasp_ids).reshape(-1).tolist()]
-            if len(set(ids)) != len(ids):
-                repeated = sorted({g for g in ids if ids.count(g) > 1})
-                raise ValueError(f'grasp_ids must be distinct; repeated: {repeated[:5]}')
+            ids = np.asarray(grasp_ids).reshape(-1).astype(np.int64)
+            distinct, counts = np.unique(ids, return_counts=True)
+            if distinct.size != ids.size:
+                raise ValueError('grasp_ids must be distinct; repeated: '
+                                 f'{distinct[counts > 1][:5].tolist()}')
         stamp = self._new_stamp()
-        query = grasps_to_cdr(points, normals, friction=friction,
-                              grasp_ids=np.asarray(ids, dtype=np.int64) if ids else None,
+        query = grasps_to_cdr(points, normals, friction=friction, grasp_ids=ids,
                               frame_id=frame_id, stamp=stamp, dtype=self.dtype)
-        statuses = self._statuses(self._exchange(query, stamp, str(frame_id), timeout))
-        by_id = {s.grasp_id: s for s in statuses}
-        if not ids:
-            ids = sorted(by_id)
-        missing = [g for g in ids if g not in by_id]
-        extra = sorted(set(by_id) - set(ids))
-        if missing or extra or len(by_id) != len(statuses):
-            raise ResponseError(f'the result does not fit the query: missing grasps '
-                                f'{missing[:5]}, unexpected or repeated grasps {extra[:5]}')
-        return statuses_to_batch([by_id[g] for g in ids])[1]
+        data = self._answer(query, stamp, str(frame_id), timeout)
+        try:
+            return cdr_to_batch(data, ids)[3]
+        except QueryError:
+            raise
+        except ValueError as error:
+            if str(error).startswith('the result does not fit'):
+                raise ResponseError(str(error)) from None
+            raise ResponseError(f'the node sent a result that cannot be read: {error}') \
+                from error
 
     # Services --------------------------------------------------------------------------
 
@@ -694,7 +480,7 @@ class GraspQualityClient:
                 raise NodeNotFoundError(
                     f'no grasp_quality node answered on {what} within {timeout:g} s '
                     '(service not available) — is it running?', what, timeout)
-            self._executor.spin_once(timeout_sec=min(_POLL_S, remaining))
+            self._executor.spin_once(timeout_sec=min(POLL_S, remaining))
         future = client.call_async(request)
         if not spin_until_done(self._executor, future, deadline - time.monotonic()):
             client.remove_pending_request(future)

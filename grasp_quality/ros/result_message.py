@@ -1,251 +1,228 @@
 """
-Results: a query's ``diagnostic_msgs/msg/DiagnosticArray`` answer, to and from CDR bytes.
+Results: a query's ``diagnostic_msgs/msg/DiagnosticArray`` answer, written.
 
 One writer, :func:`results_to_cdr` (results -> bytes; :func:`query_error_to_cdr` for a
-query that could not be used), and one reader, :func:`cdr_to_statuses` (bytes ->
-:class:`GraspStatus` per status), whose statuses give a :class:`~grasp_quality.core.GraspResult`
-each (:attr:`GraspStatus.result`) or one :class:`~grasp_quality.core.BatchResult` for all
-(:func:`statuses_to_batch`, column-wise).  Message objects are
-``rclpy.serialization`` away: :func:`results_to_diagnostic_array` and
-:func:`diagnostic_array_to_statuses` are exactly that.
+query that could not be used); one reader, :mod:`grasp_quality.ros.result_reader`
+(:func:`cdr_to_statuses`, a :class:`GraspStatus` per status, and :func:`cdr_to_batch`, one
+:class:`~grasp_quality.core.BatchResult`), whose names this module also exports.  Message
+objects are ``rclpy.serialization`` away: :func:`results_to_diagnostic_array` and
+:func:`diagnostic_array_to_statuses` are exactly that.  The message's form (names, keys,
+texts) is described in :mod:`grasp_quality.ros.result_status`.
 
-An answer may carry an HMAC-SHA256 of its bytes, as one more status that this reader skips
+The writer works column by column: each value key's texts for a slice of statuses are
+formatted together (floats as ``repr``, a run of equal values once, a column equal to one
+already written reused) and laid out by a compiled loop
+(:func:`~.diagnostic_cdr.write_diagnostic_array_slices`).
+
+An answer may carry an HMAC-SHA256 of its bytes, as one more status that the reader skips
 (:mod:`grasp_quality.ros.answer_auth`).
-
-The message: one status per grasp, named ``grasp_quality/grasp/<id>``, level OK (force
-closure), WARN (not force closure) or ERROR (invalid input), ``hardware_id`` the object
-frame, and the :data:`VALUE_KEYS` values in that order: floats as ``repr`` (``'inf'``,
-``'nan'``), booleans ``'true'``/``'false'``, per-contact friction as ``'[0.5, 0.6, ...]'``,
-and ``''`` for values not computed (also ``quality``, ``friction`` and ``cone_edges`` of an
-invalid grasp).
 """
 
 import math
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Sequence, Tuple, Union
 
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import Header
 
-from .cdr import (read_diagnostic_array, write_diagnostic_array,
-                  write_diagnostic_array_slices)
+from .diagnostic_cdr import (choice_column, numbers_to_column, TextColumn, texts_to_column,
+                             write_diagnostic_array, write_diagnostic_array_slices)
 from .header import stamp_to_tuple
+from .result_reader import cdr_to_batch, cdr_to_statuses, diagnostic_array_to_statuses
+from .result_status import (FORCE_CLOSURE_PREFIX, GRASP_STATUS_PREFIX, GraspStatus,
+                            INVALID_PREFIX, MEASURE_KEYS, NOT_FORCE_CLOSURE_PREFIX,
+                            QUERY_STATUS_NAME, QueryError, VALUE_KEYS, VALUE_LABELS)
 from ..core.results import BatchResult, GraspResult
 
 __all__ = [
-    'GraspStatus', 'GRASP_STATUS_PREFIX', 'QUERY_STATUS_NAME', 'VALUE_KEYS', 'results_to_cdr',
-    'query_error_to_cdr', 'query_error_to_diagnostic_array',
-    'cdr_to_statuses', 'statuses_to_batch', 'results_to_diagnostic_array',
-    'diagnostic_array_to_statuses',
+    'GraspStatus', 'QueryError', 'GRASP_STATUS_PREFIX', 'QUERY_STATUS_NAME', 'VALUE_KEYS',
+    'results_to_cdr', 'query_error_to_cdr', 'query_error_to_diagnostic_array',
+    'results_to_diagnostic_array', 'cdr_to_statuses', 'cdr_to_batch',
+    'diagnostic_array_to_statuses', 'STATUS_SLICE',
 ]
-
-#: Status name of one grasp is this prefix followed by its id.
-GRASP_STATUS_PREFIX = 'grasp_quality/grasp/'
-
-#: Status name of a whole query whose cloud could not be used.
-QUERY_STATUS_NAME = 'grasp_quality/query'
-
-#: Keys of every status' ``values``, in this order.
-VALUE_KEYS: Tuple[str, ...] = (
-    'grasp_id', 'force_closure', 'method', 'quality', 'q_p3', 'q_p4', 'epsilon', 'margin',
-    'marginal', 'n_contacts', 'friction', 'cone_edges', 'eval_time_us', 'error')
-
-# The label of each method's value in the human status message.
-_VALUE_LABELS: Mapping[str, str] = {
-    'p3': 'Q_P3', 'p4': 'Q_P4', 'exact': 't*', 'ray_shooting': 'z*', 'epsilon': 'epsilon'}
-
-_FORCE_CLOSURE_PREFIX = 'force closure'
-_NOT_FORCE_CLOSURE_PREFIX = 'not force closure'
-_NOT_CLOSURE_TEXT = f'{_NOT_FORCE_CLOSURE_PREFIX}: '
-_MARGINAL_NOT_CLOSURE_TEXT = f'{_NOT_FORCE_CLOSURE_PREFIX} (marginal): '
-_INVALID_PREFIX = 'invalid input: '
 
 ResultsLike = Union[BatchResult, Sequence[GraspResult]]
 
 #: Statuses written at a time: a large answer costs its bytes and this many statuses'
-#: Python texts, not a Python object per value of every status.
+#: texts, not a Python object per value of every status.
 STATUS_SLICE = 4096
 
-
-class GraspStatus:
-    """
-    One status of a result DiagnosticArray, read back.
-
-    Attributes
-    ----------
-    name : str
-        ``grasp_quality/grasp/<id>`` or, for an unusable cloud, ``grasp_quality/query``.
-    level : int
-        0 (OK, force closure), 1 (WARN, not force closure) or 2 (ERROR, invalid input).
-    message : str
-        The human message.
-    hardware_id : str
-        The object frame.
-    grasp_id : int or None
-        The grasp id; None for a query-level error.
-    values : dict of str to object
-        The parsed values, a key for each of :data:`VALUE_KEYS` and any other key sent:
-        floats (``inf``/``nan`` included), ints, bools, str, a tuple of floats for
-        per-contact friction, None for empty (absent) values.
-    result : GraspResult
-        The values as a core result (``reasons`` holds the reason given in the message;
-        values the message does not carry keep their defaults), built when first read.
-
-    """
-
-    __slots__ = ('name', 'level', 'message', 'hardware_id', 'grasp_id', 'values', '_result')
-
-    def __init__(self, name: str, level: int, message: str, hardware_id: str,
-                 grasp_id: Optional[int], values: Dict[str, Any]) -> None:
-        self.name = name
-        self.level = level
-        self.message = message
-        self.hardware_id = hardware_id
-        self.grasp_id = grasp_id
-        self.values = values
-        self._result: Optional[GraspResult] = None
-
-    @property
-    def is_query_error(self) -> bool:
-        """Whether this status reports a cloud that could not be used at all."""
-        return self.name == QUERY_STATUS_NAME
-
-    @property
-    def result(self) -> GraspResult:
-        """Return the status as a :class:`~grasp_quality.core.GraspResult`."""
-        if self._result is None:
-            values = self.values
-            method = values.get('method') or ''
-            error = values.get('error')
-            force_closure = bool(values.get('force_closure'))
-            reason = _reason(self.message, error)
-            self._result = GraspResult(
-                method=method, force_closure=force_closure,
-                quality=_or(values.get('quality'), math.nan),
-                marginal=bool(values.get('marginal')),
-                verdicts={} if error is not None or not method else {method: force_closure},
-                reasons={method: reason} if reason else {}, q_p3=values.get('q_p3'),
-                q_p4=values.get('q_p4'), margin=values.get('margin'),
-                epsilon=values.get('epsilon'), n_contacts=int(_or(values.get('n_contacts'), 0)),
-                friction=_or(values.get('friction'), math.nan),
-                cone_edges=int(_or(values.get('cone_edges'), 0)),
-                eval_time_us=float(_or(values.get('eval_time_us'), 0.0)), error=error)
-        return self._result
-
-    def _key(self) -> Tuple:
-        return (self.name, self.level, self.message, self.hardware_id, self.grasp_id,
-                self.values)
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, GraspStatus):
-            return NotImplemented
-        return _same_values(self._key(), other._key())
-
-    def __repr__(self) -> str:
-        return (f'GraspStatus(name={self.name!r}, level={self.level}, '
-                f'message={self.message!r}, values={self.values!r})')
-
-
-def _same_values(a: Any, b: Any) -> bool:
-    """Equality in which NaN equals NaN (a status that says 'nan' reads back equal)."""
-    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
-        return True
-    if isinstance(a, dict) and isinstance(b, dict):
-        return a.keys() == b.keys() and all(_same_values(a[k], b[k]) for k in a)
-    if isinstance(a, tuple) and isinstance(b, tuple):
-        return len(a) == len(b) and all(map(_same_values, a, b))
-    return a == b
-
-
-def _or(value: Any, default: Any) -> Any:
-    return default if value is None else value
-
-
-def _reason(message: str, error: Optional[str]) -> str:
-    """Return the reason a status' message gives for a verdict that is not force closure."""
-    if error is not None:
-        return ''
-    for prefix in (_NOT_CLOSURE_TEXT, _MARGINAL_NOT_CLOSURE_TEXT):
-        if message.startswith(prefix):
-            return message[len(prefix):]
-    return ''
-
-
-# ---------------------------------------------------------------------------------------------
-# Results -> bytes
+_FLOAT_COLUMNS = ('quality', 'q_p3', 'q_p4', 'epsilon', 'margin')
+# The method whose value fills each float column (quality: the primary method's).
+_COLUMN_METHODS = {'q_p3': 'p3', 'q_p4': 'p4', 'epsilon': 'epsilon', 'margin': 'exact'}
 
 
 def _friction_text(friction: Any) -> str:
     if isinstance(friction, (tuple, list, np.ndarray)):
-        return '[' + ', '.join(repr(float(f)) for f in friction) + ']'
+        return repr([float(f) for f in friction])
     if friction is None or math.isnan(float(friction)):
         return ''
     return repr(float(friction))
 
 
-def _result_columns(results: ResultsLike, start: int = 0,
-                    stop: Optional[int] = None) -> Dict[str, Any]:
-    """Return the values statuses ``start:stop`` are written from, column by column."""
+def _result_columns(results: ResultsLike, start: int, stop: int) -> Dict[str, Any]:
+    """
+    Return the values statuses ``start:stop`` are written from, column by column.
+
+    Float columns are ``(values, present)`` pairs of (S,) arrays; ``method`` is one str
+    for a BatchResult, else a list.
+    """
     if isinstance(results, BatchResult):
-        span = slice(start, len(results) if stop is None else stop)
-        valid = results.valid[span].tolist()
+        span = slice(start, stop)
+        valid = results.valid[span]
         count = len(valid)
         computed = results.methods
-
-        def floats(column: np.ndarray, method: Optional[str] = None) -> List[Optional[float]]:
-            if method is not None and method not in computed:
-                return [None] * count
-            return [v if ok else None for v, ok in zip(column[span].tolist(), valid)]
-
+        columns: Dict[str, Any] = {
+            name: (getattr(results, name)[span],
+                   valid if name == 'quality' or _COLUMN_METHODS[name] in computed
+                   else np.zeros(count, dtype=bool))
+            for name in _FLOAT_COLUMNS}
         reasons = results.reasons.get(results.method)
-        return {
-            'valid': valid, 'method': [results.method] * count,
-            'force_closure': results.force_closure[span].tolist(),
-            'quality': floats(results.quality),
-            'q_p3': floats(results.q_p3, 'p3'), 'q_p4': floats(results.q_p4, 'p4'),
-            'epsilon': floats(results.epsilon, 'epsilon'),
-            'margin': floats(results.margin, 'exact'),
-            'marginal': results.marginal[span].tolist(),
-            'n_contacts': results.n_contacts[span].tolist(), 'friction': results.friction[span],
-            'cone_edges': [results.cone_edges] * count,
-            'eval_time_us': results.eval_time_us[span].tolist(), 'error': results.errors[span],
-            'reason': [''] * count if reasons is None else reasons[span]}
-    results = list(results)[start:stop]
+        columns.update(
+            valid=valid, method=results.method, force_closure=results.force_closure[span],
+            marginal=results.marginal[span], n_contacts=results.n_contacts[span],
+            friction=results.friction[span],
+            cone_edges=np.full(count, results.cone_edges, dtype=np.int64),
+            eval_time_us=results.eval_time_us[span], error=results.errors[span],
+            reason=[''] * count if reasons is None else reasons[span])
+        return columns
+    chosen = list(results[start:stop])
+    valid = np.array([r.error is None for r in chosen], dtype=bool)
 
-    def column(name: str) -> List[Optional[float]]:
-        values = [getattr(r, name) for r in results]
-        return [None if v is None else float(v) for v in values]
+    def floats(name: str) -> Tuple[np.ndarray, np.ndarray]:
+        values = [getattr(r, name) for r in chosen]
+        if name == 'quality':
+            values = [v if ok else None for v, ok in zip(values, valid.tolist())]
+        return (np.array([math.nan if v is None else float(v) for v in values],
+                         dtype=np.float64),
+                np.array([v is not None for v in values], dtype=bool))
 
-    return {
-        'valid': [r.error is None for r in results], 'method': [r.method for r in results],
-        'force_closure': [bool(r.force_closure) for r in results],
-        'quality': [float(r.quality) if r.error is None else None for r in results],
-        'q_p3': column('q_p3'), 'q_p4': column('q_p4'), 'epsilon': column('epsilon'),
-        'margin': column('margin'), 'marginal': [bool(r.marginal) for r in results],
-        'n_contacts': [int(r.n_contacts) for r in results],
-        'friction': [r.friction for r in results],
-        'cone_edges': [int(r.cone_edges) for r in results],
-        'eval_time_us': [float(r.eval_time_us) for r in results],
-        'error': [r.error for r in results],
-        'reason': [r.reasons.get(r.method, '') for r in results]}
+    columns = {name: floats(name) for name in _FLOAT_COLUMNS}
+    columns.update(
+        valid=valid, method=[r.method for r in chosen],
+        force_closure=np.array([bool(r.force_closure) for r in chosen], dtype=bool),
+        marginal=np.array([bool(r.marginal) for r in chosen], dtype=bool),
+        n_contacts=np.array([int(r.n_contacts) for r in chosen], dtype=np.int64),
+        friction=[r.friction for r in chosen],
+        cone_edges=np.array([int(r.cone_edges) for r in chosen], dtype=np.int64),
+        eval_time_us=np.array([float(r.eval_time_us) for r in chosen], dtype=np.float64),
+        error=[r.error for r in chosen],
+        reason=[r.reasons.get(r.method, '') for r in chosen])
+    return columns
 
 
-def _messages(columns: Mapping[str, List[Any]]) -> List[str]:
-    out = []
-    for ok, method, closure, quality, marginal, reason, error in zip(
-            columns['valid'], columns['method'], columns['force_closure'], columns['quality'],
-            columns['marginal'], columns['reason'], columns['error']):
-        if not ok:
-            out.append(_INVALID_PREFIX + error)
-        elif closure:
-            label = _VALUE_LABELS.get(method, method)
-            out.append(f'{_FORCE_CLOSURE_PREFIX} ({method}, {label}={quality:.4g})')
-        else:
-            flag = ' (marginal)' if marginal else ''
-            out.append(f'{_NOT_FORCE_CLOSURE_PREFIX}{flag}: {reason}' if reason
-                       else f'{_NOT_FORCE_CLOSURE_PREFIX}{flag} ({method})')
+def _measure_columns(results: ResultsLike, start: int, stop: int,
+                     valid: np.ndarray) -> Dict[str, Tuple[np.ndarray, np.ndarray]]:
+    """
+    Return the planner measures computed for statuses ``start:stop``: (values, present).
+
+    Only the measures the results carry (:data:`MEASURE_KEYS`), each written for the valid
+    grasps; a status of a query that computed none has none of their keys.
+    """
+    out: Dict[str, Tuple[np.ndarray, np.ndarray]] = {}
+    chosen = None if isinstance(results, BatchResult) else list(results[start:stop])
+    for key in MEASURE_KEYS:
+        if chosen is None:
+            column = getattr(results, key)
+            if column is None:
+                continue
+            values = np.asarray(column[start:stop], dtype=np.float64)
+            out[key] = (values, valid & ~np.isnan(values))
+            continue
+        given = [getattr(r, key) for r in chosen]
+        if all(v is None for v in given):
+            continue
+        values = np.array([math.nan if v is None else float(v) for v in given],
+                          dtype=np.float64)
+        out[key] = (values, valid & ~np.isnan(values))
     return out
+
+
+def _messages(columns: Dict[str, Any]) -> List[str]:
+    """Each status' human message, kind by kind (invalid, force closure, not)."""
+    valid, closure = columns['valid'], columns['force_closure']
+    count = len(valid)
+    methods = columns['method']
+    messages = np.empty(count, dtype=object)
+    invalid = np.flatnonzero(~valid)
+    errors = columns['error']
+    messages[invalid] = [INVALID_PREFIX + errors[i] for i in invalid.tolist()]
+    closed = np.flatnonzero(valid & closure)
+    quality = columns['quality'][0][closed].tolist()
+    if isinstance(methods, str):
+        prefix = f'{FORCE_CLOSURE_PREFIX} ({methods}, {VALUE_LABELS.get(methods, methods)}='
+        messages[closed] = [f'{prefix}{q:.4g})' for q in quality]
+        methods = [methods] * count
+    else:
+        messages[closed] = [
+            f'{FORCE_CLOSURE_PREFIX} ({m}, {VALUE_LABELS.get(m, m)}={q:.4g})'
+            for m, q in zip([methods[i] for i in closed.tolist()], quality)]
+    reasons, marginal = columns['reason'], columns['marginal']
+    out = []
+    for index in np.flatnonzero(valid & ~closure).tolist():
+        flag = ' (marginal)' if marginal[index] else ''
+        reason = reasons[index]
+        out.append(f'{NOT_FORCE_CLOSURE_PREFIX}{flag}: {reason}' if reason
+                   else f'{NOT_FORCE_CLOSURE_PREFIX}{flag} ({methods[index]})')
+    messages[np.flatnonzero(valid & ~closure)] = out
+    return messages.tolist()
+
+
+def _friction_column(friction: Sequence[Any], valid: np.ndarray) -> TextColumn:
+    try:
+        values = np.array(friction, dtype=np.float64)      # None reads as NaN
+    except (TypeError, ValueError):                         # per-contact tuples of n_b
+        values = None
+    if values is None or values.ndim != 1:
+        return texts_to_column([_friction_text(f) if ok else ''
+                                for f, ok in zip(friction, valid.tolist())])
+    return numbers_to_column(values, valid & ~np.isnan(values))
+
+
+def _statuses_slice(results: ResultsLike, ids: np.ndarray, frame_id: str, start: int,
+                    stop: int) -> Tuple[np.ndarray, List[TextColumn]]:
+    """Return the levels and the text columns of statuses ``start:stop``."""
+    columns = _result_columns(results, start, stop)
+    valid, closure = columns['valid'], columns['force_closure']
+    count = len(valid)
+    zeros = np.zeros(count, dtype=np.int64)
+    slice_ids = ids[start:stop]
+    written: List[Tuple[np.ndarray, np.ndarray, TextColumn]] = []
+
+    def floats(name: str) -> TextColumn:
+        values, present = columns[name]
+        bits = np.where(present, np.asarray(values, dtype=np.float64).view(np.int64), 0)
+        for other_bits, other_present, text in written:     # q_p3 is p3's quality
+            if np.array_equal(other_present, present) and np.array_equal(other_bits, bits):
+                return text
+        text = numbers_to_column(values, present)
+        written.append((bits, present, text))
+        return text
+
+    method = columns['method']
+    values = {
+        'grasp_id': numbers_to_column(slice_ids, np.ones(count, dtype=bool)),
+        'force_closure': choice_column(('false', 'true'), closure.astype(np.int64)),
+        'method': (choice_column((method,), zeros) if isinstance(method, str)
+                   else texts_to_column(method)),
+        'marginal': choice_column(('false', 'true'), columns['marginal'].astype(np.int64)),
+        'n_contacts': numbers_to_column(columns['n_contacts'], np.ones(count, dtype=bool)),
+        'friction': _friction_column(columns['friction'], valid),
+        'cone_edges': numbers_to_column(columns['cone_edges'],
+                                        valid & (columns['cone_edges'] > 0)),
+        'eval_time_us': numbers_to_column(columns['eval_time_us'],
+                                          np.ones(count, dtype=bool)),
+        'error': texts_to_column([e or '' for e in columns['error']])}
+    values.update((name, floats(name)) for name in _FLOAT_COLUMNS)
+    text = [texts_to_column([f'{GRASP_STATUS_PREFIX}{g}' for g in slice_ids.tolist()]),
+            texts_to_column(_messages(columns)), choice_column((frame_id,), zeros)]
+    for key in VALUE_KEYS:
+        text += [choice_column((key,), zeros), values[key]]
+    for key, (measure, present) in _measure_columns(results, start, stop, valid).items():
+        text += [choice_column((key,), zeros), numbers_to_column(measure, present)]
+    levels = np.where(valid, np.where(closure, 0, 1), 2).astype(np.uint8)
+    return levels, text
 
 
 def results_to_cdr(results: ResultsLike, grasp_ids: Any, stamp: Tuple[int, int],
@@ -281,37 +258,11 @@ def results_to_cdr(results: ResultsLike, grasp_ids: Any, stamp: Tuple[int, int],
     count = len(results)
     if len(ids) != count:
         raise ValueError(f'{count} results but {len(ids)} grasp ids')
-    slices = (_statuses_slice(results, ids, start, min(start + STATUS_SLICE, count))
+    frame_id = str(frame_id)
+    slices = (_statuses_slice(results, ids, frame_id, start, min(start + STATUS_SLICE, count))
               for start in range(0, count, STATUS_SLICE))
-    return write_diagnostic_array_slices((int(stamp[0]), int(stamp[1])), str(frame_id), count,
-                                         str(frame_id), VALUE_KEYS, slices)
-
-
-def _statuses_slice(results: ResultsLike, ids: np.ndarray, start: int,
-                    stop: int) -> Tuple[List[int], List[str], List[str], List[List[str]]]:
-    """Return the levels, names, messages and value texts of statuses ``start:stop``."""
-    columns = _result_columns(results, start, stop)
-    valid = columns['valid']
-    slice_ids = ids[start:stop].tolist()
-
-    def floats(name: str) -> List[str]:
-        return ['' if v is None else repr(v) for v in columns[name]]
-
-    texts = [
-        [str(g) for g in slice_ids],
-        ['true' if f else 'false' for f in columns['force_closure']],
-        columns['method'], floats('quality'), floats('q_p3'), floats('q_p4'),
-        floats('epsilon'), floats('margin'),
-        ['true' if m else 'false' for m in columns['marginal']],
-        [str(n) for n in columns['n_contacts']],
-        [_friction_text(f) if ok else '' for f, ok in zip(columns['friction'], valid)],
-        [str(m) if ok and m > 0 else '' for m, ok in zip(columns['cone_edges'], valid)],
-        [repr(t) for t in columns['eval_time_us']],
-        [e or '' for e in columns['error']]]
-    levels = [(0 if closure else 1) if ok else 2
-              for ok, closure in zip(valid, columns['force_closure'])]
-    return (levels, [f'{GRASP_STATUS_PREFIX}{g}' for g in slice_ids], _messages(columns),
-            texts)
+    return write_diagnostic_array_slices((int(stamp[0]), int(stamp[1])), frame_id, count,
+                                         slices)
 
 
 def query_error_to_cdr(error: Union[str, BaseException], stamp: Tuple[int, int],
@@ -341,7 +292,7 @@ def query_error_to_cdr(error: Union[str, BaseException], stamp: Tuple[int, int],
     texts.update(force_closure='false', marginal='false', method=method, error=text)
     return write_diagnostic_array(
         (int(stamp[0]), int(stamp[1])), str(frame_id), [2], [QUERY_STATUS_NAME],
-        [_INVALID_PREFIX + text], str(frame_id), VALUE_KEYS, [[texts[k]] for k in VALUE_KEYS])
+        [INVALID_PREFIX + text], str(frame_id), VALUE_KEYS, [[texts[k]] for k in VALUE_KEYS])
 
 
 def query_error_to_diagnostic_array(error: Union[str, BaseException], header: Header,
@@ -358,158 +309,3 @@ def results_to_diagnostic_array(results: ResultsLike, grasp_ids: Any,
     return deserialize_message(
         results_to_cdr(results, grasp_ids, stamp_to_tuple(header.stamp), header.frame_id),
         DiagnosticArray)
-
-
-# ---------------------------------------------------------------------------------------------
-# Bytes -> statuses -> results
-
-
-def _parse_bool(key: str, text: str) -> bool:
-    if text == 'true':
-        return True
-    if text == 'false':
-        return False
-    raise ValueError(f"value '{key}' is {text!r}; expected 'true' or 'false'")
-
-
-def _parse_friction(key: str, text: str) -> Union[float, Tuple[float, ...]]:
-    if text.startswith('['):
-        inner = text.strip('[]').strip()
-        return tuple(float(f) for f in inner.split(',')) if inner else ()
-    return float(text)
-
-
-def _parse_column(key: str, texts: List[str]) -> List[Any]:
-    """Parse one key's value texts ('' is None); keys not of the node's stay text."""
-    if key in ('force_closure', 'marginal'):
-        return [None if not t else t == 'true' if t in ('true', 'false') else _parse_bool(key, t)
-                for t in texts]
-    if key in ('grasp_id', 'n_contacts', 'cone_edges'):
-        return [int(t) if t else None for t in texts]
-    if key in ('quality', 'q_p3', 'q_p4', 'epsilon', 'margin', 'eval_time_us'):
-        return [float(t) if t else None for t in texts]
-    if key == 'friction':
-        return [_parse_friction(key, t) if t else None for t in texts]
-    return [t or None for t in texts]
-
-
-def cdr_to_statuses(data: bytes) -> Tuple[Tuple[int, int], str, List[GraspStatus]]:
-    """
-    Read a serialized result message back (the inverse of :func:`results_to_cdr`).
-
-    Statuses whose name is neither ``grasp_quality/grasp/<id>`` nor ``grasp_quality/query``
-    (the MAC of :func:`~.answer_auth.sign_result`, say) are skipped.  Values are parsed back
-    exactly (``repr`` round-trips a float64), key by key over all statuses.
-
-    Parameters
-    ----------
-    data : bytes-like
-        The CDR bytes received on ``~/result``.
-
-    Returns
-    -------
-    stamp : (int, int)
-        The header stamp ``(sec, nanosec)``.
-    frame_id : str
-        The header frame id.
-    statuses : list of GraspStatus
-        In message order.
-
-    Raises
-    ------
-    ValueError
-        The bytes are not a serialized DiagnosticArray (a :class:`~.cdr.CdrError` saying
-        where), a grasp id is not an integer, or a value cannot be parsed.
-
-    """
-    array = read_diagnostic_array(data)
-    kept = []
-    ids: List[Optional[int]] = []
-    for status in array.status:
-        if status.name == QUERY_STATUS_NAME:
-            ids.append(None)
-        elif status.name.startswith(GRASP_STATUS_PREFIX):
-            ids.append(int(status.name[len(GRASP_STATUS_PREFIX):]))
-        else:
-            continue
-        kept.append(status)
-    if all(len(s.values) == len(VALUE_KEYS) for s in kept) and all(
-            tuple(k for k, _ in s.values) == VALUE_KEYS for s in kept):
-        keys = VALUE_KEYS          # the node's keys, in its order: read column by column
-        rows = [[v for _, v in s.values] for s in kept]
-    else:
-        keys = tuple(dict.fromkeys(VALUE_KEYS + tuple(k for s in kept for k, _ in s.values)))
-        maps = [dict(s.values) for s in kept]
-        rows = [[m.get(k, '') for k in keys] for m in maps]
-    columns = [_parse_column(key, list(texts)) for key, texts in zip(keys, zip(*rows))]
-    values = zip(*columns) if columns else ([] for _ in kept)
-    statuses = [GraspStatus(s.name, s.level, s.message, s.hardware_id, grasp_id,
-                            dict(zip(keys, row)))
-                for s, grasp_id, row in zip(kept, ids, values)]
-    return array.stamp, array.frame_id, statuses
-
-
-def diagnostic_array_to_statuses(msg: DiagnosticArray) -> List[GraspStatus]:
-    """Read a result message object back: :func:`cdr_to_statuses` of its bytes."""
-    return cdr_to_statuses(serialize_message(msg))[2]
-
-
-def statuses_to_batch(statuses: Sequence[GraspStatus]) -> Tuple[np.ndarray, BatchResult]:
-    """
-    Gather grasp statuses into one BatchResult, column by column.
-
-    Parameters
-    ----------
-    statuses : sequence of GraspStatus
-        B grasp statuses of one answer (no query-level error), as :func:`cdr_to_statuses`
-        reads them.
-
-    Returns
-    -------
-    ids : (B,) ndarray of int64
-        The grasp ids.
-    results : BatchResult
-        The values sent: ``method`` is the statuses' method, and the only one in
-        ``methods`` and ``verdicts``, since an answer carries its verdict alone; the
-        columns ``q_p3, q_p4, margin, epsilon`` hold the values of the other methods the
-        node computed (NaN where it sent none; ``z_star`` and ``object_radius`` are not
-        sent, NaN), ``dimension`` is 3.
-
-    Raises
-    ------
-    ValueError
-        A query-level error among the statuses, or statuses of different methods.
-
-    """
-    if any(s.is_query_error for s in statuses):
-        raise ValueError('a query-level error status has no grasp result')
-    values = [s.values for s in statuses]
-    methods = {v['method'] or '' for v in values}
-    if len(methods) > 1:
-        raise ValueError(f'statuses of one answer name different methods: {sorted(methods)}')
-    method = methods.pop() if methods else ''
-    count = len(values)
-
-    def column(key: str, default: Any, dtype: Any) -> np.ndarray:
-        return np.array([_or(v[key], default) for v in values], dtype=dtype)
-
-    errors = [v['error'] for v in values]
-    valid = np.array([e is None for e in errors], dtype=bool)
-    force_closure = column('force_closure', False, bool)
-    edges = [v['cone_edges'] for v in values if v['cone_edges'] is not None]
-    nan = np.full(count, math.nan)
-    results = BatchResult(
-        method=method, methods=(method,), force_closure=force_closure,
-        quality=column('quality', math.nan, np.float64),
-        marginal=column('marginal', False, bool), valid=valid,
-        q_p3=column('q_p3', math.nan, np.float64), q_p4=column('q_p4', math.nan, np.float64),
-        margin=column('margin', math.nan, np.float64), z_star=nan,
-        epsilon=column('epsilon', math.nan, np.float64), object_radius=nan.copy(),
-        eval_time_us=column('eval_time_us', 0.0, np.float64),
-        n_contacts=column('n_contacts', 0, np.int64),
-        dimension=np.full(count, 3, dtype=np.int64),
-        friction=[_or(v['friction'], math.nan) for v in values],
-        verdicts={method: force_closure & valid},
-        reasons={method: [_reason(s.message, e) for s, e in zip(statuses, errors)]},
-        errors=errors, cone_edges=int(edges[0]) if edges else 0)
-    return np.array([s.grasp_id for s in statuses], dtype=np.int64), results

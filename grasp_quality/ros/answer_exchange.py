@@ -1,0 +1,259 @@
+"""
+One query out, its answer back: the topic exchange under ``GraspQualityClient``.
+
+:class:`AnswerExchange` publishes a query (a ``sensor_msgs/PointCloud2``, as a message or
+its CDR bytes) on ``<namespace>/contacts`` with a header stamp unique in this process
+(:meth:`AnswerExchange.new_stamp`) and spins the executor until the
+``diagnostic_msgs/DiagnosticArray`` on ``<namespace>/result`` with that stamp and frame id
+arrives.  The subscription takes raw bytes and reads only their header, so answers to other
+clients' queries cost nothing; the caller decodes its own answer.
+
+Trust: without a key, an answer counts only while the result topic has no publisher but the
+node addressed (else :class:`~.client_errors.ForeignPublisherError`, naming them); with a
+key, only answers whose HMAC-SHA256 verifies (:func:`~.answer_auth.verify_result`) count,
+and a call that got only forged ones raises
+:class:`~.answer_auth.AnswerAuthenticationError`.
+"""
+
+import threading
+import time
+from typing import Dict, Optional, Tuple, Union
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock_type import ClockType
+from rclpy.executors import Executor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
+from rclpy.task import Future
+from sensor_msgs.msg import PointCloud2
+
+from .answer_auth import AnswerAuthenticationError, verify_result
+from .cdr import read_header
+from .client_errors import ForeignPublisherError, NodeNotFoundError, ResultTimeoutError
+from .spinning import spin_until_done
+
+__all__ = ['AnswerExchange']
+
+# Longest single executor wait while polling for discovery, seconds.
+POLL_S = 0.01
+# Once the topics have matched, give the node's side of the match this long to complete
+# before the first query goes out (DDS matches each direction separately, and the node's
+# result writer drops a volatile sample for a reader it has not matched yet).
+_SETTLE_S = 0.1
+
+# Stamps are unique within the process, over every client.
+_stamp_lock = threading.Lock()
+_last_stamp_ns = 0
+
+
+def _unique_stamp(now_ns: int) -> Tuple[int, int]:
+    global _last_stamp_ns
+    with _stamp_lock:
+        ns = max(int(now_ns), _last_stamp_ns + 1)
+        _last_stamp_ns = ns
+    return divmod(ns, 1_000_000_000)
+
+
+def _qualified(namespace: str, name: str) -> str:
+    return namespace.rstrip('/') + '/' + name
+
+
+class AnswerExchange:
+    """
+    The contacts publisher and result subscription of a client, and the wait in between.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Where the publisher and the subscription are created.
+    executor : rclpy.executors.Executor
+        Spun while waiting; it holds ``node``.
+    namespace : str
+        ``/<name>`` of the node addressed: ``<namespace>/contacts`` and ``/result``.
+    qos : rclpy.qos.QoSProfile
+        Of both endpoints.
+    key : bytes, optional
+        The shared answer key; None to accept answers while no one else publishes.
+
+    """
+
+    def __init__(self, node: Node, executor: Executor, namespace: str, qos: QoSProfile,
+                 key: Optional[bytes]) -> None:
+        self.node = node
+        self.executor = executor
+        self.namespace = namespace
+        self.contacts_topic = f'{namespace}/contacts'
+        self.result_topic = f'{namespace}/result'
+        self._key = key
+        self._pending: Dict[Tuple[int, int, str], Future] = {}
+        self._lock = threading.Lock()
+        self._settled = False
+        self._rejected_error: Optional[AnswerAuthenticationError] = None
+        self.publisher = node.create_publisher(PointCloud2, self.contacts_topic, qos)
+        self.subscription = node.create_subscription(
+            DiagnosticArray, self.result_topic, self._on_result, qos, raw=True)
+
+    def cancel(self) -> None:
+        """Cancel every query still waiting (the client is closing)."""
+        with self._lock:
+            for future in self._pending.values():
+                future.cancel()
+            self._pending.clear()
+
+    # Discovery ---------------------------------------------------------------------------
+
+    @property
+    def connected(self) -> bool:
+        """Tell whether a node subscribes to the contacts and publishes the results."""
+        return (self.publisher.get_subscription_count() > 0
+                and self.subscription.get_publisher_count() > 0)
+
+    def _spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while True:
+            remaining = end - time.monotonic()
+            if remaining <= 0:
+                return
+            self.executor.spin_once(timeout_sec=min(POLL_S, remaining))
+
+    def wait_connected(self, deadline: float) -> bool:
+        """Spin until :attr:`connected` or the monotonic ``deadline``; whether connected."""
+        if self.connected:
+            return True
+        self._settled = False
+        while not self.connected:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return False
+            self.executor.spin_once(timeout_sec=min(POLL_S, remaining))
+        return True
+
+    def settle(self, deadline: float) -> None:
+        """Once after each new match, let the node's side of it complete."""
+        if not self._settled:
+            self._spin_for(max(0.0, min(_SETTLE_S, deadline - time.monotonic())))
+            self._settled = True
+
+    def not_found(self, timeout: float) -> NodeNotFoundError:
+        """Return the error saying which of the two topics no node matched."""
+        missing = []
+        if self.publisher.get_subscription_count() == 0:
+            missing.append(f'nothing subscribes to {self.contacts_topic}')
+        if self.subscription.get_publisher_count() == 0:
+            missing.append(f'nothing publishes {self.result_topic}')
+        return NodeNotFoundError(
+            f'no grasp_quality node answered on {self.contacts_topic} within {timeout:g} s '
+            f"— is it running? ({' and '.join(missing)}; the node and this client need the "
+            'same ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE)', self.contacts_topic,
+            timeout)
+
+    # Answers -----------------------------------------------------------------------------
+
+    def new_stamp(self) -> Tuple[int, int]:
+        """Return ``(sec, nanosec)`` of the node's clock, unique within this process."""
+        clock = self.node.get_clock()
+        # The node's ROS clock is the system clock unless simulated time is on; reading
+        # the system clock directly skips building rclpy Time objects on every query.
+        if clock.clock_type == ClockType.ROS_TIME and not clock.ros_time_is_active:
+            return _unique_stamp(time.time_ns())
+        now = clock.now().nanoseconds
+        if now <= 0:  # simulated time before the first /clock message
+            now = time.time_ns()
+        return _unique_stamp(now)
+
+    def _on_result(self, data: bytes) -> None:
+        key = read_header(data)
+        if key is None:  # not plain CDR: decode it all to find the header
+            header = deserialize_message(data, DiagnosticArray).header
+            key = (int(header.stamp.sec), int(header.stamp.nanosec), str(header.frame_id))
+        with self._lock:
+            future = self._pending.get(key)
+        if future is None or future.done():
+            return
+        if self._key is not None:
+            try:
+                verify_result(data, self._key)
+            except AnswerAuthenticationError as error:
+                self._rejected_error = error     # dropped: the node's answer may follow
+                return
+        with self._lock:
+            self._pending.pop(key, None)
+        future.set_result(data)
+
+    def _check_publishers(self) -> None:
+        """Raise ForeignPublisherError while another node publishes results (no key)."""
+        if self._key is not None:
+            return
+        infos = self.node.get_publishers_info_by_topic(self.result_topic)
+        names = [_qualified(info.node_namespace, info.node_name) for info in infos]
+        others = sorted({name for name in names if name != self.namespace})
+        # DDS matches a writer before its node's name is known to the graph: a matched
+        # writer the graph does not show yet is someone else's too.
+        unnamed = self.subscription.get_publisher_count() - len(names)
+        if others or unnamed > 0:
+            listed = ', '.join(others + ['an endpoint not in the graph yet'] * (unnamed > 0))
+            raise ForeignPublisherError(
+                f'{self.result_topic} has publishers other than {self.namespace}: {listed}; '
+                "their answers cannot be told from the node's, so none is accepted until "
+                "they are gone (or use key_file with the node's auth_key_file)", others)
+
+    def exchange(self, query: Union[PointCloud2, bytes], stamp: Tuple[int, int],
+                 frame_id: str, timeout: float) -> bytes:
+        """
+        Publish a query and return its answer's bytes.
+
+        Parameters
+        ----------
+        query : sensor_msgs.msg.PointCloud2 or bytes
+            The query, as a message or its CDR bytes, with header ``stamp`` and ``frame_id``.
+        stamp : (int, int)
+            Its stamp, unique among the queries waiting.
+        frame_id : str
+            Its frame id.
+        timeout : float
+            Seconds for discovery and answer together.
+
+        Returns
+        -------
+        bytes
+            The answer, authenticated when there is a key.
+
+        Raises
+        ------
+        NodeNotFoundError, ResultTimeoutError, AnswerAuthenticationError,
+        ForeignPublisherError
+            See the module's description.
+
+        """
+        deadline = time.monotonic() + timeout
+        if not self.wait_connected(deadline):
+            raise self.not_found(timeout)
+        self.settle(deadline)
+        key = stamp + (frame_id,)
+        future = Future()
+        with self._lock:
+            if key in self._pending:
+                raise ValueError(f'a query with stamp {stamp} and frame '
+                                 f'{frame_id!r} is already waiting')
+            self._pending[key] = future
+        self._rejected_error = None
+        try:
+            self.publisher.publish(query)
+            spin_until_done(self.executor, future, deadline - time.monotonic())
+        finally:
+            with self._lock:
+                self._pending.pop(key, None)
+        if not future.done() or future.cancelled():
+            if self._rejected_error is not None:
+                raise AnswerAuthenticationError(
+                    f'only answers that failed authentication came on {self.result_topic} '
+                    f'within {timeout:g} s (query stamp {stamp[0]}.{stamp[1]:09d}): '
+                    f'{self._rejected_error}')
+            raise ResultTimeoutError(
+                f'no grasp_quality node answered on {self.result_topic} within {timeout:g} s '
+                f'(query stamp {stamp[0]}.{stamp[1]:09d} sent on {self.contacts_topic}) — '
+                'is it running, and not overloaded?', self.result_topic, timeout)
+        # Checked once the answer is in: a writer that sent it is matched, so it shows.
+        self._check_publishers()
+        return future.result()
