@@ -1,11 +1,12 @@
 """
 Contact clouds: a ``sensor_msgs/msg/PointCloud2``'s CDR bytes to and from arrays.
 
-One reader, :func:`cdr_to_contacts` (bytes -> :class:`ContactCloud`), and one writer,
-:func:`contacts_to_cdr` (arrays -> bytes); :func:`grasps_to_cdr` packs many grasps into one
-cloud through it.  A message object is ``rclpy.serialization.serialize_message`` (or
-``deserialize_message``) away: :func:`cloud_to_contacts` and :func:`contacts_to_cloud` are
-exactly that.
+One reader, :func:`cdr_to_contacts` (bytes -> :class:`ContactCloud`), here, and one
+writer, :func:`contacts_to_cdr` (arrays -> bytes; :func:`grasps_to_cdr` packs many grasps
+into one cloud through it), in :mod:`grasp_quality.ros.cloud_writer` and exported from
+here too; the field tables are :mod:`grasp_quality.ros.cloud_layout`.  A message object is
+``rclpy.serialization.serialize_message`` (or ``deserialize_message``) away:
+:func:`cloud_to_contacts` and :func:`contacts_to_cloud` are exactly that.
 
 Reading is vectorised numpy: a structured dtype built from the ``PointField`` list
 (offsets, ``itemsize = point_step``, byte order from ``is_bigendian``) is laid over the
@@ -17,42 +18,17 @@ import contextlib
 from typing import Any, Dict, Mapping, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
-from rclpy.serialization import deserialize_message, serialize_message
-from sensor_msgs.msg import PointCloud2, PointField
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import PointCloud2
 
-from .cdr import CdrError, read_point_cloud2, write_point_cloud2
-from .header import stamp_to_tuple, StampLike
+from .cdr import CdrError, read_point_cloud2
+from .cloud_layout import (DATATYPE_CODES, DATATYPE_NAMES, DATATYPE_SIZES, DEFAULT_MAX_POINTS,
+                           FLOAT_TYPES, INT_TYPES, OPTIONAL_FIELDS, REQUIRED_FIELDS)
+from .cloud_writer import contacts_to_cdr, contacts_to_cloud, grasps_to_cdr, grasps_to_cloud
 
 __all__ = ['CloudFormatError', 'ContactCloud', 'DEFAULT_MAX_POINTS', 'REQUIRED_FIELDS',
            'OPTIONAL_FIELDS', 'cdr_to_contacts', 'cloud_to_contacts', 'contacts_to_cdr',
            'contacts_to_cloud', 'grasps_to_cdr', 'grasps_to_cloud']
-
-#: Default cap on ``height * width`` (the node's ``max_points_per_message``).
-DEFAULT_MAX_POINTS = 1_000_000
-
-#: Fields every contact cloud must carry, FLOAT32 or FLOAT64, count 1.
-REQUIRED_FIELDS: Tuple[str, ...] = ('x', 'y', 'z', 'normal_x', 'normal_y', 'normal_z')
-
-#: Optional fields: ``grasp_id`` (an integer type) and ``friction`` (FLOAT32 or FLOAT64).
-OPTIONAL_FIELDS: Tuple[str, ...] = ('grasp_id', 'friction')
-
-_DATATYPE_NAMES: Mapping[int, str] = {
-    PointField.INT8: 'INT8', PointField.UINT8: 'UINT8', PointField.INT16: 'INT16',
-    PointField.UINT16: 'UINT16', PointField.INT32: 'INT32', PointField.UINT32: 'UINT32',
-    PointField.FLOAT32: 'FLOAT32', PointField.FLOAT64: 'FLOAT64'}
-
-# numpy type codes without byte order; the order is added from ``is_bigendian``.
-_DATATYPE_CODES: Mapping[int, str] = {
-    PointField.INT8: 'i1', PointField.UINT8: 'u1', PointField.INT16: 'i2',
-    PointField.UINT16: 'u2', PointField.INT32: 'i4', PointField.UINT32: 'u4',
-    PointField.FLOAT32: 'f4', PointField.FLOAT64: 'f8'}
-
-_DATATYPE_SIZES: Mapping[int, int] = {
-    datatype: np.dtype(code).itemsize for datatype, code in _DATATYPE_CODES.items()}
-
-_FLOAT_TYPES = frozenset((PointField.FLOAT32, PointField.FLOAT64))
-_INT_TYPES = frozenset((PointField.INT8, PointField.UINT8, PointField.INT16,
-                        PointField.UINT16, PointField.INT32, PointField.UINT32))
 
 
 class CloudFormatError(ValueError):
@@ -180,7 +156,7 @@ class ContactCloud:
 
 
 def _datatype_name(datatype: int) -> str:
-    name = _DATATYPE_NAMES.get(datatype)
+    name = DATATYPE_NAMES.get(datatype)
     return f'{name} ({datatype})' if name else f'{datatype} (unknown)'
 
 
@@ -206,11 +182,11 @@ def _check_fields(fields: Sequence[Any]) -> Dict[str, Any]:
         if pf.count != 1:
             raise CloudFormatError(f"field '{name}' has count {pf.count}; expected 1")
         if name == 'grasp_id':
-            if pf.datatype not in _INT_TYPES:
+            if pf.datatype not in INT_TYPES:
                 raise CloudFormatError(
                     f"field 'grasp_id' has datatype {_datatype_name(pf.datatype)}; expected "
                     'an integer type (INT8, UINT8, INT16, UINT16, INT32 or UINT32)')
-        elif pf.datatype not in _FLOAT_TYPES:
+        elif pf.datatype not in FLOAT_TYPES:
             raise CloudFormatError(
                 f"field '{name}' has datatype {_datatype_name(pf.datatype)}; "
                 'expected FLOAT32 or FLOAT64')
@@ -219,7 +195,7 @@ def _check_fields(fields: Sequence[Any]) -> Dict[str, Any]:
 
 def _check_placement(fields: Mapping[str, Any], point_step: int) -> None:
     """Check that the used fields fit in ``point_step`` and do not overlap."""
-    sizes = {name: _DATATYPE_SIZES[pf.datatype] for name, pf in fields.items()}
+    sizes = {name: DATATYPE_SIZES[pf.datatype] for name, pf in fields.items()}
     needed = sum(sizes.values())
     if point_step < needed:
         raise CloudFormatError(
@@ -280,12 +256,12 @@ def _run(fields: Mapping[str, Any], names: Sequence[str], order: str) -> Optiona
     if names[0] not in fields:
         return None
     first = fields[names[0]]
-    size = _DATATYPE_SIZES[first.datatype]
+    size = DATATYPE_SIZES[first.datatype]
     for k, name in enumerate(names):
         pf = fields[name]
         if pf.datatype != first.datatype or pf.offset != first.offset + k * size:
             return None
-    return int(first.offset), order + _DATATYPE_CODES[first.datatype], size
+    return int(first.offset), order + DATATYPE_CODES[first.datatype], size
 
 
 def _reading(found: Mapping[str, Any], point_step: int, big_endian: bool) -> _Reading:
@@ -294,7 +270,7 @@ def _reading(found: Mapping[str, Any], point_step: int, big_endian: bool) -> _Re
     names = list(found)
     dtype = np.dtype({
         'names': names,
-        'formats': [order + _DATATYPE_CODES[found[n].datatype] for n in names],
+        'formats': [order + DATATYPE_CODES[found[n].datatype] for n in names],
         'offsets': [int(found[n].offset) for n in names],
         'itemsize': point_step})
     block = REQUIRED_FIELDS + (('friction',) if 'friction' in found else ())
@@ -440,265 +416,3 @@ def cloud_to_contacts(msg: PointCloud2,
 
     """
     return cdr_to_contacts(serialize_message(msg), max_points)
-
-
-# ---------------------------------------------------------------------------------------------
-# Arrays -> bytes
-
-
-def _float_code(dtype: Any) -> Tuple[str, int]:
-    dt = np.dtype(dtype)
-    if dt == np.float32:
-        return 'f4', PointField.FLOAT32
-    if dt == np.float64:
-        return 'f8', PointField.FLOAT64
-    raise ValueError(f'dtype must be float32 or float64, not {dt}')
-
-
-class _PackedContacts(NamedTuple):
-    """The point data of a one-row contact cloud and its layout."""
-
-    fields: Sequence[Tuple[str, int, int, int]]     # (name, offset, datatype, count)
-    point_step: int
-    width: int
-    data: bytes
-    is_dense: bool
-
-
-def _block_fields(datatype: int, with_friction: bool) -> Tuple[Tuple[str, int, int, int], ...]:
-    """Return the fields of a cloud of one float type: x..normal_z, then friction."""
-    names = REQUIRED_FIELDS + (('friction',) if with_friction else ())
-    size = _DATATYPE_SIZES[datatype]
-    return tuple((name, k * size, datatype, 1) for k, name in enumerate(names))
-
-
-def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: Any = None,
-                    frame_id: str = 'object', stamp: StampLike = None,
-                    dtype: Any = np.float32, big_endian: bool = False) -> bytes:
-    """
-    Write contacts as a serialized PointCloud2.
-
-    The fields are packed in the order ``x, y, z, normal_x, normal_y, normal_z``, then
-    ``grasp_id`` (UINT32, or INT32 when an id is negative) and ``friction`` when given;
-    ``height`` is 1 and ``row_step = width * point_step``.
-
-    Parameters
-    ----------
-    points : (P, 3) array_like
-        Contact points.
-    normals : (P, 3) array_like
-        Contact normals.
-    grasp_ids : (P,) array_like of int, optional
-        Grasp of each contact; no ``grasp_id`` field when omitted.
-    friction : float or (P,) array_like, optional
-        Per-contact friction coefficient; no ``friction`` field when omitted.
-    frame_id : str
-        The object frame.
-    stamp : builtin_interfaces.msg.Time or (sec, nanosec) tuple, optional
-        The query stamp; zero when omitted.
-    dtype : numpy dtype
-        ``np.float32`` or ``np.float64``, for the coordinates, normals and friction.
-    big_endian : bool
-        Write big-endian point data (``is_bigendian`` true).
-
-    Returns
-    -------
-    bytes
-        A CDR-serialized ``sensor_msgs/msg/PointCloud2``; rclpy publishers take it as it is.
-
-    Raises
-    ------
-    ValueError
-        Shapes disagree, ``dtype`` is not a float type, or ids are not integers that fit
-        in 32 bits.
-
-    """
-    packed = _pack_contacts(points, normals, grasp_ids, friction, dtype, big_endian)
-    return write_point_cloud2(
-        _stamp_pair(stamp), str(frame_id), 1, packed.width, packed.fields, big_endian,
-        packed.point_step, packed.point_step * packed.width, packed.data, packed.is_dense)
-
-
-def contacts_to_cloud(*args: Any, **kwargs: Any) -> PointCloud2:
-    """Write contacts as a PointCloud2 message: :func:`contacts_to_cdr`, deserialized."""
-    return deserialize_message(contacts_to_cdr(*args, **kwargs), PointCloud2)
-
-
-def _stamp_pair(stamp: StampLike) -> Tuple[int, int]:
-    if stamp is None:
-        return 0, 0
-    if isinstance(stamp, tuple):
-        return int(stamp[0]), int(stamp[1])
-    return stamp_to_tuple(stamp)
-
-
-def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dtype: Any,
-                   big_endian: bool) -> _PackedContacts:
-    """Check and pack contacts as :func:`contacts_to_cdr` documents."""
-    code, datatype = _float_code(dtype)
-    pts = np.asarray(points, dtype=np.float64)
-    nrm = np.asarray(normals, dtype=np.float64)
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise ValueError(f'points must have shape (P, 3), not {pts.shape}')
-    if nrm.shape != pts.shape:
-        raise ValueError(f'normals must have shape {pts.shape}, not {nrm.shape}')
-    n_points = pts.shape[0]
-    order = '>' if big_endian else '<'
-
-    ids = None
-    if grasp_ids is not None:
-        ids = np.asarray(grasp_ids)
-        if ids.shape != (n_points,):
-            raise ValueError(f'grasp_ids must have shape ({n_points},), not {ids.shape}')
-        if ids.size and not np.issubdtype(ids.dtype, np.integer):
-            raise ValueError(f'grasp_ids must be integers, not {ids.dtype}')
-        ids = ids.astype(np.int64)
-        negative = bool(ids.size) and int(ids.min()) < 0
-        info = np.iinfo(np.int32 if negative else np.uint32)
-        if ids.size and (int(ids.min()) < info.min or int(ids.max()) > info.max):
-            raise ValueError(f'grasp_ids must fit in {info.dtype}')
-
-    mu = None
-    if friction is not None:
-        mu = np.asarray(friction, dtype=np.float64)
-        if mu.shape not in ((), (n_points,)):
-            raise ValueError(f'friction must be a scalar or have shape ({n_points},), '
-                             f'not {mu.shape}')
-
-    if ids is None:  # one float type throughout: the point data is one (P, k) array
-        block = np.empty((n_points, 6 if mu is None else 7), dtype=order + code)
-        block[:, 0:3] = pts
-        block[:, 3:6] = nrm
-        if mu is not None:
-            block[:, 6] = mu
-        # Checked before any conversion: a float64 too large for float32 is still finite.
-        finite = np.isfinite(block[:, 0:6] if code == 'f8' else np.concatenate((pts, nrm)))
-        return _PackedContacts(
-            fields=_block_fields(datatype, mu is not None),
-            point_step=block.shape[1] * _DATATYPE_SIZES[datatype], width=n_points,
-            data=block.tobytes(), is_dense=bool(finite.all()))
-    is_dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
-    negative = bool(ids.size) and int(ids.min()) < 0
-    names = list(REQUIRED_FIELDS) + ['grasp_id']
-    formats = [order + code] * len(REQUIRED_FIELDS) + [order + ('i4' if negative else 'u4')]
-    types = [datatype] * len(REQUIRED_FIELDS) + [
-        PointField.INT32 if negative else PointField.UINT32]
-    if mu is not None:
-        names.append('friction')
-        formats.append(order + code)
-        types.append(datatype)
-    packed = np.dtype({'names': names, 'formats': formats})
-    array = np.empty(n_points, dtype=packed)
-    for k, name in enumerate(('x', 'y', 'z')):
-        array[name] = pts[:, k]
-    for k, name in enumerate(('normal_x', 'normal_y', 'normal_z')):
-        array[name] = nrm[:, k]
-    array['grasp_id'] = ids
-    if mu is not None:
-        array['friction'] = mu
-
-    return _PackedContacts(
-        fields=[(name, packed.fields[name][1], t, 1) for name, t in zip(names, types)],
-        point_step=packed.itemsize, width=n_points, data=array.tobytes(), is_dense=is_dense)
-
-
-def _flatten_grasps(value: Any, name: str) -> Tuple[np.ndarray, np.ndarray]:
-    """Return (P, 3) rows and (B,) counts of a (B, n, 3) array or a list of (n_b, 3)."""
-    if isinstance(value, np.ndarray):
-        if value.ndim != 3 or value.shape[2] != 3:
-            raise ValueError(f'{name} must be a (B, n, 3) array or a list of (n_b, 3) '
-                             f'arrays, not an array of shape {value.shape}')
-        rows = np.asarray(value, dtype=np.float64).reshape(-1, 3)
-        return rows, np.full(value.shape[0], value.shape[1], dtype=np.int64)
-    parts = [np.asarray(v, dtype=np.float64) for v in value]
-    for b, part in enumerate(parts):
-        if part.ndim != 2 or part.shape[1] != 3:
-            raise ValueError(f'grasp {b}: {name} must have shape (n_b, 3), not {part.shape}')
-    counts = np.array([part.shape[0] for part in parts], dtype=np.int64)
-    rows = np.concatenate(parts) if parts else np.empty((0, 3))
-    return rows, counts
-
-
-def grasps_to_cdr(points: Any, normals: Any, friction: Any = None, grasp_ids: Any = None,
-                  frame_id: str = 'object', stamp: StampLike = None, dtype: Any = np.float32,
-                  big_endian: bool = False) -> bytes:
-    """
-    Write many grasps as one serialized contact PointCloud2 (through :func:`contacts_to_cdr`).
-
-    Parameters
-    ----------
-    points : (B, n, 3) array_like or list of (n_b, 3) array_like
-        Contact points of each grasp.
-    normals : (B, n, 3) array_like or list of (n_b, 3) array_like
-        Contact normals of each grasp, shaped like ``points``.
-    friction : float, (B,) array_like, (B, n) array_like or list of (n_b,) array_like, optional
-        Friction per cloud, per grasp or per contact; no ``friction`` field when omitted.
-    grasp_ids : (B,) array_like of int, optional
-        Id of each grasp; ``0 .. B-1`` when omitted.
-    frame_id : str
-        The object frame.
-    stamp : builtin_interfaces.msg.Time or (sec, nanosec) tuple, optional
-        The query stamp; zero when omitted.
-    dtype : numpy dtype
-        ``np.float32`` or ``np.float64``.
-    big_endian : bool
-        Write big-endian data.
-
-    Returns
-    -------
-    bytes
-        A CDR-serialized ``sensor_msgs/msg/PointCloud2`` of ``sum(n_b)`` points, grasp after
-        grasp, with a ``grasp_id`` field.
-
-    Raises
-    ------
-    ValueError
-        Shapes disagree.
-
-    """
-    all_pts, counts = _flatten_grasps(points, 'points')
-    all_nrm, normal_counts = _flatten_grasps(normals, 'normals')
-    n_grasps = counts.size
-    if normal_counts.size != n_grasps:
-        raise ValueError(f'{n_grasps} grasps of points but {normal_counts.size} of normals')
-    if np.any(counts != normal_counts):
-        b = int(np.flatnonzero(counts != normal_counts)[0])
-        raise ValueError(f'grasp {b}: {normal_counts[b]} normals for {counts[b]} points')
-    if grasp_ids is None:
-        ids = np.arange(n_grasps, dtype=np.int64)
-    else:
-        ids = np.asarray(grasp_ids)
-        if ids.shape != (n_grasps,):
-            raise ValueError(f'grasp_ids must have shape ({n_grasps},), not {ids.shape}')
-    point_ids = np.repeat(ids, counts)
-    total = int(counts.sum())
-
-    mu = None
-    if friction is not None:
-        if isinstance(friction, (list, tuple)) and len(friction) == n_grasps and any(
-                np.ndim(f) > 0 for f in friction):
-            parts = [np.asarray(f, dtype=np.float64) for f in friction]
-            for b, (part, c) in enumerate(zip(parts, counts.tolist())):
-                if part.shape not in ((), (c,)):
-                    raise ValueError(f'grasp {b}: friction of shape {part.shape} does not '
-                                     f'fit {c} contacts')
-            mu = np.concatenate([np.broadcast_to(part, (c,))
-                                 for part, c in zip(parts, counts.tolist())])
-        else:
-            fr = np.asarray(friction, dtype=np.float64)
-            if fr.ndim == 0:
-                mu = np.full(total, float(fr))
-            elif fr.shape == (n_grasps,):
-                mu = np.repeat(fr, counts)
-            elif fr.ndim == 2 and fr.shape[0] == n_grasps and np.all(counts == fr.shape[1]):
-                mu = fr.reshape(-1)
-            else:
-                raise ValueError(f'friction of shape {fr.shape} does not fit {n_grasps} '
-                                 'grasps')
-    return contacts_to_cdr(all_pts, all_nrm, grasp_ids=point_ids, friction=mu,
-                           frame_id=frame_id, stamp=stamp, dtype=dtype, big_endian=big_endian)
-
-
-def grasps_to_cloud(*args: Any, **kwargs: Any) -> PointCloud2:
-    """Write many grasps as a PointCloud2 message: :func:`grasps_to_cdr`, deserialized."""
-    return deserialize_message(grasps_to_cdr(*args, **kwargs), PointCloud2)

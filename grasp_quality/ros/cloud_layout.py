@@ -1,0 +1,46 @@
+"""
+The field layout of a contact cloud: the ``PointField`` names and datatypes it may carry.
+
+A contact cloud is a ``sensor_msgs/msg/PointCloud2`` with the :data:`REQUIRED_FIELDS` (the
+contact point and its normal) and, optionally, the :data:`OPTIONAL_FIELDS`; the reader
+(:mod:`grasp_quality.ros.contact_cloud`) and the writer
+(:mod:`grasp_quality.ros.cloud_writer`) share these tables.
+"""
+
+from typing import Mapping, Tuple
+
+import numpy as np
+from sensor_msgs.msg import PointField
+
+__all__ = ['DEFAULT_MAX_POINTS', 'REQUIRED_FIELDS', 'OPTIONAL_FIELDS', 'DATATYPE_NAMES',
+           'DATATYPE_CODES', 'DATATYPE_SIZES', 'FLOAT_TYPES', 'INT_TYPES']
+
+#: Default cap on ``height * width`` (the node's ``max_points_per_message``).
+DEFAULT_MAX_POINTS = 1_000_000
+
+#: Fields every contact cloud must carry, FLOAT32 or FLOAT64, count 1.
+REQUIRED_FIELDS: Tuple[str, ...] = ('x', 'y', 'z', 'normal_x', 'normal_y', 'normal_z')
+
+#: Optional fields: ``grasp_id`` (an integer type) and ``friction`` (FLOAT32 or FLOAT64).
+OPTIONAL_FIELDS: Tuple[str, ...] = ('grasp_id', 'friction')
+
+#: Each PointField datatype's name, for messages.
+DATATYPE_NAMES: Mapping[int, str] = {
+    PointField.INT8: 'INT8', PointField.UINT8: 'UINT8', PointField.INT16: 'INT16',
+    PointField.UINT16: 'UINT16', PointField.INT32: 'INT32', PointField.UINT32: 'UINT32',
+    PointField.FLOAT32: 'FLOAT32', PointField.FLOAT64: 'FLOAT64'}
+
+#: numpy type codes without byte order; the order is added from ``is_bigendian``.
+DATATYPE_CODES: Mapping[int, str] = {
+    PointField.INT8: 'i1', PointField.UINT8: 'u1', PointField.INT16: 'i2',
+    PointField.UINT16: 'u2', PointField.INT32: 'i4', PointField.UINT32: 'u4',
+    PointField.FLOAT32: 'f4', PointField.FLOAT64: 'f8'}
+
+#: Bytes of each datatype.
+DATATYPE_SIZES: Mapping[int, int] = {
+    datatype: np.dtype(code).itemsize for datatype, code in DATATYPE_CODES.items()}
+
+#: The datatypes of coordinates and friction, and those of grasp ids.
+FLOAT_TYPES = frozenset((PointField.FLOAT32, PointField.FLOAT64))
+INT_TYPES = frozenset((PointField.INT8, PointField.UINT8, PointField.INT16,
+                       PointField.UINT16, PointField.INT32, PointField.UINT32))

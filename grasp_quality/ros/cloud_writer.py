@@ -1,0 +1,279 @@
+"""
+The contact cloud writer: arrays to a ``sensor_msgs/msg/PointCloud2``'s CDR bytes.
+
+One writer, :func:`contacts_to_cdr` (the contacts of one cloud); :func:`grasps_to_cdr`
+packs many grasps into one cloud through it, and :func:`contacts_to_cloud` /
+:func:`grasps_to_cloud` give the message object (``deserialize_message`` of the bytes).
+The points are packed with numpy, one structured array; the reader is
+:func:`~grasp_quality.ros.contact_cloud.cdr_to_contacts`.
+"""
+
+from typing import Any, NamedTuple, Sequence, Tuple
+
+import numpy as np
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import PointCloud2, PointField
+
+from .cdr import write_point_cloud2
+from .cloud_layout import DATATYPE_SIZES, REQUIRED_FIELDS
+from .header import stamp_to_tuple, StampLike
+
+__all__ = ['contacts_to_cdr', 'contacts_to_cloud', 'grasps_to_cdr', 'grasps_to_cloud']
+
+
+def _float_code(dtype: Any) -> Tuple[str, int]:
+    dt = np.dtype(dtype)
+    if dt == np.float32:
+        return 'f4', PointField.FLOAT32
+    if dt == np.float64:
+        return 'f8', PointField.FLOAT64
+    raise ValueError(f'dtype must be float32 or float64, not {dt}')
+
+
+class _PackedContacts(NamedTuple):
+    """The point data of a one-row contact cloud and its layout."""
+
+    fields: Sequence[Tuple[str, int, int, int]]     # (name, offset, datatype, count)
+    point_step: int
+    width: int
+    data: bytes
+    is_dense: bool
+
+
+def _block_fields(datatype: int, with_friction: bool) -> Tuple[Tuple[str, int, int, int], ...]:
+    """Return the fields of a cloud of one float type: x..normal_z, then friction."""
+    names = REQUIRED_FIELDS + (('friction',) if with_friction else ())
+    size = DATATYPE_SIZES[datatype]
+    return tuple((name, k * size, datatype, 1) for k, name in enumerate(names))
+
+
+def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: Any = None,
+                    frame_id: str = 'object', stamp: StampLike = None,
+                    dtype: Any = np.float32, big_endian: bool = False) -> bytes:
+    """
+    Write contacts as a serialized PointCloud2.
+
+    The fields are packed in the order ``x, y, z, normal_x, normal_y, normal_z``, then
+    ``grasp_id`` (UINT32, or INT32 when an id is negative) and ``friction`` when given;
+    ``height`` is 1 and ``row_step = width * point_step``.
+
+    Parameters
+    ----------
+    points : (P, 3) array_like
+        Contact points.
+    normals : (P, 3) array_like
+        Contact normals.
+    grasp_ids : (P,) array_like of int, optional
+        Grasp of each contact; no ``grasp_id`` field when omitted.
+    friction : float or (P,) array_like, optional
+        Per-contact friction coefficient; no ``friction`` field when omitted.
+    frame_id : str
+        The object frame.
+    stamp : builtin_interfaces.msg.Time or (sec, nanosec) tuple, optional
+        The query stamp; zero when omitted.
+    dtype : numpy dtype
+        ``np.float32`` or ``np.float64``, for the coordinates, normals and friction.
+    big_endian : bool
+        Write big-endian point data (``is_bigendian`` true).
+
+    Returns
+    -------
+    bytes
+        A CDR-serialized ``sensor_msgs/msg/PointCloud2``; rclpy publishers take it as it is.
+
+    Raises
+    ------
+    ValueError
+        Shapes disagree, ``dtype`` is not a float type, or ids are not integers that fit
+        in 32 bits.
+
+    """
+    packed = _pack_contacts(points, normals, grasp_ids, friction, dtype, big_endian)
+    return write_point_cloud2(
+        _stamp_pair(stamp), str(frame_id), 1, packed.width, packed.fields, big_endian,
+        packed.point_step, packed.point_step * packed.width, packed.data, packed.is_dense)
+
+
+def contacts_to_cloud(*args: Any, **kwargs: Any) -> PointCloud2:
+    """Write contacts as a PointCloud2 message: :func:`contacts_to_cdr`, deserialized."""
+    return deserialize_message(contacts_to_cdr(*args, **kwargs), PointCloud2)
+
+
+def _stamp_pair(stamp: StampLike) -> Tuple[int, int]:
+    if stamp is None:
+        return 0, 0
+    if isinstance(stamp, tuple):
+        return int(stamp[0]), int(stamp[1])
+    return stamp_to_tuple(stamp)
+
+
+def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dtype: Any,
+                   big_endian: bool) -> _PackedContacts:
+    """Check and pack contacts as :func:`contacts_to_cdr` documents."""
+    code, datatype = _float_code(dtype)
+    pts = np.asarray(points, dtype=np.float64)
+    nrm = np.asarray(normals, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f'points must have shape (P, 3), not {pts.shape}')
+    if nrm.shape != pts.shape:
+        raise ValueError(f'normals must have shape {pts.shape}, not {nrm.shape}')
+    n_points = pts.shape[0]
+    order = '>' if big_endian else '<'
+
+    ids = None
+    if grasp_ids is not None:
+        ids = np.asarray(grasp_ids)
+        if ids.shape != (n_points,):
+            raise ValueError(f'grasp_ids must have shape ({n_points},), not {ids.shape}')
+        if ids.size and not np.issubdtype(ids.dtype, np.integer):
+            raise ValueError(f'grasp_ids must be integers, not {ids.dtype}')
+        ids = ids.astype(np.int64)
+        negative = bool(ids.size) and int(ids.min()) < 0
+        info = np.iinfo(np.int32 if negative else np.uint32)
+        if ids.size and (int(ids.min()) < info.min or int(ids.max()) > info.max):
+            raise ValueError(f'grasp_ids must fit in {info.dtype}')
+
+    mu = None
+    if friction is not None:
+        mu = np.asarray(friction, dtype=np.float64)
+        if mu.shape not in ((), (n_points,)):
+            raise ValueError(f'friction must be a scalar or have shape ({n_points},), '
+                             f'not {mu.shape}')
+
+    if ids is None:  # one float type throughout: the point data is one (P, k) array
+        block = np.empty((n_points, 6 if mu is None else 7), dtype=order + code)
+        block[:, 0:3] = pts
+        block[:, 3:6] = nrm
+        if mu is not None:
+            block[:, 6] = mu
+        # Checked before any conversion: a float64 too large for float32 is still finite.
+        finite = np.isfinite(block[:, 0:6] if code == 'f8' else np.concatenate((pts, nrm)))
+        return _PackedContacts(
+            fields=_block_fields(datatype, mu is not None),
+            point_step=block.shape[1] * DATATYPE_SIZES[datatype], width=n_points,
+            data=block.tobytes(), is_dense=bool(finite.all()))
+    is_dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
+    negative = bool(ids.size) and int(ids.min()) < 0
+    names = list(REQUIRED_FIELDS) + ['grasp_id']
+    formats = [order + code] * len(REQUIRED_FIELDS) + [order + ('i4' if negative else 'u4')]
+    types = [datatype] * len(REQUIRED_FIELDS) + [
+        PointField.INT32 if negative else PointField.UINT32]
+    if mu is not None:
+        names.append('friction')
+        formats.append(order + code)
+        types.append(datatype)
+    packed = np.dtype({'names': names, 'formats': formats})
+    array = np.empty(n_points, dtype=packed)
+    for k, name in enumerate(('x', 'y', 'z')):
+        array[name] = pts[:, k]
+    for k, name in enumerate(('normal_x', 'normal_y', 'normal_z')):
+        array[name] = nrm[:, k]
+    array['grasp_id'] = ids
+    if mu is not None:
+        array['friction'] = mu
+
+    return _PackedContacts(
+        fields=[(name, packed.fields[name][1], t, 1) for name, t in zip(names, types)],
+        point_step=packed.itemsize, width=n_points, data=array.tobytes(), is_dense=is_dense)
+
+
+def _flatten_grasps(value: Any, name: str) -> Tuple[np.ndarray, np.ndarray]:
+    """Return (P, 3) rows and (B,) counts of a (B, n, 3) array or a list of (n_b, 3)."""
+    if isinstance(value, np.ndarray):
+        if value.ndim != 3 or value.shape[2] != 3:
+            raise ValueError(f'{name} must be a (B, n, 3) array or a list of (n_b, 3) '
+                             f'arrays, not an array of shape {value.shape}')
+        rows = np.asarray(value, dtype=np.float64).reshape(-1, 3)
+        return rows, np.full(value.shape[0], value.shape[1], dtype=np.int64)
+    parts = [np.asarray(v, dtype=np.float64) for v in value]
+    for b, part in enumerate(parts):
+        if part.ndim != 2 or part.shape[1] != 3:
+            raise ValueError(f'grasp {b}: {name} must have shape (n_b, 3), not {part.shape}')
+    counts = np.array([part.shape[0] for part in parts], dtype=np.int64)
+    rows = np.concatenate(parts) if parts else np.empty((0, 3))
+    return rows, counts
+
+
+def grasps_to_cdr(points: Any, normals: Any, friction: Any = None, grasp_ids: Any = None,
+                  frame_id: str = 'object', stamp: StampLike = None, dtype: Any = np.float32,
+                  big_endian: bool = False) -> bytes:
+    """
+    Write many grasps as one serialized contact PointCloud2 (through :func:`contacts_to_cdr`).
+
+    Parameters
+    ----------
+    points : (B, n, 3) array_like or list of (n_b, 3) array_like
+        Contact points of each grasp.
+    normals : (B, n, 3) array_like or list of (n_b, 3) array_like
+        Contact normals of each grasp, shaped like ``points``.
+    friction : float, (B,) array_like, (B, n) array_like or list of (n_b,) array_like, optional
+        Friction per cloud, per grasp or per contact; no ``friction`` field when omitted.
+    grasp_ids : (B,) array_like of int, optional
+        Id of each grasp; ``0 .. B-1`` when omitted.
+    frame_id : str
+        The object frame.
+    stamp : builtin_interfaces.msg.Time or (sec, nanosec) tuple, optional
+        The query stamp; zero when omitted.
+    dtype : numpy dtype
+        ``np.float32`` or ``np.float64``.
+    big_endian : bool
+        Write big-endian data.
+
+    Returns
+    -------
+    bytes
+        A CDR-serialized ``sensor_msgs/msg/PointCloud2`` of ``sum(n_b)`` points, grasp after
+        grasp, with a ``grasp_id`` field.
+
+    Raises
+    ------
+    ValueError
+        Shapes disagree.
+
+    """
+    all_pts, counts = _flatten_grasps(points, 'points')
+    all_nrm, normal_counts = _flatten_grasps(normals, 'normals')
+    n_grasps = counts.size
+    if normal_counts.size != n_grasps:
+        raise ValueError(f'{n_grasps} grasps of points but {normal_counts.size} of normals')
+    if np.any(counts != normal_counts):
+        b = int(np.flatnonzero(counts != normal_counts)[0])
+        raise ValueError(f'grasp {b}: {normal_counts[b]} normals for {counts[b]} points')
+    if grasp_ids is None:
+        ids = np.arange(n_grasps, dtype=np.int64)
+    else:
+        ids = np.asarray(grasp_ids)
+        if ids.shape != (n_grasps,):
+            raise ValueError(f'grasp_ids must have shape ({n_grasps},), not {ids.shape}')
+    point_ids = np.repeat(ids, counts)
+    total = int(counts.sum())
+
+    mu = None
+    if friction is not None:
+        if isinstance(friction, (list, tuple)) and len(friction) == n_grasps and any(
+                np.ndim(f) > 0 for f in friction):
+            parts = [np.asarray(f, dtype=np.float64) for f in friction]
+            for b, (part, c) in enumerate(zip(parts, counts.tolist())):
+                if part.shape not in ((), (c,)):
+                    raise ValueError(f'grasp {b}: friction of shape {part.shape} does not '
+                                     f'fit {c} contacts')
+            mu = np.concatenate([np.broadcast_to(part, (c,))
+                                 for part, c in zip(parts, counts.tolist())])
+        else:
+            fr = np.asarray(friction, dtype=np.float64)
+            if fr.ndim == 0:
+                mu = np.full(total, float(fr))
+            elif fr.shape == (n_grasps,):
+                mu = np.repeat(fr, counts)
+            elif fr.ndim == 2 and fr.shape[0] == n_grasps and np.all(counts == fr.shape[1]):
+                mu = fr.reshape(-1)
+            else:
+                raise ValueError(f'friction of shape {fr.shape} does not fit {n_grasps} '
+                                 'grasps')
+    return contacts_to_cdr(all_pts, all_nrm, grasp_ids=point_ids, friction=mu,
+                           frame_id=frame_id, stamp=stamp, dtype=dtype, big_endian=big_endian)
+
+
+def grasps_to_cloud(*args: Any, **kwargs: Any) -> PointCloud2:
+    """Write many grasps as a PointCloud2 message: :func:`grasps_to_cdr`, deserialized."""
+    return deserialize_message(grasps_to_cdr(*args, **kwargs), PointCloud2)
