@@ -172,6 +172,10 @@ class NodeProcess:
         ``ROS_DOMAIN_ID`` is :attr:`domain_id`).
     log_dir : path, optional
         Where stderr goes (a file, read by :meth:`log`); ``/tmp`` otherwise.
+    command : sequence of str, optional
+        What starts the node (e.g. ``grasp-quality node``); ``grasp_quality_node`` otherwise.
+    ros_args : sequence of str
+        More ROS arguments after ``--ros-args`` (e.g. ``--params-file FILE``).
 
     Attributes
     ----------
@@ -180,11 +184,11 @@ class NodeProcess:
 
     """
 
-    def __init__(self, *parameters, env=None, log_dir=None):
+    def __init__(self, *parameters, env=None, log_dir=None, command=None, ros_args=()):
         script = Path(sys.executable).parent / 'grasp_quality_node'
-        command = ([str(script)] if script.exists()
-                   else [sys.executable, '-m', 'grasp_quality.ros.node'])
-        command.append('--ros-args')
+        command = list(command) if command else (
+            [str(script)] if script.exists() else [sys.executable, '-m', 'grasp_quality.ros.node'])
+        command += ['--ros-args', *ros_args]
         for parameter in parameters:
             command += ['-p', parameter]
         environment = dict(env or os.environ)

@@ -1,16 +1,15 @@
 """
 Cross-process tests: the node as a subprocess, GraspQualityClient and ``send`` against it.
 
-DDS stays on localhost; the module's node runs in this test process's ROS_DOMAIN_ID (set by
-conftest.py), the nodes started with other parameters and the no-node tests use other domain
-ids, so no test sees another's node.
+DDS stays on localhost; every node (:class:`node_harness.NodeProcess`) and every no-node
+test gets a domain of its own (:func:`node_harness.fresh_domain`), so no test sees another's
+node.
 """
 
 import json
 import math
 import os
 from pathlib import Path
-import signal
 import subprocess
 import sys
 import time
@@ -25,6 +24,7 @@ from grasp_quality.ros.client import (AnswerAuthenticationError, ClientTimeoutEr
                                       ResultTimeoutError)
 from grasp_quality.ros.contact_cloud import contacts_to_cloud
 from grasp_quality.ros.header import stamp_to_header
+from node_harness import fresh_domain, NodeProcess
 import numpy as np
 import pytest
 import rclpy
@@ -54,11 +54,6 @@ TIMEOUT = 10.0
 
 # --------------------------------------------------------------------------- helpers
 
-def _domain(offset=0):
-    """Return this process's ROS_DOMAIN_ID shifted by ``offset`` (a domain of its own)."""
-    return (int(os.environ['ROS_DOMAIN_ID']) + offset) % 102
-
-
 def _env(domain):
     env = dict(os.environ)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -78,51 +73,35 @@ def _send(*argv, domain, timeout=120):
                           text=True, timeout=timeout)
 
 
-class NodeProcess:
-    """A grasp_quality node in a subprocess, with a client in its own context and domain."""
+class ClientOfNode:
+    """A node process (:class:`node_harness.NodeProcess`) and a client in its domain."""
 
-    def __init__(self, tmp_dir, domain, ros_args=(), command=None):
-        self.domain = domain
-        self.stdout = open(Path(tmp_dir) / f'node-{domain}.out', 'w+')
-        self.stderr = open(Path(tmp_dir) / f'node-{domain}.err', 'w+')
-        argv = ((command or _script('grasp_quality_node', 'grasp_quality.ros.node'))
-                + list(ros_args))
-        self.process = subprocess.Popen(argv, cwd=REPO_ROOT, env=_env(domain),
-                                        stdout=self.stdout, stderr=self.stderr)
+    def __init__(self, tmp_dir, *parameters, **options):
+        self.process = NodeProcess(*parameters, log_dir=tmp_dir, **options)
+        self.domain = self.process.domain_id
         self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain)
+        rclpy.init(context=self.context, domain_id=self.domain)
         self.client = GraspQualityClient(context=self.context, timeout=TIMEOUT)
         deadline = time.monotonic() + START_TIMEOUT
         while not self.client.wait_for_node(timeout=0.2):
-            if self.process.poll() is not None or time.monotonic() > deadline:
-                log = self.log()
+            if self.process.process.poll() is not None or time.monotonic() > deadline:
+                log = self.process.log()
                 self.close()
-                pytest.fail(f'the node did not come up ({self.process.returncode}):\n{log}')
-
-    def log(self):
-        self.stderr.flush()
-        self.stderr.seek(0)
-        return self.stderr.read()
+                pytest.fail(f'the node did not come up ({self.process.process.returncode}):'
+                            f'\n{log}')
 
     def stop(self):
         """Stop the node with SIGINT; return (exit status, stderr)."""
-        if self.process.poll() is None:
-            self.process.send_signal(signal.SIGINT)
         try:
-            status = self.process.wait(timeout=15)
+            return self.process.stop(timeout=15)
         except subprocess.TimeoutExpired:
-            self.process.kill()
-            status = self.process.wait()
-        return status, self.log()
+            self.process.close()
+            return self.process.process.returncode, self.process.log()
 
     def close(self):
         self.client.close()
         rclpy.try_shutdown(context=self.context)
-        if self.process.poll() is None:
-            self.process.kill()
-            self.process.wait()
-        self.stdout.close()
-        self.stderr.close()
+        self.process.close()
 
 
 def _assert_clean_stop(node):
@@ -135,7 +114,7 @@ def _assert_clean_stop(node):
 @pytest.fixture(scope='module')
 def node(tmp_path_factory):
     """Start the default node once for the module; stop it with SIGINT at the end."""
-    instance = NodeProcess(tmp_path_factory.mktemp('node'), _domain())
+    instance = ClientOfNode(tmp_path_factory.mktemp('node'))
     yield instance
     _assert_clean_stop(instance)
 
@@ -338,8 +317,7 @@ def test_send_unreadable_file_exits_2(node, tmp_path):
 
 def test_node_subcommand_with_method_exact(tmp_path):
     command = _script('grasp-quality', 'grasp_quality.cli') + ['node']
-    other = NodeProcess(tmp_path, _domain(17), ['--ros-args', '-p', 'method:=exact'],
-                        command=command)
+    other = ClientOfNode(tmp_path, 'method:=exact', command=command)
     try:
         expected = evaluate(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, method='exact')
         result = other.client.evaluate(FIG2_POINTS, FIG2_OUTWARD, friction=0.5)
@@ -357,8 +335,8 @@ def test_params_file(tmp_path):
     params.write_text('grasp_quality:\n  ros__parameters:\n    method: p4\n'
                       '    friction_coefficient: 0.3\n')
     files = ([CONFIG] if CONFIG.exists() else []) + [params]  # the later file wins
-    ros_args = ['--ros-args'] + [a for f in files for a in ('--params-file', str(f))]
-    other = NodeProcess(tmp_path, _domain(34), ros_args)
+    ros_args = [a for f in files for a in ('--params-file', str(f))]
+    other = ClientOfNode(tmp_path, ros_args=ros_args)
     try:
         result = other.client.evaluate(FIG2_POINTS, FIG2_OUTWARD)  # friction: the parameter
         assert result.method == 'p4' and result.force_closure is False
@@ -379,7 +357,7 @@ def test_params_file(tmp_path):
 def lonely_context():
     """Give a context in a domain where no grasp_quality node runs."""
     context = Context()
-    rclpy.init(context=context, domain_id=_domain(51))
+    rclpy.init(context=context, domain_id=fresh_domain())
     yield context
     rclpy.try_shutdown(context=context)
 
@@ -395,7 +373,7 @@ def test_timeout_when_no_node_runs(lonely_context):
                 in message and 'is it running?' in message)
         with pytest.raises(ClientTimeoutError, match='/grasp_quality/evaluate'):
             lonely.trigger(timeout=0.3)
-    done = _send(FIG2_MU05, '--timeout', '1', domain=_domain(51))
+    done = _send(FIG2_MU05, '--timeout', '1', domain=lonely_context.get_domain_id())
     assert done.returncode == 1 and done.stdout == ''
     assert ('no grasp_quality node answered on /grasp_quality/contacts within 1 s'
             in done.stderr and 'is it running?' in done.stderr)
@@ -514,7 +492,7 @@ def _until(condition, timeout=60.0):
 
 
 def test_a_forger_is_refused_by_name_and_the_client_recovers_when_it_is_gone(tmp_path):
-    other = NodeProcess(tmp_path, _domain(68))
+    other = ClientOfNode(tmp_path)
     forger = _start_forger(other.domain)
     try:
         def refused():
@@ -545,7 +523,7 @@ def test_a_forger_is_refused_by_name_and_the_client_recovers_when_it_is_gone(tmp
 def test_with_a_shared_key_only_the_nodes_answers_count(tmp_path):
     key = tmp_path / 'answer.key'
     key.write_text('a shared secret\n')
-    other = NodeProcess(tmp_path, _domain(85), ['--ros-args', '-p', f'auth_key_file:={key}'])
+    other = ClientOfNode(tmp_path, f'auth_key_file:={key}')
     forger = _start_forger(other.domain)
     keyed = GraspQualityClient(context=other.context, timeout=TIMEOUT, key_file=key)
     wrong = tmp_path / 'wrong.key'
