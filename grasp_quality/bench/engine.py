@@ -227,6 +227,9 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
             node['recording']['throughput']['with_recording']['burst_grasps_per_second_median'])
     if 'roundtrip' in node:
         figures['node_roundtrip_ratio'] = node['roundtrip']['roundtrip']['ratio_median']
+        if 'client_batch' in node['roundtrip']:
+            figures['client_batch_grasps_per_s'] = (
+                node['roundtrip']['client_batch']['grasps_per_second'])
     return figures
 
 

@@ -63,7 +63,7 @@ class _Endpoint:
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import PointCloud2
 
-        from ..ros.conversion import peek_header
+        from ..ros.cdr import read_header
         qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
         self.prefix = f'{namespace}/grasp_quality'
         self.publisher = node.create_publisher(PointCloud2, self.prefix + '/contacts', qos)
@@ -71,7 +71,7 @@ class _Endpoint:
         self.sizes: Dict[tuple, int] = {}
 
         def on_result(data: bytes) -> None:
-            key = peek_header(data)
+            key = read_header(data)
             self.answered[key] = time.perf_counter()
             self.sizes[key] = len(data)
 
@@ -150,14 +150,14 @@ def _measure_throughput(rounds: int, seed: int, workdir: str,
     from ..ros.node_process import stop_process
     from ..core.random_grasps import spheroid_grasps
     from ..bag import bag_info
-    from ..ros.conversion import make_batch_cloud
+    from ..ros.contact_cloud import grasps_to_cloud
 
     bag = os.path.join(workdir, 'throughput_bag')
     common = ['qos_depth:=100', 'friction_coefficient:=0.4']
     processes = {'off': _node_process(_NAMESPACES['off'], common),
                  'on': _node_process(_NAMESPACES['on'], common + [f'record_bag:={bag}'])}
     rng = np.random.default_rng(seed)
-    clouds = [make_batch_cloud(*spheroid_grasps(rng, GRASPS_PER_MESSAGE), dtype=np.float64)
+    clouds = [grasps_to_cloud(*spheroid_grasps(rng, GRASPS_PER_MESSAGE), dtype=np.float64)
               for _ in range(BURST)]
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     bursts: Dict[str, List[float]] = {'off': [], 'on': []}
@@ -243,12 +243,12 @@ def _measure_sigkill(seconds: float, seed: int, workdir: str) -> Dict[str, Any]:
 
     from ..core.random_grasps import spheroid_grasps
     from ..bag import read_bag, recover
-    from ..ros.conversion import make_batch_cloud
+    from ..ros.contact_cloud import grasps_to_cloud
 
     bag = os.path.join(workdir, 'killed_bag')
     process = _node_process('/bench_kill', [f'record_bag:={bag}'])
     rng = np.random.default_rng(seed)
-    clouds = [make_batch_cloud(*spheroid_grasps(rng, 100), dtype=np.float64)
+    clouds = [grasps_to_cloud(*spheroid_grasps(rng, 100), dtype=np.float64)
               for _ in range(10)]
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     sent: List[tuple] = []

@@ -203,8 +203,8 @@ def run(args: argparse.Namespace) -> int:
                       f'applies (start it with --ros-args -p {parameter}:=... to match)',
                       file=sys.stderr)
         try:
-            pairs = client.evaluate_batch(points, normals, friction=friction,
-                                          grasp_ids=positions, timeout=args.timeout)
+            pairs = list(zip(positions, client.evaluate_batch(
+                points, normals, friction=friction, grasp_ids=positions, timeout=args.timeout)))
         except ClientTimeoutError as error:
             print(f'{name}: {error}', file=sys.stderr)
             return 1
