@@ -20,12 +20,18 @@ import numpy as np
 
 
 #: Work per primitive wrench (contact x cone edge) of each method, in units of about 0.1 us
-#: of this machine (p3 on a batch of 4-contact grasps); measured on batches of 4-contact
-#: grasps at 256 cone edges and on single grasps of up to 1,000 contacts, rounded up.  p4's
-#: linear program grows with the contacts: its weight is multiplied by n / 2.
-WORK_PER_WRENCH = {'p3': 1.0, 'p4': 1.0, 'exact': 14.0, 'ray_shooting': 10.0}
-#: Work of epsilon per grasp: this times (n * cone_edges) ** 2 (qhull in 6-D).
-EPSILON_WORK = 100.0
+#: of this machine (p3 on a batch of 4-contact grasps at 12 cone edges), measured on
+#: batches of 4 to 64 contacts at 12 to 256 cone edges and rounded up to cover each case.
+#: p4's linear program grows with the contacts: its weight is multiplied by n / 2.
+WORK_PER_WRENCH = {'p3': 1.0, 'p4': 1.0, 'exact': 2.0, 'ray_shooting': 3.0}
+#: p3 and p4 factor matrices of 6 x (n * cone_edges): per wrench their cost grows beyond
+#: this many wrenches, as their number over it (16 contacts x 256 edges cost twice
+#: 4 x 12 per wrench).
+FACTORED_COLUMNS = 2048
+#: Work of epsilon per grasp: this times (n * cone_edges) ** 2 times
+#: max(1, cone_edges / 12) ** 1.5 (qhull in 6-D; close cone edges give the hull more facets:
+#: 3 contacts x 40 edges, 120 points, cost 7x 10 x 12, also 120 points).
+EPSILON_WORK = 120.0
 
 
 @dataclass(frozen=True)
@@ -84,43 +90,133 @@ def limits_from_record(data: Mapping[str, Any]) -> QueryLimits:
     return QueryLimits(**values)
 
 
-def query_work(counts: np.ndarray, methods: Tuple[str, ...], cone_edges: int) -> float:
+#: Linear programs of the planner measures per grasp, in exact-test LPs: a robustness
+#: sample is one LP of the primary method and about this many exact LPs (the margin of the
+#: samples in force closure) ...
+SAMPLE_EXACT_LPS = 0.3
+#: ... min_friction about this many (its secant search on the exact LP) ...
+MIN_FRICTION_LPS = 13.0
+#: ... and task_force one.
+TASK_FORCE_LPS = 1.0
+
+
+@dataclass(frozen=True)
+class MeasureWork:
     """
-    Estimate the work of evaluating grasps of the given sizes (compared with ``max_work``).
+    The planner measures a query computes, as the work estimate counts them.
+
+    Attributes
+    ----------
+    samples : int
+        Perturbed samples per grasp (``uncertainty_samples``; 0: no robustness).
+    min_friction : bool
+        Whether ``min_friction`` is computed (``compute_min_friction``).
+    task_force : bool
+        Whether ``task_force`` is computed (``task_wrench`` set).
+
+    """
+
+    samples: int = 0
+    min_friction: bool = False
+    task_force: bool = False
+
+    def work(self, counts: np.ndarray, methods: Tuple[str, ...],
+             cone_edges: int) -> np.ndarray:
+        """
+        Estimate the work of the measures for each grasp (added by :func:`grasp_work`).
+
+        Returns
+        -------
+        (G,) ndarray of float
+            ``samples`` x (the primary method's work + :data:`SAMPLE_EXACT_LPS` exact
+            LPs), plus :data:`MIN_FRICTION_LPS` and :data:`TASK_FORCE_LPS` exact LPs when
+            those are computed; an exact LP is the exact method's :func:`grasp_work`.
+
+        """
+        exact = grasp_work(counts, ('exact',), cone_edges)
+        work = (MIN_FRICTION_LPS * self.min_friction
+                + TASK_FORCE_LPS * self.task_force) * exact
+        if self.samples:
+            primary = grasp_work(counts, methods[:1], cone_edges)
+            work = work + self.samples * (primary + SAMPLE_EXACT_LPS * exact)
+        return work
+
+    def describe(self) -> str:
+        """Name the measures for a refusal text (``''`` when none)."""
+        names = [f'{self.samples} samples'] if self.samples else []
+        names += ['min_friction'] * self.min_friction + ['task_force'] * self.task_force
+        return ''.join(f'+{name}' for name in names)
+
+
+#: No planner measure.
+NO_MEASURES = MeasureWork()
+
+
+def grasp_work(counts: np.ndarray, methods: Tuple[str, ...], cone_edges: int,
+               measures: MeasureWork = NO_MEASURES) -> np.ndarray:
+    """
+    Estimate the work of evaluating each grasp of the given sizes.
 
     Parameters
     ----------
     counts : (G,) ndarray of int
-        Contacts of each grasp to evaluate.
+        Contacts of each grasp.
     methods : tuple of str
         The methods computed.
     cone_edges : int
         Edges of each friction cone.
+    measures : MeasureWork
+        The planner measures computed (:meth:`MeasureWork.work` is added).
+
+    Returns
+    -------
+    (G,) ndarray of float
+        For each grasp, the sum over the methods of :data:`WORK_PER_WRENCH` times
+        n * cone_edges (p3 and p4 also times max(1, n * cone_edges / :data:`FACTORED_COLUMNS`),
+        p4 also times max(n / 2, 1)), plus :data:`EPSILON_WORK` * (n * cone_edges) ** 2 *
+        max(1, cone_edges / 12) ** 1.5 when epsilon is computed; about 0.1 us each on this
+        machine.
+
+    """
+    counts = np.asarray(counts, dtype=np.float64)
+    wrenches = counts * cone_edges
+    work = np.zeros_like(wrenches)
+    for method in methods:
+        if method == 'epsilon':
+            work += EPSILON_WORK * max(1.0, cone_edges / 12.0) ** 1.5 * wrenches * wrenches
+            continue
+        cost = WORK_PER_WRENCH[method] * wrenches
+        if method in ('p3', 'p4'):
+            cost *= np.maximum(wrenches / FACTORED_COLUMNS, 1.0)
+        if method == 'p4':
+            cost *= np.maximum(counts / 2.0, 1.0)
+        work += cost
+    if measures != NO_MEASURES:
+        work += measures.work(counts, methods, cone_edges)
+    return work
+
+
+def query_work(counts: np.ndarray, methods: Tuple[str, ...], cone_edges: int,
+               measures: MeasureWork = NO_MEASURES) -> float:
+    """
+    Estimate the work of evaluating grasps of the given sizes (compared with ``max_work``).
 
     Returns
     -------
     float
-        Sum over grasps and methods of :data:`WORK_PER_WRENCH` times n * cone_edges (for
-        p4 also times n / 2, at least 1), plus :data:`EPSILON_WORK` * (n * cone_edges) ** 2
-        per grasp when epsilon is computed; about 0.1 us each on this machine.
+        The sum of :func:`grasp_work` over the grasps.
 
     """
-    wrenches = counts.astype(np.float64) * cone_edges
-    total = 0.0
-    for method in methods:
-        if method == 'epsilon':
-            total += EPSILON_WORK * float(np.dot(wrenches, wrenches))
-        elif method == 'p4':
-            total += float(np.dot(wrenches, np.maximum(counts / 2.0, 1.0)))
-        else:
-            total += WORK_PER_WRENCH[method] * float(wrenches.sum())
-    return total
+    return float(grasp_work(counts, methods, cone_edges, measures).sum())
 
 
 def grasp_refusal(n_contacts: int, limits: QueryLimits, methods: Tuple[str, ...],
-                  cone_edges: int) -> Optional[str]:
+                  cone_edges: int, measures: MeasureWork = NO_MEASURES) -> Optional[str]:
     """
     Tell why a grasp of ``n_contacts`` contacts is over a grasp limit, if it is.
+
+    ``measures`` is accepted as :func:`query_refusal` takes it; no grasp limit depends on
+    it (the measures solve LPs of the same size).
 
     Returns
     -------
@@ -144,7 +240,7 @@ def grasp_refusal(n_contacts: int, limits: QueryLimits, methods: Tuple[str, ...]
 
 
 def query_refusal(counts: np.ndarray, limits: QueryLimits, methods: Tuple[str, ...],
-                  cone_edges: int) -> Optional[str]:
+                  cone_edges: int, measures: MeasureWork = NO_MEASURES) -> Optional[str]:
     """
     Tell why grasps of the given sizes are, together, over ``max_query_work``, if they are.
 
@@ -155,9 +251,9 @@ def query_refusal(counts: np.ndarray, limits: QueryLimits, methods: Tuple[str, .
         admitted.
 
     """
-    work = query_work(counts, methods, cone_edges)
+    work = query_work(counts, methods, cone_edges, measures)
     if work > limits.max_work:
         return (f'query too costly: estimated work {work:.4g} ({len(counts)} grasps, '
-                f"{int(counts.sum())} contacts, {'+'.join(methods)}, {cone_edges} cone "
-                f'edges) is more than max_query_work = {limits.max_work}')
+                f"{int(counts.sum())} contacts, {'+'.join(methods)}{measures.describe()}, "
+                f'{cone_edges} cone edges) is more than max_query_work = {limits.max_work}')
     return None
