@@ -11,9 +11,8 @@ from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.replay import replay_bag
 from grasp_quality.ros.contact_cloud import grasps_to_cdr
 from grasp_quality.ros.limits import QueryLimits
-from grasp_quality.ros.node import INTERRUPTED_PREFIX
 from grasp_quality.ros.parameters import default_settings
-from grasp_quality.ros.query import evaluate_query, outcome_to_cdr
+from grasp_quality.ros.query import evaluate_query, INTERRUPTED_PREFIX, outcome_to_cdr
 from grasp_quality.ros.result_message import query_error_to_cdr
 import numpy as np
 import pytest

@@ -40,15 +40,13 @@ from typing import Any, Deque, Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
 from .compare import Mismatch
 from ..bag import BagError, BagMessage, BagNotClosedError, read_bag, recover
 from ..ros.cdr import read_header
 from ..ros.limits import LIMIT_NAMES
-from ..ros.node import INTERRUPTED_PREFIX
-from ..ros.query import decode_contacts, EvaluationSettings
+from ..ros.query import EvaluationSettings, INTERRUPTED_PREFIX
 from ..ros.result_message import (cdr_to_statuses, diagnostic_array_to_statuses,
                                   GRASP_STATUS_PREFIX, GraspStatus)
 
@@ -184,12 +182,10 @@ class RecordedQuery:
         The bytes received.
     log_time_ns : int
         When the node received it.
-    msg : PointCloud2 or None
-        The message; None when the bytes are no PointCloud2.
-    decode_error : str or None
-        Why they are not (the node's ERROR text).
     key : (str, int, int, str) or None
-        Namespace, stamp and frame id, when its header can be read.
+        Namespace, stamp and frame id, when its header can be read (the node answers
+        with that header, whatever follows it in the bytes); None when the node answered
+        with its clock (:attr:`headless`).
     answers : list of RecordedAnswer
         Its recorded results, in log order.
 
@@ -199,8 +195,6 @@ class RecordedQuery:
     namespace: str
     data: bytes
     log_time_ns: int
-    msg: Optional[PointCloud2]
-    decode_error: Optional[str]
     key: Optional[Key]
     answers: List[RecordedAnswer] = field(default_factory=list)
 
@@ -208,6 +202,11 @@ class RecordedQuery:
     def stamp(self) -> Optional[Tuple[int, int]]:
         """Return the query's header stamp, when it can be read."""
         return None if self.key is None else (self.key[1], self.key[2])
+
+    @property
+    def headless(self) -> bool:
+        """Tell whether the query's header cannot be read (then its answer has none)."""
+        return self.key is None
 
 
 @dataclass
@@ -288,12 +287,8 @@ def _read_messages(path: Any) -> Tuple[List[BagMessage], List[Mismatch]]:
         raise UnreadableBagError(f'cannot read the bag {path}: {error}') from error
 
 
-def _query_key(namespace: str, msg: Optional[PointCloud2], data: bytes) -> Optional[Key]:
-    if msg is not None:
-        header = msg.header
-        return (namespace, int(header.stamp.sec), int(header.stamp.nanosec),
-                str(header.frame_id))
-    peeked = read_header(data)  # the node answers unreadable bytes with their own header
+def _query_key(namespace: str, data: bytes) -> Optional[Key]:
+    peeked = read_header(data)  # the node answers any bytes with their own header, if any
     return None if peeked is None else (namespace, peeked[0], peeked[1], peeked[2])
 
 
@@ -317,14 +312,13 @@ class _Pairing:
         self.results = self.orphans = 0
 
     def query(self, namespace: str, message: BagMessage) -> None:
-        msg, error = decode_contacts(message.data)
-        key = _query_key(namespace, msg, message.data)
+        key = _query_key(namespace, message.data)
         query = RecordedQuery(len(self.queries), namespace, message.data,
-                              message.log_time_ns, msg, error, key)
+                              message.log_time_ns, key)
         self.queries.append(query)
         if key is not None:
             self.latest[key] = query
-        if msg is None:
+        else:
             self.headless.setdefault(namespace, deque()).append(query)
 
     def parameters(self, namespace: str, message: BagMessage) -> None:

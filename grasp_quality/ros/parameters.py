@@ -3,19 +3,21 @@ The node's parameters: their table (defaults, descriptors), checks and the setti
 
 Parameters marked read-only are set at start (``--ros-args -p name:=value`` or a params
 file) and refused afterwards: the recording options, the QoS depth, the query limits
-(:class:`~grasp_quality.ros.query.QueryLimits`: a limit any process could lift would bound
+(:class:`~grasp_quality.ros.limits.QueryLimits`: a limit any process could lift would bound
 nothing), ``lock_parameters`` and ``auth_key_file``.  The others (method, friction, cone
 edges, ...) may change at run time unless ``lock_parameters`` is set; the limits hold for
 every method.  ``config/grasp_quality.yaml`` documents each one.
 """
 
 import math
+import numbers
 from typing import Any, Mapping, Optional, Tuple
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.parameter import Parameter
 
-from .query import EvaluationSettings, QueryLimits
+from .limits import QueryLimits
+from .outcome import EvaluationSettings
 from ..bag import DEFAULT_MAX_QUEUE
 from ..core import METHODS
 from ..core.contacts import NORMAL_DIRECTIONS
@@ -55,6 +57,27 @@ PARAMETERS = {
     'object_radius': (0.0, _descriptor(
         'Torque scale r in metres; 0 = largest contact distance from the torque origin',
         floating=(0.0, 1.0e6))),
+    'uncertainty_samples': (0, _descriptor(
+        'Perturbed samples per grasp for p_force_closure and expected_margin (robustness '
+        'under contact uncertainty); 0 = off', integer=(0, 100_000))),
+    'position_sigma': (0.0, _descriptor(
+        'Contact position noise in the tangent plane (object-frame length units)',
+        floating=(0.0, 1.0e6))),
+    'normal_sigma_deg': (0.0, _descriptor('Contact normal tilt noise, degrees',
+                                          floating=(0.0, 180.0))),
+    'friction_sigma': (0.0, _descriptor(
+        'Log-normal friction noise (standard deviation of the log of the friction scale)',
+        floating=(0.0, 10.0))),
+    'uncertainty_seed': (0, _descriptor('Seed of the perturbed samples',
+                                        integer=(0, 2 ** 63 - 1))),
+    'compute_min_friction': (False, _descriptor(
+        'Also compute min_friction: the least common friction at which a grasp is force '
+        'closure (about 13 LPs a grasp)')),
+    # Dynamically typed: an empty default would make it a byte array for good.
+    'task_wrench': ([], ParameterDescriptor(
+        description='Task wrench [fx, fy, fz, tx, ty, tz] in the object frame (torque about '
+        'torque_origin): task_force is the least total normal force that balances it; '
+        'empty = off', dynamic_typing=True)),
     'max_points_per_message': (_LIMITS.max_points, _descriptor(
         'Most contacts in one message; a larger query gets one ERROR status',
         read_only=True, integer=(1, 100_000_000))),
@@ -129,6 +152,13 @@ def settings_from_parameters(values: Mapping[str, Any]) -> EvaluationSettings:
         normal_direction=value('normal_direction'),
         torque_origin=tuple(float(v) for v in value('torque_origin')),
         object_radius=float(value('object_radius')),
+        uncertainty_samples=int(value('uncertainty_samples')),
+        position_sigma=float(value('position_sigma')),
+        normal_sigma_deg=float(value('normal_sigma_deg')),
+        friction_sigma=float(value('friction_sigma')),
+        uncertainty_seed=int(value('uncertainty_seed')),
+        compute_min_friction=bool(value('compute_min_friction')),
+        task_wrench=tuple(float(v) for v in value('task_wrench')),
         limits=QueryLimits(max_points=int(value('max_points_per_message')),
                            max_contacts=int(value('max_contacts_per_grasp')),
                            max_lp_columns=int(value('max_lp_columns')),
@@ -139,6 +169,16 @@ def settings_from_parameters(values: Mapping[str, Any]) -> EvaluationSettings:
 def default_settings() -> EvaluationSettings:
     """Return the settings of a node started with every parameter at its default."""
     return settings_from_parameters({})
+
+
+def _is_task_wrench(value: Any) -> bool:
+    """Tell whether a task_wrench value is empty or 6 finite numbers (any array type)."""
+    if value is None or isinstance(value, (str, bytes, bool, int, float)):
+        return False
+    items = list(value)
+    return len(items) in (0, 6) and all(
+        isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+        for v in items)
 
 
 def validate_parameter(parameter: Parameter) -> str:
@@ -162,6 +202,9 @@ def validate_parameter(parameter: Parameter) -> str:
     if parameter.name == 'torque_origin':
         if len(value) != 3 or not all(math.isfinite(v) for v in value):
             return f'torque_origin must be 3 finite numbers, got {list(value)!r}'
+    if parameter.name == 'task_wrench' and not _is_task_wrench(value):
+        return ('task_wrench must be empty (off) or 6 finite numbers [fx, fy, fz, tx, ty, tz], '
+                f'got {value!r}')
     return ''
 
 

@@ -9,14 +9,13 @@ with the core, and say why anything was refused.  The outcome is then written as
 (:func:`outcome_to_json`).
 
 Every query is checked against its limits (:mod:`grasp_quality.ros.limits`) before any
-evaluation.
+evaluation, and is evaluated in steps of bounded work (:class:`QueryEvaluation`), between
+which the node answers its other callbacks.  The settings and the outcome types are
+:mod:`grasp_quality.ros.outcome`'s.
 """
 
-from dataclasses import dataclass, fields, replace
-from functools import cached_property
-import math
 import time
-from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
@@ -25,260 +24,217 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
 
+from .batch_parts import concatenate_results, with_refused
 from .cdr import read_header
 from .contact_cloud import (cdr_to_contacts, cloud_to_contacts, CloudFormatError,
                             ContactCloud, contacts_to_cdr, grasps_to_cdr)
 from .grouping import group_contacts, GroupedContacts
 from .header import stamp_to_header
-from .limits import (grasp_refusal, LIMIT_NAMES, limits_from_record, query_refusal,
-                     QueryLimits)
+from .limits import grasp_refusal, grasp_work, query_refusal
+from .outcome import EvaluationSettings, QueryOutcome
 from .result_message import (query_error_to_cdr, query_error_to_diagnostic_array,
                              results_to_cdr, results_to_diagnostic_array)
-from ..core import BatchEvaluator, BatchResult, GraspResult
+from ..core import BatchResult, GraspResult
 from ..core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from ..files.report import result_to_dict, to_json
 
 
-class QueryInterrupted(Exception):
-    """Raised inside :func:`evaluate_query` when its ``interrupted`` callback says stop."""
+#: Start of the ERROR text of a query whose evaluation a stop request interrupted.
+INTERRUPTED_PREFIX = 'interrupted: the node is stopping'
 
 
-@dataclass(frozen=True)
-class EvaluationSettings:
+#: Estimated work (:mod:`~grasp_quality.ros.limits` units, about 0.1 us each) one step of a
+#: :class:`QueryEvaluation` does: the node answers other callbacks between steps.
+STEP_WORK = 2_500_000
+#: Estimated work of reading and grouping one contact of a cloud (1,000,000: 0.15 s).
+READ_WORK_PER_POINT = 1.5
+#: Estimated work of writing one grasp's status into the answer (250,000 grasps: 1.8 s).
+ANSWER_WORK_PER_GRASP = 70.0
+
+
+class QueryEvaluation:
     """
-    The parameters a query is evaluated with; equal settings give equal results.
+    The evaluation of one query, done in steps of bounded work.
 
-    Attributes
-    ----------
-    friction : float
-        Friction coefficient for contacts whose cloud carries none.
-    cone_edges : int
-        Edges of each linearised friction cone.
-    methods : tuple of str
-        Methods to run, primary first.
-    normal_direction : str
-        'outward' or 'inward'.
-    torque_origin : tuple of 3 float
-        Torque reference point in the object frame.
-    object_radius : float
-        Torque scale; 0 = automatic.
-    limits : QueryLimits
-        What one query may cost.
-
-    """
-
-    friction: float
-    cone_edges: int
-    methods: Tuple[str, ...]
-    normal_direction: str
-    torque_origin: Tuple[float, float, float]
-    object_radius: float
-    limits: QueryLimits = QueryLimits()
-
-    @cached_property
-    def evaluator(self) -> BatchEvaluator:
-        """Return the core evaluator of these settings (built once, then reused)."""
-        return BatchEvaluator(cone_edges=self.cone_edges, method=self.methods,
-                              normal_direction=self.normal_direction,
-                              torque_origin=self.torque_origin,
-                              object_radius=self.object_radius or None)
-
-    def as_dict(self) -> dict:
-        """Return the settings as the service answers them (``evaluate --json``'s names)."""
-        record = self.to_record()
-        return {'friction': record['friction'], 'cone_edges': record['cone_edges'],
-                'methods': record['methods'], 'normals': record['normal_direction'],
-                'torque_origin': record['torque_origin'],
-                'object_radius': record['object_radius']}
-
-    def to_record(self) -> Dict[str, Any]:
-        """
-        Return every field as JSON-ready data, as recorded on ``~/parameters``.
-
-        Returns
-        -------
-        dict
-            ``friction, cone_edges, methods, normal_direction, torque_origin,
-            object_radius`` and the limits by parameter name (``max_points_per_message``,
-            ...), the inverse of :meth:`from_record`.
-
-        """
-        return {'friction': self.friction, 'cone_edges': self.cone_edges,
-                'methods': list(self.methods), 'normal_direction': self.normal_direction,
-                'torque_origin': list(self.torque_origin),
-                'object_radius': self.object_radius,
-                **{LIMIT_NAMES[f.name]: getattr(self.limits, f.name)
-                   for f in fields(QueryLimits)}}
-
-    @classmethod
-    def from_record(cls, data: Mapping[str, Any]) -> 'EvaluationSettings':
-        """
-        Rebuild settings from :meth:`to_record` data (e.g. read back from a bag).
-
-        Parameters
-        ----------
-        data : mapping
-            The keys of :meth:`to_record`; a limit that is missing (a bag recorded before
-            it existed) takes its default, and ``max_points`` is read as
-            ``max_points_per_message``.
-
-        Returns
-        -------
-        EvaluationSettings
-
-        Raises
-        ------
-        KeyError, TypeError, ValueError
-            A key is missing or a value has the wrong form.
-
-        """
-        origin = tuple(float(v) for v in data['torque_origin'])
-        if len(origin) != 3:
-            raise ValueError(f'torque_origin needs 3 numbers, got {len(origin)}')
-        return cls(friction=float(data['friction']), cone_edges=int(data['cone_edges']),
-                   methods=tuple(str(m) for m in data['methods']),
-                   normal_direction=str(data['normal_direction']), torque_origin=origin,
-                   object_radius=float(data['object_radius']), limits=limits_from_record(data))
-
-
-class QueryOutcome:
-    """
-    The evaluation of one contacts message.
+    Each :meth:`step` does about ``budget`` estimated work (:func:`~.limits.grasp_work`):
+    the first reads and groups the cloud and checks the limits, every step evaluates the
+    next grasps, at least one, while the step's budget lasts.  A query evaluated in steps
+    has the outcome of the same query evaluated at once (:func:`evaluate_query` is its
+    steps run to the end).
 
     Parameters
     ----------
-    stamp : (int, int)
-        The query's header stamp ``(sec, nanosec)``: it identifies the query.
-    frame_id : str
-        The query's header frame id, the object frame.
+    data : bytes or None
+        The CDR bytes received on ``~/contacts``; None with ``cloud``.
     settings : EvaluationSettings
-        What it was evaluated with.
-    grasps : GroupedContacts or None
-        The contacts, grouped by grasp id; None when the message was unusable.
-    results : BatchResult or None
-        One result per grasp, in ``grasps.ids`` order.
-    error : str or None
-        Why the whole message was rejected, if it was.
+        What the query is evaluated with, to its end.
+    clock_ns : callable
+        The time (ns) to stamp the answer to a query whose header cannot be read.
+    cloud : ContactCloud, optional
+        The query already read (then ``data`` is None).
 
     Attributes
     ----------
-    stamp, frame_id, settings, error
+    settings : EvaluationSettings
         As given.
-    result : GraspResult or None
-        The result of a query of one grasp (a cloud without ``grasp_id``), made by
-        :meth:`one_grasp`; None otherwise.
-
-    Notes
-    -----
-    An outcome of :meth:`one_grasp` is answered from ``result`` alone; its ``grasps`` and
-    ``results`` are built from the cloud and the result when first read, which for the
-    node is after the answer is sent.
+    outcome : QueryOutcome or None
+        Set by the step that completes the evaluation.
 
     """
 
-    __slots__ = ('stamp', 'frame_id', 'settings', 'error', 'result', '_grasps', '_results',
-                 '_cloud')
-
-    def __init__(self, stamp: Tuple[int, int], frame_id: str, settings: EvaluationSettings,
-                 grasps: Optional[GroupedContacts], results: Optional[BatchResult],
-                 error: Optional[str]) -> None:
-        self.stamp = stamp
-        self.frame_id = frame_id
+    def __init__(self, data: Optional[bytes], settings: EvaluationSettings,
+                 clock_ns: Callable[[], int] = time.time_ns,
+                 cloud: Optional[ContactCloud] = None) -> None:
         self.settings = settings
-        self.error = error
-        self.result: Optional[GraspResult] = None
-        self._grasps = grasps
-        self._results = results
-        self._cloud: Optional[ContactCloud] = None
-
-    @classmethod
-    def one_grasp(cls, cloud: ContactCloud, settings: EvaluationSettings,
-                  result: GraspResult) -> 'QueryOutcome':
-        """Build the outcome of a cloud without grasp ids (one grasp, id 0) from its result."""
-        outcome = cls(cloud.stamp, cloud.frame_id, settings, None, None, None)
-        outcome.result = result
-        outcome._cloud = cloud
-        return outcome
-
-    @classmethod
-    def rejected(cls, header: Header, settings: EvaluationSettings,
-                 error: str) -> 'QueryOutcome':
-        """Build the outcome of a query that could not be used at all."""
-        return cls((int(header.stamp.sec), int(header.stamp.nanosec)), str(header.frame_id),
-                   settings, None, None, error)
+        self.outcome: Optional[QueryOutcome] = None
+        self._data = data
+        self._clock_ns = clock_ns
+        self._cloud = cloud
+        self._grasps: Optional[GroupedContacts] = None
+        self._admitted = np.zeros(0, dtype=np.int64)
+        self._refused: Dict[int, str] = {}
+        self._arrays: Tuple[Any, Any, Any] = ((), (), settings.friction)
+        self._work = np.zeros(1)            # work before each admitted grasp, cumulative
+        self._evaluated = 0
+        self._parts: List[BatchResult] = []
 
     @property
-    def grasps(self) -> Optional[GroupedContacts]:
-        """Return the contacts, grouped by grasp id (None when the query was rejected)."""
-        if self._grasps is None and self._cloud is not None:
-            self._grasps = group_contacts(self._cloud)
-        return self._grasps
+    def done(self) -> bool:
+        """Tell whether the outcome is complete."""
+        return self.outcome is not None
 
     @property
-    def results(self) -> Optional[BatchResult]:
-        """Return one result per grasp, in ``grasps.ids`` order (None when rejected)."""
-        if self._results is None and self.result is not None:
-            self._results = self.settings.evaluator.stack([self.result])
-        return self._results
+    def answer_work(self) -> float:
+        """Return the estimated work of writing the answer (:data:`ANSWER_WORK_PER_GRASP`)."""
+        grasps = self.outcome.grasps if self.outcome is not None else self._grasps
+        return ANSWER_WORK_PER_GRASP * (len(grasps) if grasps is not None else 1)
 
-    @property
-    def header(self) -> Header:
-        """Return the query's header as a message, built on each call."""
-        return stamp_to_header(self.frame_id, self.stamp)
+    def step(self, budget: float = STEP_WORK) -> bool:
+        """
+        Do about ``budget`` of the evaluation's remaining work (at least one grasp).
 
-    @property
-    def all_force_closure(self) -> bool:
-        """Tell whether the query was valid and every grasp in it is force closure."""
-        if self.error is not None:
-            return False
-        if self.result is not None:
-            return bool(self.result.force_closure)
-        return (self.results is not None and len(self.results) > 0
-                and bool(self.results.force_closure.all()))
+        Returns
+        -------
+        bool
+            True when the evaluation is complete (:attr:`outcome` is set).
 
-    def __repr__(self) -> str:
-        grasps = 1 if self.result is not None else (
-            None if self._results is None else len(self._results))
-        return (f'QueryOutcome(stamp={self.stamp}, frame_id={self.frame_id!r}, '
-                f'grasps={grasps}, error={self.error!r})')
+        """
+        spent = 0.0
+        if self._grasps is None and self.outcome is None:
+            spent = self._read()
+        total = len(self._admitted)
+        while self.outcome is None and self._evaluated < total and spent < budget:
+            start = self._evaluated
+            stop = int(np.searchsorted(self._work, self._work[start] + budget - spent,
+                                       side='right')) - 1
+            stop = min(max(stop, start + 1), total)
+            self._parts.append(self._evaluate(start, stop))
+            spent += self._work[stop] - self._work[start]
+            self._evaluated = stop
+        if self.outcome is None and self._evaluated == total:
+            self._finish()
+        return self.done
+
+    def interrupted_outcome(self) -> QueryOutcome:
+        """
+        Return the answer of this query when the node stops before it is complete.
+
+        Returns
+        -------
+        QueryOutcome
+            :attr:`outcome` if complete, else an ERROR starting :data:`INTERRUPTED_PREFIX`:
+            ``interrupted: the node is stopping: interrupted after N of M grasps``.
+
+        """
+        if self.outcome is not None:
+            return self.outcome
+        header = (answer_header(self._data, self._clock_ns) if self._data is not None
+                  else self._cloud_header())
+        return QueryOutcome.rejected(
+            header, self.settings, f'{INTERRUPTED_PREFIX}: interrupted after '
+            f'{self._evaluated} of {len(self._admitted)} grasps')
+
+    def _cloud_header(self) -> Header:
+        return stamp_to_header(self._cloud.frame_id, self._cloud.stamp)
+
+    def _read(self) -> float:
+        """Read and group the cloud and check the limits; return the work it took."""
+        settings = self.settings
+        if self._cloud is None:
+            try:
+                self._cloud = cdr_to_contacts(self._data, max_points=settings.limits.max_points)
+            except CloudFormatError as error:
+                self.outcome = QueryOutcome.rejected(answer_header(self._data, self._clock_ns),
+                                                     settings, str(error))
+                return 0.0
+        cloud = self._cloud
+        work = READ_WORK_PER_POINT * len(cloud)
+        checks = (settings.limits, settings.methods, settings.cone_edges,
+                  settings.measure_work)
+        if not cloud.has_grasp_ids:        # one grasp, a planner's single query
+            n_contacts = len(cloud)
+            why = (grasp_refusal(n_contacts, *checks)
+                   or query_refusal(np.array([n_contacts]), *checks))
+            if why is None:
+                friction = settings.friction if cloud.friction is None else cloud.friction
+                result = settings.evaluator.evaluate_one(cloud.points, cloud.normals, friction)
+            else:
+                result = GraspResult.invalid(settings.methods[0], why, n_contacts, 3)
+            self.outcome = QueryOutcome.one_grasp(cloud, settings, result)
+            return work
+        grasps = self._grasps = group_contacts(cloud)
+        counts = grasps.counts
+        # grasp_refusal grows with n: when the largest grasp is admitted, every grasp is.
+        if counts.size and grasp_refusal(int(counts.max()), *checks) is not None:
+            for n_contacts in np.unique(counts).tolist():
+                why = grasp_refusal(n_contacts, *checks)
+                if why is not None:
+                    self._refused.update(dict.fromkeys(
+                        np.flatnonzero(counts == n_contacts).tolist(), why))
+        admitted = np.setdiff1d(np.arange(len(grasps)),
+                                np.fromiter(self._refused, dtype=np.int64))
+        why = query_refusal(counts[admitted], *checks)
+        if why is not None:
+            self.outcome = QueryOutcome(cloud.stamp, cloud.frame_id, settings, None, None, why)
+            return work
+        self._admitted = admitted
+        self._work = np.concatenate([[0.0], np.cumsum(grasp_work(counts[admitted], *checks[1:]))])
+        stacked = None if self._refused else grasps.stacked()
+        if stacked is not None:            # (B, n, 3) arrays take the engine's fastest path
+            points, normals, friction = stacked
+        else:
+            chosen = admitted.tolist()
+            points = [grasps.points[i] for i in chosen]
+            normals = [grasps.normals[i] for i in chosen]
+            friction = (None if grasps.friction is None
+                        else [grasps.friction[i] for i in chosen])
+        self._arrays = (points, normals, settings.friction if friction is None else friction)
+        return work
+
+    def _evaluate(self, start: int, stop: int) -> BatchResult:
+        points, normals, friction = self._arrays
+        if not isinstance(friction, float):
+            friction = friction[start:stop]
+        return self.settings.evaluator(points[start:stop], normals[start:stop], friction)
+
+    def _finish(self) -> None:
+        settings, cloud, grasps = self.settings, self._cloud, self._grasps
+        if self._refused and not self._parts:       # every grasp refused
+            results = settings.evaluator.stack([
+                GraspResult.invalid(settings.methods[0], self._refused[index], int(n), 3)
+                for index, n in enumerate(grasps.counts.tolist())])
+        else:
+            if not self._parts:                     # an empty batch
+                self._parts.append(self._evaluate(0, 0))
+            results = concatenate_results(self._parts)
+            if self._refused:
+                results = with_refused(results, self._admitted, len(grasps), self._refused,
+                                       grasps.counts)
+        self._parts = []
+        self.outcome = QueryOutcome(cloud.stamp, cloud.frame_id, settings, grasps, results, None)
 
 
-def _with_refused(results: Optional[BatchResult], admitted: np.ndarray, count: int,
-                  refused: Dict[int, str], counts: np.ndarray) -> BatchResult:
-    """Spread the results of the admitted grasps over ``count``; the rest are invalid."""
-    def spread(values: Any, fill: Any) -> Any:
-        if isinstance(values, np.ndarray):
-            out = np.full(count, fill, dtype=values.dtype)
-            out[admitted] = values
-            return out
-        out_list = [fill] * count
-        for index, value in zip(admitted.tolist(), values):
-            out_list[index] = value
-        return out_list
-
-    fills = {'errors': None, 'friction': math.nan, 'eval_time_us': 0.0}
-    changes = {}
-    for item in fields(BatchResult):
-        value = getattr(results, item.name)
-        if isinstance(value, dict):
-            changes[item.name] = {key: spread(column, '' if isinstance(column, list) else 0)
-                                  for key, column in value.items()}
-        elif isinstance(value, (np.ndarray, list)):
-            fill = fills.get(item.name, 0)
-            if item.name not in fills and isinstance(value, np.ndarray) and (
-                    value.dtype.kind == 'f'):
-                fill = math.nan
-            changes[item.name] = spread(value, fill)
-    merged = replace(results, **changes)
-    for index, error in refused.items():
-        merged.errors[index] = error
-        merged.n_contacts[index] = counts[index]
-        merged.dimension[index] = 3
-    return merged
-
-
-def evaluate_contacts(cloud: ContactCloud, settings: EvaluationSettings,
-                      interrupted: Optional[Callable[[], bool]] = None) -> QueryOutcome:
+def evaluate_contacts(cloud: ContactCloud, settings: EvaluationSettings) -> QueryOutcome:
     """
     Evaluate every grasp of a parsed contacts cloud, within the settings' limits.
 
@@ -289,9 +245,6 @@ def evaluate_contacts(cloud: ContactCloud, settings: EvaluationSettings,
         by contact.
     settings : EvaluationSettings
         Parameters to evaluate with, limits included.
-    interrupted : callable, optional
-        Asked between slices of the evaluation (every few thousand grasps); when it
-        returns True, :class:`QueryInterrupted` is raised.
 
     Returns
     -------
@@ -299,65 +252,11 @@ def evaluate_contacts(cloud: ContactCloud, settings: EvaluationSettings,
         Results; invalid grasps, and grasps over a grasp limit, are marked in them; a query
         over ``max_query_work`` is rejected as a whole.
 
-    Raises
-    ------
-    QueryInterrupted
-        ``interrupted`` returned True.
-
     """
-    checks = (settings.limits, settings.methods, settings.cone_edges)
-    if not cloud.has_grasp_ids:        # one grasp, a planner's single query
-        n_contacts = len(cloud)
-        counts = np.array([n_contacts])
-        why = (grasp_refusal(n_contacts, *checks)
-               or query_refusal(counts, *checks))
-        if why is None:
-            friction = settings.friction if cloud.friction is None else cloud.friction
-            result = settings.evaluator.evaluate_one(cloud.points, cloud.normals, friction)
-        else:
-            result = GraspResult.invalid(settings.methods[0], why, n_contacts, 3)
-        return QueryOutcome.one_grasp(cloud, settings, result)
-    grasps = group_contacts(cloud)
-    counts = grasps.counts
-    refused: Dict[int, str] = {}
-    # grasp_refusal grows with n: when the largest grasp is admitted, every grasp is.
-    if counts.size and grasp_refusal(int(counts.max()), *checks) is not None:
-        for n_contacts in np.unique(counts).tolist():
-            why = grasp_refusal(n_contacts, *checks)
-            if why is not None:
-                refused.update(dict.fromkeys(np.flatnonzero(counts == n_contacts).tolist(),
-                                             why))
-    admitted = np.setdiff1d(np.arange(len(grasps)), np.fromiter(refused, dtype=np.int64))
-    why = query_refusal(counts[admitted], *checks)
-    if why is not None:
-        return QueryOutcome(cloud.stamp, cloud.frame_id, settings, None, None, why)
-
-    def progress(done: int, total: int) -> None:
-        if interrupted is not None and interrupted():
-            raise QueryInterrupted(f'interrupted after {done} of {total} grasps')
-
-    if refused:
-        if not admitted.size:
-            results = settings.evaluator.stack([
-                GraspResult.invalid(settings.methods[0], refused[index], int(n), 3)
-                for index, n in enumerate(counts.tolist())])
-            return QueryOutcome(cloud.stamp, cloud.frame_id, settings, grasps, results, None)
-        chosen = admitted.tolist()
-        friction = (settings.friction if grasps.friction is None
-                    else [grasps.friction[i] for i in chosen])
-        results = settings.evaluator([grasps.points[i] for i in chosen],
-                                     [grasps.normals[i] for i in chosen], friction,
-                                     progress=progress)
-        results = _with_refused(results, admitted, len(grasps), refused, grasps.counts)
-        return QueryOutcome(cloud.stamp, cloud.frame_id, settings, grasps, results, None)
-    points, normals, friction = grasps.points, grasps.normals, grasps.friction
-    stacked = grasps.stacked()
-    if stacked is not None:            # (B, n, 3) arrays take the engine's fastest path
-        points, normals, friction = stacked
-    if friction is None:
-        friction = settings.friction
-    results = settings.evaluator(points, normals, friction, progress=progress)
-    return QueryOutcome(cloud.stamp, cloud.frame_id, settings, grasps, results, None)
+    evaluation = QueryEvaluation(None, settings, cloud=cloud)
+    while not evaluation.step():
+        pass
+    return evaluation.outcome
 
 
 def evaluate_message(msg: PointCloud2, settings: EvaluationSettings) -> QueryOutcome:
@@ -387,13 +286,14 @@ def evaluate_message(msg: PointCloud2, settings: EvaluationSettings) -> QueryOut
 
 
 def evaluate_query(data: bytes, settings: EvaluationSettings,
-                   clock_ns: Callable[[], int] = time.time_ns,
-                   interrupted: Optional[Callable[[], bool]] = None) -> QueryOutcome:
+                   clock_ns: Callable[[], int] = time.time_ns) -> QueryOutcome:
     """
     Evaluate a serialized contacts message, as the node does with what it receives.
 
     The bytes are read directly (:func:`~grasp_quality.ros.contact_cloud.cdr_to_contacts`);
-    the outcome equals :func:`evaluate_message` of the deserialized message.
+    the outcome equals :func:`evaluate_message` of the deserialized message, and that of
+    the node, which takes the same :class:`QueryEvaluation` steps with other callbacks
+    between them.
 
     Parameters
     ----------
@@ -403,25 +303,17 @@ def evaluate_query(data: bytes, settings: EvaluationSettings,
         Parameters to evaluate with, limits included.
     clock_ns : callable
         The time (ns) to stamp the answer to a query whose header cannot be read.
-    interrupted : callable, optional
-        As for :func:`evaluate_contacts`.
 
     Returns
     -------
     QueryOutcome
         Results, or the reason the bytes could not be used.
 
-    Raises
-    ------
-    QueryInterrupted
-        ``interrupted`` returned True.
-
     """
-    try:
-        cloud = cdr_to_contacts(data, max_points=settings.limits.max_points)
-    except CloudFormatError as error:
-        return QueryOutcome.rejected(answer_header(data, clock_ns), settings, str(error))
-    return evaluate_contacts(cloud, settings, interrupted)
+    evaluation = QueryEvaluation(data, settings, clock_ns)
+    while not evaluation.step():
+        pass
+    return evaluation.outcome
 
 
 def _to_time(nanoseconds: int) -> Time:

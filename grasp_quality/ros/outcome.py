@@ -1,0 +1,270 @@
+"""
+The settings a query is evaluated with, and its outcome.
+
+What :mod:`grasp_quality.ros.query` computes, the node answers and
+:mod:`grasp_quality.replay` compares.
+"""
+
+from dataclasses import dataclass, fields
+from functools import cached_property
+from typing import Any, Dict, Mapping, Optional, Tuple
+
+from std_msgs.msg import Header
+
+from .contact_cloud import ContactCloud
+from .grouping import group_contacts, GroupedContacts
+from .header import stamp_to_header
+from .limits import LIMIT_NAMES, limits_from_record, MeasureWork, QueryLimits
+from ..core import BatchEvaluator, BatchResult, GraspResult, Uncertainty
+
+
+def _floats(values: Any) -> Tuple[float, ...]:
+    return tuple(float(v) for v in values)
+
+
+#: The planner measure fields of :class:`EvaluationSettings` (the node's parameter names)
+#: and how a record's value is read.
+MEASURE_SETTINGS = {'uncertainty_samples': int, 'position_sigma': float,
+                    'normal_sigma_deg': float, 'friction_sigma': float,
+                    'uncertainty_seed': int, 'compute_min_friction': bool,
+                    'task_wrench': _floats}
+
+
+@dataclass(frozen=True)
+class EvaluationSettings:
+    """
+    The parameters a query is evaluated with; equal settings give equal results.
+
+    Attributes
+    ----------
+    friction : float
+        Friction coefficient for contacts whose cloud carries none.
+    cone_edges : int
+        Edges of each linearised friction cone.
+    methods : tuple of str
+        Methods to run, primary first.
+    normal_direction : str
+        'outward' or 'inward'.
+    torque_origin : tuple of 3 float
+        Torque reference point in the object frame.
+    object_radius : float
+        Torque scale; 0 = automatic.
+    limits : QueryLimits
+        What one query may cost.
+    uncertainty_samples : int
+        Perturbed samples per grasp of the robustness measure; 0 = off.
+    position_sigma, normal_sigma_deg, friction_sigma : float
+        The contact uncertainty (:class:`grasp_quality.Uncertainty`).
+    uncertainty_seed : int
+        Seed of the samples.
+    compute_min_friction : bool
+        Whether ``min_friction`` is computed.
+    task_wrench : tuple of float
+        The task wrench of ``task_force`` (6 values); empty = off.
+
+    """
+
+    friction: float
+    cone_edges: int
+    methods: Tuple[str, ...]
+    normal_direction: str
+    torque_origin: Tuple[float, float, float]
+    object_radius: float
+    limits: QueryLimits = QueryLimits()
+    uncertainty_samples: int = 0
+    position_sigma: float = 0.0
+    normal_sigma_deg: float = 0.0
+    friction_sigma: float = 0.0
+    uncertainty_seed: int = 0
+    compute_min_friction: bool = False
+    task_wrench: Tuple[float, ...] = ()
+
+    @cached_property
+    def evaluator(self) -> BatchEvaluator:
+        """Return the core evaluator of these settings (built once, then reused)."""
+        uncertainty = None
+        if self.uncertainty_samples > 0:
+            uncertainty = Uncertainty(
+                samples=self.uncertainty_samples, position_sigma=self.position_sigma,
+                normal_sigma_deg=self.normal_sigma_deg, friction_sigma=self.friction_sigma,
+                seed=self.uncertainty_seed)
+        return BatchEvaluator(cone_edges=self.cone_edges, method=self.methods,
+                              normal_direction=self.normal_direction,
+                              torque_origin=self.torque_origin,
+                              object_radius=self.object_radius or None,
+                              uncertainty=uncertainty, min_friction=self.compute_min_friction,
+                              task_wrench=self.task_wrench or None)
+
+    @property
+    def measure_work(self) -> MeasureWork:
+        """Return the planner measures as the limits' work estimate counts them."""
+        return MeasureWork(self.uncertainty_samples, self.compute_min_friction,
+                           bool(self.task_wrench))
+
+    def as_dict(self) -> dict:
+        """Return the settings as the service answers them (``evaluate --json``'s names)."""
+        record = self.to_record()
+        return {'friction': record['friction'], 'cone_edges': record['cone_edges'],
+                'methods': record['methods'], 'normals': record['normal_direction'],
+                'torque_origin': record['torque_origin'],
+                'object_radius': record['object_radius']}
+
+    def to_record(self) -> Dict[str, Any]:
+        """
+        Return every field as JSON-ready data, as recorded on ``~/parameters``.
+
+        Returns
+        -------
+        dict
+            ``friction, cone_edges, methods, normal_direction, torque_origin,
+            object_radius``, the limits by parameter name (``max_points_per_message``,
+            ...) and the planner measures (:data:`MEASURE_SETTINGS`, the node's parameter
+            names), the inverse of :meth:`from_record`.
+
+        """
+        return {'friction': self.friction, 'cone_edges': self.cone_edges,
+                'methods': list(self.methods), 'normal_direction': self.normal_direction,
+                'torque_origin': list(self.torque_origin),
+                'object_radius': self.object_radius,
+                **{LIMIT_NAMES[f.name]: getattr(self.limits, f.name)
+                   for f in fields(QueryLimits)},
+                **{name: list(getattr(self, name)) if name == 'task_wrench'
+                   else getattr(self, name) for name in MEASURE_SETTINGS}}
+
+    @classmethod
+    def from_record(cls, data: Mapping[str, Any]) -> 'EvaluationSettings':
+        """
+        Rebuild settings from :meth:`to_record` data (e.g. read back from a bag).
+
+        Parameters
+        ----------
+        data : mapping
+            The keys of :meth:`to_record`; a limit that is missing (a bag recorded before
+            it existed) takes its default, and ``max_points`` is read as
+            ``max_points_per_message``; a planner measure that is missing (an older
+            record) is off.
+
+        Returns
+        -------
+        EvaluationSettings
+
+        Raises
+        ------
+        KeyError, TypeError, ValueError
+            A key is missing or a value has the wrong form.
+
+        """
+        origin = tuple(float(v) for v in data['torque_origin'])
+        if len(origin) != 3:
+            raise ValueError(f'torque_origin needs 3 numbers, got {len(origin)}')
+        measures = {name: kind(data[name]) for name, kind in MEASURE_SETTINGS.items()
+                    if name in data}
+        if 'task_wrench' in measures and len(measures['task_wrench']) not in (0, 6):
+            raise ValueError(f"task_wrench needs 0 or 6 numbers, got {data['task_wrench']!r}")
+        return cls(friction=float(data['friction']), cone_edges=int(data['cone_edges']),
+                   methods=tuple(str(m) for m in data['methods']),
+                   normal_direction=str(data['normal_direction']), torque_origin=origin,
+                   object_radius=float(data['object_radius']), limits=limits_from_record(data),
+                   **measures)
+
+
+class QueryOutcome:
+    """
+    The evaluation of one contacts message.
+
+    Parameters
+    ----------
+    stamp : (int, int)
+        The query's header stamp ``(sec, nanosec)``: it identifies the query.
+    frame_id : str
+        The query's header frame id, the object frame.
+    settings : EvaluationSettings
+        What it was evaluated with.
+    grasps : GroupedContacts or None
+        The contacts, grouped by grasp id; None when the message was unusable.
+    results : BatchResult or None
+        One result per grasp, in ``grasps.ids`` order.
+    error : str or None
+        Why the whole message was rejected, if it was.
+
+    Attributes
+    ----------
+    stamp, frame_id, settings, error
+        As given.
+    result : GraspResult or None
+        The result of a query of one grasp (a cloud without ``grasp_id``), made by
+        :meth:`one_grasp`; None otherwise.
+
+    Notes
+    -----
+    An outcome of :meth:`one_grasp` is answered from ``result`` alone; its ``grasps`` and
+    ``results`` are built from the cloud and the result when first read, which for the
+    node is after the answer is sent.
+
+    """
+
+    __slots__ = ('stamp', 'frame_id', 'settings', 'error', 'result', '_grasps', '_results',
+                 '_cloud')
+
+    def __init__(self, stamp: Tuple[int, int], frame_id: str, settings: EvaluationSettings,
+                 grasps: Optional[GroupedContacts], results: Optional[BatchResult],
+                 error: Optional[str]) -> None:
+        self.stamp = stamp
+        self.frame_id = frame_id
+        self.settings = settings
+        self.error = error
+        self.result: Optional[GraspResult] = None
+        self._grasps = grasps
+        self._results = results
+        self._cloud: Optional[ContactCloud] = None
+
+    @classmethod
+    def one_grasp(cls, cloud: ContactCloud, settings: EvaluationSettings,
+                  result: GraspResult) -> 'QueryOutcome':
+        """Build the outcome of a cloud without grasp ids (one grasp, id 0) from its result."""
+        outcome = cls(cloud.stamp, cloud.frame_id, settings, None, None, None)
+        outcome.result = result
+        outcome._cloud = cloud
+        return outcome
+
+    @classmethod
+    def rejected(cls, header: Header, settings: EvaluationSettings,
+                 error: str) -> 'QueryOutcome':
+        """Build the outcome of a query that could not be used at all."""
+        return cls((int(header.stamp.sec), int(header.stamp.nanosec)), str(header.frame_id),
+                   settings, None, None, error)
+
+    @property
+    def grasps(self) -> Optional[GroupedContacts]:
+        """Return the contacts, grouped by grasp id (None when the query was rejected)."""
+        if self._grasps is None and self._cloud is not None:
+            self._grasps = group_contacts(self._cloud)
+        return self._grasps
+
+    @property
+    def results(self) -> Optional[BatchResult]:
+        """Return one result per grasp, in ``grasps.ids`` order (None when rejected)."""
+        if self._results is None and self.result is not None:
+            self._results = self.settings.evaluator.stack([self.result])
+        return self._results
+
+    @property
+    def header(self) -> Header:
+        """Return the query's header as a message, built on each call."""
+        return stamp_to_header(self.frame_id, self.stamp)
+
+    @property
+    def all_force_closure(self) -> bool:
+        """Tell whether the query was valid and every grasp in it is force closure."""
+        if self.error is not None:
+            return False
+        if self.result is not None:
+            return bool(self.result.force_closure)
+        return (self.results is not None and len(self.results) > 0
+                and bool(self.results.force_closure.all()))
+
+    def __repr__(self) -> str:
+        grasps = 1 if self.result is not None else (
+            None if self._results is None else len(self._results))
+        return (f'QueryOutcome(stamp={self.stamp}, frame_id={self.frame_id!r}, '
+                f'grasps={grasps}, error={self.error!r})')
