@@ -19,14 +19,38 @@ grasp_quality:
     torque_origin: [0.0, 0.0, 0.0]
     # Torque scale r [m]; 0 = the largest contact distance from torque_origin.
     object_radius: 0.0
+    # --- Planner measures (off by default), in each result status when computed: keys
+    # p_force_closure, p_force_closure_low, p_force_closure_high, expected_margin,
+    # min_friction, task_force.  They count in max_query_work: robustness costs
+    # uncertainty_samples x (one LP of the method + 0.3 exact LP) a grasp, min_friction
+    # about 13 exact LPs, task_force one.
+    # Perturbed samples per grasp of p_force_closure (fraction of samples in force closure,
+    # with its Wilson 95 % interval) and expected_margin; 0 = off.
+    uncertainty_samples: 0
+    # Contact uncertainty of the samples: position noise in the tangent plane (object-frame
+    # length units), normal tilt (degrees), log-normal friction noise; each >= 0.
+    position_sigma: 0.0
+    normal_sigma_deg: 0.0
+    friction_sigma: 0.0
+    # Seed of the samples: the same seed gives the same numbers.
+    uncertainty_seed: 0
+    # Also compute min_friction, the least common friction at which a grasp is force closure
+    # (0: without friction; inf: not even at 10).
+    compute_min_friction: false
+    # Task wrench [fx, fy, fz, tx, ty, tz] (object frame, torque about torque_origin):
+    # task_force is the least total normal force that balances it (inf: none does).  Off
+    # (empty) by default; a params file cannot hold an empty list, so it is set only to
+    # turn it on, e.g. gravity on 1 kg:
+    # task_wrench: [0.0, 0.0, -9.81, 0.0, 0.0, 0.0]
     # --- Query limits: what one query may cost, checked before any evaluation; all
     # read-only (set them here or with -p at start: no process can lift them later).
     # These defaults admit every real grasp and a 1,000,000-point query of 4-contact
-    # grasps (p3, 12 cone edges).  The heaviest query they admit takes 1-2 s of the core
-    # with any method (2 cores, loaded: p3 1.6 s, p4 1.6-1.9 s, epsilon 0.8 s, exact and
-    # ray_shooting 0.2-0.4 s); a 250,000-grasp answer (117 MB) takes seconds more to write
-    # and publish.  A node that must answer within a second takes fewer points per message.
-    # A stop signal is honoured within one slice of the core (2048 grasps).
+    # grasps (p3, 12 cone edges).  A query is worked through in steps of about 0.25 s of
+    # estimated work, the node serving its other callbacks (service calls, /diagnostics,
+    # parameters) between them; its answer, when large, is written on a thread of its own.
+    # Queries are answered in arrival order: later ones wait behind a large one.  The
+    # 1,000,000-point query is answered in about 3.5 s (2 cores), its longest callback
+    # about 0.5 s.  A stop signal is honoured between two steps.
     # Most contacts in one message; a larger query gets one ERROR status
     # "cloud has N points (height*width = H*W), more than max_points_per_message = M".
     max_points_per_message: 1000000
@@ -42,8 +66,9 @@ grasp_quality:
     # hull points, more than max_hull_points = 128".  10 contacts at 12 edges.
     max_hull_points: 128
     # Largest estimated work of one query: the sum over its grasps of contacts x cone_edges
-    # x a method weight (p3 1, p4 n/2, ray_shooting 10, exact 14; epsilon 100 (n x edges)^2
-    # per grasp), about 0.1 us each; a costlier query gets one ERROR status
+    # x a method weight (p3 1, p4 n/2, exact 2, ray_shooting 3; p3 and p4 also x
+    # max(1, n x edges / 2048); epsilon 120 (n x edges)^2 max(1, edges / 12)^1.5 per
+    # grasp), about 0.1 us each; a costlier query gets one ERROR status
     # "query too costly: estimated work W (...) is more than max_query_work = 12000000".
     max_query_work: 12000000
     # Refuse every parameter change after start ("parameters are locked (lock_parameters

@@ -5,14 +5,21 @@ Probe style: the node runs in a subprocess (:class:`node_harness.NodeProcess`); 
 sends the queries and changes the parameters over the middleware, as any other would.
 """
 
+import json
+from pathlib import Path
+import queue
 import signal
+import subprocess
+import sys
+import threading
 import time
 
 from grasp_quality import evaluate
 from grasp_quality.bag import bag_info, read_bag
 from grasp_quality.core.random_grasps import ellipsoid_contacts, spheroid_grasps
+from grasp_quality.ros.cdr import read_header
 from grasp_quality.ros.contact_cloud import grasps_to_cloud
-from grasp_quality.ros.node import INTERRUPTED_PREFIX
+from grasp_quality.ros.query import INTERRUPTED_PREFIX
 from grasp_quality.ros.result_message import cdr_to_statuses, diagnostic_array_to_statuses
 from node_harness import NodeProcess
 import numpy as np
@@ -88,6 +95,13 @@ def test_limits_hold_for_every_method(probe):
         (status,) = diagnostic_array_to_statuses(peer.query(_grasps([4] * 60)))
         assert status.level == ERROR and status.is_query_error
         assert 'is more than max_query_work = 12000000' in status.values['error']
+        # exact at 256 edges: 2 x 4 x 256 = 2048 per 4-contact grasp, 5859 grasps admitted.
+        assert all(r.successful for r in _set(peer, method='exact', cone_edges=256))
+        (status,) = diagnostic_array_to_statuses(peer.query(_grasps([4] * 5860)))
+        assert status.is_query_error and '(5860 grasps, 23440 contacts, exact, 256 cone edges)' \
+            ' is more than max_query_work = 12000000' in status.values['error']
+        statuses = diagnostic_array_to_statuses(peer.query(_grasps([4] * 5859), timeout=60.0))
+        assert len(statuses) == 5859 and all(s.level != ERROR for s in statuses)
         assert all(r.successful for r in _set(peer, method='p4', cone_edges=256))
         statuses = diagnostic_array_to_statuses(peer.query(_grasps([16, 17])))
         assert statuses[0].level != ERROR
@@ -121,25 +135,85 @@ def _heaviest_query():
     return points, normals, grasps_to_cloud(points, normals, friction=0.5, dtype=np.float64)
 
 
-def test_the_heaviest_admitted_query_is_answered_within_800_mb(tmp_path):
+#: A second process: connects, says "ready", and on "go" calls ~/evaluate and sends a small
+#: query, saying "service <json>" and "sent <stamp>".
+_SECOND_PEER = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from node_harness import Peer
+from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
+from grasp_quality.ros.contact_cloud import contacts_to_cloud
+import numpy as np
+peer = Peer(domain_id=int(sys.argv[2]))
+peer.wait_connected(timeout=60.0)
+peer.spin_until(peer.trigger_client.service_is_ready, timeout=60.0)
+print('ready', flush=True)
+sys.stdin.readline()
+success, answer = peer.trigger(timeout=60.0)
+print('service', json.dumps(answer['results'][0]), flush=True)
+peer.stamp_sec = 7000
+print('sent', peer.send(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)),
+      flush=True)
+peer.close()
+"""
+
+
+def test_the_heaviest_admitted_query_is_answered_within_800_mb_while_the_node_serves(tmp_path):
     node = NodeProcess(log_dir=tmp_path)
     peer = node.peer(raw_results=True)
+    second = subprocess.Popen(
+        [sys.executable, '-c', _SECOND_PEER, str(Path(__file__).parent), str(node.domain_id)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    lines = queue.Queue()
+    threading.Thread(target=lambda: [lines.put((line.strip() + ' ').split(' ', 1))
+                                     for line in second.stdout], daemon=True).start()
+    said = {}
+
+    def heard(word):
+        while not lines.empty():
+            key, value = lines.get()
+            said[key] = value.strip()
+        return word in said
+
     try:
         peer.wait_connected(timeout=START_TIMEOUT)
         points, normals, cloud = _heaviest_query()
         peer.query(_grasps([4]))                      # every path warmed up
+        peer.spin_until(lambda: heard('ready'), timeout=START_TIMEOUT)
         before = node.peak_rss_kib()
-        answer = peer.query(cloud, timeout=300.0)
+        stamp = peer.send(cloud)
+        # The node took the query and works on it: /diagnostics goes on meanwhile.
+        peer.spin_until(lambda: peer.health_values().get('queued_queries') == '1',
+                        timeout=60.0)
+        assert not peer.results[1:]
+        second.stdin.write('go\n')
+        second.stdin.flush()
+        # The other process's service call is answered during the job (with the latest
+        # answered query), before the big answer.
+        peer.spin_until(lambda: heard('service'), timeout=60.0)
+        assert not peer.results[1:]
+        assert json.loads(said['service'])['id'] == 0
+        peer.spin_until(lambda: heard('sent'), timeout=60.0)
+        answer = peer.answer(stamp, timeout=300.0)
         rise_mb = (node.peak_rss_kib() - before) / 1024
-        peer.spin_until(lambda: peer.health_values().get('queries') == '2', timeout=10.0)
-        busy = float(peer.health_values()['last_query_busy_s'])
+        # Queries are answered in arrival order: the small one queued behind the big one.
+        small = peer.answer(int(said['sent']), timeout=60.0)
+        assert [read_header(r)[0] for r in peer.results[1:]] == [stamp, int(said['sent'])]
+        peer.spin_until(lambda: peer.health_values().get('queries') == '3', timeout=10.0)
+        health = peer.health_values()
     finally:
         peer.close()
+        second.kill()
         status, log = node.stop()
         node.close()
     print(f'1,000,000-point query ({len(cloud.data) / 1e6:.0f} MB): the node was busy '
-          f'{busy:.2f} s, its peak RSS rose {rise_mb:.0f} MB (answer {len(answer) / 1e6:.0f} MB)')
+          f"{float(health['max_query_busy_s']):.2f} s in its steps, its longest callback took "
+          f"{float(health['max_callback_s']):.2f} s, its peak RSS rose {rise_mb:.0f} MB "
+          f'(answer {len(answer) / 1e6:.0f} MB)')
     assert status == 0, log
+    assert health['queued_queries'] == '0' and health['internal_errors'] == '0'
+    (status_small,) = cdr_to_statuses(small)[2]
+    assert status_small.result.force_closure
     _, _, statuses = cdr_to_statuses(answer)
     assert [s.grasp_id for s in statuses] == list(range(250_000))
     for index in (0, 123_456, 249_999):

@@ -1,11 +1,13 @@
 """The node's health: counters of what it answered, and the /diagnostics status built from them."""
 
-from typing import Mapping, Union
+from contextlib import contextmanager
+import time
+from typing import Iterator, Mapping, Union
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 import numpy as np
 
-from .query import QueryOutcome
+from .outcome import QueryOutcome
 
 
 class Statistics:
@@ -21,11 +23,21 @@ class Statistics:
         self.eval_time_max_us = 0.0
         self.busy_last_s = 0.0
         self.busy_max_s = 0.0
+        self.callback_max_s = 0.0
 
     def busy(self, seconds: float) -> None:
-        """Count how long one query kept the executor: from its bytes to its answer sent."""
+        """Count how long one query kept the executor, all its steps together."""
         self.busy_last_s = seconds
         self.busy_max_s = max(self.busy_max_s, seconds)
+
+    @contextmanager
+    def callback(self) -> Iterator[None]:
+        """Time one of the node's executor callbacks (``max_callback_s``)."""
+        started = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.callback_max_s = max(self.callback_max_s, time.perf_counter() - started)
 
     def add(self, outcome: QueryOutcome) -> None:
         """Count one answered query."""
@@ -48,8 +60,8 @@ class Statistics:
             self.eval_time_max_us = max(self.eval_time_max_us, max(times))
 
 
-def health_status(name: str, statistics: Statistics,
-                  recording: Mapping[str, Union[str, int]]) -> DiagnosticStatus:
+def health_status(name: str, statistics: Statistics, recording: Mapping[str, Union[str, int]],
+                  queued: int = 0) -> DiagnosticStatus:
     """
     Build the node's /diagnostics status.
 
@@ -62,6 +74,8 @@ def health_status(name: str, statistics: Statistics,
     recording : mapping
         ``recorder`` (state, ``error: ...`` when it failed), ``bag``, ``recorded_messages``,
         ``recorder_dropped``.
+    queued : int
+        Queries waiting or in progress (``queued_queries``).
 
     Returns
     -------
@@ -78,6 +92,7 @@ def health_status(name: str, statistics: Statistics,
         'interrupted_queries': statistics.interrupted,
         'mean_eval_time_us': mean, 'max_eval_time_us': statistics.eval_time_max_us,
         'last_query_busy_s': statistics.busy_last_s, 'max_query_busy_s': statistics.busy_max_s,
+        'max_callback_s': statistics.callback_max_s, 'queued_queries': queued,
         **recording,
     }
     message = f'{statistics.queries} queries, {statistics.grasps} grasps'

@@ -14,9 +14,19 @@ Interface (names relative to the node, ``/grasp_quality/...`` by default):
   published at start-up and after every parameter change.
 * ``/diagnostics``: the node's health, once a second (recorder state included).
 
-Each query is evaluated by :func:`grasp_quality.ros.query.evaluate_query` within the
-query limits (:mod:`grasp_quality.ros.parameters`); every query gets a result, whatever is
-wrong with it.  Each result is serialised once and those bytes are published, and recorded.
+Each query is evaluated within the query limits (:mod:`grasp_quality.ros.limits`); every
+query gets a result, whatever is wrong with it.  Queries are answered in the order they
+arrived: each is a job of a :class:`~grasp_quality.ros.query_queue.QueryQueue`, worked
+through in steps of about a quarter of a second of estimated work, so the executor serves
+service calls, /diagnostics, parameter requests and the other subscriptions between two
+steps of a large query, while later queries wait behind it (at most ``qos_depth`` in all;
+one more is answered at once with an ERROR ``node busy: ...``).  A small query is
+answered in the callback that received it.  A job is evaluated with the settings in force
+when its query arrived (the last ``~/parameters`` before it in a recording), whatever
+changes meanwhile.  Each result is serialised once (a large one on a thread of its own)
+and those bytes are published, and recorded; /diagnostics reports ``max_callback_s``, the
+longest of the node's callbacks, and ``max_query_busy_s``, the longest executor time of
+one query, all its steps together.
 
 Recording (parameters ``record_bag``, ``record_split_bytes``, ``record_compression``,
 ``record_queue_size``): a rosbag2 bag (MCAP storage, :mod:`grasp_quality.bag`) written off
@@ -38,22 +48,24 @@ Times the node takes itself are system time in ns, made strictly increasing, so 
 order of results and parameter changes in the bag is the order they happened in.  The
 recorder never blocks a callback: when its queue is full it drops the message, counts it
 (``recorder_dropped`` in /diagnostics) and logs a throttled warning.  :func:`main` stops on
-SIGINT or SIGTERM, within a slice of the query being evaluated (a few thousand grasps), and
-closes the bag completely (summary, indexes, metadata.yaml) before it exits.
+SIGINT or SIGTERM between two steps, answers every query not yet evaluated with an ERROR
+starting :data:`~grasp_quality.ros.query.INTERRUPTED_PREFIX`, and closes the bag completely
+(summary, indexes, metadata.yaml) before it exits.
 """
 
+from dataclasses import replace
 import json
 import os
 import signal
 import sys
 import threading
 import time
-import traceback
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -62,6 +74,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import serialize_message
 from rclpy.service_introspection import ServiceIntrospectionState
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
@@ -70,10 +83,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 from .answer_auth import read_key_file, sign_result
 from .health import health_status, Statistics
 from .markers import results_to_marker_array
+from .outcome import QueryOutcome
 from .parameters import (parameter_to_json, ParameterError, PARAMETERS,
                          settings_from_parameters, validate_parameter)
 from .query import (answer_header, evaluate_query, outcome_to_cdr, outcome_to_json,
-                    QueryInterrupted, QueryOutcome, warm_up_queries)
+                    STEP_WORK, warm_up_queries)
+from .query_queue import QueryQueue
 from ..bag import BackgroundRecorder, BagError, BagWriter
 from ..files.report import to_json
 
@@ -86,8 +101,8 @@ RECORDER_CLOSE_TIMEOUT_S = 30.0
 SPIN_PERIOD_S = 0.1
 #: Spins after a stop signal that take what is already on its way (events of the last call).
 DRAIN_SPINS = 5
-#: Start of the ERROR text of a query whose evaluation a stop request interrupted.
-INTERRUPTED_PREFIX = 'interrupted: the node is stopping'
+#: Estimated work (limits units) of the ``~/evaluate`` JSON of one grasp (25,000: 0.9 s).
+JSON_WORK_PER_GRASP = 360.0
 
 
 class GraspQualityNode(Node):
@@ -96,18 +111,13 @@ class GraspQualityNode(Node):
 
     Parameters
     ----------
-    interrupted : callable, optional
-        Asked between slices of a query's evaluation; when it returns True the query is
-        answered with an ERROR starting :data:`INTERRUPTED_PREFIX` at once (:func:`main`
-        passes "a stop signal arrived").
     **kwargs
         For :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
 
     """
 
-    def __init__(self, interrupted: Optional[Callable[[], bool]] = None, **kwargs) -> None:
+    def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        self._interrupted = interrupted
         for name, (default, descriptor) in PARAMETERS.items():
             self.declare_parameter(name, default, descriptor)
         # Values from the command line or a params file bypass the on-set callback.
@@ -115,10 +125,10 @@ class GraspQualityNode(Node):
             reason = validate_parameter(self.get_parameter(name))
             if reason:
                 raise ParameterError(reason)
+        self._statistics = Statistics()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._after_set_parameters)
         self._apply_parameters()
-        self._statistics = Statistics()
         self._sequence = 0
         self._latest_query: Optional[bytes] = None
         self._latest: Optional[QueryOutcome] = None
@@ -139,6 +149,12 @@ class GraspQualityNode(Node):
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._result_publisher = self.create_publisher(DiagnosticArray, '~/result', qos)
+        # Queries wait here in arrival order and are worked through in steps, one step per
+        # call of the guard's callback, other callbacks between them.
+        self._queries = QueryQueue(depth, self._answer_bytes, self._publish,
+                                   lambda: self._work_guard.trigger(), self._clock_ns,
+                                   self._on_answer_error)
+        self._work_guard = self.create_guard_condition(self._work)
         self._marker_publisher = self.create_publisher(MarkerArray, '~/markers', qos)
         self._parameters_publisher = self.create_publisher(String, '~/parameters', latched)
         self._health_publisher = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -146,7 +162,10 @@ class GraspQualityNode(Node):
         # and the exact bytes received stay available for recording.
         self._contacts = self.create_subscription(PointCloud2, '~/contacts',
                                                   self._on_contacts, qos, raw=True)
-        self._service = self.create_service(Trigger, '~/evaluate', self._on_evaluate)
+        # A call that waits for a re-evaluation holds its callback group until answered: a
+        # group of its own keeps the node's other callbacks (the steps among them) running.
+        self._service = self.create_service(Trigger, '~/evaluate', self._on_evaluate,
+                                            callback_group=ReentrantCallbackGroup())
         # rcl publishes each call's REQUEST_RECEIVED and RESPONSE_SENT events, with the
         # client's GID, on <service>/_service_event.
         self._service.configure_introspection(self.get_clock(), self._service.qos_profile,
@@ -229,6 +248,10 @@ class GraspQualityNode(Node):
             f'{dropped} dropped so far', throttle_duration_sec=DROP_WARNING_PERIOD_S)
 
     def _on_service_event(self, data: bytes, info: Mapping[str, Any]) -> None:
+        with self._statistics.callback():
+            self._record_service_event(data, info)
+
+    def _record_service_event(self, data: bytes, info: Mapping[str, Any]) -> None:
         received = int(info.get('received_timestamp') or 0) if info else 0
         log_ns = received or self._now_ns()
         sent = int(info.get('source_timestamp') or 0) if info else 0
@@ -310,6 +333,10 @@ class GraspQualityNode(Node):
         self._publish_markers = bool(self.get_parameter('publish_markers').value)
 
     def _on_set_parameters(self, parameters: List[Parameter]) -> SetParametersResult:
+        with self._statistics.callback():
+            return self._check_parameters(parameters)
+
+    def _check_parameters(self, parameters: List[Parameter]) -> SetParametersResult:
         if self._locked:
             names = ', '.join(p.name for p in parameters)
             return SetParametersResult(
@@ -322,8 +349,9 @@ class GraspQualityNode(Node):
         return SetParametersResult(successful=True)
 
     def _after_set_parameters(self, parameters: List[Parameter]) -> None:
-        self._apply_parameters()
-        self._publish_parameters()
+        with self._statistics.callback():
+            self._apply_parameters()
+            self._publish_parameters()
 
     def _publish_parameters(self) -> None:
         document = {'node': self.get_fully_qualified_name(),
@@ -338,73 +366,132 @@ class GraspQualityNode(Node):
     # Queries ----------------------------------------------------------------------------
 
     def _on_contacts(self, data: bytes, info: Mapping[str, Any]) -> None:
-        if self._recorder is not None:
-            received = int(info.get('received_timestamp') or 0) if info else 0
-            log_ns = received or self._now_ns()
-            sent = int(info.get('source_timestamp') or 0) if info else 0
-            self._recorder.record(self._contacts.topic_name, data, log_ns, sent or log_ns)
-        self._sequence += 1
-        self._latest_query = data
-        self._evaluate_and_publish(data)
+        with self._statistics.callback():
+            if self._recorder is not None:
+                received = int(info.get('received_timestamp') or 0) if info else 0
+                log_ns = received or self._now_ns()
+                sent = int(info.get('source_timestamp') or 0) if info else 0
+                self._recorder.record(self._contacts.topic_name, data, log_ns, sent or log_ns)
+            self._sequence += 1
+            self._latest_query = data
+            self._queue_query(data)
 
-    def _evaluate_and_publish(self, data: bytes) -> QueryOutcome:
-        started = time.perf_counter()
-        try:
-            outcome = evaluate_query(data, self._settings, self._clock_ns, self._interrupted)
-        except QueryInterrupted as stopped:
-            self._statistics.interrupted += 1
-            outcome = QueryOutcome.rejected(answer_header(data, self._clock_ns),
-                                            self._settings, f'{INTERRUPTED_PREFIX}: {stopped}')
-        except Exception as error:  # noqa: B902 - the node must answer whatever happens
-            self._statistics.internal_errors += 1
-            self.get_logger().error(f'internal error evaluating a query:\n'
-                                    f'{traceback.format_exc()}')
-            outcome = QueryOutcome.rejected(answer_header(data, self._clock_ns),
-                                            self._settings, f'internal error: {error!r}')
-        self._latest = outcome
-        self._publish(outcome)
-        self._statistics.busy(time.perf_counter() - started)
-        return outcome
+    def _queue_query(self, data: bytes,
+                     on_answer: Optional[Callable[[QueryOutcome], None]] = None) -> None:
+        """Queue a query with the settings in force now, or refuse it when the queue is full."""
+        if self._queries.add(data, self._settings, on_answer):
+            return
+        outcome = QueryOutcome.rejected(
+            answer_header(data, self._clock_ns), self._settings,
+            f'node busy: {len(self._queries)} queries already waiting or in progress, the '
+            f'most it holds (qos_depth = {self._queries.max_waiting})')
+        self._publish(outcome, self._answer_bytes(outcome), 0.0, on_answer)
 
-    def _publish(self, outcome: QueryOutcome) -> None:
+    def _work(self) -> None:
+        with self._statistics.callback():
+            self._queries.work()
+
+    def _answer_bytes(self, outcome: QueryOutcome) -> bytes:
+        """Write the ``~/result`` message of an outcome (signed when the node has a key)."""
         data = outcome_to_cdr(outcome)
-        if self._key is not None:
-            data = sign_result(data, self._key)
+        return data if self._key is None else sign_result(data, self._key)
+
+    def _on_answer_error(self, trace: str) -> None:
+        self._statistics.internal_errors += 1
+        self.get_logger().error(f'internal error writing an answer:\n{trace}')
+
+    def _publish(self, outcome: QueryOutcome, data: bytes, busy_s: float,
+                 on_answer: Optional[Callable[[QueryOutcome], None]] = None) -> None:
+        started = time.perf_counter()
         self._result_publisher.publish(data)       # the answer first; bookkeeping after
         if self._recorder is not None:
             now = self._now_ns()
             self._recorder.record(self._result_publisher.topic_name, data, now, now)
+        self._latest = outcome
         self._statistics.queries += 1
         self._statistics.add(outcome)
         if self._publish_markers and self._marker_publisher.get_subscription_count() > 0:
             self._marker_publisher.publish(self._markers(outcome))
+        self._statistics.busy(busy_s + time.perf_counter() - started)
+        if on_answer is not None:
+            on_answer(outcome)
+
+    def interrupt_queries(self) -> int:
+        """
+        Answer every query waiting or in progress now, as :func:`main` does on a stop signal.
+
+        A query not evaluated yet is answered with an ERROR starting
+        :data:`~grasp_quality.ros.query.INTERRUPTED_PREFIX`; an answer being written is
+        published whole.
+
+        Returns
+        -------
+        int
+            How many queries were answered as interrupted.
+
+        """
+        interrupted = self._queries.interrupt()
+        self._statistics.interrupted += interrupted
+        return interrupted
 
     def _markers(self, outcome: QueryOutcome) -> MarkerArray:
         if outcome.error is not None:
             return MarkerArray(markers=[Marker(header=outcome.header,
                                                action=Marker.DELETEALL)])
         settings = outcome.settings
+        # Only the first max_marker_grasps are drawn: only they are handed over (a
+        # 250,000-grasp query's results taken one by one would take seconds).
+        grasps, results = outcome.grasps, outcome.results
+        drawn = min(max(int(self.get_parameter('max_marker_grasps').value), 0), len(grasps))
+        first = replace(grasps, ids=grasps.ids[:drawn], counts=grasps.counts[:drawn],
+                        points=grasps.points[:drawn], normals=grasps.normals[:drawn],
+                        friction=None if grasps.friction is None else grasps.friction[:drawn],
+                        blocks=None)
         return results_to_marker_array(
-            outcome.grasps, outcome.results, outcome.header,
-            max_grasps=self.get_parameter('max_marker_grasps').value,
-            normal_direction=settings.normal_direction, friction=settings.friction,
-            cone_edges=settings.cone_edges)
+            first, [results[index] for index in range(drawn)], outcome.header,
+            max_grasps=drawn, normal_direction=settings.normal_direction,
+            friction=settings.friction, cone_edges=settings.cone_edges)
 
-    def _on_evaluate(self, request: Trigger.Request,
-                     response: Trigger.Response) -> Trigger.Response:
-        if self._latest is None:
-            response.success = False
-            response.message = to_json({
-                'stamp': None, 'frame_id': None, 'sequence': self._sequence,
-                'error': f'no contacts query received yet on {self._contacts.topic_name}',
-                'parameters': self._settings.as_dict(), 'results': []})
-            return response
-        outcome = self._latest
-        if outcome.settings != self._settings and self._latest_query is not None:
-            outcome = self._evaluate_and_publish(self._latest_query)
+    async def _on_evaluate(self, request: Trigger.Request,
+                           response: Trigger.Response) -> Trigger.Response:
+        with self._statistics.callback():
+            outcome = self._latest
+            if outcome is None:
+                response.success = False
+                response.message = to_json({
+                    'stamp': None, 'frame_id': None, 'sequence': self._sequence,
+                    'error': f'no contacts query received yet on {self._contacts.topic_name}',
+                    'parameters': self._settings.as_dict(), 'results': []})
+                return response
+            reevaluated = None
+            if outcome.settings != self._settings and self._latest_query is not None:
+                # Queued behind the queries already waiting; answered on ~/result too.
+                reevaluated = self._future()
+                self._queue_query(self._latest_query, reevaluated.set_result)
+        if reevaluated is not None:
+            outcome = await reevaluated
+        sequence = self._sequence
+        with self._statistics.callback():
+            grasps = outcome.results if outcome.results is not None else ()
+            if JSON_WORK_PER_GRASP * len(grasps) > STEP_WORK:
+                # A large query's JSON takes seconds: written on the answer thread.
+                written = self._future()
+                self._queries.background(lambda: outcome_to_json(outcome, sequence),
+                                         lambda text, error: written.set_result((text, error)))
+            else:
+                written = None
+                message = outcome_to_json(outcome, sequence)
+        if written is not None:
+            message, error = await written
+            if error is not None:
+                self._on_answer_error(error)
+                message = to_json({'error': 'internal error: the answer could not be written'})
         response.success = outcome.all_force_closure
-        response.message = outcome_to_json(outcome, self._sequence)
+        response.message = message
         return response
+
+    def _future(self) -> Future:
+        return Future(executor=self.executor)
 
     # Health -----------------------------------------------------------------------------
 
@@ -418,16 +505,18 @@ class GraspQualityNode(Node):
                 'recorded_messages': recorder.written, 'recorder_dropped': recorder.dropped}
 
     def _publish_health(self) -> None:
-        status = health_status(self.get_name(), self._statistics, self._recorder_values())
-        self._health_publisher.publish(DiagnosticArray(
-            header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
+        with self._statistics.callback():
+            status = health_status(self.get_name(), self._statistics, self._recorder_values(),
+                                   len(self._queries))
+            self._health_publisher.publish(DiagnosticArray(
+                header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
 
 
 class _StopRequest:
     """
-    SIGINT / SIGTERM handler that asks :func:`main`'s loop, and the query being evaluated, to stop.
+    SIGINT / SIGTERM handler that asks :func:`main`'s loop to stop.
 
-    The query stops at its next slice (:meth:`requested` is the node's ``interrupted``); a
+    The loop stops after the callback running (a step of a query at most); a
     second SIGINT before the loop stopped raises KeyboardInterrupt, as Python's default
     handler would; once the node is closing (the bag being finished), further signals are
     ignored.
@@ -444,10 +533,6 @@ class _StopRequest:
         if self.signal is not None and signum == signal.SIGINT:
             raise KeyboardInterrupt
         self.signal = signum
-
-    def requested(self) -> bool:
-        """Tell whether a stop signal arrived."""
-        return self.signal is not None
 
     def install(self) -> None:
         if threading.current_thread() is not threading.main_thread():
@@ -467,12 +552,13 @@ def main(args: Optional[Sequence[str]] = None) -> int:
 
     rclpy's own signal handlers are not installed: they shut the context down at once,
     possibly in the middle of a callback.  Instead SIGINT and SIGTERM set a flag that the
-    spin loop checks between callbacks (at least every :data:`SPIN_PERIOD_S`) and the query
-    being evaluated checks between slices (it is answered with an ERROR starting
-    :data:`INTERRUPTED_PREFIX`); then the node is destroyed, which closes the bag (summary,
-    indexes, metadata.yaml), and the process exits with status 0.  A second SIGINT
-    interrupts a callback that is still running; signals that arrive while the bag is being
-    closed are ignored.
+    spin loop checks between callbacks (at least every :data:`SPIN_PERIOD_S`), so a query
+    being evaluated stops between two steps; the queries not yet evaluated are answered
+    with an ERROR starting :data:`~grasp_quality.ros.query.INTERRUPTED_PREFIX`
+    (:meth:`GraspQualityNode.interrupt_queries`); then the node is destroyed, which closes
+    the bag (summary, indexes, metadata.yaml), and the process exits with status 0.  A
+    second SIGINT interrupts a callback that is still running; signals that arrive while
+    the bag is being closed are ignored.
 
     Parameters
     ----------
@@ -494,12 +580,14 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     try:
         rclpy.init(args=list(args) if args is not None else sys.argv,
                    signal_handler_options=SignalHandlerOptions.NO)
-        node = GraspQualityNode(interrupted=stop.requested)
+        node = GraspQualityNode()
         executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
         try:
             while stop.signal is None and node.context.ok():
                 executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+            if stop.signal is not None:
+                node.interrupt_queries()
             # Service events of the last calls may still be on their way to the recorder.
             for _ in range(DRAIN_SPINS):
                 if node.context.ok():
