@@ -5,9 +5,12 @@ Both results are read with :func:`grasp_quality.ros.result_message.cdr_to_status
 compared status by status (matched by name, i.e. grasp id):
 
 * exactly: the level, ``force_closure``, ``marginal``, ``method``, ``error``,
-  ``n_contacts``, ``cone_edges`` and the object frame (``hardware_id``);
+  ``n_contacts``, ``cone_edges``, the object frame (``hardware_id``) and the planner
+  measures ``p_force_closure``, ``p_force_closure_low`` and ``p_force_closure_high`` (a
+  count of samples and its Wilson interval: the same seed gives the same numbers);
 * with relative tolerance ``rtol`` (default ``1e-9``): ``quality``, ``q_p3``, ``q_p4``,
-  ``epsilon``, ``margin`` and ``friction``, i.e. ``|a - b| <= rtol * max(|a|, |b|)``, no
+  ``epsilon``, ``margin``, ``friction`` and the planner measures ``expected_margin``,
+  ``min_friction`` and ``task_force``, i.e. ``|a - b| <= rtol * max(|a|, |b|)``, no
   absolute tolerance; ``inf`` equals only ``inf`` of the same sign, ``nan`` equals ``nan``,
   and an empty value (not computed) equals only an empty value.
 
@@ -33,8 +36,10 @@ __all__ = ['DEFAULT_RTOL', 'Mismatch', 'ReplayReport', 'check_rtol', 'compare_st
 #: Relative tolerance of the quality comparison.
 DEFAULT_RTOL = 1e-9
 
-EXACT_FIELDS = ('force_closure', 'marginal', 'method', 'error', 'n_contacts', 'cone_edges')
-CLOSE_FIELDS = ('quality', 'q_p3', 'q_p4', 'epsilon', 'margin', 'friction')
+EXACT_FIELDS = ('force_closure', 'marginal', 'method', 'error', 'n_contacts', 'cone_edges',
+                'p_force_closure', 'p_force_closure_low', 'p_force_closure_high')
+CLOSE_FIELDS = ('quality', 'q_p3', 'q_p4', 'epsilon', 'margin', 'friction',
+                'expected_margin', 'min_friction', 'task_force')
 
 Stamp = Tuple[int, int]
 

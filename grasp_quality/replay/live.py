@@ -209,7 +209,7 @@ def _play_on(node: Any, executor: Any, queries: Sequence[RecordedQuery], rate: f
             _spin_until(executor, start + (query.log_time_ns - first_ns) / 1e9 / rate)
         if query.key is not None:
             pending.setdefault(query.key, deque()).append(query.index)
-        if query.msg is None:
+        if query.headless:
             headless[query.namespace].append(query.index)
         publishers[query.namespace].publish(query.data)
         executor.spin_once(timeout_sec=0)

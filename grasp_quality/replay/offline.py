@@ -2,15 +2,15 @@
 Offline replay (``grasp-quality replay BAG``): re-evaluate every recorded query, compare.
 
 Each query of the bag (:mod:`grasp_quality.replay.recorded`) is evaluated again, in this
-process and without ROS communication, by the node's own functions
-(:func:`grasp_quality.ros.query.decode_contacts`,
-:func:`~grasp_quality.ros.query.evaluate_message`,
-:func:`~grasp_quality.ros.query.outcome_to_cdr`) with the settings recorded for each of its
-results: ``method`` (and whether epsilon was computed), ``cone_edges`` and ``friction`` are
-read from the result's own statuses, as far as they tell; ``normal_direction``,
-``torque_origin``, ``object_radius`` and the query limits from the latest
-``<ns>/parameters`` message logged before the result (the node's defaults, with a note in
-the report, when the bag has none).  The two results are compared as
+process and without ROS communication, on the node's own path: its recorded bytes through
+:func:`grasp_quality.ros.query.evaluate_query` (the node's :class:`QueryEvaluation` steps,
+run to the end) and :func:`~grasp_quality.ros.query.outcome_to_cdr`, with the settings
+recorded for each of its results: ``method`` (and whether epsilon was computed),
+``cone_edges`` and ``friction`` are read from the result's own statuses, as far as they
+tell; ``normal_direction``, ``torque_origin``, ``object_radius``, the planner measures
+(``uncertainty_samples``, ...) and the query limits from the latest ``<ns>/parameters``
+message logged before the result (the node's defaults, with a note in the report, when the
+bag has none).  The two results are compared as
 :mod:`grasp_quality.replay.compare` says.
 
 What each recorded answer gives:
@@ -27,16 +27,15 @@ What each recorded answer gives:
   grasp and what was wrong.
 """
 
+import dataclasses
 from functools import partial
 import math
 from typing import Any, Callable, Optional, Sequence
 
 from .compare import (check_rtol, compare_statuses, DEFAULT_RTOL, Mismatch, ReplayReport)
 from .recorded import (is_interrupted, load_bag, RecordedAnswer, RecordedBag, RecordedQuery)
-from ..ros.header import stamp_to_header
 from ..ros.parameters import default_settings
-from ..ros.query import (evaluate_message, EvaluationSettings, outcome_to_cdr,
-                         QueryOutcome)
+from ..ros.query import evaluate_query, EvaluationSettings, outcome_to_cdr, QueryOutcome
 from ..ros.result_message import cdr_to_statuses, GraspStatus
 
 __all__ = ['compare_answer', 'new_report', 'no_result', 'replay_bag', 'settings_for_result']
@@ -76,25 +75,19 @@ def settings_for_result(statuses: Sequence[GraspStatus],
     friction = next((float(s.values['friction']) for s in valid
                      if isinstance(s.values.get('friction'), float)
                      and math.isfinite(s.values['friction'])), base.friction)
-    return EvaluationSettings(friction=friction, cone_edges=edges, methods=methods,
-                              normal_direction=base.normal_direction,
-                              torque_origin=base.torque_origin,
-                              object_radius=base.object_radius, limits=base.limits)
+    return dataclasses.replace(base, friction=friction, cone_edges=edges, methods=methods)
 
 
 def _evaluate(query: RecordedQuery, settings: EvaluationSettings,
               answer: RecordedAnswer) -> Sequence[GraspStatus]:
-    """Answer a query again, as the node does (the recorded header for unreadable bytes)."""
-    if query.msg is None:
-        outcome = QueryOutcome.rejected(
-            stamp_to_header(answer.result.frame_id or '', answer.result.stamp or (0, 0)),
-            settings, query.decode_error)
-    else:
-        try:
-            outcome = evaluate_message(query.msg, settings)
-        except Exception as error:  # noqa: B902 - as the node: an answer, whatever happens
-            outcome = QueryOutcome.rejected(query.msg.header, settings,
-                                            f'internal error: {error!r}')
+    """Answer a query again on the node's path; its clock reads the recorded answer's stamp."""
+    sec, nanosec = answer.result.stamp or (0, 0)
+    try:
+        outcome = evaluate_query(query.data, settings,
+                                 clock_ns=lambda: sec * 1_000_000_000 + nanosec)
+    except Exception as error:  # noqa: B902 - reported as a mismatch, never raised
+        outcome = QueryOutcome((sec, nanosec), answer.result.frame_id or '', settings, None,
+                               None, f'internal error: {error!r}')
     return cdr_to_statuses(outcome_to_cdr(outcome))[2]
 
 
