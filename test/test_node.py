@@ -265,7 +265,10 @@ def test_shipped_params_file_matches_the_declared_defaults():
     from grasp_quality.ros.parameters import PARAMETERS
     path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'grasp_quality.yaml'
     shipped = yaml.safe_load(path.read_text())['grasp_quality']['ros__parameters']
-    assert shipped == {name: default for name, (default, _) in PARAMETERS.items()}
+    # A params file cannot hold an empty list: task_wrench (empty = off) is left out.
+    assert shipped == {name: default for name, (default, _) in PARAMETERS.items()
+                       if default != []}
+    assert PARAMETERS['task_wrench'][0] == []
 
 
 def test_header_helper_round_trip():

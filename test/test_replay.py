@@ -15,6 +15,7 @@ from grasp_quality.replay import (NodeNotAnsweringError, replay_bag, replay_bag_
                                   values_close)
 from grasp_quality.ros.contact_cloud import grasps_to_cloud
 from grasp_quality.ros.result_message import diagnostic_array_to_statuses
+from grasp_quality.ros.result_status import MEASURE_KEYS
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
@@ -64,9 +65,9 @@ def test_committed_regression_bag_replays_without_a_change():
     assert report.ok, report.to_text()
     spatial_files = {'degenerate', 'fig2_mu03', 'fig2_mu05', 'frictionless', 'invalid'}
     assert {p.stem for p in EXAMPLES.glob('*.yaml')} - {'planar'} <= spatial_files
-    assert report.queries == len(spatial_files) + 4 + 2
+    assert report.queries == len(spatial_files) + 4 + 2 + 2  # 2 with planner measures
     assert report.results == report.queries + 1              # one service re-evaluation
-    assert report.grasps == report.matches >= 300 + 11
+    assert report.grasps == report.matches >= 300 + 11 + 45
     assert not report.unanswered and not report.orphan_results and not report.notes
 
 
@@ -76,14 +77,39 @@ def test_regression_bag_covers_every_method_and_is_small():
     counts = {t.name: t.message_count for t in info.topics}
     assert counts['/grasp_quality/evaluate/_service_event'] >= 12
     methods, epsilons, errors = set(), 0, 0
+    measured = dict.fromkeys(MEASURE_KEYS, 0)
     for message in read_bag(REGRESSION_BAG, topics=[RESULT]):
         for status in diagnostic_array_to_statuses(
                 deserialize_message(message.data, DiagnosticArray)):
             methods.add(status.values['method'])
             epsilons += status.values['epsilon'] is not None
             errors += status.values['error'] is not None
+            for key in MEASURE_KEYS:
+                measured[key] += status.values.get(key) is not None
     assert methods == {'p3', 'p4', 'exact', 'ray_shooting'}
     assert epsilons >= 50 and errors >= 5
+    # p3 with every measure (30 grasps), exact with robustness alone (15)
+    assert measured == {'p_force_closure': 45, 'p_force_closure_low': 45,
+                        'p_force_closure_high': 45, 'expected_margin': 45,
+                        'min_friction': 30, 'task_force': 30}
+
+
+@pytest.mark.parametrize('key, change', [('p_force_closure', lambda p: p + 1 / 30),
+                                         ('min_friction', lambda m: m * (1 + 1e-6))])
+def test_a_changed_planner_measure_is_a_mismatch(tmp_path, key, change):
+    done = {}
+
+    def alter(index, msg):
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if not done and values.get(key) and 0 < float(values[key]) < 1:
+                _set_value(status, key, repr(change(float(values[key]))))
+                done.update(name=status.name)
+                return True
+        return False
+
+    report = replay_bag(_copy_bag(REGRESSION_BAG, tmp_path / 'bag', alter))
+    assert done and [m.field for m in report.mismatches] == [key], report.to_text()
 
 
 def test_regression_bag_decodes_with_mcap_ros2():
@@ -211,14 +237,14 @@ def test_bag_info_output(capsys):
     assert cli.main(['bag', 'info', str(REGRESSION_BAG)]) == 0
     out = capsys.readouterr().out
     for text in ('Topic: /grasp_quality/contacts', 'Type: sensor_msgs/msg/PointCloud2',
-                 'Count: 11', 'Type: std_srvs/srv/Trigger_Event', 'Duration:', 'Bag size:',
+                 'Count: 13', 'Type: std_srvs/srv/Trigger_Event', 'Duration:', 'Bag size:',
                  'regression_bag_0.mcap'):
         assert text in out
     assert cli.main(['bag', 'info', str(REGRESSION_BAG), '--json']) == 0
     document = json.loads(capsys.readouterr().out)
     assert document['closed'] is True and document['ros_distro'] == 'jazzy'
     topics = {t['name']: t for t in document['topics']}
-    assert topics['/grasp_quality/contacts']['message_count'] == 11
+    assert topics['/grasp_quality/contacts']['message_count'] == 13
     assert topics[RESULT]['type_name'] == 'diagnostic_msgs/msg/DiagnosticArray'
     assert document['end_ns'] - document['start_ns'] == document['duration_ns'] > 0
     assert cli.main(['bag', 'info', '/nonexistent/bag']) == 2

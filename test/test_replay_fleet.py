@@ -38,7 +38,8 @@ def _with_one_quality_changed(source: Path, target: Path) -> int:
             continue
     chosen = max(sizes, key=sizes.get)
     stamp, frame_id, ids, batch = cdr_to_batch(messages[chosen].data)
-    row = int(np.flatnonzero(batch.valid & np.isfinite(batch.quality) & (batch.quality > 0))[0])
+    finite = batch.valid & np.isfinite(batch.quality) & (batch.quality > 0)
+    row = int(np.flatnonzero(finite)[0])
     quality = batch.quality.copy()
     quality[row] *= 1.0 + 1e-6
     edited = results_to_cdr(dataclasses.replace(batch, quality=quality), ids, stamp, frame_id)

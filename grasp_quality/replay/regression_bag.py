@@ -26,7 +26,11 @@ What is recorded, by one node in this process (a private context; the queries go
    the query; p4 with 8 cone edges and a friction per grasp; exact plus epsilon with inward
    normals, a shifted torque origin and a fixed object radius; ray shooting on
    three-contact grasps.
-3. Two rejected queries: a cloud whose data is too short, and bytes that are no
+3. Two queries with the planner measures: p3 with robustness (:data:`MEASURE_SAMPLES`
+   samples, every kind of noise), ``compute_min_friction`` and a ``task_wrench``; exact
+   with robustness alone.  Their statuses carry ``p_force_closure`` and the other measure
+   keys, which replay compares.
+4. Two rejected queries: a cloud whose data is too short, and bytes that are no
    PointCloud2 at all.
 
 The node records with ``record_compression: zstd`` (chunk compression, which rosbag2, the
@@ -41,12 +45,16 @@ from typing import Any, Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-__all__ = ['record_examples', 'SEED', 'SPHEROID_GRASPS']
+__all__ = ['MEASURE_SAMPLES', 'record_examples', 'SEED', 'SPHEROID_GRASPS']
 
 #: Seed of the random spheroid grasps.
 SEED = 20240611
-#: Random spheroid grasps in the bag, all queries together.
+#: Random spheroid grasps in the bag, all queries together, planner measures apart.
 SPHEROID_GRASPS = 300
+#: Perturbed samples per grasp of the queries with planner measures.
+MEASURE_SAMPLES = 30
+#: ``max_query_work`` of the recording node: above every query of the bag.
+RECORDING_MAX_QUERY_WORK = 1_000_000_000
 
 _TIMEOUT_S = 20.0
 
@@ -158,8 +166,10 @@ def _record(target: str, paths: List[str], seed: int,
     os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))
     context = Context()
     rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
+    # The bag records answers, not the work estimate's calibration: every query is admitted.
     node = GraspQualityNode(context=context, parameter_overrides=[
-        Parameter('record_bag', value=target), Parameter('record_compression', value='zstd')])
+        Parameter('record_bag', value=target), Parameter('record_compression', value='zstd'),
+        Parameter('max_query_work', value=RECORDING_MAX_QUERY_WORK)])
     peer = rclpy.create_node('grasp_quality_record_examples', context=context,
                              start_parameter_services=False)
     executor = SingleThreadedExecutor(context=context)
@@ -228,6 +238,19 @@ def _record(target: str, paths: List[str], seed: int,
                  torque_origin=[0.0, 0.0, 0.0], object_radius=0.0)
         points, normals = ellipsoid_contacts(rng, 3, (2.0, 1.0, 1.0), share)
         answer('spheroid ray shooting, 3 contacts', points, normals, friction=0.8)
+
+        settings(method='p3', uncertainty_samples=MEASURE_SAMPLES, position_sigma=0.05,
+                 normal_sigma_deg=5.0, friction_sigma=0.2, uncertainty_seed=seed % 2 ** 63,
+                 compute_min_friction=True, task_wrench=[0.0, 0.0, -1.0, 0.0, 0.1, 0.0])
+        measured, measured_normals = spheroid_grasps(rng, share)
+        answer('spheroid p3 + robustness, min_friction, task_force', measured,
+               measured_normals, friction=0.5)
+        settings(method='exact', compute_min_friction=False, task_wrench=[],
+                 normal_sigma_deg=10.0)
+        measured, measured_normals = spheroid_grasps(rng, share // 2)
+        answer('spheroid exact + robustness', measured, measured_normals, friction=0.7)
+        settings(uncertainty_samples=0, position_sigma=0.0, normal_sigma_deg=0.0,
+                 friction_sigma=0.0, method='ray_shooting')
 
         short = contacts_to_cloud(points[0], normals[0])
         short.data = bytes(short.data)[:-5]

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 2149327561
+    nanoseconds: 10516893426
   starting_time:
-    nanoseconds_since_epoch: 1797294298845164724
-  message_count: 46
+    nanoseconds_since_epoch: 1797564672422197769
+  message_count: 53
   topics_with_message_count:
     - topic_metadata:
         name: /grasp_quality/contacts
@@ -13,21 +13,21 @@ rosbag2_bagfile_information:
         serialization_format: cdr
         offered_qos_profiles: "- history: keep_last\n  depth: 10\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: system_default\n  liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false"
         type_description_hash: RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
-      message_count: 11
+      message_count: 13
     - topic_metadata:
         name: /grasp_quality/result
         type: diagnostic_msgs/msg/DiagnosticArray
         serialization_format: cdr
         offered_qos_profiles: "- history: keep_last\n  depth: 10\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: system_default\n  liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false"
         type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-      message_count: 12
+      message_count: 14
     - topic_metadata:
         name: /grasp_quality/parameters
         type: std_msgs/msg/String
         serialization_format: cdr
         offered_qos_profiles: "- history: keep_last\n  depth: 1\n  reliability: reliable\n  durability: transient_local\n  deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: system_default\n  liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false"
         type_description_hash: RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-      message_count: 11
+      message_count: 14
     - topic_metadata:
         name: /grasp_quality/evaluate/_service_event
         type: std_srvs/srv/Trigger_Event
@@ -42,9 +42,9 @@ rosbag2_bagfile_information:
   files:
     - path: regression_bag_0.mcap
       starting_time:
-        nanoseconds_since_epoch: 1797294298845164724
+        nanoseconds_since_epoch: 1797564672422197769
       duration:
-        nanoseconds: 2149327561
-      message_count: 46
+        nanoseconds: 10516893426
+      message_count: 53
   custom_data: ~
   ros_distro: jazzy
