@@ -8,8 +8,7 @@ from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.ros.cdr import (CdrError, CdrReader, read_header, read_point_cloud2,
                                    write_point_cloud2)
 from grasp_quality.ros.contact_cloud import contacts_to_cdr, contacts_to_cloud
-from grasp_quality.ros.diagnostic_cdr import (numbers_to_column, read_diagnostic_array,
-                                              write_diagnostic_array)
+from grasp_quality.ros.diagnostic_cdr import read_diagnostic_array, write_diagnostic_array
 from grasp_quality.ros.header import stamp_to_header
 from grasp_quality.ros.result_message import (cdr_to_statuses, diagnostic_array_to_statuses,
                                               results_to_cdr)
@@ -265,14 +264,3 @@ def test_a_bad_status_string_is_a_cdr_error_naming_it(text, what):
 def test_the_writer_refuses_a_nul_in_a_text():
     with pytest.raises(ValueError, match='NUL'):
         write_diagnostic_array((0, 0), '', [0], ['a\x00b'], ['m'], '', [], [])
-
-
-@settings(max_examples=100)
-@given(values=st.lists(st.one_of(st.floats(), st.sampled_from([0.0, -0.0, 0.4])),
-                       max_size=20), data=st.data())
-def test_numbers_are_written_as_python_repr(values, data):
-    present = data.draw(st.lists(st.booleans(), min_size=len(values), max_size=len(values)))
-    column = numbers_to_column(np.array(values, dtype=np.float64), np.array(present, bool))
-    texts = [column.blob[s:s + n].decode()
-             for s, n in zip(column.starts.tolist(), column.lengths.tolist())]
-    assert texts == [repr(v) if ok else '' for v, ok in zip(values, present)]

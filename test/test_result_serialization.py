@@ -10,6 +10,7 @@ from grasp_quality.core.results import GraspResult
 from grasp_quality.ros.answer_auth import (AnswerAuthenticationError, AUTH_STATUS_NAME,
                                            read_key_file, sign_result, verify_result)
 from grasp_quality.ros.cdr import CdrError
+from grasp_quality.ros.diagnostic_cdr import read_diagnostic_array
 from grasp_quality.ros.result_message import (cdr_to_batch, cdr_to_statuses,
                                               query_error_to_cdr, QueryError, results_to_cdr)
 from hypothesis import given, HealthCheck, settings, strategies as st
@@ -183,6 +184,21 @@ def test_the_batch_read_column_wise_is_the_statuses_results(sent, seed):
     assert sorted_ids.tolist() == ids[order].tolist()
     _assert_batch_is_the_statuses(ordered, [sent[i] for i in order.tolist()],
                                   method if results else '', sent)
+
+
+@settings(max_examples=60)
+@given(values=st.lists(FLOATS, min_size=1, max_size=12), seed=st.integers(0, 2 ** 32 - 1))
+def test_floats_are_written_as_python_repr(values, seed):
+    # Repeated values, -0.0 beside 0.0, NaN and inf: each text is repr of its value.
+    values = np.random.default_rng(seed).choice(np.array(values, dtype=np.float64), 12)
+    results = [GraspResult(method='p3', force_closure=False, quality=float(v), q_p3=float(v),
+                           n_contacts=4, friction=float(v), cone_edges=12,
+                           eval_time_us=float(abs(v)) if v == v else 0.0) for v in values]
+    array = read_diagnostic_array(results_to_cdr(results, range(12), (0, 0), ''))
+    for status, value in zip(array.status, values.tolist()):
+        texts = dict(status.values)
+        assert texts['quality'] == texts['q_p3'] == repr(value)
+        assert texts['friction'] == ('' if value != value else repr(value))
 
 
 def test_a_batch_asked_for_other_grasps_says_which():

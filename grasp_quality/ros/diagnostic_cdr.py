@@ -12,9 +12,8 @@ directions are compiled (numba) and work on string *offsets*:
   text; :mod:`grasp_quality.ros.result_reader` parses the values of a result column by
   column straight from the offsets.
 * :func:`write_diagnostic_array_slices` (and :func:`write_diagnostic_array`, one slice)
-  take the statuses' texts column by column as :class:`TextColumn` (one byte buffer and a
-  start and length per status), so repeated texts and runs of equal numbers are encoded
-  once, and a compiled loop lays out lengths, terminators and padding.
+  take the statuses' texts column by column (a text per status, or one for all), join and
+  encode them at once, and a compiled loop lays out lengths, terminators and padding.
 
 The format is that of :mod:`grasp_quality.ros.cdr` (plain CDR, XCDR1): strings are a uint32
 length (terminator included), the bytes and a NUL, each length 4-aligned; a status is its
@@ -22,16 +21,16 @@ level byte, name, message, hardware_id and a sequence of key/value pairs.
 """
 
 import struct
-from typing import Iterable, List, NamedTuple, Sequence, Tuple
+from typing import Any, Dict, Iterable, List, NamedTuple, Sequence, Tuple, Union
 
 import numba
 import numpy as np
 
 from .cdr import CdrError, CdrReader, ENCAPSULATION_LE
 
-__all__ = ['TextColumn', 'texts_to_column', 'choice_column', 'numbers_to_column',
-           'ScannedArray', 'scan_diagnostic_array', 'StatusLayout', 'DiagnosticArrayLayout',
-           'read_diagnostic_array', 'write_diagnostic_array', 'write_diagnostic_array_slices']
+__all__ = ['Column', 'ScannedArray', 'scan_diagnostic_array', 'StatusLayout',
+           'DiagnosticArrayLayout', 'read_diagnostic_array', 'write_diagnostic_array',
+           'write_diagnostic_array_slices']
 
 # What each field code of the compiled scan names, for error messages.
 _FIELDS = ('status.level', 'status.name', 'status.message', 'status.hardware_id',
@@ -288,134 +287,8 @@ def read_diagnostic_array(data: bytes) -> DiagnosticArrayLayout:
 # Writing
 
 
-class TextColumn(NamedTuple):
-    """
-    One text per status, as bytes: status ``i``'s is ``blob[starts[i]:starts[i] + lengths[i]]``.
-
-    Build one with :func:`texts_to_column`, :func:`choice_column` or
-    :func:`numbers_to_column`.
-    """
-
-    blob: bytes
-    starts: np.ndarray
-    lengths: np.ndarray
-
-
-@numba.njit(cache=True, nogil=True)
-def _split_nul(blob: np.ndarray, count: int) -> Tuple[np.ndarray, np.ndarray, int]:
-    """Start and length of the NUL-separated pieces of ``blob``; pieces found, too."""
-    starts = np.zeros(count, np.int64)
-    lengths = np.zeros(count, np.int64)
-    piece = 0
-    start = 0
-    for at in range(blob.size + 1):
-        if at == blob.size or blob[at] == 0:
-            if piece < count:
-                starts[piece] = start
-                lengths[piece] = at - start
-            piece += 1
-            start = at + 1
-    return starts, lengths, piece
-
-
-def texts_to_column(texts: Sequence[str]) -> TextColumn:
-    """
-    Encode one text per status (UTF-8).
-
-    Raises
-    ------
-    ValueError
-        A text holds a NUL character (a CDR string cannot carry one).
-
-    """
-    count = len(texts)
-    if not count:
-        return TextColumn(b'', np.zeros(0, np.int64), np.zeros(0, np.int64))
-    blob = '\x00'.join(texts).encode('utf-8')
-    starts, lengths, pieces = _split_nul(np.frombuffer(blob, dtype=np.uint8), count)
-    if pieces != count:
-        raise ValueError(f'{pieces - count} NUL characters in the texts of a column: a CDR '
-                         'string cannot carry one')
-    return TextColumn(blob, starts, lengths)
-
-
-def choice_column(options: Sequence[str], chosen: np.ndarray) -> TextColumn:
-    """Encode status ``i``'s text as ``options[chosen[i]]`` (each option encoded once)."""
-    encoded = [option.encode('utf-8') for option in options]
-    offsets = np.cumsum([0] + [len(e) for e in encoded])
-    chosen = np.asarray(chosen, dtype=np.int64)
-    return TextColumn(b''.join(encoded), offsets[:-1][chosen],
-                      np.diff(offsets)[chosen])
-
-
-def numbers_to_column(values: np.ndarray, present: np.ndarray) -> TextColumn:
-    """
-    Encode numbers as Python's ``repr`` (``'inf'``, ``'nan'``), ``''`` where not ``present``.
-
-    ``values`` is a float or integer array (written as float64 or int64).  A run of equal
-    values (equal bits) is formatted once: a batch's columns repeat friction, contact
-    counts and the timing of a slice.
-    """
-    values = np.asarray(values)
-    values = values.astype(np.float64 if values.dtype.kind == 'f' else np.int64, copy=False)
-    present = np.asarray(present, dtype=bool)
-    count = values.size
-    kept = values[present]
-    bits = kept.view(np.int64)
-    new = np.ones(kept.size, dtype=bool)
-    new[1:] = bits[1:] != bits[:-1]
-    run = np.cumsum(new) - 1
-    texts = texts_to_column(list(map(repr, kept[new].tolist())))
-    starts = np.zeros(count, np.int64)
-    lengths = np.zeros(count, np.int64)
-    starts[present] = texts.starts[run]
-    lengths[present] = texts.lengths[run]
-    return TextColumn(texts.blob, starts, lengths)
-
-
-@numba.njit(cache=True, nogil=True)
-def _lay_out(blob: np.ndarray, starts: np.ndarray, lengths: np.ndarray, levels: np.ndarray,
-             end: int) -> Tuple[np.ndarray, int]:
-    """
-    Lay out statuses whose strings are name, message, hardware_id, key, value, key, ....
-
-    ``end`` is where the bytes before them end, modulo 4; returns the bytes and where they
-    end, modulo 4.
-    """
-    count, columns = starts.shape
-    pairs = (columns - 3) // 2
-    position = end
-    for status in range(count):
-        position += 1
-        for column in range(columns):
-            if column == 3:
-                position += (-position & 3) + 4
-            position += (-position & 3) + 4 + lengths[status, column] + 1
-        if columns == 3:
-            position += (-position & 3) + 4
-    out = np.zeros(position - end, np.uint8)
-    at = 0                                 # out[at] is at position (at + end) of the message
-    for status in range(count):
-        out[at] = levels[status]
-        at += 1
-        for column in range(columns):
-            if column == 3:
-                at += -(at + end) & 3
-                _put_u32(out, at, pairs)
-                at += 4
-            at += -(at + end) & 3
-            length = lengths[status, column]
-            _put_u32(out, at, length + 1)
-            at += 4
-            start = starts[status, column]
-            for offset in range(length):
-                out[at + offset] = blob[start + offset]
-            at += length + 1
-        if columns == 3:
-            at += -(at + end) & 3
-            _put_u32(out, at, 0)
-            at += 4
-    return out, (at + end) & 3
+#: A column of status texts: one text per status, or one ``str`` for every status.
+Column = Union[str, Sequence[str]]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -426,16 +299,104 @@ def _put_u32(out: np.ndarray, at: int, value: int) -> None:
     out[at + 3] = (value >> 24) & 0xFF
 
 
-def _statuses_bytes(levels: Sequence[int], columns: Sequence[TextColumn],
+@numba.njit(cache=True, nogil=True)
+def _lay_out(blob: np.ndarray, source: np.ndarray, per_status: np.ndarray, levels: np.ndarray,
+             end: int) -> Tuple[np.ndarray, int, int]:
+    """
+    Lay out statuses whose strings are name, message, hardware_id, key, value, key, ....
+
+    ``blob`` holds the distinct columns' texts, NUL-separated, column after column: a
+    column of ``per_status`` texts or of one text for all.  String ``c`` of a status is a
+    text of distinct column ``source[c]``.  ``end`` is where the bytes before end, modulo
+    4.  Returns the bytes, where they end (modulo 4), and the texts found in ``blob`` (-1
+    if not as many as the columns need: a text held a NUL).
+    """
+    count = levels.size
+    strings = source.size
+    distinct = per_status.size
+    first = np.zeros(distinct + 1, np.int64)
+    for column in range(distinct):
+        first[column + 1] = first[column] + (count if per_status[column] else 1)
+    starts = np.empty(first[distinct], np.int64)
+    lengths = np.empty(first[distinct], np.int64)
+    piece, start = 0, 0
+    for at in range(blob.size + 1):
+        if at == blob.size or blob[at] == 0:
+            if piece < starts.size:
+                starts[piece] = start
+                lengths[piece] = at - start
+            piece += 1
+            start = at + 1
+    if piece != starts.size:
+        return np.zeros(0, np.uint8), end, piece
+    pairs = (strings - 3) // 2
+    position = end
+    for status in range(count):
+        position += 1
+        for string in range(strings):
+            if string == 3:
+                position += (-position & 3) + 4
+            column = source[string]
+            text = first[column] + (status if per_status[column] else 0)
+            position += (-position & 3) + 4 + lengths[text] + 1
+        if strings == 3:
+            position += (-position & 3) + 4
+    out = np.zeros(position - end, np.uint8)
+    at = 0                                 # out[at] is at position (at + end) of the message
+    for status in range(count):
+        out[at] = levels[status]
+        at += 1
+        for string in range(strings):
+            if string == 3:
+                at += -(at + end) & 3
+                _put_u32(out, at, pairs)
+                at += 4
+            at += -(at + end) & 3
+            column = source[string]
+            text = first[column] + (status if per_status[column] else 0)
+            length = lengths[text]
+            _put_u32(out, at, length + 1)
+            at += 4
+            begin = starts[text]
+            for offset in range(length):
+                out[at + offset] = blob[begin + offset]
+            at += length + 1
+        if strings == 3:
+            at += -(at + end) & 3
+            _put_u32(out, at, 0)
+            at += 4
+    return out, (at + end) & 3, piece
+
+
+def _statuses_bytes(levels: Sequence[int], columns: Sequence[Column],
                     end: int) -> Tuple[memoryview, int]:
-    blob = b''.join(column.blob for column in columns)
-    offsets = np.cumsum([0] + [len(column.blob) for column in columns[:-1]])
-    # (S, C): a status' strings side by side, as the loop walks them.
-    starts = np.stack([column.starts + offset for column, offset in zip(columns, offsets)],
-                      axis=1)
-    lengths = np.stack([column.lengths for column in columns], axis=1)
-    out, end = _lay_out(np.frombuffer(blob, dtype=np.uint8), starts, lengths,
-                        np.asarray(levels, dtype=np.uint8), end)
+    """Lay out statuses given column by column; a column object given twice is joined once."""
+    count = len(levels)
+    texts: List[str] = []
+    seen: Dict[int, int] = {}
+    source = np.empty(len(columns), np.int64)
+    per_status: List[bool] = []
+    for index, column in enumerate(columns):
+        known = seen.get(id(column))
+        if known is None:
+            known = seen[id(column)] = len(per_status)
+            if isinstance(column, str):
+                texts.append(column)
+                per_status.append(False)
+            else:
+                if len(column) != count:
+                    raise ValueError(f'{count} levels and a column of {len(column)} texts '
+                                     'do not fit')
+                texts.extend(column)
+                per_status.append(True)
+        source[index] = known
+    blob = '\x00'.join(texts).encode('utf-8')
+    out, end, found = _lay_out(np.frombuffer(blob, dtype=np.uint8), source,
+                               np.array(per_status, dtype=np.bool_),
+                               np.frombuffer(bytes(levels), dtype=np.uint8), end)
+    if found != len(texts):
+        raise ValueError(f'{found - len(texts)} NUL characters in the texts: a CDR string '
+                         'cannot carry one')
     return memoryview(out), end
 
 
@@ -447,7 +408,7 @@ def _head(stamp: Tuple[int, int], frame_id: str, count: int) -> bytes:
 
 def write_diagnostic_array_slices(
         stamp: Tuple[int, int], frame_id: str, count: int,
-        slices: Iterable[Tuple[Sequence[int], Sequence[TextColumn]]]) -> bytes:
+        slices: Iterable[Tuple[Sequence[int], Sequence[Column]]]) -> bytes:
     """
     Serialize a ``DiagnosticArray`` of ``count`` statuses given slice by slice (little endian).
 
@@ -465,7 +426,9 @@ def write_diagnostic_array_slices(
     count : int
         Statuses in all slices together.
     slices : iterable of (levels, columns)
-        Consecutive statuses: their levels (0 to 255) and ``3 + 2 K`` :class:`TextColumn`.
+        Consecutive statuses: their levels (0 to 255) and ``3 + 2 K`` columns, each a
+        sequence of one text per status or one ``str`` for all (a column object that
+        appears twice is encoded once).
 
     Returns
     -------
@@ -476,18 +439,18 @@ def write_diagnostic_array_slices(
     Raises
     ------
     ValueError
-        A slice's columns differ in length from its levels, it has an even number of
-        columns or fewer than 3, or the slices hold other than ``count`` statuses.
+        A column's length differs from its slice's, a slice has an even number of columns
+        or fewer than 3, a text holds a NUL, or the slices hold other than ``count``
+        statuses.
 
     """
-    parts = [_head(stamp, frame_id, count)]
+    parts: List[Any] = [_head(stamp, frame_id, count)]
     end = 0          # where the bytes so far end, modulo 4 (the count ends 4-aligned)
     written = 0
     for levels, columns in slices:
-        sizes = {len(column.starts) for column in columns} | {len(levels)}
-        if len(sizes) != 1 or len(columns) < 3 or len(columns) % 2 == 0:
-            raise ValueError(f'{len(levels)} levels and {len(columns)} columns of '
-                             f'{sorted(sizes)} texts do not fit')
+        if len(columns) < 3 or len(columns) % 2 == 0:
+            raise ValueError(f'{len(columns)} columns: a status has a name, a message, a '
+                             'hardware_id and key/value pairs')
         piece, end = _statuses_bytes(levels, columns, end)
         parts.append(piece)
         written += len(levels)
@@ -539,9 +502,7 @@ def write_diagnostic_array(stamp: Tuple[int, int], frame_id: str, levels: Sequen
         raise ValueError(f'{count} levels, {len(names)} names, {len(messages)} messages, '
                          f'{len(keys)} keys and columns of '
                          f'{sorted({len(column) for column in columns})} values do not fit')
-    zeros = np.zeros(count, np.int64)
-    text = [texts_to_column(names), texts_to_column(messages),
-            choice_column([hardware_id], zeros)]
+    text: List[Column] = [list(names), list(messages), str(hardware_id)]
     for key, column in zip(keys, columns):
-        text += [choice_column([key], zeros), texts_to_column(list(column))]
+        text += [str(key), list(column)]
     return write_diagnostic_array_slices(stamp, frame_id, count, [(levels, text)])

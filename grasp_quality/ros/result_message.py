@@ -10,8 +10,8 @@ objects are ``rclpy.serialization`` away: :func:`results_to_diagnostic_array` an
 texts) is described in :mod:`grasp_quality.ros.result_status`.
 
 The writer works column by column: each value key's texts for a slice of statuses are
-formatted together (floats as ``repr``, a run of equal values once, a column equal to one
-already written reused) and laid out by a compiled loop
+formatted together (floats as ``repr``, a repeated value once, a column equal to one
+already written reused), then joined, encoded and laid out at once by a compiled loop
 (:func:`~.diagnostic_cdr.write_diagnostic_array_slices`).
 
 An answer may carry an HMAC-SHA256 of its bytes, as one more status that the reader skips
@@ -26,8 +26,7 @@ import numpy as np
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Header
 
-from .diagnostic_cdr import (choice_column, numbers_to_column, TextColumn, texts_to_column,
-                             write_diagnostic_array, write_diagnostic_array_slices)
+from .diagnostic_cdr import Column, write_diagnostic_array, write_diagnostic_array_slices
 from .header import stamp_to_tuple
 from .result_reader import cdr_to_batch, cdr_to_statuses, diagnostic_array_to_statuses
 from .result_status import (FORCE_CLOSURE_PREFIX, GRASP_STATUS_PREFIX, GraspStatus,
@@ -140,88 +139,94 @@ def _measure_columns(results: ResultsLike, start: int, stop: int,
 
 
 def _messages(columns: Dict[str, Any]) -> List[str]:
-    """Each status' human message, kind by kind (invalid, force closure, not)."""
-    valid, closure = columns['valid'], columns['force_closure']
-    count = len(valid)
+    count = len(columns['valid'])
     methods = columns['method']
-    messages = np.empty(count, dtype=object)
-    invalid = np.flatnonzero(~valid)
-    errors = columns['error']
-    messages[invalid] = [INVALID_PREFIX + errors[i] for i in invalid.tolist()]
-    closed = np.flatnonzero(valid & closure)
-    quality = columns['quality'][0][closed].tolist()
     if isinstance(methods, str):
-        prefix = f'{FORCE_CLOSURE_PREFIX} ({methods}, {VALUE_LABELS.get(methods, methods)}='
-        messages[closed] = [f'{prefix}{q:.4g})' for q in quality]
         methods = [methods] * count
-    else:
-        messages[closed] = [
-            f'{FORCE_CLOSURE_PREFIX} ({m}, {VALUE_LABELS.get(m, m)}={q:.4g})'
-            for m, q in zip([methods[i] for i in closed.tolist()], quality)]
-    reasons, marginal = columns['reason'], columns['marginal']
     out = []
-    for index in np.flatnonzero(valid & ~closure).tolist():
-        flag = ' (marginal)' if marginal[index] else ''
-        reason = reasons[index]
-        out.append(f'{NOT_FORCE_CLOSURE_PREFIX}{flag}: {reason}' if reason
-                   else f'{NOT_FORCE_CLOSURE_PREFIX}{flag} ({methods[index]})')
-    messages[np.flatnonzero(valid & ~closure)] = out
-    return messages.tolist()
+    for ok, method, closure, quality, marginal, reason, error in zip(
+            columns['valid'].tolist(), methods, columns['force_closure'].tolist(),
+            columns['quality'][0].tolist(), columns['marginal'].tolist(), columns['reason'],
+            columns['error']):
+        if not ok:
+            out.append(INVALID_PREFIX + error)
+        elif closure:
+            label = VALUE_LABELS.get(method, method)
+            out.append(f'{FORCE_CLOSURE_PREFIX} ({method}, {label}={quality:.4g})')
+        else:
+            flag = ' (marginal)' if marginal else ''
+            out.append(f'{NOT_FORCE_CLOSURE_PREFIX}{flag}: {reason}' if reason
+                       else f'{NOT_FORCE_CLOSURE_PREFIX}{flag} ({method})')
+    return out
 
 
-def _friction_column(friction: Sequence[Any], valid: np.ndarray) -> TextColumn:
+def _number_texts(values: np.ndarray, present: Any) -> List[str]:
+    """
+    Return ``repr`` of each value ('inf', 'nan'), '' where not present.
+
+    A value repeated in the column (friction, the timing of a slice) is formatted once:
+    values are told apart by their bits, so that -0.0 stays '-0.0'.
+    """
+    values = np.asarray(values)
+    values = values.astype(np.float64 if values.dtype.kind == 'f' else np.int64, copy=False)
+    texts: Dict[int, str] = {}
+    if present is True:
+        return [texts[b] if b in texts else texts.setdefault(b, repr(v))
+                for v, b in zip(values.tolist(), values.view(np.int64).tolist())]
+    return [(texts[b] if b in texts else texts.setdefault(b, repr(v))) if ok else ''
+            for v, b, ok in zip(values.tolist(), values.view(np.int64).tolist(),
+                                np.asarray(present).tolist())]
+
+
+def _friction_texts(friction: Sequence[Any], valid: np.ndarray) -> List[str]:
     try:
         values = np.array(friction, dtype=np.float64)      # None reads as NaN
     except (TypeError, ValueError):                         # per-contact tuples of n_b
         values = None
     if values is None or values.ndim != 1:
-        return texts_to_column([_friction_text(f) if ok else ''
-                                for f, ok in zip(friction, valid.tolist())])
-    return numbers_to_column(values, valid & ~np.isnan(values))
+        return [_friction_text(f) if ok else '' for f, ok in zip(friction, valid.tolist())]
+    return _number_texts(values, valid & ~np.isnan(values))
 
 
 def _statuses_slice(results: ResultsLike, ids: np.ndarray, frame_id: str, start: int,
-                    stop: int) -> Tuple[np.ndarray, List[TextColumn]]:
+                    stop: int) -> Tuple[bytes, List[Column]]:
     """Return the levels and the text columns of statuses ``start:stop``."""
     columns = _result_columns(results, start, stop)
     valid, closure = columns['valid'], columns['force_closure']
-    count = len(valid)
-    zeros = np.zeros(count, dtype=np.int64)
-    slice_ids = ids[start:stop]
-    written: List[Tuple[np.ndarray, np.ndarray, TextColumn]] = []
+    written: List[Tuple[np.ndarray, np.ndarray, List[str]]] = []
 
-    def floats(name: str) -> TextColumn:
+    def floats(name: str) -> List[str]:
         values, present = columns[name]
         bits = np.where(present, np.asarray(values, dtype=np.float64).view(np.int64), 0)
-        for other_bits, other_present, text in written:     # q_p3 is p3's quality
+        for other_bits, other_present, texts in written:    # q_p3 is p3's quality
             if np.array_equal(other_present, present) and np.array_equal(other_bits, bits):
-                return text
-        text = numbers_to_column(values, present)
-        written.append((bits, present, text))
-        return text
+                return texts
+        texts = _number_texts(values, present)
+        written.append((bits, present, texts))
+        return texts
 
+    booleans = ('false', 'true')
     method = columns['method']
-    values = {
-        'grasp_id': numbers_to_column(slice_ids, np.ones(count, dtype=bool)),
-        'force_closure': choice_column(('false', 'true'), closure.astype(np.int64)),
-        'method': (choice_column((method,), zeros) if isinstance(method, str)
-                   else texts_to_column(method)),
-        'marginal': choice_column(('false', 'true'), columns['marginal'].astype(np.int64)),
-        'n_contacts': numbers_to_column(columns['n_contacts'], np.ones(count, dtype=bool)),
-        'friction': _friction_column(columns['friction'], valid),
-        'cone_edges': numbers_to_column(columns['cone_edges'],
-                                        valid & (columns['cone_edges'] > 0)),
-        'eval_time_us': numbers_to_column(columns['eval_time_us'],
-                                          np.ones(count, dtype=bool)),
-        'error': texts_to_column([e or '' for e in columns['error']])}
+    edges = columns['cone_edges']
+    values: Dict[str, Column] = {
+        'grasp_id': _number_texts(ids[start:stop], True),
+        'force_closure': [booleans[b] for b in closure.tolist()],
+        'method': method,
+        'marginal': [booleans[b] for b in columns['marginal'].tolist()],
+        'n_contacts': _number_texts(columns['n_contacts'], True),
+        'friction': _friction_texts(columns['friction'], valid),
+        'cone_edges': _number_texts(edges, valid & (edges > 0)),
+        'eval_time_us': _number_texts(columns['eval_time_us'], True),
+        'error': [e or '' for e in columns['error']]}
     values.update((name, floats(name)) for name in _FLOAT_COLUMNS)
-    text = [texts_to_column([f'{GRASP_STATUS_PREFIX}{g}' for g in slice_ids.tolist()]),
-            texts_to_column(_messages(columns)), choice_column((frame_id,), zeros)]
+    text: List[Column] = [[f'{GRASP_STATUS_PREFIX}{g}' for g in values['grasp_id']],
+                          _messages(columns), frame_id]
     for key in VALUE_KEYS:
-        text += [choice_column((key,), zeros), values[key]]
+        text += [key, values[key]]
     for key, (measure, present) in _measure_columns(results, start, stop, valid).items():
-        text += [choice_column((key,), zeros), numbers_to_column(measure, present)]
-    levels = np.where(valid, np.where(closure, 0, 1), 2).astype(np.uint8)
+        text += [key, _number_texts(measure, present)]
+    levels = bytes((0 if fc else 1) if ok else 2
+                   for ok, fc in zip(valid.tolist(), closure.tolist()))
     return levels, text
 
 

@@ -2,10 +2,11 @@
 The result reader: a query's answer bytes to statuses, or to one BatchResult, column-wise.
 
 One reader with two ends.  :func:`~.diagnostic_cdr.scan_diagnostic_array` finds every
-string of the answer once (checking bounds, terminators and UTF-8); then each of the node's
-:data:`~.result_status.VALUE_KEYS` is a column of offsets, parsed for all statuses at once
-(numbers gathered into fixed-width byte arrays and converted by numpy, which parses
-``repr`` floats, ``'inf'`` and ``'nan'``; booleans compared as bytes).  From those columns
+string of the answer once (checking bounds, terminators and UTF-8); a second compiled pass
+finds each status' value of each of the node's keys, compares the booleans as bytes and
+gathers the distinct number texts (a text equal to the one above it, or a method's value
+equal to the quality beside it, once) into one fixed-width byte array that numpy converts
+at once (it parses ``repr`` floats, ``'inf'`` and ``'nan'``).  From those columns
 
 * :func:`cdr_to_statuses` builds a :class:`~.result_status.GraspStatus` per status (the
   general end: any keys, query-level errors, statuses read one by one), and
@@ -37,18 +38,30 @@ __all__ = ['cdr_to_statuses', 'cdr_to_batch', 'diagnostic_array_to_statuses',
 #: Longest text read as a number, bytes.
 MAX_NUMBER_TEXT = 64
 
-_FLOAT_KEYS = ('quality', 'q_p3', 'q_p4', 'epsilon', 'margin', 'eval_time_us')
-_INT_KEYS = ('grasp_id', 'n_contacts', 'cone_edges')
-_BOOL_KEYS = ('force_closure', 'marginal')
 # The keys read into columns: the measure keys follow the others when a status has them.
 _READ_KEYS = VALUE_KEYS + MEASURE_KEYS
 _KEY_INDEX = {key: index for index, key in enumerate(_READ_KEYS)}
+# Column len(_READ_KEYS) of the offsets: the grasp id in a grasp status' name.
+_NAME_ID = len(_READ_KEYS)
+_FLOAT_KEYS = ('quality', 'q_p3', 'q_p4', 'epsilon', 'margin', 'eval_time_us',
+               'friction') + MEASURE_KEYS
+_INT_KEYS = ('grasp_id', 'n_contacts', 'cone_edges')
+_BOOL_KEYS = ('force_closure', 'marginal')
+_FLOAT_COLUMNS = np.array([_KEY_INDEX[k] for k in _FLOAT_KEYS], dtype=np.int64)
+# A method's value column is often the quality column itself (p3: quality is Q_P3).
+_FLOAT_ALIAS = np.array([0 if k in ('q_p3', 'q_p4', 'epsilon', 'margin') else -1
+                         for k in _FLOAT_KEYS], dtype=np.int64)
+_INT_COLUMNS = np.array([_KEY_INDEX[k] for k in _INT_KEYS] + [_NAME_ID], dtype=np.int64)
+_NO_ALIAS = np.full(len(_INT_COLUMNS), -1, dtype=np.int64)
+_BOOL_COLUMNS = np.array([_KEY_INDEX[k] for k in _BOOL_KEYS], dtype=np.int64)
 _KEY_BLOB = np.frombuffer(''.join(_READ_KEYS).encode(), dtype=np.uint8)
 _KEY_STARTS = np.cumsum([0] + [len(k) for k in _READ_KEYS[:-1]]).astype(np.int64)
 _KEY_LENGTHS = np.array([len(k) for k in _READ_KEYS], dtype=np.int64)
-_GRASP, _QUERY = 1, 2
+_PREFIX = np.frombuffer(GRASP_STATUS_PREFIX.encode(), dtype=np.uint8)
+_QUERY_NAME = np.frombuffer(QUERY_STATUS_NAME.encode(), dtype=np.uint8)
 _NOT_CLOSURE = np.frombuffer(NOT_CLOSURE_TEXT.encode(), dtype=np.uint8)
 _MARGINAL_NOT_CLOSURE = np.frombuffer(MARGINAL_NOT_CLOSURE_TEXT.encode(), dtype=np.uint8)
+_TRUE, _FALSE = np.frombuffer(b'true', dtype=np.uint8), np.frombuffer(b'false', np.uint8)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -60,101 +73,130 @@ def _same_bytes(data: np.ndarray, a: int, b: int, length: int) -> bool:
 
 
 @numba.njit(cache=True, nogil=True)
-def _status_kinds(data: np.ndarray, names: np.ndarray, prefix: np.ndarray,
-                  query: np.ndarray) -> np.ndarray:
-    """1 for a status named prefix + something, 2 for the query status, 0 for others."""
-    kinds = np.zeros(names.shape[0], np.int64)
-    for status in range(names.shape[0]):
-        start, length = names[status, 0], names[status, 1]
-        if length == query.size and np.all(data[start:start + length] == query):
-            kinds[status] = _QUERY
-        elif length >= prefix.size and np.all(data[start:start + prefix.size] == prefix):
-            kinds[status] = _GRASP
-    return kinds
+def _same_text(data: np.ndarray, start: int, other: np.ndarray, other_start: int,
+               length: int) -> bool:
+    for offset in range(length):
+        if data[start + offset] != other[other_start + offset]:
+            return False
+    return True
 
 
 @numba.njit(cache=True, nogil=True)
-def _match_keys(data: np.ndarray, first: np.ndarray, values: np.ndarray, kept: np.ndarray,
-                keys: np.ndarray, key_starts: np.ndarray,
-                key_lengths: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """
-    Find each kept status' value of each key: start and length (0 where none).
+def _is(data: np.ndarray, start: int, length: int, text: np.ndarray) -> bool:
+    """Whether ``data[start:start + length]`` starts with ``text``."""
+    if length < text.size:
+        return False
+    for offset in range(text.size):
+        if data[start + offset] != text[offset]:
+            return False
+    return True
 
-    The last of repeated keys counts; ``extra`` says whether a status has other keys.
+
+@numba.njit(cache=True, nogil=True)
+def _index(data, texts, first, values, keys, key_starts, key_lengths, bool_columns,
+           error_key, friction_key):
     """
+    Index an answer's grasp and query statuses and their values, in one pass.
+
+    Returns the kept statuses, which are the query's, which have other keys, the start and
+    length of each kept status' value of each key (the last of repeated keys; length 0
+    where none; the last column is the grasp id in the name), its booleans (1 true, 0
+    false, -1 none, -2 neither), where its message's reason starts (-1: none), and whether
+    its friction is a list.
+    """
+    statuses = texts.shape[0]
     count = key_starts.size
-    starts = np.zeros((kept.size, count), np.int64)
-    lengths = np.zeros((kept.size, count), np.int64)
-    extra = np.zeros(kept.size, np.bool_)
-    for index in range(kept.size):
-        status = kept[index]
-        for row in range(first[status], first[status + 1]):
-            start, length = values[row, 0, 0], values[row, 0, 1]
+    kinds = np.zeros(statuses, np.int64)
+    for status in range(statuses):
+        start, length = texts[status, 0, 0], texts[status, 0, 1]
+        if length == _QUERY_NAME.size and _is(data, start, length, _QUERY_NAME):
+            kinds[status] = 2
+        elif _is(data, start, length, _PREFIX):
+            kinds[status] = 1
+    kept = np.flatnonzero(kinds)
+    rows = kept.size
+    starts = np.zeros((rows, count + 1), np.int64)
+    lengths = np.zeros((rows, count + 1), np.int64)
+    extra = np.zeros(rows, np.bool_)
+    booleans = np.full((rows, bool_columns.size), -1, np.int8)
+    reasons = np.full(rows, -1, np.int64)
+    listed = np.zeros(rows, np.bool_)
+    for row in range(rows):
+        status = kept[row]
+        if kinds[status] == 1:
+            starts[row, count] = texts[status, 0, 0] + _PREFIX.size
+            lengths[row, count] = texts[status, 0, 1] - _PREFIX.size
+        for pair in range(first[status], first[status + 1]):
+            start, length = values[pair, 0, 0], values[pair, 0, 1]
             found = -1
-            guess = row - first[status]       # the node writes the keys in order
+            guess = pair - first[status]       # the node writes the keys in order
             for attempt in range(count + 1):
                 key = guess if attempt == 0 else attempt - 1
-                if key >= count or key_lengths[key] != length:
-                    continue
-                same = True
-                for offset in range(length):
-                    if data[start + offset] != keys[key_starts[key] + offset]:
-                        same = False
-                        break
-                if same:
+                if key < count and key_lengths[key] == length and _same_text(
+                        data, start, keys, key_starts[key], length):
                     found = key
                     break
             if found < 0:
-                extra[index] = True
+                extra[row] = True
             else:
-                starts[index, found] = values[row, 1, 0]
-                lengths[index, found] = values[row, 1, 1]
-    return starts, lengths, extra
+                starts[row, found] = values[pair, 1, 0]
+                lengths[row, found] = values[pair, 1, 1]
+        for index in range(bool_columns.size):
+            start, length = starts[row, bool_columns[index]], lengths[row, bool_columns[index]]
+            if length:
+                booleans[row, index] = (1 if length == 4 and _is(data, start, 4, _TRUE) else
+                                        0 if length == 5 and _is(data, start, 5, _FALSE)
+                                        else -2)
+        if lengths[row, friction_key] and data[starts[row, friction_key]] == 91:    # '['
+            listed[row] = True
+        if lengths[row, error_key] == 0:
+            start, length = texts[status, 1, 0], texts[status, 1, 1]
+            for prefix in (_NOT_CLOSURE, _MARGINAL_NOT_CLOSURE):
+                if _is(data, start, length, prefix):
+                    reasons[row] = start + prefix.size
+                    break
+    return kept, kinds[kept] == 2, extra, starts, lengths, booleans, reasons, listed
 
 
 @numba.njit(cache=True, nogil=True)
-def _gather(data: np.ndarray, starts: np.ndarray, lengths: np.ndarray,
-            width: int) -> np.ndarray:
-    out = np.zeros((starts.size, width), np.uint8)
-    for item in range(starts.size):
-        out[item, :lengths[item]] = data[starts[item]:starts[item] + lengths[item]]
-    return out
+def _collect(data, starts, lengths, columns, alias, limit):
+    """
+    Gather the distinct texts of some columns into one fixed-width array.
 
-
-@numba.njit(cache=True, nogil=True)
-def _new_runs(data: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Whether each text differs from the one before it (the first always does)."""
-    new = np.ones(starts.size, np.bool_)
-    for item in range(1, starts.size):
-        length = lengths[item]
-        new[item] = length != lengths[item - 1] or not _same_bytes(
-            data, starts[item], starts[item - 1], length)
-    return new
-
-
-@numba.njit(cache=True, nogil=True)
-def _reason_starts(data: np.ndarray, messages: np.ndarray, valid: np.ndarray,
-                   plain: np.ndarray, marginal: np.ndarray) -> np.ndarray:
-    """Where the reason starts in each valid status' message that gives one (else -1)."""
-    out = np.full(messages.shape[0], -1, np.int64)
-    for status in range(messages.shape[0]):
-        if not valid[status]:
-            continue
-        start, length = messages[status, 0], messages[status, 1]
-        for prefix in (plain, marginal):
-            if length >= prefix.size and np.all(data[start:start + prefix.size] == prefix):
-                out[status] = start + prefix.size
-                break
-    return out
-
-
-class _Column:
-    """One key's texts over the kept statuses: start and length, ``present`` if not ''."""
-
-    __slots__ = ('starts', 'lengths', 'present')
-
-    def __init__(self, starts: np.ndarray, lengths: np.ndarray) -> None:
-        self.starts, self.lengths, self.present = starts, lengths, lengths > 0
+    A text equal to the one above it, or to its row's text of column ``alias``, is taken
+    once.  Returns the index of each row's text of each column (-1: none), the texts, and
+    the row and column of a text over ``limit`` bytes (-1, -1: none).
+    """
+    rows, count = starts.shape[0], columns.size
+    index = np.full((rows, count), -1, np.int64)
+    sources = np.empty(rows * count + 1, np.int64)
+    width, used = 1, 0
+    for row in range(rows):
+        for column in range(count):
+            key = columns[column]
+            start, length = starts[row, key], lengths[row, key]
+            if length == 0:
+                continue
+            if length > limit:
+                return index, np.zeros((0, 1), np.uint8), row, column
+            other = alias[column]
+            if other >= 0 and index[row, other] >= 0 and lengths[row, columns[other]] == \
+                    length and _same_bytes(data, start, starts[row, columns[other]], length):
+                index[row, column] = index[row, other]
+            elif row and index[row - 1, column] >= 0 and lengths[row - 1, key] == length \
+                    and _same_bytes(data, start, starts[row - 1, key], length):
+                index[row, column] = index[row - 1, column]
+            else:
+                index[row, column] = used
+                sources[used] = row * count + column
+                used += 1
+                width = max(width, length)
+    out = np.zeros((used, width), np.uint8)
+    for text in range(used):
+        row, column = sources[text] // count, sources[text] % count
+        start, length = starts[row, columns[column]], lengths[row, columns[column]]
+        out[text, :length] = data[start:start + length]
+    return index, out, -1, -1
 
 
 class _Answer:
@@ -163,153 +205,143 @@ class _Answer:
     def __init__(self, data: bytes) -> None:
         scanned = scan_diagnostic_array(data)
         self.scanned = scanned
-        buffer = scanned.buffer
-        kinds = _status_kinds(buffer, scanned.texts[:, 0],
-                              np.frombuffer(GRASP_STATUS_PREFIX.encode(), dtype=np.uint8),
-                              np.frombuffer(QUERY_STATUS_NAME.encode(), dtype=np.uint8))
-        self.kept = np.flatnonzero(kinds).astype(np.int64)
-        self.is_query = kinds[self.kept] == _QUERY
-        self.starts, self.lengths, self.extra = _match_keys(
-            buffer, scanned.first_value, scanned.values, self.kept, _KEY_BLOB, _KEY_STARTS,
-            _KEY_LENGTHS)
+        (self.kept, self.is_query, self.extra, self.starts, self.lengths, self._booleans,
+         self.reason_starts, self.listed) = _index(
+            scanned.buffer, scanned.texts, scanned.first_value, scanned.values, _KEY_BLOB,
+            _KEY_STARTS, _KEY_LENGTHS, _BOOL_COLUMNS, _KEY_INDEX['error'],
+            _KEY_INDEX['friction'])
+        unnamed = np.flatnonzero(~self.is_query & (self.lengths[:, _NAME_ID] <= 0))
+        if unnamed.size:
+            raise ValueError(f'{self._where(int(unnamed[0]))} is named '
+                             f'{GRASP_STATUS_PREFIX!r}: it lacks its grasp id')
+        lengths = self.lengths
+        if self.listed.any():     # per-contact friction is read as a list, not a number
+            lengths = lengths.copy()
+            lengths[self.listed, _KEY_INDEX['friction']] = 0
+        self.floats, self.has_float = self._numbers(lengths, _FLOAT_KEYS, _FLOAT_COLUMNS,
+                                                    _FLOAT_ALIAS, np.float64)
+        self.ints, self.has_int = self._numbers(lengths, _INT_KEYS + ('grasp id',),
+                                                _INT_COLUMNS, _NO_ALIAS, np.int64)
+        bad = np.argwhere(self._booleans == -2)
+        if bad.size:
+            row, column = bad[0].tolist()
+            text = self._text(int(self.starts[row, _BOOL_COLUMNS[column]]),
+                              int(self.lengths[row, _BOOL_COLUMNS[column]]))
+            raise ValueError(f'value {_BOOL_KEYS[column]!r} of {self._where(row)} is '
+                             f"{text!r}; expected 'true' or 'false'")
 
     def __len__(self) -> int:
         return int(self.kept.size)
 
-    def column(self, key: str) -> _Column:
-        index = _KEY_INDEX[key]
-        return _Column(self.starts[:, index], self.lengths[:, index])
-
-    def _where(self, index: int) -> str:
-        return f'status {int(self.kept[index])}'
+    def _where(self, row: int) -> str:
+        return f'status {int(self.kept[row])}'
 
     def _text(self, start: int, length: int) -> str:
         return self.scanned.text(start, length)
 
-    def numbers(self, key: str, column: _Column, dtype: Any, default: Any) -> np.ndarray:
-        """Parse a column of numbers; ``default`` where a status sends none."""
-        out = np.full(len(self), default, dtype=dtype)
-        present = np.flatnonzero(column.present)
-        if not present.size:
-            return out
-        starts, lengths = column.starts[present], column.lengths[present]
-        width = int(lengths.max())
-        if width > MAX_NUMBER_TEXT:
-            index = int(present[np.argmax(lengths)])
-            raise ValueError(f'value {key!r} of {self._where(index)} is {width} bytes long; '
-                             f'a number takes at most {MAX_NUMBER_TEXT}')
-        new = _new_runs(self.scanned.buffer, starts, lengths)
-        texts = _gather(self.scanned.buffer, starts[new], lengths[new], width).view(
-            f'S{width}')[:, 0]
+    def _numbers(self, lengths: np.ndarray, keys: Tuple[str, ...], columns: np.ndarray,
+                 alias: np.ndarray, dtype: Any) -> Tuple[np.ndarray, np.ndarray]:
+        """Parse some columns of numbers: (rows, columns) values and where one was sent."""
+        index, texts, row, column = _collect(self.scanned.buffer, self.starts, lengths,
+                                             columns, alias, MAX_NUMBER_TEXT)
+        if row >= 0:
+            raise ValueError(f'value {keys[column]!r} of {self._where(row)} is '
+                             f'{int(lengths[row, columns[column]])} bytes long; a number '
+                             f'takes at most {MAX_NUMBER_TEXT}')
+        texts = texts.view(f'S{texts.shape[1]}')[:, 0]
         try:
             parsed = texts.astype(dtype)
         except (ValueError, OverflowError):
-            for index, text in zip(present[new].tolist(), texts.tolist()):
+            for text_index, text in enumerate(texts.tolist()):
                 if not _parses(text, dtype):
-                    raise ValueError(f'value {key!r} of {self._where(index)} is '
+                    row, column = np.argwhere(index == text_index)[0].tolist()
+                    raise ValueError(f'value {keys[column]!r} of {self._where(row)} is '
                                      f'{text.decode()!r}; expected a number') from None
             raise
-        out[present] = parsed[np.cumsum(new) - 1]
+        present = index >= 0
+        return (parsed[index] if parsed.size else np.zeros(index.shape, dtype)), present
+
+    def number(self, key: str, default: Any) -> np.ndarray:
+        """Return one key's numbers, ``default`` where a status sends none."""
+        if key in _INT_KEYS:
+            column = _INT_KEYS.index(key)
+            return np.where(self.has_int[:, column], self.ints[:, column], default)
+        column = _FLOAT_KEYS.index(key)
+        return np.where(self.has_float[:, column], self.floats[:, column], default)
+
+    def sent(self, key: str) -> np.ndarray:
+        """Tell, status by status, whether it sends a (non-empty) value of ``key``."""
+        return self.lengths[:, _KEY_INDEX[key]] > 0
+
+    def booleans(self, key: str) -> np.ndarray:
+        """Return one key's booleans: False where a status sends none."""
+        return self._booleans[:, _BOOL_KEYS.index(key)] == 1
+
+    def texts(self, key: str) -> List[Optional[str]]:
+        """Decode one key's value texts, each distinct one once; None for ''."""
+        raw = self.scanned.data
+        column = _KEY_INDEX[key]
+        decoded: Dict[bytes, str] = {}
+        out: List[Optional[str]] = []
+        for start, length in zip(self.starts[:, column].tolist(),
+                                 self.lengths[:, column].tolist()):
+            if not length:
+                out.append(None)
+                continue
+            text = raw[start:start + length]
+            known = decoded.get(text)
+            if known is None:
+                known = decoded[text] = text.decode()
+            out.append(known)
         return out
 
-    def booleans(self, key: str, column: _Column) -> Tuple[np.ndarray, np.ndarray]:
-        """Return the values (False where none) and where a status sends one."""
-        width = 5
-        texts = _gather(self.scanned.buffer, column.starts,
-                        np.minimum(column.lengths, width + 1), width + 1).view('S6')[:, 0]
-        true, false = texts == b'true', texts == b'false'
-        bad = np.flatnonzero(column.present & ~true & ~false)
-        if bad.size:
-            index = int(bad[0])
-            text = self._text(int(column.starts[index]), int(column.lengths[index]))
-            raise ValueError(f'value {key!r} of {self._where(index)} is {text!r}; expected '
-                             "'true' or 'false'")
-        return true, column.present
-
-    def texts(self, column: _Column, indices: Optional[np.ndarray] = None) -> List[
-            Optional[str]]:
-        """Decode a column ('' is None), each run of equal texts once."""
-        starts, lengths = column.starts, column.lengths
-        if indices is not None:
-            starts, lengths = starts[indices], lengths[indices]
-        new = _new_runs(self.scanned.buffer, starts, lengths)
-        raw = self.scanned.data
-        decoded = np.empty(int(new.sum()), dtype=object)
-        decoded[:] = [raw[start:start + length].decode() if length else None
-                      for start, length in zip(starts[new].tolist(), lengths[new].tolist())]
-        return decoded[np.cumsum(new) - 1].tolist()
-
-    def friction(self, column: _Column) -> List[Any]:
+    def friction(self) -> List[Any]:
         """Per-grasp friction: a float, a tuple of floats for per-contact values, or None."""
-        buffer = self.scanned.buffer
-        listed = column.present & (buffer[column.starts] == ord('['))
-        scalars = self.numbers('friction', _Column(column.starts, np.where(
-            listed, 0, column.lengths)), np.float64, math.nan).tolist()
+        column = _FLOAT_KEYS.index('friction')
         out: List[Any] = [v if ok else None for v, ok in zip(
-            scalars, (column.present & ~listed).tolist())]
-        for index in np.flatnonzero(listed).tolist():
-            text = self._text(int(column.starts[index]), int(column.lengths[index]))
+            self.floats[:, column].tolist(), self.has_float[:, column].tolist())]
+        key = _KEY_INDEX['friction']
+        for row in np.flatnonzero(self.listed).tolist():
+            text = self._text(int(self.starts[row, key]), int(self.lengths[row, key]))
             inner = text.strip('[]').strip()
             try:
-                out[index] = tuple(float(f) for f in inner.split(',')) if inner else ()
+                out[row] = tuple(float(f) for f in inner.split(',')) if inner else ()
             except ValueError:
-                raise ValueError(f"value 'friction' of {self._where(index)} is {text!r}; "
+                raise ValueError(f"value 'friction' of {self._where(row)} is {text!r}; "
                                  'expected a number or a list of numbers') from None
         return out
 
     def grasp_ids(self) -> np.ndarray:
-        """Parse the ids the grasp statuses' names carry (0 for the query status)."""
-        names = self.scanned.texts[self.kept, 0]
-        skip = len(GRASP_STATUS_PREFIX)
-        column = _Column(names[:, 0] + skip, np.where(self.is_query, 0, names[:, 1] - skip))
-        unnamed = np.flatnonzero(~self.is_query & ~column.present)
-        if unnamed.size:
-            raise ValueError(f'{self._where(int(unnamed[0]))} is named '
-                             f'{GRASP_STATUS_PREFIX!r}: it lacks its grasp id')
-        return self.numbers('grasp id', column, np.int64, 0)
+        """Return the ids the grasp statuses' names carry (0 for the query status)."""
+        return self.ints[:, -1]
 
-    def messages(self, indices: np.ndarray) -> List[str]:
-        texts = self.scanned.texts[self.kept[indices], 1]
-        raw = self.scanned.data
-        return [raw[s:s + n].decode() for s, n in texts.tolist()]
-
-    def reasons(self, valid: np.ndarray) -> List[str]:
+    def reasons(self) -> List[str]:
         """Return the reason each status' message gives for not force closure ('')."""
-        messages = self.scanned.texts[self.kept, 1]
-        starts = _reason_starts(self.scanned.buffer, messages, valid, _NOT_CLOSURE,
-                                _MARGINAL_NOT_CLOSURE)
-        out = np.full(len(self), '', dtype=object)
-        given = np.flatnonzero(starts >= 0)
         raw = self.scanned.data
-        ends = (messages[given, 0] + messages[given, 1]).tolist()
-        out[given] = [raw[start:end].decode()
-                      for start, end in zip(starts[given].tolist(), ends)]
-        return out.tolist()
+        messages = self.scanned.texts[self.kept, 1]
+        ends = (messages[:, 0] + messages[:, 1]).tolist()
+        return [raw[start:end].decode() if start >= 0 else ''
+                for start, end in zip(self.reason_starts.tolist(), ends)]
 
     def values(self) -> Tuple[Tuple[str, ...], List[List[Any]]]:
         """Every key's parsed values, as columns (None where a status sends none)."""
         columns: List[List[Any]] = []
-        for key in VALUE_KEYS:
-            column = self.column(key)
-            present = column.present.tolist()
-            if key in _FLOAT_KEYS or key in _INT_KEYS:
-                dtype = np.float64 if key in _FLOAT_KEYS else np.int64
-                parsed = self.numbers(key, column, dtype, 0).tolist()
-                columns.append([v if ok else None for v, ok in zip(parsed, present)])
-            elif key in _BOOL_KEYS:
-                values, _ = self.booleans(key, column)
-                columns.append([v if ok else None for v, ok in zip(values.tolist(), present)])
+        measured = tuple(key for key in MEASURE_KEYS if self.sent(key).any())
+        keys = VALUE_KEYS + measured      # measures: sent only by a query that asked
+        for key in keys:
+            if key in _BOOL_KEYS:
+                values = self._booleans[:, _BOOL_KEYS.index(key)].tolist()
+                columns.append([None if v < 0 else v == 1 for v in values])
             elif key == 'friction':
-                columns.append(self.friction(column))
+                columns.append(self.friction())
+            elif key in _INT_KEYS or key in _FLOAT_KEYS:
+                ints = key in _INT_KEYS
+                column = (_INT_KEYS if ints else _FLOAT_KEYS).index(key)
+                values = (self.ints if ints else self.floats)[:, column].tolist()
+                present = (self.has_int if ints else self.has_float)[:, column].tolist()
+                columns.append([v if ok else None for v, ok in zip(values, present)])
             else:
-                columns.append(self.texts(column))
-        keys = VALUE_KEYS
-        measured = [key for key in MEASURE_KEYS if self.column(key).present.any()]
-        for key in measured:       # sent only by a query that computed them
-            column = self.column(key)
-            parsed = self.numbers(key, column, np.float64, 0).tolist()
-            columns.append([v if ok else None for v, ok in zip(parsed, column.present.tolist())])
-        keys = keys + tuple(measured)
+                columns.append(self.texts(key))
         if self.extra.any():       # keys the node does not send: kept as text
             extra = self._extra_values()
             names = list(dict.fromkeys(k for pairs in extra.values() for k in pairs))
@@ -458,38 +490,33 @@ def _order(sent: np.ndarray, wanted: np.ndarray) -> np.ndarray:
 
 
 def _batch(answer: _Answer, order: np.ndarray) -> BatchResult:
-    methods = {m or '' for m in answer.texts(answer.column('method'))}
+    methods = {m or '' for m in answer.texts('method')}
     if len(methods) > 1:
         raise ValueError(f'statuses of one answer name different methods: {sorted(methods)}')
     method = methods.pop() if methods else ''
     count = len(answer)
 
     def floats(key: str, default: float = math.nan) -> np.ndarray:
-        return answer.numbers(key, answer.column(key), np.float64, default)[order]
+        return answer.number(key, default)[order]
 
-    errors = answer.texts(answer.column('error'))
-    valid = np.array([e is None for e in errors], dtype=bool)
-    force_closure = answer.booleans('force_closure', answer.column('force_closure'))[0]
-    marginal = answer.booleans('marginal', answer.column('marginal'))[0]
-    edges_column = answer.column('cone_edges')
-    edges = answer.numbers('cone_edges', edges_column, np.int64, 0)[edges_column.present]
-    friction = [math.nan if f is None else f for f in answer.friction(answer.column('friction'))]
-    reasons = answer.reasons(valid)
+    errors = answer.texts('error')
+    valid = np.array([e is None for e in errors], dtype=bool)[order]
+    force_closure = answer.booleans('force_closure')[order]
+    edges = answer.number('cone_edges', 0)[answer.sent('cone_edges')]
+    friction = answer.friction()
+    reasons = answer.reasons()
     picked = order.tolist()
     nan = np.full(count, math.nan)
-    force_closure, valid = force_closure[order], valid[order]
     return BatchResult(
         method=method, methods=(method,), force_closure=force_closure,
-        quality=floats('quality'), marginal=marginal[order], valid=valid,
+        quality=floats('quality'), marginal=answer.booleans('marginal')[order], valid=valid,
         q_p3=floats('q_p3'), q_p4=floats('q_p4'), margin=floats('margin'), z_star=nan,
         epsilon=floats('epsilon'), object_radius=nan.copy(),
         eval_time_us=floats('eval_time_us', 0.0),
-        n_contacts=answer.numbers('n_contacts', answer.column('n_contacts'), np.int64,
-                                  0)[order],
+        n_contacts=answer.number('n_contacts', 0)[order],
         dimension=np.full(count, 3, dtype=np.int64),
-        friction=[friction[i] for i in picked],
+        friction=[math.nan if friction[i] is None else friction[i] for i in picked],
         verdicts={method: force_closure & valid},
         reasons={method: [reasons[i] for i in picked]},
         errors=[errors[i] for i in picked], cone_edges=int(edges[0]) if edges.size else 0,
-        **{key: floats(key) if answer.column(key).present.any() else None
-           for key in MEASURE_KEYS})
+        **{key: floats(key) if answer.sent(key).any() else None for key in MEASURE_KEYS})
