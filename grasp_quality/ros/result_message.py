@@ -10,8 +10,7 @@ objects are ``rclpy.serialization`` away: :func:`results_to_diagnostic_array` an
 texts) is described in :mod:`grasp_quality.ros.result_status`.
 
 The writer works column by column: each value key's texts for a slice of statuses are
-formatted together (floats as ``repr``, a repeated value once, a column equal to one
-already written reused), then joined, encoded and laid out at once by a compiled loop
+formatted together (floats as ``repr``, a value repeated in a slice once), then joined, encoded and laid out at once by a compiled loop
 (:func:`~.diagnostic_cdr.write_diagnostic_array_slices`).
 
 An answer may carry an HMAC-SHA256 of its bytes, as one more status that the reader skips
@@ -160,32 +159,31 @@ def _messages(columns: Dict[str, Any]) -> List[str]:
     return out
 
 
-def _number_texts(values: np.ndarray, present: Any) -> List[str]:
+def _number_texts(values: np.ndarray, present: np.ndarray) -> List[List[str]]:
     """
-    Return ``repr`` of each value ('inf', 'nan'), '' where not present.
+    Return ``repr`` of each value ('inf', 'nan'), '' where not present, row by row.
 
-    A value repeated in the column (friction, the timing of a slice) is formatted once:
-    values are told apart by their bits, so that -0.0 stays '-0.0'.
+    ``values`` is a (k, S) float64 or int64 array.  A value repeated among them (friction,
+    the timing of a slice, quality and the primary method's value) is formatted once; values
+    are told apart by their bits, so that -0.0 stays '-0.0'.
     """
-    values = np.asarray(values)
-    values = values.astype(np.float64 if values.dtype.kind == 'f' else np.int64, copy=False)
     texts: Dict[int, str] = {}
-    if present is True:
-        return [texts[b] if b in texts else texts.setdefault(b, repr(v))
-                for v, b in zip(values.tolist(), values.view(np.int64).tolist())]
-    return [(texts[b] if b in texts else texts.setdefault(b, repr(v))) if ok else ''
-            for v, b, ok in zip(values.tolist(), values.view(np.int64).tolist(),
-                                np.asarray(present).tolist())]
+    return [[(texts[b] if b in texts else texts.setdefault(b, repr(v))) if ok else ''
+             for v, b, ok in zip(row, bits, shown)]
+            for row, bits, shown in zip(values.tolist(), values.view(np.int64).tolist(),
+                                        present.tolist())]
 
 
-def _friction_texts(friction: Sequence[Any], valid: np.ndarray) -> List[str]:
+def _friction(friction: Sequence[Any], valid: np.ndarray) -> Tuple[Any, np.ndarray]:
+    """Return per-grasp friction as floats (and where written), or as texts if per contact."""
     try:
         values = np.array(friction, dtype=np.float64)      # None reads as NaN
     except (TypeError, ValueError):                         # per-contact tuples of n_b
         values = None
     if values is None or values.ndim != 1:
-        return [_friction_text(f) if ok else '' for f, ok in zip(friction, valid.tolist())]
-    return _number_texts(values, valid & ~np.isnan(values))
+        return [_friction_text(f) if ok else '' for f, ok in zip(friction, valid.tolist())], \
+            np.zeros(len(valid), dtype=bool)
+    return values, valid & ~np.isnan(values)
 
 
 def _statuses_slice(results: ResultsLike, ids: np.ndarray, frame_id: str, start: int,
@@ -193,38 +191,33 @@ def _statuses_slice(results: ResultsLike, ids: np.ndarray, frame_id: str, start:
     """Return the levels and the text columns of statuses ``start:stop``."""
     columns = _result_columns(results, start, stop)
     valid, closure = columns['valid'], columns['force_closure']
-    written: List[Tuple[np.ndarray, np.ndarray, List[str]]] = []
-
-    def floats(name: str) -> List[str]:
-        values, present = columns[name]
-        bits = np.where(present, np.asarray(values, dtype=np.float64).view(np.int64), 0)
-        for other_bits, other_present, texts in written:    # q_p3 is p3's quality
-            if np.array_equal(other_present, present) and np.array_equal(other_bits, bits):
-                return texts
-        texts = _number_texts(values, present)
-        written.append((bits, present, texts))
-        return texts
-
-    booleans = ('false', 'true')
-    method = columns['method']
+    count = len(valid)
+    every = np.ones(count, dtype=bool)
+    friction, has_friction = _friction(columns['friction'], valid)
+    measures = _measure_columns(results, start, stop, valid)
+    names = _FLOAT_COLUMNS + ('eval_time_us', 'friction') + tuple(measures)
+    pairs = [columns[n] for n in _FLOAT_COLUMNS] + [(columns['eval_time_us'], every)] + [
+        (friction if has_friction.any() else np.zeros(count), has_friction)] + list(
+            measures.values())
+    values: Dict[str, Column] = dict(zip(names, _number_texts(
+        np.array([p[0] for p in pairs], dtype=np.float64).reshape(len(pairs), count),
+        np.array([p[1] for p in pairs], dtype=bool).reshape(len(pairs), count))))
+    if isinstance(friction, list):
+        values['friction'] = friction
     edges = columns['cone_edges']
-    values: Dict[str, Column] = {
-        'grasp_id': _number_texts(ids[start:stop], True),
-        'force_closure': [booleans[b] for b in closure.tolist()],
-        'method': method,
-        'marginal': [booleans[b] for b in columns['marginal'].tolist()],
-        'n_contacts': _number_texts(columns['n_contacts'], True),
-        'friction': _friction_texts(columns['friction'], valid),
-        'cone_edges': _number_texts(edges, valid & (edges > 0)),
-        'eval_time_us': _number_texts(columns['eval_time_us'], True),
-        'error': [e or '' for e in columns['error']]}
-    values.update((name, floats(name)) for name in _FLOAT_COLUMNS)
+    values.update(zip(('grasp_id', 'n_contacts', 'cone_edges'), _number_texts(
+        np.array([ids[start:stop], columns['n_contacts'], edges],
+                 dtype=np.int64).reshape(3, count),
+        np.array([every, every, valid & (edges > 0)]).reshape(3, count))))
+    booleans = ('false', 'true')
+    values.update(force_closure=[booleans[b] for b in closure.tolist()],
+                  method=columns['method'],
+                  marginal=[booleans[b] for b in columns['marginal'].tolist()],
+                  error=[e or '' for e in columns['error']])
     text: List[Column] = [[f'{GRASP_STATUS_PREFIX}{g}' for g in values['grasp_id']],
                           _messages(columns), frame_id]
-    for key in VALUE_KEYS:
+    for key in VALUE_KEYS + tuple(measures):
         text += [key, values[key]]
-    for key, (measure, present) in _measure_columns(results, start, stop, valid).items():
-        text += [key, _number_texts(measure, present)]
     levels = bytes((0 if fc else 1) if ok else 2
                    for ok, fc in zip(valid.tolist(), closure.tolist()))
     return levels, text

@@ -210,8 +210,9 @@ class _Answer:
             scanned.buffer, scanned.texts, scanned.first_value, scanned.values, _KEY_BLOB,
             _KEY_STARTS, _KEY_LENGTHS, _BOOL_COLUMNS, _KEY_INDEX['error'],
             _KEY_INDEX['friction'])
-        unnamed = np.flatnonzero(~self.is_query & (self.lengths[:, _NAME_ID] <= 0))
-        if unnamed.size:
+        unnamed = ~self.is_query & (self.lengths[:, _NAME_ID] <= 0)
+        if unnamed.any():
+            unnamed = np.flatnonzero(unnamed)
             raise ValueError(f'{self._where(int(unnamed[0]))} is named '
                              f'{GRASP_STATUS_PREFIX!r}: it lacks its grasp id')
         lengths = self.lengths
@@ -222,9 +223,9 @@ class _Answer:
                                                     _FLOAT_ALIAS, np.float64)
         self.ints, self.has_int = self._numbers(lengths, _INT_KEYS + ('grasp id',),
                                                 _INT_COLUMNS, _NO_ALIAS, np.int64)
-        bad = np.argwhere(self._booleans == -2)
-        if bad.size:
-            row, column = bad[0].tolist()
+        bad = self._booleans == -2
+        if bad.any():
+            row, column = np.argwhere(bad)[0].tolist()
             text = self._text(int(self.starts[row, _BOOL_COLUMNS[column]]),
                               int(self.lengths[row, _BOOL_COLUMNS[column]]))
             raise ValueError(f'value {_BOOL_KEYS[column]!r} of {self._where(row)} is '
@@ -325,23 +326,18 @@ class _Answer:
 
     def values(self) -> Tuple[Tuple[str, ...], List[List[Any]]]:
         """Every key's parsed values, as columns (None where a status sends none)."""
-        columns: List[List[Any]] = []
-        measured = tuple(key for key in MEASURE_KEYS if self.sent(key).any())
+        sent = self.lengths[:, [_KEY_INDEX[k] for k in MEASURE_KEYS]].any(axis=0).tolist()
+        measured = tuple(key for key, any_sent in zip(MEASURE_KEYS, sent) if any_sent)
         keys = VALUE_KEYS + measured      # measures: sent only by a query that asked
-        for key in keys:
-            if key in _BOOL_KEYS:
-                values = self._booleans[:, _BOOL_KEYS.index(key)].tolist()
-                columns.append([None if v < 0 else v == 1 for v in values])
-            elif key == 'friction':
-                columns.append(self.friction())
-            elif key in _INT_KEYS or key in _FLOAT_KEYS:
-                ints = key in _INT_KEYS
-                column = (_INT_KEYS if ints else _FLOAT_KEYS).index(key)
-                values = (self.ints if ints else self.floats)[:, column].tolist()
-                present = (self.has_int if ints else self.has_float)[:, column].tolist()
-                columns.append([v if ok else None for v, ok in zip(values, present)])
-            else:
-                columns.append(self.texts(key))
+        parsed: Dict[str, List[Any]] = {}
+        for names, values, present in ((_FLOAT_KEYS, self.floats, self.has_float),
+                                       (_INT_KEYS, self.ints, self.has_int)):
+            for key, column, shown in zip(names, values.T.tolist(), present.T.tolist()):
+                parsed[key] = [v if ok else None for v, ok in zip(column, shown)]
+        for key, column in zip(_BOOL_KEYS, self._booleans.T.tolist()):
+            parsed[key] = [None if v < 0 else v == 1 for v in column]
+        parsed['friction'] = self.friction()
+        columns = [parsed[key] if key in parsed else self.texts(key) for key in keys]
         if self.extra.any():       # keys the node does not send: kept as text
             extra = self._extra_values()
             names = list(dict.fromkeys(k for pairs in extra.values() for k in pairs))
