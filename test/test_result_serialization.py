@@ -13,6 +13,7 @@ from grasp_quality.ros.cdr import CdrError
 from grasp_quality.ros.diagnostic_cdr import read_diagnostic_array
 from grasp_quality.ros.result_message import (cdr_to_batch, cdr_to_statuses,
                                               query_error_to_cdr, QueryError, results_to_cdr)
+from grasp_quality.ros.result_reader import GraspMismatchError
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -204,8 +205,8 @@ def test_floats_are_written_as_python_repr(values, seed):
 def test_a_batch_asked_for_other_grasps_says_which():
     points, normals = spheroid_grasps(np.random.default_rng(5), 3)
     data = results_to_cdr(evaluate_batch(points, normals), [4, 5, 6], (0, 0), '')
-    with pytest.raises(ValueError, match=r'missing grasps \[7\], unexpected or repeated '
-                                         r'grasps \[6\]'):
+    with pytest.raises(GraspMismatchError,
+                       match=r'missing grasps \[7\], unexpected or repeated grasps \[6\]'):
         cdr_to_batch(data, [4, 5, 7])
 
 

@@ -60,6 +60,7 @@ from .client_errors import (ClientTimeoutError, ForeignPublisherError, NodeNotFo
                             ResponseError, ResultTimeoutError)
 from .contact_cloud import contacts_to_cdr, grasps_to_cdr
 from .result_message import cdr_to_batch, cdr_to_statuses, results_to_cdr
+from .result_reader import GraspMismatchError
 from .result_status import GraspStatus, QueryError
 from .spinning import spin_until_done
 from ..core.results import BatchResult, GraspResult
@@ -464,9 +465,9 @@ class GraspQualityClient:
             return cdr_to_batch(data, ids)[3]
         except QueryError:
             raise
+        except GraspMismatchError as error:
+            raise ResponseError(str(error)) from None
         except ValueError as error:
-            if str(error).startswith('the result does not fit'):
-                raise ResponseError(str(error)) from None
             raise ResponseError(f'the node sent a result that cannot be read: {error}') \
                 from error
 

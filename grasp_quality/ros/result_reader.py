@@ -33,7 +33,12 @@ from .result_status import (GRASP_STATUS_PREFIX, GraspStatus, MARGINAL_NOT_CLOSU
 from ..core.results import BatchResult
 
 __all__ = ['cdr_to_statuses', 'cdr_to_batch', 'diagnostic_array_to_statuses',
-           'MAX_NUMBER_TEXT']
+           'GraspMismatchError', 'MAX_NUMBER_TEXT']
+
+
+class GraspMismatchError(ValueError):
+    """The answer's grasps are not those asked for (one is missing, extra or repeated)."""
+
 
 #: Longest text read as a number, bytes.
 MAX_NUMBER_TEXT = 64
@@ -452,9 +457,10 @@ def cdr_to_batch(data: bytes, grasp_ids: Optional[Sequence[int]] = None) -> Tupl
     ------
     QueryError
         The answer is a query-level error (the node could not use the cloud).
+    GraspMismatchError
+        The answer does not hold each of ``grasp_ids`` exactly once, or holds others.
     ValueError
-        As :func:`cdr_to_statuses`; also statuses of different methods, or ``grasp_ids``
-        that the answer does not hold exactly once each.
+        As :func:`cdr_to_statuses`; also statuses of different methods.
 
     """
     answer = _Answer(data)
@@ -480,9 +486,10 @@ def _order(sent: np.ndarray, wanted: np.ndarray) -> np.ndarray:
     if found.all() and not repeated.size and sent.size == wanted.size:
         return by_id[at]
     extra = np.setdiff1d(sent, wanted)
-    raise ValueError(f'the result does not fit the query: missing grasps '
-                     f'{wanted[~found][:5].tolist()}, unexpected or repeated grasps '
-                     f'{sorted(set(extra[:5].tolist()) | set(repeated[:5].tolist()))}')
+    raise GraspMismatchError(
+        f'the result does not fit the query: missing grasps {wanted[~found][:5].tolist()}, '
+        'unexpected or repeated grasps '
+        f'{sorted(set(extra[:5].tolist()) | set(repeated[:5].tolist()))}')
 
 
 def _batch(answer: _Answer, order: np.ndarray) -> BatchResult:
