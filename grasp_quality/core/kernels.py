@@ -33,19 +33,31 @@ from .tolerances import MARGIN_TOL, RANK_TOL, SUPPORT_TOL
 
 
 @numba.njit(cache=True, nogil=True)
-def grasp_wrenches(points, normals, friction, cone_edges, origin, radius, edges, matrix,
-                   contact_of):
-    """Fill one grasp's cone edges (N, d) and wrench matrix W (D, N), as wrenches.py."""
-    count, dimension = points.shape
+def cone_table(cone_edges):
+    """Return (cosines, sines) of the edge angles ``2 pi j / m``, j < m, of a spatial cone."""
+    cosines = np.empty(max(cone_edges, 1))
+    sines = np.empty(max(cone_edges, 1))
+    for j in range(cone_edges):
+        angle = 2.0 * np.pi * j / cone_edges
+        cosines[j], sines[j] = np.cos(angle), np.sin(angle)
+    return cosines, sines
+
+
+@numba.njit(cache=True, nogil=True)
+def cone_edges_into(normals, friction, cone_edges, cosines, sines, edges, contact_of):
+    """
+    Fill one grasp's cone edges (N, d) and their contacts (N,), as wrenches.py.
+
+    ``cosines`` and ``sines`` are :func:`cone_table`'s, computed once for every grasp of a
+    slice: the sines and cosines were a quarter of a p3 grasp's time (``p3_grasps_per_s``).
+    """
+    count, dimension = normals.shape
     column = 0
     for i in range(count):
         z = normals[i]
         mu = friction[i]
         if dimension == 3:
-            if mu == 0.0:
-                per_contact = 1
-            else:
-                per_contact = cone_edges
+            per_contact = 1 if mu == 0.0 else cone_edges
             if abs(z[0]) < 0.9:
                 ax, ay, az = 1.0, 0.0, 0.0
             else:
@@ -63,8 +75,7 @@ def grasp_wrenches(points, normals, friction, cone_edges, origin, radius, edges,
                 if mu == 0.0:
                     c, s = 0.0, 0.0
                 else:
-                    angle = 2.0 * np.pi * j / cone_edges
-                    c, s = mu * np.cos(angle), mu * np.sin(angle)
+                    c, s = mu * cosines[j], mu * sines[j]
                 edges[column, 0] = c * xx + s * yx + z[0]
                 edges[column, 1] = c * xy + s * yy + z[1]
                 edges[column, 2] = c * xz + s * yz + z[2]
@@ -78,6 +89,14 @@ def grasp_wrenches(points, normals, friction, cone_edges, origin, radius, edges,
                 edges[column, 1] = z[1] + sign * mu * z[0]
                 contact_of[column] = i
                 column += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def grasp_wrenches(points, normals, friction, cone_edges, origin, radius, edges, matrix,
+                   contact_of):
+    """Fill one grasp's cone edges (N, d) and wrench matrix W (D, N), as wrenches.py."""
+    cosines, sines = cone_table(cone_edges)
+    cone_edges_into(normals, friction, cone_edges, cosines, sines, edges, contact_of)
     moments_about(points, edges, contact_of, origin, radius, matrix, -1)
 
 
@@ -209,12 +228,14 @@ def p3_kernel(points, normals, friction, cone_edges, origin, radius, columns):
     rows = 6 if dimension == 3 else 3
     edges, matrix, lp, contact_of, tableau, basis, x, target = workspace(rows, columns,
                                                                          dimension)
+    cosines, sines = cone_table(cone_edges)
     code = np.empty(batch, dtype=np.int64)
     value = np.full(batch, np.inf)
     torque_rank = np.zeros(batch, dtype=np.int64)
     for b in range(batch):
-        grasp_wrenches(points[b], normals[b], friction[b], cone_edges, origin, radius[b],
-                       edges, matrix, contact_of)
+        # Alg. 1 needs the moments about contact 0 only, not the origin's W.
+        cone_edges_into(normals[b], friction[b], cone_edges, cosines, sines, edges,
+                        contact_of)
         moments_about(points[b], edges, contact_of, points[b, 0], radius[b], lp, 0)
         target[:] = 0.0
         for a in range(dimension):
@@ -250,12 +271,14 @@ def p4_kernel(points, normals, friction, cone_edges, origin, radius, columns):
     rows = 6 if dimension == 3 else 3
     edges, matrix, lp, contact_of, tableau, basis, x, target = workspace(rows, columns,
                                                                          dimension)
+    cosines, sines = cone_table(cone_edges)
     code = np.full(batch, CLOSURE, dtype=np.int64)
     value = np.full(batch, np.inf)
     detail = np.zeros(batch, dtype=np.int64)
     for b in range(batch):
-        grasp_wrenches(points[b], normals[b], friction[b], cone_edges, origin, radius[b],
-                       edges, matrix, contact_of)
+        cone_edges_into(normals[b], friction[b], cone_edges, cosines, sines, edges,
+                        contact_of)
+        moments_about(points[b], edges, contact_of, origin, radius[b], matrix, -1)
         total = 0.0
         for k in range(count):
             moments_about(points[b], edges, contact_of, points[b, k], radius[b], lp, k)
@@ -369,13 +392,15 @@ def margin_kernel(points, normals, friction, cone_edges, origin, radius, columns
     rows = 6 if dimension == 3 else 3
     edges, matrix, lp, contact_of, tableau, basis, x, target = workspace(rows, columns,
                                                                          dimension)
+    cosines, sines = cone_table(cone_edges)
     code = np.empty(batch, dtype=np.int64)
     z_star = np.full(batch, np.inf)
     t_star = np.full(batch, -np.inf)
     wrench_rank = np.full(batch, -1, dtype=np.int64)
     for b in range(batch):
-        grasp_wrenches(points[b], normals[b], friction[b], cone_edges, origin, radius[b],
-                       edges, matrix, contact_of)
+        cone_edges_into(normals[b], friction[b], cone_edges, cosines, sines, edges,
+                        contact_of)
+        moments_about(points[b], edges, contact_of, origin, radius[b], matrix, -1)
         for a in range(rows):
             centroid = matrix[a].mean()
             target[a] = -centroid

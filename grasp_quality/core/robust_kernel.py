@@ -3,19 +3,18 @@ The compiled sampler of :mod:`.robustness`: perturb, test and measure every samp
 
 For a primary method of p3 or exact, :func:`robust_kernel` draws each sample of each grasp
 (:func:`.uncertainty.perturb_sample`), validates it as :func:`.batched.prepare_group` does,
-builds its cone edges and decides it exactly as :func:`.kernels.p3_kernel` (LP (11) about
-contact 0, then Prop. 5's completion, :func:`.kernels.complete`) and, where the primary
-method calls it force closure, solves the exact test's LP (the centroid form of
-:func:`.kernels.margin_kernel`) for ``m_s = N t*``.  The arithmetic is that of the batched
-kernels, operation for operation, so the verdicts are theirs; what they would leave
-undecided (NEEDS_REFERENCE, an LP at its iteration cap, a sample mixing frictional and
-frictionless contacts or one :func:`.contacts.make_grasp` would reject) is flagged for the
-reference functions.
+builds its cone edges (:func:`.kernels.cone_edges_into`) and decides it exactly as
+:func:`.kernels.p3_kernel` (LP (11) about contact 0, then Prop. 5's completion,
+:func:`.kernels.complete`) and, where the primary method calls it force closure, solves the
+exact test's LP (the centroid form of :func:`.kernels.margin_kernel`) for ``m_s = N t*``.
+The arithmetic is that of the batched kernels, operation for operation, so the verdicts are
+theirs; what they would leave undecided (NEEDS_REFERENCE, an LP at its iteration cap, a
+sample mixing frictional and frictionless contacts or one :func:`.contacts.make_grasp` would
+reject) is flagged for the reference functions.
 
 Against perturbing into (G S, n, d) arrays and running the batched kernels on them (the path
-for the other primary methods), it saves the arrays, a second validation pass, the cone's
-cosines and sines (a table per call) and the origin moments p3 does not use: about a third of
-``robust_p3_grasps_per_s``'s cost per sample.  Inside the exact test's marginal band the
+for the other primary methods), it saves the arrays, a second validation pass and the exact
+test's wrenches of the samples p3 rejects.  Inside the exact test's marginal band the
 verdict is *not force closure* and ``m_s = 0`` whatever the band's further classification
 (marginal or in equilibrium only), which is therefore not run.
 """
@@ -23,53 +22,12 @@ verdict is *not force closure* and ``m_s = 0`` whatever the band's further class
 import numba
 import numpy as np
 
-from .kernels import CLOSURE, complete, moments_about, NEEDS_REFERENCE
+from .kernels import (CLOSURE, complete, cone_edges_into, cone_table, moments_about,
+                      NEEDS_REFERENCE, workspace)
 from .qr_rank import fast_rank
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .tolerances import MAGNITUDE_LIMIT, MARGIN_TOL
 from .uncertainty import contact_frames, DRAWS_PER_CONTACT, perturb_sample, sample_draws
-
-
-@numba.njit(cache=True, nogil=True)
-def _edges(normals, friction, cone_edges, cosines, sines, edges, contact_of):
-    """Fill the cone edges of one prepared sample, as :func:`.kernels.grasp_wrenches`."""
-    count, dimension = normals.shape
-    column = 0
-    for i in range(count):
-        z = normals[i]
-        mu = friction[i]
-        if dimension == 3:
-            per_contact = 1 if mu == 0.0 else cone_edges
-            if abs(z[0]) < 0.9:
-                ax, ay, az = 1.0, 0.0, 0.0
-            else:
-                ax, ay, az = 0.0, 1.0, 0.0
-            xx = ay * z[2] - az * z[1]
-            xy = az * z[0] - ax * z[2]
-            xz = ax * z[1] - ay * z[0]
-            length = np.sqrt(xx * xx + xy * xy + xz * xz)
-            xx, xy, xz = xx / length, xy / length, xz / length
-            yx = z[1] * xz - z[2] * xy
-            yy = z[2] * xx - z[0] * xz
-            yz = z[0] * xy - z[1] * xx
-            for j in range(per_contact):
-                if mu == 0.0:
-                    c, s = 0.0, 0.0
-                else:
-                    c, s = mu * cosines[j], mu * sines[j]
-                edges[column, 0] = c * xx + s * yx + z[0]
-                edges[column, 1] = c * xy + s * yy + z[1]
-                edges[column, 2] = c * xz + s * yz + z[2]
-                contact_of[column] = i
-                column += 1
-        else:
-            per_contact = 1 if mu == 0.0 else 2
-            for j in range(per_contact):
-                sign = 1.0 if j == 0 else -1.0
-                edges[column, 0] = z[0] - sign * mu * z[1]
-                edges[column, 1] = z[1] + sign * mu * z[0]
-                contact_of[column] = i
-                column += 1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -116,24 +74,16 @@ def _prepare(points, normals, friction, sign, origin, object_radius, unit):
 
 
 @numba.njit(cache=True, nogil=True)
-def _workspace(rows, columns, dimension):
-    return (np.empty((columns, dimension)), np.empty(columns, dtype=np.int64),
-            np.empty((rows, columns)), np.empty((rows, columns)),
-            np.empty((rows + 1, columns + rows + 1)), np.empty(rows, dtype=np.int64),
-            np.empty(columns), np.empty(rows))
-
-
-@numba.njit(cache=True, nogil=True)
 def _decide(points, unit, friction, radius, origin, cone_edges, cosines, sines, primary_exact,
-            edges, contact_of, matrix, lp, tableau, basis, x, target):
+            edges, matrix, lp, contact_of, tableau, basis, x, target):
     """
     Decide one prepared sample; return (verdict, m_s, undecided).
 
-    ``matrix`` and ``lp`` are (D, N) workspaces of the sample's width N.
+    The workspaces are :func:`.kernels.workspace`'s for the sample's width N.
     """
     count, dimension = points.shape
     rows, columns = matrix.shape
-    _edges(unit, friction, cone_edges, cosines, sines, edges, contact_of)
+    cone_edges_into(unit, friction, cone_edges, cosines, sines, edges, contact_of)
     if columns < rows + 1:
         return False, 0.0, False                 # too few wrenches: neither test passes
     if not primary_exact:
@@ -210,13 +160,9 @@ def robust_kernel(points, normals, friction, sign, states, samples, position_sig
     grasps, count, dimension = points.shape
     rows = 6 if dimension == 3 else 3
     per_contact = cone_edges if dimension == 3 else 2
-    cosines = np.empty(max(cone_edges, 1))
-    sines = np.empty(max(cone_edges, 1))
-    for j in range(cone_edges):
-        angle = 2.0 * np.pi * j / cone_edges
-        cosines[j], sines[j] = np.cos(angle), np.sin(angle)
-    cone = _workspace(rows, count * per_contact, dimension)
-    bare = _workspace(rows, count, dimension)
+    cosines, sines = cone_table(cone_edges)
+    cone = workspace(rows, count * per_contact, dimension)
+    bare = workspace(rows, count, dimension)
     frames = np.zeros((count, 3, dimension))
     lengths = np.empty(count)
     sample_points = np.empty((count, dimension))
