@@ -215,10 +215,10 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
     figures['million_peak_rss_mb'] = report['memory']['peak_rss_mb']
     figures['verdict_mismatches'] = sum(engine[m]['verdict_mismatches']
                                         for m in ('p3', 'p4', 'exact', 'ray_shooting'))
-    if 'label' in report:           # issue 15: grasp-quality label on 1 and 2 workers
+    if 'label' in report:           # grasp-quality label on 1 and 2 workers
         from .label import label_figures
         figures.update(label_figures(report['label']))
-    if 'measures' in report:        # issue 14: the planner measures beside their references
+    if 'measures' in report:        # the planner measures beside their references
         from .robustness import speed_figures
         figures.update(speed_figures(report['measures']))
     node = report.get('node', {})

@@ -40,7 +40,7 @@ from ..dataset import dask_client, DEFAULT_PARTITION_GRASPS, label
 __all__ = ['LABEL_TARGETS', 'GRASPS', 'bench_input', 'measure_label', 'label_figures',
            'main']
 
-#: The targets of issue 15: (figure key, comparison, threshold, unit).
+#: The labelling targets: (figure key, comparison, threshold, unit).
 LABEL_TARGETS = [
     ('label_scaling', '>=', 1.7, 'x (2 workers / 1 worker, p3, 4 contacts)'),
     ('label_overhead', '<=', 1.25, 'x (label, 1 worker / evaluate_batch, one process)'),

@@ -1,5 +1,5 @@
 """
-``grasp-quality bench robustness``: the planner measures of issue 14, measured.
+``grasp-quality bench robustness``: the planner measures, measured.
 
 On the paper's Fig. 3 spheroid grasps (1,000 random 4-contact grasps, semi-axes 2, 1, 1,
 mu = 0.4, m = 12) and its Table I hand grasps (a Barrett-like hand on six objects, mu = 1.0,
@@ -28,7 +28,7 @@ Progress = Callable[[str], None]
 
 #: Seed of every random draw (the paper benchmark's).
 SEED = 2008
-#: The issue's speed targets: (figure key, comparison, threshold, unit).
+#: The speed targets: (figure key, comparison, threshold, unit).
 SPEED_TARGETS = [
     ('robust_p3_grasps_per_s', '>=', 2_000, 'grasps/s (100 samples, p3 + exact margin)'),
     ('min_friction_grasps_per_s', '>=', 10_000, 'grasps/s'),

@@ -35,7 +35,7 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
         description='engine: the batched engine against the scipy reference, and with '
                     '--node the ROS node;\n'
                     "paper: the paper's Fig. 2, Fig. 3, Table I and Fig. 5;\n"
-                    'robustness: the planner measures (issue 14) on the Fig. 3 and Table I '
+                    'robustness: the planner measures on the Fig. 3 and Table I '
                     'grasps.',
         formatter_class=argparse.RawTextHelpFormatter)
     parser.add_argument('suite', nargs='?', choices=('engine', 'paper', 'robustness'),

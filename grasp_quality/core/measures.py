@@ -1,5 +1,5 @@
 """
-The planner measures an evaluator adds to its nominal results (issue 14).
+The planner measures an evaluator adds to its nominal results.
 
 :class:`PlannerMeasures` holds what a call asked for - an :class:`~.uncertainty.Uncertainty`
 (``p_force_closure``, its Wilson interval, ``expected_margin``), ``min_friction`` and a

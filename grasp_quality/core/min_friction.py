@@ -40,7 +40,7 @@ from .wrenches import primitive_wrenches
 
 #: Friction above which the search gives up: ``min_friction`` is inf if not force closure here.
 MU_MAX = 10.0
-#: Width of the final bracket, relative to its upper end (the issue asks for 1e-6; 1e-7 leaves
+#: Width of the final bracket, relative to its upper end (1e-6 is promised; 1e-7 leaves
 #: room for the reference's own LP tolerance when the two are compared: HiGHS's t* can be off
 #: by ~1e-7 / N at the boundary, which moves its threshold by ~5e-7 on some grasps).
 RELATIVE_TOL = 1e-7

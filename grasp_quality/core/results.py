@@ -26,7 +26,7 @@ VALUE_FIELDS: Mapping[str, str] = {
 }
 
 
-#: The planner measures (issue 14): None unless the call asked for them.
+#: The planner measures: None unless the call asked for them.
 MEASURE_FIELDS: Tuple[str, ...] = ('p_force_closure', 'p_force_closure_low',
                                    'p_force_closure_high', 'expected_margin', 'min_friction',
                                    'task_force')

@@ -150,7 +150,7 @@ def _task(index: int, partition: PartitionPlan, files: Sequence[Path],
                          partition.grasps, options, str(output))
 
 
-def label(input: PathLike, output: PathLike, *,  # noqa: A002 (the issue names it input)
+def label(input: PathLike, output: PathLike, *,  # noqa: A002 (the documented name)
           method: Union[str, Sequence[str]] = 'p3',
           friction: float = 0.5, cone_edges: int = 12, normal_direction: str = 'outward',
           partition_grasps: int = DEFAULT_PARTITION_GRASPS, workers: Optional[int] = None,

@@ -3,7 +3,7 @@ Turn grasp results into the ``--json`` document and into readable tables.
 
 Used by ``grasp-quality evaluate`` and by the ROS node's service; no ROS import.
 
-The JSON document (issue 2) is::
+The JSON document is::
 
     {"parameters": {"friction": ..., "cone_edges": ..., "normals": ..., "methods": [...]},
      "results": [{"id": ..., "status": "ok" | "invalid", "error": null | "<message>",
@@ -26,7 +26,7 @@ a finite number becomes ``null``:
 ``epsilon`` is ``0.0`` when not force closure, as the core reports it.  ``force_closure``
 is ``null`` for an invalid grasp, and ``verdicts`` is then ``{}``.
 
-The planner measures, when the evaluation computed them (issue 14), follow ``marginal``:
+The planner measures, when the evaluation computed them, follow ``marginal``:
 ``p_force_closure``, ``p_force_closure_low``, ``p_force_closure_high``, ``expected_margin``,
 ``min_friction`` (``null`` when not force closure at friction 10, i.e. infinite) and
 ``task_force`` (``null`` when no contact forces balance the task wrench, i.e. infinite).
