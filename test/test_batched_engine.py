@@ -4,8 +4,9 @@ import math
 
 from grasp_quality import evaluate, evaluate_batch
 from grasp_quality.core import BatchEvaluator
-from grasp_quality.core import make_grasp, primitive_wrenches
+from grasp_quality.core import make_grasp, primitive_wrenches, wrenches
 from grasp_quality.core.central_axis import central_axis_lp
+from grasp_quality.core.kernels import cone_edges_into, cone_table
 from grasp_quality.core.linprog import solve_lp
 from grasp_quality.core.qr_rank import certain_rank
 from grasp_quality.core.random_grasps import box_contacts, spheroid_grasps
@@ -147,6 +148,26 @@ def test_simplex_matches_highs_on_grasp_lps():
         assert (status == OPTIMAL) == (reference.status == 'optimal')
         if status == OPTIMAL:
             assert objective == pytest.approx(reference.objective, rel=1e-9)
+
+
+@pytest.mark.parametrize('dimension', [2, 3])
+def test_kernel_cone_edges_are_the_reference_cones(dimension):
+    """One cone table serves every grasp of a slice; each grasp gets wrenches.py's edges."""
+    rng = np.random.default_rng(11)
+    for edges_per_cone in (3, 4, 7, 12):
+        cosines, sines = cone_table(edges_per_cone)
+        for _ in range(20):
+            normals = rng.standard_normal((5, dimension))
+            normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+            friction = rng.uniform(0.1, 1.5, 5)
+            friction[rng.random(5) < 0.3] = 0.0
+            expected, contact_index = wrenches.cone_edges(normals, friction, edges_per_cone)
+            edges = np.full(expected.shape, np.nan)
+            contact_of = np.full(len(expected), -1, dtype=np.int64)
+            cone_edges_into(normals, friction, edges_per_cone, cosines, sines, edges,
+                            contact_of)
+            np.testing.assert_allclose(edges, expected, rtol=0, atol=1e-14)
+            np.testing.assert_array_equal(contact_of, contact_index)
 
 
 def _assert_engines_agree(points, normals, friction, cone_edges, methods=LP_METHODS):
