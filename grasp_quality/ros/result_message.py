@@ -10,7 +10,8 @@ objects are ``rclpy.serialization`` away: :func:`results_to_diagnostic_array` an
 texts) is described in :mod:`grasp_quality.ros.result_status`.
 
 The writer works column by column: each value key's texts for a slice of statuses are
-formatted together (floats as ``repr``, a value repeated in a slice once), then joined, encoded and laid out at once by a compiled loop
+formatted together (floats as ``repr``, a value repeated in a slice once), then joined,
+encoded and laid out at once by a compiled loop
 (:func:`~.diagnostic_cdr.write_diagnostic_array_slices`).
 
 An answer may carry an HMAC-SHA256 of its bytes, as one more status that the reader skips
@@ -18,7 +19,7 @@ An answer may carry an HMAC-SHA256 of its bytes, as one more status that the rea
 """
 
 import math
-from typing import Any, Dict, List, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
@@ -61,80 +62,59 @@ def _friction_text(friction: Any) -> str:
 
 def _result_columns(results: ResultsLike, start: int, stop: int) -> Dict[str, Any]:
     """
-    Return the values statuses ``start:stop`` are written from, column by column.
+    Return the values statuses ``start:stop`` are written from, column by column, as lists.
 
-    Float columns are ``(values, present)`` pairs of (S,) arrays; ``method`` is one str
-    for a BatchResult, else a list.
+    A value not written (not computed, or of an invalid grasp) is None; ``method`` is one
+    str for a BatchResult, else a list.
     """
     if isinstance(results, BatchResult):
         span = slice(start, stop)
-        valid = results.valid[span]
+        valid = results.valid[span].tolist()
         count = len(valid)
         computed = results.methods
         columns: Dict[str, Any] = {
-            name: (getattr(results, name)[span],
-                   valid if name == 'quality' or _COLUMN_METHODS[name] in computed
-                   else np.zeros(count, dtype=bool))
+            name: ([v if ok else None
+                    for v, ok in zip(getattr(results, name)[span].tolist(), valid)]
+                   if name == 'quality' or _COLUMN_METHODS[name] in computed else
+                   [None] * count)
             for name in _FLOAT_COLUMNS}
         reasons = results.reasons.get(results.method)
         columns.update(
-            valid=valid, method=results.method, force_closure=results.force_closure[span],
-            marginal=results.marginal[span], n_contacts=results.n_contacts[span],
-            friction=results.friction[span],
-            cone_edges=np.full(count, results.cone_edges, dtype=np.int64),
-            eval_time_us=results.eval_time_us[span], error=results.errors[span],
+            valid=valid, method=results.method,
+            force_closure=results.force_closure[span].tolist(),
+            marginal=results.marginal[span].tolist(),
+            n_contacts=results.n_contacts[span].tolist(), friction=results.friction[span],
+            cone_edges=[results.cone_edges] * count,
+            eval_time_us=results.eval_time_us[span].tolist(), error=results.errors[span],
             reason=[''] * count if reasons is None else reasons[span])
+        for key in MEASURE_KEYS:
+            column = getattr(results, key)
+            if column is not None:
+                columns[key] = [v if ok else None
+                                for v, ok in zip(column[span].tolist(), valid)]
         return columns
     chosen = list(results[start:stop])
-    valid = np.array([r.error is None for r in chosen], dtype=bool)
+    valid = [r.error is None for r in chosen]
 
-    def floats(name: str) -> Tuple[np.ndarray, np.ndarray]:
+    def floats(name: str) -> List[Optional[float]]:
         values = [getattr(r, name) for r in chosen]
-        if name == 'quality':
-            values = [v if ok else None for v, ok in zip(values, valid.tolist())]
-        return (np.array([math.nan if v is None else float(v) for v in values],
-                         dtype=np.float64),
-                np.array([v is not None for v in values], dtype=bool))
+        return [None if v is None else float(v) for v in values]
 
     columns = {name: floats(name) for name in _FLOAT_COLUMNS}
+    columns['quality'] = [v if ok else None for v, ok in zip(columns['quality'], valid)]
     columns.update(
         valid=valid, method=[r.method for r in chosen],
-        force_closure=np.array([bool(r.force_closure) for r in chosen], dtype=bool),
-        marginal=np.array([bool(r.marginal) for r in chosen], dtype=bool),
-        n_contacts=np.array([int(r.n_contacts) for r in chosen], dtype=np.int64),
-        friction=[r.friction for r in chosen],
-        cone_edges=np.array([int(r.cone_edges) for r in chosen], dtype=np.int64),
-        eval_time_us=np.array([float(r.eval_time_us) for r in chosen], dtype=np.float64),
-        error=[r.error for r in chosen],
+        force_closure=[bool(r.force_closure) for r in chosen],
+        marginal=[bool(r.marginal) for r in chosen],
+        n_contacts=[int(r.n_contacts) for r in chosen], friction=[r.friction for r in chosen],
+        cone_edges=[int(r.cone_edges) for r in chosen],
+        eval_time_us=[float(r.eval_time_us) for r in chosen], error=[r.error for r in chosen],
         reason=[r.reasons.get(r.method, '') for r in chosen])
-    return columns
-
-
-def _measure_columns(results: ResultsLike, start: int, stop: int,
-                     valid: np.ndarray) -> Dict[str, Tuple[np.ndarray, np.ndarray]]:
-    """
-    Return the planner measures computed for statuses ``start:stop``: (values, present).
-
-    Only the measures the results carry (:data:`MEASURE_KEYS`), each written for the valid
-    grasps; a status of a query that computed none has none of their keys.
-    """
-    out: Dict[str, Tuple[np.ndarray, np.ndarray]] = {}
-    chosen = None if isinstance(results, BatchResult) else list(results[start:stop])
     for key in MEASURE_KEYS:
-        if chosen is None:
-            column = getattr(results, key)
-            if column is None:
-                continue
-            values = np.asarray(column[start:stop], dtype=np.float64)
-            out[key] = (values, valid & ~np.isnan(values))
-            continue
-        given = [getattr(r, key) for r in chosen]
-        if all(v is None for v in given):
-            continue
-        values = np.array([math.nan if v is None else float(v) for v in given],
-                          dtype=np.float64)
-        out[key] = (values, valid & ~np.isnan(values))
-    return out
+        values = floats(key)
+        if any(v is not None for v in values):
+            columns[key] = [v if ok else None for v, ok in zip(values, valid)]
+    return columns
 
 
 def _messages(columns: Dict[str, Any]) -> List[str]:
@@ -144,9 +124,8 @@ def _messages(columns: Dict[str, Any]) -> List[str]:
         methods = [methods] * count
     out = []
     for ok, method, closure, quality, marginal, reason, error in zip(
-            columns['valid'].tolist(), methods, columns['force_closure'].tolist(),
-            columns['quality'][0].tolist(), columns['marginal'].tolist(), columns['reason'],
-            columns['error']):
+            columns['valid'], methods, columns['force_closure'], columns['quality'],
+            columns['marginal'], columns['reason'], columns['error']):
         if not ok:
             out.append(INVALID_PREFIX + error)
         elif closure:
@@ -159,31 +138,27 @@ def _messages(columns: Dict[str, Any]) -> List[str]:
     return out
 
 
-def _number_texts(values: np.ndarray, present: np.ndarray) -> List[List[str]]:
+def _number_texts(values: Sequence[Any], texts: Dict[Any, str]) -> List[str]:
     """
-    Return ``repr`` of each value ('inf', 'nan'), '' where not present, row by row.
+    Return ``repr`` of each number ('inf', 'nan'), '' for None.
 
-    ``values`` is a (k, S) float64 or int64 array.  A value repeated among them (friction,
-    the timing of a slice, quality and the primary method's value) is formatted once; values
-    are told apart by their bits, so that -0.0 stays '-0.0'.
+    ``texts`` keeps the texts of numbers already formatted: shared by a slice's float
+    columns, a value repeated among them (friction, the timing of a slice, quality and the
+    primary method's value) is formatted once.  Zeros are formatted each time (0.0 and
+    -0.0 are equal keys with different texts).
     """
-    texts: Dict[int, str] = {}
-    return [[(texts[b] if b in texts else texts.setdefault(b, repr(v))) if ok else ''
-             for v, b, ok in zip(row, bits, shown)]
-            for row, bits, shown in zip(values.tolist(), values.view(np.int64).tolist(),
-                                        present.tolist())]
+    return ['' if v is None else (texts[v] if v in texts else texts.setdefault(v, repr(v)))
+            if v else repr(v) for v in values]
 
 
-def _friction(friction: Sequence[Any], valid: np.ndarray) -> Tuple[Any, np.ndarray]:
-    """Return per-grasp friction as floats (and where written), or as texts if per contact."""
-    try:
-        values = np.array(friction, dtype=np.float64)      # None reads as NaN
-    except (TypeError, ValueError):                         # per-contact tuples of n_b
-        values = None
-    if values is None or values.ndim != 1:
-        return [_friction_text(f) if ok else '' for f, ok in zip(friction, valid.tolist())], \
-            np.zeros(len(valid), dtype=bool)
-    return values, valid & ~np.isnan(values)
+def _friction_texts(friction: Sequence[Any], valid: Sequence[bool],
+                    texts: Dict[Any, str]) -> List[str]:
+    scalars = [None if f is None or not ok or f != f else f
+               for f, ok in zip(friction, valid)
+               if not isinstance(f, (tuple, list, np.ndarray))]
+    if len(scalars) == len(friction):
+        return _number_texts([float(f) if f is not None else None for f in scalars], texts)
+    return [_friction_text(f) if ok else '' for f, ok in zip(friction, valid)]
 
 
 def _statuses_slice(results: ResultsLike, ids: np.ndarray, frame_id: str, start: int,
@@ -191,35 +166,26 @@ def _statuses_slice(results: ResultsLike, ids: np.ndarray, frame_id: str, start:
     """Return the levels and the text columns of statuses ``start:stop``."""
     columns = _result_columns(results, start, stop)
     valid, closure = columns['valid'], columns['force_closure']
-    count = len(valid)
-    every = np.ones(count, dtype=bool)
-    friction, has_friction = _friction(columns['friction'], valid)
-    measures = _measure_columns(results, start, stop, valid)
-    names = _FLOAT_COLUMNS + ('eval_time_us', 'friction') + tuple(measures)
-    pairs = [columns[n] for n in _FLOAT_COLUMNS] + [(columns['eval_time_us'], every)] + [
-        (friction if has_friction.any() else np.zeros(count), has_friction)] + list(
-            measures.values())
-    values: Dict[str, Column] = dict(zip(names, _number_texts(
-        np.array([p[0] for p in pairs], dtype=np.float64).reshape(len(pairs), count),
-        np.array([p[1] for p in pairs], dtype=bool).reshape(len(pairs), count))))
-    if isinstance(friction, list):
-        values['friction'] = friction
-    edges = columns['cone_edges']
-    values.update(zip(('grasp_id', 'n_contacts', 'cone_edges'), _number_texts(
-        np.array([ids[start:stop], columns['n_contacts'], edges],
-                 dtype=np.int64).reshape(3, count),
-        np.array([every, every, valid & (edges > 0)]).reshape(3, count))))
+    floats: Dict[Any, str] = {}            # texts of the float columns' values
+    measures = tuple(key for key in MEASURE_KEYS if key in columns)
+    values: Dict[str, Column] = {
+        name: _number_texts(columns[name], floats)
+        for name in _FLOAT_COLUMNS + ('eval_time_us',) + measures}
+    grasp_ids = [str(g) for g in ids[start:stop].tolist()]
     booleans = ('false', 'true')
-    values.update(force_closure=[booleans[b] for b in closure.tolist()],
-                  method=columns['method'],
-                  marginal=[booleans[b] for b in columns['marginal'].tolist()],
-                  error=[e or '' for e in columns['error']])
-    text: List[Column] = [[f'{GRASP_STATUS_PREFIX}{g}' for g in values['grasp_id']],
-                          _messages(columns), frame_id]
-    for key in VALUE_KEYS + tuple(measures):
+    values.update(
+        grasp_id=grasp_ids, force_closure=[booleans[b] for b in closure],
+        method=columns['method'], marginal=[booleans[b] for b in columns['marginal']],
+        n_contacts=[str(n) for n in columns['n_contacts']],
+        friction=_friction_texts(columns['friction'], valid, floats),
+        cone_edges=[str(m) if ok and m > 0 else ''
+                    for m, ok in zip(columns['cone_edges'], valid)],
+        error=[e or '' for e in columns['error']])
+    text: List[Column] = [[GRASP_STATUS_PREFIX + g for g in grasp_ids], _messages(columns),
+                          frame_id]
+    for key in VALUE_KEYS + measures:
         text += [key, values[key]]
-    levels = bytes((0 if fc else 1) if ok else 2
-                   for ok, fc in zip(valid.tolist(), closure.tolist()))
+    levels = bytes((0 if fc else 1) if ok else 2 for ok, fc in zip(valid, closure))
     return levels, text
 
 

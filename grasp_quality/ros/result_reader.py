@@ -204,6 +204,51 @@ def _collect(data, starts, lengths, columns, alias, limit):
     return index, out, -1, -1
 
 
+@numba.njit(cache=True, nogil=True)
+def _read(data, texts, first, values, keys, key_starts, key_lengths, bool_columns, error_key,
+          friction_key, float_columns, float_alias, int_columns, int_alias, limit):
+    """
+    Index an answer (:func:`_index`) and gather its distinct number texts (:func:`_collect`).
+
+    Also returns which keys any status sends, and a problem found: (code, row, column), code
+    1 a grasp status without an id, 2 a boolean that is neither, 3 (4) a float (integer)
+    text over ``limit`` bytes; code 0 if none.
+    """
+    kept, is_query, extra, starts, lengths, booleans, reasons, listed = _index(
+        data, texts, first, values, keys, key_starts, key_lengths, bool_columns, error_key,
+        friction_key)
+    problem = (0, -1, -1)
+    for row in range(kept.size):
+        if not is_query[row] and lengths[row, lengths.shape[1] - 1] <= 0:
+            problem = (1, row, 0)
+            break
+    for row in range(kept.size):
+        for column in range(bool_columns.size):
+            if problem[0] == 0 and booleans[row, column] == -2:
+                problem = (2, row, column)
+    number_lengths = lengths
+    if listed.any():          # per-contact friction is read as a list, not a number
+        number_lengths = lengths.copy()
+        for row in range(kept.size):
+            if listed[row]:
+                number_lengths[row, friction_key] = 0
+    float_index, float_texts, row, column = _collect(data, starts, number_lengths,
+                                                     float_columns, float_alias, limit)
+    if problem[0] == 0 and row >= 0:
+        problem = (3, row, column)
+    int_index, int_texts, row, column = _collect(data, starts, number_lengths, int_columns,
+                                                 int_alias, limit)
+    if problem[0] == 0 and row >= 0:
+        problem = (4, row, column)
+    sent = np.zeros(lengths.shape[1], np.bool_)
+    for row in range(kept.size):
+        for key in range(lengths.shape[1]):
+            if lengths[row, key] > 0:
+                sent[key] = True
+    return (kept, is_query, extra, starts, lengths, booleans, reasons, listed, float_index,
+            float_texts, int_index, int_texts, sent, problem)
+
+
 class _Answer:
     """A scanned answer: its grasp and query statuses, and their values as columns."""
 
@@ -211,30 +256,34 @@ class _Answer:
         scanned = scan_diagnostic_array(data)
         self.scanned = scanned
         (self.kept, self.is_query, self.extra, self.starts, self.lengths, self._booleans,
-         self.reason_starts, self.listed) = _index(
+         self.reason_starts, self.listed, self.float_index, float_texts, self.int_index,
+         int_texts, sent, (problem, row, column)) = _read(
             scanned.buffer, scanned.texts, scanned.first_value, scanned.values, _KEY_BLOB,
             _KEY_STARTS, _KEY_LENGTHS, _BOOL_COLUMNS, _KEY_INDEX['error'],
-            _KEY_INDEX['friction'])
-        unnamed = ~self.is_query & (self.lengths[:, _NAME_ID] <= 0)
-        if unnamed.any():
-            unnamed = np.flatnonzero(unnamed)
-            raise ValueError(f'{self._where(int(unnamed[0]))} is named '
-                             f'{GRASP_STATUS_PREFIX!r}: it lacks its grasp id')
-        lengths = self.lengths
-        if self.listed.any():     # per-contact friction is read as a list, not a number
-            lengths = lengths.copy()
-            lengths[self.listed, _KEY_INDEX['friction']] = 0
-        self.floats, self.has_float = self._numbers(lengths, _FLOAT_KEYS, _FLOAT_COLUMNS,
-                                                    _FLOAT_ALIAS, np.float64)
-        self.ints, self.has_int = self._numbers(lengths, _INT_KEYS + ('grasp id',),
-                                                _INT_COLUMNS, _NO_ALIAS, np.int64)
-        bad = self._booleans == -2
-        if bad.any():
-            row, column = np.argwhere(bad)[0].tolist()
-            text = self._text(int(self.starts[row, _BOOL_COLUMNS[column]]),
-                              int(self.lengths[row, _BOOL_COLUMNS[column]]))
+            _KEY_INDEX['friction'], _FLOAT_COLUMNS, _FLOAT_ALIAS, _INT_COLUMNS, _NO_ALIAS,
+            MAX_NUMBER_TEXT)
+        self.sent_keys = sent.tolist()
+        if problem:
+            self._problem(problem, row, column)
+        self.float_values = self._parse(float_texts, self.float_index, _FLOAT_KEYS,
+                                        np.float64)
+        self.int_values = self._parse(int_texts, self.int_index, _INT_KEYS + ('grasp id',),
+                                      np.int64)
+
+    def _problem(self, problem: int, row: int, column: int) -> None:
+        if problem == 1:
+            raise ValueError(f'{self._where(row)} is named {GRASP_STATUS_PREFIX!r}: it lacks '
+                             'its grasp id')
+        if problem == 2:
+            key = _BOOL_COLUMNS[column]
+            text = self._text(int(self.starts[row, key]), int(self.lengths[row, key]))
             raise ValueError(f'value {_BOOL_KEYS[column]!r} of {self._where(row)} is '
                              f"{text!r}; expected 'true' or 'false'")
+        names, columns = ((_FLOAT_KEYS, _FLOAT_COLUMNS) if problem == 3 else
+                          (_INT_KEYS + ('grasp id',), _INT_COLUMNS))
+        raise ValueError(f'value {names[column]!r} of {self._where(row)} is '
+                         f'{int(self.lengths[row, columns[column]])} bytes long; a number '
+                         f'takes at most {MAX_NUMBER_TEXT}')
 
     def __len__(self) -> int:
         return int(self.kept.size)
@@ -245,18 +294,12 @@ class _Answer:
     def _text(self, start: int, length: int) -> str:
         return self.scanned.text(start, length)
 
-    def _numbers(self, lengths: np.ndarray, keys: Tuple[str, ...], columns: np.ndarray,
-                 alias: np.ndarray, dtype: Any) -> Tuple[np.ndarray, np.ndarray]:
-        """Parse some columns of numbers: (rows, columns) values and where one was sent."""
-        index, texts, row, column = _collect(self.scanned.buffer, self.starts, lengths,
-                                             columns, alias, MAX_NUMBER_TEXT)
-        if row >= 0:
-            raise ValueError(f'value {keys[column]!r} of {self._where(row)} is '
-                             f'{int(lengths[row, columns[column]])} bytes long; a number '
-                             f'takes at most {MAX_NUMBER_TEXT}')
+    def _parse(self, texts: np.ndarray, index: np.ndarray, keys: Tuple[str, ...],
+               dtype: Any) -> np.ndarray:
+        """Convert the distinct number texts; ValueError naming a text that is no number."""
         texts = texts.view(f'S{texts.shape[1]}')[:, 0]
         try:
-            parsed = texts.astype(dtype)
+            return texts.astype(dtype)
         except (ValueError, OverflowError):
             for text_index, text in enumerate(texts.tolist()):
                 if not _parses(text, dtype):
@@ -264,16 +307,16 @@ class _Answer:
                     raise ValueError(f'value {keys[column]!r} of {self._where(row)} is '
                                      f'{text.decode()!r}; expected a number') from None
             raise
-        present = index >= 0
-        return (parsed[index] if parsed.size else np.zeros(index.shape, dtype)), present
 
     def number(self, key: str, default: Any) -> np.ndarray:
         """Return one key's numbers, ``default`` where a status sends none."""
         if key in _INT_KEYS:
-            column = _INT_KEYS.index(key)
-            return np.where(self.has_int[:, column], self.ints[:, column], default)
-        column = _FLOAT_KEYS.index(key)
-        return np.where(self.has_float[:, column], self.floats[:, column], default)
+            index, values = self.int_index[:, _INT_KEYS.index(key)], self.int_values
+        else:
+            index, values = self.float_index[:, _FLOAT_KEYS.index(key)], self.float_values
+        if not values.size:
+            return np.full(index.shape, default, dtype=values.dtype)
+        return np.where(index >= 0, values[index], default)
 
     def sent(self, key: str) -> np.ndarray:
         """Tell, status by status, whether it sends a (non-empty) value of ``key``."""
@@ -301,13 +344,22 @@ class _Answer:
             out.append(known)
         return out
 
-    def friction(self) -> List[Any]:
+    def _columns(self, index: np.ndarray, values: np.ndarray) -> List[List[Any]]:
+        """Each column of ``index`` as a list of its values (None where -1)."""
+        parsed = values.tolist()
+        return [[parsed[i] if i >= 0 else None for i in column] for column in index.T.tolist()]
+
+    def friction(self, floats: Optional[List[List[Any]]] = None) -> List[Any]:
         """Per-grasp friction: a float, a tuple of floats for per-contact values, or None."""
         column = _FLOAT_KEYS.index('friction')
-        out: List[Any] = [v if ok else None for v, ok in zip(
-            self.floats[:, column].tolist(), self.has_float[:, column].tolist())]
+        if floats is None:
+            parsed = self.float_values.tolist()
+            out = [parsed[i] if i >= 0 else None
+                   for i in self.float_index[:, column].tolist()]
+        else:
+            out = list(floats[column])
         key = _KEY_INDEX['friction']
-        for row in np.flatnonzero(self.listed).tolist():
+        for row in (np.flatnonzero(self.listed).tolist() if self.listed.any() else ()):
             text = self._text(int(self.starts[row, key]), int(self.lengths[row, key]))
             inner = text.strip('[]').strip()
             try:
@@ -319,7 +371,10 @@ class _Answer:
 
     def grasp_ids(self) -> np.ndarray:
         """Return the ids the grasp statuses' names carry (0 for the query status)."""
-        return self.ints[:, -1]
+        index = self.int_index[:, -1]
+        if not self.int_values.size:
+            return np.zeros(index.shape, dtype=np.int64)
+        return np.where(index >= 0, self.int_values[index], 0)
 
     def reasons(self) -> List[str]:
         """Return the reason each status' message gives for not force closure ('')."""
@@ -331,17 +386,14 @@ class _Answer:
 
     def values(self) -> Tuple[Tuple[str, ...], List[List[Any]]]:
         """Every key's parsed values, as columns (None where a status sends none)."""
-        sent = self.lengths[:, [_KEY_INDEX[k] for k in MEASURE_KEYS]].any(axis=0).tolist()
-        measured = tuple(key for key, any_sent in zip(MEASURE_KEYS, sent) if any_sent)
+        measured = tuple(key for key in MEASURE_KEYS if self.sent_keys[_KEY_INDEX[key]])
         keys = VALUE_KEYS + measured      # measures: sent only by a query that asked
-        parsed: Dict[str, List[Any]] = {}
-        for names, values, present in ((_FLOAT_KEYS, self.floats, self.has_float),
-                                       (_INT_KEYS, self.ints, self.has_int)):
-            for key, column, shown in zip(names, values.T.tolist(), present.T.tolist()):
-                parsed[key] = [v if ok else None for v, ok in zip(column, shown)]
+        floats = self._columns(self.float_index, self.float_values)
+        parsed: Dict[str, List[Any]] = dict(zip(_FLOAT_KEYS, floats))
+        parsed.update(zip(_INT_KEYS, self._columns(self.int_index, self.int_values)))
         for key, column in zip(_BOOL_KEYS, self._booleans.T.tolist()):
             parsed[key] = [None if v < 0 else v == 1 for v in column]
-        parsed['friction'] = self.friction()
+        parsed['friction'] = self.friction(floats)
         columns = [parsed[key] if key in parsed else self.texts(key) for key in keys]
         if self.extra.any():       # keys the node does not send: kept as text
             extra = self._extra_values()
@@ -522,4 +574,5 @@ def _batch(answer: _Answer, order: np.ndarray) -> BatchResult:
         verdicts={method: force_closure & valid},
         reasons={method: [reasons[i] for i in picked]},
         errors=[errors[i] for i in picked], cone_edges=int(edges[0]) if edges.size else 0,
-        **{key: floats(key) if answer.sent(key).any() else None for key in MEASURE_KEYS})
+        **{key: floats(key) if answer.sent_keys[_KEY_INDEX[key]] else None
+           for key in MEASURE_KEYS})
