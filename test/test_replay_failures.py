@@ -84,8 +84,9 @@ def test_a_clean_session_matches(tmp_path, capsys):
 
 
 @pytest.mark.parametrize('key, value, expected', [
-    ('force_closure', 'False', "value 'force_closure' is 'False'"),
-    ('quality', 'not a number', "could not convert string to float: 'not a number'")])
+    ('force_closure', 'False',
+     ("value 'force_closure'", "is 'False'; expected 'true' or 'false'")),
+    ('quality', 'not a number', ("value 'quality'", "is 'not a number'; expected a number"))])
 def test_an_unexpected_value_is_a_mismatch_naming_query_and_grasp(
         tmp_path, capsys, key, value, expected):
     messages = session()
@@ -94,13 +95,15 @@ def test_an_unexpected_value_is_a_mismatch_naming_query_and_grasp(
     report = replay_bag(bag)
     (mismatch,) = report.mismatches
     assert (mismatch.query_index, mismatch.grasp_id, mismatch.field) == (1, 2, 'value')
-    assert mismatch.stamp == (101, 7) and expected in mismatch.problem
+    assert mismatch.stamp == (101, 7)
+    assert 'grasp_quality/grasp/2' in mismatch.problem
+    assert all(part in mismatch.problem for part in expected)
     assert report.grasps == report.matches == 11      # the other grasps are compared
     status, out, _ = replay_cli(bag, capsys)
     assert status == 1
     assert ('MISMATCH query 1 (stamp 101.000000007), grasp 2: unexpected value in '
             'grasp_quality/grasp/2: ValueError: ') in out
-    assert expected in out and 'FAILED: 1 mismatches' in out
+    assert all(part in out for part in expected) and 'FAILED: 1 mismatches' in out
 
 
 def test_a_truncated_result_is_a_mismatch_naming_its_query(tmp_path, capsys):
