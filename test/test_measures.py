@@ -220,6 +220,42 @@ def test_a_grasp_from_below_holds_its_weight_with_its_weight():
     assert reference[0] == pytest.approx(1.0)
 
 
+# Two contacts 1e-9 apart with one normal: HiGHS's default method ends with an unknown model
+# status (HiGHS status 15) on this grasp's task-force LP.
+NEAR_DUPLICATE_POINTS = np.array([[0.9821360096902945, -0.3880463059983272, -0.5],
+                                  [0.9821360106902944, -0.38804630499832715, -0.499999999],
+                                  [0.605699803746272, 0.3707460078174434, 0.5],
+                                  [1.0, -0.5200490355073003, -0.4539338281491162]])
+NEAR_DUPLICATE_NORMALS = np.array([[0.0, 0.0, -1.0], [0.0, 0.0, -1.0], [0.0, 0.0, 1.0],
+                                   [1.0, 0.0, 0.0]])
+
+
+@pytest.mark.parametrize('engine', ['fast', 'reference'])
+def test_an_lp_the_default_highs_method_leaves_undecided_is_decided_per_grasp(engine):
+    wrench = [0, 0, -1, 0, 0.1, 0]
+    grasp = make_grasp(NEAR_DUPLICATE_POINTS, NEAR_DUPLICATE_NORMALS, 1.5, 12)
+    matrix = primitive_wrenches(grasp).matrix.copy()
+    matrix[4:] *= grasp.object_radius      # unscaled torques
+    statuses = {method: linprog(np.ones(matrix.shape[1]), A_eq=matrix, b_eq=-np.asarray(wrench),
+                                bounds=(0, None), method=method).status
+                for method in ('highs', 'highs-ipm', 'highs-ds')}
+    decided = {status for status in statuses.values() if status in (0, 2)}
+    assert decided == {2}, statuses          # whichever method decides: infeasible
+    other_points, other_normals = spheroid_grasps(np.random.default_rng(5), 1)
+    points = np.stack([NEAR_DUPLICATE_POINTS, other_points[0]])
+    normals = np.stack([NEAR_DUPLICATE_NORMALS, other_normals[0]])
+    result = grasp_quality.evaluate_batch(points, normals, friction=1.5, task_wrench=wrench,
+                                          engine=engine)
+    assert result.valid.all()
+    assert result.task_force[0] == math.inf
+    alone = grasp_quality.evaluate(points[1], normals[1], friction=1.5, task_wrench=wrench,
+                                   engine=engine)
+    assert result.task_force[1] == pytest.approx(alone.task_force, rel=1e-6)
+    values, errors = task_force(NEAR_DUPLICATE_POINTS[None], NEAR_DUPLICATE_NORMALS[None], 1.5,
+                                wrench, engine=engine, return_errors=True)
+    assert values[0] == math.inf and errors == ['']
+
+
 @pytest.mark.parametrize('wrench, dimension, message', [
     ([0, 0, -1, 0, 0], 3, 'task_wrench must have 6 components'),
     ([0, 0, -1, 0, 0, 0], 2, 'task_wrench must have 3 components'),

@@ -18,17 +18,17 @@ A x = b, x >= 0`` with ``A = [v ; (c - o) x v]`` (the wrench matrix W at radius 
 ``scipy.optimize.linprog`` call per grasp (``engine='reference'``).
 """
 
-from typing import Optional
+from typing import List, Optional, Tuple, Union
 
 import numba
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.optimize import linprog
 
 from . import batched
 from .contacts import InvalidGraspError, make_grasp, NORMAL_DIRECTIONS
 from .contacts import validate_shared_arguments
 from .kernels import grasp_wrenches
-from .linprog import solve_lp
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .wrenches import cone_edges as grasp_cone_edges, torques
 
@@ -139,26 +139,55 @@ def task_force_kernel(points, normals, friction, cone_edges, origin, wrench):
     return value, status
 
 
+#: HiGHS methods tried in turn on one task-force LP: HiGHS's dual simplex can end with an
+#: unknown model status on a nearly singular W (two contacts 1e-9 apart) that its interior
+#: point method decides.
+REFERENCE_METHODS = ('highs', 'highs-ipm', 'highs-ds')
+
+
 def _reference_one(points, normals, friction, cone_edges, normal_direction, origin,
-                   wrench) -> float:
-    """One scipy linprog call: the straightforward task force of one grasp."""
+                   wrench) -> Tuple[float, str]:
+    """
+    Solve one grasp's task-force LP with scipy linprog: the straightforward task force.
+
+    The LP's objective is bounded below by 0, so an 'infeasible' answer (HiGHS's
+    'unbounded or infeasible' among them) means nothing balances the wrench: inf.  Any other
+    ending is retried with the next of :data:`REFERENCE_METHODS`.
+
+    Returns
+    -------
+    value : float
+        The task force, inf when nothing balances the wrench, NaN when no method decided.
+    error : str
+        '' when decided, else what each method ended with.
+
+    """
     grasp = make_grasp(points, normals, friction, cone_edges, normal_direction, origin)
     edges, contact_index = grasp_cone_edges(grasp.normals, grasp.friction, grasp.cone_edges)
     moments = torques(grasp.points[contact_index] - grasp.torque_origin, edges)
     matrix = np.concatenate([edges.T, moments.T], axis=0)
-    solution = solve_lp(np.ones(matrix.shape[1]), matrix, -wrench)
-    if solution.status == 'optimal':
-        return solution.objective
-    if solution.status == 'infeasible':
-        return np.inf
-    raise RuntimeError(f'task-force LP ended {solution.status}: {solution.message}')
+    endings = []
+    for method in REFERENCE_METHODS:
+        solution = linprog(np.ones(matrix.shape[1]), A_eq=matrix, b_eq=-wrench,
+                           bounds=(0, None), method=method)
+        if solution.status == 0:
+            return float(solution.fun), ''
+        if solution.status == 2:
+            return np.inf, ''
+        endings.append(f'{method}: status {solution.status} ({solution.message})')
+    return np.nan, 'task-force LP undecided by every HiGHS method: ' + '; '.join(endings)
 
 
 def task_force(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
                task_wrench: ArrayLike, cone_edges: int = 12, normal_direction: str = 'outward',
-               torque_origin: Optional[ArrayLike] = None, engine: str = 'fast') -> np.ndarray:
+               torque_origin: Optional[ArrayLike] = None, engine: str = 'fast',
+               return_errors: bool = False
+               ) -> Union[np.ndarray, Tuple[np.ndarray, List[str]]]:
     """
     Return the task force of each grasp of a group.
+
+    One grasp's LP that neither the compiled simplex nor any HiGHS method decides gets NaN
+    and an error text; it never raises.
 
     Parameters
     ----------
@@ -172,11 +201,16 @@ def task_force(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
         As for :func:`grasp_quality.evaluate` (the object radius plays no part).
     engine : {'fast', 'reference'}
         The compiled simplex or scipy linprog.
+    return_errors : bool
+        Also return each grasp's error text.
 
     Returns
     -------
     (G,) float64 ndarray
-        The task force, inf where nothing balances the wrench, NaN for invalid contacts.
+        The task force, inf where nothing balances the wrench, NaN for invalid contacts and
+        for an LP no solver decided.
+    errors : list of G str
+        With ``return_errors``: '' for a decided LP, else why the LP is undecided.
 
     Raises
     ------
@@ -201,10 +235,13 @@ def task_force(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
     if friction.ndim == 1 and friction.shape[0] == count:
         friction = friction[:, None]
     friction = np.ascontiguousarray(np.broadcast_to(friction, (count, n)))
+    errors = [''] * count
     if engine == 'reference':
-        return np.array([_reference_one(points[b], normals[b], friction[b], cone_edges,
-                                        normal_direction, origin, wrench)
-                         for b in range(count)])
+        result = np.empty(count)
+        for b in range(count):
+            result[b], errors[b] = _reference_one(points[b], normals[b], friction[b],
+                                                  cone_edges, normal_direction, origin, wrench)
+        return (result, errors) if return_errors else result
     if engine != 'fast':
         raise ValueError(f"engine must be 'fast' or 'reference', got {engine!r}")
     sign = -1.0 if normal_direction == 'outward' else 1.0
@@ -216,7 +253,7 @@ def task_force(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
                                       origin, wrench)
     for k in np.flatnonzero(status == UNDECIDED).tolist():
         b = rows[k]
-        value[k] = _reference_one(points[b], normals[b], friction[b], cone_edges,
-                                  normal_direction, origin, wrench)
+        value[k], errors[b] = _reference_one(points[b], normals[b], friction[b], cone_edges,
+                                             normal_direction, origin, wrench)
     result[rows] = value
-    return result
+    return (result, errors) if return_errors else result
