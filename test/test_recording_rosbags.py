@@ -3,12 +3,15 @@
 from pathlib import Path
 
 from bag_samples import DIAG, diagnostics, EVENT, PC2, point_cloud, T0, trigger_events
-from grasp_quality.bag import BagWriter, type_description_hash
-from rclpy.serialization import serialize_message
+from grasp_quality.bag import bag_info, BagWriter, type_description_hash
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Nodetype
 from rosbags.rosbag2 import Reader
+from rosbags.serde import SerdeError
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
 STRING = 'std_msgs/msg/String'
@@ -142,3 +145,40 @@ def test_rosbags_anyreader_reads_a_bag_without_service_events(tmp_path):
         assert len(decoded[topic]) == len(messages)
         for got, sent in zip(decoded[topic], messages):
             _check(topic, got, sent)
+
+
+def test_rosbags_reads_every_topic_of_a_bag_a_live_node_recorded():
+    """The regression bag, recorded by a node with rcl's own service events, read whole."""
+    bag = Path(__file__).parent / 'data' / 'regression_bag'
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    counts = {}
+    gids = set()
+    undecodable = 0
+    with Reader(bag) as reader:
+        connections = {c.topic: c for c in reader.connections}
+        assert {t: c.msgtype for t, c in connections.items()} == {
+            '/grasp_quality/contacts': PC2, '/grasp_quality/result': DIAG,
+            '/grasp_quality/parameters': STRING, SERVICE_EVENTS: EVENT}
+        service_types(typestore, connections[SERVICE_EVENTS])
+        for connection, _, raw in reader.messages():
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+            try:
+                msg = typestore.deserialize_cdr(raw, connection.msgtype)
+            except SerdeError:
+                # The bag holds an undecodable query on purpose: rclpy must refuse it too.
+                assert connection.topic == '/grasp_quality/contacts'
+                with pytest.raises(Exception):
+                    deserialize_message(bytes(raw), PointCloud2)
+                undecodable += 1
+                continue
+            if connection.topic == SERVICE_EVENTS:
+                assert msg.info.event_type in (0, 1, 2, 3)
+                gids.add(bytes(msg.info.client_gid))
+            elif connection.topic == '/grasp_quality/result':
+                assert all(s.name.startswith('grasp_quality/') for s in msg.status)
+            elif connection.topic == '/grasp_quality/contacts':
+                assert msg.fields is not None
+    info = bag_info(bag)
+    assert counts == {t.name: t.message_count for t in info.topics}
+    assert counts[SERVICE_EVENTS] > 0 and bytes(16) not in gids   # the real requesters' GIDs
+    assert undecodable <= 1
