@@ -7,11 +7,12 @@ one malformed file stops the command before it prints a result.
 
 import argparse
 import sys
-from typing import Any, Dict, List, Sequence, TextIO, Tuple
+from typing import List, Sequence, TextIO
 
 from . import arguments, PROG
+from .measures import add_measure_arguments, measures_from_arguments
 from .progress import DELAY_S, notice_when_slow, Progress
-from ..core import METHODS, Uncertainty
+from ..core import METHODS
 from ..files.contact_file import (ContactFile, ContactFileError, DEFAULT_CONE_EDGES,
                                   DEFAULT_FRICTION, evaluate_contact_file, load_contact_file)
 from ..files.report import format_summary, format_table, results_document, to_json
@@ -89,54 +90,9 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
                         help='edges of each linearised friction cone, overriding the file')
     parser.add_argument('--json', action='store_true',
                         help='print one JSON document per file (one per line)')
-    measures = parser.add_argument_group(
-        'planner measures (in the --json document only)',
-        # A group's description is printed as it is (not %-formatted): one '%'.
-        'robustness under contact uncertainty: p_force_closure, its Wilson 95 % interval and '
-        'expected_margin over --samples perturbed copies of each grasp (on when --samples or '
-        'a sigma is given; 100 samples by default then)')
-    measures.add_argument('--samples', type=int, default=None, metavar='S',
-                          help='perturbed samples per grasp (0: off)')
-    measures.add_argument('--position-sigma', type=arguments.non_negative_float, default=0.0,
-                          metavar='L', help='contact position noise in the tangent plane')
-    measures.add_argument('--normal-sigma-deg', type=arguments.non_negative_float,
-                          default=0.0, metavar='DEG', help='contact normal tilt noise')
-    measures.add_argument('--friction-sigma', type=arguments.non_negative_float, default=0.0,
-                          metavar='S', help='log-normal friction noise')
-    measures.add_argument('--seed', type=int, default=0, help='seed of the samples (default 0)')
-    measures.add_argument('--min-friction', action='store_true',
-                          help='the least common friction at which each grasp is force closure')
-    measures.add_argument('--task-wrench', type=_task_wrench, default=None,
-                          metavar='FX,FY,FZ,TX,TY,TZ',
-                          help='task wrench (planar: FX,FY,TZ): the least total normal force '
-                               'that balances it, task_force')
+    add_measure_arguments(parser, 'planner measures (in the --json document only)')
     parser.set_defaults(handler=run)
     return parser
-
-
-def _task_wrench(text: str) -> Tuple[float, ...]:
-    """Read FX,FY,FZ,TX,TY,TZ (or FX,FY,TZ) for --task-wrench."""
-    try:
-        values = tuple(float(part) for part in text.split(','))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'not numbers: {text!r}') from None
-    if len(values) not in (3, 6):
-        raise argparse.ArgumentTypeError(
-            f'6 numbers FX,FY,FZ,TX,TY,TZ (planar: 3, FX,FY,TZ) expected, got {len(values)}')
-    return values
-
-
-def _measures(args: argparse.Namespace) -> Dict[str, Any]:
-    """Return the planner measures the arguments ask for, as evaluate_batch keywords."""
-    sigmas = (args.position_sigma, args.normal_sigma_deg, args.friction_sigma)
-    samples = args.samples if args.samples is not None else (100 if any(sigmas) else 0)
-    uncertainty = None
-    if samples:
-        uncertainty = Uncertainty(samples=samples, position_sigma=sigmas[0],
-                                  normal_sigma_deg=sigmas[1], friction_sigma=sigmas[2],
-                                  seed=args.seed)
-    return {'uncertainty': uncertainty, 'min_friction': args.min_friction,
-            'task_wrench': args.task_wrench}
 
 
 def needs_ascii(stream: TextIO) -> bool:
@@ -186,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
 
     methods = tuple(args.method)
     try:
-        measures = _measures(args)
+        measures = measures_from_arguments(args)
     except ValueError as error:
         print(f'{PROG} evaluate: {error}', file=sys.stderr)
         return 2

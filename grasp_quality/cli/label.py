@@ -12,7 +12,7 @@ import time
 from typing import Optional, TextIO
 
 from . import arguments, PROG
-from .evaluate import _measures, _task_wrench
+from .measures import add_measure_arguments, measures_from_arguments
 from .progress import INTERVAL_LOG_S, INTERVAL_TTY_S
 from ..dataset import DEFAULT_PARTITION_GRASPS, label, LabelSummary
 
@@ -82,30 +82,12 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
                        help="worker processes of an embedded cluster (default: the machine's "
                             'cores)')
     where.add_argument('--scheduler', metavar='ADDRESS',
-                       help='address of a running Dask scheduler, e.g. tcp://10.0.0.1:8786')
+                       help='address of a running Dask scheduler, e.g. tcp://scheduler.example:8786')
     parser.add_argument('--overwrite', action='store_true',
                         help='when OUTPUT holds a run with other options or input, start over')
-    # The flags of grasp-quality evaluate, read by its one conversion (evaluate._measures).
-    measures = parser.add_argument_group(
-        'planner measures (columns p_force_closure, p_force_closure_low, '
-        'p_force_closure_high, expected_margin, min_friction, task_force)',
-        'robustness under contact uncertainty over --samples perturbed copies of each grasp '
-        '(on when --samples or a sigma is given; 100 samples by default then)')
-    measures.add_argument('--samples', type=int, default=None, metavar='S',
-                          help='perturbed samples per grasp (0: off)')
-    measures.add_argument('--position-sigma', type=arguments.non_negative_float, default=0.0,
-                          metavar='L', help='contact position noise in the tangent plane')
-    measures.add_argument('--normal-sigma-deg', type=arguments.non_negative_float,
-                          default=0.0, metavar='DEG', help='contact normal tilt noise')
-    measures.add_argument('--friction-sigma', type=arguments.non_negative_float, default=0.0,
-                          metavar='S', help='log-normal friction noise')
-    measures.add_argument('--seed', type=int, default=0, help='seed of the samples (default 0)')
-    measures.add_argument('--min-friction', action='store_true',
-                          help='the least common friction at which each grasp is force closure')
-    measures.add_argument('--task-wrench', type=_task_wrench, default=None,
-                          metavar='FX,FY,FZ,TX,TY,TZ',
-                          help='task wrench: the least total normal force that balances it, '
-                               'task_force')
+    add_measure_arguments(parser, 'planner measures (columns p_force_closure, '
+                          'p_force_closure_low, p_force_closure_high, expected_margin, '
+                          'min_friction, task_force)')
     parser.set_defaults(handler=run)
     return parser
 
@@ -203,7 +185,7 @@ def run(args: argparse.Namespace) -> int:
                         friction=args.friction, cone_edges=args.cone_edges,
                         normal_direction=args.normals, partition_grasps=args.partition_grasps,
                         workers=args.workers, scheduler=args.scheduler, progress=progress,
-                        overwrite=args.overwrite, **_measures(args))
+                        overwrite=args.overwrite, **measures_from_arguments(args))
     except ValueError as error:
         progress.finish()
         print(f'{PROG} label: {error}', file=sys.stderr)

@@ -94,7 +94,7 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
                             "(default for several bags: the machine's cores)")
     where.add_argument('--scheduler', metavar='ADDRESS',
                        help='replay the bags on a running Dask scheduler, e.g. '
-                            'tcp://10.0.0.1:8786')
+                            'tcp://scheduler.example:8786')
     parser.set_defaults(handler=run)
     return parser
 
