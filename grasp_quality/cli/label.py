@@ -82,7 +82,8 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
                        help="worker processes of an embedded cluster (default: the machine's "
                             'cores)')
     where.add_argument('--scheduler', metavar='ADDRESS',
-                       help='address of a running Dask scheduler, e.g. tcp://scheduler.example:8786')
+                       help='address of a running Dask scheduler, e.g. '
+                            'tcp://scheduler.example:8786')
     parser.add_argument('--overwrite', action='store_true',
                         help='when OUTPUT holds a run with other options or input, start over')
     add_measure_arguments(parser, 'planner measures (columns p_force_closure, '
