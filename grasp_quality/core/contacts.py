@@ -9,7 +9,7 @@ coefficient per contact.  Everything downstream trusts a :class:`Grasp` and chec
 from dataclasses import dataclass
 import math
 import numbers
-from typing import Optional
+from typing import Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -110,6 +110,40 @@ def validate_cone_edges(cone_edges: int) -> int:
             or not float(cone_edges).is_integer() or cone_edges < 1):
         raise InvalidGraspError(f'cone_edges must be a positive integer, got {cone_edges!r}')
     return int(cone_edges)
+
+
+def validate_group(points: ArrayLike, normals: ArrayLike,
+                   normal_direction: str) -> Tuple[np.ndarray, np.ndarray]:
+    """
+    Check the arrays of a group of grasps of one shape, as the planner measures take them.
+
+    Parameters
+    ----------
+    points, normals : (G, n, d) array_like
+        Contact points and normals, d = 2 or 3.
+    normal_direction : str
+        ``'outward'`` or ``'inward'``.
+
+    Returns
+    -------
+    points, normals : (G, n, d) float64 ndarray
+        C-contiguous copies (or the inputs themselves when they already are).
+
+    Raises
+    ------
+    InvalidGraspError
+        For another normal direction, or arrays of different or wrong shapes.
+
+    """
+    if normal_direction not in NORMAL_DIRECTIONS:
+        raise InvalidGraspError(
+            f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    normals = np.ascontiguousarray(normals, dtype=np.float64)
+    if points.ndim != 3 or normals.shape != points.shape or points.shape[2] not in (2, 3):
+        raise InvalidGraspError(f'points and normals must have one shape (G, n, 2 or 3), got '
+                                f'{points.shape} and {normals.shape}')
+    return points, normals
 
 
 def validate_shared_arguments(cone_edges: int, torque_origin: Optional[ArrayLike],

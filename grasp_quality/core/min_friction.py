@@ -29,8 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import batched
-from .contacts import InvalidGraspError, make_grasp, NORMAL_DIRECTIONS
-from .contacts import validate_shared_arguments
+from .contacts import make_grasp, validate_group, validate_shared_arguments
 from .exact import exact
 from .kernels import grasp_wrenches, workspace
 from .qr_rank import fast_rank
@@ -264,14 +263,7 @@ def min_friction(points: ArrayLike, normals: ArrayLike, cone_edges: int = 12,
         For invalid shared arguments or arrays of the wrong shape.
 
     """
-    if normal_direction not in NORMAL_DIRECTIONS:
-        raise InvalidGraspError(
-            f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
-    points = np.ascontiguousarray(points, dtype=np.float64)
-    normals = np.ascontiguousarray(normals, dtype=np.float64)
-    if points.ndim != 3 or normals.shape != points.shape or points.shape[2] not in (2, 3):
-        raise InvalidGraspError(f'points and normals must have one shape (G, n, 2 or 3), got '
-                                f'{points.shape} and {normals.shape}')
+    points, normals = validate_group(points, normals, normal_direction)
     count, n, dimension = points.shape
     cone_edges, origin, radius = validate_shared_arguments(cone_edges, torque_origin,
                                                            object_radius, dimension)

@@ -30,7 +30,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import batched
-from .contacts import InvalidGraspError, make_grasp, NORMAL_DIRECTIONS, validate_shared_arguments
+from .contacts import (InvalidGraspError, make_grasp, validate_group,
+                       validate_shared_arguments)
 from .exact import exact
 from .groups import arrays_to_grasp
 from .kernels import CLOSURE, NEEDS_REFERENCE
@@ -254,16 +255,9 @@ def robustness(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
     """
     if method not in METHODS:
         raise InvalidGraspError(f'unknown method {method!r}; choose from {", ".join(METHODS)}')
-    if normal_direction not in NORMAL_DIRECTIONS:
-        raise InvalidGraspError(
-            f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
     if not isinstance(uncertainty, Uncertainty):
         raise InvalidGraspError(f'uncertainty must be an Uncertainty, got {uncertainty!r}')
-    points = np.asarray(points, dtype=np.float64)
-    normals = np.asarray(normals, dtype=np.float64)
-    if points.ndim != 3 or normals.shape != points.shape or points.shape[2] not in (2, 3):
-        raise InvalidGraspError(f'points and normals must have one shape (G, n, 2 or 3), got '
-                                f'{points.shape} and {normals.shape}')
+    points, normals = validate_group(points, normals, normal_direction)
     grasps, count, dimension = points.shape
     friction = np.asarray(friction, dtype=np.float64)
     if friction.ndim == 1 and friction.shape[0] == grasps:

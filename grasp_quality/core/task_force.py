@@ -26,8 +26,8 @@ from numpy.typing import ArrayLike
 from scipy.optimize import linprog
 
 from . import batched
-from .contacts import InvalidGraspError, make_grasp, NORMAL_DIRECTIONS
-from .contacts import validate_shared_arguments
+from .contacts import (InvalidGraspError, make_grasp, validate_group,
+                       validate_shared_arguments)
 from .kernels import grasp_wrenches
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .wrenches import cone_edges as grasp_cone_edges, torques
@@ -219,14 +219,7 @@ def task_force(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
         wrong shape.
 
     """
-    if normal_direction not in NORMAL_DIRECTIONS:
-        raise InvalidGraspError(
-            f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
-    points = np.ascontiguousarray(points, dtype=np.float64)
-    normals = np.ascontiguousarray(normals, dtype=np.float64)
-    if points.ndim != 3 or normals.shape != points.shape or points.shape[2] not in (2, 3):
-        raise InvalidGraspError(f'points and normals must have one shape (G, n, 2 or 3), got '
-                                f'{points.shape} and {normals.shape}')
+    points, normals = validate_group(points, normals, normal_direction)
     count, n, dimension = points.shape
     wrench = task_wrench_array(task_wrench, dimension)
     cone_edges, origin, _ = validate_shared_arguments(cone_edges, torque_origin, None,
