@@ -1,7 +1,8 @@
 """A query's grasps and results drawn as ``visualization_msgs/msg/MarkerArray``."""
 
+from dataclasses import replace
 import math
-from typing import List, Optional, Sequence, Tuple, Union
+from typing import Any, List, Optional, Sequence, Tuple, Union
 
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
@@ -15,7 +16,7 @@ from .result_message import GRASP_STATUS_PREFIX
 from ..core import wrenches
 from ..core.results import BatchResult, GraspResult
 
-__all__ = ['grasp_colour', 'results_to_marker_array']
+__all__ = ['grasp_colour', 'outcome_to_markers', 'results_to_marker_array']
 
 _GREEN = (0.1, 0.8, 0.1)
 _RED = (0.9, 0.15, 0.1)
@@ -225,3 +226,37 @@ def results_to_marker_array(grasps: GroupedContacts, results: ResultsLike,
             header, f'{GRASP_STATUS_PREFIX}{int(grasps.ids[g])}', rgb, points,
             np.asarray(grasps.normals[g], dtype=np.float64), mu, m, sign))
     return MarkerArray(markers=markers)
+
+
+def outcome_to_markers(outcome: Any, max_grasps: int) -> MarkerArray:
+    """
+    Draw a query's outcome: its first ``max_grasps`` grasps, or clear the markers.
+
+    Parameters
+    ----------
+    outcome : grasp_quality.ros.outcome.QueryOutcome
+        The answered query (its grasps, results, settings and header).
+    max_grasps : int
+        How many grasps to draw at most.
+
+    Returns
+    -------
+    visualization_msgs.msg.MarkerArray
+        The grasps' markers, or one DELETEALL marker for a query that could not be used.
+
+    """
+    if outcome.error is not None:
+        return MarkerArray(markers=[Marker(header=outcome.header, action=Marker.DELETEALL)])
+    settings = outcome.settings
+    # Only the drawn grasps are handed over: a 250,000-grasp query's results taken one by
+    # one would take seconds.
+    grasps, results = outcome.grasps, outcome.results
+    drawn = min(max(max_grasps, 0), len(grasps))
+    first = replace(grasps, ids=grasps.ids[:drawn], counts=grasps.counts[:drawn],
+                    points=grasps.points[:drawn], normals=grasps.normals[:drawn],
+                    friction=None if grasps.friction is None else grasps.friction[:drawn],
+                    blocks=None)
+    return results_to_marker_array(
+        first, [results[index] for index in range(drawn)], outcome.header,
+        max_grasps=drawn, normal_direction=settings.normal_direction,
+        friction=settings.friction, cone_edges=settings.cone_edges)

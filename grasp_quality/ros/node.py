@@ -53,7 +53,6 @@ starting :data:`~grasp_quality.ros.query.INTERRUPTED_PREFIX`, and closes the bag
 (summary, indexes, metadata.yaml) before it exits.
 """
 
-from dataclasses import replace
 import json
 import os
 import signal
@@ -78,11 +77,11 @@ from rclpy.task import Future
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
 from .answer_auth import read_key_file, sign_result
 from .health import health_status, Statistics
-from .markers import results_to_marker_array
+from .markers import outcome_to_markers
 from .outcome import QueryOutcome
 from .parameters import (parameter_to_json, ParameterError, PARAMETERS,
                          settings_from_parameters, validate_parameter)
@@ -435,22 +434,7 @@ class GraspQualityNode(Node):
         return interrupted
 
     def _markers(self, outcome: QueryOutcome) -> MarkerArray:
-        if outcome.error is not None:
-            return MarkerArray(markers=[Marker(header=outcome.header,
-                                               action=Marker.DELETEALL)])
-        settings = outcome.settings
-        # Only the first max_marker_grasps are drawn: only they are handed over (a
-        # 250,000-grasp query's results taken one by one would take seconds).
-        grasps, results = outcome.grasps, outcome.results
-        drawn = min(max(int(self.get_parameter('max_marker_grasps').value), 0), len(grasps))
-        first = replace(grasps, ids=grasps.ids[:drawn], counts=grasps.counts[:drawn],
-                        points=grasps.points[:drawn], normals=grasps.normals[:drawn],
-                        friction=None if grasps.friction is None else grasps.friction[:drawn],
-                        blocks=None)
-        return results_to_marker_array(
-            first, [results[index] for index in range(drawn)], outcome.header,
-            max_grasps=drawn, normal_direction=settings.normal_direction,
-            friction=settings.friction, cone_edges=settings.cone_edges)
+        return outcome_to_markers(outcome, int(self.get_parameter('max_marker_grasps').value))
 
     async def _on_evaluate(self, request: Trigger.Request,
                            response: Trigger.Response) -> Trigger.Response:
