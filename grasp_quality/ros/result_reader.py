@@ -59,6 +59,8 @@ _FLOAT_ALIAS = np.array([0 if k in ('q_p3', 'q_p4', 'epsilon', 'margin') else -1
 _INT_COLUMNS = np.array([_KEY_INDEX[k] for k in _INT_KEYS] + [_NAME_ID], dtype=np.int64)
 _NO_ALIAS = np.full(len(_INT_COLUMNS), -1, dtype=np.int64)
 _BOOL_COLUMNS = np.array([_KEY_INDEX[k] for k in _BOOL_KEYS], dtype=np.int64)
+_ERROR_KEY = _KEY_INDEX['error']
+_FRICTION_KEY = _KEY_INDEX['friction']
 _KEY_BLOB = np.frombuffer(''.join(_READ_KEYS).encode(), dtype=np.uint8)
 _KEY_STARTS = np.cumsum([0] + [len(k) for k in _READ_KEYS[:-1]]).astype(np.int64)
 _KEY_LENGTHS = np.array([len(k) for k in _READ_KEYS], dtype=np.int64)
@@ -98,8 +100,7 @@ def _is(data: np.ndarray, start: int, length: int, text: np.ndarray) -> bool:
 
 
 @numba.njit(cache=True, nogil=True)
-def _index(data, texts, first, values, keys, key_starts, key_lengths, bool_columns,
-           error_key, friction_key):
+def _index(data, texts, first, values):
     """
     Index an answer's grasp and query statuses and their values, in one pass.
 
@@ -109,6 +110,10 @@ def _index(data, texts, first, values, keys, key_starts, key_lengths, bool_colum
     false, -1 none, -2 neither), where its message's reason starts (-1: none), and whether
     its friction is a list.
     """
+    # The key tables are module constants, frozen into the compiled code: a dispatch
+    # with four arrays costs less than one with fifteen arguments.
+    keys, key_starts, key_lengths = _KEY_BLOB, _KEY_STARTS, _KEY_LENGTHS
+    bool_columns, error_key, friction_key = _BOOL_COLUMNS, _ERROR_KEY, _FRICTION_KEY
     statuses = texts.shape[0]
     count = key_starts.size
     kinds = np.zeros(statuses, np.int64)
@@ -205,18 +210,18 @@ def _collect(data, starts, lengths, columns, alias, limit):
 
 
 @numba.njit(cache=True, nogil=True)
-def _read(data, texts, first, values, keys, key_starts, key_lengths, bool_columns, error_key,
-          friction_key, float_columns, float_alias, int_columns, int_alias, limit):
+def _read(data, texts, first, values):
     """
     Index an answer (:func:`_index`) and gather its distinct number texts (:func:`_collect`).
 
-    Also returns which keys any status sends, and a problem found: (code, row, column), code
-    1 a grasp status without an id, 2 a boolean that is neither, 3 (4) a float (integer)
-    text over ``limit`` bytes; code 0 if none.
+    Also returns which keys any status sends, a problem found: (code, row, column), code 1
+    a grasp status without an id, 2 a boolean that is neither, 3 (4) a float (integer) text
+    over ``limit`` bytes, code 0 if none; and whether any friction is a list, any status has
+    other keys.
     """
+    bool_columns, friction_key, limit = _BOOL_COLUMNS, _FRICTION_KEY, MAX_NUMBER_TEXT
     kept, is_query, extra, starts, lengths, booleans, reasons, listed = _index(
-        data, texts, first, values, keys, key_starts, key_lengths, bool_columns, error_key,
-        friction_key)
+        data, texts, first, values)
     problem = (0, -1, -1)
     for row in range(kept.size):
         if not is_query[row] and lengths[row, lengths.shape[1] - 1] <= 0:
@@ -233,11 +238,11 @@ def _read(data, texts, first, values, keys, key_starts, key_lengths, bool_column
             if listed[row]:
                 number_lengths[row, friction_key] = 0
     float_index, float_texts, row, column = _collect(data, starts, number_lengths,
-                                                     float_columns, float_alias, limit)
+                                                     _FLOAT_COLUMNS, _FLOAT_ALIAS, limit)
     if problem[0] == 0 and row >= 0:
         problem = (3, row, column)
-    int_index, int_texts, row, column = _collect(data, starts, number_lengths, int_columns,
-                                                 int_alias, limit)
+    int_index, int_texts, row, column = _collect(data, starts, number_lengths, _INT_COLUMNS,
+                                                 _NO_ALIAS, limit)
     if problem[0] == 0 and row >= 0:
         problem = (4, row, column)
     sent = np.zeros(lengths.shape[1], np.bool_)
@@ -246,7 +251,7 @@ def _read(data, texts, first, values, keys, key_starts, key_lengths, bool_column
             if lengths[row, key] > 0:
                 sent[key] = True
     return (kept, is_query, extra, starts, lengths, booleans, reasons, listed, float_index,
-            float_texts, int_index, int_texts, sent, problem)
+            float_texts, int_index, int_texts, sent, problem, listed.any(), extra.any())
 
 
 class _Answer:
@@ -257,11 +262,8 @@ class _Answer:
         self.scanned = scanned
         (self.kept, self.is_query, self.extra, self.starts, self.lengths, self._booleans,
          self.reason_starts, self.listed, self.float_index, float_texts, self.int_index,
-         int_texts, sent, (problem, row, column)) = _read(
-            scanned.buffer, scanned.texts, scanned.first_value, scanned.values, _KEY_BLOB,
-            _KEY_STARTS, _KEY_LENGTHS, _BOOL_COLUMNS, _KEY_INDEX['error'],
-            _KEY_INDEX['friction'], _FLOAT_COLUMNS, _FLOAT_ALIAS, _INT_COLUMNS, _NO_ALIAS,
-            MAX_NUMBER_TEXT)
+         int_texts, sent, (problem, row, column), self.any_listed, self.any_extra) = _read(
+            scanned.buffer, scanned.texts, scanned.first_value, scanned.values)
         self.sent_keys = sent.tolist()
         if problem:
             self._problem(problem, row, column)
@@ -359,7 +361,7 @@ class _Answer:
         else:
             out = list(floats[column])
         key = _KEY_INDEX['friction']
-        for row in (np.flatnonzero(self.listed).tolist() if self.listed.any() else ()):
+        for row in (np.flatnonzero(self.listed).tolist() if self.any_listed else ()):
             text = self._text(int(self.starts[row, key]), int(self.lengths[row, key]))
             inner = text.strip('[]').strip()
             try:
@@ -395,7 +397,7 @@ class _Answer:
             parsed[key] = [None if v < 0 else v == 1 for v in column]
         parsed['friction'] = self.friction(floats)
         columns = [parsed[key] if key in parsed else self.texts(key) for key in keys]
-        if self.extra.any():       # keys the node does not send: kept as text
+        if self.any_extra:         # keys the node does not send: kept as text
             extra = self._extra_values()
             names = list(dict.fromkeys(k for pairs in extra.values() for k in pairs))
             keys = keys + tuple(names)
@@ -420,7 +422,8 @@ class _Answer:
     def statuses(self) -> List[GraspStatus]:
         keys, columns = self.values()
         scanned, raw = self.scanned, self.scanned.data
-        ids = self.grasp_ids().tolist()
+        ints = self.int_values.tolist()
+        ids = [ints[i] if i >= 0 else 0 for i in self.int_index[:, -1].tolist()]
         rows = zip(*columns) if columns else ([] for _ in range(len(self)))
         out = []
         levels = scanned.levels[self.kept].tolist()
