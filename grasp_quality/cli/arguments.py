@@ -25,70 +25,54 @@ def methods(text: str) -> Tuple[str, ...]:
 
 def friction(text: str) -> float:
     """Parse a friction coefficient: a finite number >= 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f'must be a finite number >= 0, got {text!r}')
-    return value
+    return non_negative_float(text)
 
 
 def cone_edges(text: str) -> int:
     """Parse the edges of a linearised friction cone: an integer >= 3."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected an integer, got {text!r}') from None
-    if value < 3:
-        raise argparse.ArgumentTypeError(f'must be at least 3, got {value}')
-    return value
+    return _integer(text, 3)
 
 
 def positive_seconds(text: str) -> float:
     """Parse a duration: a finite number of seconds > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected a number of seconds, got {text!r}'
-                                         ) from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text!r}')
-    return value
+    return _bounded(_float(text, 'a number of seconds'), text, '>', 0.0)
 
 
 def positive_int(text: str) -> int:
     """Parse an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected an integer, got {text!r}') from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f'must be at least 1, got {value}')
-    return value
+    return _integer(text, 1)
 
 
 def positive_float(text: str) -> float:
     """Parse a finite number > 0."""
-    value = _number(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text}')
-    return value
+    return _bounded(_float(text), text, '>', 0.0)
 
 
 def non_negative_float(text: str) -> float:
     """Parse a finite number >= 0."""
-    value = _number(text)
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f'must be a finite number >= 0, got {text}')
+    return _bounded(_float(text), text, '>=', 0.0)
+
+
+def _float(text: str, what: str = 'a number') -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected {what}, got {text!r}') from None
+
+
+def _bounded(value: float, text: str, relation: str, bound: float) -> float:
+    inside = value > bound if relation == '>' else value >= bound
+    if not (math.isfinite(value) and inside):
+        raise argparse.ArgumentTypeError(
+            f'must be a finite number {relation} {bound:g}, got {text!r}')
     return value
 
 
-def _number(text: str) -> float:
+def _integer(text: str, least: int) -> int:
     try:
-        value = float(text)
+        value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f'must be a finite number, got {text}')
+        raise argparse.ArgumentTypeError(f'expected an integer, got {text!r}') from None
+    if value < least:
+        raise argparse.ArgumentTypeError(f'must be at least {least}, got {value}')
     return value
