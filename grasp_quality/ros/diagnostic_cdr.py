@@ -147,6 +147,24 @@ def _check_text(data: np.ndarray, start: int, end: int) -> Tuple[int, int]:
     return 0, 0
 
 
+# Inlined into the scan: a call per string made a 10,000-grasp read ~10 % slower.
+@numba.njit(cache=True, nogil=True, inline='always')
+def _string_at(data: np.ndarray, position: int, size: int, big_endian: bool):
+    """Read the CDR string at ``position``: (error code, byte, start, length, next position)."""
+    position += -position & 3
+    if position + 4 > size:
+        return _TRUNCATED, position, 0, 0, position
+    length = _u32(data, position, big_endian)
+    position += 4
+    if position + length > size:
+        return _TRUNCATED, position, 0, 0, position
+    if length:
+        code, at = _check_text(data, position, position + length - 1)
+        if code:
+            return code, at, 0, 0, position
+    return 0, 0, position, max(length - 1, 0), position + length
+
+
 @numba.njit(cache=True, nogil=True)
 def _scan(data: np.ndarray, position: int, count: int, big_endian: bool):
     """Find every status string; returns (error code, status, field, byte, arrays...)."""
@@ -163,49 +181,29 @@ def _scan(data: np.ndarray, position: int, count: int, big_endian: bool):
             return _TRUNCATED, status, 0, position, levels, texts, first, values[:used]
         levels[status] = data[position]
         position += 1
-        pairs = 0
-        for field in range(4):
-            position += -position & 3
-            if position + 4 > size:
-                return _TRUNCATED, status, field + 1, position, levels, texts, first, \
-                    values[:used]
-            length = _u32(data, position, big_endian)
-            position += 4
-            if field == 3:
-                pairs = length
-                break
-            if position + length > size:
-                return _TRUNCATED, status, field + 1, position, levels, texts, first, \
-                    values[:used]
-            if length:
-                code, at = _check_text(data, position, position + length - 1)
-                if code:
-                    return code, status, field + 1, at, levels, texts, first, values[:used]
-            texts[status, field, 0] = position
-            texts[status, field, 1] = max(length - 1, 0)
-            position += length
+        for field in range(3):
+            code, at, start, length, position = _string_at(data, position, size, big_endian)
+            if code:
+                return code, status, field + 1, at, levels, texts, first, values[:used]
+            texts[status, field, 0] = start
+            texts[status, field, 1] = length
+        position += -position & 3
+        if position + 4 > size:
+            return _TRUNCATED, status, 4, position, levels, texts, first, values[:used]
+        pairs = _u32(data, position, big_endian)
+        position += 4
         for _ in range(pairs):
             if used == values.shape[0]:
                 grown = np.empty((2 * used, 2, 2), np.int64)
                 grown[:used] = values
                 values = grown
             for part in range(2):
-                position += -position & 3
-                if position + 4 > size:
-                    return _TRUNCATED, status, part + 5, position, levels, texts, first, \
-                        values[:used]
-                length = _u32(data, position, big_endian)
-                position += 4
-                if position + length > size:
-                    return _TRUNCATED, status, part + 5, position, levels, texts, first, \
-                        values[:used]
-                if length:
-                    code, at = _check_text(data, position, position + length - 1)
-                    if code:
-                        return code, status, part + 5, at, levels, texts, first, values[:used]
-                values[used, part, 0] = position
-                values[used, part, 1] = max(length - 1, 0)
-                position += length
+                code, at, start, length, position = _string_at(data, position, size,
+                                                               big_endian)
+                if code:
+                    return code, status, part + 5, at, levels, texts, first, values[:used]
+                values[used, part, 0] = start
+                values[used, part, 1] = length
             used += 1
     first[count] = used
     return 0, count, 0, position, levels, texts, first, values[:used]
