@@ -21,6 +21,7 @@ from typing import Dict, Optional, Tuple, Union
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock_type import ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -90,9 +91,14 @@ class AnswerExchange:
         self._lock = threading.Lock()
         self._settled = False
         self._rejected_error: Optional[AnswerAuthenticationError] = None
+        # Result writers matched or unmatched so far, and that count when the graph last
+        # showed the node alone: the publisher check runs again only after a change.
+        self._matches = 0
+        self._checked_matches = -1
         self.publisher = node.create_publisher(PointCloud2, self.contacts_topic, qos)
         self.subscription = node.create_subscription(
-            DiagnosticArray, self.result_topic, self._on_result, qos, raw=True)
+            DiagnosticArray, self.result_topic, self._on_result, qos, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(matched=self._on_matched))
 
     def cancel(self) -> None:
         """Cancel every query still waiting (the client is closing)."""
@@ -181,10 +187,23 @@ class AnswerExchange:
             self._pending.pop(key, None)
         future.set_result(data)
 
+    def _on_matched(self, info: object) -> None:
+        self._matches += 1
+
     def _check_publishers(self) -> None:
-        """Raise ForeignPublisherError while another node publishes results (no key)."""
-        if self._key is not None:
+        """
+        Raise ForeignPublisherError while another node publishes results (no key).
+
+        The graph is read again only after a result writer matched or left since it last
+        showed the node alone: reading it takes about 80 us of a one-grasp round trip of
+        about 700 us (``node_roundtrip_ratio``).  DDS reports a match before it delivers
+        the writer's first sample, and the executor runs the match callback before a
+        subscription's, so no answer of a writer that came after the last check is taken
+        unchecked.
+        """
+        if self._key is not None or self._checked_matches == self._matches:
             return
+        matches = self._matches
         infos = self.node.get_publishers_info_by_topic(self.result_topic)
         names = [_qualified(info.node_namespace, info.node_name) for info in infos]
         others = sorted({name for name in names if name != self.namespace})
@@ -197,6 +216,7 @@ class AnswerExchange:
                 f'{self.result_topic} has publishers other than {self.namespace}: {listed}; '
                 "their answers cannot be told from the node's, so none is accepted until "
                 "they are gone (or use key_file with the node's auth_key_file)", others)
+        self._checked_matches = matches
 
     def exchange(self, query: Union[PointCloud2, bytes], stamp: Tuple[int, int],
                  frame_id: str, timeout: float) -> bytes:

@@ -148,6 +148,50 @@ class CdrReader:
         nanosec = self.uint32('header.stamp.nanosec')
         return (sec, nanosec), self.string('header.frame_id')
 
+    def point_fields(self) -> Tuple['PointFieldLayout', ...]:
+        """
+        Read a ``sensor_msgs/PointField[]``: name, offset, datatype and count of each.
+
+        One loop over the bytes with the checks of :meth:`string` and :meth:`uint32`: a
+        contact cloud's seven fields are most of the reading of a one-grasp query.
+        """
+        total = self.uint32('fields length')
+        data, size, position = self._data, self._size, self._position
+        u32, tail = self._u32, _FIELD_TAILS[self._order]
+        parsed = []
+        for index in range(total):
+            position += -position & 3
+            if position + 4 > size:
+                self._position = position
+                self._truncated(position, 4, f'fields[{index}].name length')
+            length = u32.unpack_from(data, position)[0]
+            start = position + 4
+            position = start + length
+            if position > size:
+                self._truncated(start, length, f'fields[{index}].name')
+            if length == 0:
+                name = ''
+            elif data[position - 1] != 0 or data.find(b'\x00', start, position - 1) >= 0:
+                raise CdrError(f'fields[{index}].name at byte {start} does not end with its '
+                               'NUL terminator or has a NUL inside')
+            else:
+                try:
+                    name = data[start:position - 1].decode('utf-8')
+                except UnicodeDecodeError as error:
+                    raise CdrError(f'fields[{index}].name at byte {start} is not UTF-8: '
+                                   f'{error}') from None
+            position += -position & 3
+            if position + tail.size > size:
+                self._position = position
+                self.uint32(f'fields[{index}].offset')
+                self.uint8(f'fields[{index}].datatype')
+                self.uint32(f'fields[{index}].count')
+            offset, datatype, count = tail.unpack_from(data, position)
+            position += tail.size
+            parsed.append(PointFieldLayout(name, offset, datatype, count))
+        self._position = position
+        return tuple(parsed)
+
 
 class PointFieldLayout(NamedTuple):
     """One ``sensor_msgs/PointField`` (the attributes of the message, same names)."""
@@ -201,7 +245,7 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
     stamp, frame_id = reader.header()
     height = reader.uint32('height')
     width = reader.uint32('width')
-    fields = _read_fields(reader)
+    fields = reader.point_fields()
     is_bigendian = bool(reader.uint8('is_bigendian'))
     point_step = reader.uint32('point_step')
     row_step = reader.uint32('row_step')
@@ -209,17 +253,6 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
     is_dense = bool(reader.uint8('is_dense'))
     return PointCloud2Layout(stamp, frame_id, height, width, fields, is_bigendian,
                              point_step, row_step, payload, is_dense)
-
-
-def _read_fields(reader: CdrReader) -> Tuple[PointFieldLayout, ...]:
-    parsed = []
-    for index in range(reader.uint32('fields length')):
-        what = f'fields[{index}]'
-        name = reader.string(what + '.name')
-        offset = reader.uint32(what + '.offset')
-        datatype = reader.uint8(what + '.datatype')
-        parsed.append(PointFieldLayout(name, offset, datatype, reader.uint32(what + '.count')))
-    return tuple(parsed)
 
 
 def _string(text: str) -> bytes:
@@ -286,6 +319,9 @@ _STAMP = struct.Struct('<iI')
 _SHAPE = struct.Struct('<II')
 _STEPS = struct.Struct('<III')
 _FIELD_TAIL = struct.Struct('<IB3xI')
+# A PointField after its name, read in each byte order: offset, datatype, 3 bytes of
+# padding, count (the name ends wherever; the offset starts 4-aligned).
+_FIELD_TAILS = {'<': _FIELD_TAIL, '>': struct.Struct('>IB3xI')}
 
 
 def read_header(data: bytes) -> Optional[Tuple[int, int, str]]:

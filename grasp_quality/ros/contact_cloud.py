@@ -15,7 +15,7 @@ no per-point Python loop.  ``sensor_msgs_py`` is not needed.
 """
 
 import contextlib
-from typing import Any, Dict, Mapping, NamedTuple, Optional, Sequence, Tuple
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 from rclpy.serialization import serialize_message
@@ -233,26 +233,8 @@ def _check_extent(height: int, width: int, point_step: int, row_step: int,
             f'{length - expected} bytes too many)')
 
 
-class _Reading(NamedTuple):
-    """How to read the contacts out of a cloud with a checked field layout."""
-
-    dtype: np.dtype                     # structured, itemsize point_step
-    has_grasp_id: bool
-    # (offset, code, itemsize) of x..z, of normal_x..normal_z and of friction when each is
-    # one contiguous run of one float type (friction, when present, always is): a strided
-    # view then reads it in one copy.
-    points_run: Optional[Tuple[int, str, int]]
-    normals_run: Optional[Tuple[int, str, int]]
-    friction_run: Optional[Tuple[int, str, int]]
-    # (offset, code, itemsize, k) when x..normal_z (and friction, k = 7) are one run of one
-    # float type, as packed clouds have them: one view and one copy read every column.
-    block_run: Optional[Tuple[int, str, int, int]]
-    # Whether reading converts a float type (float32 or big endian): only then can a
-    # signalling NaN raise a floating-point warning, which is silenced.
-    converts: bool
-
-
 def _run(fields: Mapping[str, Any], names: Sequence[str], order: str) -> Optional[Tuple]:
+    """``(offset, code, itemsize)`` when the fields are one run of one float type, else None."""
     if names[0] not in fields:
         return None
     first = fields[names[0]]
@@ -264,55 +246,56 @@ def _run(fields: Mapping[str, Any], names: Sequence[str], order: str) -> Optiona
     return int(first.offset), order + DATATYPE_CODES[first.datatype], size
 
 
-def _reading(found: Mapping[str, Any], point_step: int, big_endian: bool) -> _Reading:
-    """Plan the reading of a checked field layout."""
-    order = '>' if big_endian else '<'
+def _records(found: Mapping[str, Any], buffer: Any, height: int, width: int, point_step: int,
+             row_step: int, order: str) -> np.ndarray:
+    """View the cloud as (height, width) records of the used fields: no copy."""
     names = list(found)
     dtype = np.dtype({
         'names': names,
         'formats': [order + DATATYPE_CODES[found[n].datatype] for n in names],
         'offsets': [int(found[n].offset) for n in names],
         'itemsize': point_step})
+    return np.ndarray(shape=(height, width), dtype=dtype, buffer=buffer,
+                      strides=(row_step, point_step))
+
+
+def _read_contacts(found: Mapping[str, Any], buffer: Any, height: int, width: int,
+                   point_step: int, row_step: int, big_endian: bool, frame_id: str,
+                   stamp: Tuple[int, int]) -> ContactCloud:
+    """Copy the contacts out of a checked cloud buffer."""
+    order = '>' if big_endian else '<'
+    n_points = height * width
+    has_grasp_id = 'grasp_id' in found
+    records = None
+    grasp_ids = None
+    if has_grasp_id:
+        records = _records(found, buffer, height, width, point_step, row_step, order)
+        grasp_ids = records['grasp_id'].astype(np.int64).reshape(n_points)
+    # x..normal_z (and friction) in one run of one float type, as packed clouds have them:
+    # one view and one copy read every column.
     block = REQUIRED_FIELDS + (('friction',) if 'friction' in found else ())
     block_run = _run(found, block, order)
-    return _Reading(
-        dtype=dtype, has_grasp_id='grasp_id' in found,
-        points_run=_run(found, ('x', 'y', 'z'), order),
-        normals_run=_run(found, ('normal_x', 'normal_y', 'normal_z'), order),
-        friction_run=_run(found, ('friction',), order),
-        block_run=None if block_run is None else block_run + (len(block),),
-        converts=any(np.dtype(dtype.fields[n][0]) != np.float64 for n in names
-                     if n != 'grasp_id'))
-
-
-def _read_contacts(plan: _Reading, buffer: Any, height: int, width: int, point_step: int,
-                   row_step: int, frame_id: str, stamp: Tuple[int, int]) -> ContactCloud:
-    """Copy the contacts out of a checked cloud buffer."""
-    n_points = height * width
-    records = None
-    if plan.has_grasp_id or plan.block_run is None:
-        records = np.ndarray(shape=(height, width), dtype=plan.dtype, buffer=buffer,
-                             strides=(row_step, point_step))
-    grasp_ids = None
-    if plan.has_grasp_id:
-        grasp_ids = records['grasp_id'].astype(np.int64).reshape(n_points)
-    if plan.block_run is not None:
-        offset, code, size, k = plan.block_run
+    if block_run is not None:
+        offset, code, size = block_run
+        k = len(block)
         # One copy into C-contiguous float64 rows (whatever the cloud's float type and
         # padding): the compiled kernels then see one array layout, and so do the columns
         # copied out of the rows.
         if row_step == width * point_step:
-            block = np.ndarray(shape=(n_points, k), dtype=code, buffer=buffer, offset=offset,
-                               strides=(point_step, size)).astype(np.float64, order='C')
+            rows = np.ndarray(shape=(n_points, k), dtype=code, buffer=buffer, offset=offset,
+                              strides=(point_step, size)).astype(np.float64, order='C')
         else:
-            block = np.ndarray(shape=(height, width, k), dtype=code, buffer=buffer,
-                               offset=offset, strides=(row_step, point_step, size)
-                               ).astype(np.float64, order='C').reshape(n_points, k)
-        return ContactCloud.from_rows(block, frame_id, stamp, grasp_ids)
-    if grasp_ids is None:
+            rows = np.ndarray(shape=(height, width, k), dtype=code, buffer=buffer,
+                              offset=offset, strides=(row_step, point_step, size)
+                              ).astype(np.float64, order='C').reshape(n_points, k)
+        return ContactCloud.from_rows(rows, frame_id, stamp, grasp_ids)
+    if records is None:
+        records = _records(found, buffer, height, width, point_step, row_step, order)
         grasp_ids = np.zeros(n_points, dtype=np.int64)
 
-    def columns(run: Optional[Tuple[int, str, int]], keys: Sequence[str]) -> np.ndarray:
+    def columns(keys: Sequence[str]) -> np.ndarray:
+        # A run of one float type is read through a strided view in one copy.
+        run = _run(found, keys, order)
         if run is not None:
             offset, code, size = run
             view = np.ndarray(shape=(height, width, len(keys)), dtype=code, buffer=buffer,
@@ -323,14 +306,14 @@ def _read_contacts(plan: _Reading, buffer: Any, height: int, width: int, point_s
             out[..., k] = records[key]
         return out.reshape(n_points, len(keys))
 
-    points = columns(plan.points_run, ('x', 'y', 'z'))
-    normals = columns(plan.normals_run, ('normal_x', 'normal_y', 'normal_z'))
+    points = columns(('x', 'y', 'z'))
+    normals = columns(('normal_x', 'normal_y', 'normal_z'))
     friction = None
-    if plan.friction_run is not None:  # a single field is always one run
-        friction = columns(plan.friction_run, ('friction',)).reshape(n_points)
+    if 'friction' in found:
+        friction = columns(('friction',)).reshape(n_points)
     return ContactCloud(points=points, normals=normals, grasp_ids=grasp_ids,
                         friction=friction, frame_id=frame_id, stamp=stamp,
-                        has_grasp_ids=plan.has_grasp_id)
+                        has_grasp_ids=has_grasp_id)
 
 
 def cdr_to_contacts(data: bytes,
@@ -386,11 +369,14 @@ def cdr_to_contacts(data: bytes,
     _check_placement(found, cloud.point_step)
     buffer = cloud.data
     _check_extent(height, width, cloud.point_step, cloud.row_step, len(buffer))
-    plan = _reading(found, cloud.point_step, cloud.is_bigendian)
-    quiet = np.errstate(invalid='ignore') if plan.converts else contextlib.nullcontext()
+    # Only converting a float type (float32, big endian) can raise a floating-point
+    # warning (on a signalling NaN), which is silenced.
+    converts = cloud.is_bigendian or any(
+        DATATYPE_CODES[pf.datatype] != 'f8' for name, pf in found.items() if name != 'grasp_id')
+    quiet = np.errstate(invalid='ignore') if converts else contextlib.nullcontext()
     with quiet:
-        return _read_contacts(plan, buffer, height, width, cloud.point_step, cloud.row_step,
-                              cloud.frame_id, cloud.stamp)
+        return _read_contacts(found, buffer, height, width, cloud.point_step, cloud.row_step,
+                              cloud.is_bigendian, cloud.frame_id, cloud.stamp)
 
 
 def cloud_to_contacts(msg: PointCloud2,

@@ -106,8 +106,10 @@ class QueryEvaluation:
     @property
     def answer_work(self) -> float:
         """Return the estimated work of writing the answer (:data:`ANSWER_WORK_PER_GRASP`)."""
-        grasps = self.outcome.grasps if self.outcome is not None else self._grasps
-        return ANSWER_WORK_PER_GRASP * (len(grasps) if grasps is not None else 1)
+        outcome = self.outcome
+        if outcome is not None and (outcome.error is not None or outcome.result is not None):
+            return ANSWER_WORK_PER_GRASP          # one status, whatever the cloud holds
+        return ANSWER_WORK_PER_GRASP * (len(self._grasps) if self._grasps is not None else 1)
 
     def step(self, budget: float = STEP_WORK) -> bool:
         """
