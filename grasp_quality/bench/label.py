@@ -5,13 +5,15 @@ On the paper's random spheroid grasps (4 contacts, p3, m = 12, mu = 0.5):
 
 * ``label_scaling`` = rate of :func:`grasp_quality.dataset.label` with 2 workers / its rate
   with 1 worker (target >= 1.7 on 2 cores);
-* ``label_overhead`` = time of ``label`` with 1 worker / time of ``evaluate_batch`` in this
-  process on the same grasps (target <= 1.25).  ``label``'s time is the whole call: planning
-  (reading the ids), reading the contacts from Parquet, evaluating, writing the labels,
-  Dask's scheduling; the cluster is started and its workers have loaded the compiled kernels
-  before the clock starts, as the one process of ``evaluate_batch`` has.  ``evaluate_batch``
-  is timed on the arrays in memory, slice by slice (the engine's cost is linear in the
-  grasps; the slices keep this process's memory small), not counting the Parquet read.
+* ``label_overhead`` = time of ``label`` with 1 worker / time of one process doing the same
+  job without Dask, Parquet read and write included (target <= 1.25): pyarrow reads the
+  input a row group (250,000 grasps) at a time, numpy reshapes the columns into (B, 4, 3)
+  arrays, :func:`~grasp_quality.evaluate_batch` evaluates them and pyarrow writes label's
+  columns into one file.  ``label``'s time is the whole call: planning (reading the ids),
+  reading the contacts, evaluating, writing the labels, Dask's scheduling; the cluster is
+  started and its workers have loaded the compiled kernels before the clock starts, as the
+  one process has.  ``engine_overhead`` = ``label``'s time / the one process's
+  ``evaluate_batch`` calls alone is reported beside it.
 
 The input is written once, to a cache directory, and reused by later runs.
 
@@ -35,7 +37,8 @@ import pyarrow.parquet as pq
 
 from ..core import evaluate_batch
 from ..core.random_grasps import spheroid_grasps
-from ..dataset import dask_client, DEFAULT_PARTITION_GRASPS, label
+from ..dataset import dask_client, DEFAULT_PARTITION_GRASPS, label, LabelOptions
+from ..dataset.schema import NORMAL_COLUMNS, POINT_COLUMNS
 
 __all__ = ['LABEL_TARGETS', 'GRASPS', 'bench_input', 'measure_label', 'label_figures',
            'main']
@@ -111,16 +114,47 @@ def _warm_up() -> None:
     evaluate_batch(points, normals, _FRICTION)
 
 
-def _time_reference(grasps: int, seed: int) -> Tuple[float, int]:
-    """Time evaluate_batch on every slice; return (seconds, force-closure grasps)."""
+def _reference_labels(ids: np.ndarray, result: Any, schema: pa.Schema) -> pa.Table:
+    """Build the label table of one row group's results: label's columns, from a BatchResult."""
+    columns = {'grasp_id': ids, 'valid': result.valid, 'error': result.errors,
+               'force_closure': result.force_closure, 'quality': result.quality,
+               'marginal': result.marginal, 'n_contacts': result.n_contacts.astype(np.int32),
+               'q_p3': result.q_p3}
+    return pa.Table.from_arrays([pa.array(columns[name], type=schema.field(name).type)
+                                 for name in schema.names], schema=schema)
+
+
+def _time_reference(source: Path, scratch: Path) -> Tuple[float, float, int]:
+    """
+    Time one process labelling the input: each row group read, evaluated, its labels written.
+
+    Returns (seconds, seconds of the evaluate_batch calls, force-closure grasps).  The
+    script a user would write without Dask: pyarrow reads a row group (250,000 grasps, 4
+    contacts each in order), numpy reshapes its columns into (B, 4, 3) arrays,
+    :func:`evaluate_batch` evaluates them, and pyarrow writes label's columns into one
+    Parquet file.
+    """
     _warm_up()
-    seconds, closure = 0.0, 0
-    for _, points, normals in _slices(grasps, seed):
-        started = time.perf_counter()
-        result = evaluate_batch(points, normals, _FRICTION)
-        seconds += time.perf_counter() - started
-        closure += int(result.force_closure.sum())
-    return seconds, closure
+    schema = LabelOptions.build(friction=_FRICTION).schema()
+    closure, engine_s = 0, 0.0
+    started = time.perf_counter()
+    contacts = pq.ParquetFile(source)
+    with pq.ParquetWriter(scratch / 'reference.parquet', schema) as writer:
+        for group in range(contacts.num_row_groups):
+            table = contacts.read_row_group(group)
+
+            def grid(names: Sequence[str]) -> np.ndarray:
+                return np.stack([table.column(name).to_numpy() for name in names],
+                                axis=-1).reshape(-1, _CONTACTS, 3)
+
+            points, normals = grid(POINT_COLUMNS), grid(NORMAL_COLUMNS)
+            evaluating = time.perf_counter()
+            result = evaluate_batch(points, normals, _FRICTION)
+            engine_s += time.perf_counter() - evaluating
+            ids = table.column('grasp_id').to_numpy()[::_CONTACTS]
+            writer.write_table(_reference_labels(ids, result, schema))
+            closure += int(result.force_closure.sum())
+    return time.perf_counter() - started, engine_s, closure
 
 
 def _time_label(source: Path, workers: int, partition_grasps: int,
@@ -175,13 +209,15 @@ def measure_label(grasps: int = GRASPS, seed: int = 2015,
         partition_grasps = max(1, min(DEFAULT_PARTITION_GRASPS, grasps // 8))
     progress(f'label: the input, {grasps:,} spheroid grasps (written once, then reused)')
     source = bench_input(grasps, seed, directory)
-    progress('label: evaluate_batch in this process')
-    reference_s, closure = _time_reference(grasps, seed)
+    with tempfile.TemporaryDirectory(prefix='gq-label-bench-') as scratch:
+        progress('label: evaluate_batch in this process')
+        reference_s, engine_s, closure = _time_reference(source, Path(scratch))
     report: Dict[str, Any] = {
         'parameters': {'grasps': grasps, 'seed': seed, 'contacts': _CONTACTS,
                        'method': 'p3', 'cone_edges': 12, 'friction': _FRICTION,
                        'partition_grasps': partition_grasps},
-        'reference': {'seconds': reference_s, 'grasps_per_s': grasps / reference_s}}
+        'reference': {'seconds': reference_s, 'grasps_per_s': grasps / reference_s,
+                      'evaluate_batch_seconds': engine_s}}
     with tempfile.TemporaryDirectory(prefix='gq-label-bench-') as scratch:
         for workers in (1, 2):
             progress(f'label: {workers} worker(s)')
@@ -190,6 +226,7 @@ def measure_label(grasps: int = GRASPS, seed: int = 2015,
     report['label_scaling'] = (report['workers_2']['grasps_per_s']
                                / report['workers_1']['grasps_per_s'])
     report['label_overhead'] = report['workers_1']['seconds'] / reference_s
+    report['engine_overhead'] = report['workers_1']['seconds'] / engine_s
     report['force_closure_agrees'] = all(report[f'workers_{w}']['force_closure'] == closure
                                          for w in (1, 2))
     return report
@@ -209,7 +246,8 @@ def markdown_rows(report: Dict[str, Any]) -> List[str]:
         run = report[f'workers_{workers}']
         rows.append(f"| `label`, {workers} worker(s), {report['parameters']['grasps']:,} grasps"
                     f" (Parquet in and out) | {run['grasps_per_s']:,.0f} grasps/s | "
-                    f"`evaluate_batch` {reference['grasps_per_s']:,.0f} grasps/s | "
+                    'one process (Parquet in, `evaluate_batch`, Parquet out) '
+                    f"{reference['grasps_per_s']:,.0f} grasps/s | "
                     f"{reference['seconds'] / run['seconds']:.2f}x |")
     return rows
 
