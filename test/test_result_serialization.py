@@ -1,5 +1,6 @@
 """The result writer and reader: bytes rclpy reads, results read back, MACs that hold."""
 
+import dataclasses
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -11,7 +12,7 @@ from grasp_quality.ros.answer_auth import (AnswerAuthenticationError, AUTH_STATU
                                            read_key_file, sign_result, verify_result)
 from grasp_quality.ros.cdr import CdrError
 from grasp_quality.ros.diagnostic_cdr import read_diagnostic_array
-from grasp_quality.ros.result_message import (cdr_to_batch, cdr_to_statuses,
+from grasp_quality.ros.result_message import (cdr_to_batch, cdr_to_result, cdr_to_statuses,
                                               query_error_to_cdr, QueryError, results_to_cdr)
 from grasp_quality.ros.result_reader import GraspMismatchError
 from hypothesis import given, HealthCheck, settings, strategies as st
@@ -187,6 +188,22 @@ def test_the_batch_read_column_wise_is_the_statuses_results(sent, seed):
                                   method if results else '', sent)
 
 
+@settings(max_examples=80, suppress_health_check=[HealthCheck.too_slow])
+@given(sent=sent_results(), grasp_id=st.integers(-2 ** 31, 2 ** 31 - 1))
+def test_the_one_result_read_from_the_columns_is_the_statuses_result(sent, grasp_id):
+    _, results = sent
+    for result in results:
+        data = results_to_cdr([result], [grasp_id], (1, 2), 'cup')
+        stamp, frame_id, back = cdr_to_result(data)
+        expected = cdr_to_statuses(data)[2][0].result
+        assert (stamp, frame_id) == ((1, 2), 'cup')
+        for field in dataclasses.fields(GraspResult):
+            assert _same(getattr(back, field.name), getattr(expected, field.name)), field.name
+    if len(results) != 1:
+        with pytest.raises(GraspMismatchError, match=f'got {len(results)}'):
+            cdr_to_result(results_to_cdr(results, range(len(results)), (1, 2), 'cup'))
+
+
 @settings(max_examples=60)
 @given(values=st.lists(FLOATS, min_size=1, max_size=12), seed=st.integers(0, 2 ** 32 - 1))
 def test_floats_are_written_as_python_repr(values, seed):
@@ -322,9 +339,10 @@ def test_query_error_reads_back_as_one_query_status():
     assert status.is_query_error and status.grasp_id is None and status.level == 2
     assert status.message == 'invalid input: no points'
     assert status.values['method'] == 'p4' and status.values['error'] == 'no points'
-    with pytest.raises(QueryError, match='no points') as raised:
-        cdr_to_batch(data)
-    assert raised.value.status == status and raised.value.stamp == (3, 4)
+    for read in (cdr_to_batch, cdr_to_result):
+        with pytest.raises(QueryError, match='no points') as raised:
+            read(data)
+        assert raised.value.status == status and raised.value.stamp == (3, 4)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -36,7 +36,7 @@ raises :class:`~.answer_auth.AnswerAuthenticationError`.
 import itertools
 import json
 import time
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 import uuid
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -59,7 +59,7 @@ from .cdr import write_point_cloud2
 from .client_errors import (ClientTimeoutError, ForeignPublisherError, NodeNotFoundError,
                             ResponseError, ResultTimeoutError)
 from .contact_cloud import contacts_to_cdr, grasps_to_cdr
-from .result_message import cdr_to_batch, cdr_to_statuses, results_to_cdr
+from .result_message import cdr_to_batch, cdr_to_result, cdr_to_statuses, results_to_cdr
 from .result_reader import GraspMismatchError
 from .result_status import GraspStatus, QueryError
 from .spinning import spin_until_done
@@ -294,6 +294,19 @@ class GraspQualityClient:
         return data if raw else deserialize_message(data, DiagnosticArray)
 
     @staticmethod
+    def _read(read: Callable[[bytes], Any], data: bytes) -> Any:
+        """Read an answer with ``read``: a QueryError as it is, any other a ResponseError."""
+        try:
+            return read(data)
+        except QueryError:
+            raise
+        except GraspMismatchError as error:
+            raise ResponseError(str(error)) from None
+        except ValueError as error:
+            raise ResponseError(f'the node sent a result that cannot be read: {error}') \
+                from error
+
+    @staticmethod
     def _statuses(data: bytes) -> List[GraspStatus]:
         """Read a result's bytes; a query-level error raises QueryError."""
         try:
@@ -390,10 +403,7 @@ class GraspQualityClient:
         stamp = self._new_stamp()
         query = contacts_to_cdr(pts, normals, grasp_ids=ids, friction=friction,
                                 frame_id=frame_id, stamp=stamp, dtype=self.dtype)
-        statuses = self._statuses(self._answer(query, stamp, str(frame_id), timeout))
-        if len(statuses) != 1:
-            raise ResponseError(f'expected one result for one grasp, got {len(statuses)}')
-        return statuses[0].result
+        return self._read(cdr_to_result, self._answer(query, stamp, str(frame_id), timeout))[2]
 
     def evaluate_batch(self, points: Any, normals: Any, friction: Any = None,
                        grasp_ids: Any = None, frame_id: str = 'object',
@@ -461,15 +471,7 @@ class GraspQualityClient:
         query = grasps_to_cdr(points, normals, friction=friction, grasp_ids=ids,
                               frame_id=frame_id, stamp=stamp, dtype=self.dtype)
         data = self._answer(query, stamp, str(frame_id), timeout)
-        try:
-            return cdr_to_batch(data, ids)[3]
-        except QueryError:
-            raise
-        except GraspMismatchError as error:
-            raise ResponseError(str(error)) from None
-        except ValueError as error:
-            raise ResponseError(f'the node sent a result that cannot be read: {error}') \
-                from error
+        return self._read(lambda answer: cdr_to_batch(answer, ids), data)[3]
 
     # Services --------------------------------------------------------------------------
 

@@ -28,7 +28,8 @@ from std_msgs.msg import Header
 
 from .diagnostic_cdr import Column, write_diagnostic_array, write_diagnostic_array_slices
 from .header import stamp_to_tuple
-from .result_reader import cdr_to_batch, cdr_to_statuses, diagnostic_array_to_statuses
+from .result_reader import (cdr_to_batch, cdr_to_result, cdr_to_statuses,
+                            diagnostic_array_to_statuses)
 from .result_status import (FORCE_CLOSURE_PREFIX, GRASP_STATUS_PREFIX, GraspStatus,
                             INVALID_PREFIX, MEASURE_KEYS, NOT_FORCE_CLOSURE_PREFIX,
                             QUERY_STATUS_NAME, QueryError, VALUE_KEYS, VALUE_LABELS)
@@ -37,7 +38,7 @@ from ..core.results import BatchResult, GraspResult
 __all__ = [
     'GraspStatus', 'QueryError', 'GRASP_STATUS_PREFIX', 'QUERY_STATUS_NAME', 'VALUE_KEYS',
     'results_to_cdr', 'query_error_to_cdr', 'query_error_to_diagnostic_array',
-    'results_to_diagnostic_array', 'cdr_to_statuses', 'cdr_to_batch',
+    'results_to_diagnostic_array', 'cdr_to_statuses', 'cdr_to_batch', 'cdr_to_result',
     'diagnostic_array_to_statuses', 'STATUS_SLICE',
 ]
 
@@ -94,27 +95,33 @@ def _result_columns(results: ResultsLike, start: int, stop: int) -> Dict[str, An
                                 for v, ok in zip(column[span].tolist(), valid)]
         return columns
     chosen = list(results[start:stop])
-    valid = [r.error is None for r in chosen]
+    measures = tuple(key for key in MEASURE_KEYS
+                     if any(getattr(r, key) is not None for r in chosen))
+    rows = [_result_row(r, measures) for r in chosen]
+    names = _ROW_COLUMNS + measures
+    if not rows:
+        return {name: [] for name in names}
+    return dict(zip(names, map(list, zip(*rows))))
 
-    def floats(name: str) -> List[Optional[float]]:
-        values = [getattr(r, name) for r in chosen]
-        return [None if v is None else float(v) for v in values]
 
-    columns = {name: floats(name) for name in _FLOAT_COLUMNS}
-    columns['quality'] = [v if ok else None for v, ok in zip(columns['quality'], valid)]
-    columns.update(
-        valid=valid, method=[r.method for r in chosen],
-        force_closure=[bool(r.force_closure) for r in chosen],
-        marginal=[bool(r.marginal) for r in chosen],
-        n_contacts=[int(r.n_contacts) for r in chosen], friction=[r.friction for r in chosen],
-        cone_edges=[int(r.cone_edges) for r in chosen],
-        eval_time_us=[float(r.eval_time_us) for r in chosen], error=[r.error for r in chosen],
-        reason=[r.reasons.get(r.method, '') for r in chosen])
-    for key in MEASURE_KEYS:
-        values = floats(key)
-        if any(v is not None for v in values):
-            columns[key] = [v if ok else None for v, ok in zip(values, valid)]
-    return columns
+# The columns of :func:`_result_row`, in its order.
+_ROW_COLUMNS = _FLOAT_COLUMNS + ('valid', 'method', 'force_closure', 'marginal', 'n_contacts',
+                                 'friction', 'cone_edges', 'eval_time_us', 'error', 'reason')
+
+
+def _number(value: Any) -> Optional[float]:
+    return None if value is None else float(value)
+
+
+def _result_row(result: GraspResult, measures: Tuple[str, ...]) -> Tuple:
+    """Return one result's values in :data:`_ROW_COLUMNS` order, then its ``measures``."""
+    valid = result.error is None
+    return ((_number(result.quality) if valid else None, _number(result.q_p3),
+             _number(result.q_p4), _number(result.epsilon), _number(result.margin), valid,
+             result.method, bool(result.force_closure), bool(result.marginal),
+             int(result.n_contacts), result.friction, int(result.cone_edges),
+             float(result.eval_time_us), result.error, result.reasons.get(result.method, ''))
+            + tuple(_number(getattr(result, key)) if valid else None for key in measures))
 
 
 def _messages(columns: Dict[str, Any]) -> List[str]:

@@ -1,7 +1,7 @@
 """
 The result reader: a query's answer bytes to statuses, or to one BatchResult, column-wise.
 
-One reader with two ends.  :func:`~.diagnostic_cdr.scan_diagnostic_array` finds every
+One reader with three ends.  :func:`~.diagnostic_cdr.scan_diagnostic_array` finds every
 string of the answer once (checking bounds, terminators and UTF-8); a second compiled pass
 finds each status' value of each of the node's keys, compares the booleans as bytes and
 gathers the distinct number texts (a text equal to the one above it, or a method's value
@@ -9,9 +9,11 @@ equal to the quality beside it, once) into one fixed-width byte array that numpy
 at once (it parses ``repr`` floats, ``'inf'`` and ``'nan'``).  From those columns
 
 * :func:`cdr_to_statuses` builds a :class:`~.result_status.GraspStatus` per status (the
-  general end: any keys, query-level errors, statuses read one by one), and
+  general end: any keys, query-level errors, statuses read one by one),
 * :func:`cdr_to_batch` builds a :class:`~grasp_quality.core.BatchResult` directly (what
-  ``GraspQualityClient.evaluate_batch`` returns: no Python object per value).
+  ``GraspQualityClient.evaluate_batch`` returns: no Python object per value), and
+* :func:`cdr_to_result` builds the one GraspResult of a one-grasp query's answer (what
+  ``GraspQualityClient.evaluate`` returns: no status and no dictionary of values).
 
 Statuses named neither ``grasp_quality/grasp/<id>`` nor ``grasp_quality/query`` (the MAC
 of :func:`~.answer_auth.sign_result`, say) are skipped.  A number's text is at most
@@ -30,10 +32,10 @@ from .diagnostic_cdr import scan_diagnostic_array
 from .result_status import (GRASP_STATUS_PREFIX, GraspStatus, MARGINAL_NOT_CLOSURE_TEXT,
                             MEASURE_KEYS, NOT_CLOSURE_TEXT, QUERY_STATUS_NAME, QueryError,
                             VALUE_KEYS)
-from ..core.results import BatchResult
+from ..core.results import BatchResult, GraspResult
 
-__all__ = ['cdr_to_statuses', 'cdr_to_batch', 'diagnostic_array_to_statuses',
-           'GraspMismatchError', 'MAX_NUMBER_TEXT']
+__all__ = ['cdr_to_statuses', 'cdr_to_batch', 'cdr_to_result',
+           'diagnostic_array_to_statuses', 'GraspMismatchError', 'MAX_NUMBER_TEXT']
 
 
 class GraspMismatchError(ValueError):
@@ -419,6 +421,47 @@ class _Answer:
             out[index] = pairs
         return out
 
+    def result(self, row: int) -> GraspResult:
+        """
+        Return one status as a GraspResult, from the columns: ``statuses()[row].result``.
+
+        Reads only the keys a result carries, straight from the parsed columns.
+        """
+        raw, starts, lengths = self.scanned.data, self.starts[row], self.lengths[row]
+        floats = self.float_values.tolist()
+        ints = self.int_values.tolist()
+        number = dict(zip(_FLOAT_KEYS, [floats[i] if i >= 0 else None
+                                        for i in self.float_index[row].tolist()]))
+        integer = dict(zip(_INT_KEYS, [ints[i] if i >= 0 else None
+                                       for i in self.int_index[row].tolist()]))
+
+        def text(key: str) -> Optional[str]:
+            column = _KEY_INDEX[key]
+            start, length = int(starts[column]), int(lengths[column])
+            return raw[start:start + length].decode() if length else None
+
+        method = text('method') or ''
+        error = text('error')
+        force_closure, marginal = (flag == 1 for flag in self._booleans[row].tolist())
+        friction = self.friction()[row] if self.listed[row] else number['friction']
+        reason = ''
+        reason_start = int(self.reason_starts[row])
+        if reason_start >= 0:
+            message_start, message_length = self.scanned.texts[self.kept[row], 1].tolist()
+            reason = raw[reason_start:message_start + message_length].decode()
+        quality = number['quality']
+        return GraspResult(
+            method=method, force_closure=force_closure,
+            quality=math.nan if quality is None else quality, marginal=marginal,
+            verdicts={} if error is not None or not method else {method: force_closure},
+            reasons={method: reason} if reason else {}, q_p3=number['q_p3'],
+            q_p4=number['q_p4'], margin=number['margin'], epsilon=number['epsilon'],
+            n_contacts=integer['n_contacts'] or 0,
+            friction=math.nan if friction is None else friction,
+            cone_edges=integer['cone_edges'] or 0,
+            eval_time_us=float(number['eval_time_us'] or 0.0), error=error,
+            **{key: number[key] for key in MEASURE_KEYS})
+
     def statuses(self) -> List[GraspStatus]:
         keys, columns = self.values()
         scanned, raw = self.scanned, self.scanned.data
@@ -474,6 +517,50 @@ def cdr_to_statuses(data: bytes) -> Tuple[Tuple[int, int], str, List[GraspStatus
     return answer.scanned.stamp, answer.scanned.frame_id, answer.statuses()
 
 
+def cdr_to_result(data: bytes) -> Tuple[Tuple[int, int], str, GraspResult]:
+    """
+    Read the answer to a query of one grasp: its one status as a GraspResult.
+
+    Parameters
+    ----------
+    data : bytes-like
+        The CDR bytes received on ``~/result``.
+
+    Returns
+    -------
+    stamp : (int, int)
+        The header stamp.
+    frame_id : str
+        The header frame id.
+    result : GraspResult
+        What ``cdr_to_statuses(data)[2][0].result`` is.
+
+    Raises
+    ------
+    QueryError
+        The answer is a query-level error (the node could not use the cloud).
+    GraspMismatchError
+        The answer holds other than one grasp status.
+    ValueError
+        As :func:`cdr_to_statuses`.
+
+    """
+    answer = _Answer(data)
+    stamp = answer.scanned.stamp
+    _raise_query_error(answer, stamp)
+    if len(answer) != 1:
+        raise GraspMismatchError(f'expected one result for one grasp, got {len(answer)}')
+    return stamp, answer.scanned.frame_id, answer.result(0)
+
+
+def _raise_query_error(answer: _Answer, stamp: Tuple[int, int]) -> None:
+    """Raise the QueryError of an answer that holds a query-level error status."""
+    if answer.is_query.any():
+        index = int(np.flatnonzero(answer.is_query)[0])
+        status = answer.statuses()[index]
+        raise QueryError(str(status.values.get('error') or status.message), status, stamp)
+
+
 def diagnostic_array_to_statuses(msg: DiagnosticArray) -> List[GraspStatus]:
     """Read a result message object back: :func:`cdr_to_statuses` of its bytes."""
     return cdr_to_statuses(serialize_message(msg))[2]
@@ -520,10 +607,7 @@ def cdr_to_batch(data: bytes, grasp_ids: Optional[Sequence[int]] = None) -> Tupl
     """
     answer = _Answer(data)
     stamp = answer.scanned.stamp
-    if answer.is_query.any():
-        index = int(np.flatnonzero(answer.is_query)[0])
-        status = answer.statuses()[index]
-        raise QueryError(str(status.values.get('error') or status.message), status, stamp)
+    _raise_query_error(answer, stamp)
     ids = answer.grasp_ids()
     order = np.arange(len(answer))
     if grasp_ids is not None:
