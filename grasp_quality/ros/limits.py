@@ -180,7 +180,7 @@ def grasp_work(counts: np.ndarray, methods: Tuple[str, ...], cone_edges: int,
     """
     counts = np.asarray(counts, dtype=np.float64)
     wrenches = counts * cone_edges
-    work = np.zeros_like(wrenches)
+    work = np.zeros(wrenches.shape)
     for method in methods:
         if method == 'epsilon':
             work += EPSILON_WORK * max(1.0, cone_edges / 12.0) ** 1.5 * wrenches * wrenches
@@ -191,7 +191,7 @@ def grasp_work(counts: np.ndarray, methods: Tuple[str, ...], cone_edges: int,
         if method == 'p4':
             cost *= np.maximum(counts / 2.0, 1.0)
         work += cost
-    if measures != NO_MEASURES:
+    if measures.samples or measures.min_friction or measures.task_force:
         work += measures.work(counts, methods, cone_edges)
     return work
 
