@@ -21,7 +21,7 @@ level byte, name, message, hardware_id and a sequence of key/value pairs.
 """
 
 import struct
-from typing import Any, Dict, Iterable, List, NamedTuple, Sequence, Tuple, Union
+from typing import Any, Iterable, List, NamedTuple, Sequence, Tuple, Union
 
 import numba
 import numpy as np
@@ -298,25 +298,24 @@ def _put_u32(out: np.ndarray, at: int, value: int) -> None:
 
 
 @numba.njit(cache=True, nogil=True)
-def _lay_out(blob: np.ndarray, source: np.ndarray, per_status: np.ndarray, levels: np.ndarray,
+def _lay_out(blob: np.ndarray, per_status: np.ndarray, levels: np.ndarray,
              end: int) -> Tuple[np.ndarray, int, int]:
     """
     Lay out statuses whose strings are name, message, hardware_id, key, value, key, ....
 
-    ``blob`` holds the distinct columns' texts, NUL-separated, column after column: a
-    column of ``per_status`` texts or of one text for all.  String ``c`` of a status is a
-    text of distinct column ``source[c]``.  ``end`` is where the bytes before end, modulo
-    4.  Returns the bytes, where they end (modulo 4), and the texts found in ``blob`` (-1
-    if not as many as the columns need: a text held a NUL).
+    ``blob`` holds the columns' texts, NUL-separated, column after column: string ``c`` of
+    every status is a text of column ``c``, which has one text per status where
+    ``per_status[c]``, else one for all.  ``end`` is where the bytes before end, modulo 4.
+    Returns the bytes, where they end (modulo 4), and the texts found in ``blob`` (not as
+    many as the columns need if a text held a NUL).
     """
     count = levels.size
-    strings = source.size
-    distinct = per_status.size
-    first = np.zeros(distinct + 1, np.int64)
-    for column in range(distinct):
+    strings = per_status.size
+    first = np.zeros(strings + 1, np.int64)
+    for column in range(strings):
         first[column + 1] = first[column] + (count if per_status[column] else 1)
-    starts = np.empty(first[distinct], np.int64)
-    lengths = np.empty(first[distinct], np.int64)
+    starts = np.empty(first[strings], np.int64)
+    lengths = np.empty(first[strings], np.int64)
     piece, start = 0, 0
     for at in range(blob.size + 1):
         if at == blob.size or blob[at] == 0:
@@ -334,8 +333,7 @@ def _lay_out(blob: np.ndarray, source: np.ndarray, per_status: np.ndarray, level
         for string in range(strings):
             if string == 3:
                 position += (-position & 3) + 4
-            column = source[string]
-            text = first[column] + (status if per_status[column] else 0)
+            text = first[string] + (status if per_status[string] else 0)
             position += (-position & 3) + 4 + lengths[text] + 1
         if strings == 3:
             position += (-position & 3) + 4
@@ -350,8 +348,7 @@ def _lay_out(blob: np.ndarray, source: np.ndarray, per_status: np.ndarray, level
                 _put_u32(out, at, pairs)
                 at += 4
             at += -(at + end) & 3
-            column = source[string]
-            text = first[column] + (status if per_status[column] else 0)
+            text = first[string] + (status if per_status[string] else 0)
             length = lengths[text]
             _put_u32(out, at, length + 1)
             at += 4
@@ -368,29 +365,21 @@ def _lay_out(blob: np.ndarray, source: np.ndarray, per_status: np.ndarray, level
 
 def _statuses_bytes(levels: Sequence[int], columns: Sequence[Column],
                     end: int) -> Tuple[memoryview, int]:
-    """Lay out statuses given column by column; a column object given twice is joined once."""
+    """Lay out statuses given column by column (a ``str`` column: one text for all)."""
     count = len(levels)
     texts: List[str] = []
-    seen: Dict[int, int] = {}
-    source = np.empty(len(columns), np.int64)
-    per_status: List[bool] = []
+    per_status = bytearray(len(columns))
     for index, column in enumerate(columns):
-        known = seen.get(id(column))
-        if known is None:
-            known = seen[id(column)] = len(per_status)
-            if isinstance(column, str):
-                texts.append(column)
-                per_status.append(False)
-            else:
-                if len(column) != count:
-                    raise ValueError(f'{count} levels and a column of {len(column)} texts '
-                                     'do not fit')
-                texts.extend(column)
-                per_status.append(True)
-        source[index] = known
+        if isinstance(column, str):
+            texts.append(column)
+            continue
+        if len(column) != count:
+            raise ValueError(f'{count} levels and a column of {len(column)} texts do not fit')
+        texts.extend(column)
+        per_status[index] = 1
     blob = '\x00'.join(texts).encode('utf-8')
-    out, end, found = _lay_out(np.frombuffer(blob, dtype=np.uint8), source,
-                               np.array(per_status, dtype=np.bool_),
+    out, end, found = _lay_out(np.frombuffer(blob, dtype=np.uint8),
+                               np.frombuffer(per_status, dtype=np.bool_),
                                np.frombuffer(bytes(levels), dtype=np.uint8), end)
     if found != len(texts):
         raise ValueError(f'{found - len(texts)} NUL characters in the texts: a CDR string '
@@ -425,8 +414,7 @@ def write_diagnostic_array_slices(
         Statuses in all slices together.
     slices : iterable of (levels, columns)
         Consecutive statuses: their levels (0 to 255) and ``3 + 2 K`` columns, each a
-        sequence of one text per status or one ``str`` for all (a column object that
-        appears twice is encoded once).
+        sequence of one text per status or one ``str`` for all.
 
     Returns
     -------
