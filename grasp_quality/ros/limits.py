@@ -14,7 +14,8 @@ one ERROR status for the whole query.
 """
 
 from dataclasses import dataclass
-from typing import Any, Mapping, Optional, Tuple
+import numbers
+from typing import Any, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
@@ -152,15 +153,15 @@ class MeasureWork:
 NO_MEASURES = MeasureWork()
 
 
-def grasp_work(counts: np.ndarray, methods: Tuple[str, ...], cone_edges: int,
-               measures: MeasureWork = NO_MEASURES) -> np.ndarray:
+def grasp_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_edges: int,
+               measures: MeasureWork = NO_MEASURES) -> Union[float, np.ndarray]:
     """
     Estimate the work of evaluating each grasp of the given sizes.
 
     Parameters
     ----------
-    counts : (G,) ndarray of int
-        Contacts of each grasp.
+    counts : int or (G,) ndarray of int
+        Contacts of each grasp (an int: one grasp, and a number back).
     methods : tuple of str
         The methods computed.
     cone_edges : int
@@ -170,7 +171,7 @@ def grasp_work(counts: np.ndarray, methods: Tuple[str, ...], cone_edges: int,
 
     Returns
     -------
-    (G,) ndarray of float
+    float or (G,) ndarray of float
         For each grasp, the sum over the methods of :data:`WORK_PER_WRENCH` times
         n * cone_edges (p3 and p4 also times max(1, n * cone_edges / :data:`FACTORED_COLUMNS`),
         p4 also times max(n / 2, 1)), plus :data:`EPSILON_WORK` * (n * cone_edges) ** 2 *
@@ -178,25 +179,29 @@ def grasp_work(counts: np.ndarray, methods: Tuple[str, ...], cone_edges: int,
         machine.
 
     """
-    counts = np.asarray(counts, dtype=np.float64)
+    # Operators and np.maximum only, so that one grasp is numpy scalars, not arrays (a
+    # one-grasp query checks its work on every call).
+    if not isinstance(counts, numbers.Integral):
+        counts = np.asarray(counts, dtype=np.float64)
     wrenches = counts * cone_edges
-    work = np.zeros(wrenches.shape)
+    work = 0.0 * wrenches
     for method in methods:
         if method == 'epsilon':
-            work += EPSILON_WORK * max(1.0, cone_edges / 12.0) ** 1.5 * wrenches * wrenches
+            work = work + (EPSILON_WORK * max(1.0, cone_edges / 12.0) ** 1.5
+                           * wrenches * wrenches)
             continue
         cost = WORK_PER_WRENCH[method] * wrenches
         if method in ('p3', 'p4'):
-            cost *= np.maximum(wrenches / FACTORED_COLUMNS, 1.0)
+            cost = cost * np.maximum(wrenches / FACTORED_COLUMNS, 1.0)
         if method == 'p4':
-            cost *= np.maximum(counts / 2.0, 1.0)
-        work += cost
+            cost = cost * np.maximum(counts / 2.0, 1.0)
+        work = work + cost
     if measures.samples or measures.min_friction or measures.task_force:
-        work += measures.work(counts, methods, cone_edges)
-    return work
+        work = work + measures.work(counts, methods, cone_edges)
+    return work if isinstance(work, np.ndarray) else float(work)
 
 
-def query_work(counts: np.ndarray, methods: Tuple[str, ...], cone_edges: int,
+def query_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_edges: int,
                measures: MeasureWork = NO_MEASURES) -> float:
     """
     Estimate the work of evaluating grasps of the given sizes (compared with ``max_work``).
@@ -207,7 +212,8 @@ def query_work(counts: np.ndarray, methods: Tuple[str, ...], cone_edges: int,
         The sum of :func:`grasp_work` over the grasps.
 
     """
-    return float(grasp_work(counts, methods, cone_edges, measures).sum())
+    work = grasp_work(counts, methods, cone_edges, measures)
+    return float(work.sum()) if isinstance(work, np.ndarray) else work
 
 
 def grasp_refusal(n_contacts: int, limits: QueryLimits, methods: Tuple[str, ...],
@@ -239,8 +245,9 @@ def grasp_refusal(n_contacts: int, limits: QueryLimits, methods: Tuple[str, ...]
     return None
 
 
-def query_refusal(counts: np.ndarray, limits: QueryLimits, methods: Tuple[str, ...],
-                  cone_edges: int, measures: MeasureWork = NO_MEASURES) -> Optional[str]:
+def query_refusal(counts: Union[int, np.ndarray], limits: QueryLimits,
+                  methods: Tuple[str, ...], cone_edges: int,
+                  measures: MeasureWork = NO_MEASURES) -> Optional[str]:
     """
     Tell why grasps of the given sizes are, together, over ``max_query_work``, if they are.
 
@@ -253,7 +260,7 @@ def query_refusal(counts: np.ndarray, limits: QueryLimits, methods: Tuple[str, .
     """
     work = query_work(counts, methods, cone_edges, measures)
     if work > limits.max_work:
-        return (f'query too costly: estimated work {work:.4g} ({len(counts)} grasps, '
-                f"{int(counts.sum())} contacts, {'+'.join(methods)}{measures.describe()}, "
+        return (f'query too costly: estimated work {work:.4g} ({np.size(counts)} grasps, '
+                f"{int(np.sum(counts))} contacts, {'+'.join(methods)}{measures.describe()}, "
                 f'{cone_edges} cone edges) is more than max_query_work = {limits.max_work}')
     return None

@@ -176,7 +176,7 @@ class QueryEvaluation:
         if not cloud.has_grasp_ids:        # one grasp, a planner's single query
             n_contacts = len(cloud)
             why = (grasp_refusal(n_contacts, *checks)
-                   or query_refusal(np.array([n_contacts]), *checks))
+                   or query_refusal(n_contacts, *checks))
             if why is None:
                 friction = settings.friction if cloud.friction is None else cloud.friction
                 result = settings.evaluator.evaluate_one(cloud.points, cloud.normals, friction)
