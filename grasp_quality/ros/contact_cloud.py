@@ -195,25 +195,23 @@ def _check_fields(fields: Sequence[Any]) -> Dict[str, Any]:
 
 def _check_placement(fields: Mapping[str, Any], point_step: int) -> None:
     """Check that the used fields fit in ``point_step`` and do not overlap."""
-    sizes = {name: DATATYPE_SIZES[pf.datatype] for name, pf in fields.items()}
-    needed = sum(sizes.values())
+    placed = sorted([(pf.offset, name, DATATYPE_SIZES[pf.datatype])
+                     for name, pf in fields.items()])
+    needed = sum([size for _, _, size in placed])
     if point_step < needed:
         raise CloudFormatError(
             f'point_step {point_step} is smaller than the {needed} bytes the fields '
             f"{', '.join(fields)} need")
-    placed = sorted(fields.items(), key=lambda item: (item[1].offset, item[0]))
-    for name, pf in placed:
-        end = pf.offset + sizes[name]
-        if end > point_step:
+    for offset, name, size in placed:
+        if offset + size > point_step:
             raise CloudFormatError(
-                f"field '{name}' (offset {pf.offset}, {sizes[name]} bytes) ends at byte "
-                f'{end}, beyond point_step {point_step}')
-    for (name_a, pf_a), (name_b, pf_b) in zip(placed, placed[1:]):
-        end_a = pf_a.offset + sizes[name_a]
-        if pf_b.offset < end_a:
+                f"field '{name}' (offset {offset}, {size} bytes) ends at byte "
+                f'{offset + size}, beyond point_step {point_step}')
+    for (offset_a, name_a, size_a), (offset_b, name_b, size_b) in zip(placed, placed[1:]):
+        if offset_b < offset_a + size_a:
             raise CloudFormatError(
-                f"fields '{name_a}' (bytes {pf_a.offset}-{end_a - 1}) and '{name_b}' "
-                f'(bytes {pf_b.offset}-{pf_b.offset + sizes[name_b] - 1}) overlap')
+                f"fields '{name_a}' (bytes {offset_a}-{offset_a + size_a - 1}) and '{name_b}' "
+                f'(bytes {offset_b}-{offset_b + size_b - 1}) overlap')
 
 
 def _check_extent(height: int, width: int, point_step: int, row_step: int,
