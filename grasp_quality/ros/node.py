@@ -65,7 +65,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -103,12 +102,6 @@ SPIN_PERIOD_S = 0.1
 DRAIN_SPINS = 5
 #: Estimated work (limits units) of the ``~/evaluate`` JSON of one grasp (25,000: 0.9 s).
 JSON_WORK_PER_GRASP = 360.0
-#: The QoS event handlers of the node's topics: none.  rclpy polls each handler on every
-#: pass of the executor, a query's included (the default two per topic made an idle pass
-#: 193 us against 123 us with none); a peer whose QoS or type does not match is warned
-#: about by its own node's default handlers.
-NO_PUBLISHER_EVENTS = PublisherEventCallbacks(use_default_callbacks=False)
-NO_SUBSCRIPTION_EVENTS = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 class GraspQualityNode(Node):
@@ -154,25 +147,20 @@ class GraspQualityNode(Node):
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._result_publisher = self.create_publisher(
-            DiagnosticArray, '~/result', qos, event_callbacks=NO_PUBLISHER_EVENTS)
+        self._result_publisher = self.create_publisher(DiagnosticArray, '~/result', qos)
         # Queries wait here in arrival order and are worked through in steps, one step per
         # call of the guard's callback, other callbacks between them.
         self._queries = QueryQueue(depth, self._answer_bytes, self._publish,
                                    lambda: self._work_guard.trigger(), self._clock_ns,
                                    self._on_answer_error)
         self._work_guard = self.create_guard_condition(self._work)
-        self._marker_publisher = self.create_publisher(
-            MarkerArray, '~/markers', qos, event_callbacks=NO_PUBLISHER_EVENTS)
-        self._parameters_publisher = self.create_publisher(
-            String, '~/parameters', latched, event_callbacks=NO_PUBLISHER_EVENTS)
-        self._health_publisher = self.create_publisher(
-            DiagnosticArray, '/diagnostics', 10, event_callbacks=NO_PUBLISHER_EVENTS)
+        self._marker_publisher = self.create_publisher(MarkerArray, '~/markers', qos)
+        self._parameters_publisher = self.create_publisher(String, '~/parameters', latched)
+        self._health_publisher = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # Raw bytes: the message is decoded here, so a malformed one is an answered query,
         # and the exact bytes received stay available for recording.
-        self._contacts = self.create_subscription(
-            PointCloud2, '~/contacts', self._on_contacts, qos, raw=True,
-            event_callbacks=NO_SUBSCRIPTION_EVENTS)
+        self._contacts = self.create_subscription(PointCloud2, '~/contacts',
+                                                  self._on_contacts, qos, raw=True)
         # A call that waits for a re-evaluation holds its callback group until answered: a
         # group of its own keeps the node's other callbacks (the steps among them) running.
         self._service = self.create_service(Trigger, '~/evaluate', self._on_evaluate,
@@ -231,9 +219,9 @@ class GraspQualityNode(Node):
             return
         self._recorder = recorder
         # As ros2 bag record does: the events' bytes, received like any other subscriber's.
-        self._events = self.create_subscription(
-            Trigger.Event, self._event_topic, self._on_service_event,
-            self._service.qos_profile, raw=True, event_callbacks=NO_SUBSCRIPTION_EVENTS)
+        self._events = self.create_subscription(Trigger.Event, self._event_topic,
+                                                self._on_service_event,
+                                                self._service.qos_profile, raw=True)
         path_note = '' if writer.path == os.path.abspath(os.path.expanduser(path)) else (
             f' ({path} exists: a fresh directory was chosen)')
         self.get_logger().info(f'recording to {writer.path}{path_note}')
