@@ -95,8 +95,8 @@ def _result_columns(results: ResultsLike, start: int, stop: int) -> Dict[str, An
                                 for v, ok in zip(column[span].tolist(), valid)]
         return columns
     chosen = list(results[start:stop])
-    measures = tuple(key for key in MEASURE_KEYS
-                     if any(getattr(r, key) is not None for r in chosen))
+    sent = {key for r in chosen for key in MEASURE_KEYS if getattr(r, key) is not None}
+    measures = tuple(key for key in MEASURE_KEYS if key in sent)
     rows = [_result_row(r, measures) for r in chosen]
     names = _ROW_COLUMNS + measures
     if not rows:
