@@ -47,6 +47,12 @@ def _block_fields(datatype: int, with_friction: bool) -> Tuple[Tuple[str, int, i
     return tuple((name, k * size, datatype, 1) for k, name in enumerate(names))
 
 
+# The four layouts of a cloud without grasp ids: (datatype, with friction) -> fields.
+_BLOCK_FIELDS = {(datatype, with_friction): _block_fields(datatype, with_friction)
+                 for datatype in (PointField.FLOAT32, PointField.FLOAT64)
+                 for with_friction in (False, True)}
+
+
 def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: Any = None,
                     frame_id: str = 'object', stamp: StampLike = None,
                     dtype: Any = np.float32, big_endian: bool = False) -> bytes:
@@ -149,7 +155,7 @@ def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dty
         # Checked before any conversion: a float64 too large for float32 is still finite.
         finite = np.isfinite(block[:, 0:6] if code == 'f8' else np.concatenate((pts, nrm)))
         return _PackedContacts(
-            fields=_block_fields(datatype, mu is not None),
+            fields=_BLOCK_FIELDS[datatype, mu is not None],
             point_step=block.shape[1] * DATATYPE_SIZES[datatype], width=n_points,
             data=block.tobytes(), is_dense=bool(finite.all()))
     is_dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())

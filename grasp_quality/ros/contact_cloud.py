@@ -14,7 +14,6 @@ data with strides ``(row_step, point_step)``, so padded rows and points cost no 
 no per-point Python loop.  ``sensor_msgs_py`` is not needed.
 """
 
-import contextlib
 from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
@@ -371,10 +370,12 @@ def cdr_to_contacts(data: bytes,
     # warning (on a signalling NaN), which is silenced.
     converts = cloud.is_bigendian or any(
         DATATYPE_CODES[pf.datatype] != 'f8' for name, pf in found.items() if name != 'grasp_id')
-    quiet = np.errstate(invalid='ignore') if converts else contextlib.nullcontext()
-    with quiet:
-        return _read_contacts(found, buffer, height, width, cloud.point_step, cloud.row_step,
-                              cloud.is_bigendian, cloud.frame_id, cloud.stamp)
+    arguments = (found, buffer, height, width, cloud.point_step, cloud.row_step,
+                 cloud.is_bigendian, cloud.frame_id, cloud.stamp)
+    if not converts:
+        return _read_contacts(*arguments)
+    with np.errstate(invalid='ignore'):
+        return _read_contacts(*arguments)
 
 
 def cloud_to_contacts(msg: PointCloud2,

@@ -1,8 +1,7 @@
 """The node's health: counters of what it answered, and the /diagnostics status built from them."""
 
-from contextlib import contextmanager
 import time
-from typing import Iterator, Mapping, Union
+from typing import Any, Mapping, Union
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 import numpy as np
@@ -30,14 +29,9 @@ class Statistics:
         self.busy_last_s = seconds
         self.busy_max_s = max(self.busy_max_s, seconds)
 
-    @contextmanager
-    def callback(self) -> Iterator[None]:
-        """Time one of the node's executor callbacks (``max_callback_s``)."""
-        started = time.perf_counter()
-        try:
-            yield
-        finally:
-            self.callback_max_s = max(self.callback_max_s, time.perf_counter() - started)
+    def callback(self) -> '_CallbackTiming':
+        """Time one of the node's executor callbacks (``max_callback_s``): ``with`` it."""
+        return _CallbackTiming(self)
 
     def add(self, outcome: QueryOutcome) -> None:
         """Count one answered query."""
@@ -58,6 +52,23 @@ class Statistics:
         if times:
             self.eval_time_total_us += sum(times)
             self.eval_time_max_us = max(self.eval_time_max_us, max(times))
+
+
+class _CallbackTiming:
+    """The time of one callback, into :attr:`Statistics.callback_max_s` when it ends."""
+
+    __slots__ = ('_statistics', '_started')
+
+    def __init__(self, statistics: Statistics) -> None:
+        self._statistics = statistics
+
+    def __enter__(self) -> None:
+        self._started = time.perf_counter()
+
+    def __exit__(self, *exc_info: Any) -> None:
+        statistics = self._statistics
+        statistics.callback_max_s = max(statistics.callback_max_s,
+                                        time.perf_counter() - self._started)
 
 
 def health_status(name: str, statistics: Statistics, recording: Mapping[str, Union[str, int]],

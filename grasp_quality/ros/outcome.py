@@ -95,7 +95,7 @@ class EvaluationSettings:
                               uncertainty=uncertainty, min_friction=self.compute_min_friction,
                               task_wrench=self.task_wrench or None)
 
-    @property
+    @cached_property
     def measure_work(self) -> MeasureWork:
         """Return the planner measures as the limits' work estimate counts them."""
         return MeasureWork(self.uncertainty_samples, self.compute_min_friction,

@@ -160,11 +160,11 @@ def _number_texts(values: Sequence[Any], texts: Dict[Any, str]) -> List[str]:
 
 def _friction_texts(friction: Sequence[Any], valid: Sequence[bool],
                     texts: Dict[Any, str]) -> List[str]:
-    scalars = [None if f is None or not ok or f != f else f
+    scalars = [None if f is None or not ok or f != f else float(f)
                for f, ok in zip(friction, valid)
                if not isinstance(f, (tuple, list, np.ndarray))]
     if len(scalars) == len(friction):
-        return _number_texts([float(f) if f is not None else None for f in scalars], texts)
+        return _number_texts(scalars, texts)
     return [_friction_text(f) if ok else '' for f, ok in zip(friction, valid)]
 
 
