@@ -188,7 +188,7 @@ class CdrReader:
                 self.uint32(f'fields[{index}].count')
             offset, datatype, count = tail.unpack_from(data, position)
             position += tail.size
-            parsed.append(PointFieldLayout(name, offset, datatype, count))
+            parsed.append(_point_field((name, offset, datatype, count)))
         self._position = position
         return tuple(parsed)
 
@@ -200,6 +200,10 @@ class PointFieldLayout(NamedTuple):
     offset: int
     datatype: int
     count: int
+
+
+# Builds a PointFieldLayout from a tuple without the keyword handling of its __new__.
+_point_field = PointFieldLayout._make
 
 
 class PointCloud2Layout(NamedTuple):
