@@ -81,8 +81,8 @@ def markdown(report: Dict[str, Any], targets: Sequence[Target]) -> str:
         lines.append(f"| verdicts {method} vs reference | {row['verdict_mismatches']} "
                      f"mismatches of {row['compared']} ({row['marginal']} marginal skipped)"
                      ' | | |')
-    for node_row in report.get('node', {}).get('rows', []):
-        lines.append(node_row)
+    for row in report.get('node', {}).get('rows', []) + report.get('label', {}).get('rows', []):
+        lines.append(row)
     lines += ['', '## Targets', '', '| target | measured | met |', '| --- | --- | --- |']
     figures = report['figures']
     checks = {'>=': lambda a, b: a >= b, '<=': lambda a, b: a <= b,

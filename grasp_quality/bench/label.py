@@ -46,7 +46,8 @@ __all__ = ['LABEL_TARGETS', 'GRASPS', 'bench_input', 'measure_label', 'label_fig
 #: The labelling targets: (figure key, comparison, threshold, unit).
 LABEL_TARGETS = [
     ('label_scaling', '>=', 1.7, 'x (2 workers / 1 worker, p3, 4 contacts)'),
-    ('label_overhead', '<=', 1.25, 'x (label, 1 worker / evaluate_batch, one process)'),
+    ('label_overhead', '<=', 1.25,
+     'x (label, 1 worker / one process: Parquet in, evaluate_batch, Parquet out)'),
 ]
 #: Grasps of the measurement that counts.
 GRASPS = 5_000_000
@@ -199,9 +200,10 @@ def measure_label(grasps: int = GRASPS, seed: int = 2015,
     Returns
     -------
     dict
-        ``reference`` (seconds, grasps_per_s), ``workers_1`` and ``workers_2`` (seconds,
-        grasps_per_s, partitions), ``label_scaling``, ``label_overhead`` and
-        ``force_closure_agrees`` (label's count of force-closure grasps is evaluate_batch's).
+        ``reference`` (seconds, grasps_per_s, evaluate_batch_seconds), ``workers_1`` and
+        ``workers_2`` (seconds, grasps_per_s, partitions), ``label_scaling``,
+        ``label_overhead``, ``engine_overhead``, ``force_closure_agrees`` (label's count of
+        force-closure grasps is evaluate_batch's) and ``rows`` (bench.md's lines).
 
     """
     progress = progress or (lambda text: print(text, file=sys.stderr, flush=True))
@@ -229,6 +231,7 @@ def measure_label(grasps: int = GRASPS, seed: int = 2015,
     report['engine_overhead'] = report['workers_1']['seconds'] / engine_s
     report['force_closure_agrees'] = all(report[f'workers_{w}']['force_closure'] == closure
                                          for w in (1, 2))
+    report['rows'] = markdown_rows(report)
     return report
 
 
