@@ -140,7 +140,9 @@ def _time_reference(source: Path, scratch: Path) -> Tuple[float, float, int]:
     closure, engine_s = 0, 0.0
     started = time.perf_counter()
     contacts = pq.ParquetFile(source)
-    with pq.ParquetWriter(scratch / 'reference.parquet', schema) as writer:
+    # Written as label writes its partitions: a dictionary for the errors only.
+    with pq.ParquetWriter(scratch / 'reference.parquet', schema,
+                          use_dictionary=['error']) as writer:
         for group in range(contacts.num_row_groups):
             table = contacts.read_row_group(group)
 

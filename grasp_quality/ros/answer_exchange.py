@@ -91,10 +91,11 @@ class AnswerExchange:
         self._lock = threading.Lock()
         self._settled = False
         self._rejected_error: Optional[AnswerAuthenticationError] = None
-        # Result writers matched or unmatched so far, and that count when the graph last
-        # showed the node alone: the publisher check runs again only after a change.
+        # Result writers matched or unmatched so far and the writers matched now, each as
+        # it was when the graph last showed the node alone: the publisher check runs again
+        # only after either changed.
         self._matches = 0
-        self._checked_matches = -1
+        self._checked: Tuple[int, int] = (-1, -1)
         self.publisher = node.create_publisher(PointCloud2, self.contacts_topic, qos)
         self.subscription = node.create_subscription(
             DiagnosticArray, self.result_topic, self._on_result, qos, raw=True,
@@ -194,29 +195,30 @@ class AnswerExchange:
         """
         Raise ForeignPublisherError while another node publishes results (no key).
 
-        The graph is read again only after a result writer matched or left since it last
-        showed the node alone: reading it takes about 80 us of a one-grasp round trip of
-        about 700 us (``node_roundtrip_ratio``).  DDS reports a match before it delivers
-        the writer's first sample, and the executor runs the match callback before a
-        subscription's, so no answer of a writer that came after the last check is taken
-        unchecked.
+        The graph is read again only when the subscription's matched writers changed since
+        it last showed the node alone: their count (kept by the middleware as it matches,
+        before it takes a writer's samples) or the matched events seen (which also catch a
+        writer that replaced another).  Reading the graph takes about 80 us of a one-grasp
+        round trip of about 700 us (``node_roundtrip_ratio``).
         """
-        if self._key is not None or self._checked_matches == self._matches:
+        if self._key is not None:
             return
-        matches = self._matches
+        state = (self._matches, self.subscription.get_publisher_count())
+        if state == self._checked:
+            return
         infos = self.node.get_publishers_info_by_topic(self.result_topic)
         names = [_qualified(info.node_namespace, info.node_name) for info in infos]
         others = sorted({name for name in names if name != self.namespace})
         # DDS matches a writer before its node's name is known to the graph: a matched
         # writer the graph does not show yet is someone else's too.
-        unnamed = self.subscription.get_publisher_count() - len(names)
+        unnamed = state[1] - len(names)
         if others or unnamed > 0:
             listed = ', '.join(others + ['an endpoint not in the graph yet'] * (unnamed > 0))
             raise ForeignPublisherError(
                 f'{self.result_topic} has publishers other than {self.namespace}: {listed}; '
                 "their answers cannot be told from the node's, so none is accepted until "
                 "they are gone (or use key_file with the node's auth_key_file)", others)
-        self._checked_matches = matches
+        self._checked = state
 
     def exchange(self, query: Union[PointCloud2, bytes], stamp: Tuple[int, int],
                  frame_id: str, timeout: float) -> bytes:
