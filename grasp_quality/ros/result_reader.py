@@ -31,7 +31,7 @@ from rclpy.serialization import serialize_message
 from .diagnostic_cdr import scan_diagnostic_array
 from .result_status import (GRASP_STATUS_PREFIX, GraspStatus, MARGINAL_NOT_CLOSURE_TEXT,
                             MEASURE_KEYS, NOT_CLOSURE_TEXT, QUERY_STATUS_NAME, QueryError,
-                            VALUE_KEYS)
+                            status_result, VALUE_KEYS)
 from ..core.results import BatchResult, GraspResult
 
 __all__ = ['cdr_to_statuses', 'cdr_to_batch', 'cdr_to_result',
@@ -425,42 +425,25 @@ class _Answer:
         """
         Return one status as a GraspResult, from the columns: ``statuses()[row].result``.
 
-        Reads only the keys a result carries, straight from the parsed columns.
+        Only the keys a result carries are read, straight from the parsed columns, into the
+        values :func:`~.result_status.status_result` takes.
         """
         raw, starts, lengths = self.scanned.data, self.starts[row], self.lengths[row]
-        floats = self.float_values.tolist()
-        ints = self.int_values.tolist()
-        number = dict(zip(_FLOAT_KEYS, [floats[i] if i >= 0 else None
-                                        for i in self.float_index[row].tolist()]))
-        integer = dict(zip(_INT_KEYS, [ints[i] if i >= 0 else None
-                                       for i in self.int_index[row].tolist()]))
-
-        def text(key: str) -> Optional[str]:
+        floats, ints = self.float_values.tolist(), self.int_values.tolist()
+        values: Dict[str, Any] = dict(zip(_FLOAT_KEYS, [
+            floats[i] if i >= 0 else None for i in self.float_index[row].tolist()]))
+        values.update(zip(_INT_KEYS, [ints[i] if i >= 0 else None
+                                      for i in self.int_index[row].tolist()]))
+        values.update(zip(_BOOL_KEYS, [None if flag < 0 else flag == 1
+                                       for flag in self._booleans[row].tolist()]))
+        for key in ('method', 'error'):
             column = _KEY_INDEX[key]
             start, length = int(starts[column]), int(lengths[column])
-            return raw[start:start + length].decode() if length else None
-
-        method = text('method') or ''
-        error = text('error')
-        force_closure, marginal = (flag == 1 for flag in self._booleans[row].tolist())
-        friction = self.friction()[row] if self.listed[row] else number['friction']
-        reason = ''
-        reason_start = int(self.reason_starts[row])
-        if reason_start >= 0:
-            message_start, message_length = self.scanned.texts[self.kept[row], 1].tolist()
-            reason = raw[reason_start:message_start + message_length].decode()
-        quality = number['quality']
-        return GraspResult(
-            method=method, force_closure=force_closure,
-            quality=math.nan if quality is None else quality, marginal=marginal,
-            verdicts={} if error is not None or not method else {method: force_closure},
-            reasons={method: reason} if reason else {}, q_p3=number['q_p3'],
-            q_p4=number['q_p4'], margin=number['margin'], epsilon=number['epsilon'],
-            n_contacts=integer['n_contacts'] or 0,
-            friction=math.nan if friction is None else friction,
-            cone_edges=integer['cone_edges'] or 0,
-            eval_time_us=float(number['eval_time_us'] or 0.0), error=error,
-            **{key: number[key] for key in MEASURE_KEYS})
+            values[key] = raw[start:start + length].decode() if length else None
+        if self.listed[row]:
+            values['friction'] = self.friction()[row]
+        start, length = self.scanned.texts[self.kept[row], 1].tolist()
+        return status_result(values, raw[start:start + length].decode())
 
     def statuses(self) -> List[GraspStatus]:
         keys, columns = self.values()

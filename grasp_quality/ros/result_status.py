@@ -19,7 +19,8 @@ from ..core.results import GraspResult, MEASURE_FIELDS
 __all__ = ['GraspStatus', 'QueryError', 'GRASP_STATUS_PREFIX', 'QUERY_STATUS_NAME',
            'VALUE_KEYS', 'MEASURE_KEYS', 'VALUE_LABELS', 'FORCE_CLOSURE_PREFIX',
            'NOT_FORCE_CLOSURE_PREFIX',
-           'NOT_CLOSURE_TEXT', 'MARGINAL_NOT_CLOSURE_TEXT', 'INVALID_PREFIX', 'status_reason']
+           'NOT_CLOSURE_TEXT', 'MARGINAL_NOT_CLOSURE_TEXT', 'INVALID_PREFIX', 'status_reason',
+           'status_result']
 
 #: Status name of one grasp is this prefix followed by its id.
 GRASP_STATUS_PREFIX = 'grasp_quality/grasp/'
@@ -95,23 +96,7 @@ class GraspStatus:
     def result(self) -> GraspResult:
         """Return the status as a :class:`~grasp_quality.core.GraspResult`."""
         if self._result is None:
-            values = self.values
-            method = values.get('method') or ''
-            error = values.get('error')
-            force_closure = bool(values.get('force_closure'))
-            reason = status_reason(self.message, error)
-            self._result = GraspResult(
-                method=method, force_closure=force_closure,
-                quality=_or(values.get('quality'), math.nan),
-                marginal=bool(values.get('marginal')),
-                verdicts={} if error is not None or not method else {method: force_closure},
-                reasons={method: reason} if reason else {}, q_p3=values.get('q_p3'),
-                q_p4=values.get('q_p4'), margin=values.get('margin'),
-                epsilon=values.get('epsilon'), n_contacts=int(_or(values.get('n_contacts'), 0)),
-                friction=_or(values.get('friction'), math.nan),
-                cone_edges=int(_or(values.get('cone_edges'), 0)),
-                eval_time_us=float(_or(values.get('eval_time_us'), 0.0)), error=error,
-                **{key: values.get(key) for key in MEASURE_KEYS})
+            self._result = status_result(self.values, self.message)
         return self._result
 
     def _key(self) -> Tuple:
@@ -141,6 +126,41 @@ def _same_values(a: Any, b: Any) -> bool:
 
 def _or(value: Any, default: Any) -> Any:
     return default if value is None else value
+
+
+def status_result(values: Mapping[str, Any], message: str) -> GraspResult:
+    """
+    Return the GraspResult a grasp status carries.
+
+    Parameters
+    ----------
+    values : mapping of str to object
+        The status' parsed values (:attr:`GraspStatus.values`; a key not sent may be absent).
+    message : str
+        Its message, which gives the reason of a verdict that is not force closure.
+
+    Returns
+    -------
+    GraspResult
+        ``reasons`` holds the message's reason; values the status does not carry keep their
+        defaults (NaN quality and friction, 0 contacts, cone edges and time).
+
+    """
+    method = values.get('method') or ''
+    error = values.get('error')
+    force_closure = bool(values.get('force_closure'))
+    reason = status_reason(message, error)
+    return GraspResult(
+        method=method, force_closure=force_closure,
+        quality=_or(values.get('quality'), math.nan), marginal=bool(values.get('marginal')),
+        verdicts={} if error is not None or not method else {method: force_closure},
+        reasons={method: reason} if reason else {}, q_p3=values.get('q_p3'),
+        q_p4=values.get('q_p4'), margin=values.get('margin'), epsilon=values.get('epsilon'),
+        n_contacts=int(_or(values.get('n_contacts'), 0)),
+        friction=_or(values.get('friction'), math.nan),
+        cone_edges=int(_or(values.get('cone_edges'), 0)),
+        eval_time_us=float(_or(values.get('eval_time_us'), 0.0)), error=error,
+        **{key: values.get(key) for key in MEASURE_KEYS})
 
 
 def status_reason(message: str, error: Optional[str]) -> str:
