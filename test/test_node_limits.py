@@ -152,8 +152,12 @@ sys.stdin.readline()
 success, answer = peer.trigger(timeout=60.0)
 print('service', json.dumps(answer['results'][0]), flush=True)
 peer.stamp_sec = 7000
-print('sent', peer.send(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)),
-      flush=True)
+stamp = peer.send(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+# Closed only once the node has the query: a writer destroyed right after publishing can
+# take its sample with it.
+from rclpy.duration import Duration
+assert peer.publisher.wait_for_all_acked(Duration(seconds=60))
+print('sent', stamp, flush=True)
 peer.close()
 """
 

@@ -430,8 +430,12 @@ def test_sigkill_mid_stream_then_recover_keeps_everything_older_than_one_second(
                 for m in read_bag(bag, topics=[RESULT])}
     assert set(old) <= answered
     report = replay_bag(bag)
-    assert report.ok, report.to_text()
-    assert report.queries == len(kept) and len(report.unanswered) <= 1
+    # The kill may land between the newest query's record and its result's: that result,
+    # and nothing else, may be missing; every recorded result matches.
+    assert report.queries == len(kept) and report.unanswered in ([], [report.queries - 1])
+    assert [m.query_index for m in report.mismatches] == report.unanswered, report.to_text()
+    assert report.results == report.queries - len(report.unanswered)
+    assert report.matches == report.grasps > 0
     print(f'SIGKILL: {len(sent)} queries sent, {len(kept)} kept '
           f'({len(sent) - len(kept)} lost, all sent in the last '
           f'{killed_at - min((at for s, at in sent if s not in kept), default=killed_at):.2f}'
