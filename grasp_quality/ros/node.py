@@ -103,12 +103,10 @@ SPIN_PERIOD_S = 0.1
 DRAIN_SPINS = 5
 #: Estimated work (limits units) of the ``~/evaluate`` JSON of one grasp (25,000: 0.9 s).
 JSON_WORK_PER_GRASP = 360.0
-#: QoS event callbacks of the node's output publishers: none.  rclpy checks each of a node's
-#: event handlers on every executor pass, before its subscriptions: the two per publisher
-#: took ~22 us of a one-grasp round trip of ~700 us (``node_roundtrip_ratio``).  A
-#: subscriber whose QoS or type does not fit is warned about by its own node; the contacts
-#: subscription keeps its handlers, so the node's log names a client it cannot hear.
-QUIET_PUBLISHER = PublisherEventCallbacks(use_default_callbacks=False)
+#: The output publishers take no QoS event handlers: rclpy checks a node's handlers on every
+#: executor pass before its subscriptions (20-30 us of a one-grasp call); a subscriber that
+#: does not fit is warned about by its own node, a client by the contacts subscription's.
+QUIET = {'event_callbacks': PublisherEventCallbacks(use_default_callbacks=False)}
 
 
 class GraspQualityNode(Node):
@@ -154,20 +152,18 @@ class GraspQualityNode(Node):
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._result_publisher = self.create_publisher(
-            DiagnosticArray, '~/result', qos, event_callbacks=QUIET_PUBLISHER)
+        self._result_publisher = self.create_publisher(DiagnosticArray, '~/result', qos, **QUIET)
         # Queries wait here in arrival order and are worked through in steps, one step per
         # call of the guard's callback, other callbacks between them.
         self._queries = QueryQueue(depth, self._answer_bytes, self._publish,
                                    lambda: self._work_guard.trigger(), self._clock_ns,
                                    self._on_answer_error)
         self._work_guard = self.create_guard_condition(self._work)
-        self._marker_publisher = self.create_publisher(
-            MarkerArray, '~/markers', qos, event_callbacks=QUIET_PUBLISHER)
+        self._marker_publisher = self.create_publisher(MarkerArray, '~/markers', qos, **QUIET)
         self._parameters_publisher = self.create_publisher(
-            String, '~/parameters', latched, event_callbacks=QUIET_PUBLISHER)
+            String, '~/parameters', latched, **QUIET)
         self._health_publisher = self.create_publisher(
-            DiagnosticArray, '/diagnostics', 10, event_callbacks=QUIET_PUBLISHER)
+            DiagnosticArray, '/diagnostics', 10, **QUIET)
         # Raw bytes: the message is decoded here, so a malformed one is an answered query,
         # and the exact bytes received stay available for recording.
         self._contacts = self.create_subscription(PointCloud2, '~/contacts',

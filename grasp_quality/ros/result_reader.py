@@ -13,7 +13,9 @@ at once (it parses ``repr`` floats, ``'inf'`` and ``'nan'``).  From those column
 * :func:`cdr_to_batch` builds a :class:`~grasp_quality.core.BatchResult` directly (what
   ``GraspQualityClient.evaluate_batch`` returns: no Python object per value), and
 * :func:`cdr_to_result` builds the one GraspResult of a one-grasp query's answer (what
-  ``GraspQualityClient.evaluate`` returns: no status and no dictionary of values).
+  ``GraspQualityClient.evaluate`` returns), reading only the keys a result carries.
+
+Both results come from one mapping, :func:`~.result_status.status_result`.
 
 Statuses named neither ``grasp_quality/grasp/<id>`` nor ``grasp_quality/query`` (the MAC
 of :func:`~.answer_auth.sign_result`, say) are skipped.  A number's text is at most
