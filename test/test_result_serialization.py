@@ -13,7 +13,8 @@ from grasp_quality.ros.answer_auth import (AnswerAuthenticationError, AUTH_STATU
 from grasp_quality.ros.cdr import CdrError
 from grasp_quality.ros.diagnostic_cdr import read_diagnostic_array
 from grasp_quality.ros.result_message import (cdr_to_batch, cdr_to_result, cdr_to_statuses,
-                                              query_error_to_cdr, QueryError, results_to_cdr)
+                                              query_error_to_cdr, QueryError, result_to_cdr,
+                                              results_to_cdr)
 from grasp_quality.ros.result_reader import GraspMismatchError
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
@@ -190,10 +191,13 @@ def test_the_batch_read_column_wise_is_the_statuses_results(sent, seed):
 
 @settings(max_examples=80, suppress_health_check=[HealthCheck.too_slow])
 @given(sent=sent_results(), grasp_id=st.integers(-2 ** 31, 2 ** 31 - 1))
-def test_the_one_result_read_from_the_columns_is_the_statuses_result(sent, grasp_id):
+def test_the_one_grasp_answer_is_written_and_read_as_the_general_path_does(sent, grasp_id):
+    # result_to_cdr writes the bytes of the batch of one; cdr_to_result reads them as the
+    # column reader does (it raises, rather than hand over, an answer it cannot read alone).
     _, results = sent
     for result in results:
         data = results_to_cdr([result], [grasp_id], (1, 2), 'cup')
+        assert result_to_cdr(result, grasp_id, (1, 2), 'cup') == data
         stamp, frame_id, back = cdr_to_result(data)
         expected = cdr_to_statuses(data)[2][0].result
         assert (stamp, frame_id) == ((1, 2), 'cup')
@@ -242,7 +246,7 @@ def test_a_value_that_does_not_parse_says_which(key, text, match):
         if pair.key == key:
             pair.value = text
     data = serialize_message(msg)
-    for read in (cdr_to_statuses, cdr_to_batch):
+    for read in (cdr_to_statuses, cdr_to_batch, cdr_to_result):
         with pytest.raises(ValueError, match=match.replace('[', r'\[')):
             read(data)
 
@@ -327,10 +331,22 @@ def test_damaged_bytes_read_as_rclpy_reads_them_or_raise(position, value):
     try:
         statuses = cdr_to_statuses(data)
     except ValueError:
+        with pytest.raises(ValueError):
+            cdr_to_result(data)
         return
     # What we read, rclpy reads the same way (its bytes of the message read equal).
     assert cdr_to_statuses(serialize_message(deserialize_message(data, DiagnosticArray))) == \
         statuses
+    # The one-grasp reader reads what the column reader reads, or raises what it would.
+    grasps = [status for status in statuses[2] if not status.is_query_error]
+    if len(grasps) == 1 and len(grasps) == len(statuses[2]):
+        back = cdr_to_result(data)
+        assert back[:2] == statuses[:2]
+        for field in dataclasses.fields(GraspResult):
+            assert _same(getattr(back[2], field.name), getattr(grasps[0].result, field.name))
+    else:
+        with pytest.raises(ValueError):
+            cdr_to_result(data)
 
 
 def test_query_error_reads_back_as_one_query_status():

@@ -9,8 +9,9 @@ from grasp_quality.core import evaluate_batch
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.core.results import GraspResult
 from grasp_quality.ros.contact_cloud import (cdr_to_contacts, cloud_to_contacts,
-                                             CloudFormatError, ContactCloud, contacts_to_cloud,
-                                             grasps_to_cloud, REQUIRED_FIELDS)
+                                             CloudFormatError, ContactCloud, contacts_to_cdr,
+                                             contacts_to_cloud, grasps_to_cloud, MAX_LAYOUTS,
+                                             REQUIRED_FIELDS)
 from grasp_quality.ros.grouping import group_contacts
 from grasp_quality.ros.header import stamp_to_header
 from grasp_quality.ros.markers import results_to_marker_array
@@ -551,8 +552,13 @@ def _same_clouds(a, b):
 
 def _check_malformed(msg, max_points):
     valid = _reference_valid(msg, max_points)
+    data = serialize_message(msg)
+    try:                   # a layout read once (and kept when valid) is read again below
+        cdr_to_contacts(data, max_points=None)
+    except CloudFormatError:
+        pass
     try:
-        cloud = cdr_to_contacts(serialize_message(msg), max_points=max_points)
+        cloud = cdr_to_contacts(data, max_points=max_points)
     except CloudFormatError as error:
         assert str(error)
         assert not valid, f'valid cloud rejected: {error}'
@@ -574,6 +580,40 @@ def test_mutated_clouds_parse_or_raise(case):
 @given(random_clouds())
 def test_random_clouds_parse_or_raise(case):
     _check_malformed(*case)
+
+
+def test_clouds_of_one_length_read_each_by_its_own_layout():
+    # Same byte length, fields in another order and another frame: each cloud is read by
+    # its own layout, however the reads alternate, and past the layouts kept at once.
+    points, normals = spheroid_grasps(np.random.default_rng(4), 1)
+    points, normals = points[0], normals[0]
+    first = contacts_to_cdr(points, normals, friction=0.5, frame_id='ab', dtype=np.float64)
+    msg = deserialize_message(first, PointCloud2)
+    order = [5, 4, 3, 2, 1, 0, 6]
+    size = 8
+    msg.fields = [PointField(name=msg.fields[k].name, offset=size * i, datatype=FLOAT64,
+                             count=1) for i, k in enumerate(order)]
+    block = np.frombuffer(bytes(msg.data), dtype='<f8').reshape(len(points), 7)
+    msg.data = block[:, order].tobytes()
+    msg.header.frame_id = 'cd'
+    second = serialize_message(msg)
+    assert len(first) == len(second) and first != second
+    others = [contacts_to_cdr(points[:k], normals[:k], dtype=np.float32) for k in (1, 2, 3)]
+    for data, frame in [(first, 'ab'), (second, 'cd')] * 3 + [(first, 'ab')]:
+        cloud = cdr_to_contacts(data)
+        assert cloud.frame_id == frame
+        np.testing.assert_array_equal(cloud.points, points)
+        np.testing.assert_array_equal(cloud.normals, normals)
+        np.testing.assert_array_equal(cloud.friction, np.full(len(points), 0.5))
+        for other in others:
+            cdr_to_contacts(other)
+    with pytest.raises(CloudFormatError, match='more than max_points_per_message = 3'):
+        cdr_to_contacts(first, max_points=3)
+    copies = list(range(1, MAX_LAYOUTS + 3))
+    many = {k: contacts_to_cdr(np.tile(points, (k, 1)), np.tile(normals, (k, 1)))
+            for k in copies}
+    for k in copies + copies[:2]:
+        assert len(cdr_to_contacts(many[k])) == k * len(points)
 
 
 # ---------------------------------------------------------------------------------------------

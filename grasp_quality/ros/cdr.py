@@ -79,6 +79,11 @@ class CdrReader:
         """Whether the message is big endian."""
         return self._order == '>'
 
+    @property
+    def position(self) -> int:
+        """Where the next field starts reading: the byte after the last one read."""
+        return self._position
+
     def _truncated(self, start: int, size: int, what: str) -> None:
         raise CdrError(f'truncated {self._what}: {what} needs {size} bytes at byte '
                        f'{start}, only {self._size - start} left')
@@ -210,7 +215,8 @@ class PointCloud2Layout(NamedTuple):
     """
     A ``sensor_msgs/PointCloud2`` read from bytes; ``data`` is a view into them.
 
-    Attributes carry the message's field names; ``stamp`` is ``(sec, nanosec)``.
+    Attributes carry the message's field names; ``stamp`` is ``(sec, nanosec)``;
+    ``data_offset`` is where ``data`` starts in the message's bytes.
     """
 
     stamp: Tuple[int, int]
@@ -223,6 +229,7 @@ class PointCloud2Layout(NamedTuple):
     row_step: int
     data: memoryview
     is_dense: bool
+    data_offset: int
 
 
 def read_point_cloud2(data: bytes) -> PointCloud2Layout:
@@ -254,9 +261,10 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
     point_step = reader.uint32('point_step')
     row_step = reader.uint32('row_step')
     payload = reader.octets('data')
+    data_offset = reader.position - len(payload)
     is_dense = bool(reader.uint8('is_dense'))
     return PointCloud2Layout(stamp, frame_id, height, width, fields, is_bigendian,
-                             point_step, row_step, payload, is_dense)
+                             point_step, row_step, payload, is_dense, data_offset)
 
 
 def _string(text: str) -> bytes:

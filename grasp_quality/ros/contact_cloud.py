@@ -14,13 +14,13 @@ data with strides ``(row_step, point_step)``, so padded rows and points cost no 
 no per-point Python loop.  ``sensor_msgs_py`` is not needed.
 """
 
-from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, Mapping, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import PointCloud2
 
-from .cdr import CdrError, read_point_cloud2
+from .cdr import CdrError, CdrReader, read_point_cloud2
 from .cloud_layout import (DATATYPE_CODES, DATATYPE_NAMES, DATATYPE_SIZES, DEFAULT_MAX_POINTS,
                            FLOAT_TYPES, INT_TYPES, OPTIONAL_FIELDS, REQUIRED_FIELDS)
 from .cloud_writer import contacts_to_cdr, contacts_to_cloud, grasps_to_cdr, grasps_to_cloud
@@ -313,12 +313,70 @@ def _read_contacts(found: Mapping[str, Any], buffer: Any, height: int, width: in
                         has_grasp_ids=has_grasp_id)
 
 
+class _Layout(NamedTuple):
+    """A checked cloud layout, and the bytes of a message that fix it."""
+
+    prefix: bytes                    # from the end of the header to the first data byte
+    height: int
+    width: int
+    point_step: int
+    row_step: int
+    big_endian: bool
+    found: Dict[str, Any]
+    converts: bool
+    size: int                        # bytes of point data
+
+
+#: Layouts kept, at most (a new one past these forgets them all).
+MAX_LAYOUTS = 64
+# The layouts read lately, by the length of a message after its header.
+_LAYOUTS: Dict[int, _Layout] = {}
+
+
+def _checked_layout(data: bytes, start: int, max_points: Optional[int]) -> _Layout:
+    """Read and check the layout of a cloud whose header ends at ``start``; remember it."""
+    try:
+        cloud = read_point_cloud2(data)
+    except CdrError as error:
+        raise CloudFormatError(f'cannot decode PointCloud2: {error}') from None
+    height, width = cloud.height, cloud.width
+    n_points = height * width
+    if n_points == 0:
+        raise CloudFormatError(f'cloud has no points (height={height}, width={width})')
+    _check_points(height, width, max_points)
+    found = _check_fields(cloud.fields)
+    _check_placement(found, cloud.point_step)
+    _check_extent(height, width, cloud.point_step, cloud.row_step, len(cloud.data))
+    # Only converting a float type (float32, big endian) can raise a floating-point
+    # warning (on a signalling NaN), which is silenced.
+    converts = cloud.is_bigendian or any(
+        DATATYPE_CODES[pf.datatype] != 'f8' for name, pf in found.items() if name != 'grasp_id')
+    layout = _Layout(data[start:cloud.data_offset], height, width, cloud.point_step,
+                     cloud.row_step, cloud.is_bigendian, found, converts, len(cloud.data))
+    if len(_LAYOUTS) >= MAX_LAYOUTS:
+        _LAYOUTS.clear()
+    _LAYOUTS[len(data) - start] = layout
+    return layout
+
+
+def _check_points(height: int, width: int, max_points: Optional[int]) -> None:
+    n_points = height * width
+    if max_points is not None and n_points > max_points:
+        raise CloudFormatError(
+            f'cloud has {n_points} points (height*width = {height}*{width}), more than '
+            f'max_points_per_message = {max_points}')
+
+
 def cdr_to_contacts(data: bytes,
                     max_points: Optional[int] = DEFAULT_MAX_POINTS) -> ContactCloud:
     """
     Read the contacts of a serialized contact PointCloud2.
 
-    Fields other than the required and optional ones are ignored.  Values are passed
+    Fields other than the required and optional ones are ignored.  The layout of a cloud
+    (every byte between its header and its point data) is checked once: a cloud whose
+    bytes there equal those of one read lately (:data:`MAX_LAYOUTS`) is read without
+    parsing and checking its fields again, as a planner's queries, which share a layout,
+    are (``node_roundtrip_ratio`` in ``grasp-quality bench``).  Values are passed
     through unchanged: NaN or zero normals are for the core to reject, per grasp.  Every
     check is done on Python integers before numpy sees a size, so no field value (offsets
     and steps up to 2**32 - 1, shapes whose products exceed 64 bits) gets anything but a
@@ -350,29 +408,23 @@ def cdr_to_contacts(data: bytes,
         ``row_step < width * point_step``; or the data length is not ``height * row_step``.
 
     """
+    data = data if isinstance(data, bytes) else bytes(data)
     try:
-        cloud = read_point_cloud2(data)
+        reader = CdrReader(data, 'PointCloud2')
+        stamp, frame_id = reader.header()
     except CdrError as error:
         raise CloudFormatError(f'cannot decode PointCloud2: {error}') from None
-    height, width = cloud.height, cloud.width
-    n_points = height * width
-    if n_points == 0:
-        raise CloudFormatError(f'cloud has no points (height={height}, width={width})')
-    if max_points is not None and n_points > max_points:
-        raise CloudFormatError(
-            f'cloud has {n_points} points (height*width = {height}*{width}), more than '
-            f'max_points_per_message = {max_points}')
-    found = _check_fields(cloud.fields)
-    _check_placement(found, cloud.point_step)
-    buffer = cloud.data
-    _check_extent(height, width, cloud.point_step, cloud.row_step, len(buffer))
-    # Only converting a float type (float32, big endian) can raise a floating-point
-    # warning (on a signalling NaN), which is silenced.
-    converts = cloud.is_bigendian or any(
-        DATATYPE_CODES[pf.datatype] != 'f8' for name, pf in found.items() if name != 'grasp_id')
-    arguments = (found, buffer, height, width, cloud.point_step, cloud.row_step,
-                 cloud.is_bigendian, cloud.frame_id, cloud.stamp)
-    if not converts:
+    start = reader.position
+    layout = _LAYOUTS.get(len(data) - start)
+    if layout is None or not data.startswith(layout.prefix, start):
+        layout = _checked_layout(data, start, max_points)
+    else:
+        _check_points(layout.height, layout.width, max_points)
+    offset = start + len(layout.prefix)
+    arguments = (layout.found, memoryview(data)[offset:offset + layout.size], layout.height,
+                 layout.width, layout.point_step, layout.row_step, layout.big_endian,
+                 frame_id, stamp)
+    if not layout.converts:
         return _read_contacts(*arguments)
     with np.errstate(invalid='ignore'):
         return _read_contacts(*arguments)

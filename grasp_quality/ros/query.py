@@ -33,7 +33,7 @@ from .header import stamp_to_header
 from .limits import grasp_refusal, grasp_work, query_refusal
 from .outcome import EvaluationSettings, QueryOutcome
 from .result_message import (query_error_to_cdr, query_error_to_diagnostic_array,
-                             results_to_cdr, results_to_diagnostic_array)
+                             result_to_cdr, results_to_cdr, results_to_diagnostic_array)
 from ..core import BatchResult, GraspResult
 from ..core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from ..files.report import result_to_dict, to_json
@@ -407,7 +407,8 @@ def outcome_to_cdr(outcome: QueryOutcome) -> bytes:
     Serialise the ``~/result`` message of a query outcome, as the node publishes it.
 
     Results go through :func:`grasp_quality.ros.result_message.results_to_cdr`
-    (column-wise, no message objects); a rejected query's one status through
+    (column-wise, no message objects), the one result of a query of one grasp through
+    :func:`~grasp_quality.ros.result_message.result_to_cdr`; a rejected query's one status through
     :func:`grasp_quality.ros.result_message.query_error_to_cdr`.  Either decodes to
     :func:`outcome_to_diagnostic_array`.
 
@@ -426,7 +427,7 @@ def outcome_to_cdr(outcome: QueryOutcome) -> bytes:
         return query_error_to_cdr(outcome.error, outcome.stamp, outcome.frame_id,
                                   outcome.settings.methods[0])
     if outcome.result is not None:
-        return results_to_cdr([outcome.result], [0], outcome.stamp, outcome.frame_id)
+        return result_to_cdr(outcome.result, 0, outcome.stamp, outcome.frame_id)
     return results_to_cdr(outcome.results, outcome.grasps.ids, outcome.stamp,
                           outcome.frame_id)
 

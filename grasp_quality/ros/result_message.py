@@ -37,7 +37,7 @@ from ..core.results import BatchResult, GraspResult
 
 __all__ = [
     'GraspStatus', 'QueryError', 'GRASP_STATUS_PREFIX', 'QUERY_STATUS_NAME', 'VALUE_KEYS',
-    'results_to_cdr', 'query_error_to_cdr', 'query_error_to_diagnostic_array',
+    'results_to_cdr', 'result_to_cdr', 'query_error_to_cdr', 'query_error_to_diagnostic_array',
     'results_to_diagnostic_array', 'cdr_to_statuses', 'cdr_to_batch', 'cdr_to_result',
     'diagnostic_array_to_statuses', 'STATUS_SLICE',
 ]
@@ -194,6 +194,83 @@ def _statuses_slice(results: ResultsLike, ids: np.ndarray, frame_id: str, start:
         text += [key, values[key]]
     levels = bytes((0 if fc else 1) if ok else 2 for ok, fc in zip(valid, closure))
     return levels, text
+
+
+def _result_status_texts(result: GraspResult, grasp_id: int,
+                         frame_id: str) -> Tuple[int, List[Column]]:
+    """Return the level and the texts of one result's status, as :func:`_statuses_slice`."""
+    valid = result.error is None
+    method = result.method
+    quality = None if result.quality is None or not valid else float(result.quality)
+    floats = ['' if value is None else repr(float(value)) for value in (
+        quality, result.q_p3, result.q_p4, result.epsilon, result.margin)]
+    closure = bool(result.force_closure)
+    marginal = bool(result.marginal)
+    friction = result.friction
+    if not valid or friction is None:
+        friction_text = ''
+    elif isinstance(friction, (tuple, list, np.ndarray)):
+        friction_text = repr([float(f) for f in friction])
+    else:
+        friction_text = '' if friction != friction else repr(float(friction))
+    cone_edges = int(result.cone_edges)
+    grasp = str(grasp_id)
+    error = result.error
+    if not valid:
+        message = INVALID_PREFIX + error
+    elif closure:
+        message = (f'{FORCE_CLOSURE_PREFIX} ({method}, '
+                   f'{VALUE_LABELS.get(method, method)}={quality:.4g})')
+    else:
+        flag = ' (marginal)' if marginal else ''
+        reason = result.reasons.get(method, '')
+        message = (f'{NOT_FORCE_CLOSURE_PREFIX}{flag}: {reason}' if reason
+                   else f'{NOT_FORCE_CLOSURE_PREFIX}{flag} ({method})')
+    # One status: each column is one text (a str column is the text of every status).
+    texts: List[Column] = [
+        GRASP_STATUS_PREFIX + grasp, message, frame_id,
+        'grasp_id', grasp, 'force_closure', 'true' if closure else 'false',
+        'method', method, 'quality', floats[0], 'q_p3', floats[1], 'q_p4', floats[2],
+        'epsilon', floats[3], 'margin', floats[4], 'marginal', 'true' if marginal else 'false',
+        'n_contacts', str(int(result.n_contacts)), 'friction', friction_text,
+        'cone_edges', str(cone_edges) if valid and cone_edges > 0 else '',
+        'eval_time_us', repr(float(result.eval_time_us)), 'error', error or '']
+    for key in MEASURE_KEYS:
+        value = getattr(result, key)
+        if value is not None:
+            texts += [key, repr(float(value)) if valid else '']
+    return (0 if closure else 1) if valid else 2, texts
+
+
+def result_to_cdr(result: GraspResult, grasp_id: int, stamp: Tuple[int, int],
+                  frame_id: str) -> bytes:
+    """
+    Write the result message of one grasp: ``results_to_cdr([result], [grasp_id], ...)``.
+
+    The node's answer to a planner's one-grasp query.  Its texts are built straight from the
+    result, without the column bookkeeping :func:`results_to_cdr` needs for many statuses,
+    which costs three times this for one (``node_roundtrip_ratio`` in ``grasp-quality
+    bench``); the bytes are the same.
+
+    Parameters
+    ----------
+    result : GraspResult
+        The grasp's result.
+    grasp_id : int
+        Its id.
+    stamp, frame_id
+        The query's header, as for :func:`results_to_cdr`.
+
+    Returns
+    -------
+    bytes
+        A CDR-serialized ``diagnostic_msgs/msg/DiagnosticArray`` with one status.
+
+    """
+    frame_id = str(frame_id)
+    level, texts = _result_status_texts(result, int(grasp_id), frame_id)
+    return write_diagnostic_array_slices((int(stamp[0]), int(stamp[1])), frame_id, 1,
+                                         [(bytes((level,)), texts)])
 
 
 def results_to_cdr(results: ResultsLike, grasp_ids: Any, stamp: Tuple[int, int],

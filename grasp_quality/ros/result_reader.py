@@ -30,7 +30,7 @@ import numba
 import numpy as np
 from rclpy.serialization import serialize_message
 
-from .diagnostic_cdr import scan_diagnostic_array
+from .diagnostic_cdr import scan_diagnostic_array, ScannedArray
 from .result_status import (GRASP_STATUS_PREFIX, GraspStatus, MARGINAL_NOT_CLOSURE_TEXT,
                             MEASURE_KEYS, NOT_CLOSURE_TEXT, QUERY_STATUS_NAME, QueryError,
                             status_result, VALUE_KEYS)
@@ -367,9 +367,8 @@ class _Answer:
         key = _KEY_INDEX['friction']
         for row in (np.flatnonzero(self.listed).tolist() if self.any_listed else ()):
             text = self._text(int(self.starts[row, key]), int(self.lengths[row, key]))
-            inner = text.strip('[]').strip()
             try:
-                out[row] = tuple(float(f) for f in inner.split(',')) if inner else ()
+                out[row] = _friction_list(text)
             except ValueError:
                 raise ValueError(f"value 'friction' of {self._where(row)} is {text!r}; "
                                  'expected a number or a list of numbers') from None
@@ -506,6 +505,13 @@ def cdr_to_result(data: bytes) -> Tuple[Tuple[int, int], str, GraspResult]:
     """
     Read the answer to a query of one grasp: its one status as a GraspResult.
 
+    The client's read of a planner's one-grasp answer: the scan finds the strings, and the
+    one status' values are parsed from them in plain Python, as the column reader parses
+    them (numbers by Python's ``float`` and ``int``, as numpy converts the column texts),
+    without its compiled indexing, whose fixed cost is most of this read for one status
+    (``node_roundtrip_ratio`` in ``grasp-quality bench``).  An answer that is not one
+    well-formed grasp status is given to the column reader, which says what is wrong.
+
     Parameters
     ----------
     data : bytes-like
@@ -530,12 +536,97 @@ def cdr_to_result(data: bytes) -> Tuple[Tuple[int, int], str, GraspResult]:
         As :func:`cdr_to_statuses`.
 
     """
-    answer = _Answer(data)
-    stamp = answer.scanned.stamp
-    _raise_query_error(answer, stamp)
+    scanned = scan_diagnostic_array(data)
+    result = _one_result(scanned)
+    if result is not None:
+        return scanned.stamp, scanned.frame_id, result
+    answer = _Answer(data)           # raises what is wrong with the values
+    _raise_query_error(answer, scanned.stamp)
     if len(answer) != 1:
         raise GraspMismatchError(f'expected one result for one grasp, got {len(answer)}')
-    return stamp, answer.scanned.frame_id, answer.result(0)
+    answer.result(0)                 # raises for a per-contact friction that does not parse
+    raise RuntimeError('internal error: the one-status reader refused an answer the column '
+                       'reader reads')
+
+
+# How :func:`_one_result` parses each key's text, by the key's bytes (other keys are not a
+# result's): 0 a float (or friction's list), 1 an int64, 2 a boolean, 3 a text.
+_PLAIN_KINDS = {key.encode(): (key, kind) for keys, kind in (
+    (_FLOAT_KEYS, 0), (_INT_KEYS, 1), (_BOOL_KEYS, 2), (('method', 'error'), 3))
+    for key in keys}
+_PLAIN_BOOLEANS = {b'true': True, b'false': False}
+_QUERY_NAME_BYTES = QUERY_STATUS_NAME.encode()
+_GRASP_PREFIX_BYTES = GRASP_STATUS_PREFIX.encode()
+_INT64 = (-2 ** 63, 2 ** 63)
+
+
+def _one_result(scanned: ScannedArray) -> Optional[GraspResult]:
+    """
+    Return the result of an answer that holds one grasp status, or None for anything else.
+
+    None also for a value that does not parse (the column reader then raises its error).
+    """
+    raw, prefix = scanned.data, _GRASP_PREFIX_BYTES
+    found = None
+    for status, (start, length) in enumerate(scanned.texts[:, 0].tolist()):
+        name = raw[start:start + length]
+        if name.startswith(prefix):
+            if found is not None:
+                return None
+            found = status
+        elif name == _QUERY_NAME_BYTES:
+            return None
+    if found is None:
+        return None
+    (start, length), (message_start, message_length) = scanned.texts[found, :2].tolist()
+    if length - len(prefix) > MAX_NUMBER_TEXT:
+        return None
+    try:
+        grasp_id = int(raw[start + len(prefix):start + length])
+    except ValueError:
+        return None
+    if not _INT64[0] <= grasp_id < _INT64[1]:
+        return None
+    values: Dict[str, Any] = {}
+    first, last = scanned.first_value[found:found + 2].tolist()
+    for key_start, key_length, start, length in scanned.values[first:last].reshape(
+            -1, 4).tolist():
+        entry = _PLAIN_KINDS.get(raw[key_start:key_start + key_length])
+        if entry is None:
+            continue
+        key, kind = entry
+        text = raw[start:start + length]
+        if not length:
+            values[key] = None
+        elif kind == 3:
+            values[key] = text.decode()
+        elif kind == 2:
+            flag = _PLAIN_BOOLEANS.get(text)
+            if flag is None:
+                return None
+            values[key] = flag
+        elif kind == 0 and key == 'friction' and text.startswith(b'['):
+            try:
+                values[key] = _friction_list(text.decode())
+            except ValueError:
+                return None
+        elif length > MAX_NUMBER_TEXT:
+            return None
+        else:
+            try:
+                number = float(text) if kind == 0 else int(text)
+            except ValueError:
+                return None
+            if kind == 1 and not _INT64[0] <= number < _INT64[1]:
+                return None
+            values[key] = number
+    return status_result(values, raw[message_start:message_start + message_length].decode())
+
+
+def _friction_list(text: str) -> Tuple[float, ...]:
+    """Read a per-contact friction text, ``'[0.5, 0.6]'``; ValueError if it is not one."""
+    inner = text.strip('[]').strip()
+    return tuple(float(f) for f in inner.split(',')) if inner else ()
 
 
 def _raise_query_error(answer: _Answer, stamp: Tuple[int, int]) -> None:
