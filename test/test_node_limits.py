@@ -19,8 +19,10 @@ from grasp_quality.bag import bag_info, read_bag
 from grasp_quality.core.random_grasps import ellipsoid_contacts, spheroid_grasps
 from grasp_quality.ros.cdr import read_header
 from grasp_quality.ros.contact_cloud import grasps_to_cloud
+from grasp_quality.ros.limits import grasp_work, MeasureWork
 from grasp_quality.ros.query import INTERRUPTED_PREFIX
 from grasp_quality.ros.result_message import cdr_to_statuses, diagnostic_array_to_statuses
+from hypothesis import given, settings, strategies as st
 from node_harness import NodeProcess
 import numpy as np
 import pytest
@@ -268,3 +270,20 @@ def test_a_signal_during_the_heaviest_query_stops_the_node(tmp_path, signum):
         assert statuses[0].values['error'].startswith(INTERRUPTED_PREFIX)
     else:
         assert len(statuses) == 250_000
+
+
+@settings(max_examples=60, deadline=None)
+@given(counts=st.lists(st.integers(1, 64), min_size=1, max_size=5),
+       methods=st.lists(st.sampled_from(['p3', 'p4', 'exact', 'ray_shooting', 'epsilon']),
+                        min_size=1, max_size=3, unique=True),
+       cone_edges=st.integers(3, 40), samples=st.integers(0, 200),
+       min_friction=st.booleans(), task_force=st.booleans())
+def test_one_grasp_work_is_the_work_of_that_grasp_in_a_query(counts, methods, cone_edges,
+                                                             samples, min_friction, task_force):
+    # A one-grasp query's work is computed from an int in Python floats; a query's from an
+    # array: the same numbers.
+    measures = MeasureWork(samples, min_friction, task_force)
+    works = grasp_work(np.array(counts), tuple(methods), cone_edges, measures)
+    for count, work in zip(counts, works.tolist()):
+        one = grasp_work(count, tuple(methods), cone_edges, measures)
+        assert isinstance(one, float) and one == work
