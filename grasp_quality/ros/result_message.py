@@ -2,7 +2,9 @@
 Results: a query's ``diagnostic_msgs/msg/DiagnosticArray`` answer, written.
 
 One writer, :func:`results_to_cdr` (results -> bytes; :func:`query_error_to_cdr` for a
-query that could not be used); one reader, :mod:`grasp_quality.ros.result_reader`
+query that could not be used; :func:`result_to_cdr`, the same bytes for the one result of a
+one-grasp query, written without the column bookkeeping, for ``node_roundtrip_ratio``); one
+reader, :mod:`grasp_quality.ros.result_reader`
 (:func:`cdr_to_statuses`, a :class:`GraspStatus` per status, and :func:`cdr_to_batch`, one
 :class:`~grasp_quality.core.BatchResult`), whose names this module also exports.  Message
 objects are ``rclpy.serialization`` away: :func:`results_to_diagnostic_array` and

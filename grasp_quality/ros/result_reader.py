@@ -12,10 +12,13 @@ at once (it parses ``repr`` floats, ``'inf'`` and ``'nan'``).  From those column
   general end: any keys, query-level errors, statuses read one by one),
 * :func:`cdr_to_batch` builds a :class:`~grasp_quality.core.BatchResult` directly (what
   ``GraspQualityClient.evaluate_batch`` returns: no Python object per value), and
-* :func:`cdr_to_result` builds the one GraspResult of a one-grasp query's answer (what
-  ``GraspQualityClient.evaluate`` returns), reading only the keys a result carries.
+* :func:`cdr_to_result` reads a one-grasp query's answer into its one GraspResult (what
+  ``GraspQualityClient.evaluate`` returns): from the scan, its one status' values are
+  parsed in plain Python, as the columns parse them, skipping the second compiled pass,
+  whose fixed cost is most of the read of one status (kept for ``node_roundtrip_ratio``);
+  what it cannot read alone, the columns explain.
 
-Both results come from one mapping, :func:`~.result_status.status_result`.
+Every result comes from one mapping, :func:`~.result_status.status_result`.
 
 Statuses named neither ``grasp_quality/grasp/<id>`` nor ``grasp_quality/query`` (the MAC
 of :func:`~.answer_auth.sign_result`, say) are skipped.  A number's text is at most
