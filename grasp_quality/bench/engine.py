@@ -33,6 +33,7 @@ import time
 from typing import Any, Callable, Dict, List, Optional, Sequence
 
 from .engine_report import markdown, plot_growth
+from .machine import cpu_name
 from .strict_json import to_strict_json
 
 THREAD_VARIABLES = ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS',
@@ -268,7 +269,7 @@ def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
     report: Dict[str, Any] = {
         'parameters': {'batch': batch, 'reference_sample': sample, 'seed': seed,
                        'contacts': 4, 'cone_edges': 12, 'friction': 0.4, 'quick': quick},
-        'environment': {'cpu': platform.processor() or platform.machine(),
+        'environment': {'cpu': cpu_name(),
                         'python': platform.python_version(),
                         'threads': {v: os.environ.get(v) for v in THREAD_VARIABLES}},
     }

@@ -8,7 +8,6 @@ verdicts, values, as numpy arrays); :mod:`.paper_report` turns them into the rep
 
 import math
 import os
-from pathlib import Path
 import platform
 import time
 from typing import Any, Callable, Dict, List, Sequence
@@ -16,6 +15,7 @@ from typing import Any, Callable, Dict, List, Sequence
 import numpy as np
 
 from .engine import THREAD_VARIABLES
+from .machine import cpu_name
 
 #: Seed of every random draw of the benchmark.
 SEED = 2008
@@ -46,21 +46,11 @@ def median(values: Sequence[float]) -> float:
     return float(np.median(np.asarray(values, dtype=np.float64)))
 
 
-def _cpu_name() -> str:
-    try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('model name'):
-                return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def environment() -> Dict[str, Any]:
     """Describe the machine and the libraries the timings were taken with."""
     import numba
     import scipy
-    return {'cpu': _cpu_name(), 'cores': os.cpu_count(), 'python': platform.python_version(),
+    return {'cpu': cpu_name(), 'cores': os.cpu_count(), 'python': platform.python_version(),
             'numpy': np.__version__, 'scipy': scipy.__version__, 'numba': numba.__version__,
             'platform': platform.platform(),
             'threads': {v: os.environ.get(v) for v in THREAD_VARIABLES}}
