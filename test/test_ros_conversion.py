@@ -10,7 +10,8 @@ from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.core.results import GraspResult
 from grasp_quality.ros.contact_cloud import (cdr_to_contacts, cloud_to_contacts,
                                              CloudFormatError, ContactCloud, contacts_to_cdr,
-                                             contacts_to_cloud, grasps_to_cloud, MAX_LAYOUTS,
+                                             contacts_to_cloud, grasps_to_cloud,
+                                             MAX_LAYOUT_BYTES, MAX_LAYOUTS,
                                              REQUIRED_FIELDS)
 from grasp_quality.ros.grouping import group_contacts
 from grasp_quality.ros.header import stamp_to_header
@@ -609,6 +610,13 @@ def test_clouds_of_one_length_read_each_by_its_own_layout():
             cdr_to_contacts(other)
     with pytest.raises(CloudFormatError, match='more than max_points_per_message = 3'):
         cdr_to_contacts(first, max_points=3)
+    # A layout too long to keep (thousands of ignored fields) is read each time all the same.
+    msg = deserialize_message(first, PointCloud2)
+    msg.fields = list(msg.fields) + [PointField(name=f'unused_{k}', offset=0, datatype=FLOAT64,
+                                                count=1) for k in range(MAX_LAYOUT_BYTES // 16)]
+    long_layout = serialize_message(msg)
+    for _ in range(2):
+        np.testing.assert_array_equal(cdr_to_contacts(long_layout).points, points)
     copies = list(range(1, MAX_LAYOUTS + 3))
     many = {k: contacts_to_cdr(np.tile(points, (k, 1)), np.tile(normals, (k, 1)))
             for k in copies}

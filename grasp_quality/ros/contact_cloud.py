@@ -327,8 +327,11 @@ class _Layout(NamedTuple):
     size: int                        # bytes of point data
 
 
-#: Layouts kept, at most (a new one past these forgets them all).
+#: Layouts kept, at most (a new one past these forgets them all), and the longest kept, in
+#: bytes from header to data (a cloud's own seven fields take about 200): a query with
+#: thousands of ignored fields is read, not remembered, so the layouts hold 256 KiB at most.
 MAX_LAYOUTS = 64
+MAX_LAYOUT_BYTES = 4096
 # The layouts read lately, by the length of a message after its header.
 _LAYOUTS: Dict[int, _Layout] = {}
 
@@ -353,9 +356,10 @@ def _checked_layout(data: bytes, start: int, max_points: Optional[int]) -> _Layo
         DATATYPE_CODES[pf.datatype] != 'f8' for name, pf in found.items() if name != 'grasp_id')
     layout = _Layout(data[start:cloud.data_offset], height, width, cloud.point_step,
                      cloud.row_step, cloud.is_bigendian, found, converts, len(cloud.data))
-    if len(_LAYOUTS) >= MAX_LAYOUTS:
-        _LAYOUTS.clear()
-    _LAYOUTS[len(data) - start] = layout
+    if len(layout.prefix) <= MAX_LAYOUT_BYTES:
+        if len(_LAYOUTS) >= MAX_LAYOUTS:
+            _LAYOUTS.clear()
+        _LAYOUTS[len(data) - start] = layout
     return layout
 
 
