@@ -3,7 +3,7 @@
 import dataclasses
 import math
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from grasp_quality import evaluate_batch
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from grasp_quality.core.random_grasps import spheroid_grasps
@@ -411,3 +411,19 @@ def test_key_files(tmp_path):
     path.write_bytes(b'\n')
     with pytest.raises(ValueError, match='is empty'):
         read_key_file(path)
+
+
+def test_a_repeated_key_counts_by_its_last_value_in_every_reader():
+    # The column reader takes a key's last value; so does the one-grasp reader, even when an
+    # earlier one does not parse.
+    points, normals = spheroid_grasps(np.random.default_rng(8), 1)
+    msg = deserialize_message(results_to_cdr(evaluate_batch(points, normals), [1], (0, 0), ''),
+                              DiagnosticArray)
+    values = list(msg.status[0].values)
+    quality = next(pair for pair in values if pair.key == 'quality')
+    msg.status[0].values = values + [KeyValue(key='quality', value=quality.value)]
+    quality.value = 'not a number'
+    data = serialize_message(msg)
+    expected = cdr_to_statuses(data)[2][0].result
+    assert expected.quality == float(msg.status[0].values[-1].value)
+    assert cdr_to_result(data)[2] == expected

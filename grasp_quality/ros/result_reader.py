@@ -590,16 +590,16 @@ def _one_result(scanned: ScannedArray) -> Optional[GraspResult]:
         return None
     if not _INT64[0] <= grasp_id < _INT64[1]:
         return None
-    values: Dict[str, Any] = {}
+    texts: Dict[str, Tuple[int, bytes]] = {}    # a repeated key's last, as the columns take
     first, last = scanned.first_value[found:found + 2].tolist()
     for key_start, key_length, start, length in scanned.values[first:last].reshape(
             -1, 4).tolist():
         entry = _PLAIN_KINDS.get(raw[key_start:key_start + key_length])
-        if entry is None:
-            continue
-        key, kind = entry
-        text = raw[start:start + length]
-        if not length:
+        if entry is not None:
+            texts[entry[0]] = entry[1], raw[start:start + length]
+    values: Dict[str, Any] = {}
+    for key, (kind, text) in texts.items():
+        if not text:
             values[key] = None
         elif kind == 3:
             values[key] = text.decode()
@@ -613,7 +613,7 @@ def _one_result(scanned: ScannedArray) -> Optional[GraspResult]:
                 values[key] = _friction_list(text.decode())
             except ValueError:
                 return None
-        elif length > MAX_NUMBER_TEXT:
+        elif len(text) > MAX_NUMBER_TEXT:
             return None
         else:
             try:
