@@ -38,6 +38,11 @@ __all__ = ['AnswerExchange']
 
 # Longest single executor wait while polling for discovery, seconds.
 POLL_S = 0.01
+# Longest wait for the graph to name a result writer DDS has matched, seconds (the node's
+# name reaches the graph a little after its endpoints).
+GRAPH_NAME_S = 1.0
+# The node name the graph shows for an endpoint whose node it does not know yet.
+_UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'
 # Once the topics have matched, give the node's side of the match this long to complete
 # before the first query goes out (DDS matches each direction separately, and the node's
 # result writer drops a volatile sample for a reader it has not matched yet).
@@ -191,7 +196,7 @@ class AnswerExchange:
     def _on_matched(self, info: object) -> None:
         self._matches += 1
 
-    def _check_publishers(self) -> None:
+    def _check_publishers(self, deadline: float) -> None:
         """
         Raise ForeignPublisherError while another node publishes results (no key).
 
@@ -199,26 +204,35 @@ class AnswerExchange:
         it last showed the node alone: their count (kept by the middleware as it matches,
         before it takes a writer's samples) or the matched events seen (which also catch a
         writer that replaced another).  Reading the graph takes about 80 us of a one-grasp
-        round trip of about 700 us (``node_roundtrip_ratio``).
+        round trip of about 600 us (``node_roundtrip_ratio``).
+
+        DDS matches a writer before the graph knows its node's name: a matched writer the
+        graph does not show, or shows without a name, is waited for (the executor spun, up
+        to :data:`GRAPH_NAME_S` and the call's ``deadline``) and is someone else's if it
+        stays unnamed.
         """
         if self._key is not None:
             return
         state = (self._matches, self.subscription.get_publisher_count())
         if state == self._checked:
             return
-        infos = self.node.get_publishers_info_by_topic(self.result_topic)
-        names = [_qualified(info.node_namespace, info.node_name) for info in infos]
-        others = sorted({name for name in names if name != self.namespace})
-        # DDS matches a writer before its node's name is known to the graph: a matched
-        # writer the graph does not show yet is someone else's too.
-        unnamed = state[1] - len(names)
+        patience = min(deadline, time.monotonic() + GRAPH_NAME_S)
+        while True:
+            infos = self.node.get_publishers_info_by_topic(self.result_topic)
+            named = [_qualified(info.node_namespace, info.node_name) for info in infos
+                     if info.node_name != _UNKNOWN_NODE_NAME]
+            others = sorted({name for name in named if name != self.namespace})
+            unnamed = self.subscription.get_publisher_count() - len(named)
+            if others or unnamed <= 0 or time.monotonic() >= patience:
+                break
+            self.executor.spin_once(timeout_sec=POLL_S)
         if others or unnamed > 0:
             listed = ', '.join(others + ['an endpoint not in the graph yet'] * (unnamed > 0))
             raise ForeignPublisherError(
                 f'{self.result_topic} has publishers other than {self.namespace}: {listed}; '
                 "their answers cannot be told from the node's, so none is accepted until "
                 "they are gone (or use key_file with the node's auth_key_file)", others)
-        self._checked = state
+        self._checked = (self._matches, self.subscription.get_publisher_count())
 
     def exchange(self, query: Union[PointCloud2, bytes], stamp: Tuple[int, int],
                  frame_id: str, timeout: float) -> bytes:
@@ -277,5 +291,5 @@ class AnswerExchange:
                 f'(query stamp {stamp[0]}.{stamp[1]:09d} sent on {self.contacts_topic}) — '
                 'is it running, and not overloaded?', self.result_topic, timeout)
         # Checked once the answer is in: a writer that sent it is matched, so it shows.
-        self._check_publishers()
+        self._check_publishers(deadline)
         return future.result()
