@@ -280,8 +280,8 @@ def test_a_signal_during_the_heaviest_query_stops_the_node(tmp_path, signum):
        min_friction=st.booleans(), task_force=st.booleans())
 def test_one_grasp_work_is_the_work_of_that_grasp_in_a_query(counts, methods, cone_edges,
                                                              samples, min_friction, task_force):
-    # A one-grasp query's work is computed from an int in Python floats; a query's from an
-    # array: the same numbers.
+    # A one-grasp query's work is computed from an int, a query's from an array: the same
+    # numbers, and a float for the int.
     measures = MeasureWork(samples, min_friction, task_force)
     works = grasp_work(np.array(counts), tuple(methods), cone_edges, measures)
     for count, work in zip(counts, works.tolist()):

@@ -15,7 +15,7 @@ one ERROR status for the whole query.
 
 from dataclasses import dataclass
 import numbers
-from typing import Any, Callable, Mapping, Optional, Tuple, Union
+from typing import Any, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
@@ -179,12 +179,10 @@ def grasp_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_ed
         machine.
 
     """
-    # Operators and an elementwise maximum only: one grasp (an int) is Python floats
-    # throughout, not numpy scalars (a one-grasp query checks its work on every call).
-    maximum: Callable[[Any, float], Any] = max
+    # Operators and np.maximum only, so that one grasp is numpy scalars, not arrays (a
+    # one-grasp query checks its work on every call).
     if not isinstance(counts, numbers.Integral):
         counts = np.asarray(counts, dtype=np.float64)
-        maximum = np.maximum
     wrenches = counts * cone_edges
     work = 0.0 * wrenches
     for method in methods:
@@ -194,9 +192,9 @@ def grasp_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_ed
             continue
         cost = WORK_PER_WRENCH[method] * wrenches
         if method in ('p3', 'p4'):
-            cost = cost * maximum(wrenches / FACTORED_COLUMNS, 1.0)
+            cost = cost * np.maximum(wrenches / FACTORED_COLUMNS, 1.0)
         if method == 'p4':
-            cost = cost * maximum(counts / 2.0, 1.0)
+            cost = cost * np.maximum(counts / 2.0, 1.0)
         work = work + cost
     if measures.samples or measures.min_friction or measures.task_force:
         work = work + measures.work(counts, methods, cone_edges)

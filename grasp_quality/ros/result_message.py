@@ -126,25 +126,27 @@ def _result_row(result: GraspResult, measures: Tuple[str, ...]) -> Tuple:
             + tuple(_number(getattr(result, key)) if valid else None for key in measures))
 
 
+def _message(valid: bool, method: str, closure: bool, quality: Optional[float],
+             marginal: bool, reason: str, error: Optional[str]) -> str:
+    """Return a status' human message (:mod:`.result_status` describes its forms)."""
+    if not valid:
+        return INVALID_PREFIX + error
+    if closure:
+        return (f'{FORCE_CLOSURE_PREFIX} ({method}, '
+                f'{VALUE_LABELS.get(method, method)}={quality:.4g})')
+    flag = ' (marginal)' if marginal else ''
+    return (f'{NOT_FORCE_CLOSURE_PREFIX}{flag}: {reason}' if reason
+            else f'{NOT_FORCE_CLOSURE_PREFIX}{flag} ({method})')
+
+
 def _messages(columns: Dict[str, Any]) -> List[str]:
     count = len(columns['valid'])
     methods = columns['method']
     if isinstance(methods, str):
         methods = [methods] * count
-    out = []
-    for ok, method, closure, quality, marginal, reason, error in zip(
-            columns['valid'], methods, columns['force_closure'], columns['quality'],
-            columns['marginal'], columns['reason'], columns['error']):
-        if not ok:
-            out.append(INVALID_PREFIX + error)
-        elif closure:
-            label = VALUE_LABELS.get(method, method)
-            out.append(f'{FORCE_CLOSURE_PREFIX} ({method}, {label}={quality:.4g})')
-        else:
-            flag = ' (marginal)' if marginal else ''
-            out.append(f'{NOT_FORCE_CLOSURE_PREFIX}{flag}: {reason}' if reason
-                       else f'{NOT_FORCE_CLOSURE_PREFIX}{flag} ({method})')
-    return out
+    return [_message(*row) for row in zip(
+        columns['valid'], methods, columns['force_closure'], columns['quality'],
+        columns['marginal'], columns['reason'], columns['error'])]
 
 
 def _number_texts(values: Sequence[Any], texts: Dict[Any, str]) -> List[str]:
@@ -208,26 +210,12 @@ def _result_status_texts(result: GraspResult, grasp_id: int,
         quality, result.q_p3, result.q_p4, result.epsilon, result.margin)]
     closure = bool(result.force_closure)
     marginal = bool(result.marginal)
-    friction = result.friction
-    if not valid or friction is None:
-        friction_text = ''
-    elif isinstance(friction, (tuple, list, np.ndarray)):
-        friction_text = repr([float(f) for f in friction])
-    else:
-        friction_text = '' if friction != friction else repr(float(friction))
+    friction_text = _friction_text(result.friction) if valid else ''
     cone_edges = int(result.cone_edges)
     grasp = str(grasp_id)
     error = result.error
-    if not valid:
-        message = INVALID_PREFIX + error
-    elif closure:
-        message = (f'{FORCE_CLOSURE_PREFIX} ({method}, '
-                   f'{VALUE_LABELS.get(method, method)}={quality:.4g})')
-    else:
-        flag = ' (marginal)' if marginal else ''
-        reason = result.reasons.get(method, '')
-        message = (f'{NOT_FORCE_CLOSURE_PREFIX}{flag}: {reason}' if reason
-                   else f'{NOT_FORCE_CLOSURE_PREFIX}{flag} ({method})')
+    message = _message(valid, method, closure, quality, marginal,
+                       result.reasons.get(method, ''), error)
     # One status: each column is one text (a str column is the text of every status).
     texts: List[Column] = [
         GRASP_STATUS_PREFIX + grasp, message, frame_id,
