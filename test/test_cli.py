@@ -11,6 +11,7 @@ import sys
 from grasp_quality import cli
 from grasp_quality.cli import progress as cli_progress
 from grasp_quality.cli.progress import Progress
+from grasp_quality.core.codes import Code
 from grasp_quality.core.results import GraspResult, METHODS
 from grasp_quality.files.contact_file import load_contact_file
 from grasp_quality.files.report import format_table, result_to_dict, results_document, to_json
@@ -25,8 +26,8 @@ PLANAR = EXAMPLES_DIR / 'planar.yaml'
 INVALID = EXAMPLES_DIR / 'invalid.yaml'
 
 #: The keys of a result entry, in the order the --json document lists them.
-RESULT_KEYS = ['id', 'status', 'error', 'force_closure', 'quality', 'verdicts', 'q_p3', 'q_p4',
-               'margin', 'z_star', 'epsilon', 'marginal']
+RESULT_KEYS = ['id', 'status', 'code', 'detail', 'error', 'force_closure', 'quality',
+               'verdicts', 'q_p3', 'q_p4', 'margin', 'z_star', 'epsilon', 'marginal']
 VALUE_KEYS = ['q_p3', 'q_p4', 'margin', 'z_star', 'epsilon']
 EXPECT_KEYS = {'status', 'force_closure', 'error_contains', 'marginal'}
 
@@ -158,6 +159,7 @@ def test_json_document_schema(capsys):
     assert list(entry) == RESULT_KEYS
     assert entry['id'] == 'fig2'
     assert entry['status'] == 'ok' and entry['error'] is None
+    assert entry['code'] == Code.P3_SPANS and entry['detail'] == 2     # rank(M) = 2
     assert entry['force_closure'] is True
     assert list(entry['verdicts']) == list(METHODS)
     assert all(v is True for v in entry['verdicts'].values())
@@ -438,8 +440,10 @@ def test_table_is_readable(capsys):
 
 def test_table_not_force_closure_and_ascii():
     result = GraspResult(method='p3', force_closure=False, quality=math.inf,
-                         verdicts={'p3': False, 'exact': False}, reasons={'p3': 'x ' * 80},
-                         q_p3=math.inf, margin=-math.inf)
+                         verdicts={'p3': False, 'exact': False},
+                         codes={'p3': Code.P3_NOT_INSIDE, 'exact': Code.NO_NULL_VECTOR},
+                         details={'p3': 1, 'exact': 0}, q_p3=math.inf, margin=-math.inf)
+    assert len(result.reasons['p3']) > 100
     text = format_table([('g', result)])
     row = text.splitlines()[1].split()
     assert row[:10] == ['g', 'ok', 'no', '—', 'inf', '—', '-inf', '—', '—', 'no']

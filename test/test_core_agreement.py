@@ -7,6 +7,7 @@ import re
 from grasp_quality import evaluate
 from grasp_quality.core import make_grasp, primitive_wrenches
 from grasp_quality.core.central_axis import central_axis_lp
+from grasp_quality.core.codes import Code
 from grasp_quality.core.positive_span import rank
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_strategies import grasps
@@ -111,16 +112,19 @@ def test_m_ball_branch_decides_antipodal_grasps(third_point, third_normal, closu
     points, normals = _antipodal_grasp(third_point, third_normal)
     result = evaluate(points, normals, friction=friction, cone_edges=cone_edges,
                       method='p3,exact,p4,ray_shooting,epsilon')
-    torque_rank = int(re.search(r'rank\(M\) = (\d)', result.reasons['p3']).group(1))
+    torque_rank = result.details['p3']
     assert torque_rank < 2, result.reasons['p3']
+    assert f'rank(M) = {torque_rank}' in result.reasons['p3']
     assert not result.marginal
     _check_agreement(result)
     if np.ndim(friction) == 0:
-        assert 'm_ball' in result.reasons['p3']
+        # rank(M) < 2 leaves a complement of dimension 2 or more: m_ball decides.
+        assert result.codes['p3'] == (Code.P3_SPANS if closure else Code.P3_NOT_INSIDE)
         assert result.force_closure is closure
     else:
         # Contact 1 is frictionless and on the squeeze axis: nothing resists rotation
         # about the line from contact 0 to contact 2, so the torques are flat.
+        assert result.codes['p3'] == Code.P3_FLAT
         assert 'flat' in result.reasons['p3']
         assert not result.force_closure
 

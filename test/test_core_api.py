@@ -6,6 +6,7 @@ import sys
 
 from grasp_quality import evaluate, evaluate_batch, InvalidGraspError, METHODS
 from grasp_quality.core import make_grasp, primitive_wrenches
+from grasp_quality.core.codes import Code
 from grasp_quality.core.wrenches import tangent_frames
 from grasp_strategies import grasps
 from hypothesis import given, settings, strategies as st
@@ -226,7 +227,9 @@ def test_arguments_are_checked_by_value_and_type():
     assert not as_float.valid.any() and 'cone_edges' in as_float.errors[0]
     one = evaluate_batch(points, normals, cone_edges=1)     # a valid count, too few edges
     as_bool = evaluate_batch(points, normals, cone_edges=True)     # True == 1, but a bool
-    assert 'got True' in as_bool.errors[0] and as_bool.errors[0] != one.errors[0]
+    assert as_bool.code[0] == Code.CONE_EDGES_INVALID
+    assert one.code[0] == Code.CONE_EDGES_TOO_FEW and one.detail[0] == 1
+    assert 'positive integer' in as_bool.errors[0] and as_bool.errors[0] != one.errors[0]
     assert evaluate_batch(points, normals, torque_origin=[0.0, 0.0, 0.0]).valid.all()
 
 
@@ -265,7 +268,8 @@ def _arguments(points, normals, **others):
     (_arguments(points=[[0, 0, 0, 0]], normals=[[1, 0, 0, 0]]), 'shape (n, 2) or (n, 3)'),
     (_arguments(points=np.zeros((0, 3)), normals=np.zeros((0, 3))), 'at least one contact'),
     (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], friction=-0.5), 'friction must be >= 0'),
-    (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], friction=[0.5, 0.5]), 'shape (1,)'),
+    (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], friction=[0.5, 0.5]),
+     'one value for each of the 1 contacts'),
     (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], cone_edges=2), 'cone_edges must be >= 3'),
     (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], cone_edges=2.5), 'positive integer'),
     (_arguments(points=[[1, 0, 0]], normals=[[1, 0, 0]], cone_edges='12'), 'positive integer'),
@@ -306,7 +310,7 @@ def _huge(kind):
     ('points', 'contact 2: point coordinates too large (|x| > 1e150)'),
     ('normals', 'contact 2: normal components too large (|x| > 1e150)'),
     ('friction', 'contact 2: friction too large (> 1e150)'),
-    ('torque_origin', 'torque_origin coordinates too large (|x| > 1e150)')])
+    ('torque_origin', 'torque_origin must be 3 finite numbers of at most 1e150')])
 def test_values_whose_wrenches_would_overflow_are_invalid(kind, message, method, engine):
     points, normals, friction, origin = _huge(kind)
     with pytest.raises(InvalidGraspError) as info:

@@ -117,7 +117,8 @@ def _warm_up() -> None:
 
 def _reference_labels(ids: np.ndarray, result: Any, schema: pa.Schema) -> pa.Table:
     """Build the label table of one row group's results: label's columns, from a BatchResult."""
-    columns = {'grasp_id': ids, 'valid': result.valid, 'error': result.errors,
+    columns = {'grasp_id': ids, 'valid': result.valid, 'code': result.code,
+               'detail': result.detail, 'error': result.errors,
                'force_closure': result.force_closure, 'quality': result.quality,
                'marginal': result.marginal, 'n_contacts': result.n_contacts.astype(np.int32),
                'q_p3': result.q_p3}

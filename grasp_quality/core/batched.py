@@ -191,6 +191,8 @@ def one_grasp(method, points, normals, friction, cone_edges, sign, origin, objec
     same_friction : bool
         Whether every contact has that coefficient (compared as a list's ``count`` compares
         floats: NaN equals nothing, not even itself).
+    wrenches : int
+        N, the grasp's primitive wrenches.
 
     """
     count, dimension = points.shape
@@ -206,7 +208,7 @@ def one_grasp(method, points, normals, friction, cone_edges, sign, origin, objec
         if friction[i] > 0.0:
             frictional += 1
     if not good[0] or (frictional != 0 and frictional != count):
-        return UNPREPARED, 0.0, 0, 0.0, radius[0], friction[0], same
+        return UNPREPARED, 0.0, 0, 0.0, radius[0], friction[0], same, 0
     columns = edge_count(count, dimension, frictional != 0, cone_edges)
     p = points.reshape((1, count, dimension))
     f = friction.reshape((1, count))
@@ -227,4 +229,4 @@ def one_grasp(method, points, normals, friction, cone_edges, sign, origin, objec
         code = TOO_FEW
         if method <= 1:
             value = np.inf
-    return code, value, details[0], z_star, radius[0], friction[0], same
+    return code, value, details[0], z_star, radius[0], friction[0], same, columns

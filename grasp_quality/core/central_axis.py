@@ -29,24 +29,21 @@ import math
 
 import numpy as np
 
-from .linprog import solve_lp
+from .codes import Code
+from .linprog import solve_lp, STATUS_NUMBERS
 from .positive_span import positively_span_quotient, rank
 from .results import MethodOutcome
 from .tolerances import SUPPORT_TOL
 from .wrenches import WrenchSet
 
 
-def too_few_wrenches(wrenches: WrenchSet) -> str:
+def too_few_wrenches(wrenches: WrenchSet) -> bool:
     """
-    Return why a grasp is trivially not force closure, or '' if it may be.
+    Tell whether a grasp is trivially not force closure (:data:`~.codes.Code.TOO_FEW`).
 
     Positively spanning R^D needs at least D + 1 vectors.
     """
-    if wrenches.count < wrenches.wrench_dimension + 1:
-        return (f'{wrenches.count} primitive wrenches cannot positively span '
-                f'R^{wrenches.wrench_dimension} (at least '
-                f'{wrenches.wrench_dimension + 1} needed)')
-    return ''
+    return wrenches.count < wrenches.wrench_dimension + 1
 
 
 def central_axis_lp(wrenches: WrenchSet, k: int):
@@ -75,8 +72,8 @@ def central_axis_lp(wrenches: WrenchSet, k: int):
     return matrix, solve_lp(np.ones(wrenches.count), matrix, target)
 
 
-def _not_closure(reason: str, marginal: bool = False) -> MethodOutcome:
-    return MethodOutcome(False, math.inf, marginal, reason)
+def _not_closure(code: int, detail: int = 0, marginal: bool = False) -> MethodOutcome:
+    return MethodOutcome(False, math.inf, marginal, code, detail)
 
 
 def p3(wrenches: WrenchSet, reference: int = 0) -> MethodOutcome:
@@ -96,26 +93,22 @@ def p3(wrenches: WrenchSet, reference: int = 0) -> MethodOutcome:
         ``value`` is Q_P3 = 1'x* for a force-closure grasp, ``math.inf`` otherwise.
 
     """
-    trivial = too_few_wrenches(wrenches)
-    if trivial:
-        return _not_closure(trivial)
+    if too_few_wrenches(wrenches):
+        return _not_closure(Code.TOO_FEW, wrenches.count)
     matrix, solution = central_axis_lp(wrenches, reference)
     if solution.status == 'infeasible':
-        return _not_closure(f'LP (11) infeasible: no pure force -z through contact '
-                            f'{reference}')
+        return _not_closure(Code.P3_LP_INFEASIBLE, reference)
     if solution.status != 'optimal':
-        return _not_closure(f'LP (11) solver ended {solution.status}: {solution.message}',
-                            marginal=True)
+        return _not_closure(Code.P3_LP_FAILED, STATUS_NUMBERS[solution.status], marginal=True)
     x = solution.x
     support = x > SUPPORT_TOL * max(float(x.max()), 1.0)
     dimension = wrenches.grasp.dimension
     torque_rank = rank(matrix[dimension:, support])
     span = (support | (wrenches.contact_index == reference))
     test = positively_span_quotient(matrix, matrix[:, span])
-    reason = f'LP (11) feasible, rank(M) = {torque_rank}; {test.reason}'
     if not test.spans:
-        return _not_closure(f'{reason}: torques do not positively span', test.marginal)
-    return MethodOutcome(True, solution.objective, test.marginal, reason)
+        return _not_closure(test.code, torque_rank, test.marginal)
+    return MethodOutcome(True, solution.objective, test.marginal, Code.P3_SPANS, torque_rank)
 
 
 def p4(wrenches: WrenchSet) -> MethodOutcome:
@@ -134,23 +127,18 @@ def p4(wrenches: WrenchSet) -> MethodOutcome:
         otherwise.
 
     """
-    trivial = too_few_wrenches(wrenches)
-    if trivial:
-        return _not_closure(trivial)
+    if too_few_wrenches(wrenches):
+        return _not_closure(Code.TOO_FEW, wrenches.count)
     total = 0.0
     n = wrenches.grasp.n_contacts
     for k in range(n):
         _, solution = central_axis_lp(wrenches, k)
         if solution.status == 'infeasible':
-            return _not_closure(f'LP (11) infeasible at contact {k}')
+            return _not_closure(Code.P4_LP_INFEASIBLE, k)
         if solution.status != 'optimal':
-            return _not_closure(f'LP (11) at contact {k} ended {solution.status}: '
-                                f'{solution.message}', marginal=True)
+            return _not_closure(Code.P4_LP_FAILED, k, marginal=True)
         total += solution.objective
     wrench_rank = rank(wrenches.matrix)
     if wrench_rank < wrenches.wrench_dimension:
-        return _not_closure(f'all {n} LPs feasible but rank(W) = {wrench_rank} < '
-                            f'{wrenches.wrench_dimension} (contacts collinear or '
-                            'degenerate)')
-    return MethodOutcome(True, total / n, False, f'all {n} LPs feasible, rank(W) = '
-                         f'{wrench_rank}')
+        return _not_closure(Code.P4_RANK_DEFICIENT, wrench_rank)
+    return MethodOutcome(True, total / n, False, Code.P4_CLOSURE, wrench_rank)

@@ -1,6 +1,6 @@
 """The output columns of a batch, filled group by group and grasp by grasp."""
 
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Tuple
 
 import numpy as np
 
@@ -20,7 +20,8 @@ class BatchColumns:
         nan = np.full(count, np.nan)
         self.values = {VALUE_FIELDS[m]: nan.copy() for m in METHODS}
         self.verdicts = {m: np.zeros(count, dtype=bool) for m in methods}
-        self.reasons: Dict[str, List[str]] = {m: [''] * count for m in methods}
+        self.codes = {m: np.zeros(count, dtype=np.int32) for m in methods}
+        self.details = {m: np.zeros(count, dtype=np.int64) for m in methods}
         self.marginal = np.zeros(count, dtype=bool)
         self.valid = np.zeros(count, dtype=bool)
         self.object_radius = nan.copy()
@@ -28,7 +29,8 @@ class BatchColumns:
         self.n_contacts = np.zeros(count, dtype=np.int64)
         self.dimension = np.zeros(count, dtype=np.int64)
         self.friction: List = [np.nan] * count
-        self.errors: List[Optional[str]] = [None] * count
+        self.error_code = np.zeros(count, dtype=np.int32)
+        self.error_detail = np.zeros(count, dtype=np.int64)
 
     def put_result(self, index: int, result: GraspResult) -> None:
         """Store a one-grasp result (valid or not) at ``index``."""
@@ -36,22 +38,25 @@ class BatchColumns:
         self.dimension[index] = result.dimension
         self.eval_time_us[index] = result.eval_time_us
         if not result.valid:
-            self.errors[index] = result.error
+            self.error_code[index] = result.error_code
+            self.error_detail[index] = result.error_detail
             return
         self.valid[index] = True
         self.marginal[index] = result.marginal
         self.object_radius[index] = result.object_radius
         self.friction[index] = result.friction
         for method in self.methods:
-            self.put_outcome(index, method, MethodOutcome(
-                result.verdicts[method], result.value(method), False,
-                result.reasons[method]))
+            self.verdicts[method][index] = result.verdicts[method]
+            self.values[VALUE_FIELDS[method]][index] = result.value(method)
+            self.codes[method][index] = result.codes[method]
+            self.details[method][index] = result.details[method]
 
     def put_outcome(self, index: int, method: str, outcome: MethodOutcome) -> None:
         """Store one method's reference outcome for grasp ``index``."""
         self.verdicts[method][index] = outcome.force_closure
         self.values[VALUE_FIELDS[method]][index] = outcome.value
-        self.reasons[method][index] = outcome.reason
+        self.codes[method][index] = outcome.code
+        self.details[method][index] = outcome.detail
         self.marginal[index] |= outcome.marginal
 
     def to_result(self, shared_fields: Dict[str, Any]) -> BatchResult:
@@ -65,5 +70,6 @@ class BatchColumns:
             marginal=self.marginal, valid=self.valid, object_radius=self.object_radius,
             eval_time_us=self.eval_time_us, n_contacts=self.n_contacts,
             dimension=self.dimension, friction=self.friction,
-            verdicts=self.verdicts, reasons=self.reasons, errors=self.errors,
+            verdicts=self.verdicts, codes=self.codes, details=self.details,
+            error_code=self.error_code, error_detail=self.error_detail,
             **shared_fields, **self.values)

@@ -14,6 +14,7 @@ from typing import Optional, Tuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .codes import Code
 from .results import InvalidGraspError
 from .tolerances import MAGNITUDE_LIMIT
 
@@ -21,8 +22,6 @@ NORMAL_DIRECTIONS = ('outward', 'inward')
 
 #: A normal shorter than this is a zero vector, not a direction.
 _ZERO_NORMAL = 1e-12
-#: MAGNITUDE_LIMIT as error messages write it.
-_LIMIT_TEXT = f'{MAGNITUDE_LIMIT:.0e}'.replace('e+', 'e')
 
 
 @dataclass(frozen=True)
@@ -65,34 +64,37 @@ class Grasp:
         return self.points.shape[1]
 
 
+# The codes of each array's defects: not numeric, NaN, infinite, too large.
+_ARRAY_CODES = {
+    'points': (Code.POINTS_NOT_NUMERIC, Code.POINTS_NAN, Code.POINTS_INFINITE,
+               Code.POINTS_TOO_LARGE),
+    'normals': (Code.NORMALS_NOT_NUMERIC, Code.NORMALS_NAN, Code.NORMALS_INFINITE,
+                Code.NORMALS_TOO_LARGE),
+    'friction': (Code.FRICTION_NOT_NUMERIC, Code.FRICTION_NAN, Code.FRICTION_INFINITE,
+                 Code.FRICTION_TOO_LARGE),
+}
+
+
 def _finite_array(value: ArrayLike, name: str) -> np.ndarray:
+    """Return ``value`` as a float64 copy; InvalidGraspError for text, NaN or infinities."""
+    codes = _ARRAY_CODES[name]
     try:
         array = np.array(value, dtype=np.float64)  # a copy: flags are set below
-    except (TypeError, ValueError) as error:
-        raise InvalidGraspError(f'{name} must be numeric: {error}') from None
+    except (TypeError, ValueError):
+        raise InvalidGraspError(codes[0]) from None
     if not np.isfinite(array).all():
         where = np.argwhere(~np.isfinite(array))[0]
-        kind = 'NaN' if np.isnan(array[tuple(where)]) else 'an infinite value'
-        position = f' (contact {where[0]})' if array.ndim == 2 else ''
-        raise InvalidGraspError(f'{name} contain {kind}{position}')
+        code = codes[1] if np.isnan(array[tuple(where)]) else codes[2]
+        raise InvalidGraspError(code, int(where[0]) if array.ndim else 0)
     return array
 
 
-def _check_magnitude(array: np.ndarray, what: str) -> None:
-    """
-    Refuse finite values beyond MAGNITUDE_LIMIT, whose wrenches would overflow.
-
-    ``what`` names the values in the message, e.g. 'point coordinates'; for an (n, d) or
-    (n,) array the message starts with the first offending contact.
-    """
+def _check_magnitude(array: np.ndarray, name: str) -> None:
+    """Refuse finite values beyond MAGNITUDE_LIMIT, whose wrenches would overflow."""
     beyond = np.abs(array) > MAGNITUDE_LIMIT
-    if not beyond.any():
-        return
-    relation = '> ' if what == 'friction' else '|x| > '
-    text = f'{what} too large ({relation}{_LIMIT_TEXT})'
-    if array.ndim >= 1 and what != 'torque_origin coordinates':
-        text = f'contact {int(np.argwhere(beyond)[0][0])}: {text}'
-    raise InvalidGraspError(text)
+    if beyond.any():
+        raise InvalidGraspError(_ARRAY_CODES[name][3],
+                                int(np.argwhere(beyond)[0][0]) if array.ndim else 0)
 
 
 def validate_cone_edges(cone_edges: int) -> int:
@@ -108,7 +110,7 @@ def validate_cone_edges(cone_edges: int) -> int:
     # A number only (not a bool, not the text of one), whole and positive.
     if (isinstance(cone_edges, bool) or not isinstance(cone_edges, numbers.Real)
             or not float(cone_edges).is_integer() or cone_edges < 1):
-        raise InvalidGraspError(f'cone_edges must be a positive integer, got {cone_edges!r}')
+        raise InvalidGraspError(Code.CONE_EDGES_INVALID)
     return int(cone_edges)
 
 
@@ -136,8 +138,7 @@ def validate_group(points: ArrayLike, normals: ArrayLike,
 
     """
     if normal_direction not in NORMAL_DIRECTIONS:
-        raise InvalidGraspError(
-            f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
+        raise InvalidGraspError(Code.NORMAL_DIRECTION_INVALID)
     points = np.ascontiguousarray(points, dtype=np.float64)
     normals = np.ascontiguousarray(normals, dtype=np.float64)
     if points.ndim != 3 or normals.shape != points.shape or points.shape[2] not in (2, 3):
@@ -180,16 +181,21 @@ def validate_shared_arguments(cone_edges: int, torque_origin: Optional[ArrayLike
     if torque_origin is None:
         origin = np.zeros(dimension)
     else:
-        origin = _finite_array(torque_origin, 'torque_origin')
-        if origin.shape != (dimension,):
-            raise InvalidGraspError(
-                f'torque_origin must have shape ({dimension},), got {origin.shape}')
-        _check_magnitude(origin, 'torque_origin coordinates')
+        try:
+            origin = np.array(torque_origin, dtype=np.float64)
+        except (TypeError, ValueError):
+            origin = np.full(0, np.nan)
+        if (origin.shape != (dimension,) or not np.isfinite(origin).all()
+                or (np.abs(origin) > MAGNITUDE_LIMIT).any()):
+            raise InvalidGraspError(Code.TORQUE_ORIGIN_INVALID, dimension)
     radius = 0.0
     if object_radius is not None and object_radius != 0:
-        radius = float(_finite_array(object_radius, 'object_radius'))
-        if radius < 0:
-            raise InvalidGraspError(f'object_radius must be >= 0, got {radius:g}')
+        try:
+            radius = float(object_radius)
+        except (TypeError, ValueError):
+            radius = math.nan
+        if not 0 <= radius < math.inf:
+            raise InvalidGraspError(Code.OBJECT_RADIUS_INVALID)
     return cone_edges, origin, radius
 
 
@@ -231,28 +237,23 @@ def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
 
     """
     if normal_direction not in NORMAL_DIRECTIONS:
-        raise InvalidGraspError(
-            f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
+        raise InvalidGraspError(Code.NORMAL_DIRECTION_INVALID)
     points = _finite_array(points, 'points')
     normals = _finite_array(normals, 'normals')
     if points.ndim != 2 or points.shape[1] not in (2, 3):
-        raise InvalidGraspError(
-            f'points must have shape (n, 2) or (n, 3), got {points.shape}')
+        raise InvalidGraspError(Code.POINTS_SHAPE)
     if points.shape[0] == 0:
-        raise InvalidGraspError('a grasp needs at least one contact, got none')
+        raise InvalidGraspError(Code.NO_CONTACTS)
     if normals.shape != points.shape:
-        raise InvalidGraspError(
-            f'points and normals must have the same shape, got {points.shape} '
-            f'and {normals.shape}')
+        raise InvalidGraspError(Code.SHAPES_DIFFER)
     n, dimension = points.shape
-    _check_magnitude(points, 'point coordinates')
-    _check_magnitude(normals, 'normal components')
+    _check_magnitude(points, 'points')
+    _check_magnitude(normals, 'normals')
 
     lengths = np.sqrt((normals * normals).sum(axis=1))
     zero = np.flatnonzero(lengths < _ZERO_NORMAL)
     if zero.size:
-        raise InvalidGraspError(
-            f'normal of contact {zero[0]} is zero (length {lengths[zero[0]]:.3g})')
+        raise InvalidGraspError(Code.NORMAL_ZERO, int(zero[0]))
     unit_normals = normals / lengths[:, None]
     if normal_direction == 'outward':
         unit_normals = -unit_normals
@@ -264,17 +265,15 @@ def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
     if friction.ndim == 0:
         friction = np.full(n, float(friction))
     elif friction.shape != (n,):
-        raise InvalidGraspError(
-            f'friction must be a scalar or have shape ({n},), got {friction.shape}')
+        raise InvalidGraspError(Code.FRICTION_SHAPE, n)
     if (friction < 0).any():
-        raise InvalidGraspError(f'friction must be >= 0, got {friction.min():g}')
+        raise InvalidGraspError(Code.FRICTION_NEGATIVE, int(np.flatnonzero(friction < 0)[0]))
     _check_magnitude(friction, 'friction')
 
     cone_edges, origin, radius = validate_shared_arguments(cone_edges, torque_origin,
                                                            object_radius, dimension)
     if dimension == 3 and cone_edges < 3 and (friction > 0).any():
-        raise InvalidGraspError(
-            f'cone_edges must be >= 3 for frictional contacts, got {cone_edges}')
+        raise InvalidGraspError(Code.CONE_EDGES_TOO_FEW, cone_edges)
     if radius == 0.0:
         offsets = points - origin
         radius = math.sqrt(float(np.einsum('ij,ij->i', offsets, offsets).max()))

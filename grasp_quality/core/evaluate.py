@@ -154,8 +154,8 @@ def evaluate(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
         evaluator = BatchEvaluator(cone_edges, methods, normal_direction, torque_origin,
                                    object_radius, **measures)
     result = evaluator.evaluate_one(points, normals, friction)
-    if result.error is not None:
-        raise InvalidGraspError(result.error)
+    if not result.valid:
+        raise InvalidGraspError(result.error_code, result.error_detail)
     return result
 
 

@@ -17,6 +17,7 @@ from typing import Callable, Optional, Sequence, Union
 
 from numpy.typing import ArrayLike
 
+from .codes import Code
 from .columns import BatchColumns
 from .contacts import InvalidGraspError, NORMAL_DIRECTIONS
 from .groups import batch_to_groups, evaluate_group, per_grasp
@@ -64,8 +65,7 @@ class BatchEvaluator:
                  min_friction: bool = False, task_wrench: Optional[ArrayLike] = None) -> None:
         methods = resolve_methods(method)
         if normal_direction not in NORMAL_DIRECTIONS:
-            raise InvalidGraspError(
-                f"normal_direction must be 'outward' or 'inward', got {normal_direction!r}")
+            raise InvalidGraspError(Code.NORMAL_DIRECTION_INVALID)
         if engine not in ENGINES:
             raise ValueError(f"engine must be 'fast' or 'reference', got {engine!r}")
         self.methods = methods

@@ -14,6 +14,8 @@ null vector exists.  ``t* = -inf`` when no null vector sums to one at all.
 import math
 
 from .central_axis import too_few_wrenches
+from .codes import Code
+from .linprog import STATUS_NUMBERS
 from .positive_span import margin_lp, rank, robustly_not_closure
 from .results import MethodOutcome
 from .tolerances import MARGIN_TOL
@@ -38,26 +40,22 @@ def exact(wrenches: WrenchSet) -> MethodOutcome:
     """
     t_star, solution = margin_lp(wrenches.matrix)
     if math.isnan(t_star):
-        return MethodOutcome(False, t_star, True,
-                             f'margin LP ended {solution.status}: {solution.message}')
-    normalised = wrenches.count * t_star
+        return MethodOutcome(False, t_star, True, Code.MARGIN_LP_FAILED,
+                             STATUS_NUMBERS[solution.status])
+    count = wrenches.count
+    normalised = count * t_star
     marginal = abs(normalised) <= MARGIN_TOL
     wrench_rank = rank(wrenches.matrix)
-    trivial = too_few_wrenches(wrenches)
-    if trivial:
-        return MethodOutcome(False, t_star, False, trivial)
+    if too_few_wrenches(wrenches):
+        return MethodOutcome(False, t_star, False, Code.TOO_FEW, count)
     if wrench_rank < wrenches.wrench_dimension:
-        return MethodOutcome(False, t_star, False,
-                             f'rank(W) = {wrench_rank} < {wrenches.wrench_dimension}')
+        return MethodOutcome(False, t_star, False, Code.RANK_DEFICIENT, wrench_rank)
     if t_star == -math.inf:
-        return MethodOutcome(False, t_star, False,
-                             'no null vector of W sums to 1 (wrenches on one side)')
+        return MethodOutcome(False, t_star, False, Code.NO_NULL_VECTOR)
     if normalised > MARGIN_TOL:
-        return MethodOutcome(True, t_star, False,
-                             f'strictly positive null vector, N t* = {normalised:.6g}')
-    reason = f'no strictly positive null vector, N t* = {normalised:.3g}'
+        return MethodOutcome(True, t_star, False, Code.EXACT_CLOSURE, count)
     if marginal:
         robust = robustly_not_closure(wrenches.matrix)
         if robust:
-            return MethodOutcome(False, t_star, False, robust)
-    return MethodOutcome(False, t_star, marginal, reason)
+            return MethodOutcome(False, t_star, False, *robust)
+    return MethodOutcome(False, t_star, marginal, Code.EXACT_NOT_CLOSURE, count)

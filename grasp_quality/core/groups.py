@@ -15,8 +15,8 @@ import numpy as np
 from . import batched, kernels
 from .columns import BatchColumns
 from .contacts import Grasp
+from .decisions import decision_codes
 from .methods import METHOD_FUNCTIONS
-from .reasons import kernel_reason, MARGIN_METHODS
 from .results import VALUE_FIELDS
 from .shared_arguments import SharedArguments
 from .wrenches import primitive_wrenches
@@ -100,26 +100,16 @@ def arrays_to_grasp(points, unit_normals, friction, cone_edges, origin, radius) 
                  object_radius=float(radius))
 
 
-def _store_decisions(columns: BatchColumns, indices, method: str, code, value, detail, gap,
-                     z_star) -> np.ndarray:
+def _store_decisions(columns: BatchColumns, indices, method: str, code, value, detail,
+                     wrenches: int) -> np.ndarray:
     """Store the compiled decisions of one method; return the slice's rows left undecided."""
     decided = code != kernels.NEEDS_REFERENCE
     rows = indices[decided]
     columns.verdicts[method][rows] = code[decided] == kernels.CLOSURE
     columns.values[VALUE_FIELDS[method]][rows] = value[decided]
-    reasons = columns.reasons[method]
-    cache: Dict[tuple, str] = {}
-    quotes_z = method in MARGIN_METHODS
-    for row, c, d, g, z in zip(rows.tolist(), code[decided].tolist(),
-                               detail[decided].tolist(), gap[decided].tolist(),
-                               z_star[decided].tolist()):
-        if quotes_z and c in (kernels.CLOSURE, kernels.NOT_CLOSURE):
-            reasons[row] = kernel_reason(method, c, d, g, z)
-            continue
-        text = cache.get((c, d))
-        if text is None:
-            text = cache[(c, d)] = kernel_reason(method, c, d, g, z)
-        reasons[row] = text
+    codes, details = decision_codes(method, code[decided], detail[decided], wrenches)
+    columns.codes[method][rows] = codes
+    columns.details[method][rows] = details
     return np.flatnonzero(~decided)
 
 
@@ -127,19 +117,19 @@ def _evaluate_slice(columns: BatchColumns, indices, points, unit_normals, fricti
                     origin, arguments: SharedArguments) -> None:
     """Evaluate a slice of valid, prepared grasps sharing shape and cone layout."""
     start = time.perf_counter()
-    count = points.shape[0]
-    zeros = np.zeros(count)
+    count, n_contacts, dimension = points.shape
+    wrenches = batched.edge_count(n_contacts, dimension, bool(friction[0, 0] > 0),
+                                  int(arguments.cone_edges))
     pending: Dict[int, List[str]] = {}
     for method in arguments.methods:
         if method == 'epsilon':
             undecided = np.arange(count)
         else:
-            code, value, detail, z_star = batched.run_group(
+            code, value, detail, _ = batched.run_group(
                 method, points, unit_normals, friction, int(arguments.cone_edges), origin,
                 radius)
-            gap = 1.0 - z_star if method in MARGIN_METHODS else zeros
-            undecided = _store_decisions(columns, indices, method, code, value, detail, gap,
-                                         z_star)
+            undecided = _store_decisions(columns, indices, method, code, value, detail,
+                                         wrenches)
         for row in undecided.tolist():
             pending.setdefault(row, []).append(method)
     elapsed = time.perf_counter() - start

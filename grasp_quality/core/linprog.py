@@ -12,6 +12,8 @@ import numpy as np
 from scipy.optimize import linprog
 
 _STATUS = {0: 'optimal', 1: 'iteration_limit', 2: 'infeasible', 3: 'unbounded', 4: 'error'}
+#: scipy's status number of each status name (the detail of an LP's failure code).
+STATUS_NUMBERS = {name: number for number, name in _STATUS.items()}
 
 
 @dataclass(frozen=True)

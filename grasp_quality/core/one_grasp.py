@@ -21,8 +21,8 @@ from typing import Dict, Optional
 import numpy as np
 
 from . import batched, kernels
+from .decisions import decision_code
 from .methods import METHOD_INDEX, VALUE_COLUMNS
-from .reasons import kernel_reason, MARGIN_METHODS
 from .results import construct, GraspResult, METHODS, NO_MEASURES, VALUE_FIELDS
 from .shared_arguments import SharedArguments
 
@@ -72,18 +72,18 @@ def evaluate_one_grasp(points, normals, friction,
     start = time.perf_counter()
     values = [math.nan] * len(METHODS)
     verdicts: Dict[str, bool] = {}
-    reasons: Dict[str, str] = {}
+    codes: Dict[str, int] = {}
+    details: Dict[str, int] = {}
     radius, first, same = 0.0, math.nan, True
     for method in methods:
-        code, value, detail, z, radius, first, same = batched.one_grasp(
+        outcome, value, detail, _, radius, first, same, wrenches = batched.one_grasp(
             batched.METHOD_CODES[method], p, q, f, cone_edges, arguments.sign, origin,
             given_radius)
-        if code == batched.UNPREPARED or code == kernels.NEEDS_REFERENCE:
+        if outcome == batched.UNPREPARED or outcome == kernels.NEEDS_REFERENCE:
             return None
-        gap = 1.0 - z if method in MARGIN_METHODS else 0.0
-        verdicts[method] = code == kernels.CLOSURE
+        verdicts[method] = outcome == kernels.CLOSURE
         values[METHOD_INDEX[method]] = value
-        reasons[method] = kernel_reason(method, code, detail, gap, z)
+        codes[method], details[method] = decision_code(method, outcome, detail, wrenches)
     elapsed_us = (time.perf_counter() - start) * 1e6
     fields: Dict[str, Optional[float]] = dict.fromkeys(VALUE_COLUMNS)
     for method in methods:
@@ -95,8 +95,9 @@ def evaluate_one_grasp(points, normals, friction,
     return construct(GraspResult, {
         'method': primary, 'force_closure': verdicts[primary],
         'quality': values[METHOD_INDEX[primary]], 'marginal': False, 'verdicts': verdicts,
-        'reasons': reasons, 'n_contacts': count, 'dimension': dimension,
+        'codes': codes, 'details': details, 'n_contacts': count, 'dimension': dimension,
         'friction': first if same else tuple(f.tolist()), 'cone_edges': shared['cone_edges'],
         'torque_origin': shared['torque_origin'] or (0.0,) * dimension,
-        'object_radius': radius, 'eval_time_us': elapsed_us, 'error': None, **fields,
+        'object_radius': radius, 'eval_time_us': elapsed_us, 'error_code': 0,
+        'error_detail': 0, **fields,
         **NO_MEASURES})

@@ -9,11 +9,13 @@ answers it in general, and the cases of Prop. 5 are its dimensions 0, 1 and >= 2
 
 from dataclasses import dataclass
 import math
-from typing import Optional
+import re
+from typing import Optional, Tuple
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from .codes import Code
 from .linprog import solve_lp
 from .tolerances import MARGIN_TOL, RANK_TOL
 
@@ -60,10 +62,6 @@ def orthogonal_complement(vectors: np.ndarray) -> np.ndarray:
     return left[:, span_rank:]
 
 
-# Every vector lies in a proper subspace: robustly not spanning, not a marginal case.
-_ALL_IN_SUBSPACE = 'all wrenches lie in a proper subspace'
-
-
 @dataclass(frozen=True)
 class SpanTest:
     """
@@ -82,8 +80,10 @@ class SpanTest:
         they do not span.
     marginal : bool
         ``|value| <= MARGIN_TOL``.
-    reason : str
-        Human explanation.
+    code : Code
+        What decided, as Alg. 1 reports it: P3_SPANS, P3_ONE_SIDED (1-D, all on one
+        side), P3_IN_SUBSPACE (nothing left outside the subspace), P3_NOT_INSIDE (the
+        origin not strictly inside the hull) or P3_FLAT (qhull found the vectors flat).
 
     """
 
@@ -91,7 +91,7 @@ class SpanTest:
     dimension: int
     value: float
     marginal: bool
-    reason: str
+    code: Code
 
 
 def ball_radius(points: np.ndarray) -> tuple:
@@ -108,13 +108,14 @@ def ball_radius(points: np.ndarray) -> tuple:
     radius : float
         Signed distance from the origin to the nearest facet (negative when the origin is
         outside the hull); ``-inf`` when qhull cannot build a full-dimensional hull.
-    reason : str
-        Empty, or why the hull could not be built.
+    flat : int or None
+        None when the hull was built; else qhull's error number (``QH6154`` gives 6154), 0
+        when there are too few points for a hull.
 
     """
     count, dimension = points.shape
     if count <= dimension:
-        return -np.inf, f'{count} points cannot enclose the origin in R^{dimension}'
+        return -np.inf, 0
     try:
         hull = ConvexHull(points)
     except QhullError as error:
@@ -124,10 +125,10 @@ def ball_radius(points: np.ndarray) -> tuple:
         try:
             hull = ConvexHull(points, qhull_options='Qx Q12')
         except QhullError:
-            first_line = str(error).strip().splitlines()[0] if str(error).strip() else 'error'
-            return -np.inf, f'qhull found the wrenches flat ({first_line})'
+            number = re.search(r'QH(\d+)', str(error))
+            return -np.inf, int(number.group(1)) if number else 0
     # Facet equations are n.x + offset <= 0 inside, with unit normals n.
-    return float(np.min(-hull.equations[:, -1])), ''
+    return float(np.min(-hull.equations[:, -1])), None
 
 
 def positively_span(vectors: np.ndarray, scale: Optional[float] = None) -> SpanTest:
@@ -150,36 +151,35 @@ def positively_span(vectors: np.ndarray, scale: Optional[float] = None) -> SpanT
     """
     dimension, count = vectors.shape
     if dimension == 0:
-        return SpanTest(True, 0, np.inf, False, 'nothing left to span')
+        return SpanTest(True, 0, np.inf, False, Code.P3_SPANS)
     if scale is None:
         scale = float(np.linalg.norm(vectors, axis=0).max()) if count else 0.0
     if scale == 0.0:
-        return SpanTest(False, dimension, 0.0, False, _ALL_IN_SUBSPACE)
+        return SpanTest(False, dimension, 0.0, False, Code.P3_IN_SUBSPACE)
     vectors = np.where(np.abs(vectors) > RANK_TOL * scale, vectors, 0.0)
     if dimension == 1:
         # Zero components lie in the subspace already spanned: they decide nothing.
         components = vectors[0][vectors[0] != 0] / scale
         if components.size == 0:
-            return SpanTest(False, 1, 0.0, False, _ALL_IN_SUBSPACE)
+            return SpanTest(False, 1, 0.0, False, Code.P3_IN_SUBSPACE)
         largest, smallest = float(components.max()), float(components.min())
         if largest > 0 > smallest:
             value = min(largest, -smallest)
-            reason = 'moments of both signs about N_P'
         else:
             # All on one side: how far the nearest one is from crossing over.
             value = -min(abs(largest), abs(smallest))
-            reason = 'all moments about N_P of one sign'
         spans = value > MARGIN_TOL
-        return SpanTest(spans, 1, value, abs(value) <= MARGIN_TOL, reason)
+        code = Code.P3_SPANS if spans else Code.P3_ONE_SIDED
+        return SpanTest(spans, 1, value, abs(value) <= MARGIN_TOL, code)
     normalised = vectors / scale
-    radius, why = ball_radius(normalised.T)
-    if why:
-        return SpanTest(False, dimension, radius, boundary_is_marginal(normalised), why)
+    radius, flat = ball_radius(normalised.T)
+    if flat is not None:
+        return SpanTest(False, dimension, radius, boundary_is_marginal(normalised),
+                        Code.P3_FLAT)
     spans = radius > MARGIN_TOL
-    reason = (f'm_ball = {radius:.6g} > 0' if spans
-              else f'origin not strictly inside the hull (m_ball = {radius:.3g})')
     marginal = abs(radius) <= MARGIN_TOL and (spans or boundary_is_marginal(normalised))
-    return SpanTest(spans, dimension, radius, marginal, reason)
+    return SpanTest(spans, dimension, radius, marginal,
+                    Code.P3_SPANS if spans else Code.P3_NOT_INSIDE)
 
 
 def positively_span_quotient(vectors: np.ndarray, subspace: np.ndarray) -> SpanTest:
@@ -272,7 +272,7 @@ def lineality_support(matrix: np.ndarray) -> np.ndarray:
     return solution.x[count:] > 0.5
 
 
-def robustly_not_closure(matrix: np.ndarray) -> str:
+def robustly_not_closure(matrix: np.ndarray) -> Optional[Tuple[Code, int]]:
     """
     Tell whether a grasp whose margin is ~0 is nonetheless robustly not force closure.
 
@@ -289,29 +289,26 @@ def robustly_not_closure(matrix: np.ndarray) -> str:
 
     Returns
     -------
-    str
-        Why the grasp is robustly not force closure, or '' if it is marginal.
+    (Code, int) or None
+        Why the grasp is robustly not force closure (EQUILIBRIUM_SPAN or
+        EQUILIBRIUM_BALANCE, and the dimension of L), or None if it is marginal.
 
     """
     support = lineality_support(matrix)
     if not support.any():
-        return ''
+        return None
     complement = orthogonal_complement(matrix[:, support])
     if complement.shape[1] == 0:
-        return ''
+        return None
     balanced = matrix.shape[0] - complement.shape[1]
     if support.all():
-        return (f'equilibrium only: the wrenches span just a {balanced}-dimensional '
-                'subspace')
+        return Code.EQUILIBRIUM_SPAN, balanced
     projected = complement.T @ matrix[:, ~support]
     scale = float(np.linalg.norm(matrix, axis=0).max())
     quotient_margin, _ = margin_lp(projected / scale)
-    normalised = projected.shape[1] * quotient_margin
-    if normalised < -MARGIN_TOL:
-        return (f'equilibrium only: the wrenches balance within a {balanced}-dimensional '
-                f'subspace, and the others lie on one side of it (quotient N t* = '
-                f'{normalised:.3g})')
-    return ''
+    if projected.shape[1] * quotient_margin < -MARGIN_TOL:
+        return Code.EQUILIBRIUM_BALANCE, balanced
+    return None
 
 
 def boundary_is_marginal(matrix: np.ndarray) -> bool:
@@ -335,4 +332,4 @@ def boundary_is_marginal(matrix: np.ndarray) -> bool:
         return True
     if abs(matrix.shape[1] * t_star) > MARGIN_TOL:
         return False
-    return not robustly_not_closure(matrix)
+    return robustly_not_closure(matrix) is None

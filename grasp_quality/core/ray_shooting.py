@@ -16,7 +16,8 @@ import math
 import numpy as np
 
 from .central_axis import too_few_wrenches
-from .linprog import solve_lp
+from .codes import Code
+from .linprog import solve_lp, STATUS_NUMBERS
 from .positive_span import rank, robustly_not_closure
 from .results import MethodOutcome
 from .tolerances import MARGIN_TOL
@@ -50,24 +51,21 @@ def ray_shooting(wrenches: WrenchSet) -> MethodOutcome:
     elif solution.status == 'optimal':
         z_star = -solution.objective
     else:
-        return MethodOutcome(False, math.nan, True,
-                             f'ray-shooting LP ended {solution.status}: {solution.message}')
+        return MethodOutcome(False, math.nan, True, Code.RAY_LP_FAILED,
+                             STATUS_NUMBERS[solution.status])
     gap = 1.0 - z_star
     marginal = abs(gap) <= MARGIN_TOL
-    trivial = too_few_wrenches(wrenches)
-    if trivial:
-        return MethodOutcome(False, z_star, False, trivial)
+    if too_few_wrenches(wrenches):
+        return MethodOutcome(False, z_star, False, Code.TOO_FEW, wrenches.count)
     wrench_rank = rank(matrix)
     if wrench_rank < wrenches.wrench_dimension:
-        return MethodOutcome(False, z_star, False,
-                             f'rank(W) = {wrench_rank} < {wrenches.wrench_dimension}')
+        return MethodOutcome(False, z_star, False, Code.RANK_DEFICIENT, wrench_rank)
     if z_star == math.inf:
-        return MethodOutcome(False, z_star, False, 'ray-shooting LP unbounded: origin '
-                             'outside the wrench hull')
+        return MethodOutcome(False, z_star, False, Code.RAY_UNBOUNDED)
     if gap > MARGIN_TOL:
-        return MethodOutcome(True, z_star, False, f'z* = {z_star:.6g} < 1')
+        return MethodOutcome(True, z_star, False, Code.RAY_CLOSURE)
     if marginal:
         robust = robustly_not_closure(matrix)
         if robust:
-            return MethodOutcome(False, z_star, False, f'z* = {z_star:.6g}: {robust}')
-    return MethodOutcome(False, z_star, marginal, f'z* = {z_star:.6g} >= 1')
+            return MethodOutcome(False, z_star, False, *robust)
+    return MethodOutcome(False, z_star, marginal, Code.RAY_NOT_CLOSURE)

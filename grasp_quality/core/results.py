@@ -8,10 +8,13 @@ grasps.
 """
 
 from dataclasses import dataclass, field
+from functools import cached_property
 import math
 from typing import Any, Dict, Iterator, List, Mapping, Optional, Tuple, Type, TypeVar, Union
 
 import numpy as np
+
+from .codes import describe
 
 #: Every method, in the order ``--method all`` computes them.
 METHODS: Tuple[str, ...] = ('p3', 'p4', 'exact', 'ray_shooting', 'epsilon')
@@ -35,7 +38,31 @@ NO_MEASURES: Mapping[str, None] = dict.fromkeys(MEASURE_FIELDS)
 
 
 class InvalidGraspError(ValueError):
-    """Raised by :func:`grasp_quality.evaluate` for invalid contacts or parameters."""
+    """
+    Raised by :func:`grasp_quality.evaluate` for invalid contacts or parameters.
+
+    Parameters
+    ----------
+    reason : Code or str
+        A grasp's defect as a :class:`~.codes.Code` (the message is its text), or the text
+        of an argument that is wrong for every grasp of a call (code 0).
+    detail : int
+        The code's detail.
+
+    Attributes
+    ----------
+    code, detail : int
+        As a result carries them (0 for an argument's error).
+
+    """
+
+    def __init__(self, reason: Union[int, str], detail: int = 0) -> None:
+        if isinstance(reason, str):
+            self.code, self.detail = 0, 0
+            super().__init__(reason)
+        else:
+            self.code, self.detail = int(reason), int(detail)
+            super().__init__(describe(self.code, self.detail))
 
 
 Frozen = TypeVar('Frozen')
@@ -90,15 +117,25 @@ class MethodOutcome:
     marginal : bool
         The decisive quantity lay within :data:`~grasp_quality.core.tolerances.MARGIN_TOL`
         of the force-closure boundary.
+    code : int
+        What decided (a :class:`~.codes.Code` of 100-199).
+    detail : int
+        The code's detail (a rank, a contact, N, ...).
     reason : str
-        A short human explanation of the decision.
+        The code's text (:func:`~.codes.describe`).
 
     """
 
     force_closure: bool
     value: float
     marginal: bool
-    reason: str
+    code: int
+    detail: int = 0
+
+    @property
+    def reason(self) -> str:
+        """Return the decision as text."""
+        return describe(self.code, self.detail, self.value)
 
 
 @dataclass(frozen=True)
@@ -118,8 +155,8 @@ class GraspResult:
         True when any computed method decided within tolerance of the boundary.
     verdicts : dict of str to bool
         The verdict of every method computed.
-    reasons : dict of str to str
-        Why each method decided as it did.
+    codes, details : dict of str to int
+        What decided each method's verdict (a :class:`~.codes.Code`) and its detail.
     q_p3, q_p4, margin, z_star, epsilon : float or None
         Each method's value, None when that method was not computed.
     n_contacts : int
@@ -136,8 +173,9 @@ class GraspResult:
         Torque scale r actually used.
     eval_time_us : float
         Wall time of the evaluation, in microseconds.
-    error : str or None
-        For invalid input, what was wrong; None otherwise.
+    error_code, error_detail : int
+        Why the input is invalid (a :class:`~.codes.Code` of 200-499) and its detail; 0
+        for valid input.
     p_force_closure, p_force_closure_low, p_force_closure_high : float or None
         Under an ``uncertainty``: the fraction of perturbed samples the primary method calls
         force closure, and its Wilson 95 % interval (see :mod:`.robustness`).
@@ -151,6 +189,9 @@ class GraspResult:
         With a ``task_wrench``: the least total normal force balancing it (inf: none does),
         see :mod:`.task_force`.
 
+    The texts ``reasons`` and ``error``, and ``code`` and ``detail`` (the primary decision,
+    or why the input is invalid), are derived from these fields.
+
     """
 
     method: str
@@ -158,7 +199,8 @@ class GraspResult:
     quality: float
     marginal: bool = False
     verdicts: Mapping[str, bool] = field(default_factory=dict)
-    reasons: Mapping[str, str] = field(default_factory=dict)
+    codes: Mapping[str, int] = field(default_factory=dict)
+    details: Mapping[str, int] = field(default_factory=dict)
     q_p3: Optional[float] = None
     q_p4: Optional[float] = None
     margin: Optional[float] = None
@@ -171,7 +213,8 @@ class GraspResult:
     torque_origin: Tuple[float, ...] = ()
     object_radius: float = math.nan
     eval_time_us: float = 0.0
-    error: Optional[str] = None
+    error_code: int = 0
+    error_detail: int = 0
     p_force_closure: Optional[float] = None
     p_force_closure_low: Optional[float] = None
     p_force_closure_high: Optional[float] = None
@@ -181,19 +224,44 @@ class GraspResult:
 
     @property
     def valid(self) -> bool:
-        """Tell whether the input was valid, i.e. ``error`` is None."""
-        return self.error is None
+        """Tell whether the input was valid, i.e. ``error_code`` is 0."""
+        return self.error_code == 0
+
+    @property
+    def code(self) -> int:
+        """Return what decided the primary verdict, or why the input is invalid."""
+        return self.codes.get(self.method, 0) if self.valid else self.error_code
+
+    @property
+    def detail(self) -> int:
+        """Return the detail of :attr:`code`."""
+        return self.details.get(self.method, 0) if self.valid else self.error_detail
+
+    @property
+    def error(self) -> Optional[str]:
+        """Return why the input is invalid, as text; None for valid input."""
+        if self.valid:
+            return None
+        return describe(self.error_code, self.error_detail, n_contacts=self.n_contacts,
+                        cone_edges=self.cone_edges)
+
+    @property
+    def reasons(self) -> Dict[str, str]:
+        """Return why each method decided as it did, as text."""
+        return {method: describe(code, self.details.get(method, 0), self.value(method))
+                for method, code in self.codes.items()}
 
     def value(self, method: str) -> Optional[float]:
         """Return the value computed by ``method``, or None if it was not computed."""
         return getattr(self, VALUE_FIELDS[method])
 
     @classmethod
-    def invalid(cls, method: str, error: str, n_contacts: int = 0,
-                dimension: int = 0) -> 'GraspResult':
-        """Build the result of a grasp whose input was rejected."""
-        return cls(method=method, force_closure=False, quality=math.nan, error=error,
-                   n_contacts=n_contacts, dimension=dimension)
+    def invalid(cls, method: str, code: int, detail: int = 0, n_contacts: int = 0,
+                dimension: int = 0, cone_edges: int = 0) -> 'GraspResult':
+        """Build the result of a grasp whose input was rejected (``code``: why)."""
+        return cls(method=method, force_closure=False, quality=math.nan,
+                   error_code=int(code), error_detail=int(detail), n_contacts=n_contacts,
+                   dimension=dimension, cone_edges=cone_edges)
 
 
 @dataclass(frozen=True)
@@ -217,14 +285,20 @@ class BatchResult:
     n_contacts, dimension : (B,) ndarray of int
     friction : list of (float or tuple of float), length B
     verdicts : dict of str to (B,) ndarray of bool
-    reasons : dict of str to list of str
-    errors : list of (str or None), length B
+    codes, details : dict of str to (B,) ndarray of int
+        Each method's decision (:class:`~.codes.Code`) and its detail; 0 for an invalid
+        grasp.
+    error_code, error_detail : (B,) ndarray of int
+        Why each invalid grasp is invalid; 0 for a valid one.
     cone_edges : int
     torque_origin : tuple of float
     p_force_closure, p_force_closure_low, p_force_closure_high : (B,) ndarray or None
     expected_margin, min_friction, task_force : (B,) ndarray or None
         The planner measures of :class:`GraspResult`, None when not asked for (NaN for
         invalid grasps).
+
+    Each grasp's ``code`` and ``detail`` (the primary decision, or why it is invalid), and
+    the texts ``reasons`` and ``errors``, are derived from these columns when first read.
 
     """
 
@@ -245,8 +319,10 @@ class BatchResult:
     dimension: np.ndarray
     friction: List[Union[float, Tuple[float, ...]]]
     verdicts: Mapping[str, np.ndarray]
-    reasons: Mapping[str, List[str]]
-    errors: List[Optional[str]]
+    codes: Mapping[str, np.ndarray]
+    details: Mapping[str, np.ndarray]
+    error_code: np.ndarray
+    error_detail: np.ndarray
     cone_edges: int = 0
     torque_origin: Tuple[float, ...] = ()
     p_force_closure: Optional[np.ndarray] = None
@@ -259,14 +335,53 @@ class BatchResult:
     def __len__(self) -> int:
         return int(self.force_closure.shape[0])
 
+    @property
+    def code(self) -> np.ndarray:
+        """Return (B,) codes: the primary method's decision, or why the grasp is invalid."""
+        return np.where(self.valid, self.codes[self.method], self.error_code)
+
+    @property
+    def detail(self) -> np.ndarray:
+        """Return (B,) details of :attr:`code`."""
+        return np.where(self.valid, self.details[self.method], self.error_detail)
+
+    @cached_property
+    def reasons(self) -> Dict[str, List[str]]:
+        """Return each method's decision as text, grasp by grasp ('' for invalid grasps)."""
+        texts: Dict[tuple, str] = {}
+        reasons = {}
+        for method in self.methods:
+            values = getattr(self, VALUE_FIELDS[method]).tolist()
+            column = []
+            for code, detail, value in zip(self.codes[method].tolist(),
+                                           self.details[method].tolist(), values):
+                key = (code, detail, value)
+                text = texts.get(key)
+                if text is None:
+                    text = texts[key] = describe(code, detail, value)
+                column.append(text)
+            reasons[method] = column
+        return reasons
+
+    @cached_property
+    def errors(self) -> List[Optional[str]]:
+        """Return why each grasp is invalid, as text (None for a valid grasp)."""
+        errors: List[Optional[str]] = [None] * len(self)
+        for index in np.flatnonzero(~self.valid).tolist():
+            errors[index] = describe(self.error_code[index], self.error_detail[index],
+                                     n_contacts=self.n_contacts[index],
+                                     cone_edges=self.cone_edges)
+        return errors
+
     def __getitem__(self, index: int) -> GraspResult:
         if not -len(self) <= index < len(self):
             raise IndexError(f'grasp {index} out of range for {len(self)} grasps')
         index = index % len(self)
         if not self.valid[index]:
-            return GraspResult.invalid(self.method, self.errors[index],
+            return GraspResult.invalid(self.method, int(self.error_code[index]),
+                                       int(self.error_detail[index]),
                                        int(self.n_contacts[index]),
-                                       int(self.dimension[index]))
+                                       int(self.dimension[index]), self.cone_edges)
         values: Dict[str, Optional[float]] = {}
         for method in METHODS:
             column = VALUE_FIELDS[method]
@@ -277,7 +392,8 @@ class BatchResult:
             method=self.method, force_closure=bool(self.force_closure[index]),
             quality=float(self.quality[index]), marginal=bool(self.marginal[index]),
             verdicts={m: bool(self.verdicts[m][index]) for m in self.methods},
-            reasons={m: self.reasons[m][index] for m in self.methods},
+            codes={m: int(self.codes[m][index]) for m in self.methods},
+            details={m: int(self.details[m][index]) for m in self.methods},
             n_contacts=int(self.n_contacts[index]), dimension=int(self.dimension[index]),
             friction=self.friction[index], cone_edges=self.cone_edges,
             torque_origin=tuple(origin), object_radius=float(self.object_radius[index]),

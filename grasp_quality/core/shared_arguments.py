@@ -71,8 +71,10 @@ class SharedArguments:
         except InvalidGraspError as error:
             shape = np.shape(points)
             return GraspResult.invalid(
-                self.methods[0], str(error), n_contacts=shape[0] if len(shape) else 0,
-                dimension=shape[1] if len(shape) == 2 else 0)
+                self.methods[0], error.code, error.detail,
+                n_contacts=shape[0] if len(shape) else 0,
+                dimension=shape[1] if len(shape) == 2 else 0,
+                cone_edges=self.result_fields['cone_edges'])
         return evaluate_grasp(grasp, self.methods)
 
     def validated(self, dimension: int) -> Optional[tuple]:

@@ -218,13 +218,15 @@ def contacts_to_labels(contacts: pa.Table, options: LabelOptions,
     columns: Dict[str, np.ndarray] = {name: np.full(grasps, math.nan) for name in float_names}
     for name in ('valid', 'force_closure', 'marginal'):
         columns[name] = np.zeros(grasps, dtype=bool)
+    columns['code'] = np.zeros(grasps, dtype=np.int32)
+    columns['detail'] = np.zeros(grasps, dtype=np.int64)
     errors = np.full(grasps, None, dtype=object)
     for count in np.unique(counts):
         selected = np.flatnonzero(counts == count)
         rows = starts[selected, None] + np.arange(count)
         result = evaluator(_gather(points, rows), _gather(normals, rows),
                            options.friction if friction is None else friction[rows])
-        for name in ('valid', 'force_closure', 'marginal', 'quality'):
+        for name in ('valid', 'force_closure', 'marginal', 'quality', 'code', 'detail'):
             columns[name][selected] = getattr(result, name)
         for method in options.methods:
             columns[VALUE_FIELDS[method]][selected] = getattr(result, VALUE_FIELDS[method])

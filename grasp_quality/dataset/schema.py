@@ -94,14 +94,18 @@ def label_schema(methods: Sequence[str], measures: Sequence[str] = (),
     Returns
     -------
     pyarrow.Schema
-        ``grasp_id`` int64, ``valid`` bool, ``error`` string (null when valid),
-        ``force_closure`` bool, ``quality`` float64 (the primary method's value),
-        ``marginal`` bool, ``n_contacts`` int32, each computed method's value (float64:
-        ``q_p3``, ``q_p4``, ``margin``, ``z_star``, ``epsilon``), then the measures' columns.
+        ``grasp_id`` int64, ``valid`` bool, ``code`` int32 and ``detail`` int64 (what
+        decided, or why the grasp is invalid: :mod:`grasp_quality.core.codes`), ``error``
+        string (the text of an invalid grasp's code; null when valid), ``force_closure``
+        bool, ``quality`` float64 (the primary method's value), ``marginal`` bool,
+        ``n_contacts`` int32, each computed method's value (float64: ``q_p3``, ``q_p4``,
+        ``margin``, ``z_star``, ``epsilon``), then the measures' columns.
 
     """
     fields = [pa.field(GRASP_ID, pa.int64(), nullable=False),
               pa.field('valid', pa.bool_(), nullable=False),
+              pa.field('code', pa.int32(), nullable=False),
+              pa.field('detail', pa.int64(), nullable=False),
               pa.field('error', pa.string()),
               pa.field('force_closure', pa.bool_(), nullable=False),
               pa.field('quality', pa.float64(), nullable=False),

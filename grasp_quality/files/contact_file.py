@@ -48,6 +48,7 @@ import numpy as np
 
 from .document_text import DocumentSyntaxError, load_text, yaml_line
 from ..core import evaluate_batch, GraspResult, resolve_methods
+from ..core.codes import Code, describe
 
 __all__ = ['ContactFile', 'ContactFileError', 'GraspSpec', 'evaluate_contact_file',
            'load_contact_file', 'parse_contact_document', 'DEFAULT_FRICTION', 'DEFAULT_CONE_EDGES',
@@ -130,9 +131,10 @@ class GraspSpec:
         The ``expect:`` block (expected outcome, used by tests of the examples).
     location : str
         Where the grasp is in the file: ``'grasps[2]'``, or ``'top level'``.
-    error : str or None
+    error_code, error_detail : int
         A problem found while reading that makes the grasp invalid without making the
-        file malformed (contacts of different dimensions); the arrays are then empty.
+        file malformed (:data:`~grasp_quality.core.codes.Code.DIMENSIONS_DIFFER`), and
+        its detail; the arrays are then empty.  0 when there is none.
 
     """
 
@@ -142,7 +144,13 @@ class GraspSpec:
     friction: Optional[float] = None
     expect: Optional[Dict[str, Any]] = None
     location: str = ''
-    error: Optional[str] = None
+    error_code: int = 0
+    error_detail: int = 0
+
+    @property
+    def error(self) -> Optional[str]:
+        """Return the problem found while reading, as text; None when there is none."""
+        return describe(self.error_code, self.error_detail) if self.error_code else None
 
 
 @dataclass
@@ -268,7 +276,7 @@ def _grasp_id(value: Any, path: _Path) -> GraspId:
     return value
 
 
-def _contacts(value: Any, path: _Path) -> Tuple[np.ndarray, np.ndarray, Optional[str]]:
+def _contacts(value: Any, path: _Path) -> Tuple[np.ndarray, np.ndarray, int]:
     if not isinstance(value, list):
         raise _Problem(path, f'expected a list of contacts, got {_describe(value)}')
     points, normals = [], []
@@ -284,16 +292,12 @@ def _contacts(value: Any, path: _Path) -> Tuple[np.ndarray, np.ndarray, Optional
         points.append(_vector(contact['point'], where + ('point',)))
         normals.append(_vector(contact['normal'], where + ('normal',)))
     if not points:  # the core reports this grasp invalid
-        return np.empty((0, 3)), np.empty((0, 3)), None
-    point_dims = {p.size for p in points}
-    normal_dims = {n.size for n in normals}
-    if len(point_dims) > 1 or len(normal_dims) > 1:
-        dims = ', '.join(f'{p.size}-D point and {n.size}-D normal'
-                         for p, n in zip(points[:6], normals[:6]))
-        more = ', ...' if len(points) > 6 else ''
-        return (np.empty((0, 3)), np.empty((0, 3)),
-                f'contacts of different dimensions: {dims}{more}')
-    return np.stack(points), np.stack(normals), None
+        return np.empty((0, 3)), np.empty((0, 3)), -1
+    first = (points[0].size, normals[0].size)
+    for index, (point, normal) in enumerate(zip(points, normals)):
+        if (point.size, normal.size) != first:
+            return np.empty((0, 3)), np.empty((0, 3)), index
+    return np.stack(points), np.stack(normals), -1
 
 
 def _friction(value: Any, path: _Path) -> float:
@@ -311,14 +315,16 @@ def _expect(value: Any, path: _Path) -> Optional[Dict[str, Any]]:
 
 def _grasp(data: Dict[str, Any], path: _Path, default_id: GraspId, location: str,
            own_friction: bool) -> GraspSpec:
-    points, normals, error = _contacts(data['contacts'], path + ('contacts',))
+    points, normals, differs = _contacts(data['contacts'], path + ('contacts',))
     grasp_id = _grasp_id(data['id'], path + ('id',)) if 'id' in data else default_id
     friction = None
     if own_friction and data.get('friction') is not None:
         friction = _friction(data['friction'], path + ('friction',))
     return GraspSpec(id=grasp_id, points=points, normals=normals, friction=friction,
                      expect=_expect(data.get('expect'), path + ('expect',)),
-                     location=location, error=error)
+                     location=location,
+                     error_code=Code.DIMENSIONS_DIFFER if differs >= 0 else 0,
+                     error_detail=max(differs, 0))
 
 
 def _document(data: Any, path: str) -> ContactFile:
@@ -511,10 +517,10 @@ def evaluate_contact_file(contact_file: ContactFile, method: Union[str, Sequence
     # the whole file): evaluate_batch then gets (B, n, d) arrays.
     groups: Dict[Tuple[Tuple[int, ...], Tuple[int, ...]], List[int]] = {}
     for index, spec in enumerate(contact_file.grasps):
-        if spec.error is None:
+        if not spec.error_code:
             groups.setdefault((spec.points.shape, spec.normals.shape), []).append(index)
         else:
-            results[index] = GraspResult.invalid(methods[0], spec.error,
+            results[index] = GraspResult.invalid(methods[0], spec.error_code, spec.error_detail,
                                                  n_contacts=spec.points.shape[0])
     total = sum(len(indices) for indices in groups.values())
     done = 0

@@ -6,10 +6,14 @@ Used by ``grasp-quality evaluate`` and by the ROS node's service; no ROS import.
 The JSON document is::
 
     {"parameters": {"friction": ..., "cone_edges": ..., "normals": ..., "methods": [...]},
-     "results": [{"id": ..., "status": "ok" | "invalid", "error": null | "<message>",
+     "results": [{"id": ..., "status": "ok" | "invalid", "code": <int>, "detail": <int>,
+                  "error": null | "<message>",
                   "force_closure": true | false | null, "quality": <float> | null,
                   "verdicts": {"p3": true, ...}, "q_p3": ..., "q_p4": ..., "margin": ...,
                   "z_star": ..., "epsilon": ..., "marginal": true | false}]}
+
+``code`` and ``detail`` say what decided the primary verdict, or why the grasp is invalid
+(:mod:`grasp_quality.core.codes`); ``error`` is the text of an invalid grasp's code.
 
 It is strict JSON (:func:`to_json` refuses NaN and infinities), so every value that is not
 a finite number becomes ``null``:
@@ -44,9 +48,9 @@ __all__ = ['RESULT_KEYS', 'json_number', 'result_to_dict', 'results_document', '
 GraspId = Union[int, str]
 
 #: Keys of each entry of ``results``, in order.
-RESULT_KEYS: Tuple[str, ...] = ('id', 'status', 'error', 'force_closure', 'quality',
-                                'verdicts', 'q_p3', 'q_p4', 'margin', 'z_star', 'epsilon',
-                                'marginal')
+RESULT_KEYS: Tuple[str, ...] = ('id', 'status', 'code', 'detail', 'error', 'force_closure',
+                                'quality', 'verdicts', 'q_p3', 'q_p4', 'margin', 'z_star',
+                                'epsilon', 'marginal')
 
 #: Value fields that are null (not merely infinite) when their method says not FC.
 _NULL_WHEN_NOT_FC = ('p3', 'p4')
@@ -104,14 +108,16 @@ def result_to_dict(grasp_id: GraspId, result: GraspResult) -> Dict[str, Any]:
     """
     entry: Dict[str, Any] = {'id': _json_id(grasp_id)}
     if not result.valid:
-        entry.update(status='invalid', error=str(result.error), force_closure=None,
+        entry.update(status='invalid', code=int(result.code), detail=int(result.detail),
+                     error=str(result.error), force_closure=None,
                      quality=None, verdicts={})
         entry.update((VALUE_FIELDS[m], None) for m in METHODS)
         entry['marginal'] = False
         return entry
     verdicts = {str(m): bool(v) for m, v in result.verdicts.items()}
     force_closure = bool(result.force_closure)
-    entry.update(status='ok', error=None, force_closure=force_closure,
+    entry.update(status='ok', code=int(result.code), detail=int(result.detail), error=None,
+                 force_closure=force_closure,
                  quality=json_number(result.quality) if force_closure else None,
                  verdicts=verdicts)
     for method in METHODS:
