@@ -37,7 +37,7 @@ setup(
     entry_points={
         'console_scripts': [
             'grasp-quality = grasp_quality.cli:main',
-            'grasp_quality_node = grasp_quality.ros.node:main',
+            'grasp_quality_node = grasp_quality.ros.node_main:main',
         ],
     },
 )

@@ -47,29 +47,34 @@ grasp_quality:
     # These defaults admit every real grasp and a 1,000,000-point query of 4-contact
     # grasps (p3, 12 cone edges).  A query is worked through in steps of about 0.25 s of
     # estimated work, the node serving its other callbacks (service calls, /diagnostics,
-    # parameters) between them; its answer, when large, is written on a thread of its own.
+    # parameters) between them.
     # Queries are answered in arrival order: later ones wait behind a large one.  The
     # 1,000,000-point query is answered in about 3.5 s (2 cores), its longest callback
     # about 0.5 s.  A stop signal is honoured between two steps.
-    # Most contacts in one message; a larger query gets one ERROR status
-    # "cloud has N points (height*width = H*W), more than max_points_per_message = M".
+    # A refusal is a row of status 2 with the limit's code and, as detail, its value
+    # (docs/result-format.md lists the codes and their texts).
+    # Most contacts in one message; a larger query is refused in one row, TOO_MANY_POINTS
+    # "cloud has more points than max_points_per_message = M".
     max_points_per_message: 1000000
-    # Most contacts of one grasp; a larger grasp gets an ERROR status
-    # "grasp has N contacts, more than max_contacts_per_grasp = 64" (the others are answered).
+    # Most contacts of one grasp; a larger grasp is refused, TOO_MANY_CONTACTS "grasp has N
+    # contacts, more than max_contacts_per_grasp = 64" (the others are answered).
     max_contacts_per_grasp: 64
     # Most contacts x cone_edges of one grasp, the columns of its linear programs (any
-    # method; p4's LP grows fastest): "grasp has N contacts x M cone edges = K wrenches,
-    # more than max_lp_columns = 4096".  64 contacts at 64 edges, 16 at 256.
+    # method; p4's LP grows fastest): TOO_MANY_LP_COLUMNS "grasp has N contacts x M cone
+    # edges = K wrenches, more than max_lp_columns = 4096".  64 contacts at 64 edges, 16 at
+    # 256.
     max_lp_columns: 4096
     # Most contacts x cone_edges of one grasp when epsilon is computed (the points of a
-    # 6-D convex hull, whose cost grows steeply): "epsilon: N contacts x M cone edges = K
-    # hull points, more than max_hull_points = 128".  10 contacts at 12 edges.
+    # 6-D convex hull, whose cost grows steeply): TOO_MANY_HULL_POINTS "epsilon: N contacts
+    # x M cone edges = K hull points, more than max_hull_points = 128".  10 contacts at 12
+    # edges.
     max_hull_points: 128
     # Largest estimated work of one query: the sum over its grasps of contacts x cone_edges
     # x a method weight (p3 1, p4 n/2, exact 2, ray_shooting 3; p3 and p4 also x
     # max(1, n x edges / 2048); epsilon 120 (n x edges)^2 max(1, edges / 12)^1.5 per
-    # grasp), about 0.1 us each; a costlier query gets one ERROR status
-    # "query too costly: estimated work W (...) is more than max_query_work = 12000000".
+    # grasp), about 0.1 us each, at most 4294967295; a costlier query is refused in one
+    # row, QUERY_TOO_COSTLY "query too costly: its estimated work is more than
+    # max_query_work = 12000000".
     max_query_work: 12000000
     # Refuse every parameter change after start ("parameters are locked (lock_parameters
     # was set at start): NAME not changed"). Read-only.
@@ -84,6 +89,9 @@ grasp_quality:
     publish_markers: true
     # Largest number of grasps drawn on ~/markers.
     max_marker_grasps: 50
+    # Most grasps given a status of their own on ~/statuses (the text view of each answer,
+    # published while something subscribes), the first ones by grasp id. Read-only.
+    max_status_grasps: 100
     # Record queries, results, service calls and parameters into this bag directory
     # (rosbag2, MCAP storage); empty = off. An existing path is kept: <path>_1 is used.
     # Read-only: set it at start.

@@ -1,8 +1,9 @@
 """
 The one node test harness: the node in this process or in a subprocess, and a peer.
 
-* :class:`Peer`: publishes queries, collects results, markers and /diagnostics, calls the
-  service; in a private context of its own, or in a given one.
+* :class:`Peer`: publishes queries, collects results (the result clouds' bytes, read into
+  :class:`Answer` on demand), statuses, markers and /diagnostics, calls the service; in a
+  private context of its own, or in a given one.
 * :class:`Harness`: the node (with parameter overrides) and a peer in one private context
   and executor, for in-process tests.
 * :class:`NodeProcess`: the node as a subprocess (``grasp_quality_node --ros-args -p ...``),
@@ -22,17 +23,22 @@ import signal
 import subprocess
 import sys
 import time
+from typing import NamedTuple, Tuple
 import uuid
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality.ros.cdr import read_header
+from grasp_quality.ros.contact_cloud import contacts_to_cdr, grasps_to_cdr
 from grasp_quality.ros.node import GraspQualityNode
+from grasp_quality.ros.result_cloud import cdr_to_answer
+import numpy as np
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import Trigger
@@ -44,6 +50,30 @@ DOMAIN_SPAN = 10
 _DOMAIN_OFFSETS = itertools.cycle(range(DOMAIN_SPAN))
 
 
+class Answer(NamedTuple):
+    """A result cloud as received: its bytes, header and rows."""
+
+    data: bytes
+    stamp: Tuple[int, int]
+    frame_id: str
+    rows: np.ndarray
+
+    @classmethod
+    def read(cls, data):
+        stamp, frame_id, rows = cdr_to_answer(data)
+        return cls(bytes(data), stamp, frame_id, rows)
+
+
+def contacts_cloud(*args, **kwargs):
+    """Return :func:`contacts_to_cdr` of the arguments as a message (a test may change it)."""
+    return deserialize_message(contacts_to_cdr(*args, **kwargs), PointCloud2)
+
+
+def grasps_cloud(*args, **kwargs):
+    """Return :func:`grasps_to_cdr` of the arguments as a message."""
+    return deserialize_message(grasps_to_cdr(*args, **kwargs), PointCloud2)
+
+
 def fresh_domain():
     """Return the next ROS domain id of this test process (``ROS_DOMAIN_ID`` + 0..9)."""
     return (int(os.environ.get('ROS_DOMAIN_ID', '0')) + next(_DOMAIN_OFFSETS)) % 102
@@ -51,13 +81,12 @@ def fresh_domain():
 
 class Peer:
     """
-    Publisher of contacts, subscriber of results and /diagnostics, service client.
+    Publisher of contacts, subscriber of results, statuses and /diagnostics, service client.
 
-    With ``raw_results`` the results are kept as the bytes received (a 250,000-grasp answer
-    takes rclpy a minute to turn into message objects, and the node's time is what counts).
+    The results are kept as the bytes received (:attr:`results`); :meth:`answer` reads one.
     """
 
-    def __init__(self, context=None, executor=None, domain_id=None, raw_results=False):
+    def __init__(self, context=None, executor=None, domain_id=None):
         self.owned = context is None
         if context is None:
             context = Context()
@@ -69,10 +98,11 @@ class Peer:
         self.executor = executor or SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         qos = QoSProfile(depth=100)
-        self.results, self.health, self.markers = [], [], []
-        self.raw_results = raw_results
+        self.results, self.health, self.markers, self.statuses = [], [], [], []
         self.result_subscription = self.node.create_subscription(
-            DiagnosticArray, NAMESPACE + '/result', self.results.append, qos, raw=raw_results)
+            PointCloud2, NAMESPACE + '/result', self.results.append, qos, raw=True)
+        self.node.create_subscription(DiagnosticArray, NAMESPACE + '/statuses',
+                                      self.statuses.append, qos)
         self.node.create_subscription(MarkerArray, NAMESPACE + '/markers',
                                       self.markers.append, qos)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self.health.append, qos)
@@ -100,13 +130,15 @@ class Peer:
         self.publisher.publish(cloud)
         return self.stamp_sec
 
-    def _stamp_sec(self, result):
-        return read_header(result)[0] if self.raw_results else result.header.stamp.sec
-
     def answer(self, stamp_sec, timeout=10.0):
-        self.spin_until(lambda: any(self._stamp_sec(r) == stamp_sec for r in self.results),
+        """Wait for the result of the query of this stamp (sec); return it read."""
+        self.spin_until(lambda: any(read_header(r)[0] == stamp_sec for r in self.results),
                         timeout)
-        return next(r for r in self.results if self._stamp_sec(r) == stamp_sec)
+        return Answer.read(next(r for r in self.results if read_header(r)[0] == stamp_sec))
+
+    def latest(self):
+        """Return the latest result, read."""
+        return Answer.read(self.results[-1])
 
     def health_values(self):
         """Return the values of the latest /diagnostics status of the node (or {})."""
@@ -187,7 +219,8 @@ class NodeProcess:
     def __init__(self, *parameters, env=None, log_dir=None, command=None, ros_args=()):
         script = Path(sys.executable).parent / 'grasp_quality_node'
         command = list(command) if command else (
-            [str(script)] if script.exists() else [sys.executable, '-m', 'grasp_quality.ros.node'])
+            [str(script)] if script.exists()
+            else [sys.executable, '-m', 'grasp_quality.ros.node_main'])
         command += ['--ros-args', *ros_args]
         for parameter in parameters:
             command += ['-p', parameter]

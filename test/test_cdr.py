@@ -1,17 +1,12 @@
-"""The direct CDR readers and writers against rclpy's own serialization, both ways."""
+"""The PointCloud2 codec against rclpy's own serialization, both ways."""
 
 import struct
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from grasp_quality.core import evaluate_batch
-from grasp_quality.core.random_grasps import spheroid_grasps
-from grasp_quality.ros.cdr import (CdrError, CdrReader, read_header, read_point_cloud2,
-                                   write_point_cloud2)
-from grasp_quality.ros.contact_cloud import contacts_to_cdr, contacts_to_cloud
-from grasp_quality.ros.diagnostic_cdr import read_diagnostic_array, write_diagnostic_array
+from grasp_quality.core.codes import Code
+from grasp_quality.ros.cdr import (CdrError, CdrReader, encode_fields, read_header,
+                                   read_point_cloud2, write_point_cloud2)
+from grasp_quality.ros.contact_cloud import contacts_to_cdr
 from grasp_quality.ros.header import stamp_to_header
-from grasp_quality.ros.result_message import (cdr_to_statuses, diagnostic_array_to_statuses,
-                                              results_to_cdr)
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -41,8 +36,9 @@ def clouds(draw):
 
 def _write(layout) -> bytes:
     return write_point_cloud2(layout.stamp, layout.frame_id, layout.height, layout.width,
-                              layout.fields, layout.is_bigendian, layout.point_step,
-                              layout.row_step, bytes(layout.data), layout.is_dense)
+                              encode_fields(layout.fields), layout.is_bigendian,
+                              layout.point_step, layout.row_step, bytes(layout.data),
+                              layout.is_dense)
 
 
 @settings(max_examples=200, suppress_health_check=[HealthCheck.too_slow])
@@ -67,8 +63,8 @@ def test_clouds_of_one_layout_are_written_exactly():
                                        ('a', (-5, 6), 3, True), ('bcd', (1, 2), 2, True),
                                        ('a', (1, 2), 2, True)]:
         data = bytes(range(12 * count))
-        written = write_point_cloud2(stamp, frame, 1, count, fields, False, 12, 12 * count,
-                                     data, dense)
+        written = write_point_cloud2(stamp, frame, 1, count, encode_fields(fields), False, 12,
+                                     12 * count, data, dense)
         msg = deserialize_message(written, PointCloud2)
         assert (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id) == (
             stamp[0], stamp[1], frame)
@@ -78,66 +74,32 @@ def test_clouds_of_one_layout_are_written_exactly():
 
 
 def test_every_truncation_is_a_cdr_error():
-    msg = contacts_to_cloud(np.eye(3), np.eye(3), grasp_ids=[0, 0, 1], friction=0.3,
-                            frame_id='cup', stamp=(4, 5))
-    data = _write(read_point_cloud2(serialize_message(msg)))
+    data = contacts_to_cdr(np.eye(3), np.eye(3), grasp_ids=[0, 0, 1], friction=0.3,
+                           frame_id='cup', stamp=(4, 5))
     for end in range(len(data)):
-        with pytest.raises(CdrError):
+        with pytest.raises(CdrError) as info:
             read_point_cloud2(data[:end])
+        assert info.value.code in (Code.CLOUD_NOT_CDR, Code.CLOUD_TRUNCATED)
 
 
-@pytest.mark.parametrize('data, match', [
-    (b'', 'encapsulation header missing'),
-    (b'\x00\x02\x00\x00' + bytes(40), 'encapsulation header 00020000'),
-    (b'\x00\x01\x00\x00' + struct.pack('<iII', 0, 0, 1000), r'truncated PointCloud2: '
-     r'header.frame_id needs 1000 bytes at byte 16, only 0 left'),
-    (b'\x00\x01\x00\x00' + struct.pack('<iII', 0, 0, 2) + b'\xff\x00', 'not UTF-8'),
+@pytest.mark.parametrize('data, code, detail', [
+    (b'', Code.CLOUD_NOT_CDR, 0),
+    (b'\x00\x02\x00\x00' + bytes(40), Code.CLOUD_NOT_CDR, 0),
+    (b'\x00\x01\x00\x00' + struct.pack('<iII', 0, 0, 1000), Code.CLOUD_TRUNCATED, 16),
+    (b'\x00\x01\x00\x00' + struct.pack('<iII', 0, 0, 2) + b'\xff\x00', Code.CLOUD_BAD_STRING,
+     16),
 ])
-def test_bad_bytes_say_what_is_wrong(data, match):
-    with pytest.raises(CdrError, match=match):
+def test_bad_bytes_say_what_is_wrong(data, code, detail):
+    with pytest.raises(CdrError) as info:
         read_point_cloud2(data)
+    assert (info.value.code, info.value.detail) == (code, detail)
 
 
 def test_big_endian_cdr_is_read():
     payload = struct.pack('>iII', -3, 7, 2) + b'a\x00' + b'\x00\x00' + struct.pack('>I', 0)
-    reader = CdrReader(b'\x00\x00\x00\x00' + payload, 'DiagnosticArray')
+    reader = CdrReader(b'\x00\x00\x00\x00' + payload)
     assert reader.big_endian
     assert reader.header() == ((-3, 7), 'a')
-    array = read_diagnostic_array(b'\x00\x00\x00\x00' + payload)
-    assert (array.stamp, array.frame_id, array.status) == ((-3, 7), 'a', [])
-
-
-@st.composite
-def diagnostic_arrays(draw):
-    statuses = draw(st.lists(st.builds(
-        DiagnosticStatus, level=st.sampled_from([b'\x00', b'\x01', b'\x02', b'\x03']),
-        name=TEXT, message=TEXT, hardware_id=TEXT,
-        values=st.lists(st.builds(KeyValue, key=TEXT, value=TEXT), max_size=5)), max_size=4))
-    return DiagnosticArray(header=stamp_to_header(draw(TEXT), (draw(st.integers(0, 99)), 1)),
-                           status=statuses)
-
-
-@settings(max_examples=200, suppress_health_check=[HealthCheck.too_slow])
-@given(diagnostic_arrays())
-def test_diagnostic_array_reads_what_rclpy_writes(msg):
-    array = read_diagnostic_array(serialize_message(msg))
-    assert (array.stamp, array.frame_id) == ((msg.header.stamp.sec, 1), msg.header.frame_id)
-    assert [(s.level, s.name, s.message, s.hardware_id, s.values) for s in array.status] == [
-        (s.level[0], s.name, s.message, s.hardware_id, [(kv.key, kv.value) for kv in s.values])
-        for s in msg.status]
-
-
-@pytest.mark.parametrize('methods', [('p3',), ('exact', 'p4', 'ray_shooting', 'epsilon')])
-def test_result_statuses_from_bytes_equal_those_from_the_message(methods):
-    rng = np.random.default_rng(3)
-    points, normals = spheroid_grasps(rng, 12)
-    normals[2, 1] = 0.0                             # one invalid grasp
-    results = evaluate_batch(points, normals, friction=0.4, method=methods)
-    data = results_to_cdr(results, np.arange(12) * 3, (8, 9), 'mug')
-    stamp, frame_id, statuses = cdr_to_statuses(data)
-    assert (stamp, frame_id) == ((8, 9), 'mug')
-    assert statuses == diagnostic_array_to_statuses(deserialize_message(data, DiagnosticArray))
-    assert [s.grasp_id for s in statuses] == list(range(0, 36, 3))
 
 
 @pytest.mark.parametrize('kwargs', [
@@ -180,87 +142,38 @@ def test_contact_cloud_bytes_decode_to_the_arrays(kwargs):
                                       np.broadcast_to(friction, (4,)).astype(code))
 
 
-@st.composite
-def column_arrays(draw):
-    """Result-like messages: statuses of one hardware_id and one key list, any texts."""
-    count = draw(st.integers(0, 5))
-    keys = draw(st.lists(TEXT, max_size=4))
-
-    def texts():
-        return draw(st.lists(TEXT, min_size=count, max_size=count))
-    return (draw(st.tuples(st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 2 ** 32 - 1))),
-            draw(TEXT), draw(st.lists(st.integers(0, 255), min_size=count, max_size=count)),
-            texts(), texts(), draw(TEXT), keys, [texts() for _ in keys])
-
-
-@settings(max_examples=200, suppress_health_check=[HealthCheck.too_slow])
-@given(column_arrays())
-def test_diagnostic_array_writes_what_rclpy_reads(case):
-    stamp, frame, levels, names, messages, hardware_id, keys, columns = case
-    data = write_diagnostic_array(stamp, frame, levels, names, messages, hardware_id, keys,
-                                  columns)
-    msg = deserialize_message(data, DiagnosticArray)
-    assert (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id) == (
-        stamp[0], stamp[1], frame)
-    assert [(s.level[0], s.name, s.message, s.hardware_id,
-             [(kv.key, kv.value) for kv in s.values]) for s in msg.status] == [
-        (levels[i], names[i], messages[i], hardware_id,
-         [(key, column[i]) for key, column in zip(keys, columns)]) for i in range(len(levels))]
-    assert read_diagnostic_array(serialize_message(msg)) == read_diagnostic_array(data)
-    assert read_header(data) == (stamp[0], stamp[1], frame)
-
-
-def test_diagnostic_array_writer_checks_its_columns():
-    with pytest.raises(ValueError, match='do not fit'):
-        write_diagnostic_array((0, 0), '', [0, 1], ['a'], ['m', 'm'], '', ['k'], [['v', 'v']])
-
-
-def test_every_truncated_diagnostic_array_is_a_cdr_error():
-    msg = DiagnosticArray(header=stamp_to_header('cup', (1, 2)), status=[DiagnosticStatus(
-        level=b'\x01', name='g/1', message='m', hardware_id='cup',
-        values=[KeyValue(key='k', value='v'), KeyValue(key='key2', value='')])])
-    data = serialize_message(msg)
-    assert read_diagnostic_array(data).status[0].values == [('k', 'v'), ('key2', '')]
-    for end in range(len(data) - 3):         # DDS may pad the end to 4 bytes
-        with pytest.raises(CdrError, match='truncated DiagnosticArray: |encapsulation'):
-            read_diagnostic_array(data[:end])
-
-
 @pytest.mark.parametrize('frame_id', ['object', '', 'tool0/Becher_ü', 'x' * 300])
 def test_a_header_is_read_from_the_raw_bytes(frame_id):
     header = stamp_to_header(frame_id, (1797000000, 999999999))
-    data = serialize_message(DiagnosticArray(header=header))
+    data = serialize_message(PointCloud2(header=header))
     assert read_header(data) == (1797000000, 999999999, frame_id)
     assert read_header(b'\x00\x07junk') is None
 
 
 @settings(max_examples=300)
-@given(msg=diagnostic_arrays(), position=st.integers(0, 10_000), value=st.integers(0, 255))
-def test_damaged_diagnostic_arrays_read_as_rclpy_reads_them_or_raise(msg, position, value):
+@given(msg=clouds(), position=st.integers(0, 10_000), value=st.integers(0, 255))
+def test_damaged_clouds_read_as_rclpy_reads_them_or_raise(msg, position, value):
     data = bytearray(serialize_message(msg))
     data[position % len(data)] = value
     try:
-        array = read_diagnostic_array(bytes(data))
-    except CdrError:
+        layout = read_point_cloud2(bytes(data))
+    except CdrError as error:
+        assert 400 <= error.code < 500 and str(error)
         return
-    # What the scan accepts, rclpy decodes to the same message.
-    back = deserialize_message(bytes(data), DiagnosticArray)
-    assert [(s.level, s.name, s.message, s.hardware_id, s.values) for s in array.status] == [
-        (s.level[0], s.name, s.message, s.hardware_id, [(kv.key, kv.value) for kv in s.values])
-        for s in back.status]
+    # What the codec accepts, rclpy decodes to the same message.
+    back = deserialize_message(bytes(data), PointCloud2)
+    assert [tuple(f) for f in layout.fields] == [
+        (f.name, f.offset, f.datatype, f.count) for f in back.fields]
+    assert (layout.stamp, layout.frame_id, layout.height, layout.width, bytes(layout.data)) == (
+        (back.header.stamp.sec, back.header.stamp.nanosec), back.header.frame_id, back.height,
+        back.width, bytes(back.data))
 
 
-@pytest.mark.parametrize('text, what', [
-    (b'\xff\x00', 'not UTF-8'), (b'\xed\xa0\x80\x00', 'not UTF-8'),
-    (b'\xc0\xaf\x00', 'not UTF-8'), (b'a\x00b\x00', 'NUL'), (b'ab', 'NUL')])
-def test_a_bad_status_string_is_a_cdr_error_naming_it(text, what):
-    data = (b'\x00\x01\x00\x00' + struct.pack('<iII', 0, 0, 1) + b'\x00' + b'\x00' * 3
-            + struct.pack('<I', 1) + b'\x02\x00\x00\x00' + struct.pack('<I', len(text)) + text)
-    data += bytes(16)
-    with pytest.raises(CdrError, match=f'status.name of status 0 .*{what}'):
-        read_diagnostic_array(data)
-
-
-def test_the_writer_refuses_a_nul_in_a_text():
-    with pytest.raises(ValueError, match='NUL'):
-        write_diagnostic_array((0, 0), '', [0], ['a\x00b'], ['m'], '', [], [])
+@pytest.mark.parametrize('text', [b'\xff\x00', b'\xed\xa0\x80\x00', b'\xc0\xaf\x00', b'a\x00b\x00',
+                                  b'ab'])
+def test_a_bad_string_is_a_cdr_error_naming_where(text):
+    data = b'\x00\x01\x00\x00' + struct.pack('<iI', 0, 0) + struct.pack('<I', len(text)) + text
+    data += bytes(40)
+    with pytest.raises(CdrError, match='string at byte 16 is not NUL-terminated UTF-8') as info:
+        read_point_cloud2(data)
+    assert (info.value.code, info.value.detail) == (Code.CLOUD_BAD_STRING, 16)

@@ -14,17 +14,17 @@ import subprocess
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import cli, evaluate
+from grasp_quality.core.codes import Code, fields_mask
 from grasp_quality.files.contact_file import load_contact_file
 from grasp_quality.files.report import result_to_dict
 from grasp_quality.ros import GraspQualityClient
 from grasp_quality.ros.client import (AnswerAuthenticationError, ClientTimeoutError,
                                       ForeignPublisherError, NodeNotFoundError, QueryError,
                                       ResultTimeoutError)
-from grasp_quality.ros.contact_cloud import contacts_to_cloud
-from grasp_quality.ros.header import stamp_to_header
-from node_harness import fresh_domain, NodeProcess
+from grasp_quality.ros.result_cloud import answer_to_cdr
+from grasp_quality.service.answer import new_rows
+from node_harness import contacts_cloud, fresh_domain, NodeProcess
 import numpy as np
 import pytest
 import rclpy
@@ -223,15 +223,16 @@ def test_batch_keeps_the_callers_order_and_ids(client):
 
 
 def test_unparseable_cloud_raises_query_error_and_node_keeps_answering(client):
-    cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)
+    cloud = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)
     broken = PointCloud2(header=cloud.header, height=1, width=4,
                          fields=[f for f in cloud.fields if f.name != 'normal_z'],
                          point_step=cloud.point_step, row_step=cloud.row_step,
                          data=cloud.data, is_dense=True)
-    with pytest.raises(QueryError, match="missing required field 'normal_z'") as caught:
+    with pytest.raises(QueryError, match="missing required fields 'normal_z'") as caught:
         client.evaluate_cloud(broken)
     assert isinstance(caught.value, ValueError)
-    assert caught.value.status.is_query_error
+    assert (caught.value.code, caught.value.detail) == (Code.FIELDS_MISSING,
+                                                        fields_mask(['normal_z']))
     bad_type = PointCloud2(header=cloud.header, height=1, width=4,
                            fields=[PointField(name=f.name, offset=f.offset, count=1,
                                               datatype=PointField.UINT8)
@@ -385,21 +386,22 @@ def test_result_matching_and_result_timeout_with_a_fake_node(lonely_context):
     peer = rclpy.create_node('grasp_quality', context=lonely_context)
     executor = SingleThreadedExecutor(context=lonely_context)
     executor.add_node(peer)
-    results = peer.create_publisher(DiagnosticArray, '/grasp_quality/result', QoSProfile(
+    results = peer.create_publisher(PointCloud2, '/grasp_quality/result', QoSProfile(
         depth=10))
     mode = {'answer': True}
 
     def on_contacts(msg):
-        other = stamp_to_header(msg.header.frame_id, (msg.header.stamp.sec + 1, 0))
-        results.publish(DiagnosticArray(header=other))  # someone else's result: ignored
+        stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        # Someone else's result first (another stamp): ignored.
+        results.publish(answer_to_cdr(new_rows(1), (stamp[0] + 1, 0), msg.header.frame_id))
         if mode['answer']:
-            results.publish(DiagnosticArray(header=msg.header))
+            results.publish(answer_to_cdr(new_rows(0), stamp, msg.header.frame_id))
 
     peer.create_subscription(PointCloud2, '/grasp_quality/contacts', on_contacts,
                              QoSProfile(depth=10))
     try:
         with GraspQualityClient(node=peer, executor=executor, timeout=5.0) as fake:
-            cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
+            cloud = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)
             assert fake.evaluate_cloud(cloud) == []  # the matching (empty) result
             mode['answer'] = False
             with pytest.raises(ResultTimeoutError, match='/grasp_quality/result within 0.3 s'):
@@ -433,22 +435,22 @@ FORGER = """
 import sys
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import PointCloud2
 from grasp_quality.core.results import GraspResult
 from grasp_quality.ros.cdr import read_header
-from grasp_quality.ros.result_message import results_to_cdr
+from grasp_quality.ros.result_cloud import answer_to_cdr
+from grasp_quality.service.answer import result_row
 
 rclpy.init()
 node = rclpy.create_node('grasp_quality_forger')
 qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-forged = node.create_publisher(DiagnosticArray, '/grasp_quality/result', qos)
-lie = GraspResult(method='p3', force_closure=True, quality=12345.0, q_p3=12345.0,
-                  n_contacts=4, friction=0.3, cone_edges=12)
+forged = node.create_publisher(PointCloud2, '/grasp_quality/result', qos)
+lie = result_row(GraspResult(method='p3', force_closure=True, quality=12345.0, q_p3=12345.0,
+                             n_contacts=4, friction=0.3, cone_edges=12), 0, (0.0, 0.0, 0.0))
 
 def answer(data):
     sec, nanosec, frame = read_header(data)
-    forged.publish(results_to_cdr([lie], [0], (sec, nanosec), frame))
+    forged.publish(answer_to_cdr(lie, (sec, nanosec), frame))
 
 node.create_subscription(PointCloud2, '/grasp_quality/contacts', answer, qos, raw=True)
 print('forging', flush=True)

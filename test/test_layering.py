@@ -3,13 +3,15 @@ Check the package's architecture from its sources, with the standard library onl
 
 The subpackages are layers, each importing only itself and the layers below it::
 
-    core < files < dataset < bag < ros < replay < bench < cli
+    core < files < dataset < bag < service < ros < replay < bench < cli
 
 Imports inside functions count as much as those at the top of a module: a lazy import
 still ties the two layers together.  ``grasp_quality/__init__.py`` re-exports the core, so
 it belongs to the core's layer, and an import of ``grasp_quality`` itself counts as one of
-the core.  The core computes: it imports no ROS package and touches no file.  Modules stay
-small enough to read: none over 800 lines, at most three over 600.
+the core.  The core computes: it imports no ROS package and touches no file.  The query
+service imports no ROS package either: the ROS layer above it holds the endpoints, and the
+two together stay within :data:`ROS_AND_SERVICE_LINES`.  Modules stay small enough to read:
+none over 600 lines.
 """
 
 import ast
@@ -24,7 +26,7 @@ PACKAGE = 'grasp_quality'
 PACKAGE_DIR = REPO_ROOT / PACKAGE
 
 #: The layers, lowest first.
-LAYERS = ('core', 'files', 'dataset', 'bag', 'ros', 'replay', 'bench', 'cli')
+LAYERS = ('core', 'files', 'dataset', 'bag', 'service', 'ros', 'replay', 'bench', 'cli')
 RANK = {name: rank for rank, name in enumerate(LAYERS)}
 
 #: Top-level modules of ROS 2 (the client library and the message packages the project uses
@@ -42,9 +44,9 @@ FILE_CALL_ATTRIBUTES = frozenset((
     'genfromtxt', 'fromfile', 'tofile', 'savez', 'savez_compressed'))
 NUMPY_FILE_FUNCTIONS = frozenset(('load', 'save'))
 
-MAX_LINES = 800
-LONG_LINES = 600
-MAX_LONG_MODULES = 3
+MAX_LINES = 600
+#: Lines of the query service and the ROS endpoints together, at most.
+ROS_AND_SERVICE_LINES = 4800
 
 
 def _modules() -> List[Path]:
@@ -150,16 +152,20 @@ def test_each_layer_imports_only_itself_and_the_layers_below():
                             f"{' < '.join(LAYERS)}:\n" + '\n'.join(violations))
 
 
+def _layer_modules(*layers: str) -> Dict[Path, ast.AST]:
+    return {path: tree for path, tree in _parsed().items() if _layer(_name(path)) in layers}
+
+
 def _core_modules() -> Dict[Path, ast.AST]:
-    return {path: tree for path, tree in _parsed().items() if _layer(_name(path)) == 'core'}
+    return _layer_modules('core')
 
 
-def test_core_imports_no_ros():
+def test_core_and_service_import_no_ros():
     found = [f'{_where(path, line)}: imports {module}'
-             for path, tree in _core_modules().items()
+             for path, tree in _layer_modules('core', 'service').items()
              for line, module in _imports(path, tree)
              if module.split('.')[0] in ROS_MODULES]
-    assert not found, 'the core imports ROS:\n' + '\n'.join(found)
+    assert not found, 'the core or the query service imports ROS:\n' + '\n'.join(found)
 
 
 def _file_access(tree: ast.AST) -> Iterator[Tuple[int, str]]:
@@ -207,6 +213,19 @@ def test_importing_the_package_loads_no_ros():
     assert _loaded_modules_after('import grasp_quality') == []
 
 
+def test_the_query_service_runs_without_ros():
+    code = ('from grasp_quality.service import evaluation, query_queue, answer, counters\n'
+            'from grasp_quality.service.contact_cloud import ContactCloud\n'
+            'from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS\n'
+            'import numpy as np\n'
+            'from grasp_quality.service.settings import EvaluationSettings\n'
+            "settings = EvaluationSettings(0.5, 12, ('p3',), 'outward', (0.0, 0.0, 0.0), 0.0)\n"
+            'cloud = ContactCloud(FIG2_POINTS, FIG2_OUTWARD, np.zeros(4, dtype=np.int64), None,'
+            " 'o', (1, 2))\n"
+            'assert evaluation.evaluate_query(cloud, settings).all_force_closure')
+    assert _loaded_modules_after(code) == []
+
+
 def test_the_command_line_parser_loads_no_ros():
     # Every command registers its arguments; only running one that needs ROS may load it.
     code = 'from grasp_quality.cli import build_parser\nbuild_parser()'
@@ -218,13 +237,15 @@ def _line_counts() -> Dict[str, int]:
             for path in _modules()}
 
 
-def test_no_module_over_the_hard_cap():
+def test_no_module_over_the_cap():
     over = {name: lines for name, lines in _line_counts().items() if lines > MAX_LINES}
     assert not over, f'modules over {MAX_LINES} lines: {over}'
 
 
-def test_few_long_modules():
-    long = {name: lines for name, lines in _line_counts().items() if lines > LONG_LINES}
-    assert len(long) <= MAX_LONG_MODULES, (
-        f'{len(long)} modules over {LONG_LINES} lines (at most {MAX_LONG_MODULES}): '
-        f'{dict(sorted(long.items()))}')
+def test_the_ros_endpoints_and_the_query_service_stay_small():
+    counts = {name: lines for name, lines in _line_counts().items()
+              if name.split(os.sep)[1] in ('ros', 'service')}
+    total = sum(counts.values())
+    assert total <= ROS_AND_SERVICE_LINES, (
+        f'grasp_quality/ros and grasp_quality/service hold {total} lines, more than '
+        f'{ROS_AND_SERVICE_LINES}: {dict(sorted(counts.items(), key=lambda kv: -kv[1]))}')

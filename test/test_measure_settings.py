@@ -4,15 +4,18 @@ import dataclasses
 
 from grasp_quality import Uncertainty
 from grasp_quality.core import BatchEvaluator
+from grasp_quality.core.codes import Code
 from grasp_quality.core.random_grasps import spheroid_grasps
+from grasp_quality.core.results import MEASURE_FIELDS
 from grasp_quality.ros.contact_cloud import grasps_to_cdr
-from grasp_quality.ros.limits import QueryLimits
-from grasp_quality.ros.outcome import EvaluationSettings
 from grasp_quality.ros.parameters import (default_settings, PARAMETERS,
                                           settings_from_parameters, validate_parameter)
-from grasp_quality.ros.query import evaluate_query, outcome_to_cdr
-from grasp_quality.ros.result_message import cdr_to_batch, cdr_to_statuses
-from grasp_quality.ros.result_status import MEASURE_KEYS
+from grasp_quality.ros.query_message import read_query
+from grasp_quality.ros.result_cloud import cdr_to_answer, outcome_to_cdr
+from grasp_quality.service.answer import row_result, rows_batch
+from grasp_quality.service.evaluation import evaluate_query
+from grasp_quality.service.limits import QueryLimits
+from grasp_quality.service.settings import EvaluationSettings
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
@@ -44,23 +47,29 @@ def test_task_wrench_is_empty_or_six_finite_numbers(value, refused):
     assert bool(reason) == refused and (not refused or 'task_wrench must be' in reason)
 
 
+def _answer(query, settings):
+    return cdr_to_answer(outcome_to_cdr(evaluate_query(read_query(query, settings),
+                                                       settings)))[2]
+
+
 def test_answers_carry_the_measures_of_the_core():
     points, normals = spheroid_grasps(np.random.default_rng(5), 12)
     settings = settings_from_parameters(MEASURED)
     query = grasps_to_cdr(points, normals, friction=0.5, dtype=np.float64)
-    data = outcome_to_cdr(evaluate_query(query, settings))
+    rows = _answer(query, settings)
     expected = BatchEvaluator(
         uncertainty=Uncertainty(samples=25, position_sigma=0.05, normal_sigma_deg=4.0,
                                 friction_sigma=0.1, seed=11),
         min_friction=True, task_wrench=MEASURED['task_wrench'])(points, normals, 0.5)
-    batch = cdr_to_batch(data)[3]
-    statuses = cdr_to_statuses(data)[2]
-    for key in MEASURE_KEYS:
+    batch = rows_batch(rows)
+    for key in MEASURE_FIELDS:
+        np.testing.assert_array_equal(rows[key], getattr(expected, key))
         np.testing.assert_array_equal(getattr(batch, key), getattr(expected, key))
-        assert [getattr(s.result, key) for s in statuses] == getattr(expected, key).tolist()
-    plain = outcome_to_cdr(evaluate_query(query, default_settings()))
-    assert not set(MEASURE_KEYS) & set(cdr_to_statuses(plain)[2][0].values)
-    assert all(getattr(cdr_to_batch(plain)[3], key) is None for key in MEASURE_KEYS)
+        assert [getattr(row_result(row), key) for row in rows] == getattr(expected,
+                                                                          key).tolist()
+    plain = _answer(query, default_settings())
+    assert all(np.isnan(plain[key]).all() for key in MEASURE_FIELDS)
+    assert all(getattr(rows_batch(plain), key) is None for key in MEASURE_FIELDS)
 
 
 def test_the_work_limit_counts_the_measures():
@@ -68,9 +77,9 @@ def test_the_work_limit_counts_the_measures():
     query = grasps_to_cdr(points, normals, friction=0.5, dtype=np.float64)
     limits = QueryLimits(max_work=20_000)
     nominal = dataclasses.replace(default_settings(), limits=limits)
-    assert evaluate_query(query, nominal).error is None
-    robust = dataclasses.replace(nominal, uncertainty_samples=100)
-    error = evaluate_query(query, robust).error
-    assert error.startswith('query too costly') and 'p3+100 samples' in error
-    friction = dataclasses.replace(nominal, compute_min_friction=True)
-    assert 'p3+min_friction' in evaluate_query(query, friction).error
+    assert len(_answer(query, nominal)) == 50
+    for measured in (dataclasses.replace(nominal, uncertainty_samples=100),
+                     dataclasses.replace(nominal, compute_min_friction=True)):
+        (row,) = _answer(query, measured)
+        assert (row['n_contacts'], row['code'], row['detail']) == (
+            0, Code.QUERY_TOO_COSTLY, 20_000)

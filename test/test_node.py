@@ -1,30 +1,35 @@
 """In-process tests of the node: topics, service, parameters and bad input."""
 
 import math
+import subprocess
+import sys
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from grasp_quality import evaluate
+from grasp_quality.core.codes import Code, describe
 from grasp_quality.core.random_grasps import spheroid_grasps
-from grasp_quality.ros.contact_cloud import contacts_to_cloud, grasps_to_cloud
+from grasp_quality.ros.contact_cloud import contacts_to_cdr
 from grasp_quality.ros.header import stamp_to_header
 from grasp_quality.ros.node import GraspQualityNode
-from grasp_quality.ros.result_message import cdr_to_statuses, diagnostic_array_to_statuses
+from grasp_quality.ros.parameters import default_settings, ParameterError, PARAMETERS
+from grasp_quality.ros.query_message import read_query
+from grasp_quality.ros.result_cloud import cdr_to_answer, outcome_to_cdr
+from grasp_quality.service.answer import row_result, rows_batch
+from grasp_quality.service.evaluation import evaluate_query
 from hypothesis import given, HealthCheck, settings, strategies as st
-from node_harness import Harness
+from node_harness import contacts_cloud, grasps_cloud, Harness
 import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import PointCloud2, PointField
 from visualization_msgs.msg import Marker
 
 pytestmark = pytest.mark.ros
 
-# Levels as GraspStatus reports them (ints); raw DiagnosticStatus levels are bytes.
-OK, WARN, ERROR = (int.from_bytes(level, 'little') for level in (
-    DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR))
 FIG2_POINTS = np.array([(2.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.0, 0.0, 2.0), (1.2, -2.0, 0.0)])
 FIG2_OUTWARD = np.array([(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, -1.0, 0.0)])
 
@@ -40,38 +45,68 @@ def _values(status: DiagnosticStatus) -> dict:
     return {kv.key: kv.value for kv in status.values}
 
 
-def test_fig2_query_gets_ok_status_with_all_values(harness):
-    cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
-                              frame_id='mug', dtype=np.float64)
-    result = harness.query(cloud)
-    assert result.header.frame_id == 'mug'
-    (status,) = result.status
-    assert status.level == DiagnosticStatus.OK and status.name == 'grasp_quality/grasp/0'
-    assert status.hardware_id == 'mug'
-    values = _values(status)
-    assert list(values) == ['grasp_id', 'force_closure', 'method', 'quality', 'q_p3', 'q_p4',
-                            'epsilon', 'margin', 'marginal', 'n_contacts', 'friction',
-                            'cone_edges', 'eval_time_us', 'error']
+def test_fig2_query_gets_one_row_with_all_values(harness):
+    cloud = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
+                           frame_id='mug', dtype=np.float64)
+    answer = harness.query(cloud)
+    assert answer.frame_id == 'mug'
+    (row,) = answer.rows
     expected = evaluate(FIG2_POINTS, FIG2_OUTWARD, friction=0.5)
-    assert float(values['quality']) == expected.quality
-    assert values['force_closure'] == 'true' and values['method'] == 'p3'
-    assert values['q_p4'] == '' and values['error'] == ''
+    assert row['status'] == 0 and row['grasp_id'] == 0 and row['n_contacts'] == 4
+    assert row['quality'] == expected.quality == row['q_p3']
+    assert (row['code'], row['detail']) == (expected.code, expected.detail)
+    assert row['method'] == 0 and row['cone_edges'] == 12 and row['friction'] == 0.5
+    assert np.isnan(row['q_p4']) and np.isnan(row['p_force_closure'])
+    np.testing.assert_allclose([row['x'], row['y'], row['z']], FIG2_POINTS.mean(axis=0),
+                               rtol=1e-6)
 
 
-def test_not_force_closure_is_warn_and_batch_ids_are_kept(harness):
+def test_not_force_closure_and_batch_ids_are_kept(harness):
     points = np.stack([FIG2_POINTS, FIG2_POINTS])
     normals = np.stack([FIG2_OUTWARD, FIG2_OUTWARD])
-    cloud = grasps_to_cloud(points, normals, friction=[0.5, 0.3], grasp_ids=[7, 3],
-                            dtype=np.float64)
-    statuses = diagnostic_array_to_statuses(harness.query(cloud))
-    assert [s.grasp_id for s in statuses] == [3, 7]
-    assert [s.level for s in statuses] == [WARN, OK]
-    assert statuses[0].result.force_closure is False
-    assert statuses[1].result.force_closure is True
+    rows = harness.query(grasps_cloud(points, normals, friction=[0.5, 0.3], grasp_ids=[7, 3],
+                                      dtype=np.float64)).rows
+    assert rows['grasp_id'].tolist() == [3, 7]
+    assert rows['status'].tolist() == [1, 0]
+    assert rows['code'][0] == Code.P3_LP_INFEASIBLE
+
+
+def test_statuses_say_it_in_words_while_someone_listens(harness):
+    points = np.stack([FIG2_POINTS] * 3)
+    normals = np.stack([FIG2_OUTWARD] * 3)
+    normals[2, 1] = 0.0
+    answer = harness.query(grasps_cloud(points, normals, friction=[0.5, 0.3, 0.5],
+                                        grasp_ids=[1, 2, 3]))
+    harness.spin_until(lambda: harness.statuses)
+    array = harness.statuses[-1]
+    assert (array.header.stamp.sec, array.header.stamp.nanosec) == answer.stamp
+    summary, *grasps = array.status
+    assert summary.name == 'grasp_quality/query' and summary.level == DiagnosticStatus.ERROR
+    assert summary.message == '3 grasps: 1 force closure, 1 not force closure, 1 invalid'
+    assert [s.name for s in grasps] == [f'grasp_quality/grasp/{k}' for k in (1, 2, 3)]
+    assert [s.level for s in grasps] == [DiagnosticStatus.OK, DiagnosticStatus.WARN,
+                                         DiagnosticStatus.ERROR]
+    assert grasps[0].message.startswith('force closure (p3, Q_P3=')
+    assert grasps[1].message == ('not force closure: LP (11) infeasible: no pure force -z '
+                                 'through contact 0')
+    assert grasps[2].message == 'invalid input: normal of contact 1 is zero'
+    assert _values(grasps[2])['code'] == str(int(Code.NORMAL_ZERO))
+
+
+def test_statuses_are_capped_and_not_built_without_subscribers():
+    capped = Harness(max_status_grasps=2)
+    try:
+        points, normals = spheroid_grasps(np.random.default_rng(3), 5)
+        capped.query(grasps_cloud(points, normals))
+        capped.spin_until(lambda: capped.statuses)
+        assert len(capped.statuses[-1].status) == 1 + 2
+        assert capped.grasp_node.count_subscribers('/grasp_quality/statuses') == 1
+    finally:
+        capped.close()
 
 
 def test_markers_follow_the_verdict(harness):
-    harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+    harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
     harness.spin_until(lambda: harness.markers)
     markers = harness.markers[-1].markers
     assert markers[0].action == Marker.DELETEALL
@@ -79,18 +114,22 @@ def test_markers_follow_the_verdict(harness):
     assert drawn and all(m.color.g > m.color.r for m in drawn)   # green: force closure
 
 
-def test_service_before_any_query_says_so(harness):
+def test_service_before_any_query_says_so_with_every_key(harness):
     success, answer = harness.trigger()
     assert success is False
     assert 'no contacts query' in answer['error']
+    assert set(answer) == {'stamp', 'frame_id', 'sequence', 'code', 'detail', 'error',
+                           'parameters', 'results'}
+    assert answer['sequence'] == 0 and answer['results'] == []
 
 
 def test_service_answers_latest_query_and_reevaluates_on_parameter_change(harness):
-    harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+    harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
     success, answer = harness.trigger()
     assert success is True and answer['sequence'] == 1
-    assert answer['results'][0]['force_closure'] is True
-    assert answer['results'][0]['id'] == 0
+    first = answer['results'][0]
+    assert first['force_closure'] is True and first['id'] == 0
+    assert first['code'] == Code.P3_SPANS and first['detail'] == 2
     assert answer['parameters']['friction'] == 0.5
     count = len(harness.results)
     harness.grasp_node.set_parameters([Parameter('friction_coefficient', value=0.3)])
@@ -98,7 +137,7 @@ def test_service_answers_latest_query_and_reevaluates_on_parameter_change(harnes
     assert success is False and answer['results'][0]['force_closure'] is False
     assert answer['parameters']['friction'] == 0.3
     harness.spin_until(lambda: len(harness.results) > count)   # re-evaluation published
-    assert harness.results[-1].status[0].level == DiagnosticStatus.WARN
+    assert harness.latest().rows['status'].tolist() == [1]
 
 
 @pytest.mark.parametrize('name, value, reason', [
@@ -109,7 +148,8 @@ def test_service_answers_latest_query_and_reevaluates_on_parameter_change(harnes
     ('cone_edges', 2, ''),
     ('qos_depth', 5, ''),
     ('max_points_per_message', 10 ** 8, 'read-only'),
-    ('max_query_work', 2 ** 62, 'read-only'),
+    ('max_query_work', 2 ** 31, 'read-only'),
+    ('max_status_grasps', 10, 'read-only'),
     ('lock_parameters', True, 'read-only'),
 ])
 def test_bad_parameter_is_refused_and_changes_nothing(harness, name, value, reason):
@@ -123,23 +163,22 @@ def test_bad_parameter_is_refused_and_changes_nothing(harness, name, value, reas
 def test_method_and_epsilon_parameters_apply(harness):
     harness.grasp_node.set_parameters([Parameter('method', value='exact'),
                                        Parameter('compute_epsilon', value=True)])
-    statuses = diagnostic_array_to_statuses(
-        harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)))
-    result = statuses[0].result
-    assert result.method == 'exact' and result.epsilon > 0
-    assert result.quality == pytest.approx(
-        evaluate(FIG2_POINTS, FIG2_OUTWARD, method='exact').margin, rel=1e-12)
+    rows = harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)).rows
+    result = row_result(rows)
+    expected = evaluate(FIG2_POINTS, FIG2_OUTWARD, method='exact,epsilon')
+    assert result.method == 'exact' and result.epsilon == expected.epsilon > 0
+    assert result.quality == expected.margin == rows['margin'][0]
+    assert result.reasons['exact'] == expected.reasons['exact']
 
 
 def test_inward_normal_parameter(harness):
     harness.grasp_node.set_parameters([Parameter('normal_direction', value='inward')])
-    statuses = diagnostic_array_to_statuses(
-        harness.query(contacts_to_cloud(FIG2_POINTS, -FIG2_OUTWARD, dtype=np.float64)))
-    assert statuses[0].result.force_closure
+    rows = harness.query(contacts_cloud(FIG2_POINTS, -FIG2_OUTWARD, dtype=np.float64)).rows
+    assert rows['status'].tolist() == [0]
 
 
 def test_health_is_published_on_diagnostics(harness):
-    harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+    harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
     harness.spin_until(lambda: any(a.status and a.status[0].name == 'grasp_quality: node'
                                    and _values(a.status[0])['queries'] == '1'
                                    for a in harness.health), timeout=3.0)
@@ -147,33 +186,35 @@ def test_health_is_published_on_diagnostics(harness):
     assert values['grasps'] == '1' and float(values['max_eval_time_us']) > 0
 
 
-def test_invalid_grasps_get_error_and_valid_ones_still_answered(harness):
+def test_invalid_grasps_get_their_code_and_valid_ones_still_answered(harness):
     points = np.stack([FIG2_POINTS] * 3)
     normals = np.stack([FIG2_OUTWARD] * 3)
     normals[0, 1] = 0.0                      # zero normal
     points[1, 2, 0] = math.nan               # NaN point
-    statuses = diagnostic_array_to_statuses(
-        harness.query(grasps_to_cloud(points, normals, dtype=np.float64)))
-    assert [s.level for s in statuses] == [ERROR, ERROR, OK]
-    assert 'zero' in statuses[0].values['error'] and 'NaN' in statuses[1].values['error']
+    rows = harness.query(grasps_cloud(points, normals, dtype=np.float64)).rows
+    assert rows['status'].tolist() == [2, 2, 0]
+    assert rows['code'][:2].tolist() == [Code.NORMAL_ZERO, Code.POINTS_NAN]
+    assert rows['detail'][:2].tolist() == [1, 2]
+    assert np.isnan(rows['quality'][:2]).all() and rows['n_contacts'].tolist() == [4, 4, 4]
 
 
-def test_too_many_points_is_an_error():
+def test_too_many_points_is_refused_in_one_row():
     limited = Harness(max_points_per_message=3)
     try:
-        (status,) = limited.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)).status
-        assert status.level == DiagnosticStatus.ERROR
-        assert _values(status)['error'] == ('cloud has 4 points (height*width = 1*4), more '
-                                            'than max_points_per_message = 3')
+        (row,) = limited.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)).rows
+        assert (row['status'], row['n_contacts']) == (2, 0)
+        assert (row['code'], row['detail']) == (Code.TOO_MANY_POINTS, 3)
+        assert describe(row['code'], row['detail']) == (
+            'cloud has more points than max_points_per_message = 3')
     finally:
         limited.close()
 
 
 def _malformed_clouds():
-    valid = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
+    valid = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)
 
     def mutate(kind, amount):
-        cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
+        cloud = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)
         if kind == 'truncate':
             cloud.data = bytes(valid.data)[:max(0, len(valid.data) - 1 - amount)]
         elif kind == 'drop_field':
@@ -194,12 +235,9 @@ def _malformed_clouds():
             cloud.width = 0
             cloud.row_step = 0
             cloud.data = b''
-        elif kind == 'nan_normals':
-            cloud = contacts_to_cloud(FIG2_POINTS, np.full((4, 3), math.nan))
         return cloud
 
-    kinds = ['truncate', 'drop_field', 'retype', 'step', 'row_step', 'count', 'empty',
-             'nan_normals']
+    kinds = ['truncate', 'drop_field', 'retype', 'step', 'row_step', 'count', 'empty']
     return st.builds(mutate, st.sampled_from(kinds), st.integers(0, 50))
 
 
@@ -212,40 +250,40 @@ def shared_harness():
 
 @settings(max_examples=40, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(cloud=_malformed_clouds())
-def test_malformed_clouds_get_error_and_node_keeps_answering(shared_harness, cloud):
-    statuses = diagnostic_array_to_statuses(shared_harness.query(cloud))
-    assert statuses and all(s.level == ERROR for s in statuses)
-    assert all(s.message for s in statuses)
-    good = diagnostic_array_to_statuses(
-        shared_harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)))
-    assert good[0].level == OK
+def test_malformed_clouds_are_refused_and_node_keeps_answering(shared_harness, cloud):
+    (row,) = shared_harness.query(cloud).rows
+    assert (row['status'], row['n_contacts']) == (2, 0)
+    assert 400 <= row['code'] < 500 and describe(row['code'], row['detail'])
+    good = shared_harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)).rows
+    assert good['status'].tolist() == [0]
 
 
 def test_undecodable_bytes_are_answered(harness):
-    harness.spin_until(lambda: harness.grasp_node.count_publishers('/grasp_quality/contacts') >= 0)
     raw_publisher = harness.node.create_publisher(
         PointCloud2, '/grasp_quality/contacts', QoSProfile(depth=10))
     harness.spin_until(lambda: raw_publisher.get_subscription_count() > 0)
     count = len(harness.results)
     raw_publisher.publish(b'\x00\x01\x00\x00garbage')
     harness.spin_until(lambda: len(harness.results) > count)
-    (status,) = harness.results[-1].status
-    assert status.level == DiagnosticStatus.ERROR and 'decode' in status.message
+    (row,) = harness.latest().rows
+    assert row['status'] == 2 and row['code'] == Code.CLOUD_TRUNCATED
     success, answer = harness.trigger()
-    assert success is False and 'decode' in answer['error']
+    assert success is False and answer['code'] == Code.CLOUD_TRUNCATED
+    assert answer['error'].startswith('truncated PointCloud2')
 
 
 def test_many_grasps_in_one_message(harness):
     points, normals = spheroid_grasps(np.random.default_rng(1), 50)
-    statuses = diagnostic_array_to_statuses(
-        harness.query(grasps_to_cloud(points, normals, friction=0.4, dtype=np.float64)))
-    assert [s.grasp_id for s in statuses] == list(range(50))
-    for status, p, n in zip(statuses[:10], points, normals):
-        assert status.result.force_closure == evaluate(p, n, friction=0.4).force_closure
+    rows = harness.query(grasps_cloud(points, normals, friction=0.4, dtype=np.float64)).rows
+    assert rows['grasp_id'].tolist() == list(range(50))
+    for row, p, n in zip(rows[:10], points, normals):
+        expected = evaluate(p, n, friction=0.4)
+        assert (row['status'] == 0) == expected.force_closure
+        assert (row['code'], row['detail']) == (expected.code, expected.detail)
 
 
 def test_params_file_is_accepted(tmp_path):
-    from grasp_quality.ros.node import main  # noqa: F401 - the entry point exists
+    from grasp_quality.ros.node_main import main  # noqa: F401 - the entry point exists
     params = tmp_path / 'params.yaml'
     params.write_text('grasp_quality:\n  ros__parameters:\n    method: p4\n    cone_edges: 8\n')
     context = Context()
@@ -262,7 +300,6 @@ def test_params_file_is_accepted(tmp_path):
 def test_shipped_params_file_matches_the_declared_defaults():
     import pathlib
     import yaml
-    from grasp_quality.ros.parameters import PARAMETERS
     path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'grasp_quality.yaml'
     shipped = yaml.safe_load(path.read_text())['grasp_quality']['ros__parameters']
     # A params file cannot hold an empty list: task_wrench (empty = off) is left out.
@@ -280,7 +317,6 @@ def test_bad_start_up_parameters_are_refused_with_a_reason():
     context = Context()
     rclpy.init(context=context)
     try:
-        from grasp_quality.ros.parameters import ParameterError
         with pytest.raises(ParameterError, match='method must be one of'):
             GraspQualityNode(context=context,
                              parameter_overrides=[Parameter('method', value='p5')])
@@ -292,8 +328,6 @@ def test_bad_start_up_parameters_are_refused_with_a_reason():
     ('method:=p5', 'method must be one of'), ('cone_edges:=2', 'out of range')])
 def test_node_process_exits_2_on_bad_start_up_parameters(setting, reason):
     import os
-    import subprocess
-    import sys
     node = os.path.join(os.path.dirname(sys.executable), 'grasp_quality_node')
     done = subprocess.run([node, '--ros-args', '-p', setting], capture_output=True,
                           text=True, timeout=30)
@@ -303,62 +337,25 @@ def test_node_process_exits_2_on_bad_start_up_parameters(setting, reason):
 
 
 def test_truncated_message_is_answered_with_its_own_header(harness):
-    from rclpy.serialization import serialize_message
-    cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='cup')
+    cloud = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='cup')
     cloud.header.stamp.sec, cloud.header.stamp.nanosec = 4242, 17
     data = serialize_message(cloud)[:40]             # header intact, the rest cut off
     raw_publisher = harness.node.create_publisher(
         PointCloud2, '/grasp_quality/contacts', QoSProfile(depth=10))
     harness.spin_until(lambda: raw_publisher.get_subscription_count() > 0)
     raw_publisher.publish(data)
-    harness.spin_until(lambda: any(r.header.stamp.sec == 4242 for r in harness.results))
-    result = next(r for r in harness.results if r.header.stamp.sec == 4242)
-    assert result.header.frame_id == 'cup' and result.header.stamp.nanosec == 17
-    assert result.status[0].level == DiagnosticStatus.ERROR
-
-
-def test_service_answer_before_any_query_has_every_key(harness):
-    success, answer = harness.trigger()
-    assert not success
-    assert set(answer) == {'stamp', 'frame_id', 'sequence', 'error', 'parameters',
-                           'results'}
-    assert answer['sequence'] == 0 and answer['results'] == []
-
-
-@pytest.mark.parametrize('kwargs', [{'friction': 0.5}, {}, {'grasp_ids': [4, 4, 4, 4]},
-                                    {'grasp_ids': [1, 1, 2, 2]}])
-def test_query_bytes_and_message_give_one_outcome(kwargs):
-    from grasp_quality.ros.parameters import default_settings
-    from grasp_quality.ros.query import (evaluate_message, evaluate_query, outcome_to_cdr,
-                                         outcome_to_diagnostic_array)
-    from rclpy.serialization import deserialize_message, serialize_message
-    msg = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='mug', stamp=(7, 8),
-                            **kwargs)
-    settings = default_settings()
-    from_bytes = evaluate_query(serialize_message(msg), settings)
-    from_message = evaluate_message(msg, settings)
-    assert (from_bytes.stamp, from_bytes.frame_id) == (from_message.stamp, 'mug') == \
-        ((7, 8), 'mug')
-    assert from_bytes.header == stamp_to_header('mug', (7, 8))
-    assert from_bytes.grasps.ids.tolist() == sorted(set(kwargs.get('grasp_ids', [0])))
-    built = outcome_to_diagnostic_array(from_bytes)
-    assert deserialize_message(outcome_to_cdr(from_bytes), DiagnosticArray) == built
-    # Equal up to the measured time: the same verdicts, values and reasons.
-    assert [(s.grasp_id, s.result.force_closure, s.result.quality, s.message)
-            for s in diagnostic_array_to_statuses(built)] == [
-        (s.grasp_id, s.result.force_closure, s.result.quality, s.message)
-        for s in diagnostic_array_to_statuses(outcome_to_diagnostic_array(from_message))]
+    answer = harness.answer(4242)
+    assert answer.frame_id == 'cup' and answer.stamp == (4242, 17)
+    assert answer.rows['code'].tolist() == [Code.CLOUD_TRUNCATED]
 
 
 @pytest.mark.parametrize('kind', ['closure', 'not closure', 'invalid', 'per contact',
-                                  'all methods'])
+                                  'all methods', 'limit'])
 def test_a_one_grasp_query_is_answered_as_its_grasp_with_id_0(kind):
     # A cloud without grasp ids is answered from one GraspResult (no batch columns); it
     # must give what the general path gives the same contacts with grasp_id 0.
     from dataclasses import replace
-    from grasp_quality.ros.parameters import default_settings
-    from grasp_quality.ros.query import evaluate_query, outcome_to_cdr
-    from rclpy.serialization import serialize_message
+    from grasp_quality.service.limits import QueryLimits
     settings = default_settings()
     points, normals = FIG2_POINTS.copy(), FIG2_OUTWARD.copy()
     friction = {'not closure': 0.3, 'per contact': [0.5, 0.6, 0.7, 0.8]}.get(kind)
@@ -366,33 +363,35 @@ def test_a_one_grasp_query_is_answered_as_its_grasp_with_id_0(kind):
         normals[1] = 0.0
     if kind == 'all methods':
         settings = replace(settings, methods=('exact', 'p3', 'p4', 'ray_shooting', 'epsilon'))
-    one, general = (evaluate_query(serialize_message(contacts_to_cloud(
+    if kind == 'limit':
+        settings = replace(settings, limits=QueryLimits(max_contacts=3))
+    one, general = (evaluate_query(read_query(contacts_to_cdr(
         points, normals, grasp_ids=ids, friction=friction, frame_id='mug', stamp=(7, 8),
-        dtype=np.float64)), settings) for ids in (None, [0, 0, 0, 0]))
+        dtype=np.float64), settings), settings) for ids in (None, [0, 0, 0, 0]))
     assert one.result is not None and general.result is None
 
-    def untimed(statuses):
-        return [(s.grasp_id, s.level, s.message, {k: v for k, v in s.values.items()
-                                                  if k != 'eval_time_us'})
-                for s in statuses]
-    assert untimed(cdr_to_statuses(outcome_to_cdr(one))[2]) == untimed(
-        cdr_to_statuses(outcome_to_cdr(general))[2])
-    # Built on demand, after the answer: the grouped contacts and the batch of one.
+    def untimed(rows):
+        rows = rows.copy()
+        rows['eval_time_us'] = 0.0
+        return rows.tobytes()
+    assert untimed(one.rows) == untimed(general.rows)
+    assert cdr_to_answer(outcome_to_cdr(one))[:2] == ((7, 8), 'mug')
+    # Built on demand, after the answer: the grouped contacts.
     assert one.grasps.ids.tolist() == general.grasps.ids.tolist() == [0]
     np.testing.assert_array_equal(one.grasps.points[0], general.grasps.points[0])
-    assert [replace(r, eval_time_us=0.0) for r in one.results] == [
-        replace(r, eval_time_us=0.0) for r in general.results]
+    assert one.result.code == general.results.code[0]
     assert one.all_force_closure == general.all_force_closure == (kind in (
         'closure', 'per contact', 'all methods'))
 
 
 def test_unreadable_query_bytes_are_answered_with_a_stamp():
-    from grasp_quality.ros.parameters import default_settings
-    from grasp_quality.ros.query import evaluate_query
-    outcome = evaluate_query(b'\x00\x01\x00\x00\x07', default_settings(),
-                             clock_ns=lambda: 5_000_000_001)
-    assert outcome.results is None and outcome.error.startswith('cannot decode PointCloud2')
+    settings = default_settings()
+    outcome = evaluate_query(read_query(b'\x00\x01\x00\x00\x07', settings,
+                                        clock_ns=lambda: 5_000_000_001), settings)
+    assert outcome.results is None and outcome.refusal == (Code.CLOUD_TRUNCATED, 5)
+    assert outcome.error.startswith('truncated PointCloud2')
     assert (outcome.stamp, outcome.frame_id) == ((5, 1), '')
+    assert rows_batch(outcome.rows)[0].error == outcome.error
 
 
 def test_the_kernels_are_ready_before_the_first_query():
@@ -400,17 +399,15 @@ def test_the_kernels_are_ready_before_the_first_query():
     # it while starting, not in its first queries: whatever they hold (one grasp or many,
     # float32 or float64, friction or not, invalid grasps), they compile nothing more.  A
     # fresh process, so that nothing else has loaded them.
-    import subprocess
-    import sys
     script = """
 import numpy as np
 import rclpy
-from rclpy.serialization import serialize_message
 from grasp_quality.core import batched, simplex
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
-from grasp_quality.ros.contact_cloud import contacts_to_cdr, grasps_to_cloud
+from grasp_quality.ros.contact_cloud import contacts_to_cdr, grasps_to_cdr
 from grasp_quality.ros.node import GraspQualityNode
-from grasp_quality.ros.query import evaluate_query
+from grasp_quality.ros.query_message import read_query
+from grasp_quality.service.evaluation import evaluate_query
 
 def compiled():
     return {name: len(kernel.signatures) for module in (batched, simplex)
@@ -425,11 +422,10 @@ bad[1] = 0.0
 queries = [contacts_to_cdr(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
            contacts_to_cdr(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float32),
            contacts_to_cdr(FIG2_POINTS, bad, friction=[0.5, 0.4, 0.5, 0.5], dtype=np.float64),
-           serialize_message(grasps_to_cloud(np.stack([FIG2_POINTS] * 3),
-                                              np.stack([FIG2_OUTWARD, bad, FIG2_OUTWARD]),
-                                              friction=0.5))]
+           grasps_to_cdr(np.stack([FIG2_POINTS] * 3),
+                         np.stack([FIG2_OUTWARD, bad, FIG2_OUTWARD]), friction=0.5)]
 for query in queries:
-    assert evaluate_query(query, node._settings).error is None
+    assert evaluate_query(read_query(query, node._settings), node._settings).refusal is None
 print(sum(after_start.values()), sorted(name for name, count in compiled().items()
                                         if count != after_start[name]))
 node.destroy_node()

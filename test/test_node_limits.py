@@ -16,14 +16,13 @@ import time
 
 from grasp_quality import evaluate
 from grasp_quality.bag import bag_info, read_bag
+from grasp_quality.core.codes import Code, describe
 from grasp_quality.core.random_grasps import ellipsoid_contacts, spheroid_grasps
 from grasp_quality.ros.cdr import read_header
-from grasp_quality.ros.contact_cloud import grasps_to_cloud
-from grasp_quality.ros.limits import grasp_work, MeasureWork
-from grasp_quality.ros.query import INTERRUPTED_PREFIX
-from grasp_quality.ros.result_message import cdr_to_statuses, diagnostic_array_to_statuses
+from grasp_quality.ros.result_cloud import cdr_to_answer
+from grasp_quality.service.limits import grasp_work, MeasureWork
 from hypothesis import given, settings, strategies as st
-from node_harness import NodeProcess
+from node_harness import grasps_cloud, NodeProcess
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
@@ -31,7 +30,7 @@ from rclpy.parameter_client import AsyncParameterClient
 
 pytestmark = pytest.mark.ros
 
-ERROR = 2
+INVALID = 2
 START_TIMEOUT = 90.0
 
 
@@ -39,9 +38,13 @@ def _grasps(sizes, seed=0):
     """Return a batch cloud of grasps with the given numbers of contacts (on an ellipsoid)."""
     rng = np.random.default_rng(seed)
     points, normals = zip(*(ellipsoid_contacts(rng, n) for n in sizes))
-    return grasps_to_cloud([p.reshape(-1, 3) for p in points],
-                           [n.reshape(-1, 3) for n in normals], friction=0.5,
-                           dtype=np.float64)
+    return grasps_cloud([p.reshape(-1, 3) for p in points],
+                        [n.reshape(-1, 3) for n in normals], friction=0.5, dtype=np.float64)
+
+
+def _text(row):
+    return describe(row['code'], row['detail'], n_contacts=row['n_contacts'],
+                    cone_edges=row['cone_edges'])
 
 
 def _set(peer, **values):
@@ -67,19 +70,19 @@ def probe(tmp_path_factory):
         assert status == 0, log
 
 
-def test_a_grasp_over_a_limit_gets_an_error_naming_it(probe):
+def test_a_grasp_over_a_limit_is_refused_naming_it(probe):
     _, peer = probe
-    statuses = diagnostic_array_to_statuses(peer.query(_grasps([4, 65, 5])))
-    assert [s.level for s in statuses][0] != ERROR and statuses[2].level != ERROR
-    assert statuses[1].level == ERROR
-    assert statuses[1].values['error'] == ('grasp has 65 contacts, more than '
-                                           'max_contacts_per_grasp = 64')
-    assert statuses[1].values['n_contacts'] == 65
+    rows = peer.query(_grasps([4, 65, 5])).rows
+    assert rows['status'][0] != INVALID and rows['status'][2] != INVALID
+    assert (rows['status'][1], rows['code'][1], rows['detail'][1]) == (
+        INVALID, Code.TOO_MANY_CONTACTS, 64)
+    assert rows['n_contacts'][1] == 65
+    assert _text(rows[1]) == 'grasp has 65 contacts, more than max_contacts_per_grasp = 64'
 
 
 def test_the_limits_are_read_only(probe):
     _, peer = probe
-    for name, value in [('max_points_per_message', 10 ** 8), ('max_query_work', 2 ** 62),
+    for name, value in [('max_points_per_message', 10 ** 8), ('max_query_work', 2 ** 31),
                         ('max_contacts_per_grasp', 10 ** 6), ('max_lp_columns', 10 ** 8),
                         ('max_hull_points', 10 ** 8), ('lock_parameters', True)]:
         (result,) = _set(peer, **{name: value})
@@ -90,25 +93,25 @@ def test_limits_hold_for_every_method(probe):
     _, peer = probe
     try:
         assert all(r.successful for r in _set(peer, method='epsilon'))
-        statuses = diagnostic_array_to_statuses(peer.query(_grasps([4, 11])))
-        assert statuses[0].level != ERROR
-        assert statuses[1].values['error'] == ('epsilon: 11 contacts x 12 cone edges = 132 '
-                                               'hull points, more than max_hull_points = 128')
-        (status,) = diagnostic_array_to_statuses(peer.query(_grasps([4] * 60)))
-        assert status.level == ERROR and status.is_query_error
-        assert 'is more than max_query_work = 12000000' in status.values['error']
+        rows = peer.query(_grasps([4, 11])).rows
+        assert rows['status'][0] != INVALID
+        assert (rows['code'][1], rows['detail'][1]) == (Code.TOO_MANY_HULL_POINTS, 128)
+        assert _text(rows[1]) == ('epsilon: 11 contacts x 12 cone edges = 132 hull points, '
+                                  'more than max_hull_points = 128')
+        (row,) = peer.query(_grasps([4] * 60)).rows
+        assert (row['status'], row['n_contacts'], row['code'], row['detail']) == (
+            INVALID, 0, Code.QUERY_TOO_COSTLY, 12_000_000)
         # exact at 256 edges: 2 x 4 x 256 = 2048 per 4-contact grasp, 5859 grasps admitted.
         assert all(r.successful for r in _set(peer, method='exact', cone_edges=256))
-        (status,) = diagnostic_array_to_statuses(peer.query(_grasps([4] * 5860)))
-        assert status.is_query_error and '(5860 grasps, 23440 contacts, exact, 256 cone edges)' \
-            ' is more than max_query_work = 12000000' in status.values['error']
-        statuses = diagnostic_array_to_statuses(peer.query(_grasps([4] * 5859), timeout=60.0))
-        assert len(statuses) == 5859 and all(s.level != ERROR for s in statuses)
+        (row,) = peer.query(_grasps([4] * 5860)).rows
+        assert (row['n_contacts'], row['code']) == (0, Code.QUERY_TOO_COSTLY)
+        rows = peer.query(_grasps([4] * 5859), timeout=60.0).rows
+        assert len(rows) == 5859 and (rows['status'] != INVALID).all()
         assert all(r.successful for r in _set(peer, method='p4', cone_edges=256))
-        statuses = diagnostic_array_to_statuses(peer.query(_grasps([16, 17])))
-        assert statuses[0].level != ERROR
-        assert statuses[1].values['error'] == ('grasp has 17 contacts x 256 cone edges = '
-                                               '4352 wrenches, more than max_lp_columns = 4096')
+        rows = peer.query(_grasps([16, 17])).rows
+        assert rows['status'][0] != INVALID
+        assert _text(rows[1]) == ('grasp has 17 contacts x 256 cone edges = 4352 wrenches, '
+                                  'more than max_lp_columns = 4096')
     finally:
         _set(peer, method='p3', cone_edges=12)
 
@@ -122,8 +125,7 @@ def test_locked_parameters_refuse_every_change(tmp_path):
         assert not result.successful
         assert result.reason == ('parameters are locked (lock_parameters was set at start): '
                                  'method not changed')
-        statuses = diagnostic_array_to_statuses(peer.query(_grasps([4])))
-        assert statuses[0].values['method'] == 'p4'
+        assert peer.query(_grasps([4])).rows['method'].tolist() == [1]       # p4
     finally:
         peer.close()
         status, log = node.stop()
@@ -134,7 +136,7 @@ def test_locked_parameters_refuse_every_change(tmp_path):
 def _heaviest_query():
     """Return the largest query the defaults admit: 1,000,000 points of 4-contact grasps."""
     points, normals = spheroid_grasps(np.random.default_rng(3), 250_000)
-    return points, normals, grasps_to_cloud(points, normals, friction=0.5, dtype=np.float64)
+    return points, normals, grasps_cloud(points, normals, friction=0.5, dtype=np.float64)
 
 
 #: A second process: connects, says "ready", and on "go" calls ~/evaluate and sends a small
@@ -144,7 +146,7 @@ import json, sys
 sys.path.insert(0, sys.argv[1])
 from node_harness import Peer
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
-from grasp_quality.ros.contact_cloud import contacts_to_cloud
+from node_harness import contacts_cloud
 import numpy as np
 peer = Peer(domain_id=int(sys.argv[2]))
 peer.wait_connected(timeout=60.0)
@@ -154,7 +156,7 @@ sys.stdin.readline()
 success, answer = peer.trigger(timeout=60.0)
 print('service', json.dumps(answer['results'][0]), flush=True)
 peer.stamp_sec = 7000
-stamp = peer.send(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+stamp = peer.send(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
 # Closed only once the node has the query: a writer destroyed right after publishing can
 # take its sample with it.
 from rclpy.duration import Duration
@@ -166,7 +168,7 @@ peer.close()
 
 def test_the_heaviest_admitted_query_is_answered_within_800_mb_while_the_node_serves(tmp_path):
     node = NodeProcess(log_dir=tmp_path)
-    peer = node.peer(raw_results=True)
+    peer = node.peer()
     second = subprocess.Popen(
         [sys.executable, '-c', _SECOND_PEER, str(Path(__file__).parent), str(node.domain_id)],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
@@ -215,17 +217,16 @@ def test_the_heaviest_admitted_query_is_answered_within_800_mb_while_the_node_se
     print(f'1,000,000-point query ({len(cloud.data) / 1e6:.0f} MB): the node was busy '
           f"{float(health['max_query_busy_s']):.2f} s in its steps, its longest callback took "
           f"{float(health['max_callback_s']):.2f} s, its peak RSS rose {rise_mb:.0f} MB "
-          f'(answer {len(answer) / 1e6:.0f} MB)')
+          f'(answer {len(answer.data) / 1e6:.0f} MB)')
     assert status == 0, log
     assert health['queued_queries'] == '0' and health['internal_errors'] == '0'
-    (status_small,) = cdr_to_statuses(small)[2]
-    assert status_small.result.force_closure
-    _, _, statuses = cdr_to_statuses(answer)
-    assert [s.grasp_id for s in statuses] == list(range(250_000))
+    assert small.rows['status'].tolist() == [0]
+    rows = answer.rows
+    assert rows['grasp_id'].tolist() == list(range(250_000))
     for index in (0, 123_456, 249_999):
         expected = evaluate(points[index], normals[index], friction=0.5)
-        assert statuses[index].result.force_closure == expected.force_closure
-        assert statuses[index].result.quality == expected.quality
+        assert (rows['status'][index] == 0) == expected.force_closure
+        assert rows['quality'][index] == expected.quality
     assert rise_mb < 800
 
 
@@ -233,7 +234,7 @@ def test_the_heaviest_admitted_query_is_answered_within_800_mb_while_the_node_se
 def test_a_signal_during_the_heaviest_query_stops_the_node(tmp_path, signum):
     bag = tmp_path / 'busy'
     node = NodeProcess(f'record_bag:={bag}', log_dir=tmp_path)
-    peer = node.peer(raw_results=True)
+    peer = node.peer()
     try:
         peer.wait_connected(timeout=START_TIMEOUT)
         _, _, cloud = _heaviest_query()
@@ -261,15 +262,16 @@ def test_a_signal_during_the_heaviest_query_stops_the_node(tmp_path, signum):
     counts = {t.name: t.message_count for t in info.topics}
     assert counts['/grasp_quality/contacts'] == 1 and counts['/grasp_quality/result'] == 1
     (answer,) = [m.data for m in read_bag(bag, topics=['/grasp_quality/result'])]
-    _, _, statuses = cdr_to_statuses(answer)
-    # Stopped while evaluating (one ERROR for the query) or while writing the answer, which
-    # then went out whole.
-    print(f'the answer: {statuses[0].values["error"] if len(statuses) == 1 else "whole"}')
-    if len(statuses) == 1:
-        assert statuses[0].is_query_error
-        assert statuses[0].values['error'].startswith(INTERRUPTED_PREFIX)
+    _, _, rows = cdr_to_answer(answer)
+    # Stopped while evaluating (one row refusing the query) or after it, with the answer
+    # whole.
+    said = describe(rows['code'][0], rows['detail'][0]) if len(rows) == 1 else 'whole'
+    print(f'the answer: {said}')
+    if len(rows) == 1:
+        assert (rows['n_contacts'][0], rows['code'][0]) == (0, Code.INTERRUPTED)
+        assert rows['detail'][0] < 250_000
     else:
-        assert len(statuses) == 250_000
+        assert len(rows) == 250_000
 
 
 @settings(max_examples=60, deadline=None)

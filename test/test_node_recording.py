@@ -8,17 +8,16 @@ import subprocess
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality.bag import bag_info, message_definition, read_bag, type_description_hash
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.replay import replay_bag
-from grasp_quality.ros.contact_cloud import contacts_to_cloud, grasps_to_cloud
+from grasp_quality.ros.cdr import read_header
 from grasp_quality.ros.parameters import PARAMETERS
-from grasp_quality.ros.result_message import diagnostic_array_to_statuses
+from grasp_quality.ros.result_cloud import answer_fields
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
-from node_harness import Harness, NodeProcess
+from node_harness import contacts_cloud, grasps_cloud, Harness, NodeProcess
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
@@ -34,7 +33,7 @@ CONTACTS, RESULT = '/grasp_quality/contacts', '/grasp_quality/result'
 PARAMETERS_TOPIC = '/grasp_quality/parameters'
 EVENTS = '/grasp_quality/evaluate/_service_event'
 TYPES = {CONTACTS: 'sensor_msgs/msg/PointCloud2',
-         RESULT: 'diagnostic_msgs/msg/DiagnosticArray',
+         RESULT: 'sensor_msgs/msg/PointCloud2',
          PARAMETERS_TOPIC: 'std_msgs/msg/String',
          EVENTS: 'std_srvs/srv/Trigger_Event'}
 QOS_KEYS = ['history', 'depth', 'reliability', 'durability', 'deadline', 'lifespan',
@@ -46,7 +45,7 @@ REQUEST_SENT, REQUEST_RECEIVED, RESPONSE_SENT, RESPONSE_RECEIVED = 0, 1, 2, 3
 
 def _batch(seed, count, friction=0.4):
     points, normals = spheroid_grasps(np.random.default_rng(seed), count)
-    return grasps_to_cloud(points, normals, friction=friction, dtype=np.float64)
+    return grasps_cloud(points, normals, friction=friction, dtype=np.float64)
 
 
 def _environment():
@@ -62,10 +61,10 @@ def recorded(tmp_path_factory):
     harness = Harness(record_bag=str(path), qos_depth=20)
     sent = {'stamps': [], 'clouds': [], 'calls': 0, 'answers': 0}
     try:
-        clouds = [contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
-                                    frame_id='mug', dtype=np.float64),
+        clouds = [contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
+                                 frame_id='mug', dtype=np.float64),
                   _batch(1, 40), _batch(2, 25, friction=None)]
-        bad = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
+        bad = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)
         bad.data = bytes(bad.data)[:-3]
         clouds.append(bad)
         for cloud in clouds:
@@ -167,11 +166,14 @@ def test_every_message_decodes_with_mcap_ros2(recorded):
         assert publish_time <= log_time < publish_time + 5_000_000_000   # sender's time
     results = by_topic[RESULT]
     assert len(results) == sent['answers']
+    names = [name for name, _, _, _ in answer_fields()]
+    assert all([f.name for f in r.fields] == names for _, _, r in results)
     first = results[0][2]
-    assert first.header.frame_id == 'mug' and first.status[0].name == 'grasp_quality/grasp/0'
-    assert {kv.key: kv.value for kv in first.status[0].values}['force_closure'] == 'true'
-    assert sorted(len(r.status) for _, _, r in results) == [1, 1, 25, 40, 40, 40]
-    assert {kv.key: kv.value for kv in results[-1][2].status[0].values}['method'] == 'exact'
+    assert first.header.frame_id == 'mug' and first.width == 1
+    offsets = {f.name: f.offset for f in first.fields}
+    assert bytes(first.data)[offsets['status']] == 0                   # force closure
+    assert sorted(r.width for _, _, r in results) == [1, 1, 25, 40, 40, 40]
+    assert bytes(results[-1][2].data)[offsets['method']] == 2         # exact
     for _, _, msg in by_topic[PARAMETERS_TOPIC]:
         assert set(json.loads(msg.data)) == {'node', 'settings', 'parameters'}
 
@@ -273,7 +275,7 @@ def test_diagnostics_report_the_recorder(recorded):
 def test_recording_is_off_by_default():
     harness = Harness()
     try:
-        harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD))
+        harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD))
         harness.spin_until(lambda: harness.health, timeout=3.0)
         values = {kv.key: kv.value for kv in harness.health[-1].status[0].values}
         assert values['recorder'] == 'off' and values['recorded_messages'] == '0'
@@ -288,7 +290,7 @@ def test_existing_directory_is_kept_and_a_fresh_name_used(tmp_path):
     harness = Harness(record_bag=str(tmp_path / 'bag'))
     try:
         assert harness.grasp_node.bag_path == str(tmp_path / 'bag_1')
-        harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD))
+        harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD))
     finally:
         harness.close()
     assert os.listdir(tmp_path / 'bag') == ['keep.txt']
@@ -300,9 +302,8 @@ def test_unusable_bag_path_is_reported_and_queries_still_answered(tmp_path):
     blocker.write_text('not a directory')
     harness = Harness(record_bag=str(blocker / 'bag'))
     try:
-        statuses = diagnostic_array_to_statuses(
-            harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)))
-        assert statuses[0].result.force_closure
+        rows = harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)).rows
+        assert rows['status'].tolist() == [0]
         harness.spin_until(lambda: harness.health, timeout=3.0)
         status = harness.health[-1].status[0]
         values = {kv.key: kv.value for kv in status.values}
@@ -426,8 +427,7 @@ def test_sigkill_mid_stream_then_recover_keeps_everything_older_than_one_second(
             for m in read_bag(bag, topics=[CONTACTS])}
     old = [stamp for stamp, at in sent if at < killed_at - 1.0]
     assert old and set(old) <= kept
-    answered = {deserialize_message(m.data, DiagnosticArray).header.stamp.sec
-                for m in read_bag(bag, topics=[RESULT])}
+    answered = {read_header(m.data)[0] for m in read_bag(bag, topics=[RESULT])}
     assert set(old) <= answered
     report = replay_bag(bag)
     # The kill may land between the newest query's record and its result's: that result,
@@ -445,7 +445,7 @@ def test_sigkill_mid_stream_then_recover_keeps_everything_older_than_one_second(
 def test_offered_qos_follows_the_qos_depth_parameter(tmp_path):
     harness = Harness(record_bag=str(tmp_path / 'qos'), qos_depth=3)
     try:
-        harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD))
+        harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD))
     finally:
         harness.close()
     topics = {t.name: t for t in bag_info(tmp_path / 'qos').topics}

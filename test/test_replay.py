@@ -7,25 +7,22 @@ from pathlib import Path
 import shutil
 import threading
 
-from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from grasp_quality import cli
 from grasp_quality.bag import bag_info, BagWriter, read_bag
 from grasp_quality.core.random_grasps import spheroid_grasps
+from grasp_quality.core.results import MEASURE_FIELDS
 from grasp_quality.replay import (NodeNotAnsweringError, replay_bag, replay_bag_publish,
                                   values_close)
-from grasp_quality.ros.contact_cloud import grasps_to_cloud
-from grasp_quality.ros.result_message import diagnostic_array_to_statuses
-from grasp_quality.ros.result_status import MEASURE_KEYS
+from grasp_quality.ros.result_cloud import answer_to_cdr, cdr_to_answer
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
-from node_harness import Harness
+from node_harness import grasps_cloud, Harness
 import numpy as np
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
 
 REGRESSION_BAG = Path(__file__).resolve().parent / 'data' / 'regression_bag'
@@ -35,7 +32,7 @@ PARAMETERS_TOPIC = '/grasp_quality/parameters'
 
 
 def _copy_bag(source, target, alter_result=None, skip_topics=()):
-    """Rewrite a bag through BagWriter; ``alter_result(index, DiagnosticArray)`` edits."""
+    """Rewrite a bag through BagWriter; ``alter_result(index, rows)`` edits answers."""
     topics = {t.name: t.type_name for t in bag_info(source).topics}
     index = 0
     with BagWriter(target) as writer:
@@ -47,17 +44,14 @@ def _copy_bag(source, target, alter_result=None, skip_topics=()):
                 continue
             data = message.data
             if message.topic == RESULT and alter_result is not None:
-                msg = deserialize_message(data, DiagnosticArray)
-                if alter_result(index, msg):
-                    data = serialize_message(msg)
+                stamp, frame_id, rows = cdr_to_answer(data)
+                rows = rows.copy()
+                altered = alter_result(index, rows)
+                if altered is not None:
+                    data = answer_to_cdr(altered, stamp, frame_id)
                 index += 1
             writer.write(message.topic, data, message.log_time_ns, message.publish_time_ns)
     return target
-
-
-def _set_value(status, key, value):
-    status.values = [KeyValue(key=kv.key, value=value if kv.key == key else kv.value)
-                     for kv in status.values]
 
 
 def test_committed_regression_bag_replays_without_a_change():
@@ -77,16 +71,15 @@ def test_regression_bag_covers_every_method_and_is_small():
     counts = {t.name: t.message_count for t in info.topics}
     assert counts['/grasp_quality/evaluate/_service_event'] >= 12
     methods, epsilons, errors = set(), 0, 0
-    measured = dict.fromkeys(MEASURE_KEYS, 0)
+    measured = dict.fromkeys(MEASURE_FIELDS, 0)
     for message in read_bag(REGRESSION_BAG, topics=[RESULT]):
-        for status in diagnostic_array_to_statuses(
-                deserialize_message(message.data, DiagnosticArray)):
-            methods.add(status.values['method'])
-            epsilons += status.values['epsilon'] is not None
-            errors += status.values['error'] is not None
-            for key in MEASURE_KEYS:
-                measured[key] += status.values.get(key) is not None
-    assert methods == {'p3', 'p4', 'exact', 'ray_shooting'}
+        rows = cdr_to_answer(message.data)[2]
+        methods.update(rows['method'].tolist())
+        epsilons += int(np.count_nonzero(~np.isnan(rows['epsilon'])))
+        errors += int(np.count_nonzero(rows['status'] == 2))
+        for key in MEASURE_FIELDS:
+            measured[key] += int(np.count_nonzero(~np.isnan(rows[key])))
+    assert methods == {0, 1, 2, 3}                 # p3, p4, exact, ray_shooting
     assert epsilons >= 50 and errors >= 5
     # p3 with every measure (30 grasps), exact with robustness alone (15)
     assert measured == {'p_force_closure': 45, 'p_force_closure_low': 45,
@@ -99,14 +92,13 @@ def test_regression_bag_covers_every_method_and_is_small():
 def test_a_changed_planner_measure_is_a_mismatch(tmp_path, key, change):
     done = {}
 
-    def alter(index, msg):
-        for status in msg.status:
-            values = {kv.key: kv.value for kv in status.values}
-            if not done and values.get(key) and 0 < float(values[key]) < 1:
-                _set_value(status, key, repr(change(float(values[key]))))
-                done.update(name=status.name)
-                return True
-        return False
+    def alter(index, rows):
+        chosen = np.flatnonzero((rows[key] > 0) & (rows[key] < 1))
+        if done or not chosen.size:
+            return None
+        rows[key][chosen[0]] = change(rows[key][chosen[0]])
+        done.update(grasp_id=int(rows['grasp_id'][chosen[0]]))
+        return rows
 
     report = replay_bag(_copy_bag(REGRESSION_BAG, tmp_path / 'bag', alter))
     assert done and [m.field for m in report.mismatches] == [key], report.to_text()
@@ -145,16 +137,15 @@ def test_a_rewritten_copy_still_replays(regression_copy):
 def _alter_first_quality(factor):
     done = {}
 
-    def alter(index, msg):
-        if done:
-            return False
-        for status in msg.status:
-            values = {kv.key: kv.value for kv in status.values}
-            if values['force_closure'] == 'true' and math.isfinite(float(values['quality'])):
-                _set_value(status, 'quality', repr(float(values['quality']) * factor))
-                done.update(index=index, name=status.name, quality=float(values['quality']))
-                return True
-        return False
+    def alter(index, rows):
+        chosen = np.flatnonzero((rows['status'] == 0) & np.isfinite(rows['quality']))
+        if done or not chosen.size:
+            return None
+        row = chosen[0]
+        done.update(index=index, grasp_id=int(rows['grasp_id'][row]),
+                    quality=float(rows['quality'][row]))
+        rows['quality'][row] *= factor
+        return rows
 
     return alter, done
 
@@ -166,7 +157,7 @@ def test_altered_quality_is_detected_and_exits_1(tmp_path, capsys):
     assert not report.ok and len(report.mismatches) == 1
     (mismatch,) = report.mismatches
     assert mismatch.field == 'quality'
-    assert f'grasp_quality/grasp/{mismatch.grasp_id}' == done['name']
+    assert mismatch.grasp_id == done['grasp_id']
     assert mismatch.now == done['quality']
     assert mismatch.recorded == pytest.approx(done['quality'] * (1 + 1e-6), rel=1e-15)
     assert report.matches == report.grasps - 1
@@ -192,27 +183,23 @@ def test_relative_tolerance_applies(tmp_path):
 
 
 def test_altered_verdict_and_missing_grasp_are_detected(tmp_path):
-    def alter(index, msg):
+    def alter(index, rows):
         if index != 5:
-            return False
-        values = {kv.key: kv.value for kv in msg.status[0].values}
-        _set_value(msg.status[0], 'force_closure',
-                   'false' if values['force_closure'] == 'true' else 'true')
-        msg.status = msg.status[:-1]
-        return True
+            return None
+        rows['status'][0] = 1 - rows['status'][0] if rows['status'][0] < 2 else 0
+        return rows[:-1]
 
     report = replay_bag(_copy_bag(REGRESSION_BAG, tmp_path / 'verdict', alter))
     fields = sorted(m.field for m in report.mismatches)
-    assert fields == ['force_closure', 'status']
-    extra = next(m for m in report.mismatches if m.field == 'status')
+    assert fields == ['grasp', 'status']
+    extra = next(m for m in report.mismatches if m.field == 'grasp')
     assert (extra.recorded, extra.now) == ('missing', 'present')
 
 
 @pytest.mark.parametrize('a, b, same', [
     (math.inf, math.inf, True), (math.inf, -math.inf, False), (math.nan, math.nan, True),
-    (None, None, True), (None, 0.0, False), (1.0, 1.0 + 1e-10, True),
-    (1.0, 1.0 + 1e-8, False), (0.0, 1e-300, False), ((0.5, 0.6), (0.5, 0.6), True),
-    ((0.5, 0.6), 0.5, False), (1e-20, -1e-20, False)])
+    (math.nan, 0.0, False), (1.0, 1.0 + 1e-10, True), (1.0, 1.0 + 1e-8, False),
+    (0.0, 1e-300, False), (1e-20, -1e-20, False)])
 def test_float_comparison_rules(a, b, same):
     assert values_close(a, b, 1e-9) is same
 
@@ -245,7 +232,7 @@ def test_bag_info_output(capsys):
     assert document['closed'] is True and document['ros_distro'] == 'jazzy'
     topics = {t['name']: t for t in document['topics']}
     assert topics['/grasp_quality/contacts']['message_count'] == 13
-    assert topics[RESULT]['type_name'] == 'diagnostic_msgs/msg/DiagnosticArray'
+    assert topics[RESULT]['type_name'] == 'sensor_msgs/msg/PointCloud2'
     assert document['end_ns'] - document['start_ns'] == document['duration_ns'] > 0
     assert cli.main(['bag', 'info', '/nonexistent/bag']) == 2
 
@@ -289,7 +276,7 @@ def default_bag(tmp_path_factory):
     try:
         for seed in range(4):
             points, normals = spheroid_grasps(np.random.default_rng(seed), 15)
-            harness.query(grasps_to_cloud(points, normals, dtype=np.float64))
+            harness.query(grasps_cloud(points, normals, dtype=np.float64))
     finally:
         harness.close()
     return path

@@ -3,24 +3,26 @@
 from dataclasses import replace
 import json
 
-from bag_samples import PC2, write_sample_bag
-from diagnostic_msgs.msg import DiagnosticArray, KeyValue
+from bag_samples import DIAG, diagnostics, PC2, write_sample_bag
 from grasp_quality import cli
 from grasp_quality.bag import BagWriter
+from grasp_quality.core.codes import Code
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.replay import replay_bag
 from grasp_quality.ros.contact_cloud import grasps_to_cdr
-from grasp_quality.ros.limits import QueryLimits
 from grasp_quality.ros.parameters import default_settings
-from grasp_quality.ros.query import evaluate_query, INTERRUPTED_PREFIX, outcome_to_cdr
-from grasp_quality.ros.result_message import query_error_to_cdr
+from grasp_quality.ros.query_message import read_query
+from grasp_quality.ros.result_cloud import answer_to_cdr, cdr_to_answer, outcome_to_cdr
+from grasp_quality.service.answer import refusal_rows
+from grasp_quality.service.evaluation import evaluate_query
+from grasp_quality.service.limits import QueryLimits
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
 
-DIAG = 'diagnostic_msgs/msg/DiagnosticArray'
 STRING = 'std_msgs/msg/String'
 CONTACTS, RESULT, PARAMETERS = ('/grasp_quality/contacts', '/grasp_quality/result',
                                 '/grasp_quality/parameters')
@@ -34,14 +36,14 @@ def query(index, grasps=4):
 
 
 def answer(data, settings=SETTINGS):
-    return outcome_to_cdr(evaluate_query(data, settings))
+    return outcome_to_cdr(evaluate_query(read_query(data, settings), settings))
 
 
 def parameters(settings):
     return serialize_message(String(data=json.dumps({'settings': settings.to_record()})))
 
 
-def write_bag(path, messages, topics=((CONTACTS, PC2), (RESULT, DIAG), (PARAMETERS, STRING)),
+def write_bag(path, messages, topics=((CONTACTS, PC2), (RESULT, PC2), (PARAMETERS, STRING)),
               **options):
     """Write ``(topic, data)`` pairs, 1 ms apart, as the node records them."""
     with BagWriter(path, **options) as writer:
@@ -61,12 +63,10 @@ def session(count=3, settings=SETTINGS):
     return messages
 
 
-def with_value(data, position, key, value):
-    """Return result bytes with ``key`` of status ``position`` set to the text ``value``."""
-    msg = deserialize_message(data, DiagnosticArray)
-    status = msg.status[position]
-    status.values = [KeyValue(key=kv.key, value=value if kv.key == key else kv.value)
-                     for kv in status.values]
+def without_field(data, name):
+    """Return result bytes whose cloud lacks the field ``name``."""
+    msg = deserialize_message(data, PointCloud2)
+    msg.fields = [f for f in msg.fields if f.name != name]
     return serialize_message(msg)
 
 
@@ -83,27 +83,30 @@ def test_a_clean_session_matches(tmp_path, capsys):
     assert replay_cli(bag, capsys)[0] == 0
 
 
-@pytest.mark.parametrize('key, value, expected', [
-    ('force_closure', 'False',
-     ("value 'force_closure'", "is 'False'; expected 'true' or 'false'")),
-    ('quality', 'not a number', ("value 'quality'", "is 'not a number'; expected a number"))])
-def test_an_unexpected_value_is_a_mismatch_naming_query_and_grasp(
-        tmp_path, capsys, key, value, expected):
+def test_a_result_that_is_no_result_cloud_is_a_mismatch_naming_its_query(tmp_path, capsys):
     messages = session()
-    messages[4] = (RESULT, with_value(messages[4][1], 2, key, value))   # query 1, grasp 2
-    bag = write_bag(tmp_path / 'value', messages)
+    messages[4] = (RESULT, without_field(messages[4][1], 'code'))      # query 1's answer
+    bag = write_bag(tmp_path / 'field', messages)
     report = replay_bag(bag)
     (mismatch,) = report.mismatches
-    assert (mismatch.query_index, mismatch.grasp_id, mismatch.field) == (1, 2, 'value')
-    assert mismatch.stamp == (101, 7)
-    assert 'grasp_quality/grasp/2' in mismatch.problem
-    assert all(part in mismatch.problem for part in expected)
-    assert report.grasps == report.matches == 11      # the other grasps are compared
+    assert (mismatch.query_index, mismatch.grasp_id, mismatch.field) == (1, None, 'unreadable')
+    assert mismatch.stamp == (101, 7) and 'fields code missing' in mismatch.problem
+    assert report.grasps == report.matches == 8      # the other answers are compared
     status, out, _ = replay_cli(bag, capsys)
     assert status == 1
-    assert ('MISMATCH query 1 (stamp 101.000000007), grasp 2: unexpected value in '
-            'grasp_quality/grasp/2: ValueError: ') in out
-    assert all(part in out for part in expected) and 'FAILED: 1 mismatches' in out
+    assert ('MISMATCH query 1 (stamp 101.000000007), every grasp: unreadable result '
+            '(AnswerFormatError: not a result cloud: fields code missing)') in out
+    assert 'FAILED: 1 mismatches' in out
+
+
+def test_a_bag_that_predates_the_result_cloud_exits_2_saying_so(tmp_path, capsys):
+    messages = [(CONTACTS, query(0)), (RESULT, serialize_message(diagnostics(0)))]
+    bag = write_bag(tmp_path / 'old', messages,
+                    topics=((CONTACTS, PC2), (RESULT, DIAG), (PARAMETERS, STRING)))
+    status, _, err = replay_cli(bag, capsys)
+    assert status == 2
+    assert (f'the bag {bag} predates the result cloud: its {RESULT} answers are {DIAG} '
+            'messages of an earlier version of the node') in err
 
 
 def test_a_truncated_result_is_a_mismatch_naming_its_query(tmp_path, capsys):
@@ -132,7 +135,7 @@ def test_a_query_without_a_result_and_a_result_without_a_query(tmp_path, capsys)
     assert status == 1
     assert 'MISMATCH query 1 (stamp 102.000000007), every grasp: no recorded result' in out
     assert ('MISMATCH query - (stamp 101.000000007), every grasp: recorded result '
-            "(4 statuses, frame 'object') without its query") in out
+            "(4 grasps, frame 'object') without its query") in out
 
 
 def test_a_foreign_type_on_the_nodes_topic(tmp_path, capsys):
@@ -142,7 +145,7 @@ def test_a_foreign_type_on_the_nodes_topic(tmp_path, capsys):
                     topics=((CONTACTS, PC2), (RESULT, STRING), (PARAMETERS, STRING)))
     status, out, _ = replay_cli(bag, capsys)
     assert status == 1
-    assert (f'MISMATCH topic {RESULT}: type {STRING}, expected {DIAG}; its 1 messages were '
+    assert (f'MISMATCH topic {RESULT}: type {STRING}, expected {PC2}; its 1 messages were '
             'not read') in out
     assert 'MISMATCH query 0 (stamp 100.000000007), every grasp: no recorded result' in out
 
@@ -196,8 +199,8 @@ def test_a_bag_without_queries_exits_3_and_names_its_topics(tmp_path, capsys):
 def test_an_interrupted_answer_is_not_compared(tmp_path, capsys):
     messages = session(2)
     stopped = query(5)
-    messages += [(CONTACTS, stopped), (RESULT, query_error_to_cdr(
-        f'{INTERRUPTED_PREFIX}: interrupted after 0 of 4 grasps', (105, 7), 'object', 'p3'))]
+    messages += [(CONTACTS, stopped), (RESULT, answer_to_cdr(
+        refusal_rows(Code.INTERRUPTED, 0, 'p3', 12), (105, 7), 'object'))]
     bag = write_bag(tmp_path / 'interrupted', messages)
     report = replay_bag(bag)
     assert report.ok and report.interrupted == [2] and report.results == 2
@@ -212,36 +215,32 @@ def test_refusals_for_a_limit_are_compared_with_the_recorded_limits(tmp_path):
     costly = replace(SETTINGS, limits=QueryLimits(max_work=10))
     messages = session(1, small) + session(1, costly)
     bag = write_bag(tmp_path / 'limits', messages)
-    recorded = [deserialize_message(d, DiagnosticArray) for t, d in messages if t == RESULT]
-    texts = [kv.value for msg in recorded for s in msg.status for kv in s.values
-             if kv.key == 'error']
-    assert all('more than max_contacts_per_grasp = 3' in t for t in texts[:4])
-    assert 'more than max_query_work = 10' in texts[4]
+    recorded = [cdr_to_answer(d)[2] for t, d in messages if t == RESULT]
+    assert recorded[0]['code'].tolist() == [Code.TOO_MANY_CONTACTS] * 4
+    assert recorded[0]['detail'].tolist() == [3] * 4
+    assert (recorded[1]['code'][0], recorded[1]['detail'][0]) == (Code.QUERY_TOO_COSTLY, 10)
     report = replay_bag(bag)
     assert report.ok and report.results == 2 and report.grasps == 5
     lifted = [(PARAMETERS, parameters(SETTINGS))] + messages[1:3]   # the limit not recorded
     report = replay_bag(write_bag(tmp_path / 'lifted', lifted))
-    assert {m.field for m in report.mismatches} >= {'error', 'level'}
+    assert {m.field for m in report.mismatches} >= {'code', 'status'}
 
 
 @pytest.mark.ros
 def test_a_recording_of_a_live_node_with_refusals_replays_clean(tmp_path, capsys):
-    from grasp_quality.ros.contact_cloud import grasps_to_cloud
-    from node_harness import Harness
+    from node_harness import grasps_cloud, Harness
 
     path = tmp_path / 'live'
     harness = Harness(record_bag=str(path), max_contacts_per_grasp=3)
     try:
         points, normals = spheroid_grasps(np.random.default_rng(3), 4)
-        mixed = grasps_to_cloud([points[0], points[1][:3], points[2], points[3][:3]],
-                                [normals[0], normals[1][:3], normals[2], normals[3][:3]],
-                                dtype=np.float64)
-        refused = harness.query(mixed)
-        errors = [kv.value for s in refused.status for kv in s.values if kv.key == 'error']
-        assert errors[0] == errors[2] == ('grasp has 4 contacts, more than '
-                                          'max_contacts_per_grasp = 3')
-        assert errors[1] == errors[3] == ''
-        short = grasps_to_cloud(points, normals, dtype=np.float64)
+        mixed = grasps_cloud([points[0], points[1][:3], points[2], points[3][:3]],
+                             [normals[0], normals[1][:3], normals[2], normals[3][:3]],
+                             dtype=np.float64)
+        rows = harness.query(mixed).rows
+        assert rows['code'][[0, 2]].tolist() == [Code.TOO_MANY_CONTACTS] * 2
+        assert (rows['status'][[1, 3]] != 2).all()
+        short = grasps_cloud(points, normals, dtype=np.float64)
         short.data = bytes(short.data)[:-5]
         harness.query(short)
     finally:

@@ -1,6 +1,5 @@
 """Test the fleet replay: several bags, one Dask task each, on a LocalCluster of 2 workers."""
 
-import dataclasses
 import json
 from pathlib import Path
 import shutil
@@ -11,7 +10,7 @@ from grasp_quality.dataset import dask_client
 from grasp_quality.replay.fleet import (find_bags, replay_bags, STATUS_MISMATCH,
                                         STATUS_NO_QUERIES, STATUS_OK, STATUS_UNREADABLE,
                                         worst_status)
-from grasp_quality.ros.result_message import cdr_to_batch, results_to_cdr
+from grasp_quality.ros.result_cloud import answer_to_cdr, cdr_to_answer
 import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
@@ -30,26 +29,20 @@ def _with_one_quality_changed(source: Path, target: Path) -> int:
     """
     messages = list(read_bag(source))
     results = [i for i, m in enumerate(messages) if m.topic == RESULT]
-    sizes = {}
-    for index in results:
-        try:
-            sizes[index] = len(cdr_to_batch(messages[index].data)[3])
-        except ValueError:          # a query-level error
-            continue
-    chosen = max(sizes, key=sizes.get)
-    stamp, frame_id, ids, batch = cdr_to_batch(messages[chosen].data)
-    finite = batch.valid & np.isfinite(batch.quality) & (batch.quality > 0)
+    chosen = max(results, key=lambda i: len(cdr_to_answer(messages[i].data)[2]))
+    stamp, frame_id, rows = cdr_to_answer(messages[chosen].data)
+    rows = rows.copy()
+    finite = (rows['status'] != 2) & np.isfinite(rows['quality']) & (rows['quality'] > 0)
     row = int(np.flatnonzero(finite)[0])
-    quality = batch.quality.copy()
-    quality[row] *= 1.0 + 1e-6
-    edited = results_to_cdr(dataclasses.replace(batch, quality=quality), ids, stamp, frame_id)
+    rows['quality'][row] *= 1.0 + 1e-6
+    edited = answer_to_cdr(rows, stamp, frame_id)
     with BagWriter(target) as writer:
         for topic in bag_info(source).topics:
             writer.add_topic(topic.name, topic.type_name)
         for index, message in enumerate(messages):
             data = edited if index == chosen else message.data
             writer.write(message.topic, data, message.log_time_ns, message.publish_time_ns)
-    return int(ids[row])
+    return int(rows['grasp_id'][row])
 
 
 def _without_queries(target: Path) -> Path:

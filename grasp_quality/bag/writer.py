@@ -65,13 +65,8 @@ def _fresh_directory(directory: str) -> str:
 
 
 def _flush_mcap(writer: Writer, stream: Any) -> None:
-    """Finalise the open chunk and flush the stream (``Writer.flush`` where it exists)."""
-    flush = getattr(writer, 'flush', None)
-    if flush is not None:
-        flush()
-        return
-    writer._Writer__finalize_chunk()  # mcap < 1.2 has no public flush()
-    writer._Writer__flush()
+    """Finalise the open chunk (``Writer.flush``) and flush the stream to the file."""
+    writer.flush()
     stream.flush()
 
 

@@ -50,12 +50,15 @@ TARGETS = [
     ('million_peak_rss_mb', '<', 2048, 'MB'),
     ('verdict_mismatches', '==', 0, 'grasps'),
 ]
-#: The node's targets, measured with ``--node``.
+#: The node's targets, measured with ``--node``; rates as shares of the same run's p3 rate.
 NODE_TARGETS = [
-    ('node_recording_grasps_per_s', '>=', 50_000, 'grasps/s (1,000-grasp messages, recording)'),
-    ('node_roundtrip_ratio', '<=', 1.6, 'x empty Trigger (one grasp, median)'),
-    ('client_batch_grasps_per_s', '>=', 50_000,
-     'grasps/s (10,000-grasp queries into a BatchResult)'),
+    ('node_recording_per_p3', '>=', 0.6,
+     'x p3_grasps_per_s (1,000-grasp messages from another process, recording on)'),
+    ('recording_cost', '<=', 0.05, '(1 - recording on / off)'),
+    ('node_roundtrip_ratio', '<=', 1.5, 'x empty Trigger (one grasp, median)'),
+    ('client_batch_per_p3', '>=', 0.6,
+     'x p3_grasps_per_s (10,000-grasp queries into a BatchResult)'),
+    ('answer_bytes_per_grasp', '<=', 160, 'bytes (10,000-grasp answer)'),
 ]
 
 
@@ -223,14 +226,22 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
         from .robustness import speed_figures
         figures.update(speed_figures(report['measures']))
     node = report.get('node', {})
+    p3 = figures['p3_grasps_per_s']
     if 'recording' in node:
-        figures['node_recording_grasps_per_s'] = (
-            node['recording']['throughput']['with_recording']['burst_grasps_per_second_median'])
+        throughput = node['recording']['throughput']
+        on = throughput['with_recording']['burst_grasps_per_second_median']
+        off = throughput['without_recording']['burst_grasps_per_second_median']
+        figures['node_recording_grasps_per_s'] = on
+        figures['node_recording_per_p3'] = on / p3
+        figures['recording_cost'] = 1.0 - on / off
     if 'roundtrip' in node:
         figures['node_roundtrip_ratio'] = node['roundtrip']['roundtrip']['ratio_median']
         if 'client_batch' in node['roundtrip']:
-            figures['client_batch_grasps_per_s'] = (
-                node['roundtrip']['client_batch']['grasps_per_second'])
+            rate = node['roundtrip']['client_batch']['grasps_per_second']
+            figures['client_batch_grasps_per_s'] = rate
+            figures['client_batch_per_p3'] = rate / p3
+        largest = max(node['roundtrip']['throughput'], key=lambda row: row['grasps_per_message'])
+        figures['answer_bytes_per_grasp'] = largest['answer_bytes_per_grasp']
     return figures
 
 

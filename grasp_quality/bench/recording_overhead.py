@@ -59,7 +59,6 @@ class _Endpoint:
     """Raw publisher of contacts and raw subscriber of results for one node namespace."""
 
     def __init__(self, node: Any, namespace: str) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import PointCloud2
 
@@ -76,7 +75,7 @@ class _Endpoint:
             self.sizes[key] = len(data)
 
         self.subscription = node.create_subscription(
-            DiagnosticArray, self.prefix + '/result', on_result, qos, raw=True)
+            PointCloud2, self.prefix + '/result', on_result, qos, raw=True)
 
     @property
     def connected(self) -> bool:
@@ -107,6 +106,15 @@ def _spin_for(executor: Any, seconds: float) -> None:
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.01)
+
+
+def _cloud(points: np.ndarray, normals: np.ndarray) -> Any:
+    """Return grasps as a PointCloud2 message (FLOAT64), whose stamp the timing sets."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import PointCloud2
+
+    from ..ros.contact_cloud import grasps_to_cdr
+    return deserialize_message(grasps_to_cdr(points, normals, dtype=np.float64), PointCloud2)
 
 
 def _burst(executor: Any, endpoint: _Endpoint, clouds: List[Any], stamps: _Stamps) -> float:
@@ -150,15 +158,13 @@ def _measure_throughput(rounds: int, seed: int, workdir: str,
     from ..ros.node_process import stop_process
     from ..core.random_grasps import spheroid_grasps
     from ..bag import bag_info
-    from ..ros.contact_cloud import grasps_to_cloud
 
     bag = os.path.join(workdir, 'throughput_bag')
     common = ['qos_depth:=100', 'friction_coefficient:=0.4']
     processes = {'off': _node_process(_NAMESPACES['off'], common),
                  'on': _node_process(_NAMESPACES['on'], common + [f'record_bag:={bag}'])}
     rng = np.random.default_rng(seed)
-    clouds = [grasps_to_cloud(*spheroid_grasps(rng, GRASPS_PER_MESSAGE), dtype=np.float64)
-              for _ in range(BURST)]
+    clouds = [_cloud(*spheroid_grasps(rng, GRASPS_PER_MESSAGE)) for _ in range(BURST)]
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     bursts: Dict[str, List[float]] = {'off': [], 'on': []}
     sequential: Dict[str, List[float]] = {'off': [], 'on': []}
@@ -243,13 +249,11 @@ def _measure_sigkill(seconds: float, seed: int, workdir: str) -> Dict[str, Any]:
 
     from ..core.random_grasps import spheroid_grasps
     from ..bag import read_bag, recover
-    from ..ros.contact_cloud import grasps_to_cloud
 
     bag = os.path.join(workdir, 'killed_bag')
     process = _node_process('/bench_kill', [f'record_bag:={bag}'])
     rng = np.random.default_rng(seed)
-    clouds = [grasps_to_cloud(*spheroid_grasps(rng, 100), dtype=np.float64)
-              for _ in range(10)]
+    clouds = [_cloud(*spheroid_grasps(rng, 100)) for _ in range(10)]
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     sent: List[tuple] = []
     stamps = _Stamps()

@@ -18,10 +18,11 @@ returns success, each in a subprocess; then, from one client node and one execut
   calls; each round's ratio is reported too;
 * throughput: messages of 1, 100 and 10,000 random grasps on the spheroid of Fig. 3 (4
   contacts, semi-axes 2, 1, 1, mu = 0.4 from the node's parameter, m = 12), timed from
-  publish to the matching DiagnosticArray's bytes received (``GraspQualityClient.send_cloud``
-  with ``raw=True``), and again including the client's decoding of the result into
-  statuses; grasps per second = grasps / median time; the node's own evaluation time
-  (the sum of the statuses' ``eval_time_us``) is reported beside it;
+  publish to the matching result cloud's bytes received (``GraspQualityClient.send_cloud``
+  with ``raw=True``), and again including the client's reading of the answer into a
+  BatchResult; grasps per second = grasps / median time; the node's own evaluation time
+  (the sum of the rows' ``eval_time_us``) and the answer's bytes per grasp are reported
+  beside it;
 * the client's batch: ``GraspQualityClient.evaluate_batch`` of :data:`CLIENT_BATCH_GRASPS`
   such grasps per query, from the arrays to the ``BatchResult`` built from the answer's
   columns (``client_batch_grasps_per_s`` = grasps / median call time).
@@ -136,9 +137,13 @@ def _measure_roundtrip(client: Any, trigger: Any, executor: Any, calls: int,
 
 
 def _measure_throughput(client: Any, sizes: Dict[int, int], seed: int) -> List[Dict[str, Any]]:
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import PointCloud2
+
     from ..core.random_grasps import spheroid_grasps
-    from ..ros.contact_cloud import grasps_to_cloud
-    from ..ros.result_message import cdr_to_statuses
+    from ..ros.contact_cloud import grasps_to_cdr
+    from ..ros.result_cloud import cdr_to_answer
+    from ..service.answer import rows_batch
     rng = np.random.default_rng(seed)
     rows = []
     for grasps, messages in sizes.items():
@@ -146,19 +151,22 @@ def _measure_throughput(client: Any, sizes: Dict[int, int], seed: int) -> List[D
         client_times: List[float] = []
         node_us: List[float] = []
         closure = 0
+        answer_bytes = 0
         for _ in range(messages):
             points, normals = spheroid_grasps(rng, grasps)
-            cloud = grasps_to_cloud(points, normals, dtype=np.float64)
+            cloud = deserialize_message(grasps_to_cdr(points, normals, dtype=np.float64),
+                                        PointCloud2)
             start = time.perf_counter()
             data = client.send_cloud(cloud, timeout=120.0, raw=True)
             received = time.perf_counter()
-            statuses = cdr_to_statuses(data)[2]
+            results = rows_batch(cdr_to_answer(data)[2])
             times.append(received - start)
             client_times.append(time.perf_counter() - start)
-            if len(statuses) != grasps or any(s.is_query_error for s in statuses):
-                raise RuntimeError(f'expected {grasps} grasp results, got {len(statuses)}')
-            node_us.append(sum(s.result.eval_time_us for s in statuses))
-            closure += sum(bool(s.result.force_closure) for s in statuses)
+            if len(results) != grasps or not results.valid.all():
+                raise RuntimeError(f'expected {grasps} grasp results, got {len(results)}')
+            node_us.append(float(results.eval_time_us.sum()))
+            closure += int(results.force_closure.sum())
+            answer_bytes = len(data)
         median_s = float(np.median(times))
         client_s = float(np.median(client_times))
         node_s = float(np.median(node_us)) * 1e-6
@@ -171,6 +179,7 @@ def _measure_throughput(client: Any, sizes: Dict[int, int], seed: int) -> List[D
             'grasps_per_second_with_client_decoding': grasps / client_s,
             'node_eval_ms': node_s * 1e3,
             'node_eval_grasps_per_second': grasps / node_s if node_s > 0 else None,
+            'answer_bytes_per_grasp': answer_bytes / grasps,
             'force_closure_fraction': closure / (grasps * messages),
         })
     return rows
@@ -218,8 +227,9 @@ def _markdown(report: Dict[str, Any]) -> str:
         f"`{' '.join(report['node_command'][1:])}`):",
         '',
         '| grasps per message | messages | publish → result received (ms) | grasps/s '
-        '| + client decoding (ms) | grasps/s | node evaluation (ms) | grasps/s |',
-        '|---:|---:|---:|---:|---:|---:|---:|---:|',
+        '| + client reading (ms) | grasps/s | node evaluation (ms) | grasps/s | answer bytes '
+        'per grasp |',
+        '|---:|---:|---:|---:|---:|---:|---:|---:|---:|',
     ]
     for row in report['throughput']:
         only = row['node_eval_grasps_per_second']
@@ -228,7 +238,8 @@ def _markdown(report: Dict[str, Any]) -> str:
             f"{row['median_roundtrip_ms']:.2f} | {row['grasps_per_second']:,.0f} | "
             f"{row['median_with_client_decoding_ms']:.2f} | "
             f"{row['grasps_per_second_with_client_decoding']:,.0f} | "
-            f"{row['node_eval_ms']:.2f} | {'—' if only is None else f'{only:,.0f}'} |")
+            f"{row['node_eval_ms']:.2f} | {'—' if only is None else f'{only:,.0f}'} | "
+            f"{row['answer_bytes_per_grasp']:,.0f} |")
     batch = report.get('client_batch')
     if batch is not None:
         lines += ['', f"`GraspQualityClient.evaluate_batch`, {batch['grasps_per_message']:,} "
@@ -236,10 +247,10 @@ def _markdown(report: Dict[str, Any]) -> str:
                   f"{batch['queries']}, {batch['grasps_per_second']:,.0f} grasps/s."]
     lines += [
         '',
-        'Received: the result bytes in the client callback (node decoding, evaluation, '
-        'result and marker messages, transport); client decoding: reading the '
-        "DiagnosticArray's bytes into statuses, as the client does; node evaluation: the "
-        "sum of the statuses' eval_time_us (the core alone).",
+        'Received: the result bytes in the client callback (node reading, evaluation, '
+        "result and marker messages, transport); client reading: the result cloud's rows "
+        "into a BatchResult, as the client does; node evaluation: the sum of the rows' "
+        'eval_time_us (the core alone).',
     ]
     return '\n'.join(lines)
 

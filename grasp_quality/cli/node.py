@@ -50,7 +50,7 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
 
 def run(args: argparse.Namespace) -> int:
     """
-    Run ``grasp-quality node``: :func:`grasp_quality.ros.node.main` with the ROS arguments.
+    Run ``grasp-quality node``: :func:`grasp_quality.ros.node_main.main` with the ROS arguments.
 
     Parameters
     ----------
@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         The node's exit status (0 on a clean shutdown).
 
     """
-    from ..ros.node import main as node_main
+    from ..ros.node_main import main as node_main
     argv = [f'{PROG} node']
     if args.ros_args is not None:
         argv += ['--ros-args', *args.ros_args]

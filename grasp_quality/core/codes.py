@@ -16,9 +16,9 @@ Codes are grouped by their hundreds:
 * 300-399: a grasp or query refused by a limit, or by the node's state;
 * 400-499: a query cloud that cannot be read at all.
 
-``detail`` is an integer whose meaning each code states (the second entry of
-:data:`TEXTS`): a rank, a
-contact index, a count of wrenches, a limit's value, a byte count, a field of the cloud.
+``detail`` is a non-negative integer below 2**32 whose meaning each code states (the second
+entry of :data:`TEXTS`): a rank, a contact index, a count of wrenches, a limit's value, a
+byte count, a field of the cloud; 0 for a code whose text names none.
 The templates name it ``{detail}``; they may also use ``{value}`` (the deciding method's
 own value: the answer's ``quality``), ``{n_t}`` (``detail * value``: N t* of the exact
 test, whose detail is N), ``{n_contacts}``, ``{cone_edges}``, ``{wrenches}`` (their
@@ -30,7 +30,7 @@ from enum import IntEnum
 import math
 from typing import Dict, Iterable, Tuple
 
-__all__ = ['Code', 'TEXTS', 'describe', 'status_text', 'is_refusal', 'fields_mask',
+__all__ = ['Code', 'TEXTS', 'describe', 'status_text', 'is_refusal', 'uses_detail', 'fields_mask',
            'FIELD_NAMES', 'DATATYPE_NAMES', 'VALUE_LABELS']
 
 
@@ -123,6 +123,7 @@ class Code(IntEnum):
     ROW_STEP_SMALL = 412
     DATA_SHORT = 413
     DATA_LONG = 414
+    CLOUD_EMPTY = 415
 
 
 #: The text template of each code and what its detail holds.
@@ -283,6 +284,7 @@ TEXTS: Dict[Code, Tuple[str, str]] = {
         'data has {detail} bytes, fewer than height*row_step (truncated?)',
         'the data length'),
     Code.DATA_LONG: ('data has {detail} bytes, more than height*row_step', 'the data length'),
+    Code.CLOUD_EMPTY: ('cloud has no points (height*width = 0)', ''),
 }
 
 
@@ -353,6 +355,15 @@ def describe(code: int, detail: int = 0, value: float = math.nan, n_contacts: in
     if '{datatype}' in template:
         names['datatype'] = _datatype(detail)
     return template.format(**names)
+
+
+def uses_detail(code: int) -> bool:
+    """Tell whether a code's text names its detail (else the detail is 0)."""
+    entry = TEXTS.get(int(code))
+    return entry is not None and any(name in entry[0] for name in _DETAIL_NAMES)
+
+
+_DETAIL_NAMES = ('{detail', '{n_t', '{field', '{datatype')
 
 
 def is_refusal(code: int) -> bool:

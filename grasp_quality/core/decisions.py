@@ -12,7 +12,7 @@ from typing import Tuple
 import numpy as np
 
 from . import kernels
-from .codes import Code
+from .codes import Code, uses_detail
 
 # Each method's kernel outcome -> Code (0 where the kernel does not decide).
 _KERNEL_OUTCOMES = {
@@ -47,6 +47,8 @@ CODE_TABLES = {method: _lookup(method) for method in _KERNEL_OUTCOMES}
 _COUNT_CODES = (Code.TOO_FEW, Code.EXACT_CLOSURE, Code.EXACT_NOT_CLOSURE)
 _COUNTED = np.zeros(max(Code) + 1, dtype=bool)
 _COUNTED[list(_COUNT_CODES)] = True
+# The codes whose text names their detail: any other detail is 0.
+_DETAILED = np.array([uses_detail(code) for code in range(max(Code) + 1)])
 
 
 def decision_codes(method: str, outcome: np.ndarray, detail: np.ndarray,
@@ -69,11 +71,13 @@ def decision_codes(method: str, outcome: np.ndarray, detail: np.ndarray,
     -------
     codes : (B,) ndarray of int32
     details : (B,) ndarray of int64
-        The detail each code states (p3's infeasible LP is at contact 0).
+        The detail each code states (p3's infeasible LP is at contact 0; 0 for a code
+        whose text names none).
 
     """
     codes = CODE_TABLES[method][outcome]
-    details = np.where(_COUNTED[codes], wrenches, detail).astype(np.int64)
+    details = np.where(_COUNTED[codes], wrenches, np.where(_DETAILED[codes], detail, 0))
+    details = details.astype(np.int64)
     if method == 'p3':
         details[codes == Code.P3_LP_INFEASIBLE] = 0
     return codes, details
@@ -84,6 +88,6 @@ def decision_code(method: str, outcome: int, detail: int, wrenches: int) -> Tupl
     code = int(CODE_TABLES[method][outcome])
     if code in _COUNT_CODES:
         return code, int(wrenches)
-    if code == Code.P3_LP_INFEASIBLE:
+    if code == Code.P3_LP_INFEASIBLE or not _DETAILED[code]:
         return code, 0
     return code, int(detail)

@@ -15,7 +15,7 @@ answers ``--publish``), 2 when nothing of the bag can be read, and 3 when the ba
 grasp_quality query to compare (the report then names the topics it found).
 """
 
-from .compare import (check_rtol, compare_statuses, DEFAULT_RTOL, Mismatch, ReplayReport,
+from .compare import (check_rtol, compare_answers, DEFAULT_RTOL, Mismatch, ReplayReport,
                       values_close)
 from .fleet import BagReplay, find_bags, FleetReport, replay_bags
 from .live import DEFAULT_TIMEOUT_S, NodeNotAnsweringError, replay_bag_publish
@@ -24,5 +24,5 @@ from .recorded import load_bag, read_result, UnreadableBagError
 
 __all__ = ['BagReplay', 'DEFAULT_RTOL', 'DEFAULT_TIMEOUT_S', 'FleetReport', 'Mismatch',
            'NodeNotAnsweringError', 'ReplayReport', 'UnreadableBagError', 'check_rtol',
-           'compare_statuses', 'find_bags', 'load_bag', 'read_result', 'replay_bag',
+           'compare_answers', 'find_bags', 'load_bag', 'read_result', 'replay_bag',
            'replay_bag_publish', 'replay_bags', 'settings_for_result', 'values_close']

@@ -1,21 +1,21 @@
 """
 Compare a recorded result with a fresh one; the report of a replay.
 
-Both results are read with :func:`grasp_quality.ros.result_message.cdr_to_statuses` and
-compared status by status (matched by name, i.e. grasp id):
+Both results are answer rows (:mod:`grasp_quality.service.answer`, read from the result
+cloud) and are compared row by row, matched by ``grasp_id``:
 
-* exactly: the level, ``force_closure``, ``marginal``, ``method``, ``error``,
-  ``n_contacts``, ``cone_edges``, the object frame (``hardware_id``) and the planner
-  measures ``p_force_closure``, ``p_force_closure_low`` and ``p_force_closure_high`` (a
-  count of samples and its Wilson interval: the same seed gives the same numbers);
+* exactly: the verdicts and codes, ``status``, ``marginal``, ``method``, ``code``,
+  ``detail``, ``n_contacts``, ``cone_edges``, and the planner measures
+  ``p_force_closure``, ``p_force_closure_low`` and ``p_force_closure_high`` (a count of
+  samples and its Wilson interval: the same seed gives the same numbers); NaN equals NaN;
 * with relative tolerance ``rtol`` (default ``1e-9``): ``quality``, ``q_p3``, ``q_p4``,
-  ``epsilon``, ``margin``, ``friction`` and the planner measures ``expected_margin``,
-  ``min_friction`` and ``task_force``, i.e. ``|a - b| <= rtol * max(|a|, |b|)``, no
-  absolute tolerance; ``inf`` equals only ``inf`` of the same sign, ``nan`` equals ``nan``,
-  and an empty value (not computed) equals only an empty value.
+  ``epsilon``, ``margin``, ``friction``, the planner measures ``expected_margin``,
+  ``min_friction`` and ``task_force``, and the centroid ``x y z``, i.e.
+  ``|a - b| <= rtol * max(|a|, |b|)``, no absolute tolerance; ``inf`` equals only ``inf``
+  of the same sign, and NaN (not computed) equals only NaN.
 
-Timing (``eval_time_us``) and the human message are not compared.  A grasp present on one
-side only is a mismatch too.
+The answer's frame (its header) is compared too; timing (``eval_time_us``) is not.  A grasp
+present on one side only is a mismatch too.
 
 A :class:`Mismatch` is either two values that differ (``recorded`` and ``now``) or a
 ``problem``: something replay could not compare (an unreadable message, a value it does
@@ -27,19 +27,20 @@ from dataclasses import dataclass, field
 import math
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
-from ..files.report import json_number
-from ..ros.result_message import GraspStatus
+import numpy as np
 
-__all__ = ['DEFAULT_RTOL', 'Mismatch', 'ReplayReport', 'check_rtol', 'compare_statuses',
-           'stamp_text', 'values_close']
+from ..files.report import json_number
+
+__all__ = ['DEFAULT_RTOL', 'Mismatch', 'ReplayReport', 'check_rtol', 'compare_answers',
+           'stamp_text', 'values_close', 'EXACT_FIELDS', 'CLOSE_FIELDS']
 
 #: Relative tolerance of the quality comparison.
 DEFAULT_RTOL = 1e-9
 
-EXACT_FIELDS = ('force_closure', 'marginal', 'method', 'error', 'n_contacts', 'cone_edges',
+EXACT_FIELDS = ('status', 'marginal', 'method', 'code', 'detail', 'n_contacts', 'cone_edges',
                 'p_force_closure', 'p_force_closure_low', 'p_force_closure_high')
 CLOSE_FIELDS = ('quality', 'q_p3', 'q_p4', 'epsilon', 'margin', 'friction',
-                'expected_margin', 'min_friction', 'task_force')
+                'expected_margin', 'min_friction', 'task_force', 'x', 'y', 'z')
 
 Stamp = Tuple[int, int]
 
@@ -62,9 +63,9 @@ class Mismatch:
         Index of the query among the bag's queries (log order); None when no query is
         known (a result without a query, a topic, the bag).
     grasp_id : int or None
-        The grasp; None for a query-level status or the whole result.
+        The grasp; None for a refused query or the whole result.
     field : str
-        The value that differs (``'status'``: a grasp on one side only), or what kind of
+        The value that differs (``'grasp'``: a grasp on one side only), or what kind of
         problem this is: ``'result'`` (no result), ``'query'`` (no query), ``'unreadable'``,
         ``'value'`` (a value replay does not expect), ``'topic'`` (a foreign type on a
         node's topic), ``'parameters'``, ``'bag'`` (a truncated bag).
@@ -129,9 +130,9 @@ class ReplayReport:
     results : int
         Result messages compared.
     grasps : int
-        Statuses compared (one per grasp, or one for a rejected query).
+        Rows compared (one per grasp, or one for a refused query).
     matches : int
-        Statuses equal in every compared field.
+        Rows equal in every compared field.
     mismatches : list of Mismatch
         Every difference and every problem found.
     unanswered : list of int
@@ -139,7 +140,7 @@ class ReplayReport:
     orphan_results : int
         Recorded results without a recorded query (each is also a mismatch).
     interrupted : list of int
-        Indices of queries the node answered ``interrupted: ...`` (it was stopping): not
+        Indices of queries the node refused with code INTERRUPTED (it was stopping): not
         compared, and not a mismatch.
     topics : list of (str, str)
         Every topic of the bag and its type, in the order first seen.
@@ -173,7 +174,7 @@ class ReplayReport:
         return not self.mismatches and not self.compared_nothing
 
     def add(self, compared: Tuple[int, int, List[Mismatch]]) -> None:
-        """Count one compared result: :func:`compare_statuses`' return value."""
+        """Count one compared result: :func:`compare_answers`' return value."""
         grasps, matches, mismatches = compared
         self.results += 1
         self.grasps += grasps
@@ -243,21 +244,11 @@ def _indices(indices: Sequence[int]) -> str:
 
 
 def _jsonable(value: Any) -> Any:
-    if isinstance(value, float):
-        return json_number(value)
-    if isinstance(value, tuple):
-        return [_jsonable(v) for v in value]
-    return value
+    return json_number(value) if isinstance(value, float) else value
 
 
 def _text(value: Any) -> str:
-    if value is None:
-        return "''"
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, tuple):
-        return '[' + ', '.join(_text(v) for v in value) + ']'
-    return repr(value) if isinstance(value, str) else str(value)
+    return repr(value) if isinstance(value, (float, str)) else str(value)
 
 
 def check_rtol(rtol: float) -> float:
@@ -274,8 +265,8 @@ def values_close(recorded: Any, now: Any, rtol: float) -> bool:
 
     Parameters
     ----------
-    recorded, now : float, tuple of float or None
-        A value of each result (a tuple: per-contact friction; None: not computed).
+    recorded, now : float
+        A value of each answer (NaN: not computed).
     rtol : float
         Relative tolerance; no absolute tolerance.
 
@@ -285,17 +276,7 @@ def values_close(recorded: Any, now: Any, rtol: float) -> bool:
         Whether they are equal under the comparison rules.
 
     """
-    if recorded is None or now is None:
-        return recorded is None and now is None
-    if isinstance(recorded, tuple) or isinstance(now, tuple):
-        if not (isinstance(recorded, tuple) and isinstance(now, tuple)):
-            return False
-        return len(recorded) == len(now) and all(
-            values_close(a, b, rtol) for a, b in zip(recorded, now))
-    try:
-        a, b = float(recorded), float(now)
-    except (TypeError, ValueError):  # a value of another writer's: compared as it is
-        return recorded == now
+    a, b = float(recorded), float(now)
     if math.isnan(a) or math.isnan(b):
         return math.isnan(a) and math.isnan(b)
     if a == b:
@@ -305,66 +286,62 @@ def values_close(recorded: Any, now: Any, rtol: float) -> bool:
     return abs(a - b) <= rtol * max(abs(a), abs(b))
 
 
-def compare_statuses(recorded: Sequence[GraspStatus], now: Sequence[GraspStatus],
-                     query_index: Optional[int], rtol: float = DEFAULT_RTOL,
-                     stamp: Optional[Stamp] = None, skip: Sequence[str] = ()
-                     ) -> Tuple[int, int, List[Mismatch]]:
+def _same(a: Any, b: Any) -> bool:
+    """Exact equality in which NaN equals NaN (a measure not computed on both sides)."""
+    return a == b or (a != a and b != b)
+
+
+def compare_answers(recorded: np.ndarray, now: np.ndarray, query_index: Optional[int],
+                    rtol: float = DEFAULT_RTOL, stamp: Optional[Stamp] = None
+                    ) -> Tuple[int, int, List[Mismatch]]:
     """
-    Compare two results of one query, status by status (module documentation).
+    Compare two answers of one query, row by row (module documentation).
 
     Parameters
     ----------
-    recorded, now : sequence of GraspStatus
-        The statuses of the recorded result and of the result now.
+    recorded, now : ndarray of :func:`~grasp_quality.service.answer.answer_dtype`
+        The rows of the recorded answer and of the answer now.
     query_index : int or None
         Put into each :class:`Mismatch`.
     rtol : float
         Relative tolerance of the qualities.
     stamp : (int, int), optional
         The query's stamp, put into each :class:`Mismatch`.
-    skip : sequence of str
-        Status names not compared (recorded statuses that could not be read, and are
-        reported as such).
 
     Returns
     -------
     compared : int
-        Statuses compared (those of the recorded result, plus extra ones now).
+        Rows compared (those of the recorded answer, plus extra ones now).
     matches : int
-        Statuses equal in every field.
+        Rows equal in every field.
     mismatches : list of Mismatch
 
     """
-    skipped = set(skip)
-    now_by_name = {s.name: s for s in now}
-    recorded_names = {s.name for s in recorded}
     mismatches: List[Mismatch] = []
+    # A refused query's one row (no contacts) is compared with the one row now as it is.
+    refused = (len(recorded) == 1 and len(now) == 1
+               and 0 in (int(recorded['n_contacts'][0]), int(now['n_contacts'][0])))
+    old_ids = [None] * len(recorded) if refused else recorded['grasp_id'].tolist()
+    new_ids = [None] * len(now) if refused else now['grasp_id'].tolist()
+    now_by_id = dict(zip(new_ids, now.tolist()))
+    names = recorded.dtype.names
+    exact = [names.index(name) for name in EXACT_FIELDS]
+    close = [names.index(name) for name in CLOSE_FIELDS]
     matches = 0
-
-    def differ(grasp_id: Optional[int], key: str, old: Any, new: Any) -> Mismatch:
-        return Mismatch(query_index, grasp_id, key, old, new, stamp)
-
-    for old in recorded:
-        new = now_by_name.get(old.name)
+    for grasp_id, old in zip(old_ids, recorded.tolist()):
+        new = now_by_id.get(grasp_id)
         if new is None:
-            mismatches.append(differ(old.grasp_id, 'status', 'present', 'missing'))
+            mismatches.append(Mismatch(query_index, grasp_id, 'grasp', 'present', 'missing',
+                                       stamp))
             continue
-        found = []
-        if old.level != new.level:
-            found.append(differ(old.grasp_id, 'level', old.level, new.level))
-        if old.hardware_id != new.hardware_id:
-            found.append(differ(old.grasp_id, 'frame_id', old.hardware_id, new.hardware_id))
-        for key in EXACT_FIELDS:
-            if old.values.get(key) != new.values.get(key):
-                found.append(differ(old.grasp_id, key, old.values.get(key),
-                                    new.values.get(key)))
-        for key in CLOSE_FIELDS:
-            if not values_close(old.values.get(key), new.values.get(key), rtol):
-                found.append(differ(old.grasp_id, key, old.values.get(key),
-                                    new.values.get(key)))
+        found = [Mismatch(query_index, grasp_id, names[k], old[k], new[k], stamp)
+                 for k in exact if not _same(old[k], new[k])]
+        found += [Mismatch(query_index, grasp_id, names[k], old[k], new[k], stamp)
+                  for k in close if not values_close(old[k], new[k], rtol)]
         mismatches.extend(found)
         matches += not found
-    extra = [s for s in now if s.name not in recorded_names and s.name not in skipped]
-    for status in extra:
-        mismatches.append(differ(status.grasp_id, 'status', 'missing', 'present'))
+    known = set(old_ids)
+    extra = [grasp_id for grasp_id in new_ids if grasp_id not in known]
+    for grasp_id in extra:
+        mismatches.append(Mismatch(query_index, grasp_id, 'grasp', 'missing', 'present', stamp))
     return len(recorded) + len(extra), matches, mismatches

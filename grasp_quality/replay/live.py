@@ -18,7 +18,6 @@ import time
 from typing import Any, Deque, Dict, Optional, Sequence, Tuple
 import uuid
 
-from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
@@ -26,7 +25,7 @@ from .compare import check_rtol, DEFAULT_RTOL, Mismatch, ReplayReport
 from .offline import compare_answer, new_report, no_result
 from .recorded import (Key, load_bag, parameters_to_settings, read_result, RecordedQuery,
                        ResultRead)
-from ..ros.query import EvaluationSettings
+from ..service.settings import EvaluationSettings
 
 __all__ = ['DEFAULT_TIMEOUT_S', 'NodeNotAnsweringError', 'replay_bag_publish']
 
@@ -107,16 +106,14 @@ def replay_bag_publish(path: Any, rate: float = 1.0, timeout: float = DEFAULT_TI
             report.mismatches.append(Mismatch(query.index, None, 'result', 'recorded',
                                               f'no answer within {timeout:g} s',
                                               query.stamp))
-            report.grasps += len(query.answers[0].result.statuses)
+            report.grasps += len(query.answers[0].result.rows)
             continue
-        if answer.error is not None or answer.unreadable:
-            why = answer.error or '; '.join(why for _, _, why in answer.unreadable)
+        if answer.error is not None:
             report.mismatches.append(Mismatch(query.index, None, 'unreadable',
                                               stamp=query.stamp,
-                                              problem=f'unreadable answer now ({why})'))
+                                              problem=f'unreadable answer now ({answer.error})'))
             continue
-        compare_answer(report, query, query.answers[0],
-                       lambda statuses=answer.statuses: statuses)
+        compare_answer(report, query, query.answers[0], lambda rows=answer.rows: rows)
     return report
 
 
@@ -168,7 +165,7 @@ def _play_on(node: Any, executor: Any, queries: Sequence[RecordedQuery], rate: f
         if read.stamp is not None:
             waiting = pending.get((namespace, read.stamp[0], read.stamp[1],
                                    read.frame_id or ''))
-        if not waiting and len(read.statuses) == 1 and read.statuses[0].is_query_error:
+        if not waiting and read.refused:
             waiting = headless[namespace]
         while waiting and waiting[0] in answers:  # a headless query answered by its stamp
             waiting.popleft()
@@ -184,7 +181,7 @@ def _play_on(node: Any, executor: Any, queries: Sequence[RecordedQuery], rate: f
     for namespace in namespaces:
         publishers[namespace] = node.create_publisher(PointCloud2, namespace + '/contacts', qos)
         subscriptions.append(node.create_subscription(
-            DiagnosticArray, namespace + '/result',
+            PointCloud2, namespace + '/result',
             lambda data, ns=namespace: on_result(ns, data), qos, raw=True))
         subscriptions.append(node.create_subscription(
             String, namespace + '/parameters',

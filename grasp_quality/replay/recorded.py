@@ -22,12 +22,14 @@ recorded before the node had that limit) is read with that limit lifted: the nod
 recorded it had none.
 
 Whatever cannot be read becomes a :class:`~grasp_quality.replay.compare.Mismatch`, never an
-exception: a result that is not a DiagnosticArray, a status with a value the result reader
-does not accept (``force_closure: False``, a quality that is no number), a
+exception: a result that is not a result cloud (a PointCloud2 with the answer's fields), a
 ``<ns>/parameters`` message that is not the node's JSON, a foreign type on one of the
-node's topics, a result without a query.  A bag with a file that was never closed (no
-footer) is read from a recovered copy (:func:`grasp_quality.bag.recover` on a copy in a
-temporary directory; the bag itself is not touched), and the messages lost are reported.
+node's topics, a result without a query.  A bag whose results are the
+``diagnostic_msgs/msg/DiagnosticArray`` answers of the node's earlier versions predates the
+result cloud: it cannot be replayed (:class:`PredatesResultCloudError`).  A bag with a file
+that was never closed (no footer) is read from a recovered copy
+(:func:`grasp_quality.bag.recover` on a copy in a temporary directory; the bag itself is not
+touched), and the messages lost are reported.
 """
 
 from collections import deque
@@ -38,37 +40,44 @@ import shutil
 import tempfile
 from typing import Any, Deque, Dict, List, Optional, Tuple
 
-from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from .compare import Mismatch
 from ..bag import BagError, BagMessage, BagNotClosedError, read_bag, recover
+from ..core.codes import Code
 from ..ros.cdr import read_header
-from ..ros.limits import LIMIT_NAMES
-from ..ros.query import EvaluationSettings, INTERRUPTED_PREFIX
-from ..ros.result_message import (cdr_to_statuses, diagnostic_array_to_statuses,
-                                  GRASP_STATUS_PREFIX, GraspStatus)
+from ..ros.result_cloud import cdr_to_answer
+from ..service.answer import is_refused_query
+from ..service.limits import LIMIT_NAMES
+from ..service.settings import EvaluationSettings
 
 __all__ = ['CONTACTS_TYPE', 'DEFAULT_NAMESPACE', 'PARAMETERS_TYPE', 'RESULT_TYPE',
-           'RecordedAnswer', 'RecordedBag', 'RecordedQuery', 'ResultRead',
-           'UnreadableBagError', 'is_interrupted', 'load_bag', 'parameters_to_settings',
-           'read_result']
+           'PredatesResultCloudError', 'RecordedAnswer', 'RecordedBag', 'RecordedQuery',
+           'ResultRead', 'UnreadableBagError', 'is_interrupted', 'load_bag',
+           'parameters_to_settings', 'read_result']
 
 CONTACTS_TYPE = 'sensor_msgs/msg/PointCloud2'
-RESULT_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
+RESULT_TYPE = 'sensor_msgs/msg/PointCloud2'
+#: The type of the results of the node's versions before the result cloud.
+OLD_RESULT_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 PARAMETERS_TYPE = 'std_msgs/msg/String'
 #: The node's namespace when none is given.
 DEFAULT_NAMESPACE = '/grasp_quality'
 _TYPES = {'/contacts': CONTACTS_TYPE, '/result': RESULT_TYPE, '/parameters': PARAMETERS_TYPE}
-# A limit the recording node did not have: larger than any count or work estimate.
-_NO_LIMIT = 2 ** 62
+# A limit the recording node did not have: as large as a limit can be.
+_NO_LIMIT = 2 ** 32 - 1
 
 Key = Tuple[str, int, int, str]  # namespace, sec, nanosec, frame_id
 
 
 class UnreadableBagError(BagError):
     """Raised when nothing of a bag can be read (missing, not a bag, no complete message)."""
+
+
+class PredatesResultCloudError(UnreadableBagError):
+    """Raised for a bag whose results are the DiagnosticArray answers of earlier versions."""
 
 
 @dataclass
@@ -82,33 +91,26 @@ class ResultRead:
         Its header stamp; None when not even the header can be read.
     frame_id : str or None
         Its header frame id.
-    statuses : list of GraspStatus
-        The statuses that could be read.
-    unreadable : list of (int or None, str, str)
-        ``(grasp_id, status name, why)`` of each status with a value the reader refuses.
+    rows : ndarray of :func:`~grasp_quality.service.answer.answer_dtype`
+        Its answer (no rows when it cannot be read).
     error : str or None
-        Why the message as a whole could not be read (then ``statuses`` is empty).
+        Why the message could not be read (then ``rows`` is empty).
 
     """
 
     stamp: Optional[Tuple[int, int]]
     frame_id: Optional[str]
-    statuses: List[GraspStatus]
-    unreadable: List[Tuple[Optional[int], str, str]] = field(default_factory=list)
+    rows: np.ndarray
     error: Optional[str] = None
+
+    @property
+    def refused(self) -> bool:
+        """Tell whether the answer refuses its query as a whole (one row, no contacts)."""
+        return self.error is None and is_refused_query(self.rows)
 
 
 def _why(error: BaseException) -> str:
     return f'{type(error).__name__}: {error}'
-
-
-def _grasp_id(name: str) -> Optional[int]:
-    if name.startswith(GRASP_STATUS_PREFIX):
-        try:
-            return int(name[len(GRASP_STATUS_PREFIX):])
-        except ValueError:
-            return None
-    return None
 
 
 def read_result(data: bytes) -> ResultRead:
@@ -123,39 +125,22 @@ def read_result(data: bytes) -> ResultRead:
     Returns
     -------
     ResultRead
-        The statuses of :func:`grasp_quality.ros.result_message.cdr_to_statuses`; when it
-        refuses the message, each status is read on its own so that the refused ones are
-        named.
+        The rows of :func:`grasp_quality.ros.result_cloud.cdr_to_answer`, or why it refuses
+        the message (with the header, when that can be read).
 
     """
     try:
-        stamp, frame_id, statuses = cdr_to_statuses(data)
-        return ResultRead(tuple(stamp), frame_id, statuses)
+        stamp, frame_id, rows = cdr_to_answer(data)
+        return ResultRead(tuple(stamp), frame_id, rows)
     except Exception as error:  # noqa: B902 - any failure is reported, never raised
-        whole = error
-    try:
-        array = deserialize_message(data, DiagnosticArray)
-    except Exception:  # noqa: B902 - not a DiagnosticArray at all
         peeked = read_header(data)
-        return ResultRead(peeked[:2] if peeked else None, peeked[2] if peeked else None, [],
-                          error=_why(whole))
-    read = ResultRead((int(array.header.stamp.sec), int(array.header.stamp.nanosec)),
-                      str(array.header.frame_id), [])
-    for status in array.status:
-        alone = DiagnosticArray(header=array.header, status=[status])
-        try:
-            read.statuses.extend(diagnostic_array_to_statuses(alone))
-        except Exception as error:  # noqa: B902 - this status is the one refused
-            read.unreadable.append((_grasp_id(status.name), status.name, _why(error)))
-    if not read.unreadable:  # refused as a whole only: say so
-        return ResultRead(read.stamp, read.frame_id, [], error=_why(whole))
-    return read
+        return ResultRead(peeked[:2] if peeked else None, peeked[2] if peeked else None,
+                          np.zeros(0), error=_why(error))
 
 
-def is_interrupted(statuses: List[GraspStatus]) -> bool:
-    """Tell whether a result is the node's ``interrupted: ...`` answer (it was stopping)."""
-    return (len(statuses) == 1 and statuses[0].is_query_error
-            and str(statuses[0].values.get('error') or '').startswith(INTERRUPTED_PREFIX))
+def is_interrupted(read: ResultRead) -> bool:
+    """Tell whether a result is the node's refusal INTERRUPTED (it was stopping)."""
+    return read.refused and int(read.rows['code'][0]) == Code.INTERRUPTED
 
 
 @dataclass
@@ -337,7 +322,7 @@ class _Pairing:
         if read.stamp is not None:
             query = self.latest.get((namespace, read.stamp[0], read.stamp[1],
                                      read.frame_id or ''))
-        if query is None and len(read.statuses) == 1 and read.statuses[0].is_query_error:
+        if query is None and read.refused:
             pending = self.headless.get(namespace)
             while pending and pending[0].answers:
                 pending.popleft()
@@ -357,8 +342,8 @@ class _Pairing:
                                             'no recorded query with its stamp'))
         else:
             self.mismatches.append(Mismatch(None, None, 'query', stamp=read.stamp, problem=(
-                f'recorded result ({len(read.statuses)} statuses, frame '
-                f'{read.frame_id!r}) without its query')))
+                f'recorded result ({len(read.rows)} grasps, frame {read.frame_id!r}) without '
+                'its query')))
 
 
 def load_bag(path: Any) -> RecordedBag:
@@ -378,7 +363,8 @@ def load_bag(path: Any) -> RecordedBag:
     Raises
     ------
     UnreadableBagError
-        Nothing of the bag can be read.
+        Nothing of the bag can be read (:class:`PredatesResultCloudError`: its results are
+        an earlier version's DiagnosticArray answers).
 
     """
     messages, problems = _read_messages(path)
@@ -392,12 +378,18 @@ def load_bag(path: Any) -> RecordedBag:
         namespace = ours.get(message.topic)
         if namespace is None:
             continue
-        expected = _TYPES[message.topic[len(namespace):]]
-        if message.type_name != expected:
+        if message.type_name == OLD_RESULT_TYPE and message.topic == namespace + '/result':
+            raise PredatesResultCloudError(
+                f'the bag {path} predates the result cloud: its {message.topic} answers are '
+                f'{OLD_RESULT_TYPE} messages of an earlier version of the node, which this '
+                'version does not read; record it again, or replay it with the version '
+                'that recorded it')
+        suffix = message.topic[len(namespace):]
+        if message.type_name != _TYPES[suffix]:
             foreign[message.topic] = foreign.get(message.topic, 0) + 1
-        elif expected == CONTACTS_TYPE:
+        elif suffix == '/contacts':
             pairing.query(namespace, message)
-        elif expected == PARAMETERS_TYPE:
+        elif suffix == '/parameters':
             pairing.parameters(namespace, message)
         else:
             pairing.result(namespace, message)

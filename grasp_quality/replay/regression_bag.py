@@ -28,8 +28,8 @@ What is recorded, by one node in this process (a private context; the queries go
    three-contact grasps.
 3. Two queries with the planner measures: p3 with robustness (:data:`MEASURE_SAMPLES`
    samples, every kind of noise), ``compute_min_friction`` and a ``task_wrench``; exact
-   with robustness alone.  Their statuses carry ``p_force_closure`` and the other measure
-   keys, which replay compares.
+   with robustness alone.  Their answers carry ``p_force_closure`` and the other measures,
+   which replay compares.
 4. Two rejected queries: a cloud whose data is too short, and bytes that are no
    PointCloud2 at all.
 
@@ -148,7 +148,6 @@ def record_examples(directory: Any, files: Optional[Sequence[Any]] = None, *,
 
 def _record(target: str, paths: List[str], seed: int,
             log: Callable[[str], Any]) -> Tuple[str, int]:
-    from diagnostic_msgs.msg import DiagnosticArray
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -157,10 +156,14 @@ def _record(target: str, paths: List[str], seed: int,
     from rclpy.signals import SignalHandlerOptions
     from sensor_msgs.msg import PointCloud2
 
-    from ..ros.client import GraspQualityClient, QueryError
-    from ..ros.node import GraspQualityNode
+    from rclpy.serialization import deserialize_message
+
+    from ..core.codes import Code
     from ..core.random_grasps import ellipsoid_contacts, spheroid_grasps
-    from ..ros.contact_cloud import contacts_to_cloud
+    from ..ros.client import GraspQualityClient, QueryError
+    from ..ros.contact_cloud import contacts_to_cdr
+    from ..ros.node import GraspQualityNode
+    from ..ros.result_cloud import cdr_to_answer
 
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))
@@ -176,8 +179,9 @@ def _record(target: str, paths: List[str], seed: int,
     executor.add_node(node)
     client = GraspQualityClient(node=peer, executor=executor, timeout=_TIMEOUT_S)
     results: List[Any] = []
-    peer.create_subscription(DiagnosticArray, '/grasp_quality/result', results.append,
-                             QoSProfile(depth=100))
+    peer.create_subscription(PointCloud2, '/grasp_quality/result',
+                             lambda data: results.append(cdr_to_answer(data)[2]),
+                             QoSProfile(depth=100), raw=True)
     path = node.bag_path
 
     def settings(**values: Any) -> None:
@@ -252,7 +256,7 @@ def _record(target: str, paths: List[str], seed: int,
         settings(uncertainty_samples=0, position_sigma=0.0, normal_sigma_deg=0.0,
                  friction_sigma=0.0, method='ray_shooting')
 
-        short = contacts_to_cloud(points[0], normals[0])
+        short = deserialize_message(contacts_to_cdr(points[0], normals[0]), PointCloud2)
         short.data = bytes(short.data)[:-5]
         try:
             client.evaluate_cloud(short)
@@ -263,8 +267,8 @@ def _record(target: str, paths: List[str], seed: int,
         deadline = time.monotonic() + _TIMEOUT_S
 
         def undecodable_answered() -> bool:
-            return any(s.message.startswith('invalid input: cannot decode')
-                       for r in results for s in r.status)
+            return any(len(rows) == 1 and rows['code'][0] == Code.CLOUD_TRUNCATED
+                       for rows in results)
 
         while raw.get_subscription_count() == 0 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)

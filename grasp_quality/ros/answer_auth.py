@@ -1,38 +1,38 @@
 """
-Authenticated answers: an HMAC-SHA256 over a result message's bytes, carried in it.
+Authenticated answers: an HMAC-SHA256 over a result cloud's bytes, carried in it.
 
 Fast DDS in the PyPI wheels has no DDS Security, so any process on the domain can publish
 on the result topic.  With a shared key (a file the node and its clients read,
-:func:`read_key_file`) the node appends to each answer a last status named
-:data:`AUTH_STATUS_NAME` whose one value, :data:`AUTH_KEY`, is the hex MAC of every byte
-before that value's text (:func:`sign_result`); a client accepts an answer only when
-:func:`verify_result` finds that MAC (``hmac.compare_digest``).  The stamp that names the
-query is covered, so an answer cannot be replayed for another query.
+:func:`read_key_file`) the node's result cloud ends its ``fields`` with one more
+``PointField``, of count 0 (it takes no bytes of any point, so readers by name, RViz and
+``sensor_msgs::PointCloud2ConstIterator`` pass over it), named ``hmac_sha256:`` followed by
+the 64 hex digits of the MAC (:func:`sign_answer`).  The MAC is taken over every byte of the
+message, up to its last field (``is_dense``: DDS may pad a sample's end), with those 64 digits
+written as ``0``: header and stamp (so an answer cannot be replayed for another query), every
+field, every point.  A client accepts an answer only when
+:func:`verify_answer` finds that MAC (``hmac.compare_digest``).
 """
 
 import hashlib
 import hmac
 from pathlib import Path
-import struct
 from typing import Union
 
-from .cdr import CdrError
-from .diagnostic_cdr import scan_diagnostic_array, write_diagnostic_array
+from .cdr import CdrError, read_point_cloud2
 
-__all__ = ['AnswerAuthenticationError', 'AUTH_STATUS_NAME', 'AUTH_KEY', 'read_key_file',
-           'sign_result', 'verify_result']
+__all__ = ['AnswerAuthenticationError', 'MAC_FIELD_PREFIX', 'MAC_PLACEHOLDER',
+           'read_key_file', 'sign_answer', 'verify_answer']
 
-#: Status name of an answer's MAC; its one value is :data:`AUTH_KEY`.
-AUTH_STATUS_NAME = 'grasp_quality/auth'
-#: Key of the hex HMAC-SHA256 in the :data:`AUTH_STATUS_NAME` status.
-AUTH_KEY = 'hmac_sha256'
+#: How the name of the MAC's PointField starts; 64 hex digits follow.
+MAC_FIELD_PREFIX = 'hmac_sha256:'
+_DIGITS = 2 * hashlib.sha256().digest_size
+#: The name the writer gives the field before the MAC is known.
+MAC_PLACEHOLDER = MAC_FIELD_PREFIX + '0' * _DIGITS
+_PLACEHOLDER = MAC_PLACEHOLDER.encode()
 
 
 class AnswerAuthenticationError(ValueError):
     """An answer's MAC is missing or does not match the shared key; the message says which."""
-
-
-_MAC_HEX_LENGTH = 2 * hashlib.sha256().digest_size
 
 
 def read_key_file(path: Union[str, Path]) -> bytes:
@@ -62,50 +62,36 @@ def read_key_file(path: Union[str, Path]) -> bytes:
     return key
 
 
-def _mac(key: bytes, signed: bytes) -> str:
-    return hmac.new(key, signed, hashlib.sha256).hexdigest()
+def _mac(key: bytes, unsigned: bytes) -> str:
+    return hmac.new(key, unsigned, hashlib.sha256).hexdigest()
 
 
-def sign_result(data: bytes, key: bytes) -> bytes:
+def sign_answer(data: bytes, key: bytes) -> bytes:
     """
-    Append the HMAC-SHA256 of a serialized result message to it, as one more status.
-
-    The status, named :data:`AUTH_STATUS_NAME`, comes last and holds one value,
-    :data:`AUTH_KEY`: the hex MAC of every byte of the message before that value's text
-    (header, stamp, every status, the MAC status' own name and key).
+    Write the MAC of a result cloud into its last field's name.
 
     Parameters
     ----------
     data : bytes
-        What :func:`~.result_message.results_to_cdr` or
-        :func:`~.result_message.query_error_to_cdr` wrote.
+        A result cloud whose last field is named :data:`MAC_PLACEHOLDER`
+        (:func:`~.result_cloud.answer_to_cdr` with a key writes it so).
     key : bytes
         The shared key (:func:`read_key_file`).
 
     Returns
     -------
     bytes
-        The signed message; :func:`~.result_message.cdr_to_statuses` reads the same
-        statuses from it.
+        The same message, the placeholder's zeros replaced by the MAC.
 
     """
-    frame_length = struct.unpack_from('<I', data, 12)[0]
-    count_at = 16 + frame_length + (-(16 + frame_length) & 3)
-    count = struct.unpack_from('<I', data, count_at)[0]
-    # The status written after an empty frame: its level byte at payload offset 20, its
-    # name from 24 on (4 + 8 + 8 + 4 bytes of encapsulation, stamp, frame and count).
-    alone = write_diagnostic_array((0, 0), '', [0], [AUTH_STATUS_NAME], [''], '',
-                                   (AUTH_KEY,), [['0' * _MAC_HEX_LENGTH]])
-    # The level byte follows the last status directly; the name starts 4-aligned after it.
-    level = b'\x00' + b'\x00' * (-(len(data) - 4 + 1) & 3)
-    body = (data[:count_at] + struct.pack('<I', count + 1) + data[count_at + 4:] + level
-            + alone[28:-(_MAC_HEX_LENGTH + 1)])
-    return body + _mac(key, body).encode() + b'\x00'
+    at = data.rindex(_PLACEHOLDER, 0, read_point_cloud2(data).data_offset) + len(
+        MAC_FIELD_PREFIX)
+    return data[:at] + _mac(key, data).encode() + data[at + _DIGITS:]
 
 
-def verify_result(data: bytes, key: bytes) -> None:
+def verify_answer(data: bytes, key: bytes) -> None:
     """
-    Check the MAC of a signed result message (:func:`sign_result`).
+    Check the MAC of a signed result cloud (:func:`sign_answer`).
 
     Parameters
     ----------
@@ -117,26 +103,24 @@ def verify_result(data: bytes, key: bytes) -> None:
     Raises
     ------
     AnswerAuthenticationError
-        The message has no MAC status last, or its MAC does not match.
+        The message cannot be read, has no MAC field last, or its MAC does not match.
 
     """
     try:
-        scanned = scan_diagnostic_array(data)
+        cloud = read_point_cloud2(data)
     except CdrError as error:
         raise AnswerAuthenticationError(f'the answer cannot be read: {error}') from None
-    last = len(scanned.levels) - 1
-    pairs = scanned.values[scanned.first_value[last]:] if last >= 0 else scanned.values[:0]
-    name = scanned.text(*scanned.texts[last, 0].tolist()) if last >= 0 else ''
-    if name != AUTH_STATUS_NAME or len(pairs) != 1 or scanned.text(
-            *pairs[0, 0].tolist()) != AUTH_KEY:
+    name = cloud.fields[-1].name if cloud.fields else ''
+    if not name.startswith(MAC_FIELD_PREFIX) or len(name) != len(MAC_PLACEHOLDER):
         raise AnswerAuthenticationError(
-            f'the answer carries no {AUTH_KEY} status ({AUTH_STATUS_NAME}) last: the node '
-            'has no key, or someone else sent it')
-    start, length = pairs[0, 1].tolist()
-    sent = scanned.text(start, length)
-    # The MAC covers every byte before its text, its length field included.
-    if length != _MAC_HEX_LENGTH or not hmac.compare_digest(
-            _mac(key, bytes(scanned.data[:start])), sent):
+            f'the answer carries no {MAC_FIELD_PREFIX} field last: the node has no key, or '
+            'someone else sent it')
+    sent = name[len(MAC_FIELD_PREFIX):]
+    data = bytes(data)
+    at = data.rindex(name.encode(), 0, cloud.data_offset) + len(MAC_FIELD_PREFIX)
+    end = cloud.data_offset + len(cloud.data) + 1          # is_dense, the last byte written
+    unsigned = data[:at] + b'0' * _DIGITS + data[at + _DIGITS:end]
+    if not hmac.compare_digest(_mac(key, unsigned), sent):
         raise AnswerAuthenticationError(
-            f"the answer's {AUTH_KEY} does not match the shared key: it was not sent by a "
-            'node with this key, or was changed on the way')
+            "the answer's MAC does not match the shared key: it was not sent by a node with "
+            'this key, or was changed on the way')

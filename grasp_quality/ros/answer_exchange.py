@@ -3,14 +3,14 @@ One query out, its answer back: the topic exchange under ``GraspQualityClient``.
 
 :class:`AnswerExchange` publishes a query (a ``sensor_msgs/PointCloud2``, as a message or
 its CDR bytes) on ``<namespace>/contacts`` with a header stamp unique in this process
-(:meth:`AnswerExchange.new_stamp`) and spins the executor until the
-``diagnostic_msgs/DiagnosticArray`` on ``<namespace>/result`` with that stamp and frame id
-arrives.  The subscription takes raw bytes and reads only their header, so answers to other
-clients' queries cost nothing; the caller decodes its own answer.
+(:meth:`AnswerExchange.new_stamp`) and spins the executor until the result cloud (a
+``sensor_msgs/PointCloud2``) on ``<namespace>/result`` with that stamp and frame id arrives.
+The subscription takes raw bytes and reads only their header, so answers to other clients'
+queries cost nothing; the caller reads its own answer.
 
 Trust: without a key, an answer counts only while the result topic has no publisher but the
 node addressed (else :class:`~.client_errors.ForeignPublisherError`, naming them); with a
-key, only answers whose HMAC-SHA256 verifies (:func:`~.answer_auth.verify_result`) count,
+key, only answers whose HMAC-SHA256 verifies (:func:`~.answer_auth.verify_answer`) count,
 and a call that got only forged ones raises
 :class:`~.answer_auth.AnswerAuthenticationError`.
 """
@@ -19,17 +19,15 @@ import threading
 import time
 from typing import Dict, Optional, Tuple, Union
 
-from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock_type import ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from sensor_msgs.msg import PointCloud2
 
-from .answer_auth import AnswerAuthenticationError, verify_result
+from .answer_auth import AnswerAuthenticationError, verify_answer
 from .cdr import read_header
 from .client_errors import ForeignPublisherError, NodeNotFoundError, ResultTimeoutError
 from .spinning import spin_until_done
@@ -103,7 +101,7 @@ class AnswerExchange:
         self._checked: Tuple[int, int] = (-1, -1)
         self.publisher = node.create_publisher(PointCloud2, self.contacts_topic, qos)
         self.subscription = node.create_subscription(
-            DiagnosticArray, self.result_topic, self._on_result, qos, raw=True,
+            PointCloud2, self.result_topic, self._on_result, qos, raw=True,
             event_callbacks=SubscriptionEventCallbacks(matched=self._on_matched))
 
     def cancel(self) -> None:
@@ -176,16 +174,15 @@ class AnswerExchange:
 
     def _on_result(self, data: bytes) -> None:
         key = read_header(data)
-        if key is None:  # not plain CDR: decode it all to find the header
-            header = deserialize_message(data, DiagnosticArray).header
-            key = (int(header.stamp.sec), int(header.stamp.nanosec), str(header.frame_id))
+        if key is None:  # no header to match: no query's answer
+            return
         with self._lock:
             future = self._pending.get(key)
         if future is None or future.done():
             return
         if self._key is not None:
             try:
-                verify_result(data, self._key)
+                verify_answer(data, self._key)
             except AnswerAuthenticationError as error:
                 self._rejected_error = error     # dropped: the node's answer may follow
                 return

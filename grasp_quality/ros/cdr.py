@@ -1,16 +1,13 @@
 """
-CDR bytes of the node's two messages, read and written without message objects.
+The PointCloud2 codec: the CDR bytes of a ``sensor_msgs/msg/PointCloud2``, read and written.
 
-The node's query path handles one ``sensor_msgs/msg/PointCloud2`` in and one
-``diagnostic_msgs/msg/DiagnosticArray`` out per query.  Going through rclpy's
-``deserialize_message`` and Python message objects costs more than evaluating a grasp
-(about 70 us for a 4-contact cloud in a live node, where every Python object is cache-cold),
-so the query path reads and writes the serialized bytes here instead:
-
-* :func:`read_point_cloud2` and :func:`write_point_cloud2` for the query,
-* :mod:`grasp_quality.ros.diagnostic_cdr` for the result (its compiled scan and layout
-  build on :class:`CdrReader` and :data:`ENCAPSULATION_LE`),
-* :func:`read_header` for the stamp and frame of any message that starts with a Header.
+Both of the node's messages are PointCloud2 (the query's contacts in, the answer's rows out),
+and both directions go through :func:`read_point_cloud2` and :func:`write_point_cloud2`;
+numpy lays the point data out (:mod:`.contact_cloud`, :mod:`.result_cloud`).  rclpy's
+``deserialize_message`` builds a Python object per ``PointField`` (about 5 us each in a live
+node; an answer has 24 fields, a query 6 to 8) and its messages are cache-cold on every query,
+so the hand-written codec is kept for ``node_roundtrip_ratio`` (``docs/results/engine/
+notes.md`` has the measurement); :func:`read_header` reads the stamp and frame of either.
 
 The format is plain CDR (XCDR1, as rmw_fastrtps and rmw_cyclonedds write ROS 2 messages):
 a 4-byte encapsulation header (``00 01`` little endian, ``00 00`` big endian, then two
@@ -21,14 +18,18 @@ field (DDS pads a sample to 4 bytes) are ignored, as rclpy does.
 
 Everything here is plain Python and ``struct``; nothing imports ROS.  The tests check every
 function against ``rclpy.serialization`` both ways (its padding bytes are not zeroed, so
-equal messages need not be equal bytes).
+equal messages need not be equal bytes).  What cannot be read is a :class:`CdrError` with a
+code of :mod:`grasp_quality.core.codes` (CLOUD_NOT_CDR, CLOUD_TRUNCATED, CLOUD_BAD_STRING).
 """
 
 import struct
 from typing import NamedTuple, Optional, Sequence, Tuple
 
+from ..core.codes import Code, describe
+
 __all__ = ['CdrError', 'CdrReader', 'PointFieldLayout', 'PointCloud2Layout',
-           'read_point_cloud2', 'write_point_cloud2', 'read_header', 'ENCAPSULATION_LE']
+           'read_point_cloud2', 'write_point_cloud2', 'encode_fields', 'read_header',
+           'ENCAPSULATION_LE']
 
 #: Encapsulation header of little-endian plain CDR (what this module writes).
 ENCAPSULATION_LE = b'\x00\x01\x00\x00'
@@ -39,7 +40,19 @@ _PADDING = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
 
 
 class CdrError(ValueError):
-    """The bytes are not the CDR serialization of the expected message; says where."""
+    """
+    The bytes are not the CDR serialization of a PointCloud2.
+
+    Attributes
+    ----------
+    code, detail : int
+        What is wrong (a :class:`~grasp_quality.core.codes.Code` of 400-499) and where.
+
+    """
+
+    def __init__(self, code: Code, detail: int = 0) -> None:
+        super().__init__(describe(code, detail))
+        self.code, self.detail = code, detail
 
 
 class CdrReader:
@@ -50,26 +63,22 @@ class CdrReader:
     ----------
     data : bytes-like
         The serialized message, encapsulation header first.
-    what : str
-        The message type, for error messages.
 
     Raises
     ------
     CdrError
-        The encapsulation header is missing or names another encoding.
+        The encapsulation header is missing or names another encoding (CLOUD_NOT_CDR).
 
     """
 
-    __slots__ = ('_data', '_size', '_order', '_position', '_u32', '_i32', '_what')
+    __slots__ = ('_data', '_size', '_order', '_position', '_u32', '_i32')
 
-    def __init__(self, data: bytes, what: str = 'message') -> None:
+    def __init__(self, data: bytes) -> None:
         self._data = data if isinstance(data, bytes) else bytes(data)
         self._size = len(self._data)
-        self._what = what
         order = _BYTE_ORDERS.get(self._data[:2])
         if order is None or self._size < 4:
-            raise CdrError(f'not a plain CDR {what}: encapsulation header '
-                           f'{self._data[:4].hex() or "missing"}')
+            raise CdrError(Code.CLOUD_NOT_CDR)
         self._order = order
         self._u32, self._i32 = _INTEGERS[order]
         self._position = 4
@@ -84,118 +93,99 @@ class CdrReader:
         """Where the next field starts reading: the byte after the last one read."""
         return self._position
 
-    def _truncated(self, start: int, size: int, what: str) -> None:
-        raise CdrError(f'truncated {self._what}: {what} needs {size} bytes at byte '
-                       f'{start}, only {self._size - start} left')
+    def _need(self, end: int) -> None:
+        """Raise CLOUD_TRUNCATED unless the message has bytes up to ``end``."""
+        if end > self._size:
+            raise CdrError(Code.CLOUD_TRUNCATED, self._size)
 
     # Alignment counts from the end of the 4-byte encapsulation header, so a position is
     # 4-aligned when it is a multiple of 4: (-position) & 3 bytes of padding.
 
-    def uint32(self, what: str = 'uint32') -> int:
+    def uint32(self) -> int:
         """Read an aligned uint32."""
         start = self._position + (-self._position & 3)
-        if start + 4 > self._size:
-            self._truncated(start, 4, what)
+        self._need(start + 4)
         self._position = start + 4
         return self._u32.unpack_from(self._data, start)[0]
 
-    def int32(self, what: str = 'int32') -> int:
+    def int32(self) -> int:
         """Read an aligned int32."""
         start = self._position + (-self._position & 3)
-        if start + 4 > self._size:
-            self._truncated(start, 4, what)
+        self._need(start + 4)
         self._position = start + 4
         return self._i32.unpack_from(self._data, start)[0]
 
-    def uint8(self, what: str = 'uint8') -> int:
+    def uint8(self) -> int:
         """Read one byte (uint8, byte, bool)."""
         start = self._position
-        if start >= self._size:
-            self._truncated(start, 1, what)
+        self._need(start + 1)
         self._position = start + 1
         return self._data[start]
 
-    def octets(self, what: str = 'sequence') -> memoryview:
+    def octets(self) -> memoryview:
         """Read a ``sequence<uint8>``: a view of its bytes, not a copy."""
-        return self.sequence_body(self.uint32(what + ' length'), what)
-
-    def sequence_body(self, size: int, what: str = 'sequence') -> memoryview:
-        """Read the ``size`` bytes of a ``sequence<uint8>`` whose length was read: a view."""
+        size = self.uint32()
         start = self._position
-        if start + size > self._size:
-            self._truncated(start, size, what)
+        self._need(start + size)
         self._position = start + size
         return memoryview(self._data)[start:start + size]
 
-    def string(self, what: str = 'string') -> str:
+    def string(self) -> str:
         """Read UTF-8 text, dropping its terminator."""
-        data, position = self._data, self._position + (-self._position & 3)
-        if position + 4 > self._size:
-            self._truncated(position, 4, what + ' length')
-        size = self._u32.unpack_from(data, position)[0]
-        start = position + 4
-        if start + size > self._size:
-            self._truncated(start, size, what)
-        self._position = start + size
-        if size == 0:  # some writers send an empty string as length 0
-            return ''
-        if data[start + size - 1] != 0 or data.find(b'\x00', start, start + size - 1) >= 0:
-            raise CdrError(f'{what} at byte {start} does not end with its NUL terminator '
-                           'or has a NUL inside')
-        try:
-            return data[start:start + size - 1].decode('utf-8')
-        except UnicodeDecodeError as error:
-            raise CdrError(f'{what} at byte {start} is not UTF-8: {error}') from None
+        data = self._data
+        length = self.uint32()
+        start = self._position
+        end = start + length
+        self._need(end)
+        self._position = end
+        return _text(data, start, end)
 
     def header(self) -> Tuple[Tuple[int, int], str]:
         """Read a ``std_msgs/Header``: ``((sec, nanosec), frame_id)``."""
-        sec = self.int32('header.stamp.sec')
-        nanosec = self.uint32('header.stamp.nanosec')
-        return (sec, nanosec), self.string('header.frame_id')
+        sec = self.int32()
+        nanosec = self.uint32()
+        return (sec, nanosec), self.string()
 
     def point_fields(self) -> Tuple['PointFieldLayout', ...]:
         """
         Read a ``sensor_msgs/PointField[]``: name, offset, datatype and count of each.
 
-        One loop over the bytes with the checks of :meth:`string` and :meth:`uint32`: a
-        contact cloud's seven fields are most of the reading of a one-grasp query.
+        One loop over the bytes with the checks of :meth:`string` and :meth:`uint32`: an
+        answer's 24 fields are most of the reading of a one-grasp answer.
         """
-        total = self.uint32('fields length')
+        total = self.uint32()
         data, size, position = self._data, self._size, self._position
         u32, tail = self._u32, _FIELD_TAILS[self._order]
         parsed = []
-        for index in range(total):
+        for _ in range(total):
             position += -position & 3
             if position + 4 > size:
-                self._position = position
-                self._truncated(position, 4, f'fields[{index}].name length')
-            length = u32.unpack_from(data, position)[0]
+                raise CdrError(Code.CLOUD_TRUNCATED, size)
             start = position + 4
-            position = start + length
-            if position > size:
-                self._truncated(start, length, f'fields[{index}].name')
-            if length == 0:
-                name = ''
-            elif data[position - 1] != 0 or data.find(b'\x00', start, position - 1) >= 0:
-                raise CdrError(f'fields[{index}].name at byte {start} does not end with its '
-                               'NUL terminator or has a NUL inside')
-            else:
-                try:
-                    name = data[start:position - 1].decode('utf-8')
-                except UnicodeDecodeError as error:
-                    raise CdrError(f'fields[{index}].name at byte {start} is not UTF-8: '
-                                   f'{error}') from None
+            position = start + u32.unpack_from(data, position)[0]
+            name = _text(data, start, position)
             position += -position & 3
             if position + tail.size > size:
-                self._position = position
-                self.uint32(f'fields[{index}].offset')
-                self.uint8(f'fields[{index}].datatype')
-                self.uint32(f'fields[{index}].count')
+                raise CdrError(Code.CLOUD_TRUNCATED, size)
             offset, datatype, count = tail.unpack_from(data, position)
             position += tail.size
             parsed.append(_point_field((name, offset, datatype, count)))
         self._position = position
         return tuple(parsed)
+
+
+def _text(data: bytes, start: int, end: int) -> str:
+    """Decode the string of ``data[start:end]``, its NUL last (an empty one may have none)."""
+    if end > len(data):
+        raise CdrError(Code.CLOUD_TRUNCATED, len(data))
+    if end == start:  # some writers send an empty string as length 0
+        return ''
+    if data[end - 1] != 0 or data.find(b'\x00', start, end - 1) >= 0:
+        raise CdrError(Code.CLOUD_BAD_STRING, start)
+    try:
+        return data[start:end - 1].decode('utf-8')
+    except UnicodeDecodeError:
+        raise CdrError(Code.CLOUD_BAD_STRING, start) from None
 
 
 class PointFieldLayout(NamedTuple):
@@ -249,20 +239,21 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
     Raises
     ------
     CdrError
-        The bytes end early, a string is not UTF-8, or the encapsulation is not plain CDR.
+        The bytes end early, a string is not NUL-terminated UTF-8, or the encapsulation is
+        not plain CDR.
 
     """
-    reader = CdrReader(data, 'PointCloud2')
+    reader = CdrReader(data)
     stamp, frame_id = reader.header()
-    height = reader.uint32('height')
-    width = reader.uint32('width')
+    height = reader.uint32()
+    width = reader.uint32()
     fields = reader.point_fields()
-    is_bigendian = bool(reader.uint8('is_bigendian'))
-    point_step = reader.uint32('point_step')
-    row_step = reader.uint32('row_step')
-    payload = reader.octets('data')
+    is_bigendian = bool(reader.uint8())
+    point_step = reader.uint32()
+    row_step = reader.uint32()
+    payload = reader.octets()
     data_offset = reader.position - len(payload)
-    is_dense = bool(reader.uint8('is_dense'))
+    is_dense = bool(reader.uint8())
     return PointCloud2Layout(stamp, frame_id, height, width, fields, is_bigendian,
                              point_step, row_step, payload, is_dense, data_offset)
 
@@ -279,8 +270,22 @@ def _padded(text: str) -> bytes:
     return encoded + _PADDING[len(encoded) & 3]
 
 
-def _encode_fields(fields: Sequence[Tuple[str, int, int, int]]) -> bytes:
-    """Encode the ``fields`` sequence starting 4-aligned; it also ends 4-aligned."""
+def encode_fields(fields: Sequence[Tuple[str, int, int, int]]) -> bytes:
+    """
+    Encode a ``sensor_msgs/PointField[]`` for :func:`write_point_cloud2`.
+
+    Parameters
+    ----------
+    fields : sequence of (name, offset, datatype, count)
+        The PointFields.
+
+    Returns
+    -------
+    bytes
+        The sequence as it sits in a message (it starts and ends 4-aligned there), so that
+        a writer of one layout encodes it once.
+
+    """
     # Each PointField is name (padded to 4), offset, datatype, 3 bytes of padding, count.
     return _U32.pack(len(fields)) + b''.join(
         _padded(name) + _FIELD_TAIL.pack(offset, datatype, count)
@@ -288,8 +293,8 @@ def _encode_fields(fields: Sequence[Tuple[str, int, int, int]]) -> bytes:
 
 
 def write_point_cloud2(stamp: Tuple[int, int], frame_id: str, height: int, width: int,
-                       fields: Sequence[Tuple[str, int, int, int]], is_bigendian: bool,
-                       point_step: int, row_step: int, data: bytes, is_dense: bool) -> bytes:
+                       fields: bytes, is_bigendian: bool, point_step: int, row_step: int,
+                       data: bytes, is_dense: bool) -> bytes:
     """
     Serialize a ``sensor_msgs/msg/PointCloud2`` (little-endian CDR).
 
@@ -301,8 +306,8 @@ def write_point_cloud2(stamp: Tuple[int, int], frame_id: str, height: int, width
         ``header.frame_id``.
     height, width : int
         The cloud's shape.
-    fields : sequence of (name, offset, datatype, count)
-        The PointFields.
+    fields : bytes
+        The PointFields, as :func:`encode_fields` wrote them.
     is_bigendian : bool
         Byte order of ``data`` (not of the CDR, which is little endian).
     point_step, row_step : int
@@ -320,7 +325,7 @@ def write_point_cloud2(stamp: Tuple[int, int], frame_id: str, height: int, width
 
     """
     return b''.join((ENCAPSULATION_LE, _STAMP.pack(*stamp), _padded(frame_id),
-                     _SHAPE.pack(height, width), _encode_fields(fields),
+                     _SHAPE.pack(height, width), fields,
                      b'\x01\x00\x00\x00' if is_bigendian else b'\x00\x00\x00\x00',
                      _STEPS.pack(point_step, row_step, len(data)), data,
                      b'\x01' if is_dense else b'\x00'))
@@ -343,8 +348,8 @@ def read_header(data: bytes) -> Optional[Tuple[int, int, str]]:
     Parameters
     ----------
     data : bytes-like
-        The CDR bytes of a ``PointCloud2``, a ``DiagnosticArray`` or any message whose first
-        field is a ``std_msgs/Header``.
+        The CDR bytes of a ``PointCloud2``, or of any message whose first field is a
+        ``std_msgs/Header``.
 
     Returns
     -------

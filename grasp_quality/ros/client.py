@@ -9,8 +9,9 @@ Planner-side client of the grasp_quality node: publish a query, wait for its res
         success, answer = client.trigger()                  # the ~/evaluate service
 
 A query is a ``sensor_msgs/PointCloud2`` published on ``<namespace>/contacts`` with a header
-stamp unique in this process; the answer is the ``diagnostic_msgs/DiagnosticArray`` on
-``<namespace>/result`` whose header has that stamp and frame id.  Waiting spins the client's
+stamp unique in this process; the answer is the result cloud (a PointCloud2,
+:mod:`grasp_quality.ros.result_cloud`) on ``<namespace>/result`` whose header has that stamp
+and frame id, read with numpy into the core's results.  Waiting spins the client's
 executor (the callback only hands the message over), so the node and the client may share
 one executor, e.g. in a test.  Do not call the client from a callback of its own executor,
 nor from two threads at once.
@@ -21,25 +22,25 @@ node's ``normal_direction`` parameter (outward by default).
 
 Errors: :class:`NodeNotFoundError` (no node matched the topics in time) and
 :class:`ResultTimeoutError` (no result in time) are :class:`ClientTimeoutError`, a
-``TimeoutError``; a cloud the node could not parse raises :class:`QueryError`, a
-``ValueError`` carrying the node's message.
+``TimeoutError``; a query the node refused as a whole (a cloud it could not use, a limit)
+raises :class:`QueryError`, a ``ValueError`` carrying the refusal's code, detail and text.
 
 Trust: any process on the ROS domain may publish on the result topic.  Without a key the
 client refuses to answer (:class:`ForeignPublisherError`, naming them) while the result
 topic has a publisher other than the node it addresses, and works again by itself once
 they are gone.  With ``key_file`` (the file the node's ``auth_key_file`` parameter names)
-it accepts only answers whose HMAC-SHA256 matches (:func:`~.answer_auth.verify_result`),
+it accepts only answers whose HMAC-SHA256 matches (:func:`~.answer_auth.verify_answer`),
 whoever else publishes; answers that fail are dropped, and a call that got only those
 raises :class:`~.answer_auth.AnswerAuthenticationError`.
 """
 
+import dataclasses
 import itertools
 import json
 import time
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 import uuid
 
-from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rcl_interfaces.srv import GetParameters
 import rclpy
@@ -55,15 +56,16 @@ from std_srvs.srv import Trigger
 
 from .answer_auth import AnswerAuthenticationError, read_key_file
 from .answer_exchange import AnswerExchange, POLL_S
-from .cdr import write_point_cloud2
+from .cdr import encode_fields, write_point_cloud2
 from .client_errors import (ClientTimeoutError, ForeignPublisherError, NodeNotFoundError,
-                            ResponseError, ResultTimeoutError)
-from .contact_cloud import contacts_to_cdr, grasps_to_cdr
-from .result_message import cdr_to_batch, cdr_to_result, cdr_to_statuses, results_to_cdr
-from .result_reader import GraspMismatchError
-from .result_status import GraspStatus, QueryError
+                            QueryError, ResponseError, ResultTimeoutError)
+from .contact_cloud import cdr_to_contacts, contacts_to_cdr, grasps_to_cdr
+from .result_cloud import AnswerFormatError, cdr_to_answer
 from .spinning import spin_until_done
+from ..core.codes import describe
 from ..core.results import BatchResult, GraspResult
+from ..service.answer import is_refused_query, new_rows, row_result, rows_batch
+from ..service.grouping import group_contacts
 
 __all__ = ['GraspQualityClient', 'ClientTimeoutError', 'NodeNotFoundError',
            'ResultTimeoutError', 'QueryError', 'ResponseError', 'ForeignPublisherError',
@@ -252,9 +254,9 @@ class GraspQualityClient:
         return self._exchange.exchange(query, stamp, frame_id, self._timeout(timeout))
 
     def send_cloud(self, msg: PointCloud2, timeout: Optional[float] = None,
-                   restamp: bool = True, raw: bool = False) -> Union[DiagnosticArray, bytes]:
+                   restamp: bool = True, raw: bool = False) -> Union[PointCloud2, bytes]:
         """
-        Publish a contacts cloud and return the node's result message, unparsed.
+        Publish a contacts cloud and return the node's result cloud, unread.
 
         Parameters
         ----------
@@ -270,8 +272,8 @@ class GraspQualityClient:
 
         Returns
         -------
-        diagnostic_msgs.msg.DiagnosticArray or bytes
-            The result whose header stamp and frame id are the query's.
+        sensor_msgs.msg.PointCloud2 or bytes
+            The result cloud whose header stamp and frame id are the query's.
 
         Raises
         ------
@@ -287,37 +289,25 @@ class GraspQualityClient:
             stamp = self._new_stamp()
             query = write_point_cloud2(
                 stamp, str(msg.header.frame_id), int(msg.height), int(msg.width),
-                [(f.name, int(f.offset), int(f.datatype), int(f.count)) for f in msg.fields],
+                encode_fields([(f.name, int(f.offset), int(f.datatype), int(f.count))
+                               for f in msg.fields]),
                 bool(msg.is_bigendian), int(msg.point_step), int(msg.row_step),
                 bytes(msg.data), bool(msg.is_dense))
         data = self._answer(query, stamp, str(msg.header.frame_id), timeout)
-        return data if raw else deserialize_message(data, DiagnosticArray)
+        return data if raw else deserialize_message(data, PointCloud2)
 
     @staticmethod
-    def _read(read: Callable[[bytes], Any], data: bytes) -> Any:
-        """Read an answer with ``read``: a QueryError as it is, any other a ResponseError."""
+    def _rows(data: bytes) -> np.ndarray:
+        """Read an answer's rows; a refused query raises QueryError."""
         try:
-            return read(data)
-        except QueryError:
-            raise
-        except GraspMismatchError as error:
-            raise ResponseError(str(error)) from None
-        except ValueError as error:
+            stamp, _, rows = cdr_to_answer(data)
+        except AnswerFormatError as error:
             raise ResponseError(f'the node sent a result that cannot be read: {error}') \
-                from error
-
-    @staticmethod
-    def _statuses(data: bytes) -> List[GraspStatus]:
-        """Read a result's bytes; a query-level error raises QueryError."""
-        try:
-            stamp, _, statuses = cdr_to_statuses(data)
-        except ValueError as error:
-            raise ResponseError(f'the node sent a result that cannot be read: {error}') from error
-        for status in statuses:
-            if status.is_query_error:
-                error = status.values.get('error') or status.message
-                raise QueryError(str(error), status, stamp)
-        return statuses
+                from None
+        if is_refused_query(rows):
+            code, detail = int(rows['code'][0]), int(rows['detail'][0])
+            raise QueryError(describe(code, detail), code, detail, stamp)
+        return rows
 
     def evaluate_cloud(self, msg: PointCloud2, timeout: Optional[float] = None,
                        restamp: bool = True) -> List[Tuple[int, GraspResult]]:
@@ -337,20 +327,21 @@ class GraspQualityClient:
         -------
         list of (int, GraspResult)
             One entry per grasp, in the node's order (increasing grasp id).  The results
-            carry what the node sends: the primary method's verdict and value, the values
-            ``q_p3, q_p4, margin, epsilon`` it computed (``z_star`` is not sent), the reason
-            of a verdict that is not force closure, friction, cone edges and timing.
+            carry what the answer carries (:func:`~grasp_quality.service.answer.row_result`):
+            the primary method's verdict, value, code and reason, the values ``q_p3, q_p4,
+            margin, epsilon`` it computed, the planner measures, friction, cone edges and
+            timing.
 
         Raises
         ------
         QueryError
-            The node could not use the cloud at all; the message says why.
+            The node refused the query as a whole; the error says why.
         ClientTimeoutError
             See :meth:`send_cloud`.
 
         """
-        data = self.send_cloud(msg, timeout=timeout, restamp=restamp, raw=True)
-        return [(int(s.grasp_id), s.result) for s in self._statuses(data)]
+        rows = self._rows(self.send_cloud(msg, timeout=timeout, restamp=restamp, raw=True))
+        return [(int(row['grasp_id']), row_result(row)) for row in rows]
 
     def evaluate(self, points: Any, normals: Any, friction: Any = None, grasp_ids: Any = None,
                  frame_id: str = 'object', timeout: Optional[float] = None) -> GraspResult:
@@ -377,15 +368,16 @@ class GraspQualityClient:
         Returns
         -------
         GraspResult
-            The node's result (see :meth:`evaluate_cloud` for what it carries).  Invalid
-            values (NaN, a zero normal, negative friction) give a result with ``error`` set.
+            The node's result (see :meth:`evaluate_cloud` for what it carries; per-contact
+            friction as sent).  Invalid values (NaN, a zero normal, negative friction) give a
+            result with ``error`` set.
 
         Raises
         ------
         ValueError
             Bad shapes, or ``grasp_ids`` naming more than one grasp.
         QueryError
-            The node could not use the cloud (e.g. no contacts, too many points).
+            The node refused the query (e.g. too many points).
         ClientTimeoutError
             See :meth:`send_cloud`.
 
@@ -403,7 +395,14 @@ class GraspQualityClient:
         stamp = self._new_stamp()
         query = contacts_to_cdr(pts, normals, grasp_ids=ids, friction=friction,
                                 frame_id=frame_id, stamp=stamp, dtype=self.dtype)
-        return self._read(cdr_to_result, self._answer(query, stamp, str(frame_id), timeout))[2]
+        rows = self._rows(self._answer(query, stamp, str(frame_id), timeout))
+        if len(rows) != 1:
+            raise ResponseError(f'the node answered a query of one grasp with {len(rows)} '
+                                'grasps')
+        result = row_result(rows)
+        if result.valid and result.friction != result.friction:   # contacts differ
+            result = _with_friction(result, friction)
+        return result
 
     def evaluate_batch(self, points: Any, normals: Any, friction: Any = None,
                        grasp_ids: Any = None, frame_id: str = 'object',
@@ -431,16 +430,16 @@ class GraspQualityClient:
         -------
         BatchResult
             One result per grasp, in the order given (not the node's increasing-id order),
-            built column-wise from the answer's bytes (see
-            :func:`~grasp_quality.ros.result_reader.cdr_to_batch` for what it carries);
-            empty for B = 0 (nothing is sent).
+            read column-wise from the answer's rows
+            (:func:`~grasp_quality.service.answer.rows_batch`; per-contact friction as
+            sent); empty for B = 0 (nothing is sent).
 
         Raises
         ------
         ValueError
             Bad shapes, repeated ids or a grasp without contacts.
         QueryError
-            The node could not use the cloud (e.g. too many points).
+            The node refused the query (e.g. too many points).
         ResponseError
             The node's answer lacks a grasp or has one that was not sent.
         ClientTimeoutError
@@ -454,8 +453,8 @@ class GraspQualityClient:
         else:
             count = len(points)
             sizes = [np.shape(p)[0] if np.ndim(p) == 2 else -1 for p in points]
-        if count == 0:         # the reader's empty batch, from an empty answer
-            return cdr_to_batch(results_to_cdr([], [], (0, 0), str(frame_id)))[3]
+        if count == 0:
+            return rows_batch(new_rows(0))
         if 0 in sizes:
             raise ValueError(f'grasp {sizes.index(0)} has no contacts (a PointCloud2 cannot '
                              'carry an empty grasp)')
@@ -470,8 +469,24 @@ class GraspQualityClient:
         stamp = self._new_stamp()
         query = grasps_to_cdr(points, normals, friction=friction, grasp_ids=ids,
                               frame_id=frame_id, stamp=stamp, dtype=self.dtype)
-        data = self._answer(query, stamp, str(frame_id), timeout)
-        return self._read(lambda answer: cdr_to_batch(answer, ids), data)[3]
+        rows = self._rows(self._answer(query, stamp, str(frame_id), timeout))
+        answered = rows['grasp_id'].astype(np.int64)
+        order = np.argsort(ids, kind='stable')
+        if answered.size != ids.size or not np.array_equal(answered, ids[order]):
+            missing = np.setdiff1d(ids, answered)[:5].tolist()
+            extra = np.setdiff1d(answered, ids)[:5].tolist()
+            raise ResponseError(f'the answer does not hold the grasps sent: missing '
+                                f'{missing}, not sent {extra} ({answered.size} grasps '
+                                f'answered, {ids.size} sent)')
+        positions = np.empty(ids.size, dtype=np.int64)
+        positions[order] = np.arange(ids.size)
+        batch = rows_batch(rows[positions])
+        differ = np.flatnonzero(batch.valid & np.isnan(rows['friction'][positions]))
+        if differ.size:                   # contacts of different friction: as sent
+            grouped = group_contacts(cdr_to_contacts(query, max_points=None))
+            for index in differ.tolist():
+                batch.friction[index] = tuple(grouped.friction[positions[index]].tolist())
+        return batch
 
     # Services --------------------------------------------------------------------------
 
@@ -562,3 +577,9 @@ class GraspQualityClient:
                               f'{self.namespace}/get_parameters')
         values = [parameter_value_to_python(v) for v in response.values]
         return dict(itertools.zip_longest(names, values[:len(names)]))
+
+
+def _with_friction(result: GraspResult, friction: Any) -> GraspResult:
+    """Return the result with the per-contact friction sent (the answer's is NaN)."""
+    values = np.broadcast_to(np.asarray(friction, dtype=np.float64), (result.n_contacts,))
+    return dataclasses.replace(result, friction=tuple(values.tolist()))

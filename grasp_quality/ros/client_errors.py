@@ -1,18 +1,39 @@
 """
 Errors of a :class:`~grasp_quality.ros.client.GraspQualityClient` call.
 
-Besides :class:`~.result_status.QueryError` (the node could not use the query):
-
-:class:`NodeNotFoundError` (no node matched the topics in time) and
-:class:`ResultTimeoutError` (no result in time) are :class:`ClientTimeoutError`, a
-``TimeoutError``; :class:`ResponseError` is an answer that does not fit its query;
-:class:`ForeignPublisherError` another publisher on the result topic (without a key).
+:class:`QueryError` (the node refused the query as a whole); :class:`NodeNotFoundError` (no
+node matched the topics in time) and :class:`ResultTimeoutError` (no result in time) are
+:class:`ClientTimeoutError`, a ``TimeoutError``; :class:`ResponseError` is an answer that
+does not fit its query; :class:`ForeignPublisherError` another publisher on the result topic
+(without a key).
 """
 
-from typing import List
+from typing import List, Tuple
 
 __all__ = ['ClientTimeoutError', 'NodeNotFoundError', 'ResultTimeoutError', 'ResponseError',
-           'ForeignPublisherError']
+           'ForeignPublisherError', 'QueryError']
+
+
+class QueryError(ValueError):
+    """
+    Raised when the node refused a query as a whole (a cloud it could not use, a limit).
+
+    The message is the text of the refusal's code.
+
+    Attributes
+    ----------
+    code, detail : int
+        The refusal (a :class:`~grasp_quality.core.codes.Code`) and its detail.
+    stamp : tuple of int
+        ``(sec, nanosec)`` of the query.
+
+    """
+
+    def __init__(self, message: str, code: int, detail: int, stamp: Tuple[int, int]) -> None:
+        super().__init__(message)
+        self.code = code
+        self.detail = detail
+        self.stamp = stamp
 
 
 class ClientTimeoutError(TimeoutError):

@@ -13,7 +13,7 @@ import numpy as np
 from sensor_msgs.msg import PointField
 
 __all__ = ['DEFAULT_MAX_POINTS', 'REQUIRED_FIELDS', 'OPTIONAL_FIELDS', 'DATATYPE_NAMES',
-           'DATATYPE_CODES', 'DATATYPE_SIZES', 'FLOAT_TYPES', 'INT_TYPES']
+           'DATATYPE_CODES', 'DATATYPE_SIZES', 'FLOAT_TYPES', 'INT_TYPES', 'SIGNED_TYPES']
 
 #: Default cap on ``height * width`` (the node's ``max_points_per_message``).
 DEFAULT_MAX_POINTS = 1_000_000
@@ -44,3 +44,5 @@ DATATYPE_SIZES: Mapping[int, int] = {
 FLOAT_TYPES = frozenset((PointField.FLOAT32, PointField.FLOAT64))
 INT_TYPES = frozenset((PointField.INT8, PointField.UINT8, PointField.INT16,
                        PointField.UINT16, PointField.INT32, PointField.UINT32))
+#: The signed ones among them (a query with such ids is answered with INT32 ids).
+SIGNED_TYPES = frozenset((PointField.INT8, PointField.INT16, PointField.INT32))

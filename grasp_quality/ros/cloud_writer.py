@@ -2,23 +2,22 @@
 The contact cloud writer: arrays to a ``sensor_msgs/msg/PointCloud2``'s CDR bytes.
 
 One writer, :func:`contacts_to_cdr` (the contacts of one cloud); :func:`grasps_to_cdr`
-packs many grasps into one cloud through it, and :func:`contacts_to_cloud` /
-:func:`grasps_to_cloud` give the message object (``deserialize_message`` of the bytes).
-The points are packed with numpy, one structured array; the reader is
+packs many grasps into one cloud through it.  The points are packed with numpy, one
+structured array; an rclpy publisher takes the bytes as they are (``deserialize_message``
+gives the message object).  The reader is
 :func:`~grasp_quality.ros.contact_cloud.cdr_to_contacts`.
 """
 
-from typing import Any, NamedTuple, Sequence, Tuple
+from typing import Any, NamedTuple, Tuple
 
 import numpy as np
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import PointCloud2, PointField
+from sensor_msgs.msg import PointField
 
-from .cdr import write_point_cloud2
+from .cdr import encode_fields, write_point_cloud2
 from .cloud_layout import DATATYPE_SIZES, REQUIRED_FIELDS
 from .header import stamp_to_tuple, StampLike
 
-__all__ = ['contacts_to_cdr', 'contacts_to_cloud', 'grasps_to_cdr', 'grasps_to_cloud']
+__all__ = ['contacts_to_cdr', 'grasps_to_cdr']
 
 
 def _float_code(dtype: Any) -> Tuple[str, int]:
@@ -33,21 +32,21 @@ def _float_code(dtype: Any) -> Tuple[str, int]:
 class _PackedContacts(NamedTuple):
     """The point data of a one-row contact cloud and its layout."""
 
-    fields: Sequence[Tuple[str, int, int, int]]     # (name, offset, datatype, count)
+    fields: bytes                       # encoded PointFields (cdr.encode_fields)
     point_step: int
     width: int
     data: bytes
     is_dense: bool
 
 
-def _block_fields(datatype: int, with_friction: bool) -> Tuple[Tuple[str, int, int, int], ...]:
+def _block_fields(datatype: int, with_friction: bool) -> bytes:
     """Return the fields of a cloud of one float type: x..normal_z, then friction."""
     names = REQUIRED_FIELDS + (('friction',) if with_friction else ())
     size = DATATYPE_SIZES[datatype]
-    return tuple((name, k * size, datatype, 1) for k, name in enumerate(names))
+    return encode_fields([(name, k * size, datatype, 1) for k, name in enumerate(names)])
 
 
-# The four layouts of a cloud without grasp ids: (datatype, with friction) -> fields.
+# The four layouts of a cloud without grasp ids: (datatype, with friction) -> their fields.
 _BLOCK_FIELDS = {(datatype, with_friction): _block_fields(datatype, with_friction)
                  for datatype in (PointField.FLOAT32, PointField.FLOAT64)
                  for with_friction in (False, True)}
@@ -98,11 +97,6 @@ def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: 
     return write_point_cloud2(
         _stamp_pair(stamp), str(frame_id), 1, packed.width, packed.fields, big_endian,
         packed.point_step, packed.point_step * packed.width, packed.data, packed.is_dense)
-
-
-def contacts_to_cloud(*args: Any, **kwargs: Any) -> PointCloud2:
-    """Write contacts as a PointCloud2 message: :func:`contacts_to_cdr`, deserialized."""
-    return deserialize_message(contacts_to_cdr(*args, **kwargs), PointCloud2)
 
 
 def _stamp_pair(stamp: StampLike) -> Tuple[int, int]:
@@ -179,7 +173,8 @@ def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dty
         array['friction'] = mu
 
     return _PackedContacts(
-        fields=[(name, packed.fields[name][1], t, 1) for name, t in zip(names, types)],
+        fields=encode_fields([(name, packed.fields[name][1], t, 1)
+                              for name, t in zip(names, types)]),
         point_step=packed.itemsize, width=n_points, data=array.tobytes(), is_dense=is_dense)
 
 
@@ -278,8 +273,3 @@ def grasps_to_cdr(points: Any, normals: Any, friction: Any = None, grasp_ids: An
                                  'grasps')
     return contacts_to_cdr(all_pts, all_nrm, grasp_ids=point_ids, friction=mu,
                            frame_id=frame_id, stamp=stamp, dtype=dtype, big_endian=big_endian)
-
-
-def grasps_to_cloud(*args: Any, **kwargs: Any) -> PointCloud2:
-    """Write many grasps as a PointCloud2 message: :func:`grasps_to_cdr`, deserialized."""
-    return deserialize_message(grasps_to_cdr(*args, **kwargs), PointCloud2)

@@ -1,74 +1,10 @@
-"""The node's health: counters of what it answered, and the /diagnostics status built from them."""
+"""The node's health: the /diagnostics status built from its counters."""
 
-import time
-from typing import Any, Mapping, Union
+from typing import Mapping, Union
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-import numpy as np
 
-from .outcome import QueryOutcome
-
-
-class Statistics:
-    """Counters behind the node's /diagnostics status."""
-
-    def __init__(self) -> None:
-        self.queries = 0
-        self.grasps = 0
-        self.invalid_inputs = 0
-        self.internal_errors = 0
-        self.interrupted = 0
-        self.eval_time_total_us = 0.0
-        self.eval_time_max_us = 0.0
-        self.busy_last_s = 0.0
-        self.busy_max_s = 0.0
-        self.callback_max_s = 0.0
-
-    def busy(self, seconds: float) -> None:
-        """Count how long one query kept the executor, all its steps together."""
-        self.busy_last_s = seconds
-        self.busy_max_s = max(self.busy_max_s, seconds)
-
-    def callback(self) -> '_CallbackTiming':
-        """Time one of the node's executor callbacks (``max_callback_s``): ``with`` it."""
-        return _CallbackTiming(self)
-
-    def add(self, outcome: QueryOutcome) -> None:
-        """Count one answered query."""
-        if outcome.error is not None:
-            self.invalid_inputs += 1
-            return
-        single = outcome.result
-        if single is not None:      # no batch columns for one grasp
-            self.grasps += 1
-            self.invalid_inputs += single.error is not None
-            self.eval_time_total_us += single.eval_time_us
-            self.eval_time_max_us = max(self.eval_time_max_us, single.eval_time_us)
-            return
-        results = outcome.results
-        self.grasps += len(results)
-        self.invalid_inputs += len(results) - int(np.count_nonzero(results.valid))
-        times = results.eval_time_us.tolist()  # Python sums: cheaper than numpy for one
-        if times:
-            self.eval_time_total_us += sum(times)
-            self.eval_time_max_us = max(self.eval_time_max_us, max(times))
-
-
-class _CallbackTiming:
-    """The time of one callback, into :attr:`Statistics.callback_max_s` when it ends."""
-
-    __slots__ = ('_statistics', '_started')
-
-    def __init__(self, statistics: Statistics) -> None:
-        self._statistics = statistics
-
-    def __enter__(self) -> None:
-        self._started = time.perf_counter()
-
-    def __exit__(self, *exc_info: Any) -> None:
-        statistics = self._statistics
-        statistics.callback_max_s = max(statistics.callback_max_s,
-                                        time.perf_counter() - self._started)
+from ..service.counters import Statistics
 
 
 def health_status(name: str, statistics: Statistics, recording: Mapping[str, Union[str, int]],

@@ -2,7 +2,7 @@
 
 from dataclasses import replace
 import math
-from typing import Any, List, Optional, Sequence, Tuple, Union
+from typing import List, Optional, Sequence, Tuple, Union
 
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
@@ -10,11 +10,13 @@ import numpy as np
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .grouping import GroupedContacts
 from .header import stamp_to_header
-from .result_message import GRASP_STATUS_PREFIX
+from .statuses import GRASP_PREFIX
 from ..core import wrenches
 from ..core.results import BatchResult, GraspResult
+from ..service.answer import row_result
+from ..service.grouping import GroupedContacts
+from ..service.outcome import QueryOutcome
 
 __all__ = ['grasp_colour', 'outcome_to_markers', 'results_to_marker_array']
 
@@ -223,19 +225,19 @@ def results_to_marker_array(grasps: GroupedContacts, results: ResultsLike,
         mu = _contact_friction(result, cloud_mu, points.shape[0], friction)
         m = int(result.cone_edges) if result.cone_edges > 0 else int(cone_edges)
         markers.extend(_grasp_markers(
-            header, f'{GRASP_STATUS_PREFIX}{int(grasps.ids[g])}', rgb, points,
+            header, f'{GRASP_PREFIX}{int(grasps.ids[g])}', rgb, points,
             np.asarray(grasps.normals[g], dtype=np.float64), mu, m, sign))
     return MarkerArray(markers=markers)
 
 
-def outcome_to_markers(outcome: Any, max_grasps: int) -> MarkerArray:
+def outcome_to_markers(outcome: QueryOutcome, max_grasps: int) -> MarkerArray:
     """
     Draw a query's outcome: its first ``max_grasps`` grasps, or clear the markers.
 
     Parameters
     ----------
-    outcome : grasp_quality.ros.outcome.QueryOutcome
-        The answered query (its grasps, results, settings and header).
+    outcome : QueryOutcome
+        The answered query (its grasps, rows, settings and header).
     max_grasps : int
         How many grasps to draw at most.
 
@@ -245,18 +247,19 @@ def outcome_to_markers(outcome: Any, max_grasps: int) -> MarkerArray:
         The grasps' markers, or one DELETEALL marker for a query that could not be used.
 
     """
-    if outcome.error is not None:
-        return MarkerArray(markers=[Marker(header=outcome.header, action=Marker.DELETEALL)])
+    header = stamp_to_header(outcome.frame_id, outcome.stamp)
+    if outcome.refusal is not None:
+        return MarkerArray(markers=[Marker(header=header, action=Marker.DELETEALL)])
     settings = outcome.settings
-    # Only the drawn grasps are handed over: a 250,000-grasp query's results taken one by
-    # one would take seconds.
-    grasps, results = outcome.grasps, outcome.results
+    # Only the drawn grasps are read from the rows: a 250,000-grasp query's results taken
+    # one by one would take seconds.
+    grasps = outcome.grasps
     drawn = min(max(max_grasps, 0), len(grasps))
     first = replace(grasps, ids=grasps.ids[:drawn], counts=grasps.counts[:drawn],
                     points=grasps.points[:drawn], normals=grasps.normals[:drawn],
                     friction=None if grasps.friction is None else grasps.friction[:drawn],
                     blocks=None)
     return results_to_marker_array(
-        first, [results[index] for index in range(drawn)], outcome.header,
+        first, [row_result(row) for row in outcome.rows[:drawn]], header,
         max_grasps=drawn, normal_direction=settings.normal_direction,
         friction=settings.friction, cone_edges=settings.cone_edges)

@@ -5,7 +5,10 @@ Interface (names relative to the node, ``/grasp_quality/...`` by default):
 
 * ``~/contacts`` (sensor_msgs/PointCloud2, subscribed): one query per message; fields
   ``x y z normal_x normal_y normal_z`` and optionally ``grasp_id`` and ``friction``.
-* ``~/result`` (diagnostic_msgs/DiagnosticArray): one per query, one status per grasp.
+* ``~/result`` (sensor_msgs/PointCloud2): one per query, one point per grasp whose fields
+  are the answer's numbers (:mod:`grasp_quality.ros.result_cloud`).
+* ``~/statuses`` (diagnostic_msgs/DiagnosticArray): the answer as text for people, built
+  only while something subscribes (:mod:`grasp_quality.ros.statuses`).
 * ``~/evaluate`` (std_srvs/Trigger): the verdict on the most recent query, as JSON.  Its
   service introspection is on (contents): rcl publishes each call's events on
   ``~/evaluate/_service_event`` with the client's GID, so ``ros2 service echo`` works.
@@ -14,17 +17,17 @@ Interface (names relative to the node, ``/grasp_quality/...`` by default):
   published at start-up and after every parameter change.
 * ``/diagnostics``: the node's health, once a second (recorder state included).
 
-Each query is evaluated within the query limits (:mod:`grasp_quality.ros.limits`); every
-query gets a result, whatever is wrong with it.  Queries are answered in the order they
-arrived: each is a job of a :class:`~grasp_quality.ros.query_queue.QueryQueue`, worked
-through in steps of about a quarter of a second of estimated work, so the executor serves
-service calls, /diagnostics, parameter requests and the other subscriptions between two
-steps of a large query, while later queries wait behind it (at most ``qos_depth`` in all;
-one more is answered at once with an ERROR ``node busy: ...``).  A small query is
-answered in the callback that received it.  A job is evaluated with the settings in force
-when its query arrived (the last ``~/parameters`` before it in a recording), whatever
-changes meanwhile.  Each result is serialised once (a large one on a thread of its own)
-and those bytes are published, and recorded; /diagnostics reports ``max_callback_s``, the
+Each query is evaluated within the query limits (:mod:`grasp_quality.service.limits`);
+every query gets exactly one result, whatever is wrong with it.  Queries are answered in
+the order they arrived: each is a job of a
+:class:`~grasp_quality.service.query_queue.QueryQueue`, worked through in steps of about a
+quarter of a second of estimated work, so the executor serves service calls, /diagnostics,
+parameter requests and the other subscriptions between two steps of a large query, while
+later queries wait behind it (at most ``qos_depth`` in all; one more is refused at once,
+code NODE_BUSY).  A small query is answered in the callback that received it.  A job is
+evaluated with the settings in force when its query arrived (the last ``~/parameters``
+before it in a recording), whatever changes meanwhile.  Each result is serialised once and
+those bytes are published, and recorded; /diagnostics reports ``max_callback_s``, the
 longest of the node's callbacks, and ``max_query_busy_s``, the longest executor time of
 one query, all its steps together.
 
@@ -39,68 +42,63 @@ QoS the node actually uses as ``offered_qos_profiles``:
   gives 0).
 * ``<ns>/result``: the bytes published; log and publish time = the time of publishing.
 * ``<ns>/parameters``: the bytes published on ``~/parameters`` (the full
-  :class:`~grasp_quality.ros.query.EvaluationSettings`, which :mod:`grasp_quality.replay`
-  re-evaluates with).
+  :class:`~grasp_quality.service.settings.EvaluationSettings`, which
+  :mod:`grasp_quality.replay` re-evaluates with).
 * ``<ns>/evaluate/_service_event`` (``std_srvs/srv/Trigger_Event``): the events rcl
   publishes, received by a raw subscription as ``ros2 bag record`` receives them.
 
 Times the node takes itself are system time in ns, made strictly increasing, so the
 order of results and parameter changes in the bag is the order they happened in.  The
 recorder never blocks a callback: when its queue is full it drops the message, counts it
-(``recorder_dropped`` in /diagnostics) and logs a throttled warning.  :func:`main` stops on
-SIGINT or SIGTERM between two steps, answers every query not yet evaluated with an ERROR
-starting :data:`~grasp_quality.ros.query.INTERRUPTED_PREFIX`, and closes the bag completely
-(summary, indexes, metadata.yaml) before it exits.
+(``recorder_dropped`` in /diagnostics) and logs a throttled warning.  :func:`~.node_main.main`
+stops on SIGINT or SIGTERM between two steps, refuses every query not yet evaluated with code
+INTERRUPTED, and closes the bag completely
+(summary, indexes, metadata.yaml) before it exits.  ``~/statuses`` and ``~/markers`` are
+not recorded: they are views of the result.
 """
 
 import json
 import os
-import signal
-import sys
-import threading
 import time
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Union
+from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.event_handler import PublisherEventCallbacks
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rclpy.service_introspection import ServiceIntrospectionState
-from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from .answer_auth import read_key_file, sign_result
-from .health import health_status, Statistics
+from .answer_auth import read_key_file
+from .health import health_status
 from .markers import outcome_to_markers
-from .outcome import QueryOutcome
 from .parameters import (parameter_to_json, ParameterError, PARAMETERS,
                          settings_from_parameters, validate_parameter)
-from .query import (answer_header, evaluate_query, outcome_to_cdr, outcome_to_json,
-                    STEP_WORK, warm_up_queries)
-from .query_queue import QueryQueue
+from .query_message import answer_header, read_query, warm_up_queries
+from .result_cloud import outcome_to_cdr
+from .statuses import outcome_to_statuses
 from ..bag import BackgroundRecorder, BagError, BagWriter
+from ..core.codes import Code
 from ..files.report import to_json
+from ..service.background import Background
+from ..service.counters import Statistics
+from ..service.evaluation import evaluate_query, STEP_WORK
+from ..service.outcome import QueryOutcome
+from ..service.query_queue import Answered, QueryQueue
 
 NODE_NAME = 'grasp_quality'
 #: Seconds between two warnings about dropped bag messages.
 DROP_WARNING_PERIOD_S = 5.0
 #: Seconds :meth:`GraspQualityNode.stop_recording` waits for the writer to drain and close.
 RECORDER_CLOSE_TIMEOUT_S = 30.0
-#: Longest wait (s) of :func:`main`'s executor: how soon a signal is acted upon when idle.
-SPIN_PERIOD_S = 0.1
-#: Spins after a stop signal that take what is already on its way (events of the last call).
-DRAIN_SPINS = 5
 #: Estimated work (limits units) of the ``~/evaluate`` JSON of one grasp (25,000: 0.9 s).
 JSON_WORK_PER_GRASP = 360.0
 #: The output publishers take no QoS event handlers: rclpy checks a node's handlers on every
@@ -152,12 +150,15 @@ class GraspQualityNode(Node):
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._result_publisher = self.create_publisher(DiagnosticArray, '~/result', qos, **QUIET)
+        self._result_publisher = self.create_publisher(PointCloud2, '~/result', qos, **QUIET)
+        self._statuses_publisher = self.create_publisher(DiagnosticArray, '~/statuses', qos,
+                                                         **QUIET)
+        self._max_status_grasps = int(self.get_parameter('max_status_grasps').value)
         # Queries wait here in arrival order and are worked through in steps, one step per
         # call of the guard's callback, other callbacks between them.
-        self._queries = QueryQueue(depth, self._answer_bytes, self._publish,
-                                   lambda: self._work_guard.trigger(), self._clock_ns,
-                                   self._on_answer_error)
+        self._queries = QueryQueue(depth)
+        # Threads writing a large query's ~/evaluate JSON, and the futures they complete.
+        self._writing: List[Tuple[Background, Future]] = []
         self._work_guard = self.create_guard_condition(self._work)
         self._marker_publisher = self.create_publisher(MarkerArray, '~/markers', qos, **QUIET)
         self._parameters_publisher = self.create_publisher(
@@ -213,8 +214,8 @@ class GraspQualityNode(Node):
                                       on_drop=self._on_recorder_drop)
         try:
             recorder.add_topic(self._contacts.topic_name, 'sensor_msgs/msg/PointCloud2', qos)
-            recorder.add_topic(self._result_publisher.topic_name,
-                               'diagnostic_msgs/msg/DiagnosticArray', qos)
+            recorder.add_topic(self._result_publisher.topic_name, 'sensor_msgs/msg/PointCloud2',
+                               qos)
             recorder.add_topic(self._parameters_publisher.topic_name, 'std_msgs/msg/String',
                                latched)
             recorder.add_topic(self._event_topic, 'std_srvs/srv/Trigger_Event',
@@ -324,7 +325,7 @@ class GraspQualityNode(Node):
         start = time.monotonic()
         # Through the query path itself, so that every kernel meets the arrays queries give.
         for query in warm_up_queries():
-            evaluate_query(query, self._settings)
+            outcome_to_cdr(evaluate_query(read_query(query, self._settings), self._settings))
         elapsed = time.monotonic() - start
         if elapsed > 1.0:
             self.get_logger().info(f'compiled the evaluation kernels in {elapsed:.1f} s '
@@ -382,53 +383,56 @@ class GraspQualityNode(Node):
             self._latest_query = data
             self._queue_query(data)
 
-    def _queue_query(self, data: bytes,
-                     on_answer: Optional[Callable[[QueryOutcome], None]] = None) -> None:
+    def _queue_query(self, data: bytes, future: Optional[Future] = None) -> None:
         """Queue a query with the settings in force now, or refuse it when the queue is full."""
-        if self._queries.add(data, self._settings, on_answer):
-            return
-        outcome = QueryOutcome.rejected(
-            answer_header(data, self._clock_ns), self._settings,
-            f'node busy: {len(self._queries)} queries already waiting or in progress, the '
-            f'most it holds (qos_depth = {self._queries.max_waiting})')
-        self._publish(outcome, self._answer_bytes(outcome), 0.0, on_answer)
+        settings = self._settings
+        if not self._queries.add(read_query(data, settings, self._clock_ns), settings, future):
+            stamp, frame_id = answer_header(data, self._clock_ns)
+            self._publish(Answered(QueryOutcome.refused(
+                stamp, frame_id, settings, Code.NODE_BUSY, self._queries.max_waiting),
+                future, 0.0))
+        elif len(self._queries) == 1:
+            self._step()
 
     def _work(self) -> None:
         with self._statistics.callback():
-            self._queries.work()
+            for task, future in [item for item in self._writing if item[0].finished]:
+                self._writing.remove((task, future))
+                future.set_result((task.result, task.error))
+            self._step()
 
-    def _answer_bytes(self, outcome: QueryOutcome) -> bytes:
-        """Write the ``~/result`` message of an outcome (signed when the node has a key)."""
-        data = outcome_to_cdr(outcome)
-        return data if self._key is None else sign_result(data, self._key)
+    def _step(self) -> None:
+        """Take the next step of the first query, publish what is done; come back if more."""
+        for answered in self._queries.work():
+            self._publish(answered)
+        if self._queries.pending:
+            self._work_guard.trigger()
 
-    def _on_answer_error(self, trace: str) -> None:
-        self._statistics.internal_errors += 1
-        self.get_logger().error(f'internal error writing an answer:\n{trace}')
-
-    def _publish(self, outcome: QueryOutcome, data: bytes, busy_s: float,
-                 on_answer: Optional[Callable[[QueryOutcome], None]] = None) -> None:
+    def _publish(self, answered: Answered) -> None:
         started = time.perf_counter()
+        outcome = answered.outcome
+        data = outcome_to_cdr(outcome, self._key)
         self._result_publisher.publish(data)       # the answer first; bookkeeping after
         if self._recorder is not None:
             now = self._now_ns()
             self._recorder.record(self._result_publisher.topic_name, data, now, now)
         self._latest = outcome
-        self._statistics.queries += 1
         self._statistics.add(outcome)
+        self._statistics.interrupted += answered.interrupted
         if self._publish_markers and self._marker_publisher.get_subscription_count() > 0:
             self._marker_publisher.publish(self._markers(outcome))
-        self._statistics.busy(busy_s + time.perf_counter() - started)
-        if on_answer is not None:
-            on_answer(outcome)
+        if self._statuses_publisher.get_subscription_count() > 0:
+            self._statuses_publisher.publish(
+                outcome_to_statuses(outcome, self._max_status_grasps))
+        self._statistics.busy(answered.busy_s + time.perf_counter() - started)
+        if answered.tag is not None:
+            answered.tag.set_result(outcome)
 
     def interrupt_queries(self) -> int:
         """
-        Answer every query waiting or in progress now, as :func:`main` does on a stop signal.
+        Answer every query waiting or in progress now, as :func:`~.node_main.main` does on a stop signal.
 
-        A query not evaluated yet is answered with an ERROR starting
-        :data:`~grasp_quality.ros.query.INTERRUPTED_PREFIX`; an answer being written is
-        published whole.
+        A query not evaluated yet is refused with code INTERRUPTED.
 
         Returns
         -------
@@ -436,9 +440,10 @@ class GraspQualityNode(Node):
             How many queries were answered as interrupted.
 
         """
-        interrupted = self._queries.interrupt()
-        self._statistics.interrupted += interrupted
-        return interrupted
+        answered = self._queries.interrupt()
+        for job in answered:
+            self._publish(job)
+        return sum(job.interrupted for job in answered)
 
     def _markers(self, outcome: QueryOutcome) -> MarkerArray:
         return outcome_to_markers(outcome, int(self.get_parameter('max_marker_grasps').value))
@@ -450,7 +455,8 @@ class GraspQualityNode(Node):
             if outcome is None:
                 response.success = False
                 response.message = to_json({
-                    'stamp': None, 'frame_id': None, 'sequence': self._sequence,
+                    'stamp': None, 'frame_id': None, 'sequence': self._sequence, 'code': 0,
+                    'detail': 0,
                     'error': f'no contacts query received yet on {self._contacts.topic_name}',
                     'parameters': self._settings.as_dict(), 'results': []})
                 return response
@@ -458,24 +464,24 @@ class GraspQualityNode(Node):
             if outcome.settings != self._settings and self._latest_query is not None:
                 # Queued behind the queries already waiting; answered on ~/result too.
                 reevaluated = self._future()
-                self._queue_query(self._latest_query, reevaluated.set_result)
+                self._queue_query(self._latest_query, reevaluated)
         if reevaluated is not None:
             outcome = await reevaluated
         sequence = self._sequence
         with self._statistics.callback():
-            grasps = outcome.results if outcome.results is not None else ()
-            if JSON_WORK_PER_GRASP * len(grasps) > STEP_WORK:
-                # A large query's JSON takes seconds: written on the answer thread.
+            if JSON_WORK_PER_GRASP * len(outcome.rows) > STEP_WORK:
+                # A large query's JSON takes seconds: written on a thread of its own.
                 written = self._future()
-                self._queries.background(lambda: outcome_to_json(outcome, sequence),
-                                         lambda text, error: written.set_result((text, error)))
+                self._writing.append((Background(lambda: outcome.to_json(sequence),
+                                                 self._work_guard.trigger), written))
             else:
                 written = None
-                message = outcome_to_json(outcome, sequence)
+                message = outcome.to_json(sequence)
         if written is not None:
             message, error = await written
             if error is not None:
-                self._on_answer_error(error)
+                self._statistics.internal_errors += 1
+                self.get_logger().error(f'internal error writing an answer:\n{error}')
                 message = to_json({'error': 'internal error: the answer could not be written'})
         response.success = outcome.all_force_closure
         response.message = message
@@ -501,105 +507,3 @@ class GraspQualityNode(Node):
                                    len(self._queries))
             self._health_publisher.publish(DiagnosticArray(
                 header=Header(stamp=self.get_clock().now().to_msg()), status=[status]))
-
-
-class _StopRequest:
-    """
-    SIGINT / SIGTERM handler that asks :func:`main`'s loop to stop.
-
-    The loop stops after the callback running (a step of a query at most); a
-    second SIGINT before the loop stopped raises KeyboardInterrupt, as Python's default
-    handler would; once the node is closing (the bag being finished), further signals are
-    ignored.
-    """
-
-    def __init__(self) -> None:
-        self.signal: Optional[int] = None
-        self.closing = False
-        self._previous: Dict[int, Any] = {}
-
-    def __call__(self, signum: int, frame: Any) -> None:
-        if self.closing:
-            return
-        if self.signal is not None and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.signal = signum
-
-    def install(self) -> None:
-        if threading.current_thread() is not threading.main_thread():
-            return  # signals can only be handled on the main thread
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            self._previous[signum] = signal.signal(signum, self)
-
-    def restore(self) -> None:
-        for signum, handler in self._previous.items():
-            signal.signal(signum, handler)
-        self._previous.clear()
-
-
-def main(args: Optional[Sequence[str]] = None) -> int:
-    """
-    Run the node until SIGINT or SIGTERM.
-
-    rclpy's own signal handlers are not installed: they shut the context down at once,
-    possibly in the middle of a callback.  Instead SIGINT and SIGTERM set a flag that the
-    spin loop checks between callbacks (at least every :data:`SPIN_PERIOD_S`), so a query
-    being evaluated stops between two steps; the queries not yet evaluated are answered
-    with an ERROR starting :data:`~grasp_quality.ros.query.INTERRUPTED_PREFIX`
-    (:meth:`GraspQualityNode.interrupt_queries`); then the node is destroyed, which closes
-    the bag (summary, indexes, metadata.yaml), and the process exits with status 0.  A
-    second SIGINT interrupts a callback that is still running; signals that arrive while
-    the bag is being closed are ignored.
-
-    Parameters
-    ----------
-    args : sequence of str, optional
-        Command line, program name first (``sys.argv`` by default); ``--ros-args`` and
-        what follows it (``-p name:=value``, ``--params-file FILE``) are ROS's.
-
-    Returns
-    -------
-    int
-        0 on a clean shutdown, 1 if the bag could not be closed cleanly, 2 if a start-up
-        parameter was refused.
-
-    """
-    stop = _StopRequest()
-    stop.install()
-    node = None
-    status = 0
-    try:
-        rclpy.init(args=list(args) if args is not None else sys.argv,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        node = GraspQualityNode()
-        executor = SingleThreadedExecutor(context=node.context)
-        executor.add_node(node)
-        try:
-            while stop.signal is None and node.context.ok():
-                executor.spin_once(timeout_sec=SPIN_PERIOD_S)
-            if stop.signal is not None:
-                node.interrupt_queries()
-            # Service events of the last calls may still be on their way to the recorder.
-            for _ in range(DRAIN_SPINS):
-                if node.context.ok():
-                    executor.spin_once(timeout_sec=SPIN_PERIOD_S / DRAIN_SPINS)
-        finally:
-            executor.shutdown(timeout_sec=1.0)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ParameterError, InvalidParameterValueException) as error:
-        print(f'{NODE_NAME}: refusing to start: {error}', file=sys.stderr)
-        status = 2
-    finally:
-        stop.closing = True
-        if node is not None:
-            if not node.stop_recording():
-                status = 1
-            node.destroy_node()
-        rclpy.try_shutdown()
-        stop.restore()
-    return status
-
-
-if __name__ == '__main__':
-    sys.exit(main())

@@ -25,13 +25,13 @@ def node_command() -> List[str]:
     -------
     list of str
         The console script (``make install`` puts it in ``.venv/bin``), or ``python -m
-        grasp_quality.ros.node`` when it is not installed.
+        grasp_quality.ros.node_main`` when it is not installed.
 
     """
     script = Path(sys.executable).parent / 'grasp_quality_node'
     if script.exists():
         return [str(script)]
-    return [sys.executable, '-m', 'grasp_quality.ros.node']
+    return [sys.executable, '-m', 'grasp_quality.ros.node_main']
 
 
 def stop_process(process: 'subprocess.Popen', timeout: float = STOP_TIMEOUT_S) -> int:

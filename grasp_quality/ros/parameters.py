@@ -16,11 +16,11 @@ from typing import Any, Mapping, Optional, Tuple
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.parameter import Parameter
 
-from .limits import QueryLimits
-from .outcome import EvaluationSettings
 from ..bag import DEFAULT_MAX_QUEUE
 from ..core import METHODS
 from ..core.contacts import NORMAL_DIRECTIONS
+from ..service.limits import QueryLimits
+from ..service.settings import EvaluationSettings
 
 #: Values of the ``record_compression`` parameter.
 RECORD_COMPRESSIONS = ('none', 'zstd', 'lz4')
@@ -79,23 +79,24 @@ PARAMETERS = {
         'torque_origin): task_force is the least total normal force that balances it; '
         'empty = off', dynamic_typing=True)),
     'max_points_per_message': (_LIMITS.max_points, _descriptor(
-        'Most contacts in one message; a larger query gets one ERROR status',
+        'Most contacts in one message; a larger query is refused (code TOO_MANY_POINTS)',
         read_only=True, integer=(1, 100_000_000))),
     'max_contacts_per_grasp': (_LIMITS.max_contacts, _descriptor(
-        'Most contacts of one grasp; a larger grasp gets an ERROR status',
+        'Most contacts of one grasp; a larger grasp is refused (code TOO_MANY_CONTACTS)',
         read_only=True, integer=(1, 1_000_000))),
     'max_lp_columns': (_LIMITS.max_lp_columns, _descriptor(
         'Most contacts x cone_edges of one grasp (the columns of its linear programs, any '
-        'method); a larger grasp gets an ERROR status', read_only=True,
+        'method); a larger grasp is refused (code TOO_MANY_LP_COLUMNS)', read_only=True,
         integer=(3, 100_000_000))),
     'max_hull_points': (_LIMITS.max_hull_points, _descriptor(
         'Most contacts x cone_edges of one grasp evaluated with epsilon (the points of its '
-        '6-D convex hull); a larger grasp gets an ERROR status', read_only=True,
+        '6-D convex hull); a larger grasp is refused (code TOO_MANY_HULL_POINTS)',
+        read_only=True,
         integer=(3, 100_000_000))),
     'max_query_work': (_LIMITS.max_work, _descriptor(
         'Largest estimated work of one query (wrenches x method weight, about 0.1 us each); '
-        'a costlier query gets one ERROR status', read_only=True,
-        integer=(1, 2 ** 62))),
+        'a costlier query is refused (code QUERY_TOO_COSTLY)', read_only=True,
+        integer=(1, 2 ** 32 - 1))),
     'qos_depth': (10, _descriptor('Keep-last depth of every topic (reliable, volatile)',
                                   read_only=True, integer=(1, 10_000))),
     'lock_parameters': (False, _descriptor(
@@ -108,6 +109,9 @@ PARAMETERS = {
     'publish_markers': (True, _descriptor('Publish ~/markers for RViz or Foxglove')),
     'max_marker_grasps': (50, _descriptor('Largest number of grasps drawn on ~/markers',
                                           integer=(0, 10_000))),
+    'max_status_grasps': (100, _descriptor(
+        'Most grasps given a status of their own on ~/statuses (the first, by grasp id)',
+        read_only=True, integer=(0, 100_000))),
     'record_bag': ('', _descriptor(
         'Bag directory to record queries, results, service calls and parameters into '
         '(rosbag2, MCAP); empty = off.  An existing path is kept: <path>_1, _2, ... is used',

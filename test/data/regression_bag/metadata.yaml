@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 10516893426
+    nanoseconds: 2201489505
   starting_time:
-    nanoseconds_since_epoch: 1797564672422197769
+    nanoseconds_since_epoch: 1798047325338598290
   message_count: 53
   topics_with_message_count:
     - topic_metadata:
@@ -16,10 +16,10 @@ rosbag2_bagfile_information:
       message_count: 13
     - topic_metadata:
         name: /grasp_quality/result
-        type: diagnostic_msgs/msg/DiagnosticArray
+        type: sensor_msgs/msg/PointCloud2
         serialization_format: cdr
         offered_qos_profiles: "- history: keep_last\n  depth: 10\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 0\n    nsec: 0\n  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: system_default\n  liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n  avoid_ros_namespace_conventions: false"
-        type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
+        type_description_hash: RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
       message_count: 14
     - topic_metadata:
         name: /grasp_quality/parameters
@@ -42,9 +42,9 @@ rosbag2_bagfile_information:
   files:
     - path: regression_bag_0.mcap
       starting_time:
-        nanoseconds_since_epoch: 1797564672422197769
+        nanoseconds_since_epoch: 1798047325338598290
       duration:
-        nanoseconds: 10516893426
+        nanoseconds: 2201489505
       message_count: 53
   custom_data: ~
   ros_distro: jazzy

@@ -1,26 +1,16 @@
-"""Tests of the contact cloud, grouping, result message and marker modules of grasp_quality.ros."""
+"""Tests of the contact cloud reader and writer, grouping and markers."""
 
 import math
-import re
 import struct
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from grasp_quality.core import evaluate_batch
-from grasp_quality.core.random_grasps import spheroid_grasps
+from grasp_quality.core.codes import Code, describe, fields_mask
 from grasp_quality.core.results import GraspResult
-from grasp_quality.ros.contact_cloud import (cdr_to_contacts, cloud_to_contacts,
-                                             CloudFormatError, ContactCloud, contacts_to_cdr,
-                                             contacts_to_cloud, grasps_to_cloud,
-                                             MAX_LAYOUT_BYTES, MAX_LAYOUTS,
-                                             REQUIRED_FIELDS)
-from grasp_quality.ros.grouping import group_contacts
+from grasp_quality.ros.contact_cloud import (cdr_to_contacts, CloudFormatError, ContactCloud,
+                                             contacts_to_cdr, grasps_to_cdr, REQUIRED_FIELDS)
 from grasp_quality.ros.header import stamp_to_header
 from grasp_quality.ros.markers import results_to_marker_array
-from grasp_quality.ros.result_message import (diagnostic_array_to_statuses,
-                                              GRASP_STATUS_PREFIX,
-                                              query_error_to_diagnostic_array,
-                                              QUERY_STATUS_NAME, results_to_diagnostic_array,
-                                              VALUE_KEYS)
+from grasp_quality.ros.statuses import GRASP_PREFIX
+from grasp_quality.service.grouping import group_contacts
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -39,6 +29,18 @@ USED = REQUIRED_FIELDS + ('grasp_id', 'friction')
 
 # ---------------------------------------------------------------------------------------------
 # Helpers
+
+
+def contacts_to_cloud(*args, **kwargs):
+    return deserialize_message(contacts_to_cdr(*args, **kwargs), PointCloud2)
+
+
+def grasps_to_cloud(*args, **kwargs):
+    return deserialize_message(grasps_to_cdr(*args, **kwargs), PointCloud2)
+
+
+def cloud_to_contacts(msg, **kwargs):
+    return cdr_to_contacts(serialize_message(msg), **kwargs)
 
 
 def _random_contacts(n, seed=0):
@@ -146,40 +148,10 @@ def _check_against_reference(msg, cloud):
         np.testing.assert_array_equal(cloud.friction, ref['friction'])
     else:
         assert cloud.friction is None
-    # The rows, and the columns copied from them or they from the columns, whichever the
-    # parser made first: one C-contiguous float64 layout (the kernels compile for it).
-    columns = [cloud.points, cloud.normals] + (
-        [] if cloud.friction is None else [cloud.friction[:, None]])
-    np.testing.assert_array_equal(cloud.rows, np.hstack(columns))
-    for array in [cloud.rows] + columns[:2] + columns[2:]:
-        assert array.dtype == np.float64 and array.flags['C_CONTIGUOUS']
+    # One C-contiguous float64 layout: the kernels compile for it.
+    for array in (cloud.points, cloud.normals, cloud.friction):
+        assert array is None or (array.dtype == np.float64 and array.flags['C_CONTIGUOUS'])
     assert len(cloud) == n
-
-
-def test_a_cloud_from_rows_reads_as_one_from_columns():
-    rows = np.arange(28, dtype=np.float64).reshape(4, 7)
-    cloud = ContactCloud.from_rows(rows, 'mug', (1, 2))
-    assert cloud.rows is rows and len(cloud) == 4 and not cloud.has_grasp_ids
-    np.testing.assert_array_equal(cloud.points, rows[:, :3])
-    np.testing.assert_array_equal(cloud.normals, rows[:, 3:6])
-    np.testing.assert_array_equal(cloud.friction, rows[:, 6])
-    np.testing.assert_array_equal(cloud.grasp_ids, np.zeros(4))
-    assert cloud.points.flags['C_CONTIGUOUS'] and cloud.friction.flags['C_CONTIGUOUS']
-    assert ContactCloud.from_rows(rows[:, :6].copy(), 'mug', (1, 2)).friction is None
-    with_ids = ContactCloud.from_rows(rows, 'mug', (1, 2), grasp_ids=np.array([3, 3, 4, 4]))
-    assert with_ids.has_grasp_ids and with_ids.grasp_ids.tolist() == [3, 3, 4, 4]
-    columns = ContactCloud(cloud.points, cloud.normals, cloud.grasp_ids, cloud.friction, 'mug',
-                           (1, 2))
-    np.testing.assert_array_equal(columns.rows, rows)
-    assert 'ContactCloud(4 contacts' in repr(columns)
-
-
-def _values(status):
-    return [(kv.key, kv.value) for kv in status.values]
-
-
-def _value(status, key):
-    return dict(_values(status))[key]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -331,8 +303,9 @@ def test_builder_rejects_bad_input(kwargs, match):
 
 def test_empty_builder_cloud_is_rejected_by_parser():
     msg = contacts_to_cloud(np.empty((0, 3)), np.empty((0, 3)))
-    with pytest.raises(CloudFormatError, match=r'cloud has no points \(height=1, width=0\)'):
+    with pytest.raises(CloudFormatError, match=r'cloud has no points') as info:
         cloud_to_contacts(msg)
+    assert info.value.code == Code.CLOUD_EMPTY
 
 
 # ---------------------------------------------------------------------------------------------
@@ -359,86 +332,74 @@ def _cloud_from(fields, width=4, height=1, point_step=24, row_step=None, length=
     return _raw_cloud(fields, bytes(length), height, width, point_step, row_step)
 
 
+_FIELD = {name: k for k, name in enumerate(REQUIRED_FIELDS + ('grasp_id', 'friction'))}
 REJECTIONS = [
-    (lambda: _cloud_from(_base_fields(), width=0), None,
-     r'^cloud has no points \(height=1, width=0\)$'),
-    (lambda: _cloud_from(_base_fields(), height=0, width=3), None,
-     r'^cloud has no points \(height=0, width=3\)$'),
-    (lambda: _cloud_from(_base_fields(), width=5, height=3), 14,
-     r'^cloud has 15 points \(height\*width = 3\*5\), more than max_points_per_message = 14$'),
-    (lambda: _cloud_from(_base_fields()[:5]), None,
-     r"^missing required field 'normal_z' \(fields present: x, y, z, normal_x, normal_y\)$"),
-    (lambda: _cloud_from(_base_fields()[:3]), None,
-     r"^missing required fields 'normal_x', 'normal_y', 'normal_z' "
-     r'\(fields present: x, y, z\)$'),
-    (lambda: _cloud_from([]), None,
-     r"^missing required fields 'x', .*'normal_z' \(fields present: none\)$"),
+    (lambda: _cloud_from(_base_fields(), width=0), None, Code.CLOUD_EMPTY, 0),
+    (lambda: _cloud_from(_base_fields(), height=0, width=3), None, Code.CLOUD_EMPTY, 0),
+    (lambda: _cloud_from(_base_fields(), width=5, height=3), 14, Code.TOO_MANY_POINTS, 14),
+    (lambda: _cloud_from(_base_fields()[:5]), None, Code.FIELDS_MISSING,
+     fields_mask(['normal_z'])),
+    (lambda: _cloud_from(_base_fields()[:3]), None, Code.FIELDS_MISSING,
+     fields_mask(['normal_x', 'normal_y', 'normal_z'])),
+    (lambda: _cloud_from([]), None, Code.FIELDS_MISSING, fields_mask(REQUIRED_FIELDS)),
     (lambda: _cloud_from(_with(_base_fields(), 'normal_y', datatype=PointField.INT16)), None,
-     r"^field 'normal_y' has datatype INT16 \(3\); expected FLOAT32 or FLOAT64$"),
-    (lambda: _cloud_from(_with(_base_fields(), 'x', datatype=0)), None,
-     r"^field 'x' has datatype 0 \(unknown\); expected FLOAT32 or FLOAT64$"),
-    (lambda: _cloud_from(_with(_base_fields(), 'z', datatype=9)), None,
-     r"^field 'z' has datatype 9 \(unknown\); expected FLOAT32 or FLOAT64$"),
-    (lambda: _cloud_from(_with(_base_fields(), 'y', count=3)), None,
-     r"^field 'y' has count 3; expected 1$"),
-    (lambda: _cloud_from(_with(_base_fields(), 'y', count=0)), None,
-     r"^field 'y' has count 0; expected 1$"),
+     Code.FIELD_DATATYPE, _FIELD['normal_y']),
+    (lambda: _cloud_from(_with(_base_fields(), 'x', datatype=0)), None, Code.FIELD_DATATYPE,
+     _FIELD['x']),
+    (lambda: _cloud_from(_with(_base_fields(), 'z', datatype=9)), None, Code.FIELD_DATATYPE,
+     _FIELD['z']),
+    (lambda: _cloud_from(_with(_base_fields(), 'y', count=3)), None, Code.FIELD_COUNT,
+     _FIELD['y']),
+    (lambda: _cloud_from(_with(_base_fields(), 'y', count=0)), None, Code.FIELD_COUNT,
+     _FIELD['y']),
     (lambda: _cloud_from(_base_fields() + [('x', FLOAT32, 24, 1)], point_step=28), None,
-     r"^field 'x' appears 2 times; expected once$"),
+     Code.FIELD_REPEATED, _FIELD['x']),
     (lambda: _cloud_from(_base_fields() + [('grasp_id', FLOAT32, 24, 1)], point_step=28),
-     None, r"^field 'grasp_id' has datatype FLOAT32 \(7\); expected an integer type "
-     r'\(INT8, UINT8, INT16, UINT16, INT32 or UINT32\)$'),
+     None, Code.GRASP_ID_DATATYPE, FLOAT32),
     (lambda: _cloud_from(_base_fields() + [('friction', PointField.UINT8, 24, 1)],
-                         point_step=28), None,
-     r"^field 'friction' has datatype UINT8 \(2\); expected FLOAT32 or FLOAT64$"),
-    (lambda: _cloud_from(_base_fields(), point_step=20), None,
-     r'^point_step 20 is smaller than the 24 bytes the fields x, y, z, normal_x, normal_y, '
-     r'normal_z need$'),
-    (lambda: _cloud_from(_base_fields(), point_step=0), None,
-     r'^point_step 0 is smaller than the 24 bytes'),
+                         point_step=28), None, Code.FIELD_DATATYPE, _FIELD['friction']),
+    (lambda: _cloud_from(_base_fields(), point_step=20), None, Code.POINT_STEP_SMALL, 20),
+    (lambda: _cloud_from(_base_fields(), point_step=0), None, Code.POINT_STEP_SMALL, 0),
     (lambda: _cloud_from(_with(_base_fields(), 'normal_z', offset=28), point_step=30), None,
-     r"^field 'normal_z' \(offset 28, 4 bytes\) ends at byte 32, beyond point_step 30$"),
+     Code.FIELD_BEYOND_STEP, _FIELD['normal_z']),
     (lambda: _cloud_from(_with(_base_fields(), 'y', offset=2), point_step=24), None,
-     r"^fields 'x' \(bytes 0-3\) and 'y' \(bytes 2-5\) overlap$"),
+     Code.FIELDS_OVERLAP, _FIELD['y']),
     (lambda: _cloud_from(_with(_base_fields(FLOAT64), 'normal_x', datatype=FLOAT32,
-                               offset=20), point_step=48), None,
-     r"^fields 'z' \(bytes 16-23\) and 'normal_x' \(bytes 20-23\) overlap$"),
-    (lambda: _cloud_from(_base_fields(), width=5, row_step=100), None,
-     r'^row_step 100 is smaller than width\*point_step = 5\*24 = 120$'),
+                               offset=20), point_step=48), None, Code.FIELDS_OVERLAP,
+     _FIELD['normal_x']),
+    (lambda: _cloud_from(_base_fields(), width=5, row_step=100), None, Code.ROW_STEP_SMALL,
+     100),
     (lambda: _cloud_from(_base_fields(), height=2, width=5, row_step=120, length=200), None,
-     r'^data has 200 bytes; height\*row_step needs 240 \(truncated\?\)$'),
-    (lambda: _cloud_from(_base_fields(), height=1, width=5, length=0), None,
-     r'^data has 0 bytes; height\*row_step needs 120 \(truncated\?\)$'),
+     Code.DATA_SHORT, 200),
+    (lambda: _cloud_from(_base_fields(), height=1, width=5, length=0), None, Code.DATA_SHORT,
+     0),
     (lambda: _cloud_from(_base_fields(), height=2, width=5, row_step=130, length=261), None,
-     r'^data has 261 bytes; height\*row_step is 260 \(inconsistent: 1 bytes too many\)$'),
+     Code.DATA_LONG, 261),
     # Values that fit the message but overflow C integers or 64-bit products.
     (lambda: _cloud_from(_base_fields(), width=1, point_step=2 ** 31, length=96), None,
-     r'^data has 96 bytes; height\*row_step needs 2147483648 \(truncated\?\)$'),
+     Code.DATA_SHORT, 96),
     (lambda: _cloud_from(_base_fields(), width=1, point_step=2 ** 32 - 1, length=24), None,
-     r'^data has 24 bytes; height\*row_step needs 4294967295 \(truncated\?\)$'),
+     Code.DATA_SHORT, 24),
     (lambda: _cloud_from(_base_fields(), height=2 ** 32 - 1, width=1, point_step=2 ** 32 - 1,
-                         length=24), 2 ** 64,
-     r'^data has 24 bytes; height\*row_step needs 18446744065119617025 \(truncated\?\)$'),
+                         length=24), 2 ** 64, Code.DATA_SHORT, 24),
     (lambda: _cloud_from(_base_fields(), height=1, width=2 ** 32 - 1, point_step=2 ** 32 - 1,
-                         row_step=2 ** 32 - 1, length=24), 2 ** 64,
-     r'^row_step 4294967295 is smaller than width\*point_step = 4294967295\*4294967295 = '
-     r'18446744065119617025$'),
+                         row_step=2 ** 32 - 1, length=24), 2 ** 64, Code.ROW_STEP_SMALL,
+     2 ** 32 - 1),
     (lambda: _cloud_from(_base_fields(), height=2 ** 32 - 1, width=2 ** 32 - 1, length=24), None,
-     r'^cloud has 18446744065119617025 points \(height\*width = 4294967295\*4294967295\), '
-     r'more than max_points_per_message = 1000000$'),
+     Code.TOO_MANY_POINTS, 1_000_000),
     (lambda: _cloud_from(_with(_base_fields(), 'x', offset=2 ** 32 - 1)), None,
-     r"^field 'x' \(offset 4294967295, 4 bytes\) ends at byte 4294967299, beyond point_step "
-     r'24$'),
+     Code.FIELD_BEYOND_STEP, _FIELD['x']),
 ]
 
 
-@pytest.mark.parametrize('build, max_points, pattern', REJECTIONS)
-def test_rejections_have_specific_messages(build, max_points, pattern):
+@pytest.mark.parametrize('build, max_points, code, detail', REJECTIONS)
+def test_rejections_have_specific_codes(build, max_points, code, detail):
     msg = build()
     kwargs = {} if max_points is None else {'max_points': max_points}
     with pytest.raises(CloudFormatError) as info:
         cdr_to_contacts(serialize_message(msg), **kwargs)
-    assert re.search(pattern, str(info.value)), str(info.value)
+    assert (info.value.code, info.value.detail) == (code, detail)
+    assert str(info.value) == describe(code, detail)
     assert isinstance(info.value, ValueError)
     assert not _reference_valid(msg, max_points)
 
@@ -446,8 +407,8 @@ def test_rejections_have_specific_messages(build, max_points, pattern):
 def test_overlap_message_exact():
     fields = _with(_base_fields(FLOAT64), 'normal_x', datatype=FLOAT32, offset=20)
     msg = _cloud_from(fields, point_step=48)
-    with pytest.raises(CloudFormatError, match=r"fields 'z' \(bytes 16-23\) and 'normal_x' "
-                                               r'\(bytes 20-23\) overlap'):
+    with pytest.raises(CloudFormatError, match=r"^field 'normal_x' overlaps the field before "
+                                               r'it$'):
         cloud_to_contacts(msg)
 
 
@@ -554,14 +515,11 @@ def _same_clouds(a, b):
 def _check_malformed(msg, max_points):
     valid = _reference_valid(msg, max_points)
     data = serialize_message(msg)
-    try:                   # a layout read once (and kept when valid) is read again below
-        cdr_to_contacts(data, max_points=None)
-    except CloudFormatError:
-        pass
     try:
         cloud = cdr_to_contacts(data, max_points=max_points)
     except CloudFormatError as error:
-        assert str(error)
+        assert str(error) == describe(error.code, error.detail)
+        assert 400 <= error.code < 500 or error.code == Code.TOO_MANY_POINTS
         assert not valid, f'valid cloud rejected: {error}'
         return
     assert valid, 'invalid cloud accepted'
@@ -581,47 +539,6 @@ def test_mutated_clouds_parse_or_raise(case):
 @given(random_clouds())
 def test_random_clouds_parse_or_raise(case):
     _check_malformed(*case)
-
-
-def test_clouds_of_one_length_read_each_by_its_own_layout():
-    # Same byte length, fields in another order and another frame: each cloud is read by
-    # its own layout, however the reads alternate, and past the layouts kept at once.
-    points, normals = spheroid_grasps(np.random.default_rng(4), 1)
-    points, normals = points[0], normals[0]
-    first = contacts_to_cdr(points, normals, friction=0.5, frame_id='ab', dtype=np.float64)
-    msg = deserialize_message(first, PointCloud2)
-    order = [5, 4, 3, 2, 1, 0, 6]
-    size = 8
-    msg.fields = [PointField(name=msg.fields[k].name, offset=size * i, datatype=FLOAT64,
-                             count=1) for i, k in enumerate(order)]
-    block = np.frombuffer(bytes(msg.data), dtype='<f8').reshape(len(points), 7)
-    msg.data = block[:, order].tobytes()
-    msg.header.frame_id = 'cd'
-    second = serialize_message(msg)
-    assert len(first) == len(second) and first != second
-    others = [contacts_to_cdr(points[:k], normals[:k], dtype=np.float32) for k in (1, 2, 3)]
-    for data, frame in [(first, 'ab'), (second, 'cd')] * 3 + [(first, 'ab')]:
-        cloud = cdr_to_contacts(data)
-        assert cloud.frame_id == frame
-        np.testing.assert_array_equal(cloud.points, points)
-        np.testing.assert_array_equal(cloud.normals, normals)
-        np.testing.assert_array_equal(cloud.friction, np.full(len(points), 0.5))
-        for other in others:
-            cdr_to_contacts(other)
-    with pytest.raises(CloudFormatError, match='more than max_points_per_message = 3'):
-        cdr_to_contacts(first, max_points=3)
-    # A layout too long to keep (thousands of ignored fields) is read each time all the same.
-    msg = deserialize_message(first, PointCloud2)
-    msg.fields = list(msg.fields) + [PointField(name=f'unused_{k}', offset=0, datatype=FLOAT64,
-                                                count=1) for k in range(MAX_LAYOUT_BYTES // 16)]
-    long_layout = serialize_message(msg)
-    for _ in range(2):
-        np.testing.assert_array_equal(cdr_to_contacts(long_layout).points, points)
-    copies = list(range(1, MAX_LAYOUTS + 3))
-    many = {k: contacts_to_cdr(np.tile(points, (k, 1)), np.tile(normals, (k, 1)))
-            for k in copies}
-    for k in copies + copies[:2]:
-        assert len(cdr_to_contacts(many[k])) == k * len(points)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -762,148 +679,6 @@ def test_large_cloud_is_vectorised():
 
 
 # ---------------------------------------------------------------------------------------------
-# DiagnosticArray
-
-Q = 0.8312345678901234
-
-
-def _results():
-    closure = GraspResult(
-        method='p3', force_closure=True, quality=Q, verdicts={'p3': True, 'exact': True},
-        reasons={'p3': 'rank 3 support'}, q_p3=Q, q_p4=1 / 3, margin=0.012345678901234568,
-        epsilon=None, n_contacts=4, dimension=3, friction=0.5, cone_edges=12,
-        eval_time_us=123.456789)
-    open_grasp = GraspResult(
-        method='p3', force_closure=False, quality=math.inf, marginal=True,
-        verdicts={'p3': False}, reasons={'p3': 'torques do not positively span R^3'},
-        q_p3=math.inf, q_p4=math.nan, margin=-math.inf, epsilon=0.0, n_contacts=3,
-        dimension=3, friction=(0.5, 0.25, 0.1), cone_edges=8, eval_time_us=7.0)
-    invalid = GraspResult.invalid('p3', 'contact 2: zero normal', n_contacts=4, dimension=3)
-    return [closure, open_grasp, invalid]
-
-
-def test_diagnostic_array_content():
-    header = stamp_to_header('mug', (7, 8))
-    msg = results_to_diagnostic_array(_results(), [4, 9, -1], header)
-    assert isinstance(msg, DiagnosticArray)
-    assert msg.header.frame_id == 'mug' and (msg.header.stamp.sec,
-                                             msg.header.stamp.nanosec) == (7, 8)
-    ok, warn, error = msg.status
-    assert [s.level for s in msg.status] == [b'\x00', b'\x01', b'\x02']
-    assert (ok.level, warn.level, error.level) == (DiagnosticStatus.OK, DiagnosticStatus.WARN,
-                                                   DiagnosticStatus.ERROR)
-    assert [s.name for s in msg.status] == ['grasp_quality/grasp/4', 'grasp_quality/grasp/9',
-                                            'grasp_quality/grasp/-1']
-    assert all(s.hardware_id == 'mug' for s in msg.status)
-    for status in msg.status:
-        assert [kv.key for kv in status.values] == list(VALUE_KEYS)
-    assert VALUE_KEYS == ('grasp_id', 'force_closure', 'method', 'quality', 'q_p3', 'q_p4',
-                          'epsilon', 'margin', 'marginal', 'n_contacts', 'friction',
-                          'cone_edges', 'eval_time_us', 'error')
-    assert ok.message == 'force closure (p3, Q_P3=0.8312)'
-    assert _values(ok) == [
-        ('grasp_id', '4'), ('force_closure', 'true'), ('method', 'p3'),
-        ('quality', '0.8312345678901234'), ('q_p3', '0.8312345678901234'),
-        ('q_p4', '0.3333333333333333'), ('epsilon', ''), ('margin', '0.012345678901234568'),
-        ('marginal', 'false'), ('n_contacts', '4'), ('friction', '0.5'), ('cone_edges', '12'),
-        ('eval_time_us', '123.456789'), ('error', '')]
-    assert warn.message == 'not force closure (marginal): torques do not positively span R^3'
-    assert _values(warn) == [
-        ('grasp_id', '9'), ('force_closure', 'false'), ('method', 'p3'), ('quality', 'inf'),
-        ('q_p3', 'inf'), ('q_p4', 'nan'), ('epsilon', '0.0'), ('margin', '-inf'),
-        ('marginal', 'true'), ('n_contacts', '3'), ('friction', '[0.5, 0.25, 0.1]'),
-        ('cone_edges', '8'), ('eval_time_us', '7.0'), ('error', '')]
-    assert error.message == 'invalid input: contact 2: zero normal'
-    assert _values(error) == [
-        ('grasp_id', '-1'), ('force_closure', 'false'), ('method', 'p3'), ('quality', ''),
-        ('q_p3', ''), ('q_p4', ''), ('epsilon', ''), ('margin', ''), ('marginal', 'false'),
-        ('n_contacts', '4'), ('friction', ''), ('cone_edges', ''), ('eval_time_us', '0.0'),
-        ('error', 'contact 2: zero normal')]
-
-
-def test_diagnostic_messages_for_other_methods():
-    header = stamp_to_header()
-    results = [GraspResult(method='exact', force_closure=True, quality=0.01, margin=0.01),
-               GraspResult(method='epsilon', force_closure=False, quality=0.0, epsilon=0.0)]
-    ok, warn = results_to_diagnostic_array(results, [0, 1], header).status
-    assert ok.message == 'force closure (exact, t*=0.01)'
-    assert warn.message == 'not force closure (epsilon)'
-
-
-def test_diagnostic_array_accepts_batch_result_and_checks_lengths():
-    results = _results()
-    points, normals = spheroid_grasps(np.random.default_rng(0), 3)
-    batch = evaluate_batch(points, normals, friction=0.4)
-    msg = results_to_diagnostic_array(batch, np.array([1, 2, 3]), stamp_to_header())
-    assert [s.name for s in msg.status] == [f'grasp_quality/grasp/{i}' for i in (1, 2, 3)]
-    assert [s.level for s in msg.status] == [
-        DiagnosticStatus.OK if fc else DiagnosticStatus.WARN for fc in batch.force_closure]
-    with pytest.raises(ValueError, match='3 results but 2 grasp ids'):
-        results_to_diagnostic_array(results, [1, 2], stamp_to_header())
-
-
-def test_diagnostic_array_round_trip():
-    results = _results()
-    msg = results_to_diagnostic_array(results, [4, 9, -1], stamp_to_header('mug', (1, 2)))
-    msg = deserialize_message(serialize_message(msg), DiagnosticArray)
-    statuses = diagnostic_array_to_statuses(msg)
-    assert [s.grasp_id for s in statuses] == [4, 9, -1]
-    assert [s.level for s in statuses] == [0, 1, 2]
-    assert all(s.hardware_id == 'mug' and not s.is_query_error for s in statuses)
-    for status, original in zip(statuses, results):
-        back = status.result
-        assert back.method == original.method
-        assert back.force_closure == original.force_closure
-        assert back.marginal == original.marginal
-        assert back.n_contacts == original.n_contacts
-        assert back.cone_edges == original.cone_edges
-        assert back.eval_time_us == original.eval_time_us
-        assert back.error == original.error
-        assert back.valid == original.valid
-        for name in ('quality', 'q_p3', 'q_p4', 'epsilon', 'margin', 'friction'):
-            a, b = getattr(back, name), getattr(original, name)
-            if isinstance(b, float) and math.isnan(b):
-                assert isinstance(a, float) and math.isnan(a), name
-            else:
-                assert a == b, name
-    assert statuses[0].values['quality'] == Q
-    assert statuses[0].values['epsilon'] is None
-    assert statuses[0].values['force_closure'] is True
-    assert statuses[0].result.verdicts == {'p3': True}
-    assert statuses[1].result.reasons == {'p3': 'torques do not positively span R^3'}
-    assert statuses[1].values['friction'] == (0.5, 0.25, 0.1)
-    assert statuses[2].values['quality'] is None and statuses[2].result.verdicts == {}
-
-
-def test_query_error_array_and_inverse():
-    header = stamp_to_header('bin', (3, 0))
-    error = CloudFormatError("field 'x' has count 3; expected 1")
-    msg = query_error_to_diagnostic_array(error, header, method='p4')
-    assert msg.header.frame_id == 'bin'
-    (status,) = msg.status
-    assert status.level == DiagnosticStatus.ERROR and status.name == QUERY_STATUS_NAME
-    assert status.message == "invalid input: field 'x' has count 3; expected 1"
-    assert status.hardware_id == 'bin'
-    assert [kv.key for kv in status.values] == list(VALUE_KEYS)
-    assert _value(status, 'error') == "field 'x' has count 3; expected 1"
-    assert _value(status, 'method') == 'p4' and _value(status, 'grasp_id') == ''
-    (back,) = diagnostic_array_to_statuses(msg)
-    assert back.is_query_error and back.grasp_id is None and back.level == 2
-    assert back.result.error == "field 'x' has count 3; expected 1"
-    assert not back.result.valid and not back.result.force_closure
-
-
-def test_inverse_skips_foreign_statuses_and_rejects_bad_values():
-    foreign = DiagnosticStatus(name='other/thing', level=DiagnosticStatus.OK)
-    msg = results_to_diagnostic_array(_results()[:1], [0], stamp_to_header())
-    msg.status = [foreign] + list(msg.status)
-    assert [s.grasp_id for s in diagnostic_array_to_statuses(msg)] == [0]
-    msg.status[1].values[1] = KeyValue(key='force_closure', value='yes')
-    with pytest.raises(ValueError, match="'force_closure' of status 1 is 'yes'"):
-        diagnostic_array_to_statuses(msg)
-
-
-# ---------------------------------------------------------------------------------------------
 # MarkerArray
 
 
@@ -922,7 +697,7 @@ def _marker_query():
                     cone_edges=6, n_contacts=4),
         GraspResult(method='p3', force_closure=False, quality=math.inf,
                     friction=(0.5, 0.0, 0.5), cone_edges=4, n_contacts=3),
-        GraspResult.invalid('p3', 'contact 1: zero normal', n_contacts=4),
+        GraspResult.invalid('p3', Code.NORMAL_ZERO, 1, n_contacts=4),
     ]
     return points, normals, grouped, results
 
@@ -1020,7 +795,7 @@ def test_cone_edges_follow_conventions(direction):
 def test_marker_cap_and_errors():
     _, _, grouped, results = _marker_query()
     capped = results_to_marker_array(grouped, results, max_grasps=1)
-    assert {m.ns for m in capped.markers[1:]} == {GRASP_STATUS_PREFIX + '3'}
+    assert {m.ns for m in capped.markers[1:]} == {GRASP_PREFIX + '3'}
     only_delete = results_to_marker_array(grouped, results, max_grasps=0)
     assert [m.action for m in only_delete.markers] == [Marker.DELETEALL]
     header = stamp_to_header('other', (9, 9))
@@ -1037,7 +812,7 @@ def test_marker_non_finite_points_are_skipped():
     points = np.array([[np.nan, 0, 0], [0.1, 0, 0], [0, 0.1, 0]])
     normals = np.array([[1.0, 0, 0], [1.0, 0, 0], [np.nan, 1, 0]])
     grouped = group_contacts(cloud_to_contacts(contacts_to_cloud(points, normals)))
-    msg = results_to_marker_array(grouped, [GraspResult.invalid('p3', 'nan point')])
+    msg = results_to_marker_array(grouped, [GraspResult.invalid('p3', Code.POINTS_NAN, 0)])
     spheres, cones, *arrows = msg.markers[1:]
     assert len(spheres.points) == 2
     assert [a.id for a in arrows] == [3]

@@ -8,9 +8,9 @@ What one query may cost: the node's query limits, checked before any evaluation.
   its 6-D convex hull;
 * ``max_query_work``: the estimated work of the whole query (:func:`query_work`).
 
-A grasp over a grasp limit gets an ERROR status naming the limit and its value (the other
-grasps are evaluated); a query over ``max_points_per_message`` or ``max_query_work`` gets
-one ERROR status for the whole query.
+A grasp over a grasp limit is refused with a code naming the limit and its value as detail
+(the other grasps are evaluated); a query over ``max_points_per_message`` or
+``max_query_work`` is refused as a whole, with one answer row.
 """
 
 from dataclasses import dataclass
@@ -19,6 +19,10 @@ from typing import Any, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
+from ..core.codes import Code
+
+#: A refusal: the code of the limit exceeded and its detail (the limit's value).
+Refusal = Tuple[Code, int]
 
 #: Work per primitive wrench (contact x cone edge) of each method, in units of about 0.1 us
 #: of this machine (p3 on a batch of 4-contact grasps at 12 cone edges), measured on
@@ -142,12 +146,6 @@ class MeasureWork:
             work = work + self.samples * (primary + SAMPLE_EXACT_LPS * exact)
         return work
 
-    def describe(self) -> str:
-        """Name the measures for a refusal text (``''`` when none)."""
-        names = [f'{self.samples} samples'] if self.samples else []
-        names += ['min_friction'] * self.min_friction + ['task_force'] * self.task_force
-        return ''.join(f'+{name}' for name in names)
-
 
 #: No planner measure.
 NO_MEASURES = MeasureWork()
@@ -217,7 +215,7 @@ def query_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_ed
 
 
 def grasp_refusal(n_contacts: int, limits: QueryLimits, methods: Tuple[str, ...],
-                  cone_edges: int, measures: MeasureWork = NO_MEASURES) -> Optional[str]:
+                  cone_edges: int, measures: MeasureWork = NO_MEASURES) -> Optional[Refusal]:
     """
     Tell why a grasp of ``n_contacts`` contacts is over a grasp limit, if it is.
 
@@ -226,41 +224,34 @@ def grasp_refusal(n_contacts: int, limits: QueryLimits, methods: Tuple[str, ...]
 
     Returns
     -------
-    str or None
-        The ERROR text, naming the limit and its value (e.g. ``grasp has 65 contacts, more
-        than max_contacts_per_grasp = 64``); None when the grasp is admitted.
+    (Code, int) or None
+        The limit's code (TOO_MANY_CONTACTS, TOO_MANY_LP_COLUMNS, TOO_MANY_HULL_POINTS) and
+        its value (e.g. ``grasp has 65 contacts, more than max_contacts_per_grasp = 64``);
+        None when the grasp is admitted.
 
     """
-    edges = cone_edges
     if n_contacts > limits.max_contacts:
-        return (f'grasp has {n_contacts} contacts, more than max_contacts_per_grasp = '
-                f'{limits.max_contacts}')
-    columns = n_contacts * edges
+        return Code.TOO_MANY_CONTACTS, limits.max_contacts
+    columns = n_contacts * cone_edges
     if columns > limits.max_lp_columns:
-        return (f'grasp has {n_contacts} contacts x {edges} cone edges = {columns} '
-                f'wrenches, more than max_lp_columns = {limits.max_lp_columns}')
+        return Code.TOO_MANY_LP_COLUMNS, limits.max_lp_columns
     if 'epsilon' in methods and columns > limits.max_hull_points:
-        return (f'epsilon: {n_contacts} contacts x {edges} cone edges = {columns} hull '
-                f'points, more than max_hull_points = {limits.max_hull_points}')
+        return Code.TOO_MANY_HULL_POINTS, limits.max_hull_points
     return None
 
 
 def query_refusal(counts: Union[int, np.ndarray], limits: QueryLimits,
                   methods: Tuple[str, ...], cone_edges: int,
-                  measures: MeasureWork = NO_MEASURES) -> Optional[str]:
+                  measures: MeasureWork = NO_MEASURES) -> Optional[Refusal]:
     """
     Tell why grasps of the given sizes are, together, over ``max_query_work``, if they are.
 
     Returns
     -------
-    str or None
-        The ERROR text of the whole query, naming the limit and its value; None when
-        admitted.
+    (Code, int) or None
+        QUERY_TOO_COSTLY and the limit's value; None when admitted.
 
     """
-    work = query_work(counts, methods, cone_edges, measures)
-    if work > limits.max_work:
-        return (f'query too costly: estimated work {work:.4g} ({np.size(counts)} grasps, '
-                f"{int(np.sum(counts))} contacts, {'+'.join(methods)}{measures.describe()}, "
-                f'{cone_edges} cone edges) is more than max_query_work = {limits.max_work}')
+    if query_work(counts, methods, cone_edges, measures) > limits.max_work:
+        return Code.QUERY_TOO_COSTLY, limits.max_work
     return None

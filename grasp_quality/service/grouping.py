@@ -33,6 +33,8 @@ class GroupedContacts:
         The object frame.
     stamp : tuple of int
         ``(sec, nanosec)`` of the query.
+    centroids : (G, 3) ndarray of float64
+        Each grasp's mean contact point (where the answer draws it).
 
     """
 
@@ -43,6 +45,7 @@ class GroupedContacts:
     friction: Optional[List[np.ndarray]]
     frame_id: str
     stamp: Tuple[int, int]
+    centroids: np.ndarray
     # (points, normals, friction) as (G, n, ...) arrays when every grasp has n contacts and
     # the split made them anyway; the lists above are views into them.
     blocks: Optional[Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]] = field(
@@ -126,7 +129,8 @@ def group_contacts(cloud: ContactCloud) -> GroupedContacts:
         empty = np.empty(0, dtype=np.int64)
         return GroupedContacts(ids=empty, counts=empty, points=[], normals=[],
                                friction=None if cloud.friction is None else [],
-                               frame_id=cloud.frame_id, stamp=cloud.stamp)
+                               frame_id=cloud.frame_id, stamp=cloud.stamp,
+                               centroids=np.empty((0, 3)))
     if not cloud.has_grasp_ids or ids_all.min() == ids_all.max():
         # One grasp (the usual single query): no sorting, no splitting.  Without a grasp_id
         # field every id is 0 (as ContactCloud documents), so there is nothing to compare.
@@ -135,7 +139,8 @@ def group_contacts(cloud: ContactCloud) -> GroupedContacts:
         return GroupedContacts(ids=ids_all[:1].copy(), counts=np.array([ids_all.size]),
                                points=[cloud.points], normals=[cloud.normals],
                                friction=None if mu is None else [mu],
-                               frame_id=cloud.frame_id, stamp=cloud.stamp, blocks=blocks)
+                               frame_id=cloud.frame_id, stamp=cloud.stamp,
+                               centroids=cloud.points.mean(axis=0)[None], blocks=blocks)
     if np.all(ids_all[1:] >= ids_all[:-1]):
         order = None
         sorted_ids = ids_all
@@ -163,6 +168,7 @@ def group_contacts(cloud: ContactCloud) -> GroupedContacts:
 
     points, normals = ordered(cloud.points), ordered(cloud.normals)
     friction = ordered(cloud.friction)
+    centroids = np.add.reduceat(points, starts, axis=0) / counts[:, None]
     blocks = None
     if uniform:
         shape = (counts.size, int(counts[0]))
@@ -171,4 +177,5 @@ def group_contacts(cloud: ContactCloud) -> GroupedContacts:
         points, normals, friction = blocks
     return GroupedContacts(ids=ids, counts=counts, points=split(points),
                            normals=split(normals), friction=split(friction),
-                           frame_id=cloud.frame_id, stamp=cloud.stamp, blocks=blocks)
+                           frame_id=cloud.frame_id, stamp=cloud.stamp, centroids=centroids,
+                           blocks=blocks)

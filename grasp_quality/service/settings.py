@@ -1,21 +1,18 @@
 """
-The settings a query is evaluated with, and its outcome.
+The settings a query is evaluated with: the node's parameters that change its answers.
 
-What :mod:`grasp_quality.ros.query` computes, the node answers and
-:mod:`grasp_quality.replay` compares.
+What :mod:`grasp_quality.service.evaluation` evaluates with, the node publishes on
+``~/parameters`` (and records) and :mod:`grasp_quality.replay` evaluates again with.
 """
 
 from dataclasses import dataclass, fields
 from functools import cached_property
-from typing import Any, Dict, Mapping, Optional, Tuple
+from typing import Any, Dict, Mapping, Tuple
 
-from std_msgs.msg import Header
-
-from .contact_cloud import ContactCloud
-from .grouping import group_contacts, GroupedContacts
-from .header import stamp_to_header
 from .limits import LIMIT_NAMES, limits_from_record, MeasureWork, QueryLimits
-from ..core import BatchEvaluator, BatchResult, GraspResult, Uncertainty
+from ..core import BatchEvaluator, Uncertainty
+
+__all__ = ['EvaluationSettings', 'MEASURE_SETTINGS']
 
 
 def _floats(values: Any) -> Tuple[float, ...]:
@@ -166,105 +163,3 @@ class EvaluationSettings:
                    normal_direction=str(data['normal_direction']), torque_origin=origin,
                    object_radius=float(data['object_radius']), limits=limits_from_record(data),
                    **measures)
-
-
-class QueryOutcome:
-    """
-    The evaluation of one contacts message.
-
-    Parameters
-    ----------
-    stamp : (int, int)
-        The query's header stamp ``(sec, nanosec)``: it identifies the query.
-    frame_id : str
-        The query's header frame id, the object frame.
-    settings : EvaluationSettings
-        What it was evaluated with.
-    grasps : GroupedContacts or None
-        The contacts, grouped by grasp id; None when the message was unusable.
-    results : BatchResult or None
-        One result per grasp, in ``grasps.ids`` order.
-    error : str or None
-        Why the whole message was rejected, if it was.
-
-    Attributes
-    ----------
-    stamp, frame_id, settings, error
-        As given.
-    result : GraspResult or None
-        The result of a query of one grasp (a cloud without ``grasp_id``), made by
-        :meth:`one_grasp`; None otherwise.
-
-    Notes
-    -----
-    An outcome of :meth:`one_grasp` is answered from ``result`` alone; its ``grasps`` and
-    ``results`` are built from the cloud and the result when first read, which for the
-    node is after the answer is sent.
-
-    """
-
-    __slots__ = ('stamp', 'frame_id', 'settings', 'error', 'result', '_grasps', '_results',
-                 '_cloud')
-
-    def __init__(self, stamp: Tuple[int, int], frame_id: str, settings: EvaluationSettings,
-                 grasps: Optional[GroupedContacts], results: Optional[BatchResult],
-                 error: Optional[str]) -> None:
-        self.stamp = stamp
-        self.frame_id = frame_id
-        self.settings = settings
-        self.error = error
-        self.result: Optional[GraspResult] = None
-        self._grasps = grasps
-        self._results = results
-        self._cloud: Optional[ContactCloud] = None
-
-    @classmethod
-    def one_grasp(cls, cloud: ContactCloud, settings: EvaluationSettings,
-                  result: GraspResult) -> 'QueryOutcome':
-        """Build the outcome of a cloud without grasp ids (one grasp, id 0) from its result."""
-        outcome = cls(cloud.stamp, cloud.frame_id, settings, None, None, None)
-        outcome.result = result
-        outcome._cloud = cloud
-        return outcome
-
-    @classmethod
-    def rejected(cls, header: Header, settings: EvaluationSettings,
-                 error: str) -> 'QueryOutcome':
-        """Build the outcome of a query that could not be used at all."""
-        return cls((int(header.stamp.sec), int(header.stamp.nanosec)), str(header.frame_id),
-                   settings, None, None, error)
-
-    @property
-    def grasps(self) -> Optional[GroupedContacts]:
-        """Return the contacts, grouped by grasp id (None when the query was rejected)."""
-        if self._grasps is None and self._cloud is not None:
-            self._grasps = group_contacts(self._cloud)
-        return self._grasps
-
-    @property
-    def results(self) -> Optional[BatchResult]:
-        """Return one result per grasp, in ``grasps.ids`` order (None when rejected)."""
-        if self._results is None and self.result is not None:
-            self._results = self.settings.evaluator.stack([self.result])
-        return self._results
-
-    @property
-    def header(self) -> Header:
-        """Return the query's header as a message, built on each call."""
-        return stamp_to_header(self.frame_id, self.stamp)
-
-    @property
-    def all_force_closure(self) -> bool:
-        """Tell whether the query was valid and every grasp in it is force closure."""
-        if self.error is not None:
-            return False
-        if self.result is not None:
-            return bool(self.result.force_closure)
-        return (self.results is not None and len(self.results) > 0
-                and bool(self.results.force_closure.all()))
-
-    def __repr__(self) -> str:
-        grasps = 1 if self.result is not None else (
-            None if self._results is None else len(self._results))
-        return (f'QueryOutcome(stamp={self.stamp}, frame_id={self.frame_id!r}, '
-                f'grasps={grasps}, error={self.error!r})')
