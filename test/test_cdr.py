@@ -3,8 +3,8 @@
 import struct
 
 from grasp_quality.core.codes import Code
-from grasp_quality.ros.cdr import (CdrError, CdrReader, encode_fields, read_header,
-                                   read_point_cloud2, write_point_cloud2)
+from grasp_quality.ros.cdr import (CdrError, encode_fields, read_header, read_point_cloud2,
+                                   write_point_cloud2)
 from grasp_quality.ros.contact_cloud import contacts_to_cdr
 from grasp_quality.ros.header import stamp_to_header
 from hypothesis import given, HealthCheck, settings, strategies as st
@@ -96,10 +96,15 @@ def test_bad_bytes_say_what_is_wrong(data, code, detail):
 
 
 def test_big_endian_cdr_is_read():
-    payload = struct.pack('>iII', -3, 7, 2) + b'a\x00' + b'\x00\x00' + struct.pack('>I', 0)
-    reader = CdrReader(b'\x00\x00\x00\x00' + payload)
-    assert reader.big_endian
-    assert reader.header() == ((-3, 7), 'a')
+    payload = (struct.pack('>iII', -3, 7, 2) + b'a\x00' + b'\x00\x00'
+               + struct.pack('>III', 1, 2, 1) + struct.pack('>I', 2) + b'x\x00\x00\x00'
+               + struct.pack('>IB3xI', 4, 7, 1) + b'\x01\x00\x00\x00'
+               + struct.pack('>III', 8, 16, 3) + b'abc' + b'\x01')
+    layout = read_point_cloud2(b'\x00\x00\x00\x00' + payload)
+    assert (layout.stamp, layout.frame_id, layout.height, layout.width) == ((-3, 7), 'a', 1, 2)
+    assert layout.fields == (('x', 4, 7, 1),) and layout.is_bigendian
+    assert (layout.point_step, layout.row_step, bytes(layout.data), layout.is_dense) == (
+        8, 16, b'abc', True)
 
 
 @pytest.mark.parametrize('kwargs', [

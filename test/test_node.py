@@ -140,6 +140,18 @@ def test_service_answers_latest_query_and_reevaluates_on_parameter_change(harnes
     assert harness.latest().rows['status'].tolist() == [1]
 
 
+def test_a_large_querys_service_answer_is_written_off_the_executor(harness):
+    from grasp_quality.ros.node import JSON_WORK_PER_GRASP
+    from grasp_quality.service.evaluation import STEP_WORK
+    count = int(STEP_WORK / JSON_WORK_PER_GRASP) + 10        # written on the node's thread
+    points, normals = spheroid_grasps(np.random.default_rng(9), count)
+    rows = harness.query(grasps_cloud(points, normals, dtype=np.float64), timeout=60.0).rows
+    success, answer = harness.trigger(timeout=60.0)
+    assert success is bool((rows['status'] == 0).all())
+    assert [entry['id'] for entry in answer['results']] == rows['grasp_id'].tolist()
+    assert [entry['code'] for entry in answer['results']] == rows['code'].tolist()
+
+
 @pytest.mark.parametrize('name, value, reason', [
     ('method', 'p5', 'method must be one of'),
     ('normal_direction', 'sideways', 'normal_direction'),

@@ -312,25 +312,13 @@ class GraspQualityClient:
     def evaluate_cloud(self, msg: PointCloud2, timeout: Optional[float] = None,
                        restamp: bool = True) -> List[Tuple[int, GraspResult]]:
         """
-        Evaluate a prebuilt contacts cloud.
-
-        Parameters
-        ----------
-        msg : sensor_msgs.msg.PointCloud2
-            The query (any layout the node accepts); not modified.
-        timeout : float, optional
-            Seconds; the client's default when omitted.
-        restamp : bool
-            As for :meth:`send_cloud`.
+        Evaluate a prebuilt contacts cloud (any layout the node accepts; not modified).
 
         Returns
         -------
         list of (int, GraspResult)
-            One entry per grasp, in the node's order (increasing grasp id).  The results
-            carry what the answer carries (:func:`~grasp_quality.service.answer.row_result`):
-            the primary method's verdict, value, code and reason, the values ``q_p3, q_p4,
-            margin, epsilon`` it computed, the planner measures, friction, cone edges and
-            timing.
+            ``(grasp_id, result)`` per grasp, in increasing id order, with what the answer
+            carries (:func:`~grasp_quality.service.answer.row_result`).
 
         Raises
         ------
@@ -350,16 +338,12 @@ class GraspQualityClient:
 
         Parameters
         ----------
-        points : (n, 3) array_like
-            Contact points in ``frame_id``.
-        normals : (n, 3) array_like
-            Contact normals, in the node's ``normal_direction`` (outward by default).
+        points, normals : (n, 3) array_like
+            Contact points in ``frame_id``, and normals in the node's ``normal_direction``.
         friction : float or (n,) array_like, optional
-            Friction coefficient, sent per contact in the cloud's ``friction`` field; the
-            node's ``friction_coefficient`` parameter when omitted.
+            Sent per contact; the node's ``friction_coefficient`` when omitted.
         grasp_ids : int or (n,) array_like of int, optional
-            The grasp's id in the cloud's ``grasp_id`` field (one value for every contact);
-            no ``grasp_id`` field when omitted (the node then calls the grasp 0).
+            The grasp's id (one for every contact); none when omitted (the node says 0).
         frame_id : str
             The object frame.
         timeout : float, optional
@@ -368,18 +352,15 @@ class GraspQualityClient:
         Returns
         -------
         GraspResult
-            The node's result (see :meth:`evaluate_cloud` for what it carries; per-contact
-            friction as sent).  Invalid values (NaN, a zero normal, negative friction) give a
-            result with ``error`` set.
+            As :meth:`evaluate_cloud`'s, per-contact friction as sent; invalid values
+            (NaN, a zero normal, negative friction) give a result with ``error`` set.
 
         Raises
         ------
         ValueError
             Bad shapes, or ``grasp_ids`` naming more than one grasp.
-        QueryError
-            The node refused the query (e.g. too many points).
-        ClientTimeoutError
-            See :meth:`send_cloud`.
+        QueryError, ClientTimeoutError
+            As :meth:`evaluate_cloud`.
 
         """
         pts = np.asarray(points, dtype=np.float64)
@@ -412,25 +393,19 @@ class GraspQualityClient:
 
         Parameters
         ----------
-        points : (B, n, 3) array_like or list of (n_b, 3) array_like
-            Contact points of each grasp (every grasp needs at least one contact).
-        normals : like ``points``
-            Contact normals, in the node's ``normal_direction``.
+        points, normals : (B, n, 3) array_like or list of (n_b, 3) array_like
+            Each grasp's contacts (at least one), as for :meth:`evaluate`.
         friction : float, (B,), (B, n) array_like or list of (n_b,) array_like, optional
-            Friction per query, grasp or contact, sent per contact; the node's parameter
-            when omitted.
+            Per query, grasp or contact, sent per contact; the node's when omitted.
         grasp_ids : (B,) array_like of int, optional
-            Distinct ids of the grasps (32-bit); ``0 .. B-1`` when omitted.
-        frame_id : str
-            The object frame.
-        timeout : float, optional
-            Seconds; the client's default when omitted.
+            Distinct 32-bit ids; ``0 .. B-1`` when omitted.
+        frame_id, timeout
+            As for :meth:`evaluate`.
 
         Returns
         -------
         BatchResult
-            One result per grasp, in the order given (not the node's increasing-id order),
-            read column-wise from the answer's rows
+            In the order given, read column-wise from the answer's rows
             (:func:`~grasp_quality.service.answer.rows_batch`; per-contact friction as
             sent); empty for B = 0 (nothing is sent).
 
@@ -438,12 +413,10 @@ class GraspQualityClient:
         ------
         ValueError
             Bad shapes, repeated ids or a grasp without contacts.
-        QueryError
-            The node refused the query (e.g. too many points).
         ResponseError
-            The node's answer lacks a grasp or has one that was not sent.
-        ClientTimeoutError
-            See :meth:`send_cloud`.
+            The answer lacks a grasp or has one that was not sent.
+        QueryError, ClientTimeoutError
+            As :meth:`evaluate_cloud`.
 
         """
         if isinstance(points, np.ndarray) or not isinstance(points, (list, tuple)):

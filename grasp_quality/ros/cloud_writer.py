@@ -8,13 +8,13 @@ gives the message object).  The reader is
 :func:`~grasp_quality.ros.contact_cloud.cdr_to_contacts`.
 """
 
-from typing import Any, NamedTuple, Tuple
+from typing import Any, Tuple
 
 import numpy as np
 from sensor_msgs.msg import PointField
 
 from .cdr import encode_fields, write_point_cloud2
-from .cloud_layout import DATATYPE_SIZES, REQUIRED_FIELDS
+from .cloud_layout import REQUIRED_FIELDS
 from .header import stamp_to_tuple, StampLike
 
 __all__ = ['contacts_to_cdr', 'grasps_to_cdr']
@@ -27,29 +27,6 @@ def _float_code(dtype: Any) -> Tuple[str, int]:
     if dt == np.float64:
         return 'f8', PointField.FLOAT64
     raise ValueError(f'dtype must be float32 or float64, not {dt}')
-
-
-class _PackedContacts(NamedTuple):
-    """The point data of a one-row contact cloud and its layout."""
-
-    fields: bytes                       # encoded PointFields (cdr.encode_fields)
-    point_step: int
-    width: int
-    data: bytes
-    is_dense: bool
-
-
-def _block_fields(datatype: int, with_friction: bool) -> bytes:
-    """Return the fields of a cloud of one float type: x..normal_z, then friction."""
-    names = REQUIRED_FIELDS + (('friction',) if with_friction else ())
-    size = DATATYPE_SIZES[datatype]
-    return encode_fields([(name, k * size, datatype, 1) for k, name in enumerate(names)])
-
-
-# The four layouts of a cloud without grasp ids: (datatype, with friction) -> their fields.
-_BLOCK_FIELDS = {(datatype, with_friction): _block_fields(datatype, with_friction)
-                 for datatype in (PointField.FLOAT32, PointField.FLOAT64)
-                 for with_friction in (False, True)}
 
 
 def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: Any = None,
@@ -93,10 +70,55 @@ def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: 
         in 32 bits.
 
     """
-    packed = _pack_contacts(points, normals, grasp_ids, friction, dtype, big_endian)
-    return write_point_cloud2(
-        _stamp_pair(stamp), str(frame_id), 1, packed.width, packed.fields, big_endian,
-        packed.point_step, packed.point_step * packed.width, packed.data, packed.is_dense)
+    code, datatype = _float_code(dtype)
+    pts = np.asarray(points, dtype=np.float64)
+    nrm = np.asarray(normals, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f'points must have shape (P, 3), not {pts.shape}')
+    if nrm.shape != pts.shape:
+        raise ValueError(f'normals must have shape {pts.shape}, not {nrm.shape}')
+    count = pts.shape[0]
+    order = '>' if big_endian else '<'
+    names = list(REQUIRED_FIELDS)
+    formats = [order + code] * 6
+    types = [datatype] * 6
+    if grasp_ids is not None:
+        ids = np.asarray(grasp_ids)
+        if ids.shape != (count,):
+            raise ValueError(f'grasp_ids must have shape ({count},), not {ids.shape}')
+        if ids.size and not np.issubdtype(ids.dtype, np.integer):
+            raise ValueError(f'grasp_ids must be integers, not {ids.dtype}')
+        signed = bool(ids.size) and int(ids.min()) < 0
+        info = np.iinfo(np.int32 if signed else np.uint32)
+        if ids.size and (int(ids.min()) < info.min or int(ids.max()) > info.max):
+            raise ValueError(f'grasp_ids must fit in {info.dtype}')
+        names.append('grasp_id')
+        formats.append(order + ('i4' if signed else 'u4'))
+        types.append(PointField.INT32 if signed else PointField.UINT32)
+    if friction is not None:
+        mu = np.asarray(friction, dtype=np.float64)
+        if mu.shape not in ((), (count,)):
+            raise ValueError(f'friction must be a scalar or have shape ({count},), '
+                             f'not {mu.shape}')
+        names.append('friction')
+        formats.append(order + code)
+        types.append(datatype)
+    packed = np.dtype({'names': names, 'formats': formats})
+    array = np.empty(count, dtype=packed)
+    # The six float fields are one (P, 6) block of the array: one strided copy fills them.
+    block = np.ndarray((count, 6), dtype=order + code, buffer=array, strides=(
+        packed.itemsize, packed.fields['x'][0].itemsize))
+    block[:, :3] = pts
+    block[:, 3:] = nrm
+    if grasp_ids is not None:
+        array['grasp_id'] = ids
+    if friction is not None:
+        array['friction'] = mu
+    fields = encode_fields([(name, packed.fields[name][1], kind, 1)
+                            for name, kind in zip(names, types)])
+    dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
+    return write_point_cloud2(_stamp_pair(stamp), str(frame_id), 1, count, fields, big_endian,
+                              packed.itemsize, packed.itemsize * count, array.tobytes(), dense)
 
 
 def _stamp_pair(stamp: StampLike) -> Tuple[int, int]:
@@ -105,77 +127,6 @@ def _stamp_pair(stamp: StampLike) -> Tuple[int, int]:
     if isinstance(stamp, tuple):
         return int(stamp[0]), int(stamp[1])
     return stamp_to_tuple(stamp)
-
-
-def _pack_contacts(points: Any, normals: Any, grasp_ids: Any, friction: Any, dtype: Any,
-                   big_endian: bool) -> _PackedContacts:
-    """Check and pack contacts as :func:`contacts_to_cdr` documents."""
-    code, datatype = _float_code(dtype)
-    pts = np.asarray(points, dtype=np.float64)
-    nrm = np.asarray(normals, dtype=np.float64)
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise ValueError(f'points must have shape (P, 3), not {pts.shape}')
-    if nrm.shape != pts.shape:
-        raise ValueError(f'normals must have shape {pts.shape}, not {nrm.shape}')
-    n_points = pts.shape[0]
-    order = '>' if big_endian else '<'
-
-    ids = None
-    if grasp_ids is not None:
-        ids = np.asarray(grasp_ids)
-        if ids.shape != (n_points,):
-            raise ValueError(f'grasp_ids must have shape ({n_points},), not {ids.shape}')
-        if ids.size and not np.issubdtype(ids.dtype, np.integer):
-            raise ValueError(f'grasp_ids must be integers, not {ids.dtype}')
-        ids = ids.astype(np.int64)
-        negative = bool(ids.size) and int(ids.min()) < 0
-        info = np.iinfo(np.int32 if negative else np.uint32)
-        if ids.size and (int(ids.min()) < info.min or int(ids.max()) > info.max):
-            raise ValueError(f'grasp_ids must fit in {info.dtype}')
-
-    mu = None
-    if friction is not None:
-        mu = np.asarray(friction, dtype=np.float64)
-        if mu.shape not in ((), (n_points,)):
-            raise ValueError(f'friction must be a scalar or have shape ({n_points},), '
-                             f'not {mu.shape}')
-
-    if ids is None:  # one float type throughout: the point data is one (P, k) array
-        block = np.empty((n_points, 6 if mu is None else 7), dtype=order + code)
-        block[:, 0:3] = pts
-        block[:, 3:6] = nrm
-        if mu is not None:
-            block[:, 6] = mu
-        # Checked before any conversion: a float64 too large for float32 is still finite.
-        finite = np.isfinite(block[:, 0:6] if code == 'f8' else np.concatenate((pts, nrm)))
-        return _PackedContacts(
-            fields=_BLOCK_FIELDS[datatype, mu is not None],
-            point_step=block.shape[1] * DATATYPE_SIZES[datatype], width=n_points,
-            data=block.tobytes(), is_dense=bool(finite.all()))
-    is_dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
-    negative = bool(ids.size) and int(ids.min()) < 0
-    names = list(REQUIRED_FIELDS) + ['grasp_id']
-    formats = [order + code] * len(REQUIRED_FIELDS) + [order + ('i4' if negative else 'u4')]
-    types = [datatype] * len(REQUIRED_FIELDS) + [
-        PointField.INT32 if negative else PointField.UINT32]
-    if mu is not None:
-        names.append('friction')
-        formats.append(order + code)
-        types.append(datatype)
-    packed = np.dtype({'names': names, 'formats': formats})
-    array = np.empty(n_points, dtype=packed)
-    for k, name in enumerate(('x', 'y', 'z')):
-        array[name] = pts[:, k]
-    for k, name in enumerate(('normal_x', 'normal_y', 'normal_z')):
-        array[name] = nrm[:, k]
-    array['grasp_id'] = ids
-    if mu is not None:
-        array['friction'] = mu
-
-    return _PackedContacts(
-        fields=encode_fields([(name, packed.fields[name][1], t, 1)
-                              for name, t in zip(names, types)]),
-        point_step=packed.itemsize, width=n_points, data=array.tobytes(), is_dense=is_dense)
 
 
 def _flatten_grasps(value: Any, name: str) -> Tuple[np.ndarray, np.ndarray]:

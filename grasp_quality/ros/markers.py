@@ -1,6 +1,5 @@
 """A query's grasps and results drawn as ``visualization_msgs/msg/MarkerArray``."""
 
-from dataclasses import replace
 import math
 from typing import List, Optional, Sequence, Tuple, Union
 
@@ -255,11 +254,7 @@ def outcome_to_markers(outcome: QueryOutcome, max_grasps: int) -> MarkerArray:
     # one by one would take seconds.
     grasps = outcome.grasps
     drawn = min(max(max_grasps, 0), len(grasps))
-    first = replace(grasps, ids=grasps.ids[:drawn], counts=grasps.counts[:drawn],
-                    points=grasps.points[:drawn], normals=grasps.normals[:drawn],
-                    friction=None if grasps.friction is None else grasps.friction[:drawn],
-                    blocks=None)
     return results_to_marker_array(
-        first, [row_result(row) for row in outcome.rows[:drawn]], header,
+        grasps.first(drawn), [row_result(row) for row in outcome.rows[:drawn]], header,
         max_grasps=drawn, normal_direction=settings.normal_direction,
         friction=settings.friction, cone_edges=settings.cone_edges)

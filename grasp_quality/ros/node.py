@@ -1,65 +1,41 @@
 """
-The grasp_quality ROS 2 node: contacts in, verdicts, qualities and markers out.
+The grasp_quality ROS 2 node: contacts in, answers, statuses, markers and health out.
 
-Interface (names relative to the node, ``/grasp_quality/...`` by default):
+Interface (names relative to the node, ``/grasp_quality/...`` by default; README's table):
+``~/contacts`` (PointCloud2 in, one query per message), ``~/result`` (PointCloud2, the
+answer's rows: :mod:`.result_cloud`), ``~/statuses`` (DiagnosticArray, the answer as text,
+built only while something subscribes: :mod:`.statuses`), ``~/evaluate`` (std_srvs/Trigger,
+the latest query as JSON; its service introspection publishes each call's events on
+``~/evaluate/_service_event``), ``~/markers``, ``~/parameters`` (the evaluation settings as
+JSON, transient local) and ``/diagnostics`` (health, once a second).
 
-* ``~/contacts`` (sensor_msgs/PointCloud2, subscribed): one query per message; fields
-  ``x y z normal_x normal_y normal_z`` and optionally ``grasp_id`` and ``friction``.
-* ``~/result`` (sensor_msgs/PointCloud2): one per query, one point per grasp whose fields
-  are the answer's numbers (:mod:`grasp_quality.ros.result_cloud`).
-* ``~/statuses`` (diagnostic_msgs/DiagnosticArray): the answer as text for people, built
-  only while something subscribes (:mod:`grasp_quality.ros.statuses`).
-* ``~/evaluate`` (std_srvs/Trigger): the verdict on the most recent query, as JSON.  Its
-  service introspection is on (contents): rcl publishes each call's events on
-  ``~/evaluate/_service_event`` with the client's GID, so ``ros2 service echo`` works.
-* ``~/markers`` (visualization_msgs/MarkerArray): the latest query's contacts and cones.
-* ``~/parameters`` (std_msgs/String, transient local): the evaluation settings as JSON,
-  published at start-up and after every parameter change.
-* ``/diagnostics``: the node's health, once a second (recorder state included).
+Every query gets exactly one answer, whatever is wrong with it, within the limits of
+:mod:`grasp_quality.service.limits`.  Queries are answered in arrival order: each is a job of
+the :class:`~grasp_quality.service.query_queue.QueryQueue`, worked through in steps of about
+a quarter of a second of estimated work from a guard condition, so service calls,
+/diagnostics, parameter requests and other subscriptions run between two steps of a large
+query (at most ``qos_depth`` jobs; one more is refused at once, NODE_BUSY).  A small query
+is answered in the callback that received it, with the settings in force when it arrived.
+Each answer is serialised once; those bytes are published and recorded.
 
-Each query is evaluated within the query limits (:mod:`grasp_quality.service.limits`);
-every query gets exactly one result, whatever is wrong with it.  Queries are answered in
-the order they arrived: each is a job of a
-:class:`~grasp_quality.service.query_queue.QueryQueue`, worked through in steps of about a
-quarter of a second of estimated work, so the executor serves service calls, /diagnostics,
-parameter requests and the other subscriptions between two steps of a large query, while
-later queries wait behind it (at most ``qos_depth`` in all; one more is refused at once,
-code NODE_BUSY).  A small query is answered in the callback that received it.  A job is
-evaluated with the settings in force when its query arrived (the last ``~/parameters``
-before it in a recording), whatever changes meanwhile.  Each result is serialised once and
-those bytes are published, and recorded; /diagnostics reports ``max_callback_s``, the
-longest of the node's callbacks, and ``max_query_busy_s``, the longest executor time of
-one query, all its steps together.
-
-Recording (parameters ``record_bag``, ``record_split_bytes``, ``record_compression``,
-``record_queue_size``): a rosbag2 bag (MCAP storage, :mod:`grasp_quality.bag`) written off
-the executor thread by a :class:`~grasp_quality.bag.BackgroundRecorder`.  Channels, with the
-QoS the node actually uses as ``offered_qos_profiles``:
-
-* ``<ns>/contacts``: the exact CDR bytes received; ``log_time`` = the middleware's receive
-  time (``received_timestamp`` of the message info), ``publish_time`` = the sender's
-  ``source_timestamp`` (both fall back to the node's clock reading when the middleware
-  gives 0).
-* ``<ns>/result``: the bytes published; log and publish time = the time of publishing.
-* ``<ns>/parameters``: the bytes published on ``~/parameters`` (the full
-  :class:`~grasp_quality.service.settings.EvaluationSettings`, which
-  :mod:`grasp_quality.replay` re-evaluates with).
-* ``<ns>/evaluate/_service_event`` (``std_srvs/srv/Trigger_Event``): the events rcl
-  publishes, received by a raw subscription as ``ros2 bag record`` receives them.
-
-Times the node takes itself are system time in ns, made strictly increasing, so the
-order of results and parameter changes in the bag is the order they happened in.  The
-recorder never blocks a callback: when its queue is full it drops the message, counts it
-(``recorder_dropped`` in /diagnostics) and logs a throttled warning.  :func:`~.node_main.main`
-stops on SIGINT or SIGTERM between two steps, refuses every query not yet evaluated with code
-INTERRUPTED, and closes the bag completely
-(summary, indexes, metadata.yaml) before it exits.  ``~/statuses`` and ``~/markers`` are
-not recorded: they are views of the result.
+Recording (``record_bag`` and its options; docs/bag-format.md): a rosbag2 MCAP bag written
+off the executor thread by a :class:`~grasp_quality.bag.BackgroundRecorder` that never
+blocks a callback (a full queue drops and counts).  ``<ns>/contacts`` holds the bytes
+received (log time the middleware's receive time, publish time the sender's),
+``<ns>/result`` the bytes published, ``<ns>/parameters`` every settings change and
+``<ns>/evaluate/_service_event`` the service's events as ``ros2 bag record`` receives them;
+times the node takes itself are system time, made strictly increasing.  ``~/statuses`` and
+``~/markers`` are views of the result and are not recorded.  :func:`~.node_main.main`
+stops between two steps on SIGINT or SIGTERM, refuses every query not yet evaluated
+(INTERRUPTED) and closes the bag completely.
 """
 
+import concurrent.futures
+from concurrent.futures import ThreadPoolExecutor
 import json
 import os
 import time
+import traceback
 from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -88,7 +64,6 @@ from .statuses import outcome_to_statuses
 from ..bag import BackgroundRecorder, BagError, BagWriter
 from ..core.codes import Code
 from ..files.report import to_json
-from ..service.background import Background
 from ..service.counters import Statistics
 from ..service.evaluation import evaluate_query, STEP_WORK
 from ..service.outcome import QueryOutcome
@@ -157,8 +132,9 @@ class GraspQualityNode(Node):
         # Queries wait here in arrival order and are worked through in steps, one step per
         # call of the guard's callback, other callbacks between them.
         self._queries = QueryQueue(depth)
-        # Threads writing a large query's ~/evaluate JSON, and the futures they complete.
-        self._writing: List[Tuple[Background, Future]] = []
+        # A thread for a large query's ~/evaluate JSON; its jobs and the futures they complete.
+        self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix='grasp_quality')
+        self._writing: List[Tuple[concurrent.futures.Future, Future]] = []
         self._work_guard = self.create_guard_condition(self._work)
         self._marker_publisher = self.create_publisher(MarkerArray, '~/markers', qos, **QUIET)
         self._parameters_publisher = self.create_publisher(
@@ -254,16 +230,18 @@ class GraspQualityNode(Node):
             f'bag recorder cannot keep up ({state}): dropped a {topic} message, '
             f'{dropped} dropped so far', throttle_duration_sec=DROP_WARNING_PERIOD_S)
 
+    def _record_received(self, topic: str, data: bytes, info: Mapping[str, Any]) -> None:
+        """Record a message received: the middleware's receive time, the sender's time."""
+        if self._recorder is not None:
+            received = int(info.get('received_timestamp') or 0) if info else 0
+            log_ns = received or self._now_ns()
+            sent = int(info.get('source_timestamp') or 0) if info else 0
+            self._recorder.record(topic, data, log_ns, sent or log_ns)
+
     def _on_service_event(self, data: bytes, info: Mapping[str, Any]) -> None:
         with self._statistics.callback():
-            self._record_service_event(data, info)
-
-    def _record_service_event(self, data: bytes, info: Mapping[str, Any]) -> None:
-        received = int(info.get('received_timestamp') or 0) if info else 0
-        log_ns = received or self._now_ns()
-        sent = int(info.get('source_timestamp') or 0) if info else 0
-        self._service_events += 1
-        self._record(self._event_topic, data, log_ns, sent or log_ns)
+            self._service_events += 1
+            self._record_received(self._event_topic, data, info)
 
     @property
     def service_events(self) -> int:
@@ -281,19 +259,12 @@ class GraspQualityNode(Node):
 
     def stop_recording(self, timeout: float = RECORDER_CLOSE_TIMEOUT_S) -> bool:
         """
-        Write what is queued and close the bag (summary, indexes, metadata.yaml).
-
-        Idempotent; :meth:`destroy_node` calls it.
-
-        Parameters
-        ----------
-        timeout : float
-            Longest wait (s) for the queue to drain and the file to close.
+        Write what is queued and close the bag; idempotent (:meth:`destroy_node` calls it).
 
         Returns
         -------
         bool
-            True if the bag closed cleanly or nothing was being recorded.
+            True if the bag closed cleanly within ``timeout`` s, or nothing was recorded.
 
         """
         recorder = self._recorder
@@ -311,6 +282,7 @@ class GraspQualityNode(Node):
     def destroy_node(self) -> None:
         """Close the bag, then destroy the node."""
         self.stop_recording()
+        self._writer.shutdown(wait=True)
         super().destroy_node()
 
     def _warm_up(self) -> None:
@@ -374,11 +346,7 @@ class GraspQualityNode(Node):
 
     def _on_contacts(self, data: bytes, info: Mapping[str, Any]) -> None:
         with self._statistics.callback():
-            if self._recorder is not None:
-                received = int(info.get('received_timestamp') or 0) if info else 0
-                log_ns = received or self._now_ns()
-                sent = int(info.get('source_timestamp') or 0) if info else 0
-                self._recorder.record(self._contacts.topic_name, data, log_ns, sent or log_ns)
+            self._record_received(self._contacts.topic_name, data, info)
             self._sequence += 1
             self._latest_query = data
             self._queue_query(data)
@@ -396,9 +364,9 @@ class GraspQualityNode(Node):
 
     def _work(self) -> None:
         with self._statistics.callback():
-            for task, future in [item for item in self._writing if item[0].finished]:
-                self._writing.remove((task, future))
-                future.set_result((task.result, task.error))
+            for job, future in [item for item in self._writing if item[0].done()]:
+                self._writing.remove((job, future))
+                future.set_result(job)
             self._step()
 
     def _step(self) -> None:
@@ -430,7 +398,7 @@ class GraspQualityNode(Node):
 
     def interrupt_queries(self) -> int:
         """
-        Answer every query waiting or in progress now, as :func:`~.node_main.main` does on a stop signal.
+        Answer every query waiting or in progress now, as :func:`~.node_main.main` does on stop.
 
         A query not evaluated yet is refused with code INTERRUPTED.
 
@@ -472,16 +440,20 @@ class GraspQualityNode(Node):
             if JSON_WORK_PER_GRASP * len(outcome.rows) > STEP_WORK:
                 # A large query's JSON takes seconds: written on a thread of its own.
                 written = self._future()
-                self._writing.append((Background(lambda: outcome.to_json(sequence),
-                                                 self._work_guard.trigger), written))
+                job = self._writer.submit(outcome.to_json, sequence)
+                job.add_done_callback(lambda _: self._work_guard.trigger())
+                self._writing.append((job, written))
             else:
                 written = None
                 message = outcome.to_json(sequence)
         if written is not None:
-            message, error = await written
-            if error is not None:
+            job = await written
+            try:
+                message = job.result()
+            except Exception:  # noqa: B902 - a bug, counted, and the call still answered
                 self._statistics.internal_errors += 1
-                self.get_logger().error(f'internal error writing an answer:\n{error}')
+                self.get_logger().error('internal error writing an answer:\n'
+                                        + traceback.format_exc())
                 message = to_json({'error': 'internal error: the answer could not be written'})
         response.success = outcome.all_force_closure
         response.message = message

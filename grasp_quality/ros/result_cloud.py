@@ -37,20 +37,7 @@ class AnswerFormatError(ValueError):
 
 
 def answer_fields(signed_ids: bool = False) -> Tuple[Tuple[str, int, int, int], ...]:
-    """
-    Return the PointFields of the result cloud, as the writer lays it out.
-
-    Parameters
-    ----------
-    signed_ids : bool
-        Whether ``grasp_id`` is INT32 (else UINT32).
-
-    Returns
-    -------
-    tuple of (name, offset, datatype, count)
-        One field per answer field, count 1, in memory order.
-
-    """
+    """Return the writer's ``(name, offset, datatype, 1)`` fields (INT32 ``grasp_id``: signed)."""
     dtype = answer_dtype(signed_ids)
     return tuple((name, dtype.fields[name][1], _DATATYPES[dtype.fields[name][0].str], 1)
                  for name in _NAMES)
@@ -72,10 +59,8 @@ def answer_to_cdr(rows: np.ndarray, stamp: Tuple[int, int], frame_id: str,
     ----------
     rows : (G,) ndarray of :func:`~grasp_quality.service.answer.answer_dtype`
         The answer.
-    stamp : (int, int)
-        The query's ``header.stamp`` as ``(sec, nanosec)``.
-    frame_id : str
-        The query's ``header.frame_id``.
+    stamp, frame_id
+        The query's header: ``(sec, nanosec)`` and frame.
     key : bytes, optional
         The shared answer key: the cloud then carries its HMAC (:mod:`.answer_auth`).
 
@@ -112,10 +97,8 @@ def cdr_to_answer(data: bytes) -> Tuple[Tuple[int, int], str, np.ndarray]:
 
     Returns
     -------
-    stamp : (int, int)
-        Its header stamp, the query's.
-    frame_id : str
-        Its header frame id.
+    stamp, frame_id
+        Its header: the query's ``(sec, nanosec)`` and frame.
     rows : (G,) ndarray of :func:`~grasp_quality.service.answer.answer_dtype`
         One per point, row-major over ``height x width``; read-only.
 

@@ -16,12 +16,13 @@ the whole query) was refused, as :mod:`grasp_quality.core.codes` tabulates them.
 """
 
 import math
-from typing import Any, Dict, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..core.codes import Code, status_text
-from ..core.results import BatchResult, construct, GraspResult, MEASURE_FIELDS, METHODS
+from ..core.codes import status_text
+from ..core.results import (BatchResult, construct, GraspResult, MEASURE_FIELDS, METHODS,
+                            VALUE_FIELDS)
 
 __all__ = ['ANSWER_FIELDS', 'ROW_BYTES', 'FORCE_CLOSURE', 'NOT_FORCE_CLOSURE', 'INVALID',
            'answer_dtype', 'new_rows', 'refusal_rows', 'fill_results', 'fill_refused',
@@ -33,9 +34,9 @@ FORCE_CLOSURE, NOT_FORCE_CLOSURE, INVALID = 0, 1, 2
 #: Each method's number in ``method``: its place in :data:`~grasp_quality.core.METHODS`.
 METHOD_NUMBERS: Dict[str, int] = {method: number for number, method in enumerate(METHODS)}
 
-#: The method values a row carries besides ``quality`` (``margin`` is the exact test's t*).
-VALUE_COLUMNS = ('q_p3', 'q_p4', 'epsilon', 'margin')
-_VALUE_METHODS = {'q_p3': 'p3', 'q_p4': 'p4', 'epsilon': 'epsilon', 'margin': 'exact'}
+#: The methods whose value a row carries besides ``quality``, in their columns
+#: (``margin`` is the exact test's t*; z* of ray shooting is its quality only).
+VALUE_COLUMNS = {method: VALUE_FIELDS[method] for method in ('p3', 'p4', 'epsilon', 'exact')}
 
 #: The fields of a row: name, numpy type, and what it holds.  ``grasp_id`` is ``<i4`` when
 #: the query's ids are a signed type (:func:`answer_dtype`).
@@ -86,8 +87,11 @@ def _dtype(signed_ids: bool) -> np.dtype:
 
 
 _DTYPES = {signed: _dtype(signed) for signed in (False, True)}
-# A row of a grasp nothing is known of yet: every float NaN, every integer 0.
+# A row of a grasp nothing is known of yet: every float NaN, every integer 0, padding zero.
 _BLANK = tuple(math.nan if name in _FLOATS else 0 for name in _NAMES)
+_BLANK_ROWS = {signed: np.zeros(1, dtype=dtype) for signed, dtype in _DTYPES.items()}
+for _row in _BLANK_ROWS.values():
+    _row[0] = _BLANK
 
 
 def answer_dtype(signed_ids: bool = False) -> np.dtype:
@@ -110,9 +114,7 @@ def answer_dtype(signed_ids: bool = False) -> np.dtype:
 
 def new_rows(count: int, signed_ids: bool = False) -> np.ndarray:
     """Return ``count`` rows with every float NaN and every integer 0 (padding zeroed)."""
-    rows = np.zeros(count, dtype=_DTYPES[bool(signed_ids)])
-    rows[:] = _BLANK
-    return rows
+    return np.repeat(_BLANK_ROWS[bool(signed_ids)], count)
 
 
 def refusal_rows(code: int, detail: int, method: str, cone_edges: int,
@@ -120,22 +122,8 @@ def refusal_rows(code: int, detail: int, method: str, cone_edges: int,
     """
     Return the one row that answers a query refused as a whole.
 
-    Parameters
-    ----------
-    code, detail : int
-        Why (a code of 300-499) and its detail.
-    method : str
-        The primary method the query would have been evaluated with.
-    cone_edges : int
-        The cone edges it would have been evaluated with.
-    signed_ids : bool
-        As for :func:`answer_dtype`.
-
-    Returns
-    -------
-    (1,) ndarray
-        ``status`` 2, ``n_contacts`` 0 (no grasp has none), the code and detail.
-
+    ``status`` 2, ``n_contacts`` 0 (no grasp has none), why (``code``, 300-499) and its
+    ``detail``, and the ``method`` and ``cone_edges`` the query would have had.
     """
     rows = new_rows(1, signed_ids)
     after = (detail, math.nan, code, cone_edges, INVALID, 0, METHOD_NUMBERS[method])
@@ -151,29 +139,24 @@ def _common_friction(friction: Any) -> float:
     return math.nan if isinstance(friction, tuple) else float(friction)
 
 
+def _common_frictions(friction: List[Any]) -> np.ndarray:
+    """Return each grasp's common friction coefficient, NaN where its contacts differ."""
+    try:                          # one coefficient per grasp, the usual case: no loop
+        return np.array(friction, dtype=np.float64)
+    except ValueError:
+        return np.array([_common_friction(f) for f in friction], dtype=np.float64)
+
+
 def fill_results(rows: np.ndarray, positions: Any, results: BatchResult) -> None:
-    """
-    Write evaluated grasps into their rows.
-
-    Parameters
-    ----------
-    rows : (G,) ndarray of :func:`answer_dtype`
-        The answer, ids and centroids already written.
-    positions : (B,) ndarray of int or slice
-        The rows of the B results.
-    results : BatchResult
-        The results.
-
-    """
+    """Write B evaluated grasps into ``rows[positions]`` (ids and centroids written before)."""
     selected = rows[positions]
     valid = results.valid
     selected['status'] = _status(valid, results.force_closure)
     selected['quality'] = results.quality
-    for name in VALUE_COLUMNS:
-        if _VALUE_METHODS[name] in results.methods:
+    for method, name in VALUE_COLUMNS.items():
+        if method in results.methods:
             selected[name] = getattr(results, name)
-    selected['friction'] = [_common_friction(f) for f in results.friction]
-    selected['friction'][~valid] = math.nan
+    selected['friction'] = np.where(valid, _common_frictions(results.friction), math.nan)
     for name in MEASURE_FIELDS:
         column = getattr(results, name)
         if column is not None:
@@ -206,26 +189,10 @@ def _number(value: Optional[float]) -> float:
 def result_row(result: GraspResult, grasp_id: int, centroid: Tuple[float, float, float],
                signed_ids: bool = False) -> np.ndarray:
     """
-    Return the one row of a query of one grasp, from its result.
+    Return the one row of a query of one grasp, from its result, id and contact centroid.
 
-    The same row :func:`fill_results` writes for the grasp; built from the GraspResult
-    itself, a tuple at a time (the planner's one-grasp query, ``node_roundtrip_ratio``).
-
-    Parameters
-    ----------
-    result : GraspResult
-        The grasp's result.
-    grasp_id : int
-        Its id.
-    centroid : (float, float, float)
-        Its contact centroid.
-    signed_ids : bool
-        As for :func:`answer_dtype`.
-
-    Returns
-    -------
-    (1,) ndarray of :func:`answer_dtype`
-
+    The row :func:`fill_results` writes for the grasp, built from the GraspResult as one
+    tuple: the planner's one-grasp query, kept for ``node_roundtrip_ratio``.
     """
     valid = result.valid
     status = (FORCE_CLOSURE if result.force_closure else NOT_FORCE_CLOSURE) if valid else INVALID
@@ -243,31 +210,16 @@ def _value(value: float) -> Optional[float]:
     return None if value != value else value
 
 
-# The result field that holds the primary method's value (the row's quality).
-_PRIMARY_FIELDS = {'p3': 'q_p3', 'p4': 'q_p4', 'exact': 'margin', 'ray_shooting': 'z_star',
-                   'epsilon': 'epsilon'}
-
-
 def row_result(row: Any) -> GraspResult:
     """
-    Return the GraspResult an answer's row carries.
+    Return the GraspResult an answer's row (a structured scalar, or a (1,) array) carries.
 
-    Parameters
-    ----------
-    row : structured scalar or (1,) ndarray of :func:`answer_dtype`
-        One row.
-
-    Returns
-    -------
-    GraspResult
-        The primary method's verdict, value, code and reason; the values ``q_p3, q_p4,
-        epsilon, margin`` and the planner measures where the row has them (None where it
-        is NaN), ``z_star`` as the quality of ray shooting; the epsilon verdict (epsilon >
-        0) when it was computed beside another method; an invalid row's
-        :meth:`GraspResult.invalid`.  A row cannot say what its node did not send: the torque
-        origin reads as the origin and the radius as NaN, and ``friction`` is NaN for
-        contacts with different coefficients.
-
+    The primary method's verdict, value, code and reason; the values ``q_p3, q_p4,
+    epsilon, margin`` and the planner measures where the row has them (None where NaN),
+    ``z_star`` as the quality of ray shooting; the epsilon verdict (epsilon > 0) when it was
+    computed beside another method; an invalid row's :meth:`GraspResult.invalid`.  A row
+    cannot say what its node did not send: the torque origin reads as the origin, the radius
+    as NaN, and ``friction`` is NaN for contacts with different coefficients.
     """
     values = (row[0] if isinstance(row, np.ndarray) else row).item()
     (_, _, _, _, quality, q_p3, q_p4, epsilon, margin, friction, *measures) = values[:16]
@@ -282,7 +234,7 @@ def row_result(row: Any) -> GraspResult:
     if method != 'epsilon' and epsilon == epsilon:
         verdicts['epsilon'], codes['epsilon'], details['epsilon'] = epsilon > 0.0, 0, 0
     fields = {'q_p3': _value(q_p3), 'q_p4': _value(q_p4), 'margin': _value(margin),
-              'epsilon': _value(epsilon), 'z_star': None, _PRIMARY_FIELDS[method]: quality}
+              'epsilon': _value(epsilon), 'z_star': None, VALUE_FIELDS[method]: quality}
     return construct(GraspResult, {
         'method': method, 'force_closure': status == FORCE_CLOSURE, 'quality': quality,
         'marginal': bool(marginal), 'verdicts': verdicts, 'codes': codes, 'details': details,
@@ -294,21 +246,11 @@ def row_result(row: Any) -> GraspResult:
 
 def rows_batch(rows: np.ndarray, method: Optional[str] = None) -> BatchResult:
     """
-    Return the BatchResult an answer's rows carry, column by column.
+    Return the BatchResult (B,) rows carry, column by column.
 
-    Parameters
-    ----------
-    rows : (B,) ndarray of :func:`answer_dtype`
-        The rows.
-    method : str, optional
-        The primary method when there are no rows to tell it ('p3' by default).
-
-    Returns
-    -------
-    BatchResult
-        ``rows_batch(rows)[i]`` equals :func:`row_result` of ``rows[i]``; a planner measure
-        is None when no valid row has it.
-
+    ``rows_batch(rows)[i]`` equals :func:`row_result` of ``rows[i]``; a planner measure is
+    None when no valid row has it; ``method`` names the primary method of an answer without
+    rows ('p3' by default).
     """
     count = len(rows)
     numbers = rows['method']
@@ -324,7 +266,7 @@ def rows_batch(rows: np.ndarray, method: Optional[str] = None) -> BatchResult:
     values = {name: rows[name].astype(np.float64) for name in ('q_p3', 'q_p4', 'margin')}
     values['epsilon'] = epsilon
     values['z_star'] = np.full(count, np.nan)
-    primary = _PRIMARY_FIELDS[method]
+    primary = VALUE_FIELDS[method]
     values[primary] = np.where(valid, quality, values[primary])
     code = rows['code'].astype(np.int32)
     detail = rows['detail'].astype(np.int64)
@@ -365,7 +307,3 @@ def is_refused_query(rows: np.ndarray) -> bool:
     """Tell whether an answer refuses its whole query: one row of status 2 and no contacts."""
     return (len(rows) == 1 and int(rows['status'][0]) == INVALID
             and int(rows['n_contacts'][0]) == 0)
-
-
-#: Codes of a refused query that say nothing of its grasps (replay does not compare them).
-NOT_COMPARED = frozenset((Code.INTERRUPTED, Code.NODE_BUSY, Code.INTERNAL_ERROR))

@@ -1,6 +1,7 @@
 """A contact cloud split into grasps by grasp id."""
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 from typing import List, Optional, Tuple
 
 import numpy as np
@@ -13,9 +14,11 @@ __all__ = ['GroupedContacts', 'group_contacts']
 @dataclass(frozen=True)
 class GroupedContacts:
     """
-    The contacts of a cloud split into grasps, in increasing grasp id order.
+    The contacts of a cloud sorted into grasps, in increasing grasp id order.
 
-    Within a grasp, contacts keep their order in the cloud.
+    Within a grasp, contacts keep their order in the cloud.  The contacts are held as three
+    sorted arrays; the per-grasp lists are views into them, made when first read (a query of
+    250,000 grasps that are all evaluated as one block never makes them).
 
     Attributes
     ----------
@@ -23,16 +26,18 @@ class GroupedContacts:
         Sorted unique grasp ids.
     counts : (G,) ndarray of int64
         Contacts per grasp.
-    points : list of (n_g, 3) ndarray of float64
-        Contact points of each grasp (views into one sorted array).
-    normals : list of (n_g, 3) ndarray of float64
-        Contact normals of each grasp.
-    friction : list of (n_g,) ndarray of float64, or None
-        Per-contact friction of each grasp, None when the cloud had none.
+    sorted_points, sorted_normals : (P, 3) ndarray of float64
+        The contacts, grasp after grasp.
+    sorted_friction : (P,) ndarray of float64 or None
+        Their friction, None when the cloud had none.
     frame_id : str
         The object frame.
     stamp : tuple of int
         ``(sec, nanosec)`` of the query.
+    points, normals : list of (n_g, 3) ndarray
+        Each grasp's contacts (views).
+    friction : list of (n_g,) ndarray, or None
+        Each grasp's friction.
     centroids : (G, 3) ndarray of float64
         Each grasp's mean contact point (where the answer draws it).
 
@@ -40,24 +45,44 @@ class GroupedContacts:
 
     ids: np.ndarray
     counts: np.ndarray
-    points: List[np.ndarray]
-    normals: List[np.ndarray]
-    friction: Optional[List[np.ndarray]]
+    sorted_points: np.ndarray
+    sorted_normals: np.ndarray
+    sorted_friction: Optional[np.ndarray]
     frame_id: str
     stamp: Tuple[int, int]
-    centroids: np.ndarray
-    # (points, normals, friction) as (G, n, ...) arrays when every grasp has n contacts and
-    # the split made them anyway; the lists above are views into them.
-    blocks: Optional[Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]] = field(
-        default=None, repr=False, compare=False)
 
     def __len__(self) -> int:
         return int(self.ids.shape[0])
 
-    @property
+    @cached_property
     def uniform(self) -> bool:
         """Whether every grasp has the same number of contacts."""
         return bool(self.counts.size) and bool(np.all(self.counts == self.counts[0]))
+
+    def _split(self, array: Optional[np.ndarray]) -> Optional[List[np.ndarray]]:
+        if array is None:
+            return None
+        bounds = np.concatenate([[0], np.cumsum(self.counts)]).tolist()
+        return [array[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+
+    @cached_property
+    def points(self) -> List[np.ndarray]:
+        return self._split(self.sorted_points)
+
+    @cached_property
+    def normals(self) -> List[np.ndarray]:
+        return self._split(self.sorted_normals)
+
+    @cached_property
+    def friction(self) -> Optional[List[np.ndarray]]:
+        return self._split(self.sorted_friction)
+
+    @cached_property
+    def centroids(self) -> np.ndarray:
+        if self.uniform:
+            return self.stacked()[0].mean(axis=1)
+        starts = np.concatenate([[0], np.cumsum(self.counts)[:-1]])
+        return np.add.reduceat(self.sorted_points, starts, axis=0) / self.counts[:, None]
 
     def stacked(self) -> Optional[Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]]:
         """
@@ -67,17 +92,26 @@ class GroupedContacts:
         -------
         tuple or None
             ``(points, normals, friction)`` with shapes (B, n, 3), (B, n, 3) and (B, n)
-            (friction None when the cloud had none); None when the grasps differ in size.
+            (friction None when the cloud had none), views of the sorted arrays; None when
+            the grasps differ in size.
 
         """
-        if self.blocks is not None:
-            return self.blocks
         if not self.uniform:
             return None
-        points = np.stack(self.points)
-        normals = np.stack(self.normals)
-        friction = None if self.friction is None else np.stack(self.friction)
-        return points, normals, friction
+        shape = (len(self), int(self.counts[0]))
+        mu = self.sorted_friction
+        return (self.sorted_points.reshape(shape + (3,)),
+                self.sorted_normals.reshape(shape + (3,)),
+                None if mu is None else mu.reshape(shape))
+
+    def first(self, count: int) -> 'GroupedContacts':
+        """Return the first ``count`` grasps (the markers draw those)."""
+        contacts = int(self.counts[:count].sum())
+        mu = self.sorted_friction
+        return GroupedContacts(self.ids[:count], self.counts[:count],
+                               self.sorted_points[:contacts], self.sorted_normals[:contacts],
+                               None if mu is None else mu[:contacts], self.frame_id,
+                               self.stamp)
 
 
 def _stable_order(ids: np.ndarray) -> np.ndarray:
@@ -106,11 +140,10 @@ def _stable_order(ids: np.ndarray) -> np.ndarray:
 
 def group_contacts(cloud: ContactCloud) -> GroupedContacts:
     """
-    Split a contact cloud into grasps by grasp id.
+    Sort a contact cloud into grasps by grasp id.
 
     A stable argsort by id keeps each grasp's contacts in cloud order (skipped when the ids
-    are already sorted); the arrays are then sliced at the id boundaries (a loop over grasps,
-    not over points; a reshape when all grasps have the same size).
+    are already sorted, as a client writes them).
 
     Parameters
     ----------
@@ -124,58 +157,25 @@ def group_contacts(cloud: ContactCloud) -> GroupedContacts:
         G grasps in increasing id order.
 
     """
-    ids_all = cloud.grasp_ids
-    if ids_all.size == 0:
-        empty = np.empty(0, dtype=np.int64)
-        return GroupedContacts(ids=empty, counts=empty, points=[], normals=[],
-                               friction=None if cloud.friction is None else [],
-                               frame_id=cloud.frame_id, stamp=cloud.stamp,
-                               centroids=np.empty((0, 3)))
-    if not cloud.has_grasp_ids or ids_all.min() == ids_all.max():
-        # One grasp (the usual single query): no sorting, no splitting.  Without a grasp_id
-        # field every id is 0 (as ContactCloud documents), so there is nothing to compare.
-        mu = cloud.friction
-        blocks = (cloud.points[None], cloud.normals[None], None if mu is None else mu[None])
-        return GroupedContacts(ids=ids_all[:1].copy(), counts=np.array([ids_all.size]),
-                               points=[cloud.points], normals=[cloud.normals],
-                               friction=None if mu is None else [mu],
-                               frame_id=cloud.frame_id, stamp=cloud.stamp,
-                               centroids=cloud.points.mean(axis=0)[None], blocks=blocks)
-    if np.all(ids_all[1:] >= ids_all[:-1]):
+    ids = cloud.grasp_ids
+    if not cloud.has_grasp_ids or ids.size == 0 or ids.min() == ids.max():
+        # One grasp (the usual single query), or none: nothing to sort.
+        grasps = min(ids.size, 1)
+        return GroupedContacts(ids[:grasps].copy(), np.full(grasps, ids.size), cloud.points,
+                               cloud.normals, cloud.friction, cloud.frame_id, cloud.stamp)
+    if np.all(ids[1:] >= ids[:-1]):
         order = None
-        sorted_ids = ids_all
     else:
-        order = _stable_order(ids_all)
-        sorted_ids = ids_all[order]
-    starts = np.flatnonzero(np.r_[True, sorted_ids[1:] != sorted_ids[:-1]])
-    counts = np.diff(np.r_[starts, sorted_ids.size]).astype(np.int64)
-    ids = sorted_ids[starts].astype(np.int64)
-
-    uniform = bool(counts.size) and bool(np.all(counts == counts[0]))
+        order = _stable_order(ids)
+        ids = ids[order]
+    starts = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]])
+    counts = np.diff(np.r_[starts, ids.size]).astype(np.int64)
 
     def ordered(array: Optional[np.ndarray]) -> Optional[np.ndarray]:
         if array is None or order is None:
             return array
         return np.take(array, order, axis=0)
 
-    def split(array: Optional[np.ndarray]) -> Optional[List[np.ndarray]]:
-        if array is None:
-            return None
-        if uniform:
-            return list(array)
-        bounds = np.r_[starts, array.shape[0]].tolist()
-        return [array[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
-
-    points, normals = ordered(cloud.points), ordered(cloud.normals)
-    friction = ordered(cloud.friction)
-    centroids = np.add.reduceat(points, starts, axis=0) / counts[:, None]
-    blocks = None
-    if uniform:
-        shape = (counts.size, int(counts[0]))
-        blocks = (points.reshape(shape + (3,)), normals.reshape(shape + (3,)),
-                  None if friction is None else friction.reshape(shape))
-        points, normals, friction = blocks
-    return GroupedContacts(ids=ids, counts=counts, points=split(points),
-                           normals=split(normals), friction=split(friction),
-                           frame_id=cloud.frame_id, stamp=cloud.stamp, centroids=centroids,
-                           blocks=blocks)
+    return GroupedContacts(ids[starts].astype(np.int64), counts, ordered(cloud.points),
+                           ordered(cloud.normals), ordered(cloud.friction), cloud.frame_id,
+                           cloud.stamp)

@@ -128,21 +128,11 @@ class QueryOutcome:
 
     def to_json(self, sequence: int) -> str:
         """
-        Write the ``~/evaluate`` service's answer: the outcome as JSON.
+        Write the ``~/evaluate`` service's answer, ``sequence`` the queries received so far.
 
-        Parameters
-        ----------
-        sequence : int
-            How many queries the node had received.
-
-        Returns
-        -------
-        str
-            ``{"stamp": {"sec", "nanosec"}, "frame_id", "sequence", "code", "detail",
-            "error", "parameters", "results": [...]}``: a refused query's code, detail and
-            text (0, 0 and null when evaluated), and the grasps' results as
-            ``grasp-quality evaluate --json`` writes them.
-
+        ``{"stamp": {"sec", "nanosec"}, "frame_id", "sequence", "code", "detail", "error",
+        "parameters", "results": [...]}``: a refused query's code, detail and text (0, 0 and
+        null when evaluated), and the results as ``grasp-quality evaluate --json`` writes them.
         """
         refusal = self.refusal
         results = []

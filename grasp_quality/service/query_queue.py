@@ -23,19 +23,10 @@ __all__ = ['Answered', 'QueryQueue']
 
 class Answered(NamedTuple):
     """
-    A job done: its outcome, what the caller tagged it with, and what it cost.
+    A job done: its outcome, its tag, what it cost, and whether it was cut short.
 
-    Attributes
-    ----------
-    outcome : QueryOutcome
-        The answer.
-    tag : object
-        As given to :meth:`QueryQueue.add`.
-    busy_s : float
-        Seconds of the caller's thread the job took, all its steps together.
-    interrupted : bool
-        Whether it was answered by :meth:`QueryQueue.interrupt` before it was complete.
-
+    ``tag`` is the caller's (:meth:`QueryQueue.add`), ``busy_s`` the seconds of the caller's
+    thread its steps took; ``interrupted``: :meth:`QueryQueue.interrupt` answered it.
     """
 
     outcome: QueryOutcome
@@ -80,30 +71,14 @@ class QueryQueue:
         return bool(self._jobs)
 
     def add(self, query: Query, settings: EvaluationSettings, tag: Any = None) -> bool:
-        """
-        Queue a query, evaluated with ``settings`` to its end.
-
-        Returns
-        -------
-        bool
-            False when :attr:`max_waiting` jobs are already queued (nothing was queued).
-
-        """
+        """Queue a query, evaluated with ``settings``; False when the queue is full."""
         if len(self._jobs) >= self.max_waiting:
             return False
         self._jobs.append(_Job(QueryEvaluation(query, settings), tag))
         return True
 
     def work(self) -> List[Answered]:
-        """
-        Take the next step of the first job.
-
-        Returns
-        -------
-        list of Answered
-            The job, when the step completed it; else nothing.
-
-        """
+        """Take the next step of the first job; return the job if that completed it."""
         if not self._jobs:
             return []
         job = self._jobs[0]
@@ -116,15 +91,7 @@ class QueryQueue:
         return [Answered(job.evaluation.outcome, job.tag, job.busy_s)]
 
     def interrupt(self) -> List[Answered]:
-        """
-        Answer every queued job now: the complete ones whole, the others interrupted.
-
-        Returns
-        -------
-        list of Answered
-            Every job, in arrival order (``interrupted`` set for those not complete).
-
-        """
+        """Answer every job now, in arrival order: the complete ones whole, others refused."""
         answered = []
         while self._jobs:
             job = self._jobs.popleft()

@@ -34,26 +34,14 @@ class EvaluationSettings:
 
     Attributes
     ----------
-    friction : float
-        Friction coefficient for contacts whose cloud carries none.
-    cone_edges : int
-        Edges of each linearised friction cone.
-    methods : tuple of str
-        Methods to run, primary first.
-    normal_direction : str
-        'outward' or 'inward'.
-    torque_origin : tuple of 3 float
-        Torque reference point in the object frame.
-    object_radius : float
-        Torque scale; 0 = automatic.
+    friction, cone_edges, methods, normal_direction, torque_origin, object_radius
+        The evaluation's parameters: friction for contacts whose cloud carries none, edges
+        per cone, methods (primary first), 'outward' or 'inward', the torque reference
+        point (3 floats) and scale (0: automatic).
     limits : QueryLimits
         What one query may cost.
-    uncertainty_samples : int
-        Perturbed samples per grasp of the robustness measure; 0 = off.
-    position_sigma, normal_sigma_deg, friction_sigma : float
-        The contact uncertainty (:class:`grasp_quality.Uncertainty`).
-    uncertainty_seed : int
-        Seed of the samples.
+    uncertainty_samples, position_sigma, normal_sigma_deg, friction_sigma, uncertainty_seed
+        The robustness measure (:class:`grasp_quality.Uncertainty`; 0 samples: off).
     compute_min_friction : bool
         Whether ``min_friction`` is computed.
     task_wrench : tuple of float
