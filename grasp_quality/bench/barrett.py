@@ -59,9 +59,9 @@ The procedure
 Simplified with respect to GraspIt!: links are segments without thickness and the palm a
 flat disc (contacts are points, never patches; the real BH-8 links are ~2 cm wide);
 collisions between fingers, and between fingers and palm, are ignored; a contact is a link
-touching the object, and the object does not move (no dynamics, no table); one contact per
-link.  The paper's objects are polyhedral meshes; ours are analytic (see :mod:`.objects`).
-Contacts are returned in the object frame with outward unit normals.
+touching the object, which does not move (no dynamics, no table).  The paper's objects are
+polyhedral meshes; ours are analytic (:mod:`.objects`).  Contacts come in the object frame
+with outward unit normals.
 """
 
 from dataclasses import dataclass, field
@@ -596,13 +596,5 @@ def generate_grasps(surface: Surface, postures: int = 200, seed: int = 0,
 
 
 def grasp_arrays(grasps: Sequence[HandGrasp]) -> Tuple[List[np.ndarray], List[np.ndarray]]:
-    """
-    Return the contacts of grasps as lists for :func:`grasp_quality.evaluate_batch`.
-
-    Returns
-    -------
-    points, normals : list of (n_b, 3) ndarray
-        Contact points and outward normals, object frame.
-
-    """
+    """Return the (n_b, 3) points and outward normals of grasps, for ``evaluate_batch``."""
     return [g.points for g in grasps], [g.normals for g in grasps]

@@ -62,16 +62,17 @@ NODE_TARGETS = [
 ]
 
 
-def pin_threads() -> bool:
+def pin_threads(setenv: Callable[[str, str], None] = os.environ.__setitem__) -> bool:
     """
     Set every thread-count variable to 1; return True when the process must re-execute.
 
     The variables only take effect before numpy and its BLAS load, so the command line
-    re-runs itself once with them set.
+    re-runs itself once with them set.  ``setenv(name, value)`` sets one (a test passes
+    ``monkeypatch.setenv``, which undoes it).
     """
     missing = [v for v in THREAD_VARIABLES if os.environ.get(v) != '1']
     for variable in THREAD_VARIABLES:
-        os.environ[variable] = '1'
+        setenv(variable, '1')
     return bool(missing)
 
 

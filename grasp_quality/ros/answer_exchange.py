@@ -1,18 +1,13 @@
 """
 One query out, its answer back: the topic exchange under ``GraspQualityClient``.
 
-:class:`AnswerExchange` publishes a query (a ``sensor_msgs/PointCloud2``, as a message or
-its CDR bytes) on ``<namespace>/contacts`` with a header stamp unique in this process
-(:meth:`AnswerExchange.new_stamp`) and spins the executor until the result cloud (a
-``sensor_msgs/PointCloud2``) on ``<namespace>/result`` with that stamp and frame id arrives.
-The subscription takes raw bytes and reads only their header, so answers to other clients'
-queries cost nothing; the caller reads its own answer.
-
-Trust: without a key, an answer counts only while the result topic has no publisher but the
-node addressed (else :class:`~.client_errors.ForeignPublisherError`, naming them); with a
-key, only answers whose HMAC-SHA256 verifies (:func:`~.answer_auth.verify_answer`) count,
-and a call that got only forged ones raises
-:class:`~.answer_auth.AnswerAuthenticationError`.
+:class:`AnswerExchange` publishes a query on ``<namespace>/contacts`` and spins the executor
+until the result cloud with its stamp and frame id arrives on ``<namespace>/result``; the
+subscription takes raw bytes and reads only their header, so other clients' answers cost
+nothing.  Trust: without a key, an answer counts only while the result topic has no
+publisher but the node addressed (else :class:`~.client_errors.ForeignPublisherError`,
+naming them); with a key, only answers whose HMAC-SHA256 verifies count, and a call that got
+only forged ones raises :class:`~.answer_auth.AnswerAuthenticationError`.
 """
 
 import threading
@@ -234,30 +229,11 @@ class AnswerExchange:
     def exchange(self, query: Union[PointCloud2, bytes], stamp: Tuple[int, int],
                  frame_id: str, timeout: float) -> bytes:
         """
-        Publish a query and return its answer's bytes.
+        Publish a query (message or CDR bytes) and return its answer's bytes.
 
-        Parameters
-        ----------
-        query : sensor_msgs.msg.PointCloud2 or bytes
-            The query, as a message or its CDR bytes, with header ``stamp`` and ``frame_id``.
-        stamp : (int, int)
-            Its stamp, unique among the queries waiting.
-        frame_id : str
-            Its frame id.
-        timeout : float
-            Seconds for discovery and answer together.
-
-        Returns
-        -------
-        bytes
-            The answer, authenticated when there is a key.
-
-        Raises
-        ------
-        NodeNotFoundError, ResultTimeoutError, AnswerAuthenticationError,
-        ForeignPublisherError
-            See the module's description.
-
+        ``stamp`` and ``frame_id`` are the query's header (the stamp unique among the queries
+        waiting); ``timeout`` covers discovery and answer.  Raises NodeNotFoundError,
+        ResultTimeoutError, AnswerAuthenticationError or ForeignPublisherError.
         """
         deadline = time.monotonic() + timeout
         if not self.wait_connected(deadline):

@@ -171,17 +171,8 @@ def encode_fields(fields: Sequence[Tuple[str, int, int, int]]) -> bytes:
     """
     Encode a ``sensor_msgs/PointField[]`` for :func:`write_point_cloud2`.
 
-    Parameters
-    ----------
-    fields : sequence of (name, offset, datatype, count)
-        The PointFields.
-
-    Returns
-    -------
-    bytes
-        The sequence as it sits in a message (it starts and ends 4-aligned there), so that
-        a writer of one layout encodes it once.
-
+    ``fields`` are (name, offset, datatype, count); the bytes are the sequence as it sits in
+    a message (starting and ending 4-aligned), so a writer of one layout encodes it once.
     """
     # Each PointField is name (padded to 4), offset, datatype, 3 bytes of padding, count.
     return _U32.pack(len(fields)) + b''.join(
@@ -195,31 +186,9 @@ def write_point_cloud2(stamp: Tuple[int, int], frame_id: str, height: int, width
     """
     Serialize a ``sensor_msgs/msg/PointCloud2`` (little-endian CDR).
 
-    Parameters
-    ----------
-    stamp : (int, int)
-        ``header.stamp`` as ``(sec, nanosec)``.
-    frame_id : str
-        ``header.frame_id``.
-    height, width : int
-        The cloud's shape.
-    fields : bytes
-        The PointFields, as :func:`encode_fields` wrote them.
-    is_bigendian : bool
-        Byte order of ``data`` (not of the CDR, which is little endian).
-    point_step, row_step : int
-        Bytes per point and per row.
-    data : bytes-like
-        The points.
-    is_dense : bool
-        Whether every point is finite.
-
-    Returns
-    -------
-    bytes
-        What ``rclpy.serialization.serialize_message`` writes for the same message, except
-        that padding bytes are zero.
-
+    The arguments are the message's attributes (``stamp`` as ``(sec, nanosec)``, ``fields``
+    as :func:`encode_fields` wrote them); the bytes are what ``serialize_message`` writes for
+    the same message, except that padding bytes are zero.
     """
     return b''.join((b'\x00\x01\x00\x00', _STAMP.pack(*stamp), _padded(frame_id),
                      _SHAPE.pack(height, width), fields,
@@ -239,17 +208,7 @@ def read_header(data: bytes) -> Optional[Tuple[int, int, str]]:
     """
     Read ``(sec, nanosec, frame_id)`` from a serialized message that starts with a Header.
 
-    Parameters
-    ----------
-    data : bytes-like
-        The CDR bytes of a ``PointCloud2``, or of any message whose first field is a
-        ``std_msgs/Header``.
-
-    Returns
-    -------
-    tuple or None
-        The stamp and frame id, or None when the bytes are not plain CDR or end early.
-
+    None when the bytes are not plain CDR or end early.
     """
     order = _BYTE_ORDERS.get(bytes(data[:2]))
     if order is None or len(data) < 16:

@@ -8,30 +8,16 @@ Planner-side client of the grasp_quality node: publish a query, wait for its res
         batch = client.evaluate_batch(points_b, normals_b)  # (B, n, 3) -> BatchResult
         success, answer = client.trigger()                  # the ~/evaluate service
 
-A query is a ``sensor_msgs/PointCloud2`` published on ``<namespace>/contacts`` with a header
-stamp unique in this process; the answer is the result cloud (a PointCloud2,
-:mod:`grasp_quality.ros.result_cloud`) on ``<namespace>/result`` whose header has that stamp
-and frame id, read with numpy into the core's results.  Waiting spins the client's
-executor (the callback only hands the message over), so the node and the client may share
-one executor, e.g. in a test.  Do not call the client from a callback of its own executor,
-nor from two threads at once.
-
-Clouds are FLOAT64 by default, so the node evaluates exactly the numbers given and its
-results equal :func:`grasp_quality.evaluate` on the same arrays.  Normals must follow the
-node's ``normal_direction`` parameter (outward by default).
-
-Errors: :class:`NodeNotFoundError` (no node matched the topics in time) and
-:class:`ResultTimeoutError` (no result in time) are :class:`ClientTimeoutError`, a
-``TimeoutError``; a query the node refused as a whole (a cloud it could not use, a limit)
-raises :class:`QueryError`, a ``ValueError`` carrying the refusal's code, detail and text.
-
-Trust: any process on the ROS domain may publish on the result topic.  Without a key the
-client refuses to answer (:class:`ForeignPublisherError`, naming them) while the result
-topic has a publisher other than the node it addresses, and works again by itself once
-they are gone.  With ``key_file`` (the file the node's ``auth_key_file`` parameter names)
-it accepts only answers whose HMAC-SHA256 matches (:func:`~.answer_auth.verify_answer`),
-whoever else publishes; answers that fail are dropped, and a call that got only those
-raises :class:`~.answer_auth.AnswerAuthenticationError`.
+A query is a ``sensor_msgs/PointCloud2`` on ``<namespace>/contacts`` with a stamp unique in
+this process; its answer is the result cloud (:mod:`.result_cloud`) with that stamp and frame
+id, read with numpy.  Waiting spins the client's executor, so the node and the client may
+share one (as in the tests); do not call the client from its own executor's callbacks nor
+from two threads at once.  FLOAT64 clouds by default: the node's results then equal
+:func:`grasp_quality.evaluate` on the same arrays.  Errors are :class:`ClientTimeoutError`
+(a ``TimeoutError``: no node, no answer in time) and :class:`QueryError` (a ``ValueError``:
+the node refused the query as a whole, with its code, detail and text).  Answers are trusted
+as :mod:`.answer_exchange` says: without a key only while the node alone publishes results,
+with ``key_file`` only those whose HMAC-SHA256 verifies.
 """
 
 import dataclasses
@@ -84,35 +70,26 @@ class GraspQualityClient:
     Parameters
     ----------
     node : rclpy.node.Node, optional
-        A node to create the publisher, subscription and service client on.  When omitted
-        the client creates its own node ``grasp_quality_client_<hex>`` (and, if ``context``
-        is not initialised yet, initialises it without signal handlers and shuts it down
-        in :meth:`close`).
+        Where the client's endpoints live; by default a node ``grasp_quality_client_<hex>``
+        of its own (initialising ``context`` without signal handlers if needed, and
+        shutting it down in :meth:`close`).
     executor : rclpy.executors.Executor, optional
-        The executor the client spins while it waits; ``node`` is added to it if it is not
-        there.  Pass the executor that also spins the grasp_quality node to run both in one
-        process and one thread.  When omitted: the executor ``node`` belongs to, if any
-        (call the client from the thread that spins it, between spins), else a private
-        SingleThreadedExecutor.
+        Spun while waiting (pass the one spinning the grasp_quality node to run both in
+        one thread); by default ``node``'s executor, else a private one.
     namespace : str
-        The node's topics and services are ``<namespace>/contacts``, ``/result`` and
-        ``/evaluate`` (the node's fully qualified name).
+        The node's fully qualified name: ``<namespace>/contacts``, ``/result``, ``/evaluate``.
     timeout : float
         Default seconds each call may take, discovery included.
     context : rclpy.context.Context, optional
-        Context of the client's own node (ignored when ``node`` is given); the default
-        context when omitted.
+        Context of the client's own node; the default context when omitted.
     dtype : numpy dtype
-        Float type of the clouds built from arrays: ``np.float64`` (default, exact) or
-        ``np.float32`` (smaller messages, results differ from the core's in float32
-        rounding).
+        Float type of the clouds sent: ``np.float64`` (exact) or ``np.float32``.
     qos_depth : int
-        Keep-last depth of the contacts publisher and the result subscription (reliable,
-        volatile, as the node).
+        Keep-last depth of both endpoints (reliable, volatile, as the node).
     key_file : str or pathlib.Path, optional
-        The shared answer key (the node's ``auth_key_file``): only answers with its
-        HMAC-SHA256 are accepted, and other publishers on the result topic are tolerated.
-        Without it, other publishers make every call raise :class:`ForeignPublisherError`.
+        The node's ``auth_key_file``: only answers with its HMAC-SHA256 are accepted, and
+        other publishers on the result topic are tolerated (:class:`ForeignPublisherError`
+        without it).
 
     Attributes
     ----------
@@ -222,20 +199,7 @@ class GraspQualityClient:
         return self._exchange.connected
 
     def wait_for_node(self, timeout: Optional[float] = None) -> bool:
-        """
-        Wait until a node subscribes to the contacts topic and publishes results.
-
-        Parameters
-        ----------
-        timeout : float, optional
-            Seconds; the client's default when omitted.
-
-        Returns
-        -------
-        bool
-            True once connected, False when the timeout passed first.
-
-        """
+        """Wait up to ``timeout`` s (the default when None) until :attr:`connected`."""
         self._check_open()
         deadline = time.monotonic() + self._timeout(timeout)
         if not self._exchange.wait_connected(deadline):
@@ -265,10 +229,10 @@ class GraspQualityClient:
         timeout : float, optional
             Seconds for discovery and answer together; the client's default when omitted.
         restamp : bool
-            Send the cloud with a new stamp unique in this process (default).  With False
-            the cloud's own stamp is kept: the caller must make it unique.
+            Send with a new stamp unique in this process; with False the caller must make
+            the cloud's own stamp unique.
         raw : bool
-            Return the result's serialized (CDR) bytes instead of the message.
+            Return the result's CDR bytes instead of the message.
 
         Returns
         -------
@@ -277,10 +241,8 @@ class GraspQualityClient:
 
         Raises
         ------
-        NodeNotFoundError
-            No node matched the topics within the timeout (nothing was sent).
-        ResultTimeoutError
-            The query was sent but no result came within the timeout.
+        NodeNotFoundError, ResultTimeoutError
+            No node matched the topics in time (nothing sent), or no answer came in time.
 
         """
         stamp = (int(msg.header.stamp.sec), int(msg.header.stamp.nanosec))
@@ -493,12 +455,11 @@ class GraspQualityClient:
         Returns
         -------
         success : bool
-            True iff the node's most recent query was valid and all its grasps are force
-            closure.
+            Whether the node's latest query was valid and all its grasps force closure.
         answer : dict
-            The parsed JSON message: ``stamp``, ``frame_id``, ``sequence``, ``error`` and
-            ``results`` (entries as ``grasp-quality evaluate --json``); a message that is
-            not a JSON object is returned as ``{'message': text}``.
+            The JSON message (``stamp``, ``frame_id``, ``sequence``, ``code``, ``detail``,
+            ``error``, ``results`` as ``grasp-quality evaluate --json``), or
+            ``{'message': text}`` for one that is not a JSON object.
 
         Raises
         ------
@@ -521,25 +482,10 @@ class GraspQualityClient:
     def get_parameters(self, names: Sequence[str],
                        timeout: Optional[float] = None) -> Mapping[str, Any]:
         """
-        Read parameters of the node (its ``get_parameters`` service).
+        Read the node's parameters ``names``: Python values, None for one it does not have.
 
-        Parameters
-        ----------
-        names : sequence of str
-            Parameter names, e.g. ``['cone_edges', 'method']``.
-        timeout : float, optional
-            Seconds; the client's default when omitted.
-
-        Returns
-        -------
-        dict of str to object
-            Python values; None for a parameter the node does not have.
-
-        Raises
-        ------
-        ClientTimeoutError
-            The service is not available, or did not answer, within the timeout.
-
+        Raises ClientTimeoutError when its ``get_parameters`` service does not answer in
+        ``timeout`` s (the client's default when None).
         """
         self._check_open()
         if self._parameter_client is None:

@@ -154,22 +154,14 @@ def grasps_to_cdr(points: Any, normals: Any, friction: Any = None, grasp_ids: An
 
     Parameters
     ----------
-    points : (B, n, 3) array_like or list of (n_b, 3) array_like
-        Contact points of each grasp.
-    normals : (B, n, 3) array_like or list of (n_b, 3) array_like
-        Contact normals of each grasp, shaped like ``points``.
+    points, normals : (B, n, 3) array_like or list of (n_b, 3) array_like
+        Contact points and normals of each grasp.
     friction : float, (B,) array_like, (B, n) array_like or list of (n_b,) array_like, optional
         Friction per cloud, per grasp or per contact; no ``friction`` field when omitted.
     grasp_ids : (B,) array_like of int, optional
         Id of each grasp; ``0 .. B-1`` when omitted.
-    frame_id : str
-        The object frame.
-    stamp : builtin_interfaces.msg.Time or (sec, nanosec) tuple, optional
-        The query stamp; zero when omitted.
-    dtype : numpy dtype
-        ``np.float32`` or ``np.float64``.
-    big_endian : bool
-        Write big-endian data.
+    frame_id, stamp, dtype, big_endian
+        As for :func:`contacts_to_cdr`.
 
     Returns
     -------

@@ -1,18 +1,12 @@
 """
 Contact clouds: a ``sensor_msgs/msg/PointCloud2``'s CDR bytes to and from arrays.
 
-One reader, :func:`cdr_to_contacts` (bytes -> :class:`~grasp_quality.service.contact_cloud.
-ContactCloud`), here, and one writer, :func:`contacts_to_cdr` (arrays -> bytes;
-:func:`grasps_to_cdr` packs many grasps into one cloud through it), in
-:mod:`grasp_quality.ros.cloud_writer` and exported from here too; the field tables are
-:mod:`grasp_quality.ros.cloud_layout`, the message's bytes :mod:`grasp_quality.ros.cdr`'s.
-
-Reading is vectorised numpy: a structured dtype built from the ``PointField`` list
-(offsets, ``itemsize = point_step``, byte order from ``is_bigendian``) is laid over the
-data with strides ``(row_step, point_step)``, so padded rows and points cost no copy and
-no per-point Python loop.  ``sensor_msgs_py`` is not needed.  A cloud that cannot be used
-is a :class:`CloudFormatError` whose code (:mod:`grasp_quality.core.codes`, 400-499, or
-TOO_MANY_POINTS) and detail say what is wrong.
+One reader, :func:`cdr_to_contacts`, here; one writer, :func:`contacts_to_cdr` (and
+:func:`grasps_to_cdr` through it), in :mod:`.cloud_writer`; the field tables in
+:mod:`.cloud_layout`.  Reading lays a structured dtype built from the ``PointField`` list
+over the data with strides ``(row_step, point_step)``: padded rows and points cost no copy
+and no per-point loop.  A cloud that cannot be used is a :class:`CloudFormatError` with a
+code (:mod:`grasp_quality.core.codes`) and detail.
 """
 
 from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
@@ -161,11 +155,9 @@ def cdr_to_contacts(data: bytes,
     """
     Read the contacts of a serialized contact PointCloud2.
 
-    Fields other than the required and optional ones are ignored.  Values are passed
-    through unchanged: NaN or zero normals are for the core to reject, per grasp.  Every
-    check is done on Python integers before numpy sees a size, so no field value (offsets
-    and steps up to 2**32 - 1, shapes whose products exceed 64 bits) gets anything but a
-    CloudFormatError.
+    Other fields are ignored; values pass unchanged (NaN or zero normals are for the core to
+    reject, per grasp).  Every check is on Python integers before numpy sees a size, so no
+    field value (up to 2**32 - 1, products beyond 64 bits) gets anything but this error.
 
     Parameters
     ----------
@@ -186,12 +178,8 @@ def cdr_to_contacts(data: bytes,
     Raises
     ------
     CloudFormatError
-        The bytes are not a serialized PointCloud2 (CLOUD_NOT_CDR, CLOUD_TRUNCATED,
-        CLOUD_BAD_STRING); the cloud has no points (CLOUD_EMPTY) or too many
-        (TOO_MANY_POINTS); a field is missing, repeated, mistyped, has a count other than
-        1, overlaps another or lies beyond ``point_step``; ``point_step`` is smaller than
-        the fields need; ``row_step < width * point_step``; or the data length is not
-        ``height * row_step``.
+        Not a serialized PointCloud2, no points or too many, or any defect of the fields,
+        steps or data length; its code says which (docs/result-format.md).
 
     """
     try:

@@ -50,20 +50,10 @@ def _marker(header: Header, ns: str, marker_id: int, kind: int,
 
 def grasp_colour(result: GraspResult) -> Tuple[float, float, float]:
     """
-    Return the colour a grasp is drawn in.
+    Return a grasp's RGB colour.
 
-    Parameters
-    ----------
-    result : GraspResult
-        The grasp's result.
-
-    Returns
-    -------
-    (float, float, float)
-        RGB: grey for invalid input; when ``p_force_closure`` was computed (finite), red
-        interpolated linearly to green by it (0: red, 1: green); else green for force
-        closure and red for not.
-
+    Grey for invalid input, else red to green by a computed ``p_force_closure``, else green
+    for force closure and red for not.
     """
     if result.error is not None:
         return _GREY
@@ -90,31 +80,10 @@ def _grasp_markers(header: Header, ns: str, rgb: Tuple[float, float, float],
                    points: np.ndarray, normals: np.ndarray, mu: np.ndarray, m: int,
                    sign: float) -> List[Marker]:
     """
-    Draw one grasp: contact spheres, friction cones and normal arrows.
+    Draw one grasp in namespace ``ns``: contact spheres, friction cones, normal arrows.
 
-    Parameters
-    ----------
-    header : std_msgs.msg.Header
-        Frame and stamp of the markers.
-    ns : str
-        The grasp's namespace.
-    rgb : tuple of float
-        Colour.
-    points : (n, 3) ndarray
-        Contact points.
-    normals : (n, 3) ndarray
-        Normals as carried by the cloud.
-    mu : (n,) ndarray
-        Friction coefficients.
-    m : int
-        Edges per cone.
-    sign : float
-        -1 when the normals are outward, 1 when inward.
-
-    Returns
-    -------
-    list of visualization_msgs.msg.Marker
-
+    ``points`` and ``normals`` (n, 3) as the cloud carries them (``sign`` -1 when outward),
+    ``mu`` (n,) friction coefficients, ``m`` edges per cone.
     """
     finite = np.all(np.isfinite(points), axis=1)
     size = 0.0
@@ -233,18 +202,7 @@ def outcome_to_markers(outcome: QueryOutcome, max_grasps: int) -> MarkerArray:
     """
     Draw a query's outcome: its first ``max_grasps`` grasps, or clear the markers.
 
-    Parameters
-    ----------
-    outcome : QueryOutcome
-        The answered query (its grasps, rows, settings and header).
-    max_grasps : int
-        How many grasps to draw at most.
-
-    Returns
-    -------
-    visualization_msgs.msg.MarkerArray
-        The grasps' markers, or one DELETEALL marker for a query that could not be used.
-
+    A query that could not be used gets one DELETEALL marker.
     """
     header = stamp_to_header(outcome.frame_id, outcome.stamp)
     if outcome.refusal is not None:

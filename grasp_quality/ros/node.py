@@ -1,33 +1,23 @@
 """
 The grasp_quality ROS 2 node: contacts in, answers, statuses, markers and health out.
 
-Interface (names relative to the node, ``/grasp_quality/...`` by default; README's table):
-``~/contacts`` (PointCloud2 in, one query per message), ``~/result`` (PointCloud2, the
-answer's rows: :mod:`.result_cloud`), ``~/statuses`` (DiagnosticArray, the answer as text,
-built only while something subscribes: :mod:`.statuses`), ``~/evaluate`` (std_srvs/Trigger,
-the latest query as JSON; its service introspection publishes each call's events on
-``~/evaluate/_service_event``), ``~/markers``, ``~/parameters`` (the evaluation settings as
-JSON, transient local) and ``/diagnostics`` (health, once a second).
+Interface (README's table): ``~/contacts`` (PointCloud2 in, one query per message),
+``~/result`` (PointCloud2, the answer's rows: :mod:`.result_cloud`), ``~/statuses``
+(DiagnosticArray text, built only for subscribers), ``~/evaluate`` (std_srvs/Trigger, the
+latest query as JSON, with service introspection), ``~/markers``, ``~/parameters`` (the
+settings as JSON, transient local) and ``/diagnostics`` (health, once a second).
 
-Every query gets exactly one answer, whatever is wrong with it, within the limits of
-:mod:`grasp_quality.service.limits`.  Queries are answered in arrival order: each is a job of
-the :class:`~grasp_quality.service.query_queue.QueryQueue`, worked through in steps of about
-a quarter of a second of estimated work from a guard condition, so service calls,
-/diagnostics, parameter requests and other subscriptions run between two steps of a large
-query (at most ``qos_depth`` jobs; one more is refused at once, NODE_BUSY).  A small query
-is answered in the callback that received it, with the settings in force when it arrived.
-Each answer is serialised once; those bytes are published and recorded.
-
-Recording (``record_bag`` and its options; docs/bag-format.md): a rosbag2 MCAP bag written
-off the executor thread by a :class:`~grasp_quality.bag.BackgroundRecorder` that never
-blocks a callback (a full queue drops and counts).  ``<ns>/contacts`` holds the bytes
-received (log time the middleware's receive time, publish time the sender's),
-``<ns>/result`` the bytes published, ``<ns>/parameters`` every settings change and
-``<ns>/evaluate/_service_event`` the service's events as ``ros2 bag record`` receives them;
-times the node takes itself are system time, made strictly increasing.  ``~/statuses`` and
-``~/markers`` are views of the result and are not recorded.  :func:`~.node_main.main`
-stops between two steps on SIGINT or SIGTERM, refuses every query not yet evaluated
-(INTERRUPTED) and closes the bag completely.
+Every query gets exactly one answer within the limits of :mod:`grasp_quality.service.limits`,
+in arrival order: a small one in the callback that received it, a large one as a job of the
+:class:`~grasp_quality.service.query_queue.QueryQueue` worked through in steps of about a
+quarter of a second from a guard condition, other callbacks running between steps (at most
+``qos_depth`` jobs; one more is refused at once, NODE_BUSY).  Each answer is serialised once;
+those bytes are published and recorded (docs/bag-format.md) by a
+:class:`~grasp_quality.bag.BackgroundRecorder` off the executor thread: the bytes received
+(the middleware's receive time, the sender's publish time), the bytes published, every
+settings change and the service's events; times the node takes are system time, strictly
+increasing.  On SIGINT or SIGTERM :func:`~.node_main.main` stops between two steps, refuses
+what is not evaluated yet (INTERRUPTED) and closes the bag.
 """
 
 import concurrent.futures
@@ -219,16 +209,16 @@ class GraspQualityNode(Node):
         self._last_ns = max(time.time_ns(), self._last_ns + 1)
         return self._last_ns
 
-    def _record(self, topic: str, data: bytes, log_ns: int,
-                publish_ns: Optional[int] = None) -> None:
-        if self._recorder is not None:
-            self._recorder.record(topic, data, log_ns, publish_ns)
-
     def _on_recorder_drop(self, topic: str, dropped: int) -> None:
         state = self._recorder.state if self._recorder is not None else 'starting'
         self.get_logger().warning(
             f'bag recorder cannot keep up ({state}): dropped a {topic} message, '
             f'{dropped} dropped so far', throttle_duration_sec=DROP_WARNING_PERIOD_S)
+
+    def _record_sent(self, topic: str, data: bytes) -> None:
+        if self._recorder is not None:
+            now = self._now_ns()
+            self._recorder.record(topic, data, now, now)
 
     def _record_received(self, topic: str, data: bytes, info: Mapping[str, Any]) -> None:
         """Record a message received: the middleware's receive time, the sender's time."""
@@ -258,15 +248,7 @@ class GraspQualityNode(Node):
             raise ParameterError(f'auth_key_file {path!r}: {error}') from None
 
     def stop_recording(self, timeout: float = RECORDER_CLOSE_TIMEOUT_S) -> bool:
-        """
-        Write what is queued and close the bag; idempotent (:meth:`destroy_node` calls it).
-
-        Returns
-        -------
-        bool
-            True if the bag closed cleanly within ``timeout`` s, or nothing was recorded.
-
-        """
+        """Write what is queued and close the bag; whether it closed within ``timeout`` s."""
         recorder = self._recorder
         if recorder is None or recorder.state == 'closed':
             return True
@@ -287,12 +269,10 @@ class GraspQualityNode(Node):
 
     def _warm_up(self) -> None:
         """
-        Evaluate a grasp alone and in a batch before the first query arrives.
+        Evaluate a grasp alone and in a batch before the topics exist.
 
-        numba compiles the kernels on their first call, or loads them from its cache: about
-        15-20 s on the first start after installing, 0.2 s after that.  Doing it before the
-        node's topics exist keeps that time out of the first query, whose sender would
-        otherwise find the node and time out waiting.
+        numba compiles the kernels on their first call (15-20 s after installing, 0.2 s from
+        its cache later): the first query's sender would otherwise find the node and time out.
         """
         start = time.monotonic()
         # Through the query path itself, so that every kernel meets the arrays queries give.
@@ -339,8 +319,7 @@ class GraspQualityNode(Node):
                                    for name in PARAMETERS}}
         data = serialize_message(String(data=json.dumps(document)))
         self._parameters_publisher.publish(data)
-        now = self._now_ns()
-        self._record(self._parameters_publisher.topic_name, data, now, now)
+        self._record_sent(self._parameters_publisher.topic_name, data)
 
     # Queries ----------------------------------------------------------------------------
 
@@ -381,9 +360,7 @@ class GraspQualityNode(Node):
         outcome = answered.outcome
         data = outcome_to_cdr(outcome, self._key)
         self._result_publisher.publish(data)       # the answer first; bookkeeping after
-        if self._recorder is not None:
-            now = self._now_ns()
-            self._recorder.record(self._result_publisher.topic_name, data, now, now)
+        self._record_sent(self._result_publisher.topic_name, data)
         self._latest = outcome
         self._statistics.add(outcome)
         self._statistics.interrupted += answered.interrupted
@@ -397,17 +374,7 @@ class GraspQualityNode(Node):
             answered.tag.set_result(outcome)
 
     def interrupt_queries(self) -> int:
-        """
-        Answer every query waiting or in progress now, as :func:`~.node_main.main` does on stop.
-
-        A query not evaluated yet is refused with code INTERRUPTED.
-
-        Returns
-        -------
-        int
-            How many queries were answered as interrupted.
-
-        """
+        """Answer every query waiting now (INTERRUPTED where not evaluated); how many were."""
         answered = self._queries.interrupt()
         for job in answered:
             self._publish(job)

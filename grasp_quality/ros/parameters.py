@@ -3,7 +3,7 @@ The node's parameters: their table (defaults, descriptors), checks and the setti
 
 Parameters marked read-only are set at start (``--ros-args -p name:=value`` or a params
 file) and refused afterwards: the recording options, the QoS depth, the query limits
-(:class:`~grasp_quality.ros.limits.QueryLimits`: a limit any process could lift would bound
+(:class:`~grasp_quality.service.limits.QueryLimits`: a limit any process could lift would bound
 nothing), ``lock_parameters`` and ``auth_key_file``.  The others (method, friction, cone
 edges, ...) may change at run time unless ``lock_parameters`` is set; the limits hold for
 every method.  ``config/grasp_quality.yaml`` documents each one.
@@ -130,18 +130,9 @@ PARAMETERS = {
 
 def settings_from_parameters(values: Mapping[str, Any]) -> EvaluationSettings:
     """
-    Compute the evaluation settings from parameter values.
+    Compute the evaluation settings from parameter values (missing: their default).
 
-    Parameters
-    ----------
-    values : mapping of str to object
-        Parameter name -> value; names missing get their :data:`PARAMETERS` default.
-
-    Returns
-    -------
-    EvaluationSettings
-        ``methods`` is ``(method,)``, plus ``'epsilon'`` when ``compute_epsilon`` is set.
-
+    ``methods`` is ``(method,)``, plus ``'epsilon'`` when ``compute_epsilon`` is set.
     """
     def value(name: str) -> Any:
         return values[name] if name in values else PARAMETERS[name][0]
@@ -186,15 +177,7 @@ def _is_task_wrench(value: Any) -> bool:
 
 
 def validate_parameter(parameter: Parameter) -> str:
-    """
-    Check a parameter value beyond what its descriptor's range enforces.
-
-    Returns
-    -------
-    str
-        Why the value is refused, or '' when it is acceptable.
-
-    """
+    """Say why a value is refused beyond its descriptor's range, or '' when acceptable."""
     value = parameter.value
     if parameter.name == 'method' and value not in METHODS:
         return f"method must be one of {', '.join(METHODS)}, got {value!r}"
