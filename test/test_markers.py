@@ -2,8 +2,8 @@
 
 from grasp_quality import Uncertainty
 from grasp_quality.core import BatchEvaluator
-from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.core.codes import Code
+from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.core.results import GraspResult
 from grasp_quality.ros.contact_cloud import cdr_to_contacts, grasps_to_cdr
 from grasp_quality.ros.markers import results_to_marker_array

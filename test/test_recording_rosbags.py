@@ -4,6 +4,7 @@ from pathlib import Path
 
 from bag_samples import DIAG, diagnostics, EVENT, PC2, point_cloud, T0, trigger_events
 from grasp_quality.bag import bag_info, BagWriter, type_description_hash
+from grasp_quality.service.answer import ANSWER_FIELDS
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.highlevel import AnyReader
@@ -157,7 +158,7 @@ def test_rosbags_reads_every_topic_of_a_bag_a_live_node_recorded():
     with Reader(bag) as reader:
         connections = {c.topic: c for c in reader.connections}
         assert {t: c.msgtype for t, c in connections.items()} == {
-            '/grasp_quality/contacts': PC2, '/grasp_quality/result': DIAG,
+            '/grasp_quality/contacts': PC2, '/grasp_quality/result': PC2,
             '/grasp_quality/parameters': STRING, SERVICE_EVENTS: EVENT}
         service_types(typestore, connections[SERVICE_EVENTS])
         for connection, _, raw in reader.messages():
@@ -175,7 +176,10 @@ def test_rosbags_reads_every_topic_of_a_bag_a_live_node_recorded():
                 assert msg.info.event_type in (0, 1, 2, 3)
                 gids.add(bytes(msg.info.client_gid))
             elif connection.topic == '/grasp_quality/result':
-                assert all(s.name.startswith('grasp_quality/') for s in msg.status)
+                # What a reader with another decoder sees: every answer field, one row a grasp.
+                assert [f.name for f in msg.fields] == [name for name, _, _ in ANSWER_FIELDS]
+                assert len(msg.data) == msg.height * msg.row_step
+                assert msg.row_step == msg.width * msg.point_step
             elif connection.topic == '/grasp_quality/contacts':
                 assert msg.fields is not None
     info = bag_info(bag)

@@ -144,4 +144,7 @@ def cdr_to_answer(data: bytes) -> Tuple[Tuple[int, int], str, np.ndarray]:
     signed = fields['grasp_id'].datatype in (PointField.INT8, PointField.INT16,
                                              PointField.INT32)
     view = np.ndarray((height, width), laid_out, cloud.data, strides=(row_step, step))
-    return cloud.stamp, cloud.frame_id, view.astype(answer_dtype(signed)).reshape(-1)
+    rows = np.zeros(height * width, answer_dtype(signed))     # padding zero, as written
+    for name in _NAMES:
+        rows[name] = view[name].reshape(-1)
+    return cloud.stamp, cloud.frame_id, rows

@@ -142,9 +142,12 @@ def _common_friction(friction: Any) -> float:
 def _common_frictions(friction: List[Any]) -> np.ndarray:
     """Return each grasp's common friction coefficient, NaN where its contacts differ."""
     try:                          # one coefficient per grasp, the usual case: no loop
-        return np.array(friction, dtype=np.float64)
-    except ValueError:
-        return np.array([_common_friction(f) for f in friction], dtype=np.float64)
+        common = np.array(friction, dtype=np.float64)
+        if common.ndim == 1:
+            return common
+    except ValueError:            # grasps of different sizes with per-contact friction
+        pass
+    return np.array([_common_friction(f) for f in friction], dtype=np.float64)
 
 
 def fill_results(rows: np.ndarray, positions: Any, results: BatchResult) -> None:

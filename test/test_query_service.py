@@ -1,0 +1,143 @@
+"""The query service without ROS: contacts as arrays in, answer rows out, against the core."""
+
+from dataclasses import replace
+
+from grasp_quality import evaluate_batch
+from grasp_quality.core.codes import Code
+from grasp_quality.core.random_grasps import spheroid_grasps
+from grasp_quality.service.answer import FORCE_CLOSURE, INVALID, NOT_FORCE_CLOSURE
+from grasp_quality.service.contact_cloud import ContactCloud
+from grasp_quality.service.evaluation import evaluate_query, QueryEvaluation
+from grasp_quality.service.limits import QueryLimits
+from grasp_quality.service.query_queue import QueryQueue
+from grasp_quality.service.settings import EvaluationSettings
+import numpy as np
+import pytest
+
+SETTINGS = EvaluationSettings(0.5, 12, ('p3',), 'outward', (0.0, 0.0, 0.0), 0.0)
+
+
+def _cloud(points, normals, ids, friction=None, stamp=(1, 2)):
+    """Return a cloud of B grasps of n contacts each (ids (B,)), contacts grasp after grasp."""
+    n = points.shape[1]
+    return ContactCloud(points.reshape(-1, 3).copy(), normals.reshape(-1, 3).copy(),
+                        np.repeat(np.asarray(ids, dtype=np.int64), n),
+                        None if friction is None else np.asarray(friction, dtype=np.float64),
+                        'object', stamp, has_grasp_ids=True)
+
+
+def _status(batch):
+    return np.where(~batch.valid, INVALID,
+                    np.where(batch.force_closure, FORCE_CLOSURE, NOT_FORCE_CLOSURE))
+
+
+def test_rows_hold_what_the_core_gives_the_same_grasps_in_id_order():
+    points, normals = spheroid_grasps(np.random.default_rng(5), 300)
+    ids = np.random.default_rng(6).permutation(300) * 7 + 3       # distinct, unsorted
+    outcome = evaluate_query(_cloud(points, normals, ids), SETTINGS)
+    order = np.argsort(ids)
+    batch = evaluate_batch(points[order], normals[order], 0.5, 12, 'p3')
+    rows = outcome.rows
+    assert rows['grasp_id'].tolist() == sorted(ids.tolist())
+    np.testing.assert_array_equal(rows['status'], _status(batch))
+    np.testing.assert_array_equal(rows['code'], batch.code)
+    np.testing.assert_array_equal(rows['detail'], batch.detail)
+    np.testing.assert_array_equal(rows['quality'], batch.quality)
+    np.testing.assert_array_equal(rows['n_contacts'], 4)
+    np.testing.assert_allclose(rows[['x', 'y', 'z']].tolist(),
+                               points[order].mean(axis=1), rtol=1e-6)
+    assert np.isnan(rows['epsilon']).all() and np.isnan(rows['p_force_closure']).all()
+    assert (rows['status'] == FORCE_CLOSURE).sum() > 0
+    assert (rows['status'] == NOT_FORCE_CLOSURE).sum() > 0
+
+
+def test_per_contact_friction_gives_the_common_value_or_nan_and_the_core_verdicts():
+    points, normals = spheroid_grasps(np.random.default_rng(8), 40)
+    friction = np.full((40, 4), 0.4)
+    friction[::2] = np.linspace(0.2, 0.8, 4)            # even grasps: contacts differ
+    outcome = evaluate_query(_cloud(points, normals, np.arange(40), friction.reshape(-1)),
+                             SETTINGS)
+    batch = evaluate_batch(points, normals, friction, 12, 'p3')
+    np.testing.assert_array_equal(outcome.rows['status'], _status(batch))
+    np.testing.assert_array_equal(outcome.rows['quality'], batch.quality)
+    assert np.isnan(outcome.rows['friction'][::2]).all()
+    np.testing.assert_array_equal(outcome.rows['friction'][1::2], 0.4)
+
+
+def test_one_grasp_with_per_contact_friction_is_answered_like_a_batch():
+    points, normals = spheroid_grasps(np.random.default_rng(9), 1)
+    friction = [0.5, 0.6, 0.7, 0.8]
+    with_ids = evaluate_query(_cloud(points, normals, [0], friction), SETTINGS)
+    alone = evaluate_query(replace(_cloud(points, normals, [0], friction), has_grasp_ids=False),
+                           SETTINGS)
+    assert alone.result is not None and with_ids.result is None
+    for rows in (alone.rows, with_ids.rows):
+        assert rows['status'].tolist() == _status(
+            evaluate_batch(points, normals, [friction], 12, 'p3')).tolist()
+        assert np.isnan(rows['friction']).all()
+
+
+def test_a_grasp_over_a_limit_is_refused_and_the_others_evaluated():
+    points, normals = spheroid_grasps(np.random.default_rng(10), 6)
+    settings = replace(SETTINGS, limits=QueryLimits(max_contacts=3))
+    cloud = _cloud(points, normals, np.arange(6))
+    # Grasp 2 loses a contact: it alone is under the limit of 3.
+    keep = np.ones(24, dtype=bool)
+    keep[2 * 4] = False
+    cloud = replace(cloud, points=cloud.points[keep], normals=cloud.normals[keep],
+                    grasp_ids=cloud.grasp_ids[keep])
+    rows = evaluate_query(cloud, settings).rows
+    refused = np.flatnonzero(rows['code'] == Code.TOO_MANY_CONTACTS).tolist()
+    assert refused == [0, 1, 3, 4, 5]
+    assert (rows['status'][refused] == INVALID).all() and (rows['detail'][refused] == 3).all()
+    assert rows['n_contacts'].tolist() == [4, 4, 3, 4, 4, 4]
+    three = evaluate_batch(points[2:3, 1:], normals[2:3, 1:], 0.5, 12, 'p3')
+    assert rows['code'][2] == three.code[0] and rows['quality'][2] == three.quality[0]
+
+
+def test_a_query_over_its_work_limit_is_one_refused_row():
+    points, normals = spheroid_grasps(np.random.default_rng(11), 50)
+    settings = replace(SETTINGS, limits=QueryLimits(max_work=100))
+    outcome = evaluate_query(_cloud(points, normals, np.arange(50)), settings)
+    assert outcome.refusal is not None
+    row, = outcome.rows
+    assert (row['status'], row['code'], row['detail'], row['n_contacts']) == (
+        INVALID, Code.QUERY_TOO_COSTLY, 100, 0)
+
+
+def test_a_query_in_small_steps_has_the_outcome_of_one_in_one_step():
+    points, normals = spheroid_grasps(np.random.default_rng(12), 200)
+    cloud = _cloud(points, normals, np.arange(200))
+    evaluation = QueryEvaluation(cloud, SETTINGS)
+    steps = 1
+    while not evaluation.step(budget=200):
+        steps += 1
+    at_once = evaluate_query(cloud, SETTINGS)
+    assert steps > 20
+
+    def untimed(rows):
+        rows = rows.copy()
+        rows['eval_time_us'] = 0.0
+        return rows.tobytes()
+    assert untimed(evaluation.outcome.rows) == untimed(at_once.rows)
+
+
+@pytest.mark.parametrize('interrupt_after', [0, 1])
+def test_the_queue_answers_in_arrival_order_refuses_beyond_its_depth_and_interrupts(
+        interrupt_after):
+    points, normals = spheroid_grasps(np.random.default_rng(13), 2)
+    queue = QueryQueue(2)
+    assert queue.add(_cloud(points, normals, [0, 1], stamp=(1, 0)), SETTINGS, 'first')
+    assert queue.add(_cloud(points, normals, [0, 1], stamp=(2, 0)), SETTINGS, 'second')
+    assert not queue.add(_cloud(points, normals, [0, 1], stamp=(3, 0)), SETTINGS, 'third')
+    answered = []
+    for _ in range(interrupt_after):
+        answered += queue.work()
+    answered += queue.interrupt()
+    assert [job.tag for job in answered] == ['first', 'second'] and not queue.pending
+    assert [job.interrupted for job in answered] == [False] * interrupt_after + [True] * (
+        2 - interrupt_after)
+    for job in answered:
+        codes = job.outcome.rows['code'].tolist()
+        assert (codes == [Code.INTERRUPTED]) == job.interrupted
+        assert job.outcome.stamp == ((1, 0) if job.tag == 'first' else (2, 0))
