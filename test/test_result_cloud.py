@@ -1,6 +1,7 @@
 """The answer as data: rows, the result cloud that carries them, and the texts read from them."""
 
 import math
+from pathlib import Path
 
 from grasp_quality import evaluate, evaluate_batch, Uncertainty
 from grasp_quality.core.codes import Code, describe, status_text, TEXTS
@@ -19,20 +20,17 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import PointCloud2, PointField
 
-# What a reader written against docs/result-format.md alone knows: the PointField
-# datatypes, and numpy.
-NUMPY_OF_DATATYPE = {1: 'i1', 2: 'u1', 3: 'i2', 4: 'u2', 5: 'i4', 6: 'u4', 7: 'f4', 8: 'f8'}
+DOCUMENTATION = Path(__file__).resolve().parent.parent / 'docs' / 'result-format.md'
 
 
 def _read_by_documentation(msg: PointCloud2) -> dict:
-    """Read every field of a result cloud by its name, as the docs tell a user to."""
-    order = '>' if msg.is_bigendian else '<'
-    fields = [f for f in msg.fields if f.count == 1]
-    dtype = np.dtype({'names': [f.name for f in fields],
-                      'formats': [order + NUMPY_OF_DATATYPE[f.datatype] for f in fields],
-                      'offsets': [f.offset for f in fields], 'itemsize': msg.point_step})
-    points = np.frombuffer(bytes(msg.data), dtype=dtype, count=msg.width * msg.height)
-    return {name: points[name] for name in dtype.names}
+    """Read every field of a result cloud with the Python reader docs/result-format.md shows."""
+    text = DOCUMENTATION.read_text()
+    code = text[text.index('```python\n', text.index('## Reading an answer')) + 10:]
+    namespace = {}
+    exec(code[:code.index('```')].split('\nrows = ')[0], namespace)     # the reader, not its use
+    points = namespace['read_answer'](msg)
+    return {name: points[name] for name in points.dtype.names}
 
 
 def _rows(methods='p3', measures=False, count=6, seed=0):
@@ -232,8 +230,7 @@ def test_key_files(tmp_path):
 
 
 def test_the_documentation_lists_every_field_and_every_code():
-    from pathlib import Path
-    text = (Path(__file__).resolve().parent.parent / 'docs' / 'result-format.md').read_text()
+    text = DOCUMENTATION.read_text()
     fields = answer_fields()
     for name, offset, datatype, _ in fields:
         kind = {v: k for k, v in vars(PointField).items() if isinstance(v, int)

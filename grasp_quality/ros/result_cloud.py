@@ -50,6 +50,11 @@ _FIELD_BYTES: Dict[Tuple[bool, bool], bytes] = {
     for signed in (False, True) for keyed in (False, True)}
 
 
+# The writer's layouts, recognised by the reader in one comparison: a layout's dtype is
+# otherwise built from its PointFields (about 30 us of a one-grasp answer's 60).
+_WRITTEN = {answer_fields(signed): answer_dtype(signed) for signed in (False, True)}
+
+
 def answer_to_cdr(rows: np.ndarray, stamp: Tuple[int, int], frame_id: str,
                   key: Optional[bytes] = None) -> bytes:
     """
@@ -113,6 +118,11 @@ def cdr_to_answer(data: bytes) -> Tuple[Tuple[int, int], str, np.ndarray]:
         cloud = read_point_cloud2(data)
     except CdrError as error:
         raise AnswerFormatError(f'not a result cloud: {error}') from None
+    height, width, step, row_step = cloud.height, cloud.width, cloud.point_step, cloud.row_step
+    written = _WRITTEN.get(cloud.fields[:len(_NAMES)])
+    if (written is not None and not cloud.is_bigendian and step == written.itemsize
+            and row_step == width * step and len(cloud.data) == height * row_step):
+        return cloud.stamp, cloud.frame_id, np.frombuffer(cloud.data, written, height * width)
     fields = {field.name: field for field in cloud.fields}
     missing = [name for name in _NAMES if name not in fields]
     if missing:
@@ -122,7 +132,6 @@ def cdr_to_answer(data: bytes) -> Tuple[Tuple[int, int], str, np.ndarray]:
     if bad:
         raise AnswerFormatError(f"not a result cloud: fields {', '.join(bad)} are not one "
                                 'number each')
-    height, width, step, row_step = cloud.height, cloud.width, cloud.point_step, cloud.row_step
     order = '>' if cloud.is_bigendian else '<'
     extent = max((fields[name].offset + np.dtype(DATATYPE_CODES[fields[name].datatype]).itemsize
                   for name in _NAMES), default=0)
@@ -136,11 +145,6 @@ def cdr_to_answer(data: bytes) -> Tuple[Tuple[int, int], str, np.ndarray]:
                                      for name in _NAMES],
                          'offsets': [fields[name].offset for name in _NAMES],
                          'itemsize': step})
-    for signed in (False, True):
-        wanted = answer_dtype(signed)
-        if laid_out == wanted and row_step == width * step:
-            return cloud.stamp, cloud.frame_id, np.frombuffer(cloud.data, wanted,
-                                                              height * width)
     signed = fields['grasp_id'].datatype in (PointField.INT8, PointField.INT16,
                                              PointField.INT32)
     view = np.ndarray((height, width), laid_out, cloud.data, strides=(row_step, step))
