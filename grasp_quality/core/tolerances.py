@@ -50,3 +50,17 @@ PIVOT_TOL = 1e-11
 
 #: A reduced cost below ``-REDUCED_COST_TOL`` lets its column enter the basis.
 REDUCED_COST_TOL = 1e-10
+
+# Ferrari-Canny epsilon's compiled search (grasp_quality.core.inner_hull).
+
+#: The search for the facet nearest the origin stops when its upper and lower bounds on
+#: epsilon are within this fraction of epsilon: a tenth of the 1e-9 to which the compiled
+#: epsilon must equal qhull's.
+NEAREST_FACET_TOL = 1e-10
+#: A point lies beyond a hyperplane through wrenches when it is farther than this times the
+#: wrenches' scale (their largest absolute entry) past it: well above the rounding of a
+#: 6-term dot product, far below any margin.
+VISIBLE_TOL = 1e-13
+#: A hyperplane through D wrenches is not determined when the pivoted elimination of their
+#: differences meets a pivot below this times the first.
+DEGENERATE_TOL = 1e-14
