@@ -236,7 +236,8 @@ def _row(batch, index):
 
 
 @settings(max_examples=150, deadline=None)
-@given(grasps(), st.sampled_from(['p3', 'p4', 'exact', 'ray_shooting', 'p4,p3,exact']),
+@given(grasps(), st.sampled_from(['p3', 'p4', 'exact', 'ray_shooting', 'epsilon', 'p4,p3,exact',
+                                  'epsilon,exact']),
        st.sampled_from(['outward', 'inward']))
 def test_evaluate_one_equals_a_batch_of_one(grasp, methods, direction):
     points, normals, friction = grasp.points, grasp.normals, grasp.friction
@@ -347,7 +348,9 @@ def test_single_evaluate_equals_reference_engine():
         fast = evaluate(p, n, friction=0.4, method='all')
         reference = evaluate(p, n, friction=0.4, method='all', engine='reference')
         assert dict(fast.verdicts) == dict(reference.verdicts)
-        assert fast.epsilon == reference.epsilon
+        assert dict(fast.codes) == dict(reference.codes)
+        # Epsilon from the inner hull is qhull's to 1e-9 relative, not to the last bit.
+        assert fast.epsilon == pytest.approx(reference.epsilon, rel=1e-9, abs=0.0)
         for name in ('q_p3', 'q_p4', 'margin', 'z_star'):
             a, b = getattr(fast, name), getattr(reference, name)
             assert a == b or a == pytest.approx(b, rel=1e-7)

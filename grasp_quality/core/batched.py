@@ -7,13 +7,13 @@ The batched engine's entry points: validate a group of grasps, run one method's 
 grasp in one compiled call.  Their verdicts are the reference path's.  What they leave
 undecided the caller sends to the reference functions grasp by grasp: the kernels'
 NEEDS_REFERENCE, grasps :func:`prepare_group` rejects (make_grasp then says why), and
-contacts mixing frictional and frictionless cones.  Epsilon always takes the reference path
-(qhull).
+contacts mixing frictional and frictionless cones.
 """
 
 import numba
 import numpy as np
 
+from .epsilon_kernel import epsilon_kernel, first_capacity
 from .kernels import margin_kernel, p3_kernel, p4_kernel, TOO_FEW
 from .tolerances import MAGNITUDE_LIMIT
 
@@ -101,7 +101,7 @@ def run_group(method: str, points: np.ndarray, normals: np.ndarray, friction: np
 
     Parameters
     ----------
-    method : {'p3', 'p4', 'exact', 'ray_shooting'}
+    method : {'p3', 'p4', 'exact', 'ray_shooting', 'epsilon'}
         The method.
     points, normals : (B, n, d) ndarray
         Contact points and unit inward normals.
@@ -121,7 +121,8 @@ def run_group(method: str, points: np.ndarray, normals: np.ndarray, friction: np
     value : (B,) float64 ndarray
         The method's own value.
     detail : (B,) int64 ndarray
-        rank(M), the infeasible contact, or rank(W), for the explanation.
+        rank(M), the infeasible contact, rank(W) or a subspace's dimension, for the
+        explanation.
     z_star : (B,) float64 ndarray
         z* (exact and ray shooting), else zeros.
 
@@ -136,6 +137,11 @@ def run_group(method: str, points: np.ndarray, normals: np.ndarray, friction: np
     if method in ('exact', 'ray_shooting'):
         code, z_star, t_star, detail = margin_kernel(*arguments)
         value = t_star if method == 'exact' else z_star
+    elif method == 'epsilon':
+        margin_code, _, _, margin_detail = margin_kernel(*arguments)
+        code, value, detail = epsilon_kernel(*arguments, margin_code, margin_detail,
+                                             first_capacity(columns))
+        z_star = np.zeros(batch)
     else:
         kernel = p3_kernel if method == 'p3' else p4_kernel
         code, value, detail = kernel(*arguments)
@@ -148,7 +154,7 @@ def run_group(method: str, points: np.ndarray, normals: np.ndarray, friction: np
 
 
 #: Method codes of :func:`one_grasp`.
-METHOD_CODES = {'p3': 0, 'p4': 1, 'exact': 2, 'ray_shooting': 3}
+METHOD_CODES = {'p3': 0, 'p4': 1, 'exact': 2, 'ray_shooting': 3, 'epsilon': 4}
 #: What :func:`one_grasp` returns for a grasp it leaves to the general path.
 UNPREPARED = -1
 
@@ -224,6 +230,11 @@ def one_grasp(method, points, normals, friction, cone_edges, sign, origin, objec
                                                            radius, columns)
         z_star = z_values[0]
         value = t_values[0] if method == 2 else z_star
+        if method == 4:
+            codes, values, details = epsilon_kernel(p, unit, f, cone_edges, origin, radius,
+                                                    columns, codes, details,
+                                                    first_capacity(columns))
+            z_star, value = 0.0, values[0]
     code = codes[0]
     if columns < (6 if dimension == 3 else 3) + 1:
         code = TOO_FEW

@@ -27,6 +27,10 @@ _KERNEL_OUTCOMES = {
     'ray_shooting': {kernels.CLOSURE: Code.RAY_CLOSURE, kernels.NOT_CLOSURE: Code.RAY_NOT_CLOSURE,
                      kernels.RANK_DEFICIENT: Code.RANK_DEFICIENT,
                      kernels.EQUILIBRIUM: Code.EQUILIBRIUM_BALANCE},
+    'epsilon': {kernels.CLOSURE: Code.EPSILON_CLOSURE,
+                kernels.NOT_CLOSURE: Code.EPSILON_NOT_INSIDE,
+                kernels.RANK_DEFICIENT: Code.EPSILON_RANK_FLAT,
+                kernels.EQUILIBRIUM: Code.EQUILIBRIUM_BALANCE},
 }
 _OUTCOMES = 1 + max(kernels.NOT_CLOSURE, kernels.CLOSURE, kernels.NEEDS_REFERENCE,
                     kernels.LP_INFEASIBLE, kernels.RANK_DEFICIENT, kernels.ONE_SIDED,

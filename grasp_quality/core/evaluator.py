@@ -7,7 +7,8 @@ It holds the two engines' dispatch:
   wrenches by the compiled kernels (:mod:`.groups`, :mod:`.batched`), in slices of
   ``slice_size`` grasps so memory stays bounded; a single grasp takes :mod:`.one_grasp`.
   Grasps the kernels leave undecided (near a boundary, Prop. 5's m_ball case, mixed
-  frictional and frictionless contacts) and epsilon go through the reference functions.
+  frictional and frictionless contacts, an epsilon the compiled search cannot certify) go
+  through the reference functions.
 * ``engine='reference'``: one :func:`~.contacts.make_grasp` and one
   ``scipy.optimize.linprog`` call per LP, per grasp (:mod:`.reference`): the
   straightforward implementation the tests compare the fast engine against.
@@ -73,8 +74,7 @@ class BatchEvaluator:
         self.slice_size = max(1, int(slice_size))
         self._arguments = SharedArguments(cone_edges, normal_direction, torque_origin,
                                           object_radius, methods)
-        # One grasp goes straight to the kernels, unless epsilon (qhull) is asked for.
-        self._one_grasp = engine == 'fast' and 'epsilon' not in methods
+        self._one_grasp = engine == 'fast'
         self._measures = PlannerMeasures(uncertainty, min_friction, task_wrench, methods[0],
                                          cone_edges, normal_direction, torque_origin,
                                          object_radius, engine)

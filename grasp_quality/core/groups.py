@@ -122,14 +122,9 @@ def _evaluate_slice(columns: BatchColumns, indices, points, unit_normals, fricti
                                   int(arguments.cone_edges))
     pending: Dict[int, List[str]] = {}
     for method in arguments.methods:
-        if method == 'epsilon':
-            undecided = np.arange(count)
-        else:
-            code, value, detail, _ = batched.run_group(
-                method, points, unit_normals, friction, int(arguments.cone_edges), origin,
-                radius)
-            undecided = _store_decisions(columns, indices, method, code, value, detail,
-                                         wrenches)
+        code, value, detail, _ = batched.run_group(
+            method, points, unit_normals, friction, int(arguments.cone_edges), origin, radius)
+        undecided = _store_decisions(columns, indices, method, code, value, detail, wrenches)
         for row in undecided.tolist():
             pending.setdefault(row, []).append(method)
     elapsed = time.perf_counter() - start

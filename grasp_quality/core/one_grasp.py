@@ -2,11 +2,11 @@
 The one-grasp path: a single grasp decided by one compiled call per method.
 
 The query of a planner's loop (and the node's query of one grasp) is a valid (n, d) grasp
-with one cone layout and no epsilon.  :func:`.batched.one_grasp` validates and decides it in
-one compiled call, with none of the group and column bookkeeping of :mod:`.groups`, which
-costs more than the kernels for one grasp.  Anything else (invalid input, epsilon, mixed
-cones, a grasp a kernel leaves undecided) gets None here and takes the general batch path,
-which gives the same result.
+with one cone layout.  :func:`.batched.one_grasp` validates and decides it in one compiled
+call, with none of the group and column bookkeeping of :mod:`.groups`, which costs more than
+the kernels for one grasp.  Anything else (invalid input, mixed cones, a grasp a kernel
+leaves undecided) gets None here and takes the general batch path, which gives the same
+result.
 
 This is the only special path for one grasp, kept for ``single_p3_median_us`` (the median
 of :func:`~.evaluate.evaluate` of one p3 grasp, reported by ``grasp-quality bench``): on the
@@ -39,7 +39,7 @@ def evaluate_one_grasp(points, normals, friction,
     friction : float or (n,) array_like
         One coefficient, or one per contact.
     arguments : SharedArguments
-        The evaluator's arguments; their methods must not include epsilon.
+        The evaluator's arguments.
 
     Returns
     -------

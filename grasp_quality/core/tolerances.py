@@ -51,7 +51,8 @@ PIVOT_TOL = 1e-11
 #: A reduced cost below ``-REDUCED_COST_TOL`` lets its column enter the basis.
 REDUCED_COST_TOL = 1e-10
 
-# Ferrari-Canny epsilon's compiled search (grasp_quality.core.inner_hull).
+# Ferrari-Canny epsilon's compiled search and decisions (grasp_quality.core.inner_hull,
+# grasp_quality.core.epsilon_kernel).
 
 #: The search for the facet nearest the origin stops when its upper and lower bounds on
 #: epsilon are within this fraction of epsilon: a tenth of the 1e-9 to which the compiled
@@ -64,3 +65,7 @@ VISIBLE_TOL = 1e-13
 #: A hyperplane through D wrenches is not determined when the pivoted elimination of their
 #: differences meets a pivot below this times the first.
 DEGENERATE_TOL = 1e-14
+#: The compiled epsilon decides a grasp only when its decisive distance (epsilon, or how far
+#: the origin lies beyond a facet) is clear of ``MARGIN_TOL`` times the scale by this
+#: fraction; nearer, qhull decides, so rounding cannot put the two paths on different sides.
+DECISION_CLEARANCE = 1e-6
