@@ -24,7 +24,9 @@ the same grasp (:func:`.kernels.margin_kernel`, whose outcome codes it receives)
 Everything else is NEEDS_REFERENCE, for qhull: the exact test's own undecided grasps, a
 decisive distance within ``DECISION_CLEARANCE`` of the margin, wrenches whose centroid
 LP is infeasible at full rank (flat for qhull, which names its error), and a search that
-could not certify its answer.
+could not certify its answer; that includes an epsilon a few times the margin, too small
+for the rounding of the facets' offsets (1e-16 of the scale) to be bracketed to
+``NEAREST_FACET_TOL`` of it (3 of 100,000 Fig. 3 grasps, epsilon 4e-7 to 7e-7).
 """
 
 import numba
