@@ -20,8 +20,20 @@ def test_quick_benchmark_writes_every_figure(tmp_path):
     assert data['memory']['grasps'] == 50_000 and data['memory']['peak_rss_mb'] > 0
     assert [row['m'] for row in data['growth']['m']] == [4, 8, 12, 16, 24, 32, 48, 64]
     assert [row['n'] for row in data['growth']['n']] == [3, 4, 6, 8, 12, 16, 20]
+    assert all(row['epsilon_us'] > 0 for key in 'mn' for row in data['growth'][key])
+    for key, cone_edges, compared in (('m12', 12, 100), ('m24', 24, 10)):
+        row = data['epsilon'][key]
+        assert row['cone_edges'] == cone_edges and row['compared'] == compared
+        assert row['fast']['grasps_per_s'] > 0 and row['qhull']['grasps_per_s'] > 0
+        assert row['mismatches'] == 0 and 0 < row['force_closure'] < compared
+        assert 0 <= row['fallbacks'] <= row['fallback_of']
+    figures = data['figures']
+    assert figures['epsilon_mismatches'] == 0
+    assert figures['epsilon_grasps_per_s'] > 0 and figures['epsilon_speedup_m24'] > 0
+    assert 0.0 <= figures['epsilon_fallback_share'] <= 1.0
     text = (tmp_path / 'bench.md').read_text()
     assert '## Targets' in text and '| `evaluate_batch` p3 |' in text
+    assert '| `evaluate_batch` epsilon, m = 24 |' in text and '| epsilon_speedup >= 20' in text
 
 
 def test_threads_are_pinned(monkeypatch):

@@ -10,6 +10,9 @@ reference measured in the same run:
   (``engine='reference'``) on a sample;
 * ``evaluate`` latency for one grasp (median of many calls), fast against reference;
 * whether the verdicts agree with the reference on every non-marginal grasp of the sample;
+* Ferrari-Canny epsilon on the same grasps (:func:`measure_epsilon`): throughput, against
+  qhull per grasp (the reference function, as the engine ran it before it had a kernel) at
+  m = 12 and m = 24, agreement with qhull and how often the kernel leaves a grasp to it;
 * peak resident memory of a 1,000,000-grasp batch (in a fresh subprocess);
 * how the cost grows with the cone edges m (4 to 64) and the contacts n (3 to 20);
 * optionally the node (``--node``): client round trip against an empty Trigger round
@@ -49,6 +52,9 @@ TARGETS = [
     ('single_p3_median_us', '<=', 30, 'us'),
     ('million_peak_rss_mb', '<', 2048, 'MB'),
     ('verdict_mismatches', '==', 0, 'grasps'),
+    ('epsilon_speedup', '>=', 20, 'x qhull per grasp (m = 12)'),
+    ('epsilon_speedup_m24', '>=', 100, 'x qhull per grasp (m = 24)'),
+    ('epsilon_mismatches', '==', 0, 'grasps (against qhull)'),
 ]
 #: The node's targets, measured with ``--node``.
 NODE_TARGETS = [
@@ -148,15 +154,112 @@ def measure_engine(batch: int, sample: int, repeats: int, seed: int,
     return results
 
 
+def _qhull_epsilon(points, normals, friction: float, cone_edges: int):
+    """Run the reference epsilon (qhull) grasp by grasp; return (seconds, outcomes)."""
+    from ..core import make_grasp, primitive_wrenches
+    from ..core.epsilon import epsilon
+
+    start = time.perf_counter()
+    outcomes = [epsilon(primitive_wrenches(make_grasp(p, n, friction, cone_edges)))
+                for p, n in zip(points, normals)]
+    return time.perf_counter() - start, outcomes
+
+
+def _fallbacks(points, normals, friction: float, cone_edges: int) -> int:
+    """Count the grasps the compiled epsilon leaves to qhull (valid, one cone layout)."""
+    import numpy as np
+
+    from ..core import batched
+    from ..core.kernels import NEEDS_REFERENCE
+
+    friction_array = np.full(points.shape[:2], float(friction))
+    origin = np.zeros(points.shape[2])
+    _, unit, radius = batched.prepare_group(points, normals, friction_array, cone_edges, -1.0,
+                                            origin, 0.0)
+    code, _, _, _ = batched.run_group('epsilon', points, unit, friction_array, cone_edges,
+                                      origin, radius)
+    return int((code == NEEDS_REFERENCE).sum())
+
+
+def measure_epsilon(batch: int, compared: int, sample_m24: int, repeats: int, seed: int,
+                    progress: Callable[[str], None]) -> Dict[str, Any]:
+    """
+    Measure epsilon's kernel against qhull per grasp, on Fig. 3's grasps (mu = 0.4).
+
+    Parameters
+    ----------
+    batch : int
+        Grasps of the throughput run (m = 12).
+    compared : int
+        Grasps evaluated both ways at m = 12: agreement, and qhull's rate.
+    sample_m24 : int
+        Grasps evaluated both ways at m = 24 (qhull costs ~8x more there).
+    repeats : int
+        Repeats of the throughput run (median).
+    seed : int
+        Seed of the grasps (those of :func:`measure_engine`).
+    progress : callable(str)
+        Receives a line per step.
+
+    Returns
+    -------
+    dict
+        ``fast`` (rate), ``qhull`` (rate on ``compared`` grasps), ``speedup``, per m the
+        rates and speed-up, ``mismatches`` (verdict, code, marginal flag or value beyond
+        1e-9 relative), ``fallbacks`` (grasps left to qhull in the throughput run).
+
+    """
+    import numpy as np
+
+    from ..core import evaluate_batch
+    from ..core.random_grasps import spheroid_grasps
+
+    points, normals = spheroid_grasps(np.random.default_rng(seed), batch)
+    result: Dict[str, Any] = {'friction': 0.4}
+    for cone_edges, sample in ((12, compared), (24, sample_m24)):
+        evaluate_batch(points[:64], normals[:64], friction=0.4, cone_edges=cone_edges,
+                       method='epsilon')
+        count = batch if cone_edges == 12 else max(sample, min(batch, 20 * sample))
+        progress(f'epsilon m = {cone_edges}: fast engine, {count:,} grasps')
+        fast = _rate(lambda: evaluate_batch(points[:count], normals[:count], friction=0.4,
+                                            cone_edges=cone_edges, method='epsilon'),
+                     count, repeats)
+        progress(f'epsilon m = {cone_edges}: qhull, {sample:,} grasps')
+        seconds, outcomes = _qhull_epsilon(points[:sample], normals[:sample], 0.4, cone_edges)
+        qhull = {'median_s': seconds, 'grasps_per_s': sample / seconds, 'grasps': sample,
+                 'repeats': 1}
+        ours = evaluate_batch(points[:sample], normals[:sample], friction=0.4,
+                              cone_edges=cone_edges, method='epsilon')
+        mismatches = 0
+        for index, outcome in enumerate(outcomes):
+            value = float(ours.epsilon[index])
+            mismatches += (bool(ours.force_closure[index]) != outcome.force_closure
+                           or int(ours.codes['epsilon'][index]) != outcome.code
+                           or bool(ours.marginal[index]) != outcome.marginal
+                           or abs(value - outcome.value) > 1e-9 * abs(outcome.value))
+        result[f'm{cone_edges}'] = {
+            'cone_edges': cone_edges, 'fast': fast, 'qhull': qhull,
+            'speedup': fast['grasps_per_s'] / qhull['grasps_per_s'],
+            'compared': sample, 'mismatches': mismatches,
+            'force_closure': int(ours.force_closure.sum()),
+            'fallbacks': _fallbacks(points[:count], normals[:count], 0.4, cone_edges),
+            'fallback_of': count}
+    return result
+
+
 def measure_growth(counts: Sequence[int], edges: Sequence[int], grasps: int, sample: int,
                    seed: int, progress: Callable[[str], None]) -> Dict[str, List[Dict]]:
     """
     Measure per-grasp p3 cost against m (n = 4) and against n (m = 12), fast and reference.
 
+    Epsilon's kernel is timed on the first eighth of the same grasps, for the node's cost
+    model of a query (its ratio to p3).
+
     Returns
     -------
     dict
-        ``{'m': [...], 'n': [...]}``, each row with the fast and reference microseconds.
+        ``{'m': [...], 'n': [...]}``, each row with the fast and reference microseconds of
+        p3 and the fast microseconds of epsilon.
 
     """
     import numpy as np
@@ -172,8 +275,15 @@ def measure_growth(counts: Sequence[int], edges: Sequence[int], grasps: int, sam
         reference = _rate(lambda: evaluate_batch(points[:sample], normals[:sample],
                                                  friction=0.4, cone_edges=cone_edges,
                                                  engine='reference'), sample, 1)
+        few = max(1, grasps // 8)
+        evaluate_batch(points[:8], normals[:8], friction=0.4, cone_edges=cone_edges,
+                       method='epsilon')
+        epsilon = _rate(lambda: evaluate_batch(points[:few], normals[:few], friction=0.4,
+                                               cone_edges=cone_edges, method='epsilon'),
+                        few, 3)
         return {'n': count, 'm': cone_edges, 'fast_us': 1e6 / fast['grasps_per_s'],
-                'reference_us': 1e6 / reference['grasps_per_s']}
+                'reference_us': 1e6 / reference['grasps_per_s'],
+                'epsilon_us': 1e6 / epsilon['grasps_per_s']}
 
     growth: Dict[str, List[Dict]] = {'m': [], 'n': []}
     for cone_edges in edges:
@@ -216,6 +326,13 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
     figures['million_peak_rss_mb'] = report['memory']['peak_rss_mb']
     figures['verdict_mismatches'] = sum(engine[m]['verdict_mismatches']
                                         for m in ('p3', 'p4', 'exact', 'ray_shooting'))
+    epsilon = report['epsilon']
+    figures['epsilon_grasps_per_s'] = epsilon['m12']['fast']['grasps_per_s']
+    figures['epsilon_speedup'] = epsilon['m12']['speedup']
+    figures['epsilon_speedup_m24'] = epsilon['m24']['speedup']
+    figures['epsilon_mismatches'] = epsilon['m12']['mismatches'] + epsilon['m24']['mismatches']
+    figures['epsilon_fallback_share'] = (epsilon['m12']['fallbacks']
+                                         / epsilon['m12']['fallback_of'])
     if 'label' in report:           # grasp-quality label on 1 and 2 workers
         from .label import label_figures
         figures.update(label_figures(report['label']))
@@ -274,6 +391,8 @@ def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
                         'threads': {v: os.environ.get(v) for v in THREAD_VARIABLES}},
     }
     report['engine'] = measure_engine(batch, sample, 1 if quick else 3, seed, progress)
+    report['epsilon'] = measure_epsilon(batch, 100 if quick else 2000, 10 if quick else 40,
+                                        1 if quick else 3, seed, progress)
     progress(f'peak memory of a {memory_batch:,}-grasp batch (subprocess)')
     report['memory'] = measure_peak_memory(memory_batch)
     report['growth'] = measure_growth(

@@ -13,7 +13,7 @@ Target = Tuple[str, str, float, str]
 
 
 def plot_growth(growth: Dict[str, List[Dict]], out: Path) -> List[str]:
-    """Plot the p3 cost per grasp against m and against n; return the PNG names written."""
+    """Plot the cost per grasp against m and against n; return the PNG names written."""
     try:
         import matplotlib
         matplotlib.use('Agg')
@@ -28,8 +28,10 @@ def plot_growth(growth: Dict[str, List[Dict]], out: Path) -> List[str]:
                   label='batched engine')
         axes.plot([r[key] for r in rows], [r['reference_us'] for r in rows], 's--',
                   label='scipy reference')
+        axes.plot([r[key] for r in rows], [r['epsilon_us'] for r in rows], '^-',
+                  label='epsilon, batched engine')
         axes.set_xlabel(label)
-        axes.set_ylabel('time per grasp, p3 [µs]')
+        axes.set_ylabel('time per grasp, p3 unless named [µs]')
         axes.set_yscale('log')
         axes.grid(True, which='both', alpha=0.3)
         axes.legend()
@@ -69,6 +71,11 @@ def markdown(report: Dict[str, Any], targets: Sequence[Target]) -> str:
         lines.append(f"| `evaluate_batch` {method} | {row['fast']['grasps_per_s']:,.0f} grasps/s"
                      f" | {row['reference']['grasps_per_s']:,.0f} grasps/s"
                      f" | {row['speedup']:,.0f}x |")
+    for key in ('m12', 'm24'):
+        row = report['epsilon'][key]
+        lines.append(f"| `evaluate_batch` epsilon, m = {row['cone_edges']} | "
+                     f"{row['fast']['grasps_per_s']:,.0f} grasps/s | qhull per grasp "
+                     f"{row['qhull']['grasps_per_s']:,.1f} grasps/s | {row['speedup']:,.0f}x |")
     single = engine['single_p3']
     lines.append(f"| `evaluate` one grasp, p3 (median) | {single['fast']['median_us']:.1f} us"
                  f" | {single['reference']['median_us']:.0f} us | {single['speedup']:.0f}x |")
@@ -80,6 +87,12 @@ def markdown(report: Dict[str, Any], targets: Sequence[Target]) -> str:
         row = engine[method]
         lines.append(f"| verdicts {method} vs reference | {row['verdict_mismatches']} "
                      f"mismatches of {row['compared']} ({row['marginal']} marginal skipped)"
+                     ' | | |')
+    for key in ('m12', 'm24'):
+        row = report['epsilon'][key]
+        lines.append(f"| epsilon m = {row['cone_edges']} vs qhull | {row['mismatches']} "
+                     f"mismatches of {row['compared']} (verdict, code, flag, value to 1e-9);"
+                     f" {row['fallbacks']:,} of {row['fallback_of']:,} grasps left to qhull"
                      ' | | |')
     for row in report.get('node', {}).get('rows', []) + report.get('label', {}).get('rows', []):
         lines.append(row)
@@ -97,10 +110,11 @@ def markdown(report: Dict[str, Any], targets: Sequence[Target]) -> str:
             shown = f'{value:,.2f}' if abs(value) < 10 else f'{value:,.1f}'  # 1.46, not 1.5
         lines.append(f'| {key} {comparison} {threshold:,} {unit} | {shown} | '
                      f"{'yes' if checks[comparison](value, threshold) else 'NO'} |")
-    lines += ['', '## Growth (p3, per grasp)', '', '| n | m | batched [us] | reference [us] |',
-              '| --- | --- | --- | --- |']
+    lines += ['', '## Growth (per grasp)', '',
+              '| n | m | p3 batched [us] | p3 reference [us] | epsilon batched [us] |',
+              '| --- | --- | --- | --- | --- |']
     for key in ('m', 'n'):
         for row in report['growth'][key]:
             lines.append(f"| {row['n']} | {row['m']} | {row['fast_us']:.1f} | "
-                         f"{row['reference_us']:.0f} |")
+                         f"{row['reference_us']:.0f} | {row['epsilon_us']:.1f} |")
     return '\n'.join(lines) + '\n'
