@@ -86,7 +86,7 @@ def _evaluate_set(points, normals, friction: float, normal_direction: str,
         seconds[engine], runs[engine], verdicts[engine] = {}, {}, {}
         for method in METHODS:
             progress(f'{label}: {method}, {ENGINE_NAMES[engine]}, {count} grasps')
-            if engine == 'fast' and method != 'epsilon':
+            if engine == 'fast':
                 evaluate_batch(points[:4], normals[:4], friction, 12, method,
                                normal_direction)
             times = []
@@ -107,12 +107,11 @@ def _evaluate_set(points, normals, friction: float, normal_direction: str,
 
 
 def _repeats(settings: Dict[str, Any]) -> Dict[str, Dict[str, int]]:
-    """Repeats per engine and method: the headline methods more, epsilon once."""
+    """Repeats per engine and method: all of the batched engine's, the per-grasp headline."""
     fast = {m: settings['repeats_fast'] for m in METHODS}
     reference = dict.fromkeys(METHODS, 1)
     for method in ('p3', 'ray_shooting'):
         reference[method] = settings['repeats_reference']
-    fast['epsilon'] = 1
     return {'fast': fast, 'reference': reference}
 
 

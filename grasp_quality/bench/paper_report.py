@@ -214,7 +214,10 @@ def markdown(report: Dict[str, Any]) -> str:
         'wrenches and one `scipy.optimize.linprog` (HiGHS) call per LP, in Python. The '
         '*batched engine* is the default `evaluate_batch`: a compiled (numba) dense simplex '
         'over the whole batch. Epsilon is qhull (`scipy.spatial.ConvexHull`) per grasp on '
-        'both.', '', SECTIONS[1], '',
+        'the per-grasp path; the batched engine decides force closure by the exact LP and '
+        'finds the facet nearest the origin without the whole hull, by a compiled search that '
+        'grows an inner hull where it is nearest (qhull only where that search cannot certify '
+        'its answer).', '', SECTIONS[1], '',
         f"- machine: {env['cpu']}, {env['cores']} cores shared with other jobs (timings are "
         'noisy: medians of repeats are reported), one thread '
         f"({', '.join(f'{k}={v}' for k, v in env['threads'].items())})",
@@ -225,9 +228,10 @@ def markdown(report: Dict[str, Any]) -> str:
         f"- repeats: Fig. 2 per-grasp path median of {params['fig2_reference_calls']} calls, "
         f"batched engine median of {params['fig2_single_calls']} single calls and of "
         f"{params['fig2_batch_repeats']} batches of {params['fig2_batch']} copies; "
-        f'Fig. 3 and Table I: Alg. 1 and ray shooting median of '
-        f"{params['repeats_reference']} runs on the per-grasp path and "
-        f"{params['repeats_fast']} on the batched engine, the other methods one run",
+        f"Fig. 3 and Table I: every method median of {params['repeats_fast']} runs on the "
+        'batched engine; Alg. 1 and ray shooting median of '
+        f"{params['repeats_reference']} runs on the per-grasp path, the other methods one "
+        'run there',
         '- conventions (tangent frames, cone edges, torque origin = object frame origin, '
         'torque scale r = largest contact distance from it) are those of '
         '[docs/conventions.md](../conventions.md); the tolerances those of '
@@ -451,6 +455,7 @@ def _differences_section(report: Dict[str, Any]) -> List[str]:
     ours = sum(r['grasps'] for r in table)
     theirs = sum(r['paper_grasps'] for r in table)
     per_ch = 1e3 * fig3['reference']['epsilon'] / report['fig3']['grasps']
+    fast_ch = 1e6 * fig3['fast']['epsilon'] / report['fig3']['grasps']
     rs_claim = report['claims'][0]['held']
     paper_rs = [p[2] / p[1] for p in PAPER['table1'].values()]
     paper_rs.append(paper['ray_shooting'] / paper['p3'])
@@ -499,16 +504,18 @@ def _differences_section(report: Dict[str, Any]) -> List[str]:
            if not slower else 'Alg. 1 is not faster on every data set, and its advantage is '
            'small next to the run-to-run noise of this shared machine.'),
         f'- **Convex hull.** qhull through scipy takes {per_ch:.1f} ms per grasp here (the '
-        f"paper: {1e3 * paper['epsilon'] / 1000:.0f} ms). CH / CA time ratios, median over "
-        f"the data sets: {ch_ratio['reference']:.1f} on the per-grasp path, "
-        f"{ch_ratio['fast']:.0f} on the batched engine (the paper: {min(paper_ch):.0f} to "
-        f'{max(paper_ch):.0f}). '
+        f"paper: {1e3 * paper['epsilon'] / 1000:.0f} ms); the batched engine's epsilon, "
+        'which builds only the part of the hull nearest the origin and only for '
+        f'force-closure grasps, {fast_ch:.0f} us. CH / CA time ratios, median over the data '
+        f"sets: {ch_ratio['reference']:.1f} on the per-grasp path, {ch_ratio['fast']:.0f} on "
+        f'the batched engine (the paper: {min(paper_ch):.0f} to {max(paper_ch):.0f}). '
         + ('On the per-grasp path the gap is much smaller than in the paper because the '
-           'fixed cost of a `linprog` call dominates Alg. 1 there, while qhull is compiled; '
+           'fixed cost of a `linprog` call dominates Alg. 1 there, while qhull is compiled. '
            if ch_ratio['reference'] < min(paper_ch) else '')
-        + ('the batched engine, whose LPs cost microseconds, shows a gap as large as the '
-           "paper's or larger." if ch_ratio['fast'] >= min(paper_ch) else
-           "the batched engine's gap is also smaller than the paper's."),
+        + ("The batched engine's gap is as large as the paper's or larger."
+           if ch_ratio['fast'] >= min(paper_ch) else
+           "The batched engine's gap is smaller than the paper's: its epsilon does not "
+           'compute the whole hull, which is the cost the paper measures.'),
         f'- **Grasps.** Our hand model makes {ours:,} grasps on the six objects from '
         f"{report['parameters']['postures']} postures each (the paper: {theirs:,}). Counts "
         "depend on the hand model, the objects' sizes, how contacts are counted and the "
