@@ -40,7 +40,8 @@ from .tolerances import DEGENERATE_TOL, NEAREST_FACET_TOL, VISIBLE_TOL
 
 #: Outcomes of :func:`nearest_facet_distance`: WORKSPACE_FULL asks for a larger workspace.
 FOUND, SEARCH_FAILED, WORKSPACE_FULL = 0, 1, 2
-# States of a facet within one step, stored as 3 * step + state.
+# States of a facet within one step, stored as 3 * step + state so that no step has to
+# clear the previous one's.
 _REPLACED, _KEPT, _NEW = 0, 1, 2
 
 
@@ -217,7 +218,8 @@ def _initial_simplex(points, scale, basis, simplex, centre):
             best, first = length, j
     simplex[0] = first
     for k in range(dimension):
-        # The point farthest from the affine hull of those chosen (Gram-Schmidt).
+        # Each next vertex as far from the others' affine hull as possible: a fat simplex
+        # keeps its centroid far from every facet made later.
         best, chosen = -1.0, -1
         for j in range(count):
             for a in range(dimension):
@@ -378,7 +380,8 @@ def nearest_facet_distance(points, scale, workspace):
             return SEARCH_FAILED, upper, -np.inf, step
         step += 1
         replaced_state, kept_state = 3 * step + _REPLACED, 3 * step + _KEPT
-        # The facets the point sees, connected to the nearest one, and their horizon.
+        # Only facets reached from the nearest one are replaced: the certificate needs each
+        # to be seen (a . p > high), not the whole visible set.
         state[facet] = replaced_state
         replaced[0] = facet
         replaced_count, horizon_count, position = 1, 0, 0
@@ -405,7 +408,8 @@ def nearest_facet_distance(points, scale, workspace):
                 horizon_count += 1
         if horizon_count == 0:
             return SEARCH_FAILED, upper, -np.inf, step
-        # The cone from the point over the horizon.
+        # New facets take fresh or freed slots, never this step's replaced ones, whose
+        # vertices and links the walks in _link still read.
         for e in range(horizon_count):
             current, s = horizon[e, 0], horizon[e, 1]
             if free_count > 0:
