@@ -9,9 +9,11 @@ grasp_quality:
     # Edges of each linearised friction cone (3-256); 12-20 is the paper's advice.
     cone_edges: 12
     # Primary method: p3 (Alg. 1, Q_P3), p4 (Alg. 2, Q_P4), exact (LP margin t*),
-    # ray_shooting (Liu's z*) or epsilon (Ferrari-Canny, qhull; slow).
+    # ray_shooting (Liu's z*) or epsilon (Ferrari-Canny; about 20x the cost of p3).
     method: p3
-    # Also compute epsilon beside the primary method (a 6-D convex hull per grasp).
+    # Also compute epsilon beside the primary method (the facet of the 6-D wrench hull
+    # nearest the origin, searched from an inner simplex; qhull only where the search
+    # cannot certify its answer).
     compute_epsilon: false
     # Direction of the cloud's normals: outward (out of the object) or inward.
     normal_direction: outward
@@ -64,15 +66,15 @@ grasp_quality:
     # edges = K wrenches, more than max_lp_columns = 4096".  64 contacts at 64 edges, 16 at
     # 256.
     max_lp_columns: 4096
-    # Most contacts x cone_edges of one grasp when epsilon is computed (the points of a
-    # 6-D convex hull, whose cost grows steeply): TOO_MANY_HULL_POINTS "epsilon: N contacts
-    # x M cone edges = K hull points, more than max_hull_points = 128".  10 contacts at 12
-    # edges.
+    # Most contacts x cone_edges of one grasp when epsilon is computed: the points of the
+    # 6-D convex hull qhull builds for a grasp the compiled search cannot certify (up to
+    # 0.45 s a grasp at 128 points; the cost grows steeply): TOO_MANY_HULL_POINTS "epsilon:
+    # N contacts x M cone edges = K hull points, more than max_hull_points = 128".  10
+    # contacts at 12 edges.
     max_hull_points: 128
     # Largest estimated work of one query: the sum over its grasps of contacts x cone_edges
     # x a method weight (p3 1, p4 n/2, exact 2, ray_shooting 3; p3 and p4 also x
-    # max(1, n x edges / 2048); epsilon 120 (n x edges)^2 max(1, edges / 12)^1.5 per
-    # grasp), about 0.1 us each, at most 4294967295; a costlier query is refused in one
+    # max(1, n x edges / 2048); epsilon 300 n^1.2 edges^0.5 per grasp), about 0.1 us each, at most 4294967295; a costlier query is refused in one
     # row, QUERY_TOO_COSTLY "query too costly: its estimated work is more than
     # max_query_work = 12000000".
     max_query_work: 12000000

@@ -98,9 +98,12 @@ def test_limits_hold_for_every_method(probe):
         assert (rows['code'][1], rows['detail'][1]) == (Code.TOO_MANY_HULL_POINTS, 128)
         assert _text(rows[1]) == ('epsilon: 11 contacts x 12 cone edges = 132 hull points, '
                                   'more than max_hull_points = 128')
-        (row,) = peer.query(_grasps([4] * 60)).rows
+        # epsilon at 4 x 12: 300 * 4 ** 1.2 * 12 ** 0.5 = 5485.1 per grasp, 2187 admitted.
+        (row,) = peer.query(_grasps([4] * 2188)).rows
         assert (row['status'], row['n_contacts'], row['code'], row['detail']) == (
             INVALID, 0, Code.QUERY_TOO_COSTLY, 12_000_000)
+        rows = peer.query(_grasps([4] * 2187), timeout=60.0).rows
+        assert len(rows) == 2187 and (rows['status'] != INVALID).all()
         # exact at 256 edges: 2 x 4 x 256 = 2048 per 4-contact grasp, 5859 grasps admitted.
         assert all(r.successful for r in _set(peer, method='exact', cone_edges=256))
         (row,) = peer.query(_grasps([4] * 5860)).rows

@@ -49,7 +49,7 @@ PARAMETERS = {
                                    integer=(3, 256))),
     'method': ('p3', _descriptor(f"Primary method: {' | '.join(METHODS)}")),
     'compute_epsilon': (False, _descriptor(
-        'Also compute Ferrari-Canny epsilon (costly: a 6-D convex hull per grasp)')),
+        'Also compute Ferrari-Canny epsilon (about 20x the cost of p3)')),
     'normal_direction': ('outward', _descriptor(
         'Whether the cloud normals point out of the object (default) or into it')),
     'torque_origin': ([0.0, 0.0, 0.0], _descriptor(
@@ -89,8 +89,9 @@ PARAMETERS = {
         'method); a larger grasp is refused (code TOO_MANY_LP_COLUMNS)', read_only=True,
         integer=(3, 100_000_000))),
     'max_hull_points': (_LIMITS.max_hull_points, _descriptor(
-        'Most contacts x cone_edges of one grasp evaluated with epsilon (the points of its '
-        '6-D convex hull); a larger grasp is refused (code TOO_MANY_HULL_POINTS)',
+        'Most contacts x cone_edges of one grasp evaluated with epsilon (the points of the '
+        '6-D convex hull qhull builds where the compiled search cannot certify epsilon); a '
+        'larger grasp is refused (code TOO_MANY_HULL_POINTS)',
         read_only=True,
         integer=(3, 100_000_000))),
     'max_query_work': (_LIMITS.max_work, _descriptor(

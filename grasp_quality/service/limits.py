@@ -4,8 +4,9 @@ What one query may cost: the node's query limits, checked before any evaluation.
 * ``max_points_per_message``: contacts in one message (the whole query is refused);
 * ``max_contacts_per_grasp``: contacts n of one grasp;
 * ``max_lp_columns``: n * cone_edges of one grasp, the columns of its linear programs;
-* ``max_hull_points``: n * cone_edges of one grasp when epsilon is computed, the points of
-  its 6-D convex hull;
+* ``max_hull_points``: n * cone_edges of one grasp when epsilon is computed: the points of
+  the 6-D convex hull qhull builds for a grasp the compiled search cannot certify (rare, and
+  then up to 0.45 s a grasp at 128 points), which no estimate foresees;
 * ``max_query_work``: the estimated work of the whole query (:func:`query_work`).
 
 A grasp over a grasp limit is refused with a code naming the limit and its value as detail
@@ -14,6 +15,7 @@ A grasp over a grasp limit is refused with a code naming the limit and its value
 """
 
 from dataclasses import dataclass
+import math
 import numbers
 from typing import Any, Mapping, Optional, Tuple, Union
 
@@ -33,10 +35,11 @@ WORK_PER_WRENCH = {'p3': 1.0, 'p4': 1.0, 'exact': 2.0, 'ray_shooting': 3.0}
 #: this many wrenches, as their number over it (16 contacts x 256 edges cost twice
 #: 4 x 12 per wrench).
 FACTORED_COLUMNS = 2048
-#: Work of epsilon per grasp: this times (n * cone_edges) ** 2 times
-#: max(1, cone_edges / 12) ** 1.5 (qhull in 6-D; close cone edges give the hull more facets:
-#: 3 contacts x 40 edges, 120 points, cost 7x 10 x 12, also 120 points).
-EPSILON_WORK = 120.0
+#: Work of epsilon per grasp, the exact LP it decides with included: this times
+#: n ** 1.2 * cone_edges ** 0.5 (the compiled search from an inner simplex, measured on
+#: force-closure grasps, the costlier ones, at n = 3 to 64 and 4 to 256 cone edges: at most
+#: 0.98 of it, 0.33 at least; 4 x 12 costs 2,900, 64 x 64 118,000).
+EPSILON_WORK = 300.0
 
 
 @dataclass(frozen=True)
@@ -172,9 +175,8 @@ def grasp_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_ed
     float or (G,) ndarray of float
         For each grasp, the sum over the methods of :data:`WORK_PER_WRENCH` times
         n * cone_edges (p3 and p4 also times max(1, n * cone_edges / :data:`FACTORED_COLUMNS`),
-        p4 also times max(n / 2, 1)), plus :data:`EPSILON_WORK` * (n * cone_edges) ** 2 *
-        max(1, cone_edges / 12) ** 1.5 when epsilon is computed; about 0.1 us each on this
-        machine.
+        p4 also times max(n / 2, 1)), plus :data:`EPSILON_WORK` * n ** 1.2 *
+        cone_edges ** 0.5 when epsilon is computed; about 0.1 us each on this machine.
 
     """
     # Operators and np.maximum only, so that one grasp is numpy scalars, not arrays (a
@@ -185,8 +187,7 @@ def grasp_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_ed
     work = 0.0 * wrenches
     for method in methods:
         if method == 'epsilon':
-            work = work + (EPSILON_WORK * max(1.0, cone_edges / 12.0) ** 1.5
-                           * wrenches * wrenches)
+            work = work + EPSILON_WORK * counts ** 1.2 * math.sqrt(cone_edges)
             continue
         cost = WORK_PER_WRENCH[method] * wrenches
         if method in ('p3', 'p4'):
