@@ -141,3 +141,24 @@ def test_the_queue_answers_in_arrival_order_refuses_beyond_its_depth_and_interru
         codes = job.outcome.rows['code'].tolist()
         assert (codes == [Code.INTERRUPTED]) == job.interrupted
         assert job.outcome.stamp == ((1, 0) if job.tag == 'first' else (2, 0))
+
+
+def test_grasps_the_reference_evaluates_whole_are_charged_its_cost():
+    # Contacts mixing frictionless and frictional cones take the reference functions
+    # (about 4 ms a grasp here against 5 us): a query of them is refused at its true cost.
+    points, normals = spheroid_grasps(np.random.default_rng(14), 300)
+    friction = np.full((300, 4), 0.5)
+    assert evaluate_query(_cloud(points, normals, np.arange(300), friction.reshape(-1)),
+                          SETTINGS).refusal is None
+    friction[:, 0] = 0.0
+    refused = evaluate_query(_cloud(points, normals, np.arange(300), friction.reshape(-1)),
+                             SETTINGS)
+    assert refused.rows['code'].tolist() == [Code.QUERY_TOO_COSTLY]
+    few = evaluate_query(_cloud(points[:20], normals[:20], np.arange(20),
+                                friction[:20].reshape(-1)), SETTINGS)
+    batch = evaluate_batch(points[:20], normals[:20], friction[:20], 12, 'p3')
+    np.testing.assert_array_equal(few.rows['status'], _status(batch))
+    alone = replace(_cloud(points[:1], normals[:1], [0], friction[0]), has_grasp_ids=False)
+    small = replace(SETTINGS, limits=QueryLimits(max_work=10_000))
+    assert evaluate_query(alone, small).result.code == Code.QUERY_TOO_COSTLY
+    assert evaluate_query(replace(alone, friction=None), small).result.valid

@@ -141,7 +141,8 @@ class QueryEvaluation:
                 if why is not None:
                     refused[n_contacts] = why
         admitted = np.flatnonzero(~np.isin(counts, list(refused)))
-        why = query_refusal(counts[admitted], *checks)
+        mixed = grasps.mixed_friction[admitted]
+        why = query_refusal(counts[admitted], *checks, mixed)
         if why is not None:
             self.outcome = QueryOutcome.refused(cloud.stamp, cloud.frame_id, settings, *why,
                                                 signed_ids=cloud.signed_ids)
@@ -154,7 +155,8 @@ class QueryEvaluation:
             fill_refused(rows, counts == n_contacts, code, detail, n_contacts,
                          settings.methods[0], settings.cone_edges)
         self._admitted = admitted
-        self._work = np.concatenate([[0.0], np.cumsum(grasp_work(counts[admitted], *checks[1:]))])
+        self._work = np.concatenate([[0.0], np.cumsum(grasp_work(counts[admitted], *checks[1:],
+                                                                 mixed))])
         stacked = None if refused else grasps.stacked()
         if stacked is not None:            # (B, n, 3) arrays take the engine's fastest path
             points, normals, friction = stacked
@@ -170,7 +172,9 @@ class QueryEvaluation:
     def _one_grasp(self, checks: tuple) -> GraspResult:
         settings, cloud = self.settings, self._cloud
         n_contacts = len(cloud)
-        why = grasp_refusal(n_contacts, *checks) or query_refusal(n_contacts, *checks)
+        frictionless = 0 if cloud.friction is None else int((cloud.friction == 0.0).sum())
+        mixed = 0 < frictionless < n_contacts
+        why = grasp_refusal(n_contacts, *checks) or query_refusal(n_contacts, *checks, mixed)
         if why is not None:
             return GraspResult.invalid(settings.methods[0], *why, n_contacts, 3,
                                        settings.cone_edges)

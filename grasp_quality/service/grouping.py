@@ -84,6 +84,16 @@ class GroupedContacts:
         starts = np.concatenate([[0], np.cumsum(self.counts)[:-1]])
         return np.add.reduceat(self.sorted_points, starts, axis=0) / self.counts[:, None]
 
+    @cached_property
+    def mixed_friction(self) -> np.ndarray:
+        """(G,) bool: grasps with frictionless and frictional contacts (the reference's)."""
+        mu = self.sorted_friction
+        if mu is None or not mu.size:
+            return np.zeros(len(self), dtype=bool)
+        starts = np.concatenate([[0], np.cumsum(self.counts)[:-1]])
+        frictionless = np.add.reduceat((mu == 0.0).astype(np.int64), starts)
+        return (frictionless > 0) & (frictionless < self.counts)
+
     def stacked(self) -> Optional[Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]]:
         """
         Return the grasps as (B, n, 3) arrays when they all have n contacts.

@@ -77,18 +77,10 @@ LIMIT_NAMES = {'max_points': 'max_points_per_message', 'max_contacts': 'max_cont
 
 def limits_from_record(data: Mapping[str, Any]) -> QueryLimits:
     """
-    Read the limits of a :meth:`EvaluationSettings.to_record` document.
+    Read the limits of a :meth:`EvaluationSettings.to_record` document, by parameter name.
 
-    Parameters
-    ----------
-    data : mapping
-        Limits by parameter name; missing ones take their default (``max_points``, the
-        name older bags use, stands for ``max_points_per_message``).
-
-    Returns
-    -------
-    QueryLimits
-
+    Missing ones take their default; ``max_points``, the name older bags use, stands for
+    ``max_points_per_message``.
     """
     defaults = QueryLimits()
     values = {}
@@ -96,6 +88,18 @@ def limits_from_record(data: Mapping[str, Any]) -> QueryLimits:
         value = data.get(parameter, data.get(name, getattr(defaults, name)))
         values[name] = int(value)
     return QueryLimits(**values)
+
+
+#: Work of a grasp the compiled engine leaves to the reference functions as a whole (its
+#: contacts mix frictionless and frictional cones), per method: this times
+#: max(1, n * cone_edges / 48) ** 2 (p4 also times max(n / 2, 1); epsilon's qhull as
+#: :data:`REFERENCE_HULL_WORK` says).  scipy's set-up dominates small grasps and HiGHS's
+#: dense inequality rows large ones: measured at n = 4 to 64 and 12 to 64 cone edges, at
+#: most 0.82 of it (p3 4 x 12: 41,000; exact 64 x 64: 85,000,000, 0.29 of it).
+REFERENCE_WORK = 50_000.0
+#: qhull's work on a grasp's 6-D hull: this times (n * cone_edges) ** 2 times
+#: max(1, cone_edges / 12) ** 1.5 (close cone edges give the hull more facets).
+REFERENCE_HULL_WORK = 120.0
 
 
 #: Linear programs of the planner measures per grasp, in exact-test LPs: a robustness
@@ -155,7 +159,8 @@ NO_MEASURES = MeasureWork()
 
 
 def grasp_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_edges: int,
-               measures: MeasureWork = NO_MEASURES) -> Union[float, np.ndarray]:
+               measures: MeasureWork = NO_MEASURES,
+               reference: Any = False) -> Union[float, np.ndarray]:
     """
     Estimate the work of evaluating each grasp of the given sizes.
 
@@ -169,6 +174,8 @@ def grasp_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_ed
         Edges of each friction cone.
     measures : MeasureWork
         The planner measures computed (:meth:`MeasureWork.work` is added).
+    reference : bool or (G,) ndarray of bool
+        Grasps the reference functions evaluate whole (:func:`reference_work` instead).
 
     Returns
     -------
@@ -197,39 +204,42 @@ def grasp_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_ed
         work = work + cost
     if measures.samples or measures.min_friction or measures.task_force:
         work = work + measures.work(counts, methods, cone_edges)
+    if np.any(reference):
+        work = np.where(reference, reference_work(counts, methods, cone_edges), work)
     return work if isinstance(work, np.ndarray) else float(work)
 
 
+def reference_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...],
+                   cone_edges: int) -> Union[float, np.ndarray]:
+    """Estimate the work of grasps the reference functions evaluate (:data:`REFERENCE_WORK`)."""
+    wrenches = counts * cone_edges
+    work = 0.0 * wrenches
+    for method in methods:
+        if method == 'epsilon':
+            work = work + (REFERENCE_HULL_WORK * max(1.0, cone_edges / 12.0) ** 1.5
+                           * wrenches * wrenches)
+            continue
+        cost = REFERENCE_WORK * np.maximum(wrenches / 48.0, 1.0) ** 2
+        if method == 'p4':
+            cost = cost * np.maximum(counts / 2.0, 1.0)
+        work = work + cost
+    return work
+
+
 def query_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_edges: int,
-               measures: MeasureWork = NO_MEASURES) -> float:
-    """
-    Estimate the work of evaluating grasps of the given sizes (compared with ``max_work``).
-
-    Returns
-    -------
-    float
-        The sum of :func:`grasp_work` over the grasps.
-
-    """
-    work = grasp_work(counts, methods, cone_edges, measures)
+               measures: MeasureWork = NO_MEASURES, reference: Any = False) -> float:
+    """Estimate the work of evaluating grasps: the sum of :func:`grasp_work` over them."""
+    work = grasp_work(counts, methods, cone_edges, measures, reference)
     return float(work.sum()) if isinstance(work, np.ndarray) else work
 
 
 def grasp_refusal(n_contacts: int, limits: QueryLimits, methods: Tuple[str, ...],
                   cone_edges: int, measures: MeasureWork = NO_MEASURES) -> Optional[Refusal]:
     """
-    Tell why a grasp of ``n_contacts`` contacts is over a grasp limit, if it is.
+    Tell why a grasp of ``n_contacts`` contacts is over a grasp limit: its code and value.
 
-    ``measures`` is accepted as :func:`query_refusal` takes it; no grasp limit depends on
-    it (the measures solve LPs of the same size).
-
-    Returns
-    -------
-    (Code, int) or None
-        The limit's code (TOO_MANY_CONTACTS, TOO_MANY_LP_COLUMNS, TOO_MANY_HULL_POINTS) and
-        its value (e.g. ``grasp has 65 contacts, more than max_contacts_per_grasp = 64``);
-        None when the grasp is admitted.
-
+    None when the grasp is admitted.  ``measures`` is accepted as :func:`query_refusal`
+    takes it; no grasp limit depends on it (the measures solve LPs of the same size).
     """
     if n_contacts > limits.max_contacts:
         return Code.TOO_MANY_CONTACTS, limits.max_contacts
@@ -243,16 +253,9 @@ def grasp_refusal(n_contacts: int, limits: QueryLimits, methods: Tuple[str, ...]
 
 def query_refusal(counts: Union[int, np.ndarray], limits: QueryLimits,
                   methods: Tuple[str, ...], cone_edges: int,
-                  measures: MeasureWork = NO_MEASURES) -> Optional[Refusal]:
-    """
-    Tell why grasps of the given sizes are, together, over ``max_query_work``, if they are.
-
-    Returns
-    -------
-    (Code, int) or None
-        QUERY_TOO_COSTLY and the limit's value; None when admitted.
-
-    """
-    if query_work(counts, methods, cone_edges, measures) > limits.max_work:
+                  measures: MeasureWork = NO_MEASURES, reference: Any = False
+                  ) -> Optional[Refusal]:
+    """Tell whether grasps are, together, over ``max_query_work``: its code and value, or None."""
+    if query_work(counts, methods, cone_edges, measures, reference) > limits.max_work:
         return Code.QUERY_TOO_COSTLY, limits.max_work
     return None
