@@ -276,19 +276,9 @@ class GraspQualityClient:
         """
         Evaluate a prebuilt contacts cloud (any layout the node accepts; not modified).
 
-        Returns
-        -------
-        list of (int, GraspResult)
-            ``(grasp_id, result)`` per grasp, in increasing id order, with what the answer
-            carries (:func:`~grasp_quality.service.answer.row_result`).
-
-        Raises
-        ------
-        QueryError
-            The node refused the query as a whole; the error says why.
-        ClientTimeoutError
-            See :meth:`send_cloud`.
-
+        Returns ``(grasp_id, result)`` per grasp, in increasing id order, with what the answer
+        carries (:func:`~grasp_quality.service.answer.row_result`); raises QueryError when
+        the node refused the query as a whole, ClientTimeoutError as :meth:`send_cloud`.
         """
         rows = self._rows(self.send_cloud(msg, timeout=timeout, restamp=restamp, raw=True))
         return [(int(row['grasp_id']), row_result(row)) for row in rows]
@@ -314,8 +304,8 @@ class GraspQualityClient:
         Returns
         -------
         GraspResult
-            As :meth:`evaluate_cloud`'s, per-contact friction as sent; invalid values
-            (NaN, a zero normal, negative friction) give a result with ``error`` set.
+            As :meth:`evaluate_cloud`'s, per-contact friction as sent; invalid input gives a
+            result with ``error`` set.
 
         Raises
         ------

@@ -95,20 +95,7 @@ for _row in _BLANK_ROWS.values():
 
 
 def answer_dtype(signed_ids: bool = False) -> np.dtype:
-    """
-    Return the dtype of an answer's rows.
-
-    Parameters
-    ----------
-    signed_ids : bool
-        Whether ``grasp_id`` is ``<i4`` (the query's ids have a signed type) or ``<u4``.
-
-    Returns
-    -------
-    numpy.dtype
-        :data:`ANSWER_FIELDS` at their offsets, itemsize :data:`ROW_BYTES`.
-
-    """
+    """Return the rows' dtype (``grasp_id`` ``<i4`` when the query's ids are signed)."""
     return _DTYPES[bool(signed_ids)]
 
 

@@ -98,14 +98,8 @@ class EvaluationSettings:
         """
         Return every field as JSON-ready data, as recorded on ``~/parameters``.
 
-        Returns
-        -------
-        dict
-            ``friction, cone_edges, methods, normal_direction, torque_origin,
-            object_radius``, the limits by parameter name (``max_points_per_message``,
-            ...) and the planner measures (:data:`MEASURE_SETTINGS`, the node's parameter
-            names), the inverse of :meth:`from_record`.
-
+        The limits and the planner measures under the node's parameter names; the inverse
+        of :meth:`from_record`.
         """
         return {'friction': self.friction, 'cone_edges': self.cone_edges,
                 'methods': list(self.methods), 'normal_direction': self.normal_direction,
@@ -121,23 +115,9 @@ class EvaluationSettings:
         """
         Rebuild settings from :meth:`to_record` data (e.g. read back from a bag).
 
-        Parameters
-        ----------
-        data : mapping
-            The keys of :meth:`to_record`; a limit that is missing (a bag recorded before
-            it existed) takes its default, and ``max_points`` is read as
-            ``max_points_per_message``; a planner measure that is missing (an older
-            record) is off.
-
-        Returns
-        -------
-        EvaluationSettings
-
-        Raises
-        ------
-        KeyError, TypeError, ValueError
-            A key is missing or a value has the wrong form.
-
+        A missing limit (a bag recorded before it existed) takes its default, a missing
+        planner measure is off; KeyError, TypeError or ValueError when a key is missing or a
+        value has the wrong form.
         """
         origin = tuple(float(v) for v in data['torque_origin'])
         if len(origin) != 3:
