@@ -50,8 +50,9 @@ _FIELD_BYTES: Dict[Tuple[bool, bool], bytes] = {
     for signed in (False, True) for keyed in (False, True)}
 
 
-# The writer's layouts, recognised by the reader in one comparison: a layout's dtype is
-# otherwise built from its PointFields (about 30 us of a one-grasp answer's 60).
+# The writer's layouts, recognised in one comparison and viewed without a copy: building
+# the dtype from the PointFields and copying by field is 43 us of a one-grasp answer's 87;
+# node_roundtrip_ratio 1.56 -> 1.46 (interleaved runs, the one check between it and 1.5).
 _WRITTEN = {answer_fields(signed): answer_dtype(signed) for signed in (False, True)}
 
 
