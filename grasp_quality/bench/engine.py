@@ -45,16 +45,23 @@ THREAD_VARIABLES = ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'
 #: The engine's targets: (figure key, comparison, threshold, unit).
 TARGETS = [
     ('p3_grasps_per_s', '>=', 150_000, 'grasps/s'),
-    ('p3_speedup', '>=', 250, 'x reference'),
+    ('p3_speedup', '>=', 700, 'x reference'),
     ('exact_grasps_per_s', '>=', 50_000, 'grasps/s'),
     ('ray_shooting_grasps_per_s', '>=', 50_000, 'grasps/s'),
     ('p4_grasps_per_s', '>=', 25_000, 'grasps/s'),
     ('single_p3_median_us', '<=', 30, 'us'),
+    ('single_p3_speedup', '>=', 100, 'x reference (one grasp, median)'),
     ('million_peak_rss_mb', '<', 2048, 'MB'),
     ('verdict_mismatches', '==', 0, 'grasps'),
     ('epsilon_speedup', '>=', 20, 'x qhull per grasp (m = 12)'),
     ('epsilon_speedup_m24', '>=', 100, 'x qhull per grasp (m = 24)'),
     ('epsilon_mismatches', '==', 0, 'grasps (against qhull)'),
+]
+#: The planner measures' targets, as shares of the same run's p3 rate.
+MEASURE_TARGETS = [
+    ('robust_p3_per_p3', '>=', 1 / 25,
+     'x p3_grasps_per_s (1/25; 100 samples, p3 + exact margin)'),
+    ('min_friction_per_p3', '>=', 1 / 10, 'x p3_grasps_per_s (1/10)'),
 ]
 #: The node's targets, measured with ``--node``; rates as shares of the same run's p3 rate.
 NODE_TARGETS = [
@@ -327,6 +334,7 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
                for m in ('p3', 'p4', 'exact', 'ray_shooting')}
     figures['p3_speedup'] = engine['p3']['speedup']
     figures['single_p3_median_us'] = engine['single_p3']['fast']['median_us']
+    figures['single_p3_speedup'] = engine['single_p3']['speedup']
     figures['million_peak_rss_mb'] = report['memory']['peak_rss_mb']
     figures['verdict_mismatches'] = sum(engine[m]['verdict_mismatches']
                                         for m in ('p3', 'p4', 'exact', 'ray_shooting'))
@@ -343,6 +351,9 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
     if 'measures' in report:        # the planner measures beside their references
         from .robustness import speed_figures
         figures.update(speed_figures(report['measures']))
+        for name in ('robust_p3', 'min_friction'):
+            figures[f'{name}_per_p3'] = (figures[f'{name}_grasps_per_s']
+                                         / figures['p3_grasps_per_s'])
     node = report.get('node', {})
     p3 = figures['p3_grasps_per_s']
     if 'recording' in node:
@@ -423,7 +434,8 @@ def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
     report['seconds'] = time.perf_counter() - started
     report['self_peak_rss_mb'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     (out / 'bench.json').write_text(to_strict_json(report, indent=2))
-    (out / 'bench.md').write_text(markdown(report, TARGETS + robustness.SPEED_TARGETS
+    (out / 'bench.md').write_text(markdown(report, TARGETS + MEASURE_TARGETS
+                                           + robustness.SPEED_TARGETS
                                            + NODE_TARGETS + label_bench.LABEL_TARGETS))
     return report
 

@@ -107,8 +107,10 @@ def markdown(report: Dict[str, Any], targets: Sequence[Target]) -> str:
         if isinstance(value, int):
             shown = f'{value:,}'
         else:
-            shown = f'{value:,.2f}' if abs(value) < 10 else f'{value:,.1f}'  # 1.46, not 1.5
-        lines.append(f'| {key} {comparison} {threshold:,} {unit} | {shown} | '
+            shown = (f'{value:.3g}' if abs(value) < 0.1 else f'{value:,.2f}' if abs(value) < 10
+                     else f'{value:,.1f}')           # 1.46, not 1.5; 0.0412, not 0.04
+        limit = f'{threshold:.3g}' if 0 < abs(threshold) < 0.1 else f'{threshold:,}'
+        lines.append(f'| {key} {comparison} {limit} {unit} | {shown} | '
                      f"{'yes' if checks[comparison](value, threshold) else 'NO'} |")
     lines += ['', '## Growth (per grasp)', '',
               '| n | m | p3 batched [us] | p3 reference [us] | epsilon batched [us] |',

@@ -28,10 +28,9 @@ Progress = Callable[[str], None]
 
 #: Seed of every random draw (the paper benchmark's).
 SEED = 2008
-#: The speed targets: (figure key, comparison, threshold, unit).
+#: The speed targets: (figure key, comparison, threshold, unit); robust_p3's and
+#: min_friction's are shares of p3's rate, which ``grasp-quality bench`` measures beside them.
 SPEED_TARGETS = [
-    ('robust_p3_grasps_per_s', '>=', 2_000, 'grasps/s (100 samples, p3 + exact margin)'),
-    ('min_friction_grasps_per_s', '>=', 10_000, 'grasps/s'),
     ('task_force_grasps_per_s', '>=', 100_000, 'grasps/s'),
 ]
 #: Noise levels of the Fig. 3 study, level k of each kind; level 0 is no noise.  The spheroid's
