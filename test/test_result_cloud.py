@@ -45,7 +45,7 @@ def _rows(methods='p3', measures=False, count=6, seed=0):
     batch = evaluate_batch(points, normals, friction, method=methods, **extra)
     rows = new_rows(count)
     rows['grasp_id'] = np.arange(count) * 10
-    fill_results(rows, slice(None), batch)
+    fill_results(rows, np.arange(len(rows)), batch)
     return rows, batch
 
 
@@ -98,7 +98,7 @@ def test_one_row_and_the_rows_agree_with_the_core(drawn, method):
     row = result_row(result, 7, (0.0, 1.0, 2.0))
     rows = new_rows(1)
     rows['grasp_id'], rows['x'], rows['y'], rows['z'] = 7, 0.0, 1.0, 2.0
-    fill_results(rows, slice(None), evaluate_batch(
+    fill_results(rows, np.arange(len(rows)), evaluate_batch(
         [drawn.points], [-drawn.normals], drawn.friction, drawn.cone_edges, method=method))
     rows['eval_time_us'] = row['eval_time_us']
     assert rows.tobytes() == row.tobytes()
