@@ -34,8 +34,7 @@ from . import batched
 from .contacts import make_grasp, validate_group, validate_shared_arguments
 from .exact import exact
 from .kernels import grasp_wrenches, workspace
-from .qr_rank import fast_rank
-from .robust_kernel import _basis_proves_full_rank
+from .qr_rank import fast_rank, tableau_proves_full_rank
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .tolerances import MARGIN_TOL
 from .warm_start import basis_proves_full_rank, warm_solve, warm_workspace
@@ -105,7 +104,7 @@ def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, edges
     gap = (1.0 - objective) - MARGIN_TOL       # N t* = 1 - z*
     if gap <= 0.0:
         return 0, False, gap
-    return 0, (_basis_proves_full_rank(matrix, lp, target, tableau, basis)
+    return 0, (tableau_proves_full_rank(matrix, lp, target, tableau, basis)
                or fast_rank(matrix) == rows), gap
 
 

@@ -24,9 +24,9 @@ import numpy as np
 
 from .kernels import (CLOSURE, complete, cone_edges_into, cone_table, moments_about,
                       NEEDS_REFERENCE, workspace)
-from .qr_rank import fast_rank
+from .qr_rank import fast_rank, tableau_proves_full_rank
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
-from .tolerances import MAGNITUDE_LIMIT, MARGIN_TOL, RANK_CERTAINTY, RANK_TOL
+from .tolerances import MAGNITUDE_LIMIT, MARGIN_TOL
 from .uncertainty import contact_frames, DRAWS_PER_CONTACT, perturb_sample, sample_draws
 
 
@@ -74,47 +74,6 @@ def _prepare(points, normals, friction, sign, origin, object_radius, unit):
 
 
 @numba.njit(cache=True, nogil=True)
-def _basis_proves_full_rank(matrix, lp, target, tableau, basis):
-    """
-    Tell whether the exact test's optimal basis proves ``fast_rank(matrix) == rows``.
-
-    ``lp`` is ``L = W - c 1'`` and the final tableau's artificial columns hold X, the computed
-    inverse of the basis matrix ``B = S L_B`` (S: the solver's row signs).  With
-    ``E = X B - I``, ``s_min(B) >= (1 - ||E||_F) / ||X||_F``, and ``s_6(W) >= s_6(L) >=
-    s_min(L_B)`` (L = W P with P a projector; L_B some columns of L).  When that bound is
-    ``RANK_CERTAINTY`` clear of the SVD's threshold ``RANK_TOL * max(1, ||W||_F)``, the SVD
-    counts every row, so the rank (a QR and SVD, 25 % of the sampler's time) is not
-    computed: robust_p3_grasps_per_s 1,740 -> 2,000.
-    """
-    rows, columns = lp.shape
-    for i in range(rows):
-        if basis[i] >= columns:
-            return False                         # an artificial still basic: no inverse
-    residual2 = 0.0
-    for i in range(rows):
-        for k in range(rows):
-            column = basis[k]
-            value = -1.0 if i == k else 0.0
-            for a in range(rows):
-                sign = 1.0 if target[a] >= 0.0 else -1.0
-                value += tableau[i, columns + a] * sign * lp[a, column]
-            residual2 += value * value
-    inverse2 = 0.0
-    for i in range(rows):
-        for a in range(rows):
-            inverse2 += tableau[i, columns + a] * tableau[i, columns + a]
-    total = 0.0
-    for a in range(rows):
-        for j in range(columns):
-            total += matrix[a, j] * matrix[a, j]
-    residual = np.sqrt(residual2)
-    if not (residual <= 0.5 and np.isfinite(total) and inverse2 > 0.0):
-        return False
-    lower = (1.0 - residual) / np.sqrt(inverse2)
-    return lower >= RANK_CERTAINTY * RANK_TOL * max(1.0, np.sqrt(total))
-
-
-@numba.njit(cache=True, nogil=True)
 def _decide(points, unit, friction, radius, origin, cone_edges, cosines, sines, primary_exact,
             edges, matrix, lp, contact_of, tableau, basis, x, target):
     """
@@ -153,7 +112,7 @@ def _decide(points, unit, friction, radius, origin, cone_edges, cosines, sines, 
     if status != OPTIMAL:
         return False, 0.0, True
     gap = 1.0 - objective                        # N t* = 1 - z*
-    closure = gap > MARGIN_TOL and (_basis_proves_full_rank(matrix, lp, target, tableau, basis)
+    closure = gap > MARGIN_TOL and (tableau_proves_full_rank(matrix, lp, target, tableau, basis)
                                     or fast_rank(matrix) == rows)
     margin = gap if closure else 0.0
     return (closure if primary_exact else True), margin, False
