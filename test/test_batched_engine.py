@@ -10,7 +10,7 @@ from grasp_quality.core.kernels import cone_edges_into, cone_table
 from grasp_quality.core.linprog import solve_lp
 from grasp_quality.core.qr_rank import certain_rank
 from grasp_quality.core.random_grasps import box_contacts, spheroid_grasps
-from grasp_quality.core.simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
+from grasp_quality.core.simplex import INFEASIBLE, OPTIMAL, solve_standard_lp, tableau_workspace
 from grasp_quality.core.tolerances import RANK_TOL
 from grasp_strategies import grasps
 from hypothesis import given, settings, strategies as st
@@ -23,7 +23,7 @@ VALUES = {'p3': 'q_p3', 'p4': 'q_p4', 'exact': 'margin', 'ray_shooting': 'z_star
 
 def _solve(matrix, target):
     rows, columns = matrix.shape
-    tableau = np.empty((rows + 1, columns + rows + 1))
+    tableau = tableau_workspace(rows, columns)
     basis = np.empty(rows, dtype=np.int64)
     x = np.empty(columns)
     status, objective = solve_standard_lp(np.ascontiguousarray(matrix),

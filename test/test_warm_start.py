@@ -5,7 +5,7 @@ from grasp_quality.core.kernels import grasp_wrenches, moments_about
 from grasp_quality.core.min_friction import min_friction
 from grasp_quality.core.qr_rank import fast_rank
 from grasp_quality.core.random_grasps import box_contacts, ellipsoid_contacts
-from grasp_quality.core.simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
+from grasp_quality.core.simplex import INFEASIBLE, OPTIMAL, solve_standard_lp, tableau_workspace
 from grasp_quality.core.warm_start import (basis_proves_full_rank, FAILED, warm_solve,
                                            warm_workspace)
 from grasp_strategies import grasps
@@ -46,7 +46,7 @@ def _lps(points, normals, mu, cone_edges):
 
 def _cold(matrix, target):
     rows, columns = matrix.shape
-    tableau = np.empty((rows + 1, columns + rows + 1))
+    tableau = tableau_workspace(rows, columns)
     basis = np.empty(rows, dtype=np.int64)
     status, objective = solve_standard_lp(matrix, target, tableau, basis, np.empty(columns))
     return status, objective, basis

@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from .qr_rank import certain_rank, fast_rank, span_basis
-from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
+from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp, tableau_workspace
 from .tolerances import MARGIN_TOL, RANK_TOL, SUPPORT_TOL
 
 #: Outcome codes of the compiled decisions; the reference path redoes NEEDS_REFERENCE.
@@ -194,7 +194,7 @@ def complete(matrix, x, reference, contact_of, force_rows, frictional):
 def workspace(rows, columns, dimension):
     return (np.empty((columns, dimension)), np.empty((rows, columns)),
             np.empty((rows, columns)), np.empty(columns, dtype=np.int64),
-            np.empty((rows + 1, columns + rows + 1)), np.empty(rows, dtype=np.int64),
+            tableau_workspace(rows, columns), np.empty(rows, dtype=np.int64),
             np.empty(columns), np.empty(rows))
 
 
@@ -363,7 +363,7 @@ def equilibrium_dimension(matrix, lp, tableau, basis, x, target):
         for j in range(reduced_columns):
             centred[a, j] = projected[a, j] - mean
     status, objective = solve_standard_lp(
-        centred, centre, np.empty((reduced_rows + 1, reduced_columns + reduced_rows + 1)),
+        centred, centre, tableau_workspace(reduced_rows, reduced_columns),
         np.empty(reduced_rows, dtype=np.int64), np.empty(reduced_columns))
     if status == INFEASIBLE or (status == OPTIMAL and 1.0 - objective < -MARGIN_TOL):
         return span_rank

@@ -37,17 +37,25 @@ DEGENERATE_RUN = 8
 
 @numba.njit(cache=True, nogil=True)
 def _pivot(tableau, basis, row, column):
-    rows, width = tableau.shape
+    # The scaled pivot row is copied to the tableau's last row first: updating the other rows
+    # from a row they might alias kept the compiler from vectorising the update (LP (11) of
+    # p3_grasps_per_s 2.0 -> 1.4 us).
+    rows = tableau.shape[0] - 1
+    width = tableau.shape[1]
     scale = 1.0 / tableau[row, column]
+    copy = tableau[rows]
     for j in range(width):
-        tableau[row, j] *= scale
+        value = tableau[row, j] * scale
+        tableau[row, j] = value
+        copy[j] = value
     tableau[row, column] = 1.0
+    copy[column] = 1.0
     for i in range(rows):
         if i != row:
             factor = tableau[i, column]
             if factor != 0.0:
                 for j in range(width):
-                    tableau[i, j] -= factor * tableau[row, j]
+                    tableau[i, j] -= factor * copy[j]
                 tableau[i, column] = 0.0
     basis[row] = column
 
@@ -55,7 +63,7 @@ def _pivot(tableau, basis, row, column):
 @numba.njit(cache=True, nogil=True)
 def _iterate(tableau, basis, allowed, max_iterations):
     """Pivot until optimal; return a status."""
-    rows = tableau.shape[0] - 1
+    rows = tableau.shape[0] - 2
     rhs = tableau.shape[1] - 1
     degenerate = 0
     for _ in range(max_iterations):
@@ -90,6 +98,12 @@ def _iterate(tableau, basis, allowed, max_iterations):
 
 
 @numba.njit(cache=True, nogil=True)
+def tableau_workspace(rows, columns):
+    """Return the ``tableau`` workspace of :func:`solve_standard_lp` for a (D, N) matrix."""
+    return np.empty((rows + 2, columns + rows + 1))
+
+
+@numba.njit(cache=True, nogil=True)
 def solve_standard_lp(matrix, target, tableau, basis, solution):
     """
     Solve ``min 1'x  s.t.  matrix x = target,  x >= 0``.
@@ -100,8 +114,9 @@ def solve_standard_lp(matrix, target, tableau, basis, solution):
         Constraint matrix A.
     target : (D,) float64 ndarray
         Right-hand side b.
-    tableau : (D + 1, N + D + 1) float64 ndarray
-        Workspace, overwritten.
+    tableau : (D + 2, N + D + 1) float64 ndarray
+        Workspace, overwritten: D rows, the reduced costs and room for a pivot row's copy
+        (:func:`tableau_workspace`).
     basis : (D,) int64 ndarray
         Workspace, overwritten: the final basis (indices >= N are artificials).
     solution : (N,) float64 ndarray

@@ -29,7 +29,7 @@ from . import batched
 from .contacts import (InvalidGraspError, make_grasp, validate_group,
                        validate_shared_arguments)
 from .kernels import grasp_wrenches
-from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
+from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp, tableau_workspace
 from .wrenches import cone_edges as grasp_cone_edges, torques
 
 #: Status codes of :func:`task_force_kernel` beyond the simplex's own.
@@ -105,7 +105,7 @@ def task_force_kernel(points, normals, friction, cone_edges, origin, wrench):
     edges = np.empty((most, dimension))
     matrix = np.empty((rows, most))
     contact_of = np.empty(most, dtype=np.int64)
-    tableau = np.empty((rows + 1, most + rows + 1))
+    tableau = tableau_workspace(rows, most)
     basis = np.empty(rows, dtype=np.int64)
     x = np.empty(most)
     target = np.empty(rows)
@@ -127,7 +127,7 @@ def task_force_kernel(points, normals, friction, cone_edges, origin, wrench):
                            np.empty((columns, dimension)), own,
                            np.empty(columns, dtype=np.int64))
             lp_status, objective = solve_standard_lp(
-                own, target, np.empty((rows + 1, columns + rows + 1)), basis,
+                own, target, tableau_workspace(rows, columns), basis,
                 np.empty(columns))
         if lp_status == OPTIMAL:
             value[b] = objective
