@@ -23,6 +23,7 @@ Prop. 5's m_ball case (a qhull hull) and an LP that hit the iteration cap.
 import numba
 import numpy as np
 
+from .p3_lp import p3_tableau, solve_p3_lp
 from .qr_rank import certain_rank, fast_rank, span_basis
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .tolerances import MARGIN_TOL, RANK_TOL, SUPPORT_TOL
@@ -226,8 +227,13 @@ def p3_kernel(points, normals, friction, cone_edges, origin, radius, columns):
     """
     batch, count, dimension = points.shape
     rows = 6 if dimension == 3 else 3
-    edges, matrix, lp, contact_of, tableau, basis, x, target = workspace(rows, columns,
-                                                                         dimension)
+    edges = np.empty((columns, dimension))
+    lp = np.empty((rows, columns))
+    contact_of = np.empty(columns, dtype=np.int64)
+    tableau = p3_tableau(rows, columns)
+    basis = np.empty(rows, dtype=np.int64)
+    x = np.empty(columns)
+    target = np.empty(rows)
     cosines, sines = cone_table(cone_edges)
     code = np.empty(batch, dtype=np.int64)
     value = np.full(batch, np.inf)
@@ -240,7 +246,7 @@ def p3_kernel(points, normals, friction, cone_edges, origin, radius, columns):
         target[:] = 0.0
         for a in range(dimension):
             target[a] = -normals[b, 0, a]
-        status, objective = solve_standard_lp(lp, target, tableau, basis, x)
+        status, objective = solve_p3_lp(lp, target, tableau, basis, x)
         if status == INFEASIBLE:
             code[b] = LP_INFEASIBLE
             continue

@@ -1,0 +1,99 @@
+"""The p3 kernel's LP solver takes the shared simplex's steps: the same status, basis, x, bits."""
+
+from grasp_quality.core.kernels import cone_edges_into, cone_table, moments_about
+from grasp_quality.core.p3_lp import p3_tableau, solve_p3_lp
+from grasp_quality.core.random_grasps import box_contacts, ellipsoid_contacts, spheroid_grasps
+from grasp_quality.core.simplex import solve_standard_lp
+from hypothesis import given, settings, strategies as st
+import numpy as np
+
+
+def _both(matrix, target):
+    """Solve with both solvers; assert they agree bit for bit."""
+    matrix = np.ascontiguousarray(matrix, dtype=np.float64)
+    target = np.ascontiguousarray(target, dtype=np.float64)
+    rows, columns = matrix.shape
+    results = []
+    for solve, tableau in ((solve_standard_lp, np.empty((rows + 1, columns + rows + 1))),
+                           (solve_p3_lp, p3_tableau(rows, columns))):
+        basis = np.full(rows, -7, dtype=np.int64)
+        x = np.full(columns, np.nan)
+        status, objective = solve(matrix, target, tableau, basis, x)
+        results.append((status, objective, basis, x))
+    (status, objective, basis, x), (status2, objective2, basis2, x2) = results
+    assert status == status2
+    assert np.array_equal(objective, objective2)
+    assert np.array_equal(x, x2)
+    if np.isfinite(objective):
+        np.testing.assert_array_equal(basis, basis2)
+    return status
+
+
+@settings(max_examples=400)
+@given(st.integers(1, 6), st.integers(1, 60), st.integers(0, 2 ** 32 - 1),
+       st.sampled_from(['random', 'duplicate_columns', 'redundant_rows', 'degenerate',
+                        'zero_column', 'integer', 'tiny', 'huge']))
+def test_solver_takes_the_shared_simplex_steps(rows, columns, seed, kind):
+    rng = np.random.default_rng(seed)
+    matrix = rng.standard_normal((rows, columns))
+    if kind == 'duplicate_columns' and columns > 1:
+        matrix[:, columns // 2:] = matrix[:, :columns - columns // 2]
+    if kind == 'redundant_rows' and rows > 1:
+        matrix[-1] = matrix[0] * 2.0
+    if kind == 'zero_column':
+        matrix[:, rng.integers(columns)] = 0.0
+    if kind == 'integer':          # ties in pricing and in the ratio test
+        matrix = rng.integers(-2, 3, (rows, columns)).astype(float)
+    if kind == 'tiny':
+        matrix *= 1e-10
+    if kind == 'huge':
+        matrix *= 1e8
+    x_feasible = rng.uniform(0, 1, columns) * (rng.random(columns) < 0.5)
+    target = matrix @ x_feasible if rng.random() < 0.6 else rng.standard_normal(rows)
+    if kind == 'degenerate':
+        target = np.zeros(rows)
+    _both(matrix, target)
+
+
+def _lp11(points, normals, friction, cone_edges):
+    """LP (11) about contact 0 as the p3 kernel builds it."""
+    count, dimension = points.shape
+    frictional = friction > 0
+    columns = count * (1 if not frictional else (cone_edges if dimension == 3 else 2))
+    rows = 6 if dimension == 3 else 3
+    edges = np.empty((columns, dimension))
+    contact_of = np.empty(columns, dtype=np.int64)
+    cosines, sines = cone_table(cone_edges)
+    cone_edges_into(normals, np.full(count, friction), cone_edges, cosines, sines, edges,
+                    contact_of)
+    matrix = np.empty((rows, columns))
+    radius = max(np.sqrt((points ** 2).sum(axis=1)).max(), 1e-12)
+    moments_about(points, edges, contact_of, points[0], radius, matrix, 0)
+    target = np.zeros(rows)
+    target[:dimension] = -normals[0]
+    return matrix, target
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(['sphere', 'ellipsoid', 'box', 'ellipse', 'rectangle']),
+       st.integers(2, 8), st.sampled_from([0.0, 0.1, 0.4, 1.0]), st.sampled_from([3, 4, 12]),
+       st.integers(0, 2 ** 32 - 1))
+def test_solver_takes_the_shared_simplex_steps_on_grasp_lps(shape, count, friction,
+                                                            cone_edges, seed):
+    # Random, box (parallel and opposite normals, degenerate vertices), planar and
+    # frictionless grasps.
+    rng = np.random.default_rng(seed)
+    if shape in ('sphere', 'ellipsoid', 'ellipse'):
+        axes = {'sphere': (1.0, 1.0, 1.0), 'ellipsoid': (2.0, 1.0, 0.7),
+                'ellipse': (1.5, 1.0)}[shape]
+        points, normals = ellipsoid_contacts(rng, count, axes)
+    else:
+        points, normals = box_contacts(rng, count, (1.0, 0.7, 0.5) if shape == 'box'
+                                       else (1.0, 0.6))
+    _both(*_lp11(points[0], -normals[0], friction, cone_edges))
+
+
+def test_solver_takes_the_shared_simplex_steps_on_spheroid_grasps():
+    points, normals = spheroid_grasps(np.random.default_rng(2008), 3000)
+    statuses = [_both(*_lp11(p, -n, 0.4, 12)) for p, n in zip(points, normals)]
+    assert len(set(statuses)) >= 2          # feasible and infeasible LPs both met
