@@ -1,9 +1,10 @@
-"""The p3 kernel's LP solver takes the shared simplex's steps: the same status, basis, x, bits."""
+"""The p3 kernel's LP solver takes the shared simplex's steps; its basis proves only true ranks."""
 
 from grasp_quality.core.kernels import cone_edges_into, cone_table, moments_about
-from grasp_quality.core.p3_lp import p3_tableau, solve_p3_lp
+from grasp_quality.core.p3_lp import basis_spans, p3_tableau, solve_p3_lp
 from grasp_quality.core.random_grasps import box_contacts, ellipsoid_contacts, spheroid_grasps
 from grasp_quality.core.simplex import solve_standard_lp
+from grasp_quality.core.tolerances import RANK_TOL
 from hypothesis import given, settings, strategies as st
 import numpy as np
 
@@ -97,3 +98,47 @@ def test_solver_takes_the_shared_simplex_steps_on_spheroid_grasps():
     points, normals = spheroid_grasps(np.random.default_rng(2008), 3000)
     statuses = [_both(*_lp11(p, -n, 0.4, 12)) for p, n in zip(points, normals)]
     assert len(set(statuses)) >= 2          # feasible and infeasible LPs both met
+
+
+def _svd_rank(matrix):
+    if matrix.shape[1] == 0:
+        return 0
+    values = np.linalg.svd(matrix, compute_uv=False)
+    return int((values > RANK_TOL * max(1.0, values[0])).sum())
+
+
+@settings(max_examples=1500)
+@given(st.integers(1, 6), st.integers(0, 30), st.integers(0, 2 ** 32 - 1),
+       st.sampled_from(['random', 'near_singular', 'singular', 'tiny', 'huge', 'duplicate']),
+       st.floats(-14, 0))
+def test_basis_spans_only_when_the_svd_rank_is_full(rows, extra, seed, kind, exponent):
+    # A basis that proves full rank must be one the SVD of the whole span agrees with,
+    # however close to singular; declining is always allowed.
+    rng = np.random.default_rng(seed)
+    columns = rows + extra
+    matrix = rng.standard_normal((rows, columns))
+    chosen = rng.permutation(columns)[:rows]
+    if kind in ('near_singular', 'singular'):
+        left = np.linalg.qr(rng.standard_normal((rows, rows)))[0]
+        right = np.linalg.qr(rng.standard_normal((rows, rows)))[0]
+        values = np.sort(rng.uniform(0.5, 5.0, rows))[::-1]
+        values[-1] = 10.0 ** exponent if kind == 'near_singular' else 0.0
+        matrix[:, chosen] = left @ np.diag(values) @ right
+        others = np.setdiff1d(np.arange(columns), chosen)
+        # The other columns lie in the basis's near-degenerate span too, at times.
+        if others.size and rng.random() < 0.5:
+            matrix[:, others] = matrix[:, chosen] @ rng.standard_normal((rows, others.size))
+    if kind == 'tiny':
+        matrix *= 10.0 ** (4 * exponent)
+    if kind == 'huge':
+        matrix *= 10.0 ** (-exponent)
+    if kind == 'duplicate' and rows > 1:
+        matrix[:, chosen[1]] = matrix[:, chosen[0]]
+    span = rng.random(columns) < 0.5
+    span[chosen] = True
+    basis = chosen.astype(np.int64)
+    if rng.random() < 0.1:
+        basis[0] = columns + 1               # an artificial: no proof
+    work = np.empty((rows + 1, 2 * rows))
+    if basis_spans(np.ascontiguousarray(matrix), basis, span, work):
+        assert _svd_rank(matrix[:, span]) == rows

@@ -131,11 +131,12 @@ def _evaluate_slice(columns: BatchColumns, indices, points, unit_normals, fricti
     columns.eval_time_us[indices] = elapsed / count * 1e6
     columns.valid[indices] = True
     columns.object_radius[indices] = radius
-    uniform = (friction == friction[:, :1]).all(axis=1)
-    first = friction[:, 0].tolist()
-    for row, index in enumerate(indices.tolist()):
-        columns.friction[index] = (first[row] if uniform[row]
-                                   else tuple(friction[row].tolist()))
+    values = friction[:, 0].tolist()
+    for row in np.flatnonzero((friction != friction[:, :1]).any(axis=1)).tolist():
+        values[row] = tuple(friction[row].tolist())
+    stored = columns.friction
+    for index, value in zip(indices.tolist(), values):
+        stored[index] = value
     for row, methods in pending.items():
         started = time.perf_counter()
         wrenches = primitive_wrenches(arrays_to_grasp(

@@ -23,7 +23,7 @@ Prop. 5's m_ball case (a qhull hull) and an LP that hit the iteration cap.
 import numba
 import numpy as np
 
-from .p3_lp import p3_tableau, solve_p3_lp
+from .p3_lp import basis_spans, p3_tableau, solve_p3_lp
 from .qr_rank import certain_rank, fast_rank, span_basis
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .tolerances import MARGIN_TOL, RANK_TOL, SUPPORT_TOL
@@ -127,8 +127,14 @@ def moments_about(points, edges, contact_of, reference, radius, matrix, skip):
 
 
 @numba.njit(cache=True, nogil=True)
-def complete(matrix, x, reference, contact_of, force_rows, frictional):
-    """Prop. 5 on one solved LP (11); return (code, rank(M))."""
+def complete(matrix, x, reference, contact_of, force_rows, frictional, basis=None,
+             work=None):
+    """
+    Prop. 5 on one solved LP (11); return (code, rank(M)).
+
+    Given the LP's final basis (and :func:`.p3_lp.basis_spans`' workspace), a basis that
+    proves the span full spares its QR (``p3_grasps_per_s``: the p3 kernel 2.2 -> 1.97 us).
+    """
     rows, columns = matrix.shape
     limit = SUPPORT_TOL * max(x.max(), 1.0)
     span = np.empty(columns, dtype=np.bool_)
@@ -144,7 +150,10 @@ def complete(matrix, x, reference, contact_of, force_rows, frictional):
     else:
         torque_rank = fast_rank(np.ascontiguousarray(matrix[force_rows:][:, support]))
     normal = np.empty(rows)
-    span_rank = certain_rank(matrix, 0, span, normal)
+    if basis is not None and basis_spans(matrix, basis, span, work):
+        span_rank = rows
+    else:
+        span_rank = certain_rank(matrix, 0, span, normal)
     if span_rank < 0:
         spanned = np.empty((rows, count))
         k = 0
@@ -234,6 +243,7 @@ def p3_kernel(points, normals, friction, cone_edges, origin, radius, columns):
     basis = np.empty(rows, dtype=np.int64)
     x = np.empty(columns)
     target = np.empty(rows)
+    work = np.empty((rows + 1, 2 * rows))
     cosines, sines = cone_table(cone_edges)
     code = np.empty(batch, dtype=np.int64)
     value = np.full(batch, np.inf)
@@ -254,7 +264,7 @@ def p3_kernel(points, normals, friction, cone_edges, origin, radius, columns):
             code[b] = NEEDS_REFERENCE
             continue
         code[b], torque_rank[b] = complete(lp, x, 0, contact_of, dimension,
-                                           friction[b, 0] > 0.0)
+                                           friction[b, 0] > 0.0, basis, work)
         if code[b] == CLOSURE:
             value[b] = objective
     return code, value, torque_rank

@@ -19,7 +19,8 @@ import numba
 import numpy as np
 
 from .simplex import DEGENERATE_RUN, INFEASIBLE, ITERATION_LIMIT, OPTIMAL, UNBOUNDED
-from .tolerances import FEASIBILITY_TOL, PIVOT_TOL, REDUCED_COST_TOL
+from .tolerances import (FEASIBILITY_TOL, PIVOT_TOL, RANK_CERTAINTY, RANK_TOL,
+                         REDUCED_COST_TOL)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -116,8 +117,8 @@ def solve_p3_lp(matrix, target, tableau, basis, solution):
     """
     rows, columns = matrix.shape
     rhs = columns
-    tableau[:, :] = 0.0
     costs = tableau[rows]
+    costs[:] = 0.0          # the constraint rows are written whole, the last is scratch
     for i in range(rows):
         sign = 1.0 if target[i] >= 0.0 else -1.0
         line = tableau[i]
@@ -168,3 +169,87 @@ def solve_p3_lp(matrix, target, tableau, basis, solution):
             solution[basis[i]] = value
             objective += value
     return OPTIMAL, objective
+
+
+@numba.njit(cache=True, nogil=True)
+def basis_spans(matrix, basis, span, work):
+    """
+    Return True when the final basis proves that ``matrix[:, span]`` has full row rank.
+
+    A basis of real columns, all in ``span``, is a nonsingular D x D submatrix B of
+    S = ``matrix[:, span]``, so ``s_D(S) >= s_D(B) >= 1 / ||B^-1||_F``.  True only when that
+    bound clears the SVD's threshold ``RANK_TOL * max(1, ||S||_F)`` by the factor
+    ``RANK_CERTAINTY`` of :func:`.qr_rank.certain_rank` and ten more for the rounding of
+    B^-1 (its relative error is below ``1e-9`` at the condition numbers accepted), so the
+    SVD's rank is D, as :func:`.qr_rank.certain_rank` would return or decline.  Prop. 5's
+    completion then needs no QR of S: 1.9 -> 0.8 us a feasible grasp, the p3 kernel
+    2.2 -> 1.97 us a grasp (``p3_grasps_per_s``; nine bases in ten qualify).
+
+    Parameters
+    ----------
+    matrix : (D, N) float64 ndarray
+        LP (11)'s matrix A.
+    basis : (D,) int64 ndarray
+        The final basis of :func:`solve_p3_lp` (indices >= N are artificials).
+    span : (N,) bool ndarray
+        The columns of S.
+    work : (D + 1, 2 D) float64 ndarray
+        Workspace, overwritten.
+
+    Returns
+    -------
+    bool
+
+    """
+    rows, columns = matrix.shape
+    for i in range(rows):
+        if basis[i] >= columns or not span[basis[i]]:
+            return False
+    # ||A||_F >= ||S||_F: a threshold at least the SVD's.  Four partial sums, as one sum's
+    # additions wait on each other (a third of this function's time).
+    sum0 = sum1 = sum2 = sum3 = 0.0
+    quads = columns // 4 * 4
+    for a in range(rows):
+        line = matrix[a]
+        for j in range(0, quads, 4):
+            sum0 += line[j] * line[j]
+            sum1 += line[j + 1] * line[j + 1]
+            sum2 += line[j + 2] * line[j + 2]
+            sum3 += line[j + 3] * line[j + 3]
+        for j in range(quads, columns):
+            sum0 += line[j] * line[j]
+    total = (sum0 + sum1) + (sum2 + sum3)
+    # Gauss-Jordan elimination with partial pivoting on [B | I]; the last row holds a copy
+    # of the pivot row, as in _pivot.
+    width = 2 * rows
+    for a in range(rows):
+        for i in range(rows):
+            work[a, i] = matrix[a, basis[i]]
+            work[a, rows + i] = 1.0 if a == i else 0.0
+    copy = work[rows]
+    for step in range(rows):
+        pivot, size = step, abs(work[step, step])
+        for a in range(step + 1, rows):
+            if abs(work[a, step]) > size:
+                pivot, size = a, abs(work[a, step])
+        if not size > 0.0:
+            return False
+        scale = 1.0 / work[pivot, step]
+        for k in range(width):
+            copy[k] = work[pivot, k] * scale
+        for k in range(width):
+            work[pivot, k] = work[step, k]
+            work[step, k] = copy[k]
+        for a in range(rows):
+            if a != step:
+                factor = work[a, step]
+                for k in range(width):
+                    work[a, k] -= factor * copy[k]
+    inverse2 = 0.0
+    for a in range(rows):
+        for k in range(rows, width):
+            inverse2 += work[a, k] * work[a, k]
+    if not (np.isfinite(inverse2) and np.isfinite(total)):
+        return False
+    return 1.0 >= (10.0 * RANK_CERTAINTY * RANK_TOL * max(1.0, np.sqrt(total))
+                   * np.sqrt(inverse2))
