@@ -28,7 +28,10 @@ class BatchColumns:
         self.eval_time_us = np.zeros(count)
         self.n_contacts = np.zeros(count, dtype=np.int64)
         self.dimension = np.zeros(count, dtype=np.int64)
-        self.friction: List = [np.nan] * count
+        # Each grasp's friction: its coefficient when all contacts share one (NaN if
+        # invalid), else a tuple; kept as an array and a dict until the list is built.
+        self.common_friction = np.full(count, np.nan)
+        self.friction_tuples: Dict[int, tuple] = {}
         self.error_code = np.zeros(count, dtype=np.int32)
         self.error_detail = np.zeros(count, dtype=np.int64)
 
@@ -44,12 +47,26 @@ class BatchColumns:
         self.valid[index] = True
         self.marginal[index] = result.marginal
         self.object_radius[index] = result.object_radius
-        self.friction[index] = result.friction
+        self.put_friction(index, result.friction)
         for method in self.methods:
             self.verdicts[method][index] = result.verdicts[method]
             self.values[VALUE_FIELDS[method]][index] = result.value(method)
             self.codes[method][index] = result.codes[method]
             self.details[method][index] = result.details[method]
+
+    def put_friction(self, index: int, friction) -> None:
+        """Store grasp ``index``'s friction: one coefficient, or a tuple per contact."""
+        if isinstance(friction, tuple):
+            self.friction_tuples[index] = friction
+        else:
+            self.common_friction[index] = friction
+
+    def friction_list(self) -> List:
+        """Return each grasp's friction, as BatchResult.friction holds it."""
+        friction = self.common_friction.tolist()
+        for index, value in self.friction_tuples.items():
+            friction[index] = value
+        return friction
 
     def put_outcome(self, index: int, method: str, outcome: MethodOutcome) -> None:
         """Store one method's reference outcome for grasp ``index``."""
@@ -69,7 +86,7 @@ class BatchColumns:
             force_closure=self.verdicts[primary] & self.valid, quality=quality,
             marginal=self.marginal, valid=self.valid, object_radius=self.object_radius,
             eval_time_us=self.eval_time_us, n_contacts=self.n_contacts,
-            dimension=self.dimension, friction=self.friction,
+            dimension=self.dimension, friction=self.friction_list(),
             verdicts=self.verdicts, codes=self.codes, details=self.details,
             error_code=self.error_code, error_detail=self.error_detail,
             **shared_fields, **self.values)

@@ -131,12 +131,9 @@ def _evaluate_slice(columns: BatchColumns, indices, points, unit_normals, fricti
     columns.eval_time_us[indices] = elapsed / count * 1e6
     columns.valid[indices] = True
     columns.object_radius[indices] = radius
-    values = friction[:, 0].tolist()
+    columns.common_friction[indices] = friction[:, 0]
     for row in np.flatnonzero((friction != friction[:, :1]).any(axis=1)).tolist():
-        values[row] = tuple(friction[row].tolist())
-    stored = columns.friction
-    for index, value in zip(indices.tolist(), values):
-        stored[index] = value
+        columns.put_friction(int(indices[row]), tuple(friction[row].tolist()))
     for row, methods in pending.items():
         started = time.perf_counter()
         wrenches = primitive_wrenches(arrays_to_grasp(
