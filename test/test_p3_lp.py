@@ -1,9 +1,11 @@
 """The p3 kernel's LP solver takes the shared simplex's steps; its basis proves only true ranks."""
 
-from grasp_quality.core.kernels import cone_edges_into, cone_table, moments_about
+from grasp_quality.core.kernels import (CLOSURE, complete, cone_edges_into, cone_table,
+                                        LP_INFEASIBLE, moments_about, NEEDS_REFERENCE,
+                                        p3_kernel)
 from grasp_quality.core.p3_lp import basis_spans, p3_tableau, solve_p3_lp
 from grasp_quality.core.random_grasps import box_contacts, ellipsoid_contacts, spheroid_grasps
-from grasp_quality.core.simplex import solve_standard_lp
+from grasp_quality.core.simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from grasp_quality.core.tolerances import RANK_TOL
 from hypothesis import given, settings, strategies as st
 import numpy as np
@@ -142,3 +144,56 @@ def test_basis_spans_only_when_the_svd_rank_is_full(rows, extra, seed, kind, exp
     work = np.empty((rows + 1, 2 * rows))
     if basis_spans(np.ascontiguousarray(matrix), basis, span, work):
         assert _svd_rank(matrix[:, span]) == rows
+
+
+def _p3_by_shared_simplex(points, normals, friction, cone_edges, radius):
+    """Run the p3 kernel's loop as it was: the shared simplex, then the completion's QR."""
+    count, dimension = points.shape
+    rows = 6 if dimension == 3 else 3
+    columns = count * (1 if friction == 0 else (cone_edges if dimension == 3 else 2))
+    edges = np.empty((columns, dimension))
+    contact_of = np.empty(columns, dtype=np.int64)
+    cosines, sines = cone_table(cone_edges)
+    cone_edges_into(normals, np.full(count, friction), cone_edges, cosines, sines, edges,
+                    contact_of)
+    lp = np.empty((rows, columns))
+    moments_about(points, edges, contact_of, points[0], radius, lp, 0)
+    target = np.zeros(rows)
+    target[:dimension] = -normals[0]
+    x = np.empty(columns)
+    status, objective = solve_standard_lp(lp, target, np.empty((rows + 1, columns + rows + 1)),
+                                          np.empty(rows, dtype=np.int64), x)
+    if status == INFEASIBLE:
+        return LP_INFEASIBLE, np.inf, 0
+    if status != OPTIMAL:
+        return NEEDS_REFERENCE, np.inf, 0
+    code, rank = complete(lp, x, 0, contact_of, dimension, friction > 0)
+    return code, objective if code == CLOSURE else np.inf, rank
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(['sphere', 'ellipsoid', 'box', 'ellipse', 'rectangle']),
+       st.integers(2, 8), st.sampled_from([0.0, 0.1, 0.4, 1.0]), st.sampled_from([3, 4, 12]),
+       st.integers(0, 2 ** 32 - 1))
+def test_p3_kernel_gives_the_shared_simplex_results_bit_for_bit(shape, count, friction,
+                                                                cone_edges, seed):
+    # The kernel's own LP solver and its basis's rank proof change no code, Q_P3 or rank.
+    rng = np.random.default_rng(seed)
+    batch = 16
+    if shape in ('sphere', 'ellipsoid', 'ellipse'):
+        axes = {'sphere': (1.0, 1.0, 1.0), 'ellipsoid': (2.0, 1.0, 0.7),
+                'ellipse': (1.5, 1.0)}[shape]
+        points, normals = ellipsoid_contacts(rng, count, axes, batch)
+    else:
+        points, normals = box_contacts(rng, count, (1.0, 0.7, 0.5) if shape == 'box'
+                                       else (1.0, 0.6), batch)
+    unit = np.ascontiguousarray(-normals)
+    dimension = points.shape[2]
+    columns = count * (1 if friction == 0 else (cone_edges if dimension == 3 else 2))
+    radius = np.sqrt((points ** 2).sum(axis=2)).max(axis=1)
+    code, value, rank = p3_kernel(points, unit, np.full((batch, count), friction), cone_edges,
+                                  np.zeros(dimension), radius, columns)
+    for b in range(batch):
+        expected = _p3_by_shared_simplex(points[b], unit[b], friction, cone_edges, radius[b])
+        assert (code[b], rank[b]) == (expected[0], expected[2])
+        assert np.array_equal(value[b], expected[1])
