@@ -3,11 +3,10 @@
 from grasp_quality.core import batched
 from grasp_quality.core.kernels import grasp_wrenches, moments_about
 from grasp_quality.core.min_friction import min_friction
-from grasp_quality.core.qr_rank import fast_rank
+from grasp_quality.core.qr_rank import basis_proves_full_rank, fast_rank
 from grasp_quality.core.random_grasps import box_contacts, ellipsoid_contacts
 from grasp_quality.core.simplex import INFEASIBLE, OPTIMAL, solve_standard_lp, tableau_workspace
-from grasp_quality.core.warm_start import (basis_proves_full_rank, FAILED, warm_solve,
-                                           warm_workspace)
+from grasp_quality.core.warm_start import FAILED, warm_solve, warm_workspace
 from grasp_strategies import grasps
 from hypothesis import given, settings
 import numpy as np
@@ -83,7 +82,7 @@ def test_a_certified_warm_start_is_the_cold_solution(shape, count, mu, cone_edge
             if status == OPTIMAL:
                 assert objective == pytest.approx(objective1, rel=1e-10, abs=1e-12)
                 frobenius = np.sqrt((wrenches ** 2).sum())
-                if basis_proves_full_rank(a1, b1, work, frobenius):
+                if basis_proves_full_rank(a1, work[0], frobenius):
                     assert fast_rank(np.ascontiguousarray(wrenches)) == a1.shape[0]
     assert outcomes[OPTIMAL] + outcomes[INFEASIBLE] > 0
 

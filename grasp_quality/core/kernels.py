@@ -23,8 +23,7 @@ Prop. 5's m_ball case (a qhull hull) and an LP that hit the iteration cap.
 import numba
 import numpy as np
 
-from .p3_lp import basis_spans, p3_tableau, solve_p3_lp
-from .qr_rank import certain_rank, fast_rank, span_basis
+from .qr_rank import basis_proves_full_rank, certain_rank, fast_rank, frobenius, span_basis
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp, tableau_workspace
 from .tolerances import MARGIN_TOL, RANK_TOL, SUPPORT_TOL
 
@@ -127,13 +126,21 @@ def moments_about(points, edges, contact_of, reference, radius, matrix, skip):
 
 
 @numba.njit(cache=True, nogil=True)
-def complete(matrix, x, reference, contact_of, force_rows, frictional, basis=None,
-             work=None):
+def _basis_in(basis, span):
+    """Tell whether every basic column is a real column inside ``span``."""
+    for i in range(basis.size):
+        if basis[i] >= span.size or not span[basis[i]]:
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def complete(matrix, x, reference, contact_of, force_rows, frictional, basis=None):
     """
     Prop. 5 on one solved LP (11); return (code, rank(M)).
 
-    Given the LP's final basis (and :func:`.p3_lp.basis_spans`' workspace), a basis that
-    proves the span full spares its QR (``p3_grasps_per_s``: the p3 kernel 2.2 -> 1.97 us).
+    Given the LP's final basis, a basis inside the span that proves it full
+    (:func:`.qr_rank.basis_proves_full_rank`) spares the span's QR.
     """
     rows, columns = matrix.shape
     limit = SUPPORT_TOL * max(x.max(), 1.0)
@@ -150,7 +157,8 @@ def complete(matrix, x, reference, contact_of, force_rows, frictional, basis=Non
     else:
         torque_rank = fast_rank(np.ascontiguousarray(matrix[force_rows:][:, support]))
     normal = np.empty(rows)
-    if basis is not None and basis_spans(matrix, basis, span, work):
+    if basis is not None and _basis_in(basis, span) and basis_proves_full_rank(
+            matrix, basis, frobenius(matrix)):     # ||A||_F >= ||A[:, span]||_F
         span_rank = rows
     else:
         span_rank = certain_rank(matrix, 0, span, normal)
@@ -236,14 +244,7 @@ def p3_kernel(points, normals, friction, cone_edges, origin, radius, columns):
     """
     batch, count, dimension = points.shape
     rows = 6 if dimension == 3 else 3
-    edges = np.empty((columns, dimension))
-    lp = np.empty((rows, columns))
-    contact_of = np.empty(columns, dtype=np.int64)
-    tableau = p3_tableau(rows, columns)
-    basis = np.empty(rows, dtype=np.int64)
-    x = np.empty(columns)
-    target = np.empty(rows)
-    work = np.empty((rows + 1, 2 * rows))
+    edges, _, lp, contact_of, tableau, basis, x, target = workspace(rows, columns, dimension)
     cosines, sines = cone_table(cone_edges)
     code = np.empty(batch, dtype=np.int64)
     value = np.full(batch, np.inf)
@@ -256,7 +257,7 @@ def p3_kernel(points, normals, friction, cone_edges, origin, radius, columns):
         target[:] = 0.0
         for a in range(dimension):
             target[a] = -normals[b, 0, a]
-        status, objective = solve_p3_lp(lp, target, tableau, basis, x)
+        status, objective = solve_standard_lp(lp, target, tableau, basis, x)
         if status == INFEASIBLE:
             code[b] = LP_INFEASIBLE
             continue
@@ -264,7 +265,7 @@ def p3_kernel(points, normals, friction, cone_edges, origin, radius, columns):
             code[b] = NEEDS_REFERENCE
             continue
         code[b], torque_rank[b] = complete(lp, x, 0, contact_of, dimension,
-                                           friction[b, 0] > 0.0, basis, work)
+                                           friction[b, 0] > 0.0, basis)
         if code[b] == CLOSURE:
             value[b] = objective
     return code, value, torque_rank

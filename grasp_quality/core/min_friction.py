@@ -34,10 +34,10 @@ from . import batched
 from .contacts import make_grasp, validate_group, validate_shared_arguments
 from .exact import exact
 from .kernels import grasp_wrenches, workspace
-from .qr_rank import fast_rank, tableau_proves_full_rank
+from .qr_rank import basis_proves_full_rank, fast_rank, frobenius
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .tolerances import MARGIN_TOL
-from .warm_start import basis_proves_full_rank, warm_solve, warm_workspace
+from .warm_start import warm_solve, warm_workspace
 from .wrenches import primitive_wrenches
 
 #: Friction above which the search gives up: ``min_friction`` is inf if not force closure here.
@@ -88,7 +88,7 @@ def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, edges
             if abs(gap) > GAP_GUARD:
                 if gap <= 0.0:
                     return 0, False, gap
-                return 0, (basis_proves_full_rank(lp, target, warm, _frobenius(matrix))
+                return 0, (basis_proves_full_rank(lp, warm[0], frobenius(matrix))
                            or fast_rank(matrix) == rows), gap
     status, objective = solve_standard_lp(lp, target, tableau, basis, x)
     if status == OPTIMAL:
@@ -104,17 +104,8 @@ def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, edges
     gap = (1.0 - objective) - MARGIN_TOL       # N t* = 1 - z*
     if gap <= 0.0:
         return 0, False, gap
-    return 0, (tableau_proves_full_rank(matrix, lp, target, tableau, basis)
+    return 0, (basis_proves_full_rank(lp, basis, frobenius(matrix))
                or fast_rank(matrix) == rows), gap
-
-
-@numba.njit(cache=True, nogil=True)
-def _frobenius(matrix):
-    total = 0.0
-    for a in range(matrix.shape[0]):
-        for j in range(matrix.shape[1]):
-            total += matrix[a, j] * matrix[a, j]
-    return np.sqrt(total)
 
 
 @numba.njit(cache=True, nogil=True)

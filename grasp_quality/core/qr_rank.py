@@ -183,41 +183,76 @@ def fast_rank(matrix):
 
 
 @numba.njit(cache=True, nogil=True)
-def tableau_proves_full_rank(matrix, lp, target, tableau, basis):
-    """
-    Tell whether the exact test's optimal basis proves ``fast_rank(matrix) == rows``.
+def frobenius(matrix):
+    """Return ``||matrix||_F`` of a (D, N) matrix."""
+    # Four partial sums, as one sum's additions wait on each other (a third of
+    # basis_proves_full_rank's time in the p3 kernel).
+    rows, columns = matrix.shape
+    sum0 = sum1 = sum2 = sum3 = 0.0
+    quads = columns // 4 * 4
+    for a in range(rows):
+        line = matrix[a]
+        for j in range(0, quads, 4):
+            sum0 += line[j] * line[j]
+            sum1 += line[j + 1] * line[j + 1]
+            sum2 += line[j + 2] * line[j + 2]
+            sum3 += line[j + 3] * line[j + 3]
+        for j in range(quads, columns):
+            sum0 += line[j] * line[j]
+    return np.sqrt((sum0 + sum1) + (sum2 + sum3))
 
-    ``lp`` is ``L = W - c 1'`` and the final tableau's artificial columns hold X, the computed
-    inverse of the basis matrix ``B = S L_B`` (S: the solver's row signs).  With
-    ``E = X B - I``, ``s_min(B) >= (1 - ||E||_F) / ||X||_F``, and ``s_6(W) >= s_6(L) >=
-    s_min(L_B)`` (L = W P with P a projector; L_B some columns of L).  When that bound is
-    ``RANK_CERTAINTY`` clear of the SVD's threshold ``RANK_TOL * max(1, ||W||_F)``, the SVD
-    counts every row, so the rank (a QR and SVD) is not computed: robust_p3_grasps_per_s
-    1,740 -> 2,000, a quarter of the sampler's time.
+
+@numba.njit(cache=True, nogil=True)
+def basis_proves_full_rank(matrix, basis, scale):
     """
-    rows, columns = lp.shape
+    Tell whether D columns of a (D, N) matrix prove the SVD rank D of any matrix holding them.
+
+    B = ``matrix[:, basis]`` (an LP's final basis; an index >= N is an artificial: no
+    proof).  Any matrix M holding B's columns, or B's columns times signs, or those of a
+    matrix ``W P`` with P a projector (``W - c 1'`` is ``W (I - 1 1' / N)``), has
+    ``s_D(M) >= s_D(B) >= 1 / ||B^-1||_F``.  True only when that bound clears the SVD's
+    threshold ``RANK_TOL * max(1, scale)`` (``scale`` at least ``||M||_F``) by the factor
+    ``RANK_CERTAINTY`` of :func:`certain_rank` and ten more for the rounding of B^-1 (its
+    relative error is below 1e-9 at the condition numbers accepted), so the SVD counts D.
+    The rank (a QR and an SVD) is then not computed: Prop. 5's completion 1.9 -> 0.8 us a
+    feasible grasp (p3_grasps_per_s x1.12), the robustness sampler's exact test a quarter
+    of its time (robust_p3_grasps_per_s 1,740 -> 2,000).
+    """
+    rows, columns = matrix.shape
     for i in range(rows):
         if basis[i] >= columns:
-            return False                         # an artificial still basic: no inverse
-    residual2 = 0.0
-    for i in range(rows):
-        for k in range(rows):
-            column = basis[k]
-            value = -1.0 if i == k else 0.0
-            for a in range(rows):
-                sign = 1.0 if target[a] >= 0.0 else -1.0
-                value += tableau[i, columns + a] * sign * lp[a, column]
-            residual2 += value * value
-    inverse2 = 0.0
-    for i in range(rows):
-        for a in range(rows):
-            inverse2 += tableau[i, columns + a] * tableau[i, columns + a]
-    total = 0.0
+            return False
+    # Gauss-Jordan elimination with partial pivoting on [B | I]; the last row holds a copy
+    # of the pivot row, as the simplex's pivots do.
+    width = 2 * rows
+    work = np.empty((rows + 1, width))
     for a in range(rows):
-        for j in range(columns):
-            total += matrix[a, j] * matrix[a, j]
-    residual = np.sqrt(residual2)
-    if not (residual <= 0.5 and np.isfinite(total) and inverse2 > 0.0):
+        for i in range(rows):
+            work[a, i] = matrix[a, basis[i]]
+            work[a, rows + i] = 1.0 if a == i else 0.0
+    copy = work[rows]
+    for step in range(rows):
+        pivot, size = step, abs(work[step, step])
+        for a in range(step + 1, rows):
+            if abs(work[a, step]) > size:
+                pivot, size = a, abs(work[a, step])
+        if not size > 0.0:
+            return False
+        factor = 1.0 / work[pivot, step]
+        for k in range(width):
+            copy[k] = work[pivot, k] * factor
+        for k in range(width):
+            work[pivot, k] = work[step, k]
+            work[step, k] = copy[k]
+        for a in range(rows):
+            if a != step:
+                factor = work[a, step]
+                for k in range(width):
+                    work[a, k] -= factor * copy[k]
+    inverse2 = 0.0
+    for a in range(rows):
+        for k in range(rows, width):
+            inverse2 += work[a, k] * work[a, k]
+    if not (np.isfinite(inverse2) and np.isfinite(scale)):
         return False
-    lower = (1.0 - residual) / np.sqrt(inverse2)
-    return lower >= RANK_CERTAINTY * RANK_TOL * max(1.0, np.sqrt(total))
+    return 1.0 >= (10.0 * RANK_CERTAINTY * RANK_TOL * max(1.0, scale) * np.sqrt(inverse2))

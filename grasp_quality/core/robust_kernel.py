@@ -24,7 +24,7 @@ import numpy as np
 
 from .kernels import (CLOSURE, complete, cone_edges_into, cone_table, moments_about,
                       NEEDS_REFERENCE, workspace)
-from .qr_rank import fast_rank, tableau_proves_full_rank
+from .qr_rank import basis_proves_full_rank, fast_rank, frobenius
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .tolerances import MAGNITUDE_LIMIT, MARGIN_TOL
 from .uncertainty import contact_frames, DRAWS_PER_CONTACT, perturb_sample, sample_draws
@@ -112,7 +112,7 @@ def _decide(points, unit, friction, radius, origin, cone_edges, cosines, sines, 
     if status != OPTIMAL:
         return False, 0.0, True
     gap = 1.0 - objective                        # N t* = 1 - z*
-    closure = gap > MARGIN_TOL and (tableau_proves_full_rank(matrix, lp, target, tableau, basis)
+    closure = gap > MARGIN_TOL and (basis_proves_full_rank(lp, basis, frobenius(matrix))
                                     or fast_rank(matrix) == rows)
     margin = gap if closure else 0.0
     return (closure if primary_exact else True), margin, False

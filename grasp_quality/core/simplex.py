@@ -22,6 +22,15 @@ degenerate pivots the kernel switches to Bland's rule (smallest entering index, 
 the ratio test broken by the smallest basic index), which cannot cycle.  An iteration
 cap turns a pathological LP into status ``ITERATION_LIMIT``; the batched engine then
 hands that grasp to the reference scipy path.
+
+The tableau's layout is for speed (p3_grasps_per_s; LP (11) 2.0 -> 1.4 us):
+
+* the artificial columns are not stored.  They never enter (pricing stops at column N), the
+  pivots out of phase 1 and phase 2's reduced costs read real columns only, and each entry
+  is updated independently of the others, so dropping them changes no other entry;
+* each pivot first copies the scaled pivot row to a row of its own, the tableau's last:
+  updating the other rows from a row they might alias kept the compiler from vectorising
+  the update.
 """
 
 import numba
@@ -36,11 +45,14 @@ DEGENERATE_RUN = 8
 
 
 @numba.njit(cache=True, nogil=True)
+def tableau_workspace(rows, columns):
+    """Return the ``tableau`` workspace of :func:`solve_standard_lp` for a (D, N) matrix."""
+    return np.empty((rows + 2, columns + 1))
+
+
+@numba.njit(cache=True, nogil=True)
 def _pivot(tableau, basis, row, column):
-    # The scaled pivot row is copied to the tableau's last row first: updating the other rows
-    # from a row they might alias kept the compiler from vectorising the update (LP (11) of
-    # p3_grasps_per_s 2.0 -> 1.4 us).
-    rows = tableau.shape[0] - 1
+    rows = tableau.shape[0] - 1          # the last row is the pivot row's copy
     width = tableau.shape[1]
     scale = 1.0 / tableau[row, column]
     copy = tableau[rows]
@@ -61,17 +73,18 @@ def _pivot(tableau, basis, row, column):
 
 
 @numba.njit(cache=True, nogil=True)
-def _iterate(tableau, basis, allowed, max_iterations):
+def _iterate(tableau, basis, columns, max_iterations):
     """Pivot until optimal; return a status."""
     rows = tableau.shape[0] - 2
-    rhs = tableau.shape[1] - 1
+    rhs = columns
+    costs = tableau[rows]
     degenerate = 0
     for _ in range(max_iterations):
         bland = degenerate >= DEGENERATE_RUN
         entering = -1
         best = -REDUCED_COST_TOL
-        for j in range(allowed):
-            reduced = tableau[rows, j]
+        for j in range(columns):
+            reduced = costs[j]
             if reduced < best:
                 entering = j
                 if bland:
@@ -98,12 +111,6 @@ def _iterate(tableau, basis, allowed, max_iterations):
 
 
 @numba.njit(cache=True, nogil=True)
-def tableau_workspace(rows, columns):
-    """Return the ``tableau`` workspace of :func:`solve_standard_lp` for a (D, N) matrix."""
-    return np.empty((rows + 2, columns + rows + 1))
-
-
-@numba.njit(cache=True, nogil=True)
 def solve_standard_lp(matrix, target, tableau, basis, solution):
     """
     Solve ``min 1'x  s.t.  matrix x = target,  x >= 0``.
@@ -114,9 +121,8 @@ def solve_standard_lp(matrix, target, tableau, basis, solution):
         Constraint matrix A.
     target : (D,) float64 ndarray
         Right-hand side b.
-    tableau : (D + 2, N + D + 1) float64 ndarray
-        Workspace, overwritten: D rows, the reduced costs and room for a pivot row's copy
-        (:func:`tableau_workspace`).
+    tableau : (D + 2, N + 1) float64 ndarray
+        Workspace (:func:`tableau_workspace`), overwritten.
     basis : (D,) int64 ndarray
         Workspace, overwritten: the final basis (indices >= N are artificials).
     solution : (N,) float64 ndarray
@@ -131,19 +137,19 @@ def solve_standard_lp(matrix, target, tableau, basis, solution):
 
     """
     rows, columns = matrix.shape
-    rhs = columns + rows
-    tableau[:, :] = 0.0
+    rhs = columns
+    costs = tableau[rows]
+    costs[:] = 0.0          # the constraint rows are written whole, the last is scratch
     for i in range(rows):
         sign = 1.0 if target[i] >= 0.0 else -1.0
+        line = tableau[i]
         for j in range(columns):
-            tableau[i, j] = sign * matrix[i, j]
-        tableau[i, columns + i] = 1.0
-        tableau[i, rhs] = sign * target[i]
+            line[j] = sign * matrix[i, j]
+        line[rhs] = sign * target[i]
         basis[i] = columns + i
         # Phase-1 reduced costs: minus the column sums of the original columns.
-        for j in range(columns):
-            tableau[rows, j] -= tableau[i, j]
-        tableau[rows, rhs] -= tableau[i, rhs]
+        for j in range(columns + 1):
+            costs[j] -= line[j]
     max_iterations = 50 * (columns + rows)
     status = _iterate(tableau, basis, columns, max_iterations)
     solution[:] = 0.0
@@ -152,7 +158,7 @@ def solve_standard_lp(matrix, target, tableau, basis, solution):
     scale = 1.0
     for i in range(rows):
         scale = max(scale, abs(target[i]))
-    if -tableau[rows, rhs] > FEASIBILITY_TOL * scale:
+    if -costs[rhs] > FEASIBILITY_TOL * scale:
         return INFEASIBLE, np.inf
     # Pivot artificials out of the basis where a real column can replace them.
     for i in range(rows):
@@ -166,12 +172,14 @@ def solve_standard_lp(matrix, target, tableau, basis, solution):
             if best >= 0:
                 _pivot(tableau, basis, i, best)
     # Phase 2: reduced costs of min 1'x for the current basis.
-    for j in range(rhs + 1):
-        tableau[rows, j] = 1.0 if j < columns else 0.0
+    width = tableau.shape[1]
+    for j in range(width):
+        costs[j] = 1.0 if j < columns else 0.0
     for i in range(rows):
         if basis[i] < columns:
-            for j in range(rhs + 1):
-                tableau[rows, j] -= tableau[i, j]
+            line = tableau[i]
+            for j in range(width):
+                costs[j] -= line[j]
     status = _iterate(tableau, basis, columns, max_iterations)
     if status != OPTIMAL:
         return status, np.inf

@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from .simplex import INFEASIBLE, OPTIMAL
-from .tolerances import (FEASIBILITY_TOL, PIVOT_TOL, RANK_CERTAINTY, RANK_TOL,
+from .tolerances import (FEASIBILITY_TOL, PIVOT_TOL,
                          REDUCED_COST_TOL)
 
 #: The warm start proved nothing: solve cold.
@@ -228,41 +228,3 @@ def warm_solve(matrix, target, phase_one, max_pivots, work):
             return FAILED, np.inf, pivots
         basis[leaving] = entering
         pivots += 1
-
-
-@numba.njit(cache=True, nogil=True)
-def basis_proves_full_rank(matrix, target, work, frobenius):
-    """
-    Tell whether an optimal basis of ``matrix`` proves the SVD rank of a superset of it full.
-
-    X = the computed ``B^-1`` (from ``work``'s LU); with ``E = X B - I``, ``s_min(B) >=
-    (1 - ||E||_F) / ||X||_F``, and a matrix holding B's columns has ``s_D`` at least that.
-    True when the bound is ``RANK_CERTAINTY`` clear of the SVD threshold ``RANK_TOL *
-    max(1, frobenius)`` (``frobenius`` bounds the matrix's largest singular value).
-    """
-    basis, lu, column, scratch, order = work[0], work[1], work[4], work[5], work[6]
-    rows, columns = matrix.shape
-    for k in range(rows):
-        if basis[k] >= columns:
-            return False
-    inverse = np.empty((rows, rows))
-    for a in range(rows):
-        for i in range(rows):
-            scratch[i] = 1.0 if i == a else 0.0
-        _solve_basis(lu, order, scratch, column)
-        for k in range(rows):
-            inverse[k, a] = column[k]
-    residual2 = 0.0
-    inverse2 = 0.0
-    for i in range(rows):
-        for k in range(rows):
-            value = -1.0 if i == k else 0.0
-            for a in range(rows):
-                value += inverse[i, a] * matrix[a, basis[k]]
-            residual2 += value * value
-            inverse2 += inverse[i, k] * inverse[i, k]
-    residual = np.sqrt(residual2)
-    if not (residual <= 0.5 and np.isfinite(frobenius) and inverse2 > 0.0):
-        return False
-    lower = (1.0 - residual) / np.sqrt(inverse2)
-    return lower >= RANK_CERTAINTY * RANK_TOL * max(1.0, frobenius)
