@@ -141,13 +141,19 @@ def markdown(report: Dict[str, Any], targets) -> str:
               '| --- | --- | --- | --- | --- |']
     checks = {'>=': lambda a, b: a >= b}
     figures = report['figures']
-    for key, comparison, threshold, unit in targets:
-        name = key[:-len('_grasps_per_s')]
+    stated = {key[:-len('_grasps_per_s')]: (key, comparison, threshold, unit)
+              for key, comparison, threshold, unit in targets}
+    for name in ('robust_p3', 'min_friction', 'task_force'):
         row = speed[name]
-        met = 'met' if checks[comparison](figures[key], threshold) else 'NOT met'
+        if name in stated:
+            key, comparison, threshold, unit = stated[name]
+            met = 'met' if checks[comparison](figures[key], threshold) else 'NOT met'
+            target = f'{comparison} {threshold:,} {unit}: {met}'
+        else:
+            target = 'a share of p3_grasps_per_s, measured by `grasp-quality bench`'
         lines.append(f"| {name} | {row['fast']['grasps_per_s']:,.0f} grasps/s | "
                      f"{row['reference']['grasps_per_s']:,.2f} grasps/s | "
-                     f"{row['speedup']:,.0f}x | {comparison} {threshold:,} {unit}: {met} |")
+                     f"{row['speedup']:,.0f}x | {target} |")
     lines += ['', 'robust_p3: 100 perturbed samples per grasp, p3 primary and the exact margin '
               'of every sample p3 calls force closure; the reference solves p3 and the exact '
               'LP with scipy on every sample. min_friction: the compiled secant search in '
