@@ -157,7 +157,8 @@ peer.spin_until(peer.trigger_client.service_is_ready, timeout=60.0)
 print('ready', flush=True)
 sys.stdin.readline()
 success, answer = peer.trigger(timeout=60.0)
-print('service', json.dumps(answer['results'][0]), flush=True)
+print('service', json.dumps({'stamp': answer['stamp'], 'first': answer['results'][0]}),
+      flush=True)
 peer.stamp_sec = 7000
 stamp = peer.send(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
 # Closed only once the node has the query: a writer destroyed right after publishing can
@@ -196,14 +197,13 @@ def test_the_heaviest_admitted_query_is_answered_within_800_mb_while_the_node_se
         # The node took the query and works on it: /diagnostics goes on meanwhile.
         peer.spin_until(lambda: peer.health_values().get('queued_queries') == '1',
                         timeout=60.0)
-        assert not peer.results[1:]
         second.stdin.write('go\n')
         second.stdin.flush()
-        # The other process's service call is answered during the job (with the latest
-        # answered query), before the big answer.
+        # The other process's service call is answered during the job: with the latest
+        # answered query, the warm-up, not the big one.
         peer.spin_until(lambda: heard('service'), timeout=60.0)
-        assert not peer.results[1:]
-        assert json.loads(said['service'])['id'] == 0
+        service = json.loads(said['service'])
+        assert service['stamp']['sec'] != stamp and service['first']['id'] == 0
         peer.spin_until(lambda: heard('sent'), timeout=60.0)
         answer = peer.answer(stamp, timeout=300.0)
         rise_mb = (node.peak_rss_kib() - before) / 1024

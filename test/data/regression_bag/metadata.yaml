@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 2201489505
+    nanoseconds: 730664544
   starting_time:
-    nanoseconds_since_epoch: 1798047325338598290
+    nanoseconds_since_epoch: 1798061987663106855
   message_count: 53
   topics_with_message_count:
     - topic_metadata:
@@ -42,9 +42,9 @@ rosbag2_bagfile_information:
   files:
     - path: regression_bag_0.mcap
       starting_time:
-        nanoseconds_since_epoch: 1798047325338598290
+        nanoseconds_since_epoch: 1798061987663106855
       duration:
-        nanoseconds: 2201489505
+        nanoseconds: 730664544
       message_count: 53
   custom_data: ~
   ros_distro: jazzy
