@@ -78,6 +78,13 @@ grasp_quality:
     # row, QUERY_TOO_COSTLY "query too costly: its estimated work is more than
     # max_query_work = 12000000".
     max_query_work: 12000000
+    # Most seconds the reference LPs may take in one query: a grasp the compiled kernels
+    # leave undecided (inside the marginal band, an LP at its iteration cap, contacts mixing
+    # frictionless and frictional cones) goes to them, at a cost no estimate foresees (a
+    # marginal grasp of 64 contacts x 64 edges: seconds an LP).  Each LP gets what is left
+    # as HiGHS's time limit; a grasp left after that is answered as an LP that did not
+    # finish (not force closure, marginal, e.g. P3_LP_FAILED with scipy status 1).
+    max_reference_seconds: 2.0
     # Refuse every parameter change after start ("parameters are locked (lock_parameters
     # was set at start): NAME not changed"). Read-only.
     lock_parameters: false

@@ -7,6 +7,8 @@ import sys
 from grasp_quality import evaluate, evaluate_batch, InvalidGraspError, METHODS
 from grasp_quality.core import make_grasp, primitive_wrenches
 from grasp_quality.core.codes import Code
+from grasp_quality.core.linprog import ReferenceBudget
+from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.core.wrenches import tangent_frames
 from grasp_strategies import grasps
 from hypothesis import given, settings, strategies as st
@@ -432,3 +434,22 @@ def test_construct_builds_what_init_builds_and_wants_every_field():
         with pytest.raises(TypeError, match='needs a value for each of its fields'):
             construct(cls, {k: v for k, v in values.items() if k != 'method'})
     assert isinstance(batch, BatchResult) and isinstance(batch[0], GraspResult)
+
+
+def test_a_reference_budget_bounds_the_reference_lps_and_nothing_else():
+    points, normals = spheroid_grasps(np.random.default_rng(23), 8)
+    friction = np.full((8, 4), 0.5)
+    friction[:4, 0] = 0.0                  # the first four go to the reference functions
+    free = evaluate_batch(points, normals, friction)
+    with ReferenceBudget(1e6).applied() as budget:
+        ample = evaluate_batch(points, normals, friction)
+    assert 0.0 < 1e6 - budget.seconds < 1e6
+    np.testing.assert_array_equal(ample.code, free.code)
+    np.testing.assert_array_equal(ample.quality, free.quality)
+    with ReferenceBudget(0.0).applied():
+        spent = evaluate_batch(points, normals, friction)
+    assert (spent.code[:4] == Code.P3_LP_FAILED).all() and spent.marginal[:4].all()
+    assert not spent.force_closure[:4].any()
+    np.testing.assert_array_equal(spent.code[4:], free.code[4:])
+    again = evaluate_batch(points, normals, friction)       # outside the block: no budget
+    np.testing.assert_array_equal(again.code, free.code)

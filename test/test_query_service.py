@@ -189,3 +189,42 @@ def test_threads_give_the_outcome_of_one_thread(sizes):
         rows['eval_time_us'] = 0.0
         return rows.tobytes()
     assert untimed(answered[0].outcome.rows) == untimed(alone.rows)
+
+
+def _mixed_query(count):
+    """Return a cloud of 4-contact grasps whose first contact is frictionless (the reference's)."""
+    points, normals = spheroid_grasps(np.random.default_rng(21), count)
+    friction = np.full((count, 4), 0.5)
+    friction[:, 0] = 0.0
+    return points, normals, friction, _cloud(points, normals, np.arange(count),
+                                             friction.reshape(-1))
+
+
+def test_a_spent_reference_budget_answers_the_reference_grasps_as_lps_that_did_not_finish():
+    points, normals, friction, cloud = _mixed_query(6)
+    ample = evaluate_query(cloud, replace(SETTINGS, limits=QueryLimits(
+        max_reference_seconds=1e6))).rows
+    batch = evaluate_batch(points, normals, friction, 12, 'p3')
+    np.testing.assert_array_equal(ample['code'], batch.code)
+    np.testing.assert_array_equal(ample['quality'], batch.quality)
+    assert (ample['code'] != Code.P3_LP_FAILED).all()
+    spent = evaluate_query(cloud, replace(SETTINGS, limits=QueryLimits(
+        max_reference_seconds=0.0))).rows
+    assert (spent['code'] == Code.P3_LP_FAILED).all() and (spent['detail'] == 1).all()
+    assert (spent['status'] == NOT_FORCE_CLOSURE).all() and spent['marginal'].all()
+
+
+def test_the_reference_budget_leaves_compiled_grasps_alone_and_is_per_query():
+    points, normals = spheroid_grasps(np.random.default_rng(22), 50)
+    cloud = _cloud(points, normals, np.arange(50))
+    settings = replace(SETTINGS, limits=QueryLimits(max_reference_seconds=0.0))
+    rows = evaluate_query(cloud, settings).rows
+    batch = evaluate_batch(points, normals, 0.5, 12, 'p3')
+    decided = batch.code != Code.P3_LP_FAILED
+    np.testing.assert_array_equal(rows['code'][decided], batch.code[decided])
+    np.testing.assert_array_equal(rows['quality'][decided], batch.quality[decided])
+    # A budget spends only the LPs of its own query: the next query has its own.
+    _, _, _, mixed = _mixed_query(2)
+    fresh = replace(SETTINGS, limits=QueryLimits(max_reference_seconds=60.0))
+    assert (evaluate_query(mixed, fresh).rows['code'] != Code.P3_LP_FAILED).all()
+    assert (evaluate_query(mixed, fresh).rows['code'] != Code.P3_LP_FAILED).all()

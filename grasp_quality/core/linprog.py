@@ -2,11 +2,17 @@
 The reference LP solver: ``scipy.optimize.linprog`` with HiGHS.
 
 The tests compare every other solver path against this one, so it is deliberately the
-straightforward call, wrapped only to turn scipy's status codes into names.
+straightforward call, wrapped only to turn scipy's status codes into names, and to give it a
+:class:`ReferenceBudget` where a caller has one: the compiled engine sends the grasps it cannot
+decide here, one by one, and a grasp crafted to be marginal at 64 contacts x 64 cone edges
+costs seconds an LP, which no estimate made before the work can foresee.
 """
 
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
-from typing import Optional
+import time
+from typing import Iterator, Optional
 
 import numpy as np
 from scipy.optimize import linprog
@@ -14,6 +20,32 @@ from scipy.optimize import linprog
 _STATUS = {0: 'optimal', 1: 'iteration_limit', 2: 'infeasible', 3: 'unbounded', 4: 'error'}
 #: scipy's status number of each status name (the detail of an LP's failure code).
 STATUS_NUMBERS = {name: number for number, name in _STATUS.items()}
+
+
+class ReferenceBudget:
+    """
+    Seconds the reference LPs may still take, shared by the calls made under :meth:`applied`.
+
+    Each LP gets what is left as HiGHS's ``time_limit`` and spends what it took; once none is
+    left, an LP ends at once with status ``iteration_limit`` (scipy's status 1, "iteration or
+    time limit reached"), which the reference functions report as an LP that did not finish:
+    the grasp's verdict is *not force closure*, marginal, with the method's failure code.
+    """
+
+    def __init__(self, seconds: float) -> None:
+        self.seconds = float(seconds)
+
+    @contextmanager
+    def applied(self) -> Iterator['ReferenceBudget']:
+        """Bound every :func:`solve_lp` of this thread's calls within the block."""
+        token = _BUDGET.set(self)
+        try:
+            yield self
+        finally:
+            _BUDGET.reset(token)
+
+
+_BUDGET: ContextVar[Optional[ReferenceBudget]] = ContextVar('reference_budget', default=None)
 
 
 @dataclass(frozen=True)
@@ -65,10 +97,21 @@ def solve_lp(cost: np.ndarray, a_eq: Optional[np.ndarray] = None,
     -------
     LPSolution
         Status, optimum and message; never raises for infeasible or unbounded problems.
+        Under a :class:`ReferenceBudget`, ``iteration_limit`` also when the budget ran out.
 
     """
+    budget = _BUDGET.get()
+    options = None
+    if budget is not None:
+        if not budget.seconds > 0.0:
+            return LPSolution('iteration_limit', None, float('nan'),
+                              'the reference time budget is spent')
+        options = {'time_limit': budget.seconds}
+        started = time.monotonic()
     result = linprog(cost, A_ub=a_ub, b_ub=b_ub, A_eq=a_eq, b_eq=b_eq, bounds=bounds,
-                     method='highs')
+                     method='highs', options=options)
+    if budget is not None:
+        budget.seconds -= time.monotonic() - started
     status = _STATUS.get(result.status, 'error')
     if status != 'optimal':
         return LPSolution(status, None, float('nan'), result.message)

@@ -95,6 +95,10 @@ PARAMETERS = {
         'larger grasp is refused (code TOO_MANY_HULL_POINTS)',
         read_only=True,
         integer=(3, 100_000_000))),
+    'max_reference_seconds': (_LIMITS.max_reference_seconds, _descriptor(
+        'Most seconds the reference LPs of the grasps the kernels leave undecided may take in '
+        'one query; a grasp left after that is answered as an LP that did not finish',
+        read_only=True, floating=(0.0, 3600.0))),
     'max_query_work': (_LIMITS.max_work, _descriptor(
         'Largest estimated work of one query (wrenches x method weight, about 0.1 us each); '
         'a costlier query is refused (code QUERY_TOO_COSTLY)', read_only=True,
@@ -163,7 +167,8 @@ def settings_from_parameters(values: Mapping[str, Any]) -> EvaluationSettings:
                            max_contacts=int(value('max_contacts_per_grasp')),
                            max_lp_columns=int(value('max_lp_columns')),
                            max_hull_points=int(value('max_hull_points')),
-                           max_work=int(value('max_query_work'))))
+                           max_work=int(value('max_query_work')),
+                           max_reference_seconds=float(value('max_reference_seconds'))))
 
 
 def evaluation_threads(value: int) -> int:

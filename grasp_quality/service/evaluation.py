@@ -22,6 +22,7 @@ from .limits import grasp_refusal, grasp_work, query_refusal
 from .outcome import QueryOutcome
 from .settings import EvaluationSettings
 from ..core.codes import Code
+from ..core.linprog import ReferenceBudget
 from ..core.results import GraspResult
 
 __all__ = ['Query', 'QueryEvaluation', 'evaluate_query', 'STEP_WORK', 'READ_WORK_PER_POINT']
@@ -80,6 +81,7 @@ class QueryEvaluation:
         self._rows: Optional[np.ndarray] = None
         self._admitted = np.zeros(0, dtype=np.int64)
         self._arrays: Tuple[Any, Any, Any] = ((), (), settings.friction)
+        self._budget = ReferenceBudget(settings.limits.max_reference_seconds)
         self._work = np.zeros(1)            # work before each admitted grasp, cumulative
         self._evaluated = 0
 
@@ -190,7 +192,8 @@ class QueryEvaluation:
             return GraspResult.invalid(settings.methods[0], *why, n_contacts, 3,
                                        settings.cone_edges)
         friction = settings.friction if cloud.friction is None else cloud.friction
-        return settings.evaluator.evaluate_one(cloud.points, cloud.normals, friction)
+        with self._budget.applied():
+            return settings.evaluator.evaluate_one(cloud.points, cloud.normals, friction)
 
     def _evaluate(self, start: int, stop: int) -> None:
         parts = [start, stop]
@@ -209,7 +212,8 @@ class QueryEvaluation:
         points, normals, friction = self._arrays
         if not isinstance(friction, float):
             friction = friction[start:stop]
-        results = self.settings.evaluator(points[start:stop], normals[start:stop], friction)
+        with self._budget.applied():
+            results = self.settings.evaluator(points[start:stop], normals[start:stop], friction)
         fill_results(self._rows, self._admitted[start:stop], results)
 
 

@@ -7,7 +7,11 @@ What one query may cost: the node's query limits, checked before any evaluation.
 * ``max_hull_points``: n * cone_edges of one grasp when epsilon is computed: the points of
   the 6-D convex hull qhull builds for a grasp the compiled search cannot certify (rare, and
   then up to 0.45 s a grasp at 128 points), which no estimate foresees;
-* ``max_query_work``: the estimated work of the whole query (:func:`query_work`).
+* ``max_query_work``: the estimated work of the whole query (:func:`query_work`);
+* ``max_reference_seconds``: what the reference LPs of the grasps the kernels leave
+  undecided may take in one query (:class:`~grasp_quality.core.linprog.ReferenceBudget`):
+  the one cost no estimate foresees; a grasp left when it is spent is answered as an LP
+  that did not finish.
 
 A grasp over a grasp limit is refused with a code naming the limit and its value as detail
 (the other grasps are evaluated); a query over ``max_points_per_message`` or
@@ -59,6 +63,8 @@ class QueryLimits:
         ``n * cone_edges`` of one grasp when epsilon is computed (``max_hull_points``).
     max_work : int
         Estimated work of one query (``max_query_work``, :func:`query_work`).
+    max_reference_seconds : float
+        The reference LPs' time in one query (``max_reference_seconds``).
 
     """
 
@@ -67,12 +73,13 @@ class QueryLimits:
     max_lp_columns: int = 4096
     max_hull_points: int = 128
     max_work: int = 12_000_000
+    max_reference_seconds: float = 2.0
 
 
 #: Record keys of :class:`QueryLimits` (the node's parameter names).
 LIMIT_NAMES = {'max_points': 'max_points_per_message', 'max_contacts': 'max_contacts_per_grasp',
                'max_lp_columns': 'max_lp_columns', 'max_hull_points': 'max_hull_points',
-               'max_work': 'max_query_work'}
+               'max_work': 'max_query_work', 'max_reference_seconds': 'max_reference_seconds'}
 
 
 def limits_from_record(data: Mapping[str, Any]) -> QueryLimits:
@@ -86,7 +93,7 @@ def limits_from_record(data: Mapping[str, Any]) -> QueryLimits:
     values = {}
     for name, parameter in LIMIT_NAMES.items():
         value = data.get(parameter, data.get(name, getattr(defaults, name)))
-        values[name] = int(value)
+        values[name] = type(getattr(defaults, name))(value)
     return QueryLimits(**values)
 
 
