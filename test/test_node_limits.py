@@ -194,9 +194,6 @@ def test_the_heaviest_admitted_query_is_answered_within_800_mb_while_the_node_se
         peer.spin_until(lambda: heard('ready'), timeout=START_TIMEOUT)
         before = node.peak_rss_kib()
         stamp = peer.send(cloud)
-        # The node took the query and works on it: /diagnostics goes on meanwhile.
-        peer.spin_until(lambda: peer.health_values().get('queued_queries') == '1',
-                        timeout=60.0)
         second.stdin.write('go\n')
         second.stdin.flush()
         # The other process's service call is answered, with the latest answered query (the
@@ -223,6 +220,8 @@ def test_the_heaviest_admitted_query_is_answered_within_800_mb_while_the_node_se
           f'(answer {len(answer.data) / 1e6:.0f} MB)')
     assert status == 0, log
     assert health['queued_queries'] == '0' and health['internal_errors'] == '0'
+    # The job ran in steps, each a callback of its own, so the node served between them.
+    assert float(health['max_callback_s']) < float(health['max_query_busy_s'])
     assert small.rows['status'].tolist() == [0]
     rows = answer.rows
     assert rows['grasp_id'].tolist() == list(range(250_000))

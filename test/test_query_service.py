@@ -228,3 +228,17 @@ def test_the_reference_budget_leaves_compiled_grasps_alone_and_is_per_query():
     fresh = replace(SETTINGS, limits=QueryLimits(max_reference_seconds=60.0))
     assert (evaluate_query(mixed, fresh).rows['code'] != Code.P3_LP_FAILED).all()
     assert (evaluate_query(mixed, fresh).rows['code'] != Code.P3_LP_FAILED).all()
+
+
+def test_the_rows_padding_bytes_are_zero():
+    # The answer's bytes go out as they are: nothing of the process's memory may ride along.
+    points, normals = spheroid_grasps(np.random.default_rng(24), 300)
+    ids = np.random.default_rng(25).permutation(300)
+    rows = evaluate_query(_cloud(points, normals, ids), SETTINGS).rows
+    covered = np.zeros(rows.dtype.itemsize, dtype=bool)
+    for name in rows.dtype.names:
+        field, offset = rows.dtype.fields[name][:2]
+        covered[offset:offset + field.itemsize] = True
+    assert not covered.all()
+    raw = np.frombuffer(rows.tobytes(), np.uint8).reshape(len(rows), -1)
+    assert not raw[:, ~covered].any()

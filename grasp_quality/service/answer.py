@@ -139,9 +139,11 @@ def _common_frictions(friction: List[Any]) -> np.ndarray:
 
 def fill_results(rows: np.ndarray, positions: np.ndarray, results: BatchResult) -> None:
     """Write B evaluated grasps into ``rows[positions]`` (ids and centroids written before)."""
-    # np.take and np.put, not indexing: a structured array's fancy indexing copies field by
-    # field (4 ms against 0.2 ms for 10,000 rows).
-    selected = np.take(rows, positions)
+    # Whole rows as bytes (np.take and np.put of a void view), not indexing: a structured
+    # array's fancy indexing copies field by field (4 ms against 0.2 ms for 10,000 rows), and
+    # a structured copy leaves the padding unwritten, which must stay zero in the answer.
+    whole = np.dtype((np.void, rows.dtype.itemsize))
+    selected = np.take(rows.view(whole), positions).view(rows.dtype)
     valid = results.valid
     selected['status'] = _status(valid, results.force_closure)
     selected['quality'] = results.quality
@@ -160,7 +162,7 @@ def fill_results(rows: np.ndarray, positions: np.ndarray, results: BatchResult) 
     selected['cone_edges'] = results.cone_edges
     selected['marginal'] = results.marginal
     selected['method'] = METHOD_NUMBERS[results.method]
-    np.put(rows, positions, selected)
+    np.put(rows.view(whole), positions, selected.view(whole))
 
 
 def fill_refused(rows: np.ndarray, positions: Any, code: int, detail: int, n_contacts: Any,
