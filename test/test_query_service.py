@@ -5,7 +5,8 @@ from dataclasses import replace
 from grasp_quality import evaluate_batch
 from grasp_quality.core.codes import Code
 from grasp_quality.core.random_grasps import spheroid_grasps
-from grasp_quality.service.answer import FORCE_CLOSURE, INVALID, NOT_FORCE_CLOSURE
+from grasp_quality.service.answer import (FORCE_CLOSURE, INVALID, new_rows,
+                                          NOT_FORCE_CLOSURE, refusal_rows)
 from grasp_quality.service.contact_cloud import ContactCloud
 from grasp_quality.service.evaluation import evaluate_query, QueryEvaluation
 from grasp_quality.service.limits import QueryLimits
@@ -240,5 +241,6 @@ def test_the_rows_padding_bytes_are_zero():
         field, offset = rows.dtype.fields[name][:2]
         covered[offset:offset + field.itemsize] = True
     assert not covered.all()
-    raw = np.frombuffer(rows.tobytes(), np.uint8).reshape(len(rows), -1)
-    assert not raw[:, ~covered].any()
+    for rows in (rows, new_rows(5000), refusal_rows(Code.QUERY_TOO_COSTLY, 1, 'p3', 12)):
+        raw = np.frombuffer(rows.tobytes(), np.uint8).reshape(len(rows), -1)
+        assert not raw[:, ~covered].any()

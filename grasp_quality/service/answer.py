@@ -101,7 +101,9 @@ def answer_dtype(signed_ids: bool = False) -> np.dtype:
 
 def new_rows(count: int, signed_ids: bool = False) -> np.ndarray:
     """Return ``count`` rows with every float NaN and every integer 0 (padding zeroed)."""
-    return np.repeat(_BLANK_ROWS[bool(signed_ids)], count)
+    blank = _BLANK_ROWS[bool(signed_ids)]
+    whole = np.dtype((np.void, blank.dtype.itemsize))     # whole rows: see fill_results
+    return np.repeat(blank.view(whole), count).view(blank.dtype)
 
 
 def refusal_rows(code: int, detail: int, method: str, cone_edges: int,
