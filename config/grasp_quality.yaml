@@ -94,9 +94,6 @@ grasp_quality:
     auth_key_file: ''
     # Keep-last depth of every topic, reliable and volatile. Read-only: set it at start.
     qos_depth: 10
-    # Threads a large query's grasps are evaluated on (the compiled kernels run in
-    # parallel; answers are the same); 0 = one per core, at most 4. Read-only.
-    evaluation_threads: 0
     # Publish ~/markers (contacts, normals, friction cones) for RViz or Foxglove.
     publish_markers: true
     # Largest number of grasps drawn on ~/markers.

@@ -165,33 +165,6 @@ def test_grasps_the_reference_evaluates_whole_are_charged_its_cost():
     assert evaluate_query(replace(alone, friction=None), small).result.valid
 
 
-@pytest.mark.parametrize('sizes', ['uniform', 'mixed sizes'])
-def test_threads_give_the_outcome_of_one_thread(sizes):
-    points, normals = spheroid_grasps(np.random.default_rng(15), 3000)
-    cloud = _cloud(points, normals, np.arange(3000))
-    if sizes == 'mixed sizes':              # every third grasp loses a contact
-        keep = np.ones(12000, dtype=bool)
-        keep[::12] = False
-        cloud = replace(cloud, points=cloud.points[keep], normals=cloud.normals[keep],
-                        grasp_ids=cloud.grasp_ids[keep])
-    settings = replace(SETTINGS, methods=('p3', 'exact'))
-    alone = evaluate_query(cloud, settings)
-    queue = QueryQueue(1, threads=3)
-    try:
-        assert queue.add(cloud, settings, 'tag')
-        answered = []
-        while not answered:
-            answered = queue.work()
-    finally:
-        queue.close()
-
-    def untimed(rows):
-        rows = rows.copy()
-        rows['eval_time_us'] = 0.0
-        return rows.tobytes()
-    assert untimed(answered[0].outcome.rows) == untimed(alone.rows)
-
-
 def _mixed_query(count):
     """Return a cloud of 4-contact grasps whose first contact is frictionless (the reference's)."""
     points, normals = spheroid_grasps(np.random.default_rng(21), count)

@@ -405,7 +405,7 @@ class GraspQualityClient:
                                 f'answered, {ids.size} sent)')
         positions = np.empty(ids.size, dtype=np.int64)
         positions[order] = np.arange(ids.size)
-        batch = rows_batch(np.take(rows, positions))      # not rows[...]: see fill_results
+        batch = rows_batch(np.take(rows, positions))      # rows[...] copies field by field
         differ = np.flatnonzero(batch.valid & np.isnan(rows['friction'][positions]))
         if differ.size:                   # contacts of different friction: as sent
             grouped = group_contacts(cdr_to_contacts(query, max_points=None))

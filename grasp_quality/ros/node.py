@@ -46,7 +46,7 @@ from visualization_msgs.msg import MarkerArray
 from .answer_auth import read_key_file
 from .health import health_status
 from .markers import outcome_to_markers
-from .parameters import (evaluation_threads, parameter_to_json, ParameterError, PARAMETERS,
+from .parameters import (parameter_to_json, ParameterError, PARAMETERS,
                          settings_from_parameters, validate_parameter)
 from .query_message import answer_header, read_query, warm_up_queries
 from .result_cloud import outcome_to_cdr
@@ -121,8 +121,7 @@ class GraspQualityNode(Node):
         self._max_status_grasps = int(self.get_parameter('max_status_grasps').value)
         # Queries wait here in arrival order and are worked through in steps, one step per
         # call of the guard's callback, other callbacks between them.
-        self._queries = QueryQueue(depth, evaluation_threads(
-            self.get_parameter('evaluation_threads').value))
+        self._queries = QueryQueue(depth)
         # A thread for a large query's ~/evaluate JSON; its jobs and the futures they complete.
         self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix='grasp_quality')
         self._writing: List[Tuple[concurrent.futures.Future, Future]] = []
@@ -266,7 +265,6 @@ class GraspQualityNode(Node):
         """Close the bag, then destroy the node."""
         self.stop_recording()
         self._writer.shutdown(wait=True)
-        self._queries.close()
         super().destroy_node()
 
     def _warm_up(self) -> None:

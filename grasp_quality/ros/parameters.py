@@ -11,7 +11,6 @@ every method.  ``config/grasp_quality.yaml`` documents each one.
 
 import math
 import numbers
-import os
 from typing import Any, Mapping, Optional, Tuple
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -103,9 +102,6 @@ PARAMETERS = {
         'Largest estimated work of one query (wrenches x method weight, about 0.1 us each); '
         'a costlier query is refused (code QUERY_TOO_COSTLY)', read_only=True,
         integer=(1, 2 ** 32 - 1))),
-    'evaluation_threads': (0, _descriptor(
-        'Threads a large query is evaluated on; 0 = one per core, at most 4',
-        read_only=True, integer=(0, 64))),
     'qos_depth': (10, _descriptor('Keep-last depth of every topic (reliable, volatile)',
                                   read_only=True, integer=(1, 10_000))),
     'lock_parameters': (False, _descriptor(
@@ -169,11 +165,6 @@ def settings_from_parameters(values: Mapping[str, Any]) -> EvaluationSettings:
                            max_hull_points=int(value('max_hull_points')),
                            max_work=int(value('max_query_work')),
                            max_reference_seconds=float(value('max_reference_seconds'))))
-
-
-def evaluation_threads(value: int) -> int:
-    """Return the threads an ``evaluation_threads`` value means (0: the cores, at most 4)."""
-    return int(value) if value > 0 else min(4, os.cpu_count() or 1)
 
 
 def default_settings() -> EvaluationSettings:

@@ -99,11 +99,17 @@ def answer_dtype(signed_ids: bool = False) -> np.dtype:
     return _DTYPES[bool(signed_ids)]
 
 
+def _whole(rows: np.ndarray) -> np.dtype:
+    # Rows are copied as whole bytes (a void view), not as records: a structured copy goes
+    # field by field (fancy indexing 4 ms against 0.2 ms for 10,000 rows) and leaves the
+    # padding unwritten, which must stay zero in the answer.
+    return np.dtype((np.void, rows.dtype.itemsize))
+
+
 def new_rows(count: int, signed_ids: bool = False) -> np.ndarray:
     """Return ``count`` rows with every float NaN and every integer 0 (padding zeroed)."""
     blank = _BLANK_ROWS[bool(signed_ids)]
-    whole = np.dtype((np.void, blank.dtype.itemsize))     # whole rows: see fill_results
-    return np.repeat(blank.view(whole), count).view(blank.dtype)
+    return np.repeat(blank.view(_whole(blank)), count).view(blank.dtype)
 
 
 def refusal_rows(code: int, detail: int, method: str, cone_edges: int,
@@ -141,10 +147,7 @@ def _common_frictions(friction: List[Any]) -> np.ndarray:
 
 def fill_results(rows: np.ndarray, positions: np.ndarray, results: BatchResult) -> None:
     """Write B evaluated grasps into ``rows[positions]`` (ids and centroids written before)."""
-    # Whole rows as bytes (np.take and np.put of a void view), not indexing: a structured
-    # array's fancy indexing copies field by field (4 ms against 0.2 ms for 10,000 rows), and
-    # a structured copy leaves the padding unwritten, which must stay zero in the answer.
-    whole = np.dtype((np.void, rows.dtype.itemsize))
+    whole = _whole(rows)
     selected = np.take(rows.view(whole), positions).view(rows.dtype)
     valid = results.valid
     selected['status'] = _status(valid, results.force_closure)

@@ -10,7 +10,6 @@ that could not be read is refused before any evaluation); reading message bytes 
 layer's.
 """
 
-from concurrent.futures import Executor
 from typing import Any, Optional, Tuple, Union
 
 import numpy as np
@@ -35,9 +34,6 @@ Query = Union[ContactCloud, QueryOutcome]
 STEP_WORK = 2_500_000
 #: Estimated work of grouping one contact of a cloud (1,000,000: 0.15 s).
 READ_WORK_PER_POINT = 1.5
-#: Least estimated work (about 2 ms) of grasps evaluated at once that is split over threads:
-#: below it a thread's hand-over costs more than it saves.
-PARALLEL_WORK = 20_000
 
 
 class QueryEvaluation:
@@ -56,11 +52,6 @@ class QueryEvaluation:
         The query's contacts, or its outcome (then the evaluation is complete at once).
     settings : EvaluationSettings
         What the query is evaluated with, to its end.
-    pool : concurrent.futures.Executor, optional
-        Threads that evaluate parts of a step's grasps beside the caller's (the kernels
-        release the GIL): ``threads - 1`` of them.  The outcome is the same.
-    threads : int
-        Parts a step's grasps are split into, the caller's thread included.
 
     Attributes
     ----------
@@ -71,10 +62,8 @@ class QueryEvaluation:
 
     """
 
-    def __init__(self, query: Query, settings: EvaluationSettings,
-                 pool: Optional[Executor] = None, threads: int = 1) -> None:
+    def __init__(self, query: Query, settings: EvaluationSettings) -> None:
         self.settings = settings
-        self._pool, self._threads = pool, threads if pool is not None else 1
         self.outcome: Optional[QueryOutcome] = query if isinstance(query, QueryOutcome) else None
         self._cloud = query if isinstance(query, ContactCloud) else None
         self._grasps: Optional[GroupedContacts] = None
@@ -196,19 +185,6 @@ class QueryEvaluation:
             return settings.evaluator.evaluate_one(cloud.points, cloud.normals, friction)
 
     def _evaluate(self, start: int, stop: int) -> None:
-        parts = [start, stop]
-        if self._threads > 1 and self._work[stop] - self._work[start] >= PARALLEL_WORK:
-            even = np.linspace(self._work[start], self._work[stop], self._threads + 1)[1:-1]
-            parts[1:1] = np.searchsorted(self._work, even).clip(start, stop).tolist()
-        jobs = [self._pool.submit(self._evaluate_part, a, b)
-                for a, b in zip(parts[1:-1], parts[2:])]
-        self._evaluate_part(parts[0], parts[1])
-        for job in jobs:
-            job.result()
-
-    def _evaluate_part(self, start: int, stop: int) -> None:
-        if start == stop:
-            return
         points, normals, friction = self._arrays
         if not isinstance(friction, float):
             friction = friction[start:stop]

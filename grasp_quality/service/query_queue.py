@@ -11,7 +11,6 @@ usual planner's) is evaluated in its first step.
 """
 
 from collections import deque
-from concurrent.futures import ThreadPoolExecutor
 import time
 from typing import Any, Deque, List, NamedTuple, Optional
 
@@ -56,23 +55,12 @@ class QueryQueue:
     max_waiting : int
         Jobs the queue holds at most (the one in progress included); :meth:`add` refuses
         more.
-    threads : int
-        Threads a step's grasps are evaluated on, the caller's included (see
-        :class:`~.evaluation.QueryEvaluation`); :meth:`close` ends the others.
 
     """
 
-    def __init__(self, max_waiting: int, threads: int = 1) -> None:
+    def __init__(self, max_waiting: int) -> None:
         self.max_waiting = max_waiting
         self._jobs: Deque[_Job] = deque()
-        self._threads = max(1, int(threads))
-        self._pool = (ThreadPoolExecutor(self._threads - 1, 'grasp_quality_evaluation')
-                      if self._threads > 1 else None)
-
-    def close(self) -> None:
-        """End the evaluation threads (the queue takes no more steps after this)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True)
 
     def __len__(self) -> int:
         return len(self._jobs)
@@ -86,8 +74,7 @@ class QueryQueue:
         """Queue a query, evaluated with ``settings``; False when the queue is full."""
         if len(self._jobs) >= self.max_waiting:
             return False
-        self._jobs.append(_Job(QueryEvaluation(query, settings, self._pool, self._threads),
-                               tag))
+        self._jobs.append(_Job(QueryEvaluation(query, settings), tag))
         return True
 
     def work(self) -> List[Answered]:
