@@ -4,6 +4,7 @@ import math
 import subprocess
 import sys
 
+from answer_rows import untimed_bytes
 from diagnostic_msgs.msg import DiagnosticStatus
 from grasp_quality import evaluate
 from grasp_quality.core.codes import Code, describe
@@ -382,11 +383,7 @@ def test_a_one_grasp_query_is_answered_as_its_grasp_with_id_0(kind):
         dtype=np.float64), settings), settings) for ids in (None, [0, 0, 0, 0]))
     assert one.result is not None and general.result is None
 
-    def untimed(rows):
-        rows = rows.copy()
-        rows['eval_time_us'] = 0.0
-        return rows.tobytes()
-    assert untimed(one.rows) == untimed(general.rows)
+    assert untimed_bytes(one.rows) == untimed_bytes(general.rows)
     assert cdr_to_answer(outcome_to_cdr(one))[:2] == ((7, 8), 'mug')
     # Built on demand, after the answer: the grouped contacts.
     assert one.grasps.ids.tolist() == general.grasps.ids.tolist() == [0]

@@ -2,6 +2,7 @@
 
 from dataclasses import replace
 
+from answer_rows import untimed_bytes
 from grasp_quality import evaluate_batch
 from grasp_quality.core.codes import Code
 from grasp_quality.core.random_grasps import spheroid_grasps
@@ -116,11 +117,7 @@ def test_a_query_in_small_steps_has_the_outcome_of_one_in_one_step():
     at_once = evaluate_query(cloud, SETTINGS)
     assert steps > 20
 
-    def untimed(rows):
-        rows = rows.copy()
-        rows['eval_time_us'] = 0.0
-        return rows.tobytes()
-    assert untimed(evaluation.outcome.rows) == untimed(at_once.rows)
+    assert untimed_bytes(evaluation.outcome.rows) == untimed_bytes(at_once.rows)
 
 
 @pytest.mark.parametrize('interrupt_after', [0, 1])
