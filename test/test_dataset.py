@@ -24,6 +24,7 @@ from grasp_quality import evaluate_batch, Uncertainty
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.dataset import (cluster_map, dask_client, DatasetError, label,
                                    label_table)
+from grasp_quality.dataset.cluster import WORKER_ENVIRONMENT
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -154,6 +155,9 @@ def assert_labels_equal(table: pa.Table, expected: dict, values=VALUES) -> None:
     assert table.column('error').to_pylist() == list(expected['error'])
 
 
+_STARTED_WITH_TRIM = os.getenv('MALLOC_TRIM_THRESHOLD_')
+
+
 @pytest.fixture(scope='module')
 def client():
     with dask_client(workers=2) as connected:
@@ -167,6 +171,15 @@ def dataset(tmp_path_factory):
     # Cut inside grasps (rows 201, 402 fall mid-grasp for this seed: checked below).
     contacts.write(directory, cuts=(201, 402), float32=(1,), friction=(1,))
     return contacts, directory
+
+
+def test_embedded_workers_run_one_thread_and_keep_the_adaptive_allocator(client):
+    for name, value in WORKER_ENVIRONMENT.items():
+        assert set(client.run(os.getenv, name).values()) == {value}
+    # Dask's default MALLOC_TRIM_THRESHOLD_ would slow labelling by a fifth.  (Its nanny
+    # writes the setting into this process's environment too, so compare with the start's.)
+    trim = client.run(os.getenv, 'MALLOC_TRIM_THRESHOLD_')
+    assert len(trim) == 2 and set(trim.values()) == {_STARTED_WITH_TRIM}
 
 
 def test_dataset_cuts_fall_inside_grasps(dataset):

@@ -21,6 +21,7 @@ Outcome = TypeVar('Outcome')
 #: sets the BLAS variables itself (``distributed.nanny.pre-spawn-environ``).
 WORKER_ENVIRONMENT = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
                       'MKL_NUM_THREADS': '1', 'NUMBA_NUM_THREADS': '1'}
+_TRIM_THRESHOLD = 'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_'
 
 
 def machine_cores() -> int:
@@ -71,9 +72,15 @@ def dask_client(workers: Optional[int] = None, scheduler: Optional[str] = None,
     count = machine_cores() if workers is None else int(workers)
     if count < 1:
         raise ValueError(f'workers must be at least 1, got {workers!r}')
-    with LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                      host='127.0.0.1', dashboard_address='127.0.0.1:0',
-                      env=dict(WORKER_ENVIRONMENT)) as cluster, Client(cluster) as local:
+    import dask
+    # Dask's nanny gives its workers MALLOC_TRIM_THRESHOLD_, and any such setting turns off
+    # glibc's adaptive mmap threshold: each large array is then mapped afresh and faulted in
+    # page by page.  Unset, a worker allocates as one process does: label_overhead 1.38 ->
+    # 1.1 (docs/results/engine/notes.md).  The nanny reads the setting when it is made.
+    with dask.config.set({_TRIM_THRESHOLD: None}), \
+            LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
+                         host='127.0.0.1', dashboard_address='127.0.0.1:0',
+                         env=dict(WORKER_ENVIRONMENT)) as cluster, Client(cluster) as local:
         yield local
 
 
