@@ -186,8 +186,14 @@ def _linprog_task_force(drawn, wrench):
     grasp = make_grasp(drawn.points, drawn.normals, drawn.friction, drawn.cone_edges)
     matrix = primitive_wrenches(grasp).matrix.copy()
     matrix[drawn.points.shape[1]:] *= grasp.object_radius      # unscaled torques
-    result = linprog(np.ones(matrix.shape[1]), A_eq=matrix, b_eq=-np.asarray(wrench),
-                     bounds=(0, None), method='highs')
+    # HiGHS's feasibility tolerance is absolute (1e-7): for a wrench of norm 1e-5 its optimum
+    # was 0.5 % off (and up to 100 % at 1e-7).  The optimum is positively homogeneous in the
+    # wrench, so HiGHS solves for the unit wrench and the optimum is scaled back.
+    size = float(np.linalg.norm(wrench))
+    result = linprog(np.ones(matrix.shape[1]), A_eq=matrix,
+                     b_eq=-np.asarray(wrench) / (size or 1.0), bounds=(0, None),
+                     method='highs')
+    result.fun = None if result.fun is None else result.fun * size
     return result
 
 

@@ -29,7 +29,7 @@ def epsilon(wrenches: WrenchSet) -> MethodOutcome:
     -------
     MethodOutcome
         ``value`` is epsilon (0.0 when not force closure); force closure iff epsilon
-        exceeds ``MARGIN_TOL`` times the largest wrench norm.
+        exceeds ``MARGIN_TOL`` times the wrenches' largest absolute entry.
 
     """
     if too_few_wrenches(wrenches):
