@@ -52,7 +52,7 @@ _FIELD_BYTES: Dict[Tuple[bool, bool], bytes] = {
 
 # The writer's layouts, recognised in one comparison and viewed without a copy: building
 # the dtype from the PointFields and copying by field is 43 us of a one-grasp answer's 87;
-# node_roundtrip_ratio 1.56 -> 1.46 (interleaved runs, the one check between it and 1.5).
+# node_roundtrip_ratio 1.83 -> 1.65 without -> with it (two interleaved pairs of runs): 10 %.
 _WRITTEN = {answer_fields(signed): answer_dtype(signed) for signed in (False, True)}
 
 
