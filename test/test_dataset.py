@@ -176,8 +176,9 @@ def dataset(tmp_path_factory):
 def test_embedded_workers_run_one_thread_and_keep_the_adaptive_allocator(client):
     for name, value in WORKER_ENVIRONMENT.items():
         assert set(client.run(os.getenv, name).values()) == {value}
-    # Dask's default MALLOC_TRIM_THRESHOLD_ would slow labelling by a fifth.  (Its nanny
-    # writes the setting into this process's environment too, so compare with the start's.)
+    # Dask's default MALLOC_TRIM_THRESHOLD_ would slow labelling by a fifth.  A worker
+    # inherits this process's own value (and a nanny with the default writes the default
+    # into this process's environment), so compare with the value this process started with.
     trim = client.run(os.getenv, 'MALLOC_TRIM_THRESHOLD_')
     assert len(trim) == 2 and set(trim.values()) == {_STARTED_WITH_TRIM}
 
