@@ -204,20 +204,11 @@ def test_float_comparison_rules(a, b, same):
     assert values_close(a, b, 1e-9) is same
 
 
-def test_unreadable_bag_exits_2_and_a_truncated_one_1(tmp_path, capsys):
+def test_a_missing_bag_exits_2(tmp_path, capsys):
+    # Truncated bags: test_replay_failures, on a bag of known chunks (where the committed
+    # bag's chunks end depends on how fast it was recorded).
     assert cli.main(['replay', str(tmp_path / 'missing')]) == 2
     assert 'cannot read the bag' in capsys.readouterr().err
-    broken = tmp_path / 'broken'
-    shutil.copytree(REGRESSION_BAG, broken)
-    mcap_file = broken / 'regression_bag_0.mcap'
-    data = mcap_file.read_bytes()
-    mcap_file.write_bytes(data[:len(data) // 2])
-    assert cli.main(['replay', str(broken)]) == 1      # what it holds is read and compared
-    out = capsys.readouterr().out
-    assert 'was never closed' in out and 'recover' in out
-    mcap_file.write_bytes(data[:32])
-    assert cli.main(['replay', str(broken)]) == 2
-    assert 'recover' in capsys.readouterr().err
 
 
 def test_bag_info_output(capsys):

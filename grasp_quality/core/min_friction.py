@@ -15,8 +15,12 @@ force closure at ``high`` and not at ``low``.
   (the centroid form of :mod:`.kernels`' margin LP) at that mu.  g is close to ``a - C / mu``
   (measured on the Fig. 3 grasps), so secants are taken in 1 / mu, through two trials on
   the same side of the root (g is usually kinked at the root, where the LP's optimal basis
-  changes), with regula falsi and bisection as safeguards (see :func:`_bracket`).  About 14
-  exact LPs per Fig. 3 grasp, against about 30 for bisection.  Each trial's LP starts from
+  changes), with regula falsi and bisection as safeguards (see :func:`_bracket`).  First,
+  though, each trial's optimal basis proposes the threshold itself: kept to that basis,
+  g is a smooth function of mu whose root Newton finds in a few 6 x 6 solves
+  (:func:`_basis_root`), and next to the threshold that root is the threshold; two trials a
+  quarter of the tolerance either side of it then close the bracket.  About 8 exact LPs per
+  Fig. 3 grasp (14 with the secants alone, about 30 for bisection).  Each trial's LP starts from
   the previous trial's optimal basis (:mod:`.warm_start`), and a certified optimal basis
   stands in for the rank test where it proves ``rank(W) = D``.
 * ``engine='reference'``: bisection with the scipy exact test (:func:`.exact.exact`), the
@@ -37,7 +41,8 @@ from .kernels import grasp_wrenches, workspace
 from .qr_rank import basis_proves_full_rank, fast_rank, frobenius
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .tolerances import MARGIN_TOL
-from .warm_start import warm_solve, warm_workspace
+from .warm_start import (factor_in_place, PRIMAL_SLACK, solve_basis, warm_solve,
+                         warm_workspace)
 from .wrenches import primitive_wrenches
 
 #: Friction above which the search gives up: ``min_friction`` is inf if not force closure here.
@@ -52,6 +57,9 @@ WARM_PIVOTS = 6
 GAP_GUARD = 1e-12
 #: |N t*| below which a trial is taken as flat (equilibrium only, t* = 0 over a range of mu).
 FLAT_MARGIN = 1e-12
+#: Newton steps of :func:`_basis_root`, and the relative step at which it has converged.
+ROOT_STEPS = 6
+ROOT_TOL = 1e-9
 
 
 @numba.njit(cache=True, nogil=True)
@@ -109,6 +117,90 @@ def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, edges
 
 
 @numba.njit(cache=True, nogil=True)
+def root_workspace(rows):
+    """Return :func:`_basis_root`'s arrays for D = ``rows``."""
+    return (np.empty((rows, rows)), np.empty((rows, rows)), np.empty((rows, rows)),
+            np.empty(rows), np.empty(rows), np.empty(rows), np.empty(rows, dtype=np.int64))
+
+
+@numba.njit(cache=True, nogil=True)
+def _basis_root(points, normals, origin, radius, mu, matrix, lp, target, contact_of, basis,
+                work):
+    """
+    Return the mu at which the LP kept to ``basis`` has g = 0; NaN if there is none near.
+
+    ``matrix`` and ``lp`` are the last trial's W(mu) and LP matrix, ``basis`` its optimal
+    basis.  The edges are z + mu t, so W(mu) = A + mu B, and with the basis fixed
+    z(mu) = 1' x_B(mu), x_B = (L_B + (mu - mu_t) B_B)^-1 b, is smooth in mu: Newton finds
+    where 1 - z - MARGIN_TOL = 0.  Where the basis stays optimal up to it (as it does next to
+    the threshold, on either side of the kink there) that is the threshold itself; the search
+    only proposes trials there, each decided by the exact test like any other.
+    """
+    shifted, slope, lu, values, right, change, order = work
+    rows, columns = lp.shape
+    if mu <= 0.0:
+        return np.nan
+    for k in range(rows):
+        j = basis[k]
+        if j >= columns:
+            return np.nan
+        i = contact_of[j]
+        z = normals[i]
+        # B's column: (W's column - A's column) / mu, A's being the contact's normal wrench.
+        if rows == 6:
+            dx = (points[i, 0] - origin[0]) / radius
+            dy = (points[i, 1] - origin[1]) / radius
+            dz = (points[i, 2] - origin[2]) / radius
+            normal = (z[0], z[1], z[2], dy * z[2] - dz * z[1], dz * z[0] - dx * z[2],
+                      dx * z[1] - dy * z[0])
+            for a in range(6):
+                slope[a, k] = (matrix[a, j] - normal[a]) / mu
+        else:
+            dx = (points[i, 0] - origin[0]) / radius
+            dy = (points[i, 1] - origin[1]) / radius
+            planar = (z[0], z[1], dx * z[1] - dy * z[0])
+            for a in range(3):
+                slope[a, k] = (matrix[a, j] - planar[a]) / mu
+    scale = 1.0
+    for a in range(rows):
+        scale = max(scale, abs(target[a]))
+        for k in range(rows):
+            shifted[a, k] = lp[a, basis[k]]
+    root = mu
+    for _ in range(ROOT_STEPS):
+        for a in range(rows):
+            for k in range(rows):
+                lu[a, k] = shifted[a, k] + (root - mu) * slope[a, k]
+        if not factor_in_place(lu, order):
+            return np.nan
+        solve_basis(lu, order, target, values)
+        gap = 1.0 - MARGIN_TOL
+        for k in range(rows):
+            gap -= values[k]
+        for a in range(rows):
+            total = 0.0
+            for k in range(rows):
+                total -= slope[a, k] * values[k]
+            right[a] = total
+        solve_basis(lu, order, right, change)       # d x_B / d mu
+        derivative = 0.0
+        for k in range(rows):
+            derivative -= change[k]
+        if not derivative > 0.0:                    # g grows with mu
+            return np.nan
+        step = gap / derivative
+        root -= step
+        if not root > 0.0:
+            return np.nan
+        if abs(step) <= ROOT_TOL * root:
+            for k in range(rows):
+                if not values[k] >= -PRIMAL_SLACK * scale:
+                    return np.nan                   # the basis is not feasible there
+            return root
+    return np.nan
+
+
+@numba.njit(cache=True, nogil=True)
 def search_kernel(points, normals, cone_edges, origin, radius, mu_max, relative_tol):
     """
     Search every grasp's min_friction (see the module docstring).
@@ -144,6 +236,7 @@ def search_kernel(points, normals, cone_edges, origin, radius, mu_max, relative_
                                                   np.zeros(1, dtype=np.int64))
     bare = workspace(rows, count, dimension) + (warm_workspace(rows, count),
                                                 np.zeros(1, dtype=np.int64))
+    roots = root_workspace(rows)
     value = np.full(batch, np.inf)
     status = np.zeros(batch, dtype=np.int64)
     rounds = np.zeros(batch, dtype=np.int64)
@@ -164,7 +257,7 @@ def search_kernel(points, normals, cone_edges, origin, radius, mu_max, relative_
             status[b] = failed
             continue
         value[b], status[b], steps = _bracket(p, z, cone_edges, origin, r, friction, cone,
-                                              mu_max, high_gap, relative_tol)
+                                              mu_max, high_gap, relative_tol, roots)
         rounds[b] += steps
     return value, status, rounds
 
@@ -190,17 +283,21 @@ def _side_step(mu_a, gap_a, mu_b, gap_b, high):
 
 
 @numba.njit(cache=True, nogil=True)
-def _bracket(p, z, cone_edges, origin, r, friction, cone, mu_max, high_gap, relative_tol):
+def _bracket(p, z, cone_edges, origin, r, friction, cone, mu_max, high_gap, relative_tol,
+             roots):
     """
     Narrow [0, mu_max] to the force-closure threshold; return (high, status, trials).
 
-    g is smooth on each side of the root but usually kinked at it (the LP's optimal basis
-    changes there), so a trial is the secant, in 1/mu, through the last two force-closure
-    trials, else through the last two trials below the root (a short step is doubled, to land
-    across), whichever falls inside the bracket; else regula falsi between the bracket's ends
-    (Illinois: an end kept twice has its g halved); else a bisection; and a bisection whenever
-    the bracket has not halved in three trials.  Trials with N t* ~ 0 over a range of mu
-    (equilibrium only, flat) or an infeasible LP carry no slope and take no part in secants.
+    A trial is the root of the last optimal basis (:func:`_basis_root`) plus, or when
+    ``high`` is already that close, minus a quarter of the tolerance; the root is kept while
+    the trials land on the side foreseen.  Else, g being smooth on each side of the root but
+    usually kinked at it (the LP's optimal basis changes there), the secant, in 1/mu, through
+    the last two force-closure trials, else through the last two trials below the root (a
+    short step is doubled, to land across), whichever falls inside the bracket; else regula
+    falsi between the bracket's ends (Illinois: an end kept twice has its g halved); else a
+    bisection; and a bisection whenever the bracket has not halved in three trials.  Trials
+    with N t* ~ 0 over a range of mu (equilibrium only, flat) or an infeasible LP carry no
+    slope and take no part in secants.
     """
     low, high, low_gap = 0.0, mu_max, np.nan
     above_mu, above_gap = np.nan, np.nan          # the force-closure trial before ``high``
@@ -209,10 +306,20 @@ def _bracket(p, z, cone_edges, origin, r, friction, cone, mu_max, high_gap, rela
     low_raw = np.nan
     last = 0
     step, since_halved, reference_width = 0, 0, high
+    root = np.nan
+    offset = 0.25 * relative_tol
     while high - low > relative_tol * high:
         margin = 0.5 * relative_tol * high
         trial = np.nan
-        if since_halved < 3:
+        side = 0
+        if since_halved < 3 and low < root < high:
+            # Both sides of the basis's root, a quarter of the tolerance away: the bracket
+            # closes in two trials when the root is the threshold (13.7 -> 8.0 exact LPs a
+            # Fig. 3 grasp; min_friction_grasps_per_s x1.3 in interleaved runs).
+            side = 1 if high > root * (1.0 + 2.0 * offset) else -1
+            trial = root * (1.0 + side * offset)
+        if since_halved < 3 and not (low + margin < trial < high - margin):
+            side = 0
             trial = _side_step(above_mu, above_gap, high, high_raw, high)
             if not (low + margin < trial < high - margin):
                 trial = _side_step(below_mu, below_gap, low, low_raw, high)
@@ -226,6 +333,9 @@ def _bracket(p, z, cone_edges, origin, r, friction, cone, mu_max, high_gap, rela
         step += 1
         if failed:
             return high, 1, step
+        if side != (1 if closure else -1):     # a root's trial on the side foreseen keeps it
+            root = _basis_root(p, z, origin, r, trial, cone[1], cone[2], cone[7], cone[3],
+                               cone[8][0], roots) if np.isfinite(gap) and cone[9][0] else np.nan
         if closure:
             if last == 1:
                 low_gap *= 0.5

@@ -80,6 +80,13 @@ def factor_basis(matrix, target, basis, lu, order):
             for a in range(rows):
                 lu[a, k] = 0.0
             lu[j - columns, k] = 1.0 if target[j - columns] >= 0.0 else -1.0
+    return factor_in_place(lu, order)
+
+
+@numba.njit(cache=True, nogil=True)
+def factor_in_place(lu, order):
+    """LU-factor the square matrix in ``lu`` in place (partial pivoting); False if singular."""
+    rows = lu.shape[0]
     for a in range(rows):
         order[a] = a
     for k in range(rows):
@@ -105,7 +112,7 @@ def factor_basis(matrix, target, basis, lu, order):
 
 
 @numba.njit(cache=True, nogil=True)
-def _solve_basis(lu, order, right, out):
+def solve_basis(lu, order, right, out):
     """``out = B^-1 right``."""
     rows = out.shape[0]
     for i in range(rows):
@@ -178,7 +185,7 @@ def warm_solve(matrix, target, phase_one, max_pivots, work):
     while True:
         if not factor_basis(matrix, target, basis, lu, order):
             return FAILED, np.inf, pivots
-        _solve_basis(lu, order, target, values)
+        solve_basis(lu, order, target, values)
         for k in range(rows):
             if not values[k] >= -PRIMAL_SLACK * scale:
                 return FAILED, np.inf, pivots
@@ -215,7 +222,7 @@ def warm_solve(matrix, target, phase_one, max_pivots, work):
             return FAILED, np.inf, pivots
         for a in range(rows):
             scratch[a] = matrix[a, entering]
-        _solve_basis(lu, order, scratch, column)
+        solve_basis(lu, order, scratch, column)
         leaving = -1
         ratio = np.inf
         for k in range(rows):
