@@ -19,8 +19,9 @@ force closure at ``high`` and not at ``low``.
   though, each trial's optimal basis proposes the threshold itself: kept to that basis,
   g is a smooth function of mu whose root Newton finds in a few 6 x 6 solves
   (:func:`_basis_root`), and next to the threshold that root is the threshold; two trials a
-  quarter of the tolerance either side of it then close the bracket.  About 8 exact LPs per
-  Fig. 3 grasp (14 with the secants alone, about 30 for bisection).  Each trial's LP starts from
+  quarter of the tolerance either side of it then close the bracket.  About 7 exact LPs per
+  Fig. 3 grasp (14 with the secants alone, about 30 for bisection), each trial's W(mu) built
+  as A + mu B from the grasp's two parts (:func:`_wrench_parts`).  Each trial's LP starts from
   the previous trial's optimal basis (:mod:`.warm_start`), and a certified optimal basis
   stands in for the rank test where it proves ``rank(W) = D``.
 * ``engine='reference'``: bisection with the scipy exact test (:func:`.exact.exact`), the
@@ -41,8 +42,7 @@ from .kernels import grasp_wrenches, workspace
 from .qr_rank import basis_proves_full_rank, fast_rank, frobenius
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .tolerances import MARGIN_TOL
-from .warm_start import (factor_in_place, PRIMAL_SLACK, solve_basis, warm_solve,
-                         warm_workspace)
+from .warm_start import factor_in_place, solve_basis, warm_solve, warm_workspace
 from .wrenches import primitive_wrenches
 
 #: Friction above which the search gives up: ``min_friction`` is inf if not force closure here.
@@ -63,8 +63,8 @@ ROOT_TOL = 1e-9
 
 
 @numba.njit(cache=True, nogil=True)
-def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, edges, matrix, lp,
-                contact_of, tableau, basis, x, target, warm, known):
+def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, parts, edges,
+                matrix, lp, contact_of, tableau, basis, x, target, warm, known):
     """
     Decide the exact test at common friction mu on workspaces of the right width.
 
@@ -75,14 +75,21 @@ def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, edges
     which costs N more LPs and does not change the verdict.  ``warm`` (a
     :func:`.warm_start.warm_workspace`) holds the grasp's last optimal basis where
     ``known[0]``: the trials of one search are LPs a small step of mu apart, so the LP first
-    starts from it (:func:`.warm_start.warm_solve`), then cold.
+    starts from it (:func:`.warm_start.warm_solve`), then cold.  ``parts``: (A, B, ready) of
+    :func:`_wrench_parts`; where ``ready[0]``, W = A + mu B, without building the cones.
     """
     rows, columns = matrix.shape
     if columns < rows + 1:
         return 0, False, -np.inf                 # too few wrenches to positively span
-    friction[:] = mu
-    grasp_wrenches(points, normals, friction, cone_edges, origin, radius, edges, matrix,
-                   contact_of)
+    normal, tangent, ready = parts
+    if ready[0]:
+        for a in range(rows):
+            for j in range(columns):
+                matrix[a, j] = normal[a, j] + mu * tangent[a, j]
+    else:
+        friction[:] = mu
+        grasp_wrenches(points, normals, friction, cone_edges, origin, radius, edges, matrix,
+                       contact_of)
     for a in range(rows):
         centroid = matrix[a].mean()
         target[a] = -centroid
@@ -117,6 +124,40 @@ def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, edges
 
 
 @numba.njit(cache=True, nogil=True)
+def _wrench_parts(points, normals, cone_edges, origin, radius, friction, parts, edges, matrix,
+                  contact_of):
+    """
+    Split one grasp's W(mu) into A + mu B (``parts``' A and B; ``parts[2][0]`` set).
+
+    The edges are z + mu t, and a wrench is linear in its force, so every trial's W is
+    A + mu B: A's columns are the contacts' normal wrenches, B's their edges' tangential
+    parts.  Building W so instead of from the cones: min_friction_grasps_per_s x1.1.
+    """
+    normal, tangent, ready = parts
+    friction[:] = 1.0
+    grasp_wrenches(points, normals, friction, cone_edges, origin, radius, edges, matrix,
+                   contact_of)
+    rows, columns = matrix.shape
+    for j in range(columns):
+        i = contact_of[j]
+        z = normals[i]
+        dx = (points[i, 0] - origin[0]) / radius
+        dy = (points[i, 1] - origin[1]) / radius
+        if rows == 6:
+            dz = (points[i, 2] - origin[2]) / radius
+            normal[0, j], normal[1, j], normal[2, j] = z[0], z[1], z[2]
+            normal[3, j] = dy * z[2] - dz * z[1]
+            normal[4, j] = dz * z[0] - dx * z[2]
+            normal[5, j] = dx * z[1] - dy * z[0]
+        else:
+            normal[0, j], normal[1, j] = z[0], z[1]
+            normal[2, j] = dx * z[1] - dy * z[0]
+        for a in range(rows):
+            tangent[a, j] = matrix[a, j] - normal[a, j]
+    ready[0] = 1
+
+
+@numba.njit(cache=True, nogil=True)
 def root_workspace(rows):
     """Return :func:`_basis_root`'s arrays for D = ``rows``."""
     return (np.empty((rows, rows)), np.empty((rows, rows)), np.empty((rows, rows)),
@@ -124,48 +165,28 @@ def root_workspace(rows):
 
 
 @numba.njit(cache=True, nogil=True)
-def _basis_root(points, normals, origin, radius, mu, matrix, lp, target, contact_of, basis,
-                work):
+def _basis_root(mu, lp, target, tangent, basis, low, high, work):
     """
-    Return the mu at which the LP kept to ``basis`` has g = 0; NaN if there is none near.
+    Return the mu in (low, high) at which the LP kept to ``basis`` has g = 0, else NaN.
 
-    ``matrix`` and ``lp`` are the last trial's W(mu) and LP matrix, ``basis`` its optimal
-    basis.  The edges are z + mu t, so W(mu) = A + mu B, and with the basis fixed
+    ``lp`` is the last trial's LP matrix at ``mu``, ``basis`` its optimal basis and
+    ``tangent`` the B of W(mu) = A + mu B (:func:`_wrench_parts`).  With the basis fixed
     z(mu) = 1' x_B(mu), x_B = (L_B + (mu - mu_t) B_B)^-1 b, is smooth in mu: Newton finds
     where 1 - z - MARGIN_TOL = 0.  Where the basis stays optimal up to it (as it does next to
-    the threshold, on either side of the kink there) that is the threshold itself; the search
-    only proposes trials there, each decided by the exact test like any other.
+    the threshold, on either side of the kink there) that is the threshold itself; elsewhere
+    it is a guess, often a better one than a secant's.  Either way the search only proposes
+    trials there, each decided by the exact test like any other, so the basis's feasibility
+    at the root is not checked (checking it: 7.18 against 6.92 exact LPs a grasp).
     """
     shifted, slope, lu, values, right, change, order = work
     rows, columns = lp.shape
-    if mu <= 0.0:
-        return np.nan
     for k in range(rows):
-        j = basis[k]
-        if j >= columns:
+        if basis[k] >= columns:
             return np.nan
-        i = contact_of[j]
-        z = normals[i]
-        # B's column: (W's column - A's column) / mu, A's being the contact's normal wrench.
-        if rows == 6:
-            dx = (points[i, 0] - origin[0]) / radius
-            dy = (points[i, 1] - origin[1]) / radius
-            dz = (points[i, 2] - origin[2]) / radius
-            normal = (z[0], z[1], z[2], dy * z[2] - dz * z[1], dz * z[0] - dx * z[2],
-                      dx * z[1] - dy * z[0])
-            for a in range(6):
-                slope[a, k] = (matrix[a, j] - normal[a]) / mu
-        else:
-            dx = (points[i, 0] - origin[0]) / radius
-            dy = (points[i, 1] - origin[1]) / radius
-            planar = (z[0], z[1], dx * z[1] - dy * z[0])
-            for a in range(3):
-                slope[a, k] = (matrix[a, j] - planar[a]) / mu
-    scale = 1.0
     for a in range(rows):
-        scale = max(scale, abs(target[a]))
         for k in range(rows):
             shifted[a, k] = lp[a, basis[k]]
+            slope[a, k] = tangent[a, basis[k]]
     root = mu
     for _ in range(ROOT_STEPS):
         for a in range(rows):
@@ -190,12 +211,9 @@ def _basis_root(points, normals, origin, radius, mu, matrix, lp, target, contact
             return np.nan
         step = gap / derivative
         root -= step
-        if not root > 0.0:
-            return np.nan
+        if not low < root < high:
+            return np.nan                           # of no use to the search
         if abs(step) <= ROOT_TOL * root:
-            for k in range(rows):
-                if not values[k] >= -PRIMAL_SLACK * scale:
-                    return np.nan                   # the basis is not feasible there
             return root
     return np.nan
 
@@ -236,6 +254,9 @@ def search_kernel(points, normals, cone_edges, origin, radius, mu_max, relative_
                                                   np.zeros(1, dtype=np.int64))
     bare = workspace(rows, count, dimension) + (warm_workspace(rows, count),
                                                 np.zeros(1, dtype=np.int64))
+    parts = (np.empty((rows, columns)), np.empty((rows, columns)), np.zeros(1, dtype=np.int64))
+    from_cones = (np.empty((rows, count)), np.empty((rows, count)),
+                  np.zeros(1, dtype=np.int64))
     roots = root_workspace(rows)
     value = np.full(batch, np.inf)
     status = np.zeros(batch, dtype=np.int64)
@@ -244,20 +265,22 @@ def search_kernel(points, normals, cone_edges, origin, radius, mu_max, relative_
         p, z, r = points[b], normals[b], radius[b]
         cone[-1][0] = 0
         bare[-1][0] = 0
-        failed, closure, _ = _closure_at(p, z, 0.0, cone_edges, origin, r, friction, *bare)
+        failed, closure, _ = _closure_at(p, z, 0.0, cone_edges, origin, r, friction, from_cones,
+                                         *bare)
         rounds[b] = 1
         if failed or closure:
             status[b] = failed
             value[b] = 0.0
             continue
+        _wrench_parts(p, z, cone_edges, origin, r, friction, parts, cone[0], cone[1], cone[3])
         failed, closure, high_gap = _closure_at(p, z, mu_max, cone_edges, origin, r, friction,
-                                                *cone)
+                                                parts, *cone)
         rounds[b] = 2
         if failed or not closure:
             status[b] = failed
             continue
-        value[b], status[b], steps = _bracket(p, z, cone_edges, origin, r, friction, cone,
-                                              mu_max, high_gap, relative_tol, roots)
+        value[b], status[b], steps = _bracket(p, z, cone_edges, origin, r, friction, parts,
+                                              cone, mu_max, high_gap, relative_tol, roots)
         rounds[b] += steps
     return value, status, rounds
 
@@ -283,8 +306,8 @@ def _side_step(mu_a, gap_a, mu_b, gap_b, high):
 
 
 @numba.njit(cache=True, nogil=True)
-def _bracket(p, z, cone_edges, origin, r, friction, cone, mu_max, high_gap, relative_tol,
-             roots):
+def _bracket(p, z, cone_edges, origin, r, friction, parts, cone, mu_max, high_gap,
+             relative_tol, roots):
     """
     Narrow [0, mu_max] to the force-closure threshold; return (high, status, trials).
 
@@ -306,20 +329,22 @@ def _bracket(p, z, cone_edges, origin, r, friction, cone, mu_max, high_gap, rela
     low_raw = np.nan
     last = 0
     step, since_halved, reference_width = 0, 0, high
-    root = np.nan
+    root, kept = np.nan, False
     offset = 0.25 * relative_tol
     while high - low > relative_tol * high:
         margin = 0.5 * relative_tol * high
         trial = np.nan
         side = 0
-        if since_halved < 3 and low < root < high:
+        if (since_halved < 3 or kept) and low < root < high:
             # Both sides of the basis's root, a quarter of the tolerance away: the bracket
-            # closes in two trials when the root is the threshold (13.7 -> 8.0 exact LPs a
-            # Fig. 3 grasp; min_friction_grasps_per_s x1.3 in interleaved runs).
+            # closes in two trials when the root is the threshold (13.7 -> 6.9 exact LPs a
+            # Fig. 3 grasp; min_friction_grasps_per_s x1.7 in interleaved runs).  The second
+            # trial is taken even where bisections have taken over.
             side = 1 if high > root * (1.0 + 2.0 * offset) else -1
             trial = root * (1.0 + side * offset)
-        if since_halved < 3 and not (low + margin < trial < high - margin):
-            side = 0
+            if not low < trial < high:
+                side, trial = 0, np.nan
+        if side == 0 and since_halved < 3:
             trial = _side_step(above_mu, above_gap, high, high_raw, high)
             if not (low + margin < trial < high - margin):
                 trial = _side_step(below_mu, below_gap, low, low_raw, high)
@@ -329,13 +354,12 @@ def _bracket(p, z, cone_edges, origin, r, friction, cone, mu_max, high_gap, rela
         if not (low < trial < high):
             trial = 0.5 * (low + high) if low > 0.0 else 0.1 * high
         trial = min(max(trial, low + margin), high - margin)
-        failed, closure, gap = _closure_at(p, z, trial, cone_edges, origin, r, friction, *cone)
+        failed, closure, gap = _closure_at(p, z, trial, cone_edges, origin, r, friction, parts,
+                                           *cone)
         step += 1
         if failed:
             return high, 1, step
-        if side != (1 if closure else -1):     # a root's trial on the side foreseen keeps it
-            root = _basis_root(p, z, origin, r, trial, cone[1], cone[2], cone[7], cone[3],
-                               cone[8][0], roots) if np.isfinite(gap) and cone[9][0] else np.nan
+        kept = side == (1 if closure else -1)  # a root's trial on the side foreseen keeps it
         if closure:
             if last == 1:
                 low_gap *= 0.5
@@ -352,6 +376,10 @@ def _bracket(p, z, cone_edges, origin, r, friction, cone, mu_max, high_gap, rela
             reference_width, since_halved = high - low, 0
         elif low > 0.0:
             since_halved += 1
+        if not kept and high - low > relative_tol * high and np.isfinite(gap) and cone[9][0]:
+            root = _basis_root(trial, cone[2], cone[7], parts[1], cone[8][0], low, high, roots)
+        elif not kept:
+            root = np.nan
     return high, 0, step
 
 

@@ -72,7 +72,7 @@ PARAMETERS = {
                                         integer=(0, 2 ** 63 - 1))),
     'compute_min_friction': (False, _descriptor(
         'Also compute min_friction: the least common friction at which a grasp is force '
-        'closure (about 10 LPs a grasp)')),
+        'closure (about 8 LPs a grasp)')),
     # Dynamically typed: an empty default would make it a byte array for good.
     'task_wrench': ([], ParameterDescriptor(
         description='Task wrench [fx, fy, fz, tx, ty, tz] in the object frame (torque about '

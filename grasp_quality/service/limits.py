@@ -113,8 +113,8 @@ REFERENCE_HULL_WORK = 120.0
 #: sample is one LP of the primary method and about this many exact LPs (the margin of the
 #: samples in force closure) ...
 SAMPLE_EXACT_LPS = 0.3
-#: ... min_friction about this many (8 exact LPs of its search, and its 6 x 6 Newton solves) ...
-MIN_FRICTION_LPS = 10.0
+#: ... min_friction about this many (7 exact LPs of its search, and its 6 x 6 Newton solves) ...
+MIN_FRICTION_LPS = 8.0
 #: ... and task_force one.
 TASK_FORCE_LPS = 1.0
 

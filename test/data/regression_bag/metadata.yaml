@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 715672101
+    nanoseconds: 605926172
   starting_time:
-    nanoseconds_since_epoch: 1798069970920316368
+    nanoseconds_since_epoch: 1798071277439034505
   message_count: 53
   topics_with_message_count:
     - topic_metadata:
@@ -42,9 +42,9 @@ rosbag2_bagfile_information:
   files:
     - path: regression_bag_0.mcap
       starting_time:
-        nanoseconds_since_epoch: 1798069970920316368
+        nanoseconds_since_epoch: 1798071277439034505
       duration:
-        nanoseconds: 715672101
+        nanoseconds: 605926172
       message_count: 53
   custom_data: ~
   ros_distro: jazzy
