@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike
 from . import batched
 from .contacts import make_grasp, validate_group, validate_shared_arguments
 from .exact import exact
-from .kernels import grasp_wrenches, workspace
+from .kernels import grasp_wrenches, moments_about, workspace
 from .qr_rank import basis_proves_full_rank, fast_rank, frobenius
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
 from .tolerances import MARGIN_TOL
@@ -63,10 +63,9 @@ ROOT_TOL = 1e-9
 
 
 @numba.njit(cache=True, nogil=True)
-def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, parts, edges,
-                matrix, lp, contact_of, tableau, basis, x, target, warm, known):
+def _closure_at(edges, matrix, lp, contact_of, tableau, basis, x, target, warm, known):
     """
-    Decide the exact test at common friction mu on workspaces of the right width.
+    Decide the exact test on a :func:`.kernels.workspace` whose ``matrix`` holds W(mu).
 
     Returns (status, closure, g): status 0, or 1 when the LP hit the iteration cap; g is
     ``N t* - MARGIN_TOL`` (-inf when no null vector sums to one).  Within the marginal band
@@ -75,21 +74,11 @@ def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, parts
     which costs N more LPs and does not change the verdict.  ``warm`` (a
     :func:`.warm_start.warm_workspace`) holds the grasp's last optimal basis where
     ``known[0]``: the trials of one search are LPs a small step of mu apart, so the LP first
-    starts from it (:func:`.warm_start.warm_solve`), then cold.  ``parts``: (A, B, ready) of
-    :func:`_wrench_parts`; where ``ready[0]``, W = A + mu B, without building the cones.
+    starts from it (:func:`.warm_start.warm_solve`), then cold.
     """
     rows, columns = matrix.shape
     if columns < rows + 1:
         return 0, False, -np.inf                 # too few wrenches to positively span
-    normal, tangent, ready = parts
-    if ready[0]:
-        for a in range(rows):
-            for j in range(columns):
-                matrix[a, j] = normal[a, j] + mu * tangent[a, j]
-    else:
-        friction[:] = mu
-        grasp_wrenches(points, normals, friction, cone_edges, origin, radius, edges, matrix,
-                       contact_of)
     for a in range(rows):
         centroid = matrix[a].mean()
         target[a] = -centroid
@@ -124,37 +113,32 @@ def _closure_at(points, normals, mu, cone_edges, origin, radius, friction, parts
 
 
 @numba.njit(cache=True, nogil=True)
-def _wrench_parts(points, normals, cone_edges, origin, radius, friction, parts, edges, matrix,
-                  contact_of):
+def _wrench_parts(points, normals, cone_edges, origin, radius, friction, normal, tangent,
+                  edges, matrix, contact_of):
     """
-    Split one grasp's W(mu) into A + mu B (``parts``' A and B; ``parts[2][0]`` set).
+    Split one grasp's W(mu) into ``normal`` + mu ``tangent`` (A and B, each (D, N)).
 
     The edges are z + mu t, and a wrench is linear in its force, so every trial's W is
     A + mu B: A's columns are the contacts' normal wrenches, B's their edges' tangential
     parts.  Building W so instead of from the cones: min_friction_grasps_per_s x1.1.
     """
-    normal, tangent, ready = parts
     friction[:] = 1.0
     grasp_wrenches(points, normals, friction, cone_edges, origin, radius, edges, matrix,
                    contact_of)
-    rows, columns = matrix.shape
-    for j in range(columns):
-        i = contact_of[j]
-        z = normals[i]
-        dx = (points[i, 0] - origin[0]) / radius
-        dy = (points[i, 1] - origin[1]) / radius
-        if rows == 6:
-            dz = (points[i, 2] - origin[2]) / radius
-            normal[0, j], normal[1, j], normal[2, j] = z[0], z[1], z[2]
-            normal[3, j] = dy * z[2] - dz * z[1]
-            normal[4, j] = dz * z[0] - dx * z[2]
-            normal[5, j] = dx * z[1] - dy * z[0]
-        else:
-            normal[0, j], normal[1, j] = z[0], z[1]
-            normal[2, j] = dx * z[1] - dy * z[0]
-        for a in range(rows):
+    for j in range(edges.shape[0]):
+        edges[j] = normals[contact_of[j]]
+    moments_about(points, edges, contact_of, origin, radius, normal, -1)
+    for a in range(matrix.shape[0]):
+        for j in range(matrix.shape[1]):
             tangent[a, j] = matrix[a, j] - normal[a, j]
-    ready[0] = 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _friction_wrenches(mu, normal, tangent, matrix):
+    """Fill ``matrix`` with W(mu) = A + mu B (:func:`_wrench_parts`)."""
+    for a in range(matrix.shape[0]):
+        for j in range(matrix.shape[1]):
+            matrix[a, j] = normal[a, j] + mu * tangent[a, j]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -254,9 +238,7 @@ def search_kernel(points, normals, cone_edges, origin, radius, mu_max, relative_
                                                   np.zeros(1, dtype=np.int64))
     bare = workspace(rows, count, dimension) + (warm_workspace(rows, count),
                                                 np.zeros(1, dtype=np.int64))
-    parts = (np.empty((rows, columns)), np.empty((rows, columns)), np.zeros(1, dtype=np.int64))
-    from_cones = (np.empty((rows, count)), np.empty((rows, count)),
-                  np.zeros(1, dtype=np.int64))
+    normal, tangent = np.empty((rows, columns)), np.empty((rows, columns))
     roots = root_workspace(rows)
     value = np.full(batch, np.inf)
     status = np.zeros(batch, dtype=np.int64)
@@ -265,22 +247,24 @@ def search_kernel(points, normals, cone_edges, origin, radius, mu_max, relative_
         p, z, r = points[b], normals[b], radius[b]
         cone[-1][0] = 0
         bare[-1][0] = 0
-        failed, closure, _ = _closure_at(p, z, 0.0, cone_edges, origin, r, friction, from_cones,
-                                         *bare)
+        friction[:] = 0.0
+        grasp_wrenches(p, z, friction, cone_edges, origin, r, bare[0], bare[1], bare[3])
+        failed, closure, _ = _closure_at(*bare)
         rounds[b] = 1
         if failed or closure:
             status[b] = failed
             value[b] = 0.0
             continue
-        _wrench_parts(p, z, cone_edges, origin, r, friction, parts, cone[0], cone[1], cone[3])
-        failed, closure, high_gap = _closure_at(p, z, mu_max, cone_edges, origin, r, friction,
-                                                parts, *cone)
+        _wrench_parts(p, z, cone_edges, origin, r, friction, normal, tangent, cone[0], cone[1],
+                      cone[3])
+        _friction_wrenches(mu_max, normal, tangent, cone[1])
+        failed, closure, high_gap = _closure_at(*cone)
         rounds[b] = 2
         if failed or not closure:
             status[b] = failed
             continue
-        value[b], status[b], steps = _bracket(p, z, cone_edges, origin, r, friction, parts,
-                                              cone, mu_max, high_gap, relative_tol, roots)
+        value[b], status[b], steps = _bracket(normal, tangent, cone, mu_max, high_gap,
+                                              relative_tol, roots)
         rounds[b] += steps
     return value, status, rounds
 
@@ -306,8 +290,7 @@ def _side_step(mu_a, gap_a, mu_b, gap_b, high):
 
 
 @numba.njit(cache=True, nogil=True)
-def _bracket(p, z, cone_edges, origin, r, friction, parts, cone, mu_max, high_gap,
-             relative_tol, roots):
+def _bracket(normal, tangent, cone, mu_max, high_gap, relative_tol, roots):
     """
     Narrow [0, mu_max] to the force-closure threshold; return (high, status, trials).
 
@@ -322,6 +305,7 @@ def _bracket(p, z, cone_edges, origin, r, friction, parts, cone, mu_max, high_ga
     with N t* ~ 0 over a range of mu (equilibrium only, flat) or an infeasible LP carry no
     slope and take no part in secants.
     """
+    _, matrix, lp, _, _, _, _, target, warm, known = cone
     low, high, low_gap = 0.0, mu_max, np.nan
     above_mu, above_gap = np.nan, np.nan          # the force-closure trial before ``high``
     high_raw = high_gap
@@ -354,8 +338,8 @@ def _bracket(p, z, cone_edges, origin, r, friction, parts, cone, mu_max, high_ga
         if not (low < trial < high):
             trial = 0.5 * (low + high) if low > 0.0 else 0.1 * high
         trial = min(max(trial, low + margin), high - margin)
-        failed, closure, gap = _closure_at(p, z, trial, cone_edges, origin, r, friction, parts,
-                                           *cone)
+        _friction_wrenches(trial, normal, tangent, matrix)
+        failed, closure, gap = _closure_at(*cone)
         step += 1
         if failed:
             return high, 1, step
@@ -376,8 +360,8 @@ def _bracket(p, z, cone_edges, origin, r, friction, parts, cone, mu_max, high_ga
             reference_width, since_halved = high - low, 0
         elif low > 0.0:
             since_halved += 1
-        if not kept and high - low > relative_tol * high and np.isfinite(gap) and cone[9][0]:
-            root = _basis_root(trial, cone[2], cone[7], parts[1], cone[8][0], low, high, roots)
+        if not kept and high - low > relative_tol * high and np.isfinite(gap) and known[0]:
+            root = _basis_root(trial, lp, target, tangent, warm[0], low, high, roots)
         elif not kept:
             root = np.nan
     return high, 0, step
