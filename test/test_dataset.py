@@ -334,9 +334,10 @@ def scheduler(tmp_path):
         assert address.startswith('tcp://127.0.0.1:')
         yield address
     finally:
+        # The worker first, alone: one that loses its scheduler while stopping retries the
+        # connection for about 8 s before it exits.
         for process in reversed(started):
             process.terminate()
-        for process in reversed(started):
             try:
                 process.communicate(timeout=30)
             except subprocess.TimeoutExpired:

@@ -23,7 +23,7 @@ __all__ = ['PROG', 'COMMANDS', 'build_parser', 'main']
 PROG = 'grasp-quality'
 
 #: The command modules of this package, in ``--help`` order (the registration point).
-COMMANDS = ('evaluate', 'send', 'node', 'demo', 'bench', 'replay', 'bag', 'label')
+COMMANDS = ('evaluate', 'send', 'node', 'compile', 'demo', 'bench', 'replay', 'bag', 'label')
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -14,8 +14,9 @@ or SIGTERM. Everything after --ros-args goes to ROS, e.g.
   grasp-quality node --ros-args --params-file config/grasp_quality.yaml
   grasp-quality node --ros-args -r __ns:=/left_hand
 
-Topics: ~/contacts (PointCloud2 in), ~/result (DiagnosticArray out), ~/markers,
-/diagnostics; service ~/evaluate (std_srvs/Trigger). Discovery follows ROS_DOMAIN_ID and
+Topics: ~/contacts (PointCloud2 in), ~/result (PointCloud2 out, one point per grasp),
+~/statuses (DiagnosticArray text, while subscribed), ~/markers, ~/parameters, /diagnostics;
+service ~/evaluate (std_srvs/Trigger). Discovery follows ROS_DOMAIN_ID and
 ROS_AUTOMATIC_DISCOVERY_RANGE (set it to LOCALHOST to stay on this machine).
 """
 

@@ -48,14 +48,15 @@ from .health import health_status
 from .markers import outcome_to_markers
 from .parameters import (parameter_to_json, ParameterError, PARAMETERS,
                          settings_from_parameters, validate_parameter)
-from .query_message import answer_header, read_query, warm_up_queries
+from .query_message import answer_header, read_query
 from .result_cloud import outcome_to_cdr
 from .statuses import outcome_to_statuses
+from .warm_up import warm_up
 from ..bag import BackgroundRecorder, BagError, BagWriter
 from ..core.codes import Code
 from ..files.report import to_json
 from ..service.counters import Statistics
-from ..service.evaluation import evaluate_query, STEP_WORK
+from ..service.evaluation import STEP_WORK
 from ..service.outcome import QueryOutcome
 from ..service.query_queue import Answered, QueryQueue
 
@@ -269,15 +270,13 @@ class GraspQualityNode(Node):
 
     def _warm_up(self) -> None:
         """
-        Evaluate a grasp alone and in a batch before the topics exist.
+        Evaluate a grasp alone and in a batch before the topics exist (:mod:`.warm_up`).
 
-        numba compiles the kernels on their first call (15-20 s after installing, 0.2 s from
-        its cache later): the first query's sender would otherwise find the node and time out.
+        numba compiles the kernels on their first call (15-20 s unless ``grasp-quality
+        compile`` ran, 0.2 s from its cache): the first sender would otherwise time out.
         """
         start = time.monotonic()
-        # Through the query path itself, so that every kernel meets the arrays queries give.
-        for query in warm_up_queries():
-            outcome_to_cdr(evaluate_query(read_query(query, self._settings), self._settings))
+        warm_up(self._settings)
         elapsed = time.monotonic() - start
         if elapsed > 1.0:
             self.get_logger().info(f'compiled the evaluation kernels in {elapsed:.1f} s '

@@ -9,18 +9,15 @@ sender can match (the query's own when it can be read, else the time and no fram
 """
 
 import time
-from typing import Callable, List, Tuple
-
-import numpy as np
+from typing import Callable, Tuple
 
 from .cdr import read_header
-from .contact_cloud import cdr_to_contacts, CloudFormatError, contacts_to_cdr, grasps_to_cdr
-from ..core.fig2 import FIG2_OUTWARD, FIG2_POINTS
+from .contact_cloud import cdr_to_contacts, CloudFormatError
 from ..service.evaluation import Query
 from ..service.outcome import QueryOutcome
 from ..service.settings import EvaluationSettings
 
-__all__ = ['answer_header', 'read_query', 'warm_up_queries']
+__all__ = ['answer_header', 'read_query']
 
 
 def answer_header(data: bytes, clock_ns: Callable[[], int]) -> Tuple[Tuple[int, int], str]:
@@ -75,14 +72,3 @@ def read_query(data: bytes, settings: EvaluationSettings,
     except CloudFormatError as error:
         stamp, frame_id = answer_header(data, clock_ns)
         return QueryOutcome.refused(stamp, frame_id, settings, error.code, error.detail)
-
-
-def warm_up_queries() -> List[bytes]:
-    """Return queries that reach every compiled kernel: one grasp, a batch, an invalid grasp."""
-    invalid = FIG2_OUTWARD.copy()
-    invalid[1] = 0.0
-    batch = grasps_to_cdr(np.stack([FIG2_POINTS] * 2), np.stack([FIG2_OUTWARD, invalid]),
-                          friction=0.5)
-    return [contacts_to_cdr(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
-            contacts_to_cdr(FIG2_POINTS, invalid, dtype=np.float64),
-            batch]
