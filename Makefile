@@ -45,7 +45,9 @@ $(VENV_PYTHON):
 	  exit 1; }
 	@[ "$$(uname -m)" = x86_64 ] || \
 	  echo "warning: ROS 2 Jazzy wheels are built for x86_64, this machine is $$(uname -m)" >&2
-	"$(PYTHON)" -m venv $(VENV)
+	"$(PYTHON)" -m venv $(VENV) || { rm -rf $(VENV); \
+	  echo 'error: $(PYTHON) -m venv failed; on Debian or Ubuntu install its venv package' \
+	    '(apt install python3.X-venv for your Python 3.X) and run make again' >&2; exit 1; }
 
 # pip >= 25.3 always builds the editable install as a wheel (PEP 660): its console scripts go
 # to .venv/bin. An old pip would run `setup.py develop`, which honours setup.cfg's script_dir

@@ -9,7 +9,7 @@ grasp_quality:
     # Edges of each linearised friction cone (3-256); 12-20 is the paper's advice.
     cone_edges: 12
     # Primary method: p3 (Alg. 1, Q_P3), p4 (Alg. 2, Q_P4), exact (LP margin t*),
-    # ray_shooting (Liu's z*) or epsilon (Ferrari-Canny; about 20x the cost of p3).
+    # ray_shooting (Liu's z*) or epsilon (Ferrari-Canny; about 30x the cost of p3).
     method: p3
     # Also compute epsilon beside the primary method (the facet of the 6-D wrench hull
     # nearest the origin, searched from an inner simplex; qhull only where the search
@@ -21,11 +21,11 @@ grasp_quality:
     torque_origin: [0.0, 0.0, 0.0]
     # Torque scale r [m]; 0 = the largest contact distance from torque_origin.
     object_radius: 0.0
-    # --- Planner measures (off by default), in each result status when computed: keys
-    # p_force_closure, p_force_closure_low, p_force_closure_high, expected_margin,
-    # min_friction, task_force.  They count in max_query_work: robustness costs
-    # uncertainty_samples x (one LP of the method + 0.3 exact LP) a grasp, min_friction
-    # about 13 exact LPs, task_force one.
+    # --- Planner measures (off by default), fields of each answer row (NaN when not
+    # computed): p_force_closure, p_force_closure_low, p_force_closure_high,
+    # expected_margin, min_friction, task_force.  They count in max_query_work: robustness
+    # costs uncertainty_samples x (one LP of the method + 0.3 exact LP) a grasp,
+    # min_friction about 8 exact LPs, task_force one.
     # Perturbed samples per grasp of p_force_closure (fraction of samples in force closure,
     # with its Wilson 95 % interval) and expected_margin; 0 = off.
     uncertainty_samples: 0

@@ -237,5 +237,5 @@ def test_the_documentation_lists_every_field_and_every_code():
                 and k.isupper()}[datatype]
         assert f'| `{name}` | {offset} | {kind} |' in text, name
     for code in Code:
-        template = TEXTS[code][0]
+        template = TEXTS[code][0].replace('|', '\\|')     # a table cell escapes its pipes
         assert f'| {int(code)} | `{code.name}` | {template} |' in text, code

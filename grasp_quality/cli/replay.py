@@ -33,7 +33,8 @@ an empty value). Prints queries, grasps, matches and each mismatch (query index,
 field, recorded value, value now). With --publish the recorded queries are instead played
 into a running node, at the recorded pace or RATE times faster, and its answers compared;
 that node evaluates with its own parameters (the report notes when they differ from those
-recorded), so start it with the recorded ones.
+recorded), so start it with the recorded ones, and in the same ROS_DOMAIN_ID and
+ROS_AUTOMATIC_DISCOVERY_RANGE as this command (both follow the environment).
 
 Whatever cannot be compared is a mismatch too, naming the query (index and stamp), the
 grasp and what was wrong: a recorded message that cannot be read, a value the result
@@ -134,9 +135,6 @@ def run(args: argparse.Namespace) -> int:
             print(report.to_text(), flush=True)
         return report.status
     bag = args.bag[0]
-    if args.publish:
-        from ..ros.environment import keep_discovery_local
-        keep_discovery_local()
     from ..replay import (NodeNotAnsweringError, replay_bag, replay_bag_publish,
                           UnreadableBagError)
     try:

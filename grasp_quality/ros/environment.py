@@ -1,8 +1,10 @@
 """
 Keep ROS 2 discovery on this machine, in a domain of its own.
 
-Every command that starts or talks to a node calls :func:`keep_discovery_local` first;
-values the caller already set are kept.
+The commands that start nodes of their own and talk only to them (``demo``, ``bag
+record-examples``, the node benchmarks) call :func:`keep_discovery_local` first; values the
+caller already set are kept.  ``node``, ``send`` and ``replay --publish`` follow the
+environment, as any ROS 2 program does.
 """
 
 import os

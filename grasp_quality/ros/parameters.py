@@ -49,7 +49,7 @@ PARAMETERS = {
                                    integer=(3, 256))),
     'method': ('p3', _descriptor(f"Primary method: {' | '.join(METHODS)}")),
     'compute_epsilon': (False, _descriptor(
-        'Also compute Ferrari-Canny epsilon (about 20x the cost of p3)')),
+        'Also compute Ferrari-Canny epsilon (about 30x the cost of p3)')),
     'normal_direction': ('outward', _descriptor(
         'Whether the cloud normals point out of the object (default) or into it')),
     'torque_origin': ([0.0, 0.0, 0.0], _descriptor(
