@@ -172,7 +172,7 @@ def read_bag(directory: Any, topics: Optional[Iterable[str]] = None) -> Iterator
     Raises
     ------
     BagNotClosedError
-        If a file was never closed (run :func:`recover` first).
+        If a file was never closed (run :func:`.recovery.recover` first).
     FileNotFoundError
         If the directory does not exist.
 
@@ -248,8 +248,8 @@ def bag_info(directory: Any) -> BagInfo:
     Summarise a bag: files, topics, types, message counts, time span, size.
 
     Closed files are described from their MCAP summaries; a file that was never closed is
-    scanned for its complete messages and reported ``closed=False`` (what :func:`recover`
-    would keep).
+    scanned for its complete messages and reported ``closed=False`` (what
+    :func:`.recovery.recover` would keep).
 
     Parameters
     ----------
@@ -259,7 +259,8 @@ def bag_info(directory: Any) -> BagInfo:
     Returns
     -------
     BagInfo
-        The summary; ``closed`` is False if a file or metadata.yaml needs :func:`recover`.
+        The summary; ``closed`` is False if a file or metadata.yaml needs
+        :func:`.recovery.recover`.
 
     """
     directory = os.path.abspath(os.fspath(directory))

@@ -361,8 +361,8 @@ class BagWriter:
         Close the bag: summary and indexes, ``rosbag2`` metadata record, metadata.yaml.
 
         Idempotent.  After a failed write (disk full, ...) the file is only released, not
-        finished, and :class:`BagError` is raised: :func:`recover` then keeps its complete
-        chunks and writes metadata.yaml.
+        finished, and :class:`BagError` is raised: :func:`.recovery.recover` then keeps its
+        complete chunks and writes metadata.yaml.
 
         Raises
         ------

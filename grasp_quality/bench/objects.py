@@ -427,23 +427,6 @@ class SurfaceOfRevolution(Surface):
         dr = np.where(arc, -offset / root, self._slope[index])
         return r, dr
 
-    def radius_at(self, z: ArrayLike) -> np.ndarray:
-        """
-        Return the profile radius r at object-frame heights z.
-
-        Parameters
-        ----------
-        z : (...,) array_like
-            Heights in the object frame (centroid at 0).
-
-        Returns
-        -------
-        (...,) ndarray
-            Radius of the lateral surface (clamped to the caps' heights).
-
-        """
-        return self._profile(np.asarray(z, dtype=np.float64) + self.centroid_height)[0]
-
     def _terms(self, p: np.ndarray):
         rho = np.hypot(p[..., 0], p[..., 1])
         r, dr = self._profile(p[..., 2] + self.centroid_height)

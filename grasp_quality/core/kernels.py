@@ -49,7 +49,8 @@ def cone_edges_into(normals, friction, cone_edges, cosines, sines, edges, contac
     Fill one grasp's cone edges (N, d) and their contacts (N,), as wrenches.py.
 
     ``cosines`` and ``sines`` are :func:`cone_table`'s, computed once for every grasp of a
-    slice: the sines and cosines were a quarter of a p3 grasp's time (``p3_grasps_per_s``).
+    slice: per grasp, the sines and cosines would be a quarter of a p3 grasp's time
+    (``p3_grasps_per_s``).
     """
     count, dimension = normals.shape
     column = 0

@@ -196,7 +196,7 @@ def stack_measures(batch: BatchResult, results: Sequence[GraspResult]) -> BatchR
 
     """
     # One C-level comparison per result when nothing was measured: stack() is on the path of
-    # a batch of one, 3.6 -> 1.0 us.
+    # a batch of one, where this takes 1.0 us instead of 3.6 (17 % of single_p3_median_us).
     if all(_NOTHING_MEASURED <= result.__dict__.items() for result in results):
         return batch
     columns = {}

@@ -85,7 +85,7 @@ def _closure_at(edges, matrix, lp, contact_of, tableau, basis, x, target, warm, 
         for j in range(columns):
             lp[a, j] = matrix[a, j] - centroid
     if known[0]:
-        # min_friction_grasps_per_s 13,500 -> 20,000 (p3_grasps_per_s / 22 -> / 14)
+        # Buys min_friction_grasps_per_s x1.5 (p3_grasps_per_s / 14 instead of / 22).
         status, objective, _ = warm_solve(lp, target, False, WARM_PIVOTS, warm)
         if status == OPTIMAL:
             gap = (1.0 - objective) - MARGIN_TOL
@@ -321,9 +321,9 @@ def _bracket(normal, tangent, cone, mu_max, high_gap, relative_tol, roots):
         side = 0
         if (since_halved < 3 or kept) and low < root < high:
             # Both sides of the basis's root, a quarter of the tolerance away: the bracket
-            # closes in two trials when the root is the threshold (13.7 -> 6.9 exact LPs a
-            # Fig. 3 grasp; min_friction_grasps_per_s x1.7 in interleaved runs).  The second
-            # trial is taken even where bisections have taken over.
+            # closes in two trials when the root is the threshold (6.9 exact LPs a Fig. 3
+            # grasp instead of 13.7: min_friction_grasps_per_s x1.7).  The second trial is
+            # taken even where bisections have taken over.
             side = 1 if high > root * (1.0 + 2.0 * offset) else -1
             trial = root * (1.0 + side * offset)
             if not low < trial < high:

@@ -214,9 +214,9 @@ def basis_proves_full_rank(matrix, basis, scale):
     threshold ``RANK_TOL * max(1, scale)`` (``scale`` at least ``||M||_F``) by the factor
     ``RANK_CERTAINTY`` of :func:`certain_rank` and ten more for the rounding of B^-1 (its
     relative error is below 1e-9 at the condition numbers accepted), so the SVD counts D.
-    The rank (a QR and an SVD) is then not computed: Prop. 5's completion 1.9 -> 0.8 us a
-    feasible grasp (p3_grasps_per_s x1.12), and robust_p3_grasps_per_s 1,911-2,091 ->
-    2,333-2,514 (its exact test's rank).
+    The rank (a QR and an SVD) is then not computed, which buys 12 % of p3_grasps_per_s
+    (Prop. 5's completion takes 0.8 us a feasible grasp instead of 1.9) and about 20 % of
+    robust_p3_grasps_per_s (its exact test's rank).
     """
     rows, columns = matrix.shape
     for i in range(rows):

@@ -23,7 +23,7 @@ the ratio test broken by the smallest basic index), which cannot cycle.  An iter
 cap turns a pathological LP into status ``ITERATION_LIMIT``; the batched engine then
 hands that grasp to the reference scipy path.
 
-The tableau's layout is for speed (p3_grasps_per_s; LP (11) 2.0 -> 1.4 us):
+The tableau's layout is for speed (p3_grasps_per_s: LP (11) takes 1.4 us instead of 2.0):
 
 * the artificial columns are not stored.  They never enter (pricing stops at column N), the
   pivots out of phase 1 and phase 2's reduced costs read real columns only, and each entry

@@ -41,9 +41,8 @@ per-contact friction, as float64.  So a grasp's samples depend on the seed and t
 alone, never on its position in a batch or on the other grasps: :func:`grasp_quality.evaluate`
 of a grasp and :func:`grasp_quality.evaluate_batch` of any batch containing it draw the same
 samples (a grasp repeated in a batch draws the same samples twice), on either engine, on every
-run and with any numpy version.  They are computed inside the compiled loops: a numpy
-Generator per grasp cost 0.8 us a sample (``robust_p3_grasps_per_s`` 1,480 against 1,940 in
-one session).
+run and with any numpy version.  They are computed inside the compiled loops, which buys
+about 30 % of ``robust_p3_grasps_per_s`` over a numpy Generator per grasp (0.8 us a sample).
 """
 
 from dataclasses import dataclass

@@ -75,8 +75,8 @@ def dask_client(workers: Optional[int] = None, scheduler: Optional[str] = None,
     import dask
     # Dask's nanny gives its workers MALLOC_TRIM_THRESHOLD_, and any such setting turns off
     # glibc's adaptive mmap threshold: each large array is then mapped afresh and faulted in
-    # page by page.  Unset, a worker allocates as one process does: label_overhead 1.38 ->
-    # 1.05 and 0.98 (docs/results/engine/notes.md).  The nanny reads the setting when it is
+    # page by page.  Unset, a worker allocates as one process does: label_overhead 1.05 and
+    # 0.98 instead of 1.38 (docs/results/engine/notes.md).  The nanny reads the setting when it is
     # made; a value in this process's own environment is still inherited, as set.
     with dask.config.set({_TRIM_THRESHOLD: None}), \
             LocalCluster(n_workers=count, threads_per_worker=1, processes=True,

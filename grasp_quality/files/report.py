@@ -42,15 +42,10 @@ from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 from ..core.results import GraspResult, MEASURE_FIELDS, METHODS, VALUE_FIELDS
 
-__all__ = ['RESULT_KEYS', 'json_number', 'result_to_dict', 'results_document', 'to_json',
+__all__ = ['json_number', 'result_to_dict', 'results_document', 'to_json',
            'format_table', 'format_summary']
 
 GraspId = Union[int, str]
-
-#: Keys of each entry of ``results``, in order.
-RESULT_KEYS: Tuple[str, ...] = ('id', 'status', 'code', 'detail', 'error', 'force_closure',
-                                'quality', 'verdicts', 'q_p3', 'q_p4', 'margin', 'z_star',
-                                'epsilon', 'marginal')
 
 #: Value fields that are null (not merely infinite) when their method says not FC.
 _NULL_WHEN_NOT_FC = ('p3', 'p4')
@@ -101,8 +96,9 @@ def result_to_dict(grasp_id: GraspId, result: GraspResult) -> Dict[str, Any]:
     Returns
     -------
     dict
-        Keys :data:`RESULT_KEYS`, in that order, then the planner measures computed
-        (:data:`~grasp_quality.core.results.MEASURE_FIELDS`); JSON-serialisable with
+        Keys ``id, status, code, detail, error, force_closure, quality, verdicts, q_p3,
+        q_p4, margin, z_star, epsilon, marginal``, in that order, then the planner measures
+        computed (:data:`~grasp_quality.core.results.MEASURE_FIELDS`); JSON-serialisable with
         ``allow_nan=False`` (non-finite values are None, see the module docstring).
 
     """

@@ -7,7 +7,7 @@ holds, per node namespace ``<ns>`` (``/grasp_quality`` by default):
 * ``<ns>/contacts``: each query, the exact bytes received;
 * ``<ns>/result``: each result published, in publishing order;
 * ``<ns>/parameters``: the node's full evaluation settings (JSON, ``"settings"`` key: see
-  :meth:`grasp_quality.ros.query.EvaluationSettings.to_record`), at start-up and after every
+  :meth:`grasp_quality.service.settings.EvaluationSettings.to_record`), at start-up and after every
   parameter change.
 
 A namespace is the node's when the bag has a ``<ns>/contacts`` topic of type PointCloud2,

@@ -1,5 +1,5 @@
 """
-The ROS 2 half: messages and their bytes, query evaluation, the node and the client.
+The ROS 2 endpoints: messages and their bytes, the node and the client.
 
 ``from grasp_quality.ros import GraspQualityClient`` imports the client (and rclpy) when
 first asked for, so that importing a module of this package alone, such as

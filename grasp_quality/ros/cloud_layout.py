@@ -2,7 +2,8 @@
 The field layout of a contact cloud: the ``PointField`` names and datatypes it may carry.
 
 A contact cloud is a ``sensor_msgs/msg/PointCloud2`` with the :data:`REQUIRED_FIELDS` (the
-contact point and its normal) and, optionally, the :data:`OPTIONAL_FIELDS`; the reader
+contact point and its normal) and, optionally, ``grasp_id`` (an integer type) and
+``friction`` (FLOAT32 or FLOAT64); the reader
 (:mod:`grasp_quality.ros.contact_cloud`) and the writer
 (:mod:`grasp_quality.ros.cloud_writer`) share these tables.
 """
@@ -12,23 +13,14 @@ from typing import Mapping, Tuple
 import numpy as np
 from sensor_msgs.msg import PointField
 
-__all__ = ['DEFAULT_MAX_POINTS', 'REQUIRED_FIELDS', 'OPTIONAL_FIELDS', 'DATATYPE_NAMES',
-           'DATATYPE_CODES', 'DATATYPE_SIZES', 'FLOAT_TYPES', 'INT_TYPES', 'SIGNED_TYPES']
+__all__ = ['DEFAULT_MAX_POINTS', 'REQUIRED_FIELDS', 'DATATYPE_CODES', 'DATATYPE_SIZES',
+           'FLOAT_TYPES', 'INT_TYPES', 'SIGNED_TYPES']
 
 #: Default cap on ``height * width`` (the node's ``max_points_per_message``).
 DEFAULT_MAX_POINTS = 1_000_000
 
 #: Fields every contact cloud must carry, FLOAT32 or FLOAT64, count 1.
 REQUIRED_FIELDS: Tuple[str, ...] = ('x', 'y', 'z', 'normal_x', 'normal_y', 'normal_z')
-
-#: Optional fields: ``grasp_id`` (an integer type) and ``friction`` (FLOAT32 or FLOAT64).
-OPTIONAL_FIELDS: Tuple[str, ...] = ('grasp_id', 'friction')
-
-#: Each PointField datatype's name, for messages.
-DATATYPE_NAMES: Mapping[int, str] = {
-    PointField.INT8: 'INT8', PointField.UINT8: 'UINT8', PointField.INT16: 'INT16',
-    PointField.UINT16: 'UINT16', PointField.INT32: 'INT32', PointField.UINT32: 'UINT32',
-    PointField.FLOAT32: 'FLOAT32', PointField.FLOAT64: 'FLOAT64'}
 
 #: numpy type codes without byte order; the order is added from ``is_bigendian``.
 DATATYPE_CODES: Mapping[int, str] = {

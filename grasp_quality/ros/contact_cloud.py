@@ -15,13 +15,13 @@ import numpy as np
 
 from .cdr import CdrError, read_point_cloud2
 from .cloud_layout import (DATATYPE_CODES, DATATYPE_SIZES, DEFAULT_MAX_POINTS, FLOAT_TYPES,
-                           INT_TYPES, OPTIONAL_FIELDS, REQUIRED_FIELDS, SIGNED_TYPES)
+                           INT_TYPES, REQUIRED_FIELDS, SIGNED_TYPES)
 from .cloud_writer import contacts_to_cdr, grasps_to_cdr
 from ..core.codes import Code, describe, FIELD_NAMES, fields_mask
 from ..service.contact_cloud import ContactCloud
 
 __all__ = ['CloudFormatError', 'ContactCloud', 'DEFAULT_MAX_POINTS', 'REQUIRED_FIELDS',
-           'OPTIONAL_FIELDS', 'cdr_to_contacts', 'contacts_to_cdr', 'grasps_to_cdr']
+           'cdr_to_contacts', 'contacts_to_cdr', 'grasps_to_cdr']
 
 
 class CloudFormatError(ValueError):

@@ -50,9 +50,9 @@ _FIELD_BYTES: Dict[Tuple[bool, bool], bytes] = {
     for signed in (False, True) for keyed in (False, True)}
 
 
-# The writer's layouts, recognised in one comparison and viewed without a copy: building
-# the dtype from the PointFields and copying by field is 43 us of a one-grasp answer's 87;
-# node_roundtrip_ratio 1.83 -> 1.65 without -> with it (two interleaved pairs of runs): 10 %.
+# The writer's layouts, recognised in one comparison and viewed without a copy, buy about
+# 10 % of node_roundtrip_ratio: building the dtype from the PointFields and copying by field
+# is 43 us of a one-grasp answer's 87.
 _WRITTEN = {answer_fields(signed): answer_dtype(signed) for signed in (False, True)}
 
 

@@ -84,7 +84,7 @@ LIMIT_NAMES = {'max_points': 'max_points_per_message', 'max_contacts': 'max_cont
 
 def limits_from_record(data: Mapping[str, Any]) -> QueryLimits:
     """
-    Read the limits of a :meth:`EvaluationSettings.to_record` document, by parameter name.
+    Read the limits of a :meth:`.settings.EvaluationSettings.to_record` document, by name.
 
     Missing ones take their default; ``max_points``, the name older bags use, stands for
     ``max_points_per_message``.
