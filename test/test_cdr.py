@@ -3,10 +3,12 @@
 import struct
 
 from grasp_quality.core.codes import Code
-from grasp_quality.ros.cdr import (CdrError, encode_fields, read_header, read_point_cloud2,
-                                   write_point_cloud2)
+from grasp_quality.ros.cdr import (CdrError, encode_fields, known_fields, read_header,
+                                   read_point_cloud2, write_point_cloud2)
+from grasp_quality.ros.cloud_writer import WRITTEN_FIELDS
 from grasp_quality.ros.contact_cloud import contacts_to_cdr
 from grasp_quality.ros.header import stamp_to_header
+from grasp_quality.ros.result_cloud import answer_fields
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -182,3 +184,39 @@ def test_a_bad_string_is_a_cdr_error_naming_where(text):
     with pytest.raises(CdrError, match='string at byte 16 is not NUL-terminated UTF-8') as info:
         read_point_cloud2(data)
     assert (info.value.code, info.value.detail) == (Code.CLOUD_BAD_STRING, 16)
+
+
+KNOWN = known_fields(WRITTEN_FIELDS + tuple(encode_fields(answer_fields(signed))
+                                            for signed in (False, True)))
+
+
+def _read(data, known):
+    try:
+        return read_point_cloud2(data, known)
+    except CdrError as error:
+        return error.code, error.detail
+
+
+@settings(max_examples=300)
+@given(dtype=st.sampled_from([np.float32, np.float64]),
+       ids=st.sampled_from([None, [0, 0, 1], [-1, -1, 2]]),
+       friction=st.sampled_from([None, 0.3]), big_endian=st.booleans(),
+       position=st.integers(0, 10_000), value=st.integers(0, 255), damage=st.booleans())
+def test_a_known_field_list_reads_as_it_parses(dtype, ids, friction, big_endian, position,
+                                               value, damage):
+    # Every layout the writer writes, whole or with one byte changed: recognised or not,
+    # the same fields, or the same error.
+    data = bytearray(contacts_to_cdr(np.eye(3), np.eye(3), grasp_ids=ids, friction=friction,
+                                     stamp=(4, 5), dtype=dtype, big_endian=big_endian))
+    if damage:
+        data[position % len(data)] = value
+    assert _read(bytes(data), KNOWN) == _read(bytes(data), ())
+
+
+def test_every_written_layout_is_known():
+    for encoded, fields in KNOWN[:len(WRITTEN_FIELDS)]:
+        data = write_point_cloud2((1, 2), 'o', 1, 0, encoded, False, 0, 0, b'', True)
+        assert read_point_cloud2(data, KNOWN).fields is fields      # taken, not parsed
+    data = write_point_cloud2((1, 2), 'o', 1, 0, encode_fields([('x', 4, 7, 1)]), False, 0,
+                              0, b'', True)
+    assert all(read_point_cloud2(data, KNOWN).fields is not fields for _, fields in KNOWN)

@@ -192,16 +192,11 @@ class AnswerExchange:
         """
         Raise ForeignPublisherError while another node publishes results (no key).
 
-        The graph is read again only when the subscription's matched writers changed since
-        it last showed the node alone: their count (kept by the middleware as it matches,
-        before it takes a writer's samples) or the matched events seen (which also catch a
-        writer that replaced another).  Reading the graph takes about 80 us of a one-grasp
-        round trip of about 600 us (``node_roundtrip_ratio``).
-
-        DDS matches a writer before the graph knows its node's name: a matched writer the
-        graph does not show, or shows without a name, is waited for (the executor spun, up
-        to :data:`GRAPH_NAME_S` and the call's ``deadline``) and is someone else's if it
-        stays unnamed.
+        The graph (about 80 us of a one-grasp round trip) is read again only when the
+        matched writers changed since it last showed the node alone: their count, or the
+        matched events seen (which also catch a writer that replaced another).  A matched
+        writer the graph does not name yet is waited for (up to :data:`GRAPH_NAME_S` and
+        ``deadline``) and is someone else's if it stays unnamed.
         """
         if self._key is not None:
             return

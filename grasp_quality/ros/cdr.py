@@ -21,12 +21,12 @@ CLOUD_TRUNCATED, CLOUD_BAD_STRING).
 """
 
 import struct
-from typing import NamedTuple, Optional, Sequence, Tuple
+from typing import Iterable, NamedTuple, Optional, Sequence, Tuple
 
 from ..core.codes import Code, describe
 
-__all__ = ['CdrError', 'PointFieldLayout', 'PointCloud2Layout', 'read_point_cloud2',
-           'write_point_cloud2', 'encode_fields', 'read_header']
+__all__ = ['CdrError', 'PointFieldLayout', 'PointCloud2Layout', 'KnownFields', 'known_fields',
+           'read_point_cloud2', 'write_point_cloud2', 'encode_fields', 'read_header']
 
 _BYTE_ORDERS = {b'\x00\x00': '>', b'\x00\x01': '<'}
 # Read in each byte order: the header's stamp and frame length, the shape, a PointField
@@ -100,7 +100,35 @@ def _text(data: bytes, start: int, end: int) -> str:
         raise CdrError(Code.CLOUD_BAD_STRING, start) from None
 
 
-def read_point_cloud2(data: bytes) -> PointCloud2Layout:
+def _read_fields(data: bytes, position: int,
+                 order: str) -> Tuple[Tuple[PointFieldLayout, ...], int]:
+    """Read a ``PointField[]`` whose count starts at ``position``; return it and its end."""
+    _, _, tail, u32 = _FORMATS[order]
+    total = u32.unpack_from(data, position)[0]
+    position += 4
+    fields = []
+    for _ in range(total):
+        position += -position & 3
+        start = position + 4
+        position = start + u32.unpack_from(data, position)[0]
+        name = _text(data, start, position)
+        position += -position & 3
+        offset, datatype, count = tail.unpack_from(data, position)
+        position += tail.size
+        fields.append(_point_field((name, offset, datatype, count)))
+    return tuple(fields), position
+
+
+#: Encoded field lists (:func:`encode_fields`) with the fields they read as.
+KnownFields = Tuple[Tuple[bytes, Tuple[PointFieldLayout, ...]], ...]
+
+
+def known_fields(encoded: Iterable[bytes]) -> KnownFields:
+    """Read writers' encoded field lists once, for :func:`read_point_cloud2`'s ``known``."""
+    return tuple((block, _read_fields(block, 0, '<')[0]) for block in encoded)
+
+
+def read_point_cloud2(data: bytes, known: KnownFields = ()) -> PointCloud2Layout:
     """
     Read a serialized ``sensor_msgs/msg/PointCloud2``.
 
@@ -108,6 +136,8 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
     ----------
     data : bytes-like
         The CDR bytes as received.
+    known : KnownFields
+        Little-endian field lists (:func:`known_fields`) taken as they are where they match.
 
     Returns
     -------
@@ -126,7 +156,7 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
     order = _BYTE_ORDERS.get(data[:2])
     if order is None or size < 4:
         raise CdrError(Code.CLOUD_NOT_CDR)
-    header, shape, tail, u32 = _FORMATS[order]
+    header, shape, _, u32 = _FORMATS[order]
     # Alignment counts from the end of the 4-byte encapsulation header, so a position is
     # 4-aligned when it is a multiple of 4: (-position) & 3 bytes of padding.
     try:
@@ -135,18 +165,15 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
         frame_id = _text(data, 16, position)
         position += -position & 3
         height, width = shape.unpack_from(data, position)
-        total = u32.unpack_from(data, position + 8)[0]
-        position += 12
-        fields = []
-        for _ in range(total):
-            position += -position & 3
-            start = position + 4
-            position = start + u32.unpack_from(data, position)[0]
-            name = _text(data, start, position)
-            position += -position & 3
-            offset, datatype, count = tail.unpack_from(data, position)
-            position += tail.size
-            fields.append(_point_field((name, offset, datatype, count)))
+        position += 8
+        # A writer's field list in one comparison buys about 12 % of node_roundtrip_ratio
+        # (1.47 against 1.68; parsing an answer's 24 fields takes 50 us).
+        for encoded, fields in known if order == '<' else ():
+            if data.startswith(encoded, position):
+                position += len(encoded)
+                break
+        else:
+            fields, position = _read_fields(data, position, order)
         is_bigendian = data[position] != 0
         position += 1 + (-(position + 1) & 3)
         point_step, row_step, length = struct.unpack_from(order + 'III', data, position)
@@ -155,7 +182,7 @@ def read_point_cloud2(data: bytes) -> PointCloud2Layout:
             raise CdrError(Code.CLOUD_TRUNCATED, size)
     except (struct.error, IndexError):
         raise CdrError(Code.CLOUD_TRUNCATED, size) from None
-    return PointCloud2Layout((sec, nanosec), frame_id, height, width, tuple(fields),
+    return PointCloud2Layout((sec, nanosec), frame_id, height, width, fields,
                              is_bigendian, point_step, row_step,
                              memoryview(data)[start:start + length], data[start + length] != 0,
                              start)

@@ -8,6 +8,7 @@ gives the message object).  The reader is
 :func:`~grasp_quality.ros.contact_cloud.cdr_to_contacts`.
 """
 
+from functools import lru_cache
 from typing import Any, Tuple
 
 import numpy as np
@@ -17,16 +18,14 @@ from .cdr import encode_fields, write_point_cloud2
 from .cloud_layout import REQUIRED_FIELDS
 from .header import stamp_to_tuple, StampLike
 
-__all__ = ['contacts_to_cdr', 'grasps_to_cdr']
+__all__ = ['contacts_to_cdr', 'grasps_to_cdr', 'WRITTEN_FIELDS']
 
 
-def _float_code(dtype: Any) -> Tuple[str, int]:
+def _float_code(dtype: Any) -> str:
     dt = np.dtype(dtype)
-    if dt == np.float32:
-        return 'f4', PointField.FLOAT32
-    if dt == np.float64:
-        return 'f8', PointField.FLOAT64
-    raise ValueError(f'dtype must be float32 or float64, not {dt}')
+    if dt not in (np.float32, np.float64):
+        raise ValueError(f'dtype must be float32 or float64, not {dt}')
+    return dt.str[1:]
 
 
 def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: Any = None,
@@ -70,7 +69,7 @@ def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: 
         in 32 bits.
 
     """
-    code, datatype = _float_code(dtype)
+    code = _float_code(dtype)
     pts = np.asarray(points, dtype=np.float64)
     nrm = np.asarray(normals, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
@@ -79,9 +78,7 @@ def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: 
         raise ValueError(f'normals must have shape {pts.shape}, not {nrm.shape}')
     count = pts.shape[0]
     order = '>' if big_endian else '<'
-    names = list(REQUIRED_FIELDS)
-    formats = [order + code] * 6
-    types = [datatype] * 6
+    id_code = ''
     if grasp_ids is not None:
         ids = np.asarray(grasp_ids)
         if ids.shape != (count,):
@@ -92,18 +89,13 @@ def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: 
         info = np.iinfo(np.int32 if signed else np.uint32)
         if ids.size and (int(ids.min()) < info.min or int(ids.max()) > info.max):
             raise ValueError(f'grasp_ids must fit in {info.dtype}')
-        names.append('grasp_id')
-        formats.append(order + ('i4' if signed else 'u4'))
-        types.append(PointField.INT32 if signed else PointField.UINT32)
+        id_code = 'i4' if signed else 'u4'
     if friction is not None:
         mu = np.asarray(friction, dtype=np.float64)
         if mu.shape not in ((), (count,)):
             raise ValueError(f'friction must be a scalar or have shape ({count},), '
                              f'not {mu.shape}')
-        names.append('friction')
-        formats.append(order + code)
-        types.append(datatype)
-    packed = np.dtype({'names': names, 'formats': formats})
+    packed, fields = _layout(order, code, id_code, friction is not None)
     array = np.empty(count, dtype=packed)
     # The six float fields are one (P, 6) block of the array: one strided copy fills them.
     block = np.ndarray((count, 6), dtype=order + code, buffer=array, strides=(
@@ -114,11 +106,29 @@ def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: 
         array['grasp_id'] = ids
     if friction is not None:
         array['friction'] = mu
-    fields = encode_fields([(name, packed.fields[name][1], kind, 1)
-                            for name, kind in zip(names, types)])
     dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
     return write_point_cloud2(_stamp_pair(stamp), str(frame_id), 1, count, fields, big_endian,
                               packed.itemsize, packed.itemsize * count, array.tobytes(), dense)
+
+
+@lru_cache(maxsize=None)       # part of what KnownFields buys node_roundtrip_ratio (cdr.py)
+def _layout(order: str, code: str, id_code: str, friction: bool) -> Tuple[np.dtype, bytes]:
+    """Return a layout's point dtype and encoded ``PointField[]`` (ids: u4, i4 or none)."""
+    floats = PointField.FLOAT32 if code == 'f4' else PointField.FLOAT64
+    fields = [(name, order + code, floats) for name in REQUIRED_FIELDS]
+    if id_code:
+        fields.append(('grasp_id', order + id_code,
+                       PointField.INT32 if id_code == 'i4' else PointField.UINT32))
+    if friction:
+        fields.append(('friction', order + code, floats))
+    packed = np.dtype({'names': [f[0] for f in fields], 'formats': [f[1] for f in fields]})
+    return packed, encode_fields([(name, packed.fields[name][1], kind, 1)
+                                  for name, _, kind in fields])
+
+
+#: The little-endian field lists this writer writes (readers know them by their bytes).
+WRITTEN_FIELDS = tuple(_layout('<', code, ids, mu)[1] for code in ('f4', 'f8')
+                       for ids in ('', 'u4', 'i4') for mu in (False, True))
 
 
 def _stamp_pair(stamp: StampLike) -> Tuple[int, int]:

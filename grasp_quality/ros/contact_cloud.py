@@ -13,10 +13,10 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .cdr import CdrError, read_point_cloud2
+from .cdr import CdrError, known_fields, read_point_cloud2
 from .cloud_layout import (DATATYPE_CODES, DATATYPE_SIZES, DEFAULT_MAX_POINTS, FLOAT_TYPES,
                            INT_TYPES, REQUIRED_FIELDS, SIGNED_TYPES)
-from .cloud_writer import contacts_to_cdr, grasps_to_cdr
+from .cloud_writer import contacts_to_cdr, grasps_to_cdr, WRITTEN_FIELDS
 from ..core.codes import Code, describe, FIELD_NAMES, fields_mask
 from ..service.contact_cloud import ContactCloud
 
@@ -38,6 +38,9 @@ class CloudFormatError(ValueError):
     def __init__(self, code: Code, detail: int = 0) -> None:
         super().__init__(describe(code, detail))
         self.code, self.detail = code, detail
+
+
+_KNOWN = known_fields(WRITTEN_FIELDS)      # the writer's own layouts (read_point_cloud2)
 
 
 def _check_fields(fields: Sequence[Any]) -> Dict[str, Any]:
@@ -183,7 +186,7 @@ def cdr_to_contacts(data: bytes,
 
     """
     try:
-        cloud = read_point_cloud2(data)
+        cloud = read_point_cloud2(data, _KNOWN)
     except CdrError as error:
         raise CloudFormatError(error.code, error.detail) from None
     height, width = cloud.height, cloud.width

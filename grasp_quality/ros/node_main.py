@@ -30,10 +30,8 @@ class _StopRequest:
     """
     SIGINT / SIGTERM handler that asks :func:`main`'s loop to stop.
 
-    The loop stops after the callback running (a step of a query at most); a
-    second SIGINT before the loop stopped raises KeyboardInterrupt, as Python's default
-    handler would; once the node is closing (the bag being finished), further signals are
-    ignored.
+    The loop stops after the callback running (a step of a query at most); a second SIGINT
+    before that raises KeyboardInterrupt; once the node is closing, signals are ignored.
     """
 
     def __init__(self) -> None:

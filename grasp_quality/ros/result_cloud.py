@@ -19,7 +19,7 @@ import numpy as np
 from sensor_msgs.msg import PointField
 
 from .answer_auth import MAC_PLACEHOLDER, sign_answer
-from .cdr import CdrError, encode_fields, read_point_cloud2, write_point_cloud2
+from .cdr import CdrError, encode_fields, known_fields, read_point_cloud2, write_point_cloud2
 from .cloud_layout import DATATYPE_CODES
 from ..service.answer import answer_dtype, ANSWER_FIELDS
 from ..service.outcome import QueryOutcome
@@ -54,6 +54,7 @@ _FIELD_BYTES: Dict[Tuple[bool, bool], bytes] = {
 # 10 % of node_roundtrip_ratio: building the dtype from the PointFields and copying by field
 # is 43 us of a one-grasp answer's 87.
 _WRITTEN = {answer_fields(signed): answer_dtype(signed) for signed in (False, True)}
+_KNOWN = known_fields(_FIELD_BYTES.values())
 
 
 def answer_to_cdr(rows: np.ndarray, stamp: Tuple[int, int], frame_id: str,
@@ -116,7 +117,7 @@ def cdr_to_answer(data: bytes) -> Tuple[Tuple[int, int], str, np.ndarray]:
 
     """
     try:
-        cloud = read_point_cloud2(data)
+        cloud = read_point_cloud2(data, _KNOWN)
     except CdrError as error:
         raise AnswerFormatError(f'not a result cloud: {error}') from None
     height, width, step, row_step = cloud.height, cloud.width, cloud.point_step, cloud.row_step

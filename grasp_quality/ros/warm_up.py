@@ -1,12 +1,10 @@
 """
 The warm-up: queries evaluated as the node evaluates them, so that numba compiles first.
 
-numba compiles a kernel on its first call (seconds each; the first call of min_friction
-about 20 s) and keeps it in its cache next to the sources, from which a later process loads
-it in milliseconds.  The node warms up the kernels its start-up parameters reach before its
-topics exist (:func:`warm_up`); ``grasp-quality compile`` (which ``make install`` runs)
-warms up every kernel any parameter can reach (:func:`every_kernel_settings`), so that a
-parameter changed at run time does not make the next query wait for the compiler.
+numba compiles a kernel on its first call (min_friction's about 20 s) into its cache, from
+which later processes load it in milliseconds.  The node warms up what its start-up
+parameters reach (:func:`warm_up`); ``grasp-quality compile`` (run by ``make install``)
+what any parameter can reach (:func:`every_kernel_settings`).
 """
 
 from typing import List
@@ -48,11 +46,6 @@ def warm_up(settings: EvaluationSettings) -> None:
 
 
 def every_kernel_settings() -> List[EvaluationSettings]:
-    """
-    Return settings whose warm-ups together reach every kernel a node parameter can choose.
-
-    Each primary method with epsilon and every planner measure, then frictionless contacts
-    (``friction_coefficient`` 0, for the warm-up query without a friction field).
-    """
+    """Return settings reaching every kernel: each method with every measure, frictionless."""
     chosen = [{'method': method} for method in METHODS] + [{'friction_coefficient': 0.0}]
     return [settings_from_parameters({**values, **_EVERY_MEASURE}) for values in chosen]

@@ -126,21 +126,11 @@ class GroupedContacts:
 
 def _stable_order(ids: np.ndarray) -> np.ndarray:
     """
-    Return the stable argsort of integer ids.
+    Return the stable argsort (P,) of (P,) int64 grasp ids.
 
     When it cannot overflow, the ids are combined with the positions into one unique key
     (``(id - min) * P + position``), whose plain argsort is the stable order and is
     several times faster than a stable sort of int64.
-
-    Parameters
-    ----------
-    ids : (P,) ndarray of int64
-        Grasp ids.
-
-    Returns
-    -------
-    (P,) ndarray of intp
-
     """
     low = int(ids.min())
     if (int(ids.max()) - low + 1) * ids.size < 2 ** 62:
