@@ -130,6 +130,15 @@ class Peer:
         self.publisher.publish(cloud)
         return self.stamp_sec
 
+    def answered(self, stamp_sec, timeout):
+        """Tell whether the result of the query of this stamp (sec) came within ``timeout``."""
+        try:
+            self.spin_until(lambda: any(read_header(r)[0] == stamp_sec for r in self.results),
+                            timeout)
+        except TimeoutError:
+            return False
+        return True
+
     def answer(self, stamp_sec, timeout=10.0):
         """Wait for the result of the query of this stamp (sec); return it read."""
         self.spin_until(lambda: any(read_header(r)[0] == stamp_sec for r in self.results),
