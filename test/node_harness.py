@@ -109,6 +109,8 @@ class Peer:
         self.publisher = self.node.create_publisher(PointCloud2, NAMESPACE + '/contacts', qos)
         self.trigger_client = self.node.create_client(Trigger, NAMESPACE + '/evaluate')
         self.stamp_sec = 100
+        # A peer of its own talks to a node in another participant (see query).
+        self.first_query = context is None
 
     def spin_until(self, condition, timeout=10.0):
         deadline = time.monotonic() + timeout
@@ -158,7 +160,21 @@ class Peer:
         return {}
 
     def query(self, cloud, timeout=10.0):
-        return self.answer(self.send(cloud), timeout)
+        """
+        Send a cloud and return its answer, read.
+
+        DDS matches each direction on its own: a node in another participant may match this
+        peer's result reader only after its first answer went out, which volatile delivery
+        then drops.  So a peer's first query is sent again, as a new one, until an answer
+        comes (the node answered and recorded the lost ones).
+        """
+        stamp = self.send(cloud)
+        started = time.monotonic()
+        while self.first_query and not self.answered(stamp, timeout=2.0):
+            assert time.monotonic() - started < 60.0, 'no first answer in 60 s'
+            stamp = self.send(cloud)
+        self.first_query = False
+        return self.answer(stamp, timeout)
 
     def trigger(self, timeout=10.0, client=None):
         client = client or self.trigger_client

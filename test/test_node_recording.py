@@ -369,17 +369,9 @@ def _stream(peer, node, queries, grasps=20):
     """Send ``queries`` queries, each once the previous one was answered: [(stamp, time)]."""
     sent = []
     for seed in range(1, queries + 1):
-        stamp = peer.send(_batch(seed, grasps))
-        sent.append((stamp, time.monotonic()))
-        while seed == 1 and not peer.answered(stamp, timeout=2.0):
-            # DDS matches each direction on its own: the node's result writer may match this
-            # peer's reader after the first answer went out (the node recorded it, volatile
-            # delivery dropped it), so the first query is sent again, as a new one, until
-            # an answer comes; the ones whose answers were lost are in the bag, answered.
-            assert time.monotonic() - sent[0][1] < 60.0, 'no first answer in 60 s'
-            stamp = peer.send(_batch(seed, grasps))
-            sent.append((stamp, time.monotonic()))
-        peer.answer(stamp)
+        started = time.monotonic()
+        peer.query(_batch(seed, grasps))
+        sent.append((peer.stamp_sec, started))
         assert node.process.poll() is None
     return sent
 
