@@ -403,29 +403,28 @@ def test_unreadable_query_bytes_are_answered_with_a_stamp():
     assert rows_batch(outcome.rows)[0].error == outcome.error
 
 
-def test_the_kernels_are_ready_before_the_first_query():
-    # Compiling (or loading) the numba kernels takes seconds the first time; the node does
-    # it while starting, not in its first queries: whatever they hold (one grasp or many,
-    # float32 or float64, friction or not, invalid grasps), they compile nothing more.  A
-    # fresh process, so that nothing else has loaded them.
-    script = """
+# Run in a fresh process, so that nothing else has loaded the kernels: queries of every
+# layout (one grasp or many, float32 or float64, friction or not, invalid grasps) and the
+# signatures the kernels of some modules have compiled (or loaded).
+_KERNEL_PROBE = """
 import numpy as np
-import rclpy
-from grasp_quality.core import batched, simplex
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from grasp_quality.ros.contact_cloud import contacts_to_cdr, grasps_to_cdr
-from grasp_quality.ros.node import GraspQualityNode
 from grasp_quality.ros.query_message import read_query
 from grasp_quality.service.evaluation import evaluate_query
 
-def compiled():
-    return {name: len(kernel.signatures) for module in (batched, simplex)
+def compiled(modules):
+    return {(module.__name__, name): len(kernel.signatures) for module in modules
             for name, kernel in vars(module).items() if hasattr(kernel, 'signatures')}
 
-assert not any(compiled().values())
-rclpy.init()
-node = GraspQualityNode()
-after_start = compiled()
+def answer_every_layout(settings):
+    for query in queries:
+        assert evaluate_query(read_query(query, settings), settings).refusal is None
+
+def report(before, after):
+    print(sum(before.values()), sorted(name for name, count in after.items()
+                                       if count != before[name]))
+
 bad = FIG2_OUTWARD.copy()
 bad[1] = 0.0
 queries = [contacts_to_cdr(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
@@ -433,70 +432,62 @@ queries = [contacts_to_cdr(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.flo
            contacts_to_cdr(FIG2_POINTS, bad, friction=[0.5, 0.4, 0.5, 0.5], dtype=np.float64),
            grasps_to_cdr(np.stack([FIG2_POINTS] * 3),
                          np.stack([FIG2_OUTWARD, bad, FIG2_OUTWARD]), friction=0.5)]
-for query in queries:
-    assert evaluate_query(read_query(query, node._settings), node._settings).refusal is None
-print(sum(after_start.values()), sorted(name for name, count in compiled().items()
-                                        if count != after_start[name]))
+"""
+
+
+def _probe_kernels(body):
+    """Run _KERNEL_PROBE then ``body``; return (signatures first, those added later)."""
+    done = subprocess.run([sys.executable, '-c', _KERNEL_PROBE + body], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    first, later = done.stdout.strip().splitlines()[-1].split(' ', 1)
+    return int(first), later
+
+
+def test_the_kernels_are_ready_before_the_first_query():
+    # Compiling (or loading) the numba kernels takes seconds the first time; the node does
+    # it while starting, not in its first queries: whatever they hold, they compile nothing
+    # more.
+    compiled_at_start, compiled_later = _probe_kernels("""
+import rclpy
+from grasp_quality.core import batched, simplex
+from grasp_quality.ros.node import GraspQualityNode
+assert not any(compiled((batched, simplex)).values())
+rclpy.init()
+node = GraspQualityNode()
+after_start = compiled((batched, simplex))
+answer_every_layout(node._settings)
+report(after_start, compiled((batched, simplex)))
 node.destroy_node()
 rclpy.shutdown()
-"""
-    done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
-                          timeout=300)
-    assert done.returncode == 0, done.stderr
-    compiled_at_start, compiled_later = done.stdout.strip().split(' ', 1)
-    assert int(compiled_at_start) >= 5 and compiled_later == '[]', done.stdout
+""")
+    assert compiled_at_start >= 5 and compiled_later == '[]'
 
 
 def test_after_grasp_quality_compile_no_parameter_compiles_a_kernel():
     # make install runs `grasp-quality compile`, so that a parameter changed at run time
     # does not make a query wait for numba: after it, no method, measure or friction
-    # compiles anything more for any query.  A fresh process, so that nothing else has
-    # loaded the kernels.
-    script = """
+    # compiles anything more for any query.
+    compiled_by_compile, compiled_later = _probe_kernels("""
 import importlib
 import pkgutil
-import numpy as np
 import grasp_quality.core
 from grasp_quality.cli import main
 from grasp_quality.core import METHODS
-from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
-from grasp_quality.ros.contact_cloud import contacts_to_cdr, grasps_to_cdr
 from grasp_quality.ros.parameters import settings_from_parameters
-from grasp_quality.ros.query_message import read_query
-from grasp_quality.service.evaluation import evaluate_query
-
 modules = [importlib.import_module(f'grasp_quality.core.{info.name}')
            for info in pkgutil.iter_modules(grasp_quality.core.__path__)]
-
-def compiled():
-    return {(module.__name__, name): len(kernel.signatures) for module in modules
-            for name, kernel in vars(module).items() if hasattr(kernel, 'signatures')}
-
-assert not any(compiled().values())
+assert not any(compiled(modules).values())
 assert main(['compile']) == 0
-after_compile = compiled()
-bad = FIG2_OUTWARD.copy()
-bad[1] = 0.0
-queries = [contacts_to_cdr(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
-           contacts_to_cdr(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float32),
-           contacts_to_cdr(FIG2_POINTS, bad, friction=[0.5, 0.4, 0.5, 0.5], dtype=np.float64),
-           grasps_to_cdr(np.stack([FIG2_POINTS] * 3),
-                         np.stack([FIG2_OUTWARD, bad, FIG2_OUTWARD]), friction=0.5)]
+after_compile = compiled(modules)
 measures = [{}, {'compute_epsilon': True}, {'compute_min_friction': True},
             {'task_wrench': [0.0, 0.0, -1.0, 0.0, 0.0, 0.5]},
             {'uncertainty_samples': 3, 'normal_sigma_deg': 3.0, 'uncertainty_seed': 7}]
 for method in METHODS:
     for measure in measures:
         for friction in (0.3, 0.0):
-            settings = settings_from_parameters(
-                {'method': method, 'friction_coefficient': friction, **measure})
-            for query in queries:
-                assert evaluate_query(read_query(query, settings), settings).refusal is None
-print(sum(after_compile.values()), sorted(name for name, count in compiled().items()
-                                          if count != after_compile[name]))
-"""
-    done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
-                          timeout=300)
-    assert done.returncode == 0, done.stderr
-    compiled_by_compile, compiled_later = done.stdout.strip().splitlines()[-1].split(' ', 1)
-    assert int(compiled_by_compile) >= 20 and compiled_later == '[]', done.stdout
+            answer_every_layout(settings_from_parameters(
+                {'method': method, 'friction_coefficient': friction, **measure}))
+report(after_compile, compiled(modules))
+""")
+    assert compiled_by_compile >= 20 and compiled_later == '[]'

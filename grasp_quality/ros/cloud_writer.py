@@ -8,7 +8,6 @@ gives the message object).  The reader is
 :func:`~grasp_quality.ros.contact_cloud.cdr_to_contacts`.
 """
 
-from functools import lru_cache
 from typing import Any, Tuple
 
 import numpy as np
@@ -111,7 +110,6 @@ def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: 
                               packed.itemsize, packed.itemsize * count, array.tobytes(), dense)
 
 
-@lru_cache(maxsize=None)       # part of what KnownFields buys node_roundtrip_ratio (cdr.py)
 def _layout(order: str, code: str, id_code: str, friction: bool) -> Tuple[np.dtype, bytes]:
     """Return a layout's point dtype and encoded ``PointField[]`` (ids: u4, i4 or none)."""
     floats = PointField.FLOAT32 if code == 'f4' else PointField.FLOAT64
