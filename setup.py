@@ -18,6 +18,7 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
+    package_data={package_name + '.ros': ['fastdds_localhost.xml']},
     data_files=[
         (destination, files) for destination, files in [
             ('share/ament_index/resource_index/packages', ['resource/' + package_name]),

@@ -417,16 +417,16 @@ def test_query_stamps_follow_simulated_time_when_it_is_on(lonely_context):
     """System time normally; the node's ROS clock (e.g. /clock) when use_sim_time is on."""
     with GraspQualityClient(context=lonely_context) as client:
         before = time.time_ns()
-        sec, nanosec = client._new_stamp()
+        sec, nanosec = client._exchange.new_stamp()
         assert before <= sec * 1_000_000_000 + nanosec <= time.time_ns()
         clock = client.node.get_clock()
         clock._set_ros_time_is_active(True)     # what use_sim_time does, without a /clock
         clock.set_ros_time_override(Time(seconds=123, nanoseconds=5))
-        first, second = client._new_stamp(), client._new_stamp()
+        first, second = client._exchange.new_stamp(), client._exchange.new_stamp()
         # Stamps stay unique in the process: never below the last one handed out.
         assert first >= (sec, nanosec) and second > first
         clock.set_ros_time_override(Time(seconds=10 ** 6 + sec, nanoseconds=0))
-        assert client._new_stamp() == (10 ** 6 + sec, 0)
+        assert client._exchange.new_stamp() == (10 ** 6 + sec, 0)
 
 
 # --------------------------------------------------------------------------- forged answers

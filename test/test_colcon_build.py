@@ -96,6 +96,9 @@ def test_colcon_build_installs_package(tmp_path):
                  cwd=tmp_path, env=run_env, timeout=RUN_TIMEOUT)
     assert where.returncode == 0, _describe(where)
     assert Path(where.stdout.strip()).is_relative_to(site_packages[0]), _describe(where)
+    # Fast DDS reads the profile from a file path: it must be installed beside the modules.
+    assert (site_packages[0] / PACKAGE / 'ros' / 'fastdds_localhost.xml').is_file(), \
+        _describe(build, workspace)
 
     script = prefix / 'lib' / PACKAGE / 'grasp-quality'
     assert os.access(script, os.X_OK), '%s is not executable' % script

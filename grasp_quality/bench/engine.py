@@ -70,7 +70,8 @@ NODE_TARGETS = [
     ('recording_cost', '<=', 0.05, '(1 - recording on / off)'),
     ('node_roundtrip_ratio', '<=', 1.5, 'x empty Trigger (one grasp, median)'),
     ('client_batch_per_p3', '>=', 0.6,
-     'x p3_grasps_per_s (10,000-grasp queries into a BatchResult)'),
+     'x p3_grasps_per_s (10,000-grasp queries into a BatchResult; Fast DDS with '
+     'fastdds_localhost.xml)'),
     ('answer_bytes_per_grasp', '<=', 160, 'bytes (10,000-grasp answer)'),
 ]
 

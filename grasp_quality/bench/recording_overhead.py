@@ -25,7 +25,9 @@ and lost, and the loss window (from the oldest lost query's send time to the kil
 
 Prints a markdown summary and writes JSON to ``--out`` (default
 ``bench-out/recording_overhead.json``).  Discovery stays on this machine; ROS_DOMAIN_ID
-defaults to one derived from the process id.
+defaults to one derived from the process id; every process runs with the package's Fast DDS
+profile (:func:`grasp_quality.ros.environment.configure_fastdds`) unless the environment
+names another.
 """
 
 import argparse
@@ -40,7 +42,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..ros.environment import keep_discovery_local
+from ..ros.environment import configure_fastdds, keep_discovery_local
 
 __all__ = ['run', 'main', 'GRASPS_PER_MESSAGE', 'BURST', 'SEQUENTIAL']
 
@@ -355,6 +357,7 @@ def run(out: Path, rounds: int = 8, seed: int = 0, kill_after: float = 3.0,
 
     """
     keep_discovery_local()
+    configure_fastdds()
     with tempfile.TemporaryDirectory(prefix='grasp_quality_bench_') as workdir:
         report = {'throughput': _measure_throughput(rounds, seed, workdir, progress),
                   'sigkill': _measure_sigkill(kill_after, seed, workdir),

@@ -29,7 +29,9 @@ returns success, each in a subprocess; then, from one client node and one execut
 
 It prints a markdown table and writes the numbers (and the environment) as JSON to ``--out``
 (default ``bench-out/roundtrip.json``).  Discovery stays on this machine; ROS_DOMAIN_ID
-defaults to one derived from the process id.
+defaults to one derived from the process id; every process runs with the package's Fast DDS
+profile (:func:`grasp_quality.ros.environment.configure_fastdds`) unless the environment
+names another.
 """
 
 import argparse
@@ -44,7 +46,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 import numpy as np
 
 from ..core.fig2 import FIG2_OUTWARD, FIG2_POINTS
-from ..ros.environment import keep_discovery_local
+from ..ros.environment import configure_fastdds, keep_discovery_local
 
 #: Service name of the empty Trigger server.
 TRIGGER_SERVICE = '/grasp_quality_bench/trigger'
@@ -263,6 +265,7 @@ def _environment() -> Dict[str, Any]:
         'rmw': get_rmw_implementation_identifier(),
         'ROS_DOMAIN_ID': os.environ.get('ROS_DOMAIN_ID'),
         'ROS_AUTOMATIC_DISCOVERY_RANGE': os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE'),
+        'FASTRTPS_DEFAULT_PROFILES_FILE': os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE'),
     }
 
 
@@ -331,6 +334,7 @@ def run(calls: int, warmup: int, out: Path, seed: int,
     import subprocess
 
     keep_discovery_local()
+    configure_fastdds()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions

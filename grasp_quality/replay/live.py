@@ -25,6 +25,7 @@ from .compare import check_rtol, DEFAULT_RTOL, Mismatch, ReplayReport
 from .offline import compare_answer, new_report, no_result
 from .recorded import (Key, load_bag, parameters_to_settings, read_result, RecordedQuery,
                        ResultRead)
+from ..ros.environment import configure_fastdds
 from ..service.settings import EvaluationSettings
 
 __all__ = ['DEFAULT_TIMEOUT_S', 'NodeNotAnsweringError', 'replay_bag_publish']
@@ -128,6 +129,7 @@ def _play(queries: Sequence[RecordedQuery], rate: float, timeout: float, context
     owned = None
     if context is None:
         owned = context = Context()
+        configure_fastdds()
         rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f'grasp_quality_replay_{uuid.uuid4().hex[:12]}',
                              context=context, start_parameter_services=False)

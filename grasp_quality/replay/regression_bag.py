@@ -162,11 +162,12 @@ def _record(target: str, paths: List[str], seed: int,
     from ..core.random_grasps import ellipsoid_contacts, spheroid_grasps
     from ..ros.client import GraspQualityClient, QueryError
     from ..ros.contact_cloud import contacts_to_cdr
+    from ..ros.environment import configure_fastdds, keep_discovery_local
     from ..ros.node import GraspQualityNode
     from ..ros.result_cloud import cdr_to_answer
 
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))
+    keep_discovery_local()
+    configure_fastdds()
     context = Context()
     rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
     # The bag records answers, not the work estimate's calibration: every query is admitted.

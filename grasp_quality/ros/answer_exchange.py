@@ -114,14 +114,6 @@ class AnswerExchange:
         return (self.publisher.get_subscription_count() > 0
                 and self.subscription.get_publisher_count() > 0)
 
-    def _spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while True:
-            remaining = end - time.monotonic()
-            if remaining <= 0:
-                return
-            self.executor.spin_once(timeout_sec=min(POLL_S, remaining))
-
     def wait_connected(self, deadline: float) -> bool:
         """Spin until :attr:`connected` or the monotonic ``deadline``; whether connected."""
         if self.connected:
@@ -137,7 +129,9 @@ class AnswerExchange:
     def settle(self, deadline: float) -> None:
         """Once after each new match, let the node's side of it complete."""
         if not self._settled:
-            self._spin_for(max(0.0, min(_SETTLE_S, deadline - time.monotonic())))
+            end = min(time.monotonic() + _SETTLE_S, deadline)
+            while (remaining := end - time.monotonic()) > 0:
+                self.executor.spin_once(timeout_sec=min(POLL_S, remaining))
             self._settled = True
 
     def not_found(self, timeout: float) -> NodeNotFoundError:

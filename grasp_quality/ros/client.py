@@ -46,6 +46,7 @@ from .cdr import encode_fields, write_point_cloud2
 from .client_errors import (ClientTimeoutError, ForeignPublisherError, NodeNotFoundError,
                             QueryError, ResponseError, ResultTimeoutError)
 from .contact_cloud import cdr_to_contacts, contacts_to_cdr, grasps_to_cdr
+from .environment import configure_fastdds
 from .result_cloud import AnswerFormatError, cdr_to_answer
 from .spinning import spin_until_done
 from ..core.codes import describe
@@ -126,6 +127,7 @@ class GraspQualityClient:
             if context is None:
                 context = rclpy.get_default_context()
             if not context.ok():
+                configure_fastdds()
                 rclpy.init(args=[], context=context,
                            signal_handler_options=SignalHandlerOptions.NO)
                 self._owned_context = context
@@ -207,9 +209,6 @@ class GraspQualityClient:
         self._exchange.settle(deadline)
         return True
 
-    def _new_stamp(self) -> Tuple[int, int]:
-        return self._exchange.new_stamp()
-
     def _answer(self, query: Union[PointCloud2, bytes], stamp: Tuple[int, int],
                 frame_id: str, timeout: Optional[float]) -> bytes:
         """Publish a query (a message or its CDR bytes) and return its answer's bytes."""
@@ -248,7 +247,7 @@ class GraspQualityClient:
         stamp = (int(msg.header.stamp.sec), int(msg.header.stamp.nanosec))
         query: Union[PointCloud2, bytes] = msg
         if restamp:
-            stamp = self._new_stamp()
+            stamp = self._exchange.new_stamp()
             query = write_point_cloud2(
                 stamp, str(msg.header.frame_id), int(msg.height), int(msg.width),
                 encode_fields([(f.name, int(f.offset), int(f.datatype), int(f.count))
@@ -325,7 +324,7 @@ class GraspQualityClient:
             ids = np.broadcast_to(np.asarray(grasp_ids), (pts.shape[0],))
             if ids.size and np.unique(ids).size > 1:
                 raise ValueError('grasp_ids name more than one grasp; use evaluate_batch')
-        stamp = self._new_stamp()
+        stamp = self._exchange.new_stamp()
         query = contacts_to_cdr(pts, normals, grasp_ids=ids, friction=friction,
                                 frame_id=frame_id, stamp=stamp, dtype=self.dtype)
         rows = self._rows(self._answer(query, stamp, str(frame_id), timeout))
@@ -391,7 +390,7 @@ class GraspQualityClient:
             if distinct.size != ids.size:
                 raise ValueError('grasp_ids must be distinct; repeated: '
                                  f'{distinct[counts > 1][:5].tolist()}')
-        stamp = self._new_stamp()
+        stamp = self._exchange.new_stamp()
         query = grasps_to_cdr(points, normals, friction=friction, grasp_ids=ids,
                               frame_id=frame_id, stamp=stamp, dtype=self.dtype)
         rows = self._rows(self._answer(query, stamp, str(frame_id), timeout))
@@ -435,27 +434,14 @@ class GraspQualityClient:
 
     def trigger(self, timeout: Optional[float] = None) -> Tuple[bool, Dict[str, Any]]:
         """
-        Call the node's ``~/evaluate`` service (std_srvs/Trigger).
+        Call the node's ``~/evaluate`` service (std_srvs/Trigger): ``(success, answer)``.
 
-        Parameters
-        ----------
-        timeout : float, optional
-            Seconds for discovery and answer; the client's default when omitted.
-
-        Returns
-        -------
-        success : bool
-            Whether the node's latest query was valid and all its grasps force closure.
-        answer : dict
-            The JSON message (``stamp``, ``frame_id``, ``sequence``, ``code``, ``detail``,
-            ``error``, ``results`` as ``grasp-quality evaluate --json``), or
-            ``{'message': text}`` for one that is not a JSON object.
-
-        Raises
-        ------
-        ClientTimeoutError
-            The service is not available, or did not answer, within the timeout.
-
+        ``success``: the node's latest query was valid and all its grasps force closure;
+        ``answer``: its JSON message (``stamp``, ``frame_id``, ``sequence``, ``code``,
+        ``detail``, ``error``, ``results`` as ``grasp-quality evaluate --json``), or
+        ``{'message': text}`` for one that is not a JSON object.  Raises ClientTimeoutError
+        when the service is not available, or does not answer, within ``timeout`` s (the
+        client's default when None).
         """
         self._check_open()
         timeout = self._timeout(timeout)

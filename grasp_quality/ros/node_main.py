@@ -15,6 +15,7 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from .environment import configure_fastdds
 from .node import GraspQualityNode, NODE_NAME
 from .parameters import ParameterError
 
@@ -90,6 +91,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     node = None
     status = 0
     try:
+        configure_fastdds()
         rclpy.init(args=list(args) if args is not None else sys.argv,
                    signal_handler_options=SignalHandlerOptions.NO)
         node = GraspQualityNode()
