@@ -22,7 +22,10 @@ VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE',
 def environ(monkeypatch, tmp_path):
     """LOCALHOST discovery, no profile or middleware chosen, an empty working directory."""
     for name in VARIABLES:
-        monkeypatch.delenv(name, raising=False)
+        # setenv first: monkeypatch then restores the variable as it was, set or unset,
+        # whatever configure_fastdds writes into os.environ meanwhile.
+        monkeypatch.setenv(name, '')
+        monkeypatch.delenv(name)
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     monkeypatch.chdir(tmp_path)
     return monkeypatch

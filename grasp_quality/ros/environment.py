@@ -17,11 +17,13 @@ def configure_fastdds() -> bool:
     """
     Set ``FASTRTPS_DEFAULT_PROFILES_FILE`` to :data:`FASTDDS_PROFILE`; True if this call did.
 
-    Called before ``rclpy.init`` by every process of the package that starts a context
-    (README, "Large queries"); child processes inherit it.  Only under LOCALHOST discovery
-    (where rmw_fastrtps adds its localhost UDP transport beside the profile's), with Fast DDS,
-    and when no profiles file is given (by either variable, or ``DEFAULT_FASTRTPS_PROFILES.xml``
-    in the working directory, which Fast DDS reads when both are unset).
+    Called before the process's first ``rclpy.init`` (Fast DDS reads its profiles once, with
+    its first participant) by every process of the package that starts a context (README,
+    "Large queries"); child processes inherit it.  Only under LOCALHOST discovery (where
+    rmw_fastrtps adds its localhost UDP transport beside the profile's), with Fast DDS, and
+    when no profiles file is given: neither variable set (``FASTDDS_DEFAULT_PROFILES_FILE`` is
+    Fast DDS 3's name) and no ``DEFAULT_FASTRTPS_PROFILES.xml`` in the working directory,
+    which Fast DDS reads as well.
     """
     environ = os.environ
     if (environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST'
