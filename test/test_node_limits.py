@@ -25,6 +25,7 @@ from hypothesis import given, settings, strategies as st
 from node_harness import grasps_cloud, NodeProcess
 import numpy as np
 import pytest
+from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
@@ -194,6 +195,10 @@ def test_the_heaviest_admitted_query_is_answered_within_800_mb_while_the_node_se
         peer.spin_until(lambda: heard('ready'), timeout=START_TIMEOUT)
         before = node.peak_rss_kib()
         stamp = peer.send(cloud)
+        # The other process sends its small query only once the node holds the big one: two
+        # writers' samples reach a reader in the order they arrive, and a sample of tens of MB
+        # takes longer on the wire than a small one sent after it.
+        assert peer.publisher.wait_for_all_acked(Duration(seconds=60))
         second.stdin.write('go\n')
         second.stdin.flush()
         # The other process's service call is answered, with the latest answered query (the
