@@ -142,9 +142,11 @@ class QueryEvaluation:
                 why = grasp_refusal(n_contacts, *checks)
                 if why is not None:
                     refused[n_contacts] = why
-        admitted = np.flatnonzero(~np.isin(counts, list(refused)))
+        admitted = (np.flatnonzero(~np.isin(counts, list(refused))) if refused
+                    else np.arange(len(grasps)))
         mixed = grasps.mixed_friction[admitted]
-        why = query_refusal(counts[admitted], *checks, mixed)
+        work_per_grasp = grasp_work(counts[admitted], *checks[1:], mixed)
+        why = query_refusal(float(work_per_grasp.sum()), settings.limits)
         if why is not None:
             self.outcome = QueryOutcome.refused(cloud.stamp, cloud.frame_id, settings, *why,
                                                 signed_ids=cloud.signed_ids)
@@ -157,8 +159,7 @@ class QueryEvaluation:
             fill_refused(rows, counts == n_contacts, code, detail, n_contacts,
                          settings.methods[0], settings.cone_edges)
         self._admitted = admitted
-        self._work = np.concatenate([[0.0], np.cumsum(grasp_work(counts[admitted], *checks[1:],
-                                                                 mixed))])
+        self._work = np.concatenate([[0.0], np.cumsum(work_per_grasp)])
         stacked = None if refused else grasps.stacked()
         if stacked is not None:            # (B, n, 3) arrays take the engine's fastest path
             points, normals, friction = stacked
@@ -176,7 +177,8 @@ class QueryEvaluation:
         n_contacts = len(cloud)
         frictionless = 0 if cloud.friction is None else int((cloud.friction == 0.0).sum())
         mixed = 0 < frictionless < n_contacts
-        why = grasp_refusal(n_contacts, *checks) or query_refusal(n_contacts, *checks, mixed)
+        why = grasp_refusal(n_contacts, *checks) or query_refusal(
+            grasp_work(n_contacts, *checks[1:], mixed), settings.limits)
         if why is not None:
             return GraspResult.invalid(settings.methods[0], *why, n_contacts, 3,
                                        settings.cone_edges)

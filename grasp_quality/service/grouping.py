@@ -80,7 +80,9 @@ class GroupedContacts:
     @cached_property
     def centroids(self) -> np.ndarray:
         if self.uniform:
-            return self.stacked()[0].mean(axis=1)
+            # einsum, not mean(axis=1): numpy reduces a short middle axis element by element
+            # (1,000 grasps of 4 contacts: 32 against 154 us), and the sums are the same bits.
+            return np.einsum('gnc->gc', self.stacked()[0]) / self.counts[0]
         starts = np.concatenate([[0], np.cumsum(self.counts)[:-1]])
         return np.add.reduceat(self.sorted_points, starts, axis=0) / self.counts[:, None]
 

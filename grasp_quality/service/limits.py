@@ -7,7 +7,7 @@ What one query may cost: the node's query limits, checked before any evaluation.
 * ``max_hull_points``: n * cone_edges of one grasp when epsilon is computed: the points of
   the 6-D convex hull qhull builds for a grasp the compiled search cannot certify (rare, and
   then up to 0.45 s a grasp at 128 points), which no estimate foresees;
-* ``max_query_work``: the estimated work of the whole query (:func:`query_work`);
+* ``max_query_work``: the estimated work of the whole query (:func:`grasp_work` summed);
 * ``max_reference_seconds``: what the reference LPs of the grasps the kernels leave
   undecided may take in one query (:class:`~grasp_quality.core.linprog.ReferenceBudget`):
   the one cost no estimate foresees; a grasp left when it is spent is answered as an LP
@@ -62,7 +62,7 @@ class QueryLimits:
     max_hull_points : int
         ``n * cone_edges`` of one grasp when epsilon is computed (``max_hull_points``).
     max_work : int
-        Estimated work of one query (``max_query_work``, :func:`query_work`).
+        Estimated work of one query (``max_query_work``, :func:`grasp_work` summed).
     max_reference_seconds : float
         The reference LPs' time in one query (``max_reference_seconds``).
 
@@ -233,20 +233,13 @@ def reference_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...],
     return work
 
 
-def query_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_edges: int,
-               measures: MeasureWork = NO_MEASURES, reference: Any = False) -> float:
-    """Estimate the work of evaluating grasps: the sum of :func:`grasp_work` over them."""
-    work = grasp_work(counts, methods, cone_edges, measures, reference)
-    return float(work.sum()) if isinstance(work, np.ndarray) else work
-
-
 def grasp_refusal(n_contacts: int, limits: QueryLimits, methods: Tuple[str, ...],
                   cone_edges: int, measures: MeasureWork = NO_MEASURES) -> Optional[Refusal]:
     """
     Tell why a grasp of ``n_contacts`` contacts is over a grasp limit: its code and value.
 
-    None when the grasp is admitted.  ``measures`` is accepted as :func:`query_refusal`
-    takes it; no grasp limit depends on it (the measures solve LPs of the same size).
+    None when the grasp is admitted.  ``measures`` is accepted as :func:`grasp_work` takes
+    it; no grasp limit depends on it (the measures solve LPs of the same size).
     """
     if n_contacts > limits.max_contacts:
         return Code.TOO_MANY_CONTACTS, limits.max_contacts
@@ -258,11 +251,8 @@ def grasp_refusal(n_contacts: int, limits: QueryLimits, methods: Tuple[str, ...]
     return None
 
 
-def query_refusal(counts: Union[int, np.ndarray], limits: QueryLimits,
-                  methods: Tuple[str, ...], cone_edges: int,
-                  measures: MeasureWork = NO_MEASURES, reference: Any = False
-                  ) -> Optional[Refusal]:
-    """Tell whether grasps are, together, over ``max_query_work``: its code and value, or None."""
-    if query_work(counts, methods, cone_edges, measures, reference) > limits.max_work:
+def query_refusal(work: float, limits: QueryLimits) -> Optional[Refusal]:
+    """Tell whether grasps of ``work`` in all (:func:`grasp_work` summed) are over the limit."""
+    if work > limits.max_work:
         return Code.QUERY_TOO_COSTLY, limits.max_work
     return None
