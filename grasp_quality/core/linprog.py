@@ -8,11 +8,10 @@ decide here, one by one, and a grasp crafted to be marginal at 64 contacts x 64 
 costs seconds an LP, which no estimate made before the work can foresee.
 """
 
-from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass
 import time
-from typing import Iterator, Optional
+from typing import Optional
 
 import numpy as np
 from scipy.optimize import linprog
@@ -35,14 +34,25 @@ class ReferenceBudget:
     def __init__(self, seconds: float) -> None:
         self.seconds = float(seconds)
 
-    @contextmanager
-    def applied(self) -> Iterator['ReferenceBudget']:
-        """Bound every :func:`solve_lp` of this thread's calls within the block."""
-        token = _BUDGET.set(self)
-        try:
-            yield self
-        finally:
-            _BUDGET.reset(token)
+    def applied(self) -> '_Applied':
+        """Bound every :func:`solve_lp` of this thread's calls within the ``with`` block."""
+        return _Applied(self)
+
+
+class _Applied:
+    """The block of :meth:`ReferenceBudget.applied` (a class: a generator costs 3 us a query)."""
+
+    __slots__ = ('budget', 'token')
+
+    def __init__(self, budget: ReferenceBudget) -> None:
+        self.budget = budget
+
+    def __enter__(self) -> ReferenceBudget:
+        self.token = _BUDGET.set(self.budget)
+        return self.budget
+
+    def __exit__(self, *exception: object) -> None:
+        _BUDGET.reset(self.token)
 
 
 _BUDGET: ContextVar[Optional[ReferenceBudget]] = ContextVar('reference_budget', default=None)

@@ -211,7 +211,8 @@ def grasp_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_ed
         work = work + cost
     if measures.samples or measures.min_friction or measures.task_force:
         work = work + measures.work(counts, methods, cone_edges)
-    if np.any(reference):
+    # A one-grasp query's flag is a bool: np.any of it costs more than the rest (9 us).
+    if reference is True or (not isinstance(reference, bool) and np.any(reference)):
         work = np.where(reference, reference_work(counts, methods, cone_edges), work)
     return work if isinstance(work, np.ndarray) else float(work)
 
