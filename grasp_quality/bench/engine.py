@@ -166,6 +166,23 @@ def measure_engine(batch: int, sample: int, repeats: int, seed: int,
     return results
 
 
+def measure_p3_again(batch: int, repeats: int, seed: int) -> Dict[str, float]:
+    """
+    Measure ``p3_grasps_per_s`` once more, at the end of the run.
+
+    The figures ``*_per_p3`` divide rates taken minutes apart by the p3 rate taken at the
+    start; this host's speed moves within a run, and the second p3 rate shows by how much.
+    """
+    import numpy as np
+
+    from ..core import evaluate_batch
+    from ..core.random_grasps import spheroid_grasps
+
+    points, normals = spheroid_grasps(np.random.default_rng(seed), batch)
+    return _rate(lambda: evaluate_batch(points, normals, friction=0.4, method='p3'), batch,
+                 repeats)
+
+
 def _qhull_epsilon(points, normals, friction: float, cone_edges: int):
     """Run the reference epsilon (qhull) grasp by grasp; return (seconds, outcomes)."""
     from ..core import make_grasp, primitive_wrenches
@@ -334,6 +351,8 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
     figures = {f'{m}_grasps_per_s': engine[m]['fast']['grasps_per_s']
                for m in ('p3', 'p4', 'exact', 'ray_shooting')}
     figures['p3_speedup'] = engine['p3']['speedup']
+    if 'p3_again' in report:
+        figures['p3_end_grasps_per_s'] = report['p3_again']['grasps_per_s']
     figures['single_p3_median_us'] = engine['single_p3']['fast']['median_us']
     figures['single_p3_speedup'] = engine['single_p3']['speedup']
     figures['million_peak_rss_mb'] = report['memory']['peak_rss_mb']
@@ -430,6 +449,8 @@ def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
     if label:
         report['label'] = label_bench.measure_label(
             50_000 if quick else label_bench.GRASPS, progress=progress)
+    progress(f'p3 again, {batch:,} grasps: how far the host moved during the run')
+    report['p3_again'] = measure_p3_again(batch, 1 if quick else 3, seed)
     report['plots'] = plot_growth(report['growth'], out)
     report['figures'] = summary_figures(report)
     report['seconds'] = time.perf_counter() - started
