@@ -161,12 +161,12 @@ def _grasp_ids(contacts: pa.Table, source: str) -> np.ndarray:
     return np.asarray(column.to_numpy(), dtype=np.int64)
 
 
-def _coordinates(contacts: pa.Table, names) -> np.ndarray:
-    """Return the named coordinate columns of a contact table as one (N, 3) float64 array."""
-    coordinates = np.empty((contacts.num_rows, len(names)))
-    for axis, name in enumerate(names):
-        coordinates[:, axis] = _float_column(contacts, name)
-    return coordinates
+def _gather(columns, rows: np.ndarray) -> np.ndarray:
+    """Gather coordinate columns (each (N,)) at (B, n) row indices into a (B, n, 3) array."""
+    gathered = np.empty(rows.shape + (len(columns),))
+    for axis, column in enumerate(columns):
+        gathered[..., axis] = column[rows]
+    return gathered
 
 
 def contacts_to_labels(contacts: pa.Table, options: LabelOptions,
@@ -208,8 +208,8 @@ def contacts_to_labels(contacts: pa.Table, options: LabelOptions,
                                f'{ids[row - 1]}); the contacts must be sorted by grasp_id')
     starts = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]]) if ids.size else ids
     counts = np.diff(np.r_[starts, ids.size])
-    points = _coordinates(contacts, POINT_COLUMNS)
-    normals = _coordinates(contacts, NORMAL_COLUMNS)
+    points = [_float_column(contacts, name) for name in POINT_COLUMNS]
+    normals = [_float_column(contacts, name) for name in NORMAL_COLUMNS]
     friction = _float_column(contacts, FRICTION) if has_friction else None
     evaluator = options.evaluator()
     grasps = starts.size
@@ -224,8 +224,7 @@ def contacts_to_labels(contacts: pa.Table, options: LabelOptions,
     for count in np.unique(counts):
         selected = np.flatnonzero(counts == count)
         rows = starts[selected, None] + np.arange(count)
-        # Whole (n, 3) rows at a time: a third of the time of a gather per coordinate.
-        result = evaluator(np.take(points, rows, axis=0), np.take(normals, rows, axis=0),
+        result = evaluator(_gather(points, rows), _gather(normals, rows),
                            options.friction if friction is None else friction[rows])
         for name in ('valid', 'force_closure', 'marginal', 'quality', 'code', 'detail'):
             columns[name][selected] = getattr(result, name)
@@ -234,6 +233,8 @@ def contacts_to_labels(contacts: pa.Table, options: LabelOptions,
         for measure, _ in options.measures:
             for name in MEASURE_COLUMNS[measure]:
                 columns[name][selected] = getattr(result, name)
+        # Only the invalid grasps' texts: assigning a list of B Nones costs 29 ms a
+        # 250,000-grasp partition.
         invalid = np.flatnonzero(~result.valid)
         texts = result.errors
         errors[selected[invalid]] = [texts[k] for k in invalid.tolist()]

@@ -311,10 +311,8 @@ def read_partition(files: Sequence[Path], segments: Sequence[Segment],
         row = int(offsets[groups[0]]) if groups else first
         pieces = []
         try:
-            # The partition in one batch, where its row groups allow: batches of _BATCH_ROWS
-            # doubled the time of reading a 250,000-grasp partition into numpy (32 -> 60 ms).
-            for batch in parquet.iter_batches(batch_size=max(_BATCH_ROWS, end - first),
-                                              row_groups=groups, columns=columns):
+            for batch in parquet.iter_batches(batch_size=_BATCH_ROWS, row_groups=groups,
+                                              columns=columns):
                 low, high = max(first - row, 0), min(end - row, batch.num_rows)
                 if high > low:
                     pieces.append(batch.slice(low, high - low))

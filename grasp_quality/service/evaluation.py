@@ -178,7 +178,7 @@ class QueryEvaluation:
         frictionless = 0 if cloud.friction is None else int((cloud.friction == 0.0).sum())
         mixed = 0 < frictionless < n_contacts
         why = grasp_refusal(n_contacts, *checks) or query_refusal(
-            grasp_work(n_contacts, *checks[1:], mixed), settings.limits)
+            float(grasp_work(n_contacts, *checks[1:], mixed)), settings.limits)
         if why is not None:
             return GraspResult.invalid(settings.methods[0], *why, n_contacts, 3,
                                        settings.cone_edges)

@@ -253,7 +253,11 @@ def grasp_refusal(n_contacts: int, limits: QueryLimits, methods: Tuple[str, ...]
 
 
 def query_refusal(work: float, limits: QueryLimits) -> Optional[Refusal]:
-    """Tell whether grasps of ``work`` in all (:func:`grasp_work` summed) are over the limit."""
+    """
+    Tell why grasps of ``work`` in all (:func:`grasp_work` summed) are over ``max_work``.
+
+    Returns the refusal's code and value, or None when the grasps are admitted.
+    """
     if work > limits.max_work:
         return Code.QUERY_TOO_COSTLY, limits.max_work
     return None
