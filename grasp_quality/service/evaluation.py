@@ -142,8 +142,7 @@ class QueryEvaluation:
                 why = grasp_refusal(n_contacts, *checks)
                 if why is not None:
                     refused[n_contacts] = why
-        admitted = (np.flatnonzero(~np.isin(counts, list(refused))) if refused
-                    else np.arange(len(grasps)))
+        admitted = np.flatnonzero(~np.isin(counts, list(refused)))
         mixed = grasps.mixed_friction[admitted]
         work_per_grasp = grasp_work(counts[admitted], *checks[1:], mixed)
         why = query_refusal(float(work_per_grasp.sum()), settings.limits)

@@ -211,8 +211,9 @@ def grasp_work(counts: Union[int, np.ndarray], methods: Tuple[str, ...], cone_ed
         work = work + cost
     if measures.samples or measures.min_friction or measures.task_force:
         work = work + measures.work(counts, methods, cone_edges)
-    # A one-grasp query's flag is a bool: np.any of it costs more than the rest (9 us).
-    if reference is True or (not isinstance(reference, bool) and np.any(reference)):
+    # count_nonzero, not np.any: np.any of a one-grasp query's bool costs 6-8 us, more than
+    # the rest of the estimate (count_nonzero about 1 us, of an array too).
+    if np.count_nonzero(reference):
         work = np.where(reference, reference_work(counts, methods, cone_edges), work)
     return work if isinstance(work, np.ndarray) else float(work)
 
