@@ -2,12 +2,13 @@
 The batched engine's entry points: validate a group of grasps, run one method's kernel on it.
 
 :func:`prepare_group` checks and normalises a group of grasps of one shape (B, n, d) as
-:func:`.contacts.make_grasp` does; :func:`run_group` runs one method's kernel of
-:mod:`.kernels` on the grasps of one cone layout; :func:`one_grasp` does both for a single
-grasp in one compiled call.  Their verdicts are the reference path's.  What they leave
-undecided the caller sends to the reference functions grasp by grasp: the kernels'
-NEEDS_REFERENCE, grasps :func:`prepare_group` rejects (make_grasp then says why), and
-contacts mixing frictional and frictionless cones.
+:func:`.contacts.make_grasp` does and :func:`friction_layout` tells each grasp's cone layout;
+:func:`run_group` runs one method's kernel of :mod:`.kernels` on the grasps of one cone
+layout; :func:`one_grasp` does both for a single grasp in one compiled call.  Their
+verdicts are the reference path's.  What they leave undecided the caller sends to the
+reference functions grasp by grasp: the kernels' NEEDS_REFERENCE, grasps
+:func:`prepare_group` rejects (make_grasp then says why), and contacts mixing frictional
+and frictionless cones.
 """
 
 import numba
@@ -84,6 +85,38 @@ def prepare_group(points, normals, friction, cone_edges, sign, origin, object_ra
         else:
             radius[b] = np.sqrt(largest) if largest > 0.0 else 1.0
     return valid, unit, radius
+
+
+@numba.njit(cache=True, nogil=True)
+def friction_layout(friction):
+    """
+    Tell each grasp's cone layout and whether its contacts share one coefficient.
+
+    Parameters
+    ----------
+    friction : (B, n) float64 ndarray
+        Friction coefficients, C-contiguous.
+
+    Returns
+    -------
+    frictional, frictionless : (B,) bool ndarray
+        Every contact's coefficient is > 0, or every one is 0 (neither: mixed cones).
+    same : (B,) bool ndarray
+        Every contact has the first one's coefficient (NaN equals nothing).
+
+    """
+    batch, count = friction.shape
+    frictional = np.ones(batch, dtype=np.bool_)
+    frictionless = np.ones(batch, dtype=np.bool_)
+    same = np.ones(batch, dtype=np.bool_)
+    for b in range(batch):
+        first = friction[b, 0]
+        for i in range(count):
+            mu = friction[b, i]
+            frictional[b] = frictional[b] and mu > 0.0
+            frictionless[b] = frictionless[b] and mu == 0.0
+            same[b] = same[b] and mu == first
+    return frictional, frictionless, same
 
 
 @numba.njit(cache=True, nogil=True)

@@ -113,9 +113,14 @@ def _store_decisions(columns: BatchColumns, indices, method: str, code, value, d
     return np.flatnonzero(~decided)
 
 
-def _evaluate_slice(columns: BatchColumns, indices, points, unit_normals, friction, radius,
-                    origin, arguments: SharedArguments) -> None:
-    """Evaluate a slice of valid, prepared grasps sharing shape and cone layout."""
+def _evaluate_slice(columns: BatchColumns, indices, points, unit_normals, friction, same,
+                    radius, origin, arguments: SharedArguments) -> None:
+    """
+    Evaluate a slice of valid, prepared grasps sharing shape and cone layout.
+
+    ``same`` (B,) bool: whether each grasp's contacts share one coefficient
+    (:func:`.batched.friction_layout`); the others keep a tuple per contact.
+    """
     start = time.perf_counter()
     count, n_contacts, dimension = points.shape
     wrenches = batched.edge_count(n_contacts, dimension, bool(friction[0, 0] > 0),
@@ -132,7 +137,7 @@ def _evaluate_slice(columns: BatchColumns, indices, points, unit_normals, fricti
     columns.valid[indices] = True
     columns.object_radius[indices] = radius
     columns.common_friction[indices] = friction[:, 0]
-    for row in np.flatnonzero((friction != friction[:, :1]).any(axis=1)).tolist():
+    for row in np.flatnonzero(~same).tolist():
         columns.put_friction(int(indices[row]), tuple(friction[row].tolist()))
     for row, methods in pending.items():
         started = time.perf_counter()
@@ -179,10 +184,10 @@ def evaluate_group(columns: BatchColumns, indices, points, normals, friction,
         report(count)
         return
     cone_edges, origin, given_radius = validated
-    good, unit, radius = batched.prepare_group(
-        points, normals, np.ascontiguousarray(friction), cone_edges, arguments.sign, origin,
-        given_radius)
-    frictional = (friction > 0).all(axis=1)
+    friction = np.ascontiguousarray(friction)
+    good, unit, radius = batched.prepare_group(points, normals, friction, cone_edges,
+                                               arguments.sign, origin, given_radius)
+    frictional, frictionless, same = batched.friction_layout(friction)
     if good.all() and frictional.all():            # the common case: one layout
         layouts = [np.arange(count)]
     else:
@@ -190,7 +195,6 @@ def evaluate_group(columns: BatchColumns, indices, points, normals, friction,
             columns.put_result(int(indices[row]),
                                arguments.reference(points[row], normals[row], friction[row]))
         report(int((~good).sum()))
-        frictionless = (friction == 0).all(axis=1)
         for row in np.flatnonzero(good & ~frictional & ~frictionless):
             columns.put_result(int(indices[row]),
                                arguments.reference(points[row], normals[row], friction[row]))
@@ -199,7 +203,6 @@ def evaluate_group(columns: BatchColumns, indices, points, normals, friction,
     for rows in layouts:
         for start in range(0, rows.size, slice_size):
             part = rows[start:start + slice_size]
-            _evaluate_slice(columns, indices[part], points[part], unit[part],
-                            np.ascontiguousarray(friction[part]), radius[part], origin,
-                            arguments)
+            _evaluate_slice(columns, indices[part], points[part], unit[part], friction[part],
+                            same[part], radius[part], origin, arguments)
             report(part.size)
