@@ -34,10 +34,12 @@ def test_quick_benchmark_writes_every_figure(tmp_path):
     assert figures['epsilon_mismatches'] == 0
     assert figures['epsilon_grasps_per_s'] > 0 and figures['epsilon_speedup_m24'] > 0
     assert 0.0 <= figures['epsilon_fallback_share'] <= 1.0
-    assert figures['p3_end_grasps_per_s'] == data['p3_again']['grasps_per_s'] > 0
+    assert figures['p3_end_grasps_per_s'] == data['p3_again']['end']['grasps_per_s'] > 0
+    assert data['p3_again']['the planner measures']['grasps_per_s'] > 0
     text = (tmp_path / 'bench.md').read_text()
     assert '## Targets' in text and '| `evaluate_batch` p3 |' in text
     assert '| `evaluate_batch` p3 again, at the end of the run' in text
+    assert ', before the planner measures ' in text
     assert '| `evaluate_batch` epsilon, m = 24 |' in text and '| epsilon_speedup >= 20' in text
 
 

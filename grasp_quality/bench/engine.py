@@ -168,10 +168,11 @@ def measure_engine(batch: int, sample: int, repeats: int, seed: int,
 
 def measure_p3_again(batch: int, repeats: int, seed: int) -> Dict[str, float]:
     """
-    Measure ``p3_grasps_per_s`` once more, at the end of the run.
+    Measure ``p3_grasps_per_s`` once more: before a later section, and at the end of the run.
 
     The figures ``*_per_p3`` divide rates taken minutes apart by the p3 rate taken at the
-    start; this host's speed moves within a run, and the second p3 rate shows by how much.
+    start; this host's speed moves within a run, and these p3 rates show by how much, next
+    to the rates they are compared with.
     """
     import numpy as np
 
@@ -352,7 +353,7 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
                for m in ('p3', 'p4', 'exact', 'ray_shooting')}
     figures['p3_speedup'] = engine['p3']['speedup']
     if 'p3_again' in report:
-        figures['p3_end_grasps_per_s'] = report['p3_again']['grasps_per_s']
+        figures['p3_end_grasps_per_s'] = report['p3_again']['end']['grasps_per_s']
     figures['single_p3_median_us'] = engine['single_p3']['fast']['median_us']
     figures['single_p3_speedup'] = engine['single_p3']['speedup']
     figures['million_peak_rss_mb'] = report['memory']['peak_rss_mb']
@@ -441,16 +442,24 @@ def run(out: Path, quick: bool = False, node: bool = False, seed: int = 2008,
     report['growth'] = measure_growth(
         (3, 4, 6, 8, 12, 16, 20), (4, 8, 12, 16, 24, 32, 48, 64),
         500 if quick else 4000, 20 if quick else 60, seed, progress)
+    again = report['p3_again'] = {}
+
+    def p3_again(before: str) -> None:
+        progress(f'p3 again, {batch:,} grasps, before {before}: how far the host has moved')
+        again[before] = measure_p3_again(batch, 1 if quick else 3, seed)
+
     from . import robustness        # imports numpy: only once the threads are pinned
+    p3_again('the planner measures')
     report['measures'] = robustness.measure_speed(quick, seed, progress)
     if node:
+        p3_again('the node')
         report['node'] = _measure_node(progress)
     from . import label as label_bench
     if label:
+        p3_again('label')
         report['label'] = label_bench.measure_label(
             50_000 if quick else label_bench.GRASPS, progress=progress)
-    progress(f'p3 again, {batch:,} grasps: how far the host moved during the run')
-    report['p3_again'] = measure_p3_again(batch, 1 if quick else 3, seed)
+    p3_again('end')
     report['plots'] = plot_growth(report['growth'], out)
     report['figures'] = summary_figures(report)
     report['seconds'] = time.perf_counter() - started

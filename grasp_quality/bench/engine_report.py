@@ -97,9 +97,13 @@ def markdown(report: Dict[str, Any], targets: Sequence[Target]) -> str:
     for row in report.get('node', {}).get('rows', []) + report.get('label', {}).get('rows', []):
         lines.append(row)
     if 'p3_again' in report:
-        start, end = engine['p3']['fast']['grasps_per_s'], report['p3_again']['grasps_per_s']
+        start = engine['p3']['fast']['grasps_per_s']
+        again = dict(report['p3_again'])
+        end = again.pop('end')['grasps_per_s']
+        before = ''.join(f", before {name} {rate['grasps_per_s']:,.0f}"
+                         for name, rate in again.items())
         lines.append(f'| `evaluate_batch` p3 again, at the end of the run (the `*_per_p3` '
-                     'figures divide by the first) | '
+                     f'figures divide by the first; grasps/s{before}) | '
                      f'{end:,.0f} grasps/s | at the start '
                      f'{start:,.0f} grasps/s | {end / start:.2f}x |')
     lines += ['', '## Targets', '', '| target | measured | met |', '| --- | --- | --- |']
