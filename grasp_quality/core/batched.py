@@ -102,7 +102,8 @@ def friction_layout(friction):
     frictional, frictionless : (B,) bool ndarray
         Every contact's coefficient is > 0, or every one is 0 (neither: mixed cones).
     same : (B,) bool ndarray
-        Every contact has the first one's coefficient (NaN equals nothing).
+        Every other contact has the first one's coefficient (compared with ``==``, as a
+        list's ``count`` compares floats: a NaN after the first equals nothing).
 
     """
     batch, count = friction.shape
@@ -115,7 +116,7 @@ def friction_layout(friction):
             mu = friction[b, i]
             frictional[b] = frictional[b] and mu > 0.0
             frictionless[b] = frictionless[b] and mu == 0.0
-            same[b] = same[b] and mu == first
+            same[b] = same[b] and (i == 0 or mu == first)
     return frictional, frictionless, same
 
 
@@ -235,22 +236,15 @@ def one_grasp(method, points, normals, friction, cone_edges, sign, origin, objec
 
     """
     count, dimension = points.shape
-    same = True
-    for i in range(1, count):
-        same = same and friction[i] == friction[0]
-    good, unit, radius = prepare_group(points.reshape((1, count, dimension)),
-                                       normals.reshape((1, count, dimension)),
-                                       friction.reshape((1, count)), cone_edges, sign,
-                                       origin, object_radius)
-    frictional = 0
-    for i in range(count):
-        if friction[i] > 0.0:
-            frictional += 1
-    if not good[0] or (frictional != 0 and frictional != count):
-        return UNPREPARED, 0.0, 0, 0.0, radius[0], friction[0], same, 0
-    columns = edge_count(count, dimension, frictional != 0, cone_edges)
     p = points.reshape((1, count, dimension))
     f = friction.reshape((1, count))
+    good, unit, radius = prepare_group(p, normals.reshape((1, count, dimension)), f,
+                                       cone_edges, sign, origin, object_radius)
+    frictional, frictionless, same_friction = friction_layout(f)
+    same = same_friction[0]
+    if not good[0] or not (frictional[0] or frictionless[0]):
+        return UNPREPARED, 0.0, 0, 0.0, radius[0], friction[0], same, 0
+    columns = edge_count(count, dimension, frictional[0], cone_edges)
     z_star = 0.0
     if method == 0:
         codes, values, details = p3_kernel(p, unit, f, cone_edges, origin, radius, columns)
