@@ -92,3 +92,44 @@ def test_background_recorder_with_bag_writer(tmp_path):
     messages = list(read_bag(writer.path))
     assert [m.data for m in messages] == payloads
     assert [m.publish_time_ns for m in messages] == [T0 + i - 1 for i in range(200)]
+
+
+class _ClockedWriter:
+    """Note when each message reaches the writer."""
+
+    path = 'clocked'
+
+    def __init__(self):
+        self.times, self.messages, self.closed = [], [], False
+
+    def write(self, topic, data, log_time_ns, publish_time_ns):
+        self.times.append(time.monotonic())
+        self.messages.append(data)
+
+    def close(self):
+        self.closed = True
+
+
+def test_background_recorder_writes_a_batch_after_its_window():
+    stub = _ClockedWriter()
+    recorder = BackgroundRecorder(stub, batch_window_s=0.05)
+    start = time.monotonic()
+    for i in range(5):
+        assert recorder.record('/result', b'%d' % i, i)
+    deadline = time.monotonic() + 5
+    while len(stub.messages) < 5 and time.monotonic() < deadline:
+        time.sleep(0.001)
+    assert stub.messages == [b'%d' % i for i in range(5)]
+    # The thread waited the window after the first message, then wrote all five.
+    assert stub.times[0] - start >= 0.05
+    assert recorder.close(timeout=5) and stub.closed and recorder.written == 5
+
+
+def test_background_recorder_close_cuts_the_window_short():
+    stub = _ClockedWriter()
+    recorder = BackgroundRecorder(stub, batch_window_s=1.0)
+    assert recorder.record('/result', b'last', 1)
+    start = time.monotonic()
+    assert recorder.close(timeout=5)
+    assert stub.messages == [b'last'] and stub.closed
+    assert stub.times[0] - start < 1.0  # written at close, not after the full window

@@ -5,6 +5,9 @@ The caller (a ROS callback) must never wait for the disk, so :meth:`BackgroundRe
 puts the message in a bounded queue and returns; a thread of its own writes the queue to a
 :class:`~grasp_quality.bag.writer.BagWriter`.  When the queue is full, or after the writer
 failed, messages are dropped and counted instead.
+
+The thread wakes once per batch, not once per message: after the first message of a batch it
+waits ``batch_window_s`` (20 ms by default), then writes everything queued by then.
 """
 
 import logging
@@ -13,12 +16,17 @@ import queue
 import threading
 from typing import Any, Callable, Optional
 
-__all__ = ['BackgroundRecorder', 'DEFAULT_MAX_QUEUE']
+__all__ = ['BackgroundRecorder', 'DEFAULT_BATCH_WINDOW_S', 'DEFAULT_MAX_QUEUE']
 
 log = logging.getLogger(__name__)
 
 #: Messages :class:`BackgroundRecorder` holds before it starts dropping.
 DEFAULT_MAX_QUEUE = 1000
+
+#: Seconds the writer thread waits after a batch's first message before writing the batch.
+#: One wake-up per message, each taking the GIL from the evaluating thread for its write, cost
+#: the node 7-10 % of its evaluation rate, one per 20 ms 2-5 % (``recording_cost`` in bench).
+DEFAULT_BATCH_WINDOW_S = 0.02
 
 _STOP = object()
 
@@ -37,19 +45,30 @@ class BackgroundRecorder:
     on_drop : callable, optional
         Called as ``on_drop(topic, dropped_total)`` for each dropped message, on the thread
         that dropped it; exceptions it raises are logged and ignored.
+    batch_window_s : float, optional
+        Seconds the writer thread waits after a batch's first message before it writes the
+        batch (default :data:`DEFAULT_BATCH_WINDOW_S`; 0 writes each message at once).  A
+        message reaches the writer at most this much later; :meth:`close` cuts the wait short.
 
     Notes
     -----
     :meth:`record` never waits: when the queue is full, or after the writer failed (disk
     full, ...), it drops the message, counts it in :attr:`dropped` and calls ``on_drop``.
+    Messages leave the queue one at a time as they are written, so ``max_queue`` bounds what
+    the recorder holds, plus the one message being written.
     :attr:`state` is ``'recording'``, ``'closed'`` or ``'error: <reason>'``.
 
     """
 
     def __init__(self, writer: Any, max_queue: int = DEFAULT_MAX_QUEUE,
-                 on_drop: Optional[Callable[[str, int], Any]] = None) -> None:
+                 on_drop: Optional[Callable[[str, int], Any]] = None,
+                 batch_window_s: float = DEFAULT_BATCH_WINDOW_S) -> None:
         if int(max_queue) <= 0:
             raise ValueError(f'max_queue must be > 0, got {max_queue}')
+        if not 0 <= float(batch_window_s) <= 1:
+            raise ValueError(f'batch_window_s must be in [0, 1], got {batch_window_s}')
+        self._batch_window_s = float(batch_window_s)
+        self._wake = threading.Event()
         self._writer = writer
         self._queue: 'queue.Queue[Any]' = queue.Queue(int(max_queue))
         self._on_drop = on_drop
@@ -137,26 +156,35 @@ class BackgroundRecorder:
                 log.exception('on_drop callback failed')
 
     def _run(self) -> None:
-        while True:
+        item = None
+        while item is not _STOP:
             item = self._queue.get()
-            if item is _STOP:
-                break
-            if self._error is not None:
-                self._drop(item[0])
-                continue
-            try:
-                self._writer.write(*item)
-                self._written += 1
-            except Exception as error:  # noqa: B902 - reported through state and drops
-                self._error = f'{type(error).__name__}: {error}'
-                log.error('recording failed, dropping further messages: %s', self._error)
-                self._drop(item[0])
+            if item is not _STOP and self._batch_window_s:
+                self._wake.wait(self._batch_window_s)
+            while item is not _STOP:
+                self._write(item)
+                try:
+                    item = self._queue.get_nowait()
+                except queue.Empty:
+                    break
         try:
             self._writer.close()
         except Exception as error:  # noqa: B902 - reported through state
             self._error = self._error or f'{type(error).__name__}: {error}'
             log.error('closing the bag failed: %s', error)
         self._closed = True
+
+    def _write(self, item: Any) -> None:
+        if self._error is not None:
+            self._drop(item[0])
+            return
+        try:
+            self._writer.write(*item)
+            self._written += 1
+        except Exception as error:  # noqa: B902 - reported through state and drops
+            self._error = f'{type(error).__name__}: {error}'
+            log.error('recording failed, dropping further messages: %s', self._error)
+            self._drop(item[0])
 
     def close(self, timeout: Optional[float] = 10.0) -> bool:
         """
@@ -178,6 +206,7 @@ class BackgroundRecorder:
         """
         if not self._closing:
             self._closing = True  # from now on record() drops
+            self._wake.set()  # write the last batch now
             try:
                 self._queue.put(_STOP, timeout=timeout)
             except queue.Full:

@@ -48,8 +48,10 @@ __all__ = ['run', 'main', 'GRASPS_PER_MESSAGE', 'BURST', 'SEQUENTIAL']
 
 #: Grasps in each throughput message.
 GRASPS_PER_MESSAGE = 1000
-#: Messages of one burst, and sequential messages per round.
-BURST = 10
+#: Messages of one burst, and sequential messages per round.  A burst of 40 lasts 0.1-0.3 s,
+#: several of the recorder's 20 ms batches, so what the writing costs falls inside the timed
+#: burst rather than after its last answer.
+BURST = 40
 SEQUENTIAL = 5
 #: Seconds to wait for the node processes, and for an answer.
 START_TIMEOUT_S = 60.0
