@@ -1,22 +1,17 @@
-"""Tests of the contact cloud reader and writer, grouping and markers."""
+"""Tests of the contact cloud reader and writer."""
 
-import math
 import struct
 
+from cloud_helpers import cloud_to_contacts, contacts_to_cloud, grasps_to_cloud, random_contacts
 from grasp_quality.core.codes import Code, describe, fields_mask
-from grasp_quality.core.results import GraspResult
-from grasp_quality.ros.contact_cloud import (cdr_to_contacts, CloudFormatError, ContactCloud,
-                                             contacts_to_cdr, grasps_to_cdr, REQUIRED_FIELDS)
+from grasp_quality.ros.contact_cloud import cdr_to_contacts, CloudFormatError, REQUIRED_FIELDS
 from grasp_quality.ros.header import stamp_to_header
-from grasp_quality.ros.markers import results_to_marker_array
-from grasp_quality.ros.statuses import GRASP_PREFIX
 from grasp_quality.service.grouping import group_contacts
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import PointCloud2, PointField
-from visualization_msgs.msg import Marker, MarkerArray
 
 FLOAT32, FLOAT64 = PointField.FLOAT32, PointField.FLOAT64
 INT_TYPES = (PointField.INT8, PointField.UINT8, PointField.INT16, PointField.UINT16,
@@ -25,27 +20,6 @@ SIZES = {1: 1, 2: 1, 3: 2, 4: 2, 5: 4, 6: 4, 7: 4, 8: 8}
 NUMPY_CODES = {1: 'i1', 2: 'u1', 3: 'i2', 4: 'u2', 5: 'i4', 6: 'u4', 7: 'f4', 8: 'f8'}
 STRUCT_CODES = {1: 'b', 2: 'B', 3: 'h', 4: 'H', 5: 'i', 6: 'I', 7: 'f', 8: 'd'}
 USED = REQUIRED_FIELDS + ('grasp_id', 'friction')
-
-
-# ---------------------------------------------------------------------------------------------
-# Helpers
-
-
-def contacts_to_cloud(*args, **kwargs):
-    return deserialize_message(contacts_to_cdr(*args, **kwargs), PointCloud2)
-
-
-def grasps_to_cloud(*args, **kwargs):
-    return deserialize_message(grasps_to_cdr(*args, **kwargs), PointCloud2)
-
-
-def cloud_to_contacts(msg, **kwargs):
-    return cdr_to_contacts(serialize_message(msg), **kwargs)
-
-
-def _random_contacts(n, seed=0):
-    rng = np.random.default_rng(seed)
-    return rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
 
 
 def _layout_cloud(layout, values, height, width, point_step, row_step, big_endian=False,
@@ -161,7 +135,7 @@ def _check_against_reference(msg, cloud):
 @pytest.mark.parametrize('dtype', [np.float32, np.float64])
 @pytest.mark.parametrize('big_endian', [False, True])
 def test_round_trip(dtype, big_endian):
-    points, normals = _random_contacts(17)
+    points, normals = random_contacts(17)
     ids = np.arange(17) // 4
     friction = np.linspace(0.1, 0.9, 17)
     msg = contacts_to_cloud(points, normals, grasp_ids=ids, friction=friction,
@@ -183,7 +157,7 @@ def test_round_trip(dtype, big_endian):
 
 
 def test_round_trip_minimal_fields():
-    points, normals = _random_contacts(5)
+    points, normals = random_contacts(5)
     msg = contacts_to_cloud(points, normals, dtype=np.float64)
     assert [f.name for f in msg.fields] == list(REQUIRED_FIELDS)
     assert msg.point_step == 48 and msg.is_dense
@@ -196,7 +170,7 @@ def test_round_trip_minimal_fields():
 
 
 def test_round_trip_through_cdr():
-    points, normals = _random_contacts(9)
+    points, normals = random_contacts(9)
     msg = contacts_to_cloud(points, normals, grasp_ids=[0, 0, 0, 1, 1, 1, 2, 2, 2],
                             friction=0.3, big_endian=True)
     again = deserialize_message(serialize_message(msg), PointCloud2)
@@ -218,7 +192,7 @@ def test_non_finite_values_pass_through():
 
 @pytest.mark.parametrize('big_endian', [False, True])
 def test_shuffled_fields_with_padding(big_endian):
-    points, normals = _random_contacts(6, seed=3)
+    points, normals = random_contacts(6, seed=3)
     values = {'x': points[:, 0], 'y': points[:, 1], 'z': points[:, 2],
               'normal_x': normals[:, 0], 'normal_y': normals[:, 1], 'normal_z': normals[:, 2],
               'grasp_id': np.array([7, 7, 3, 3, 3, 9]),
@@ -240,7 +214,7 @@ def test_shuffled_fields_with_padding(big_endian):
 
 def test_height_greater_than_one_with_padded_rows():
     height, width = 3, 5
-    points, normals = _random_contacts(height * width, seed=4)
+    points, normals = random_contacts(height * width, seed=4)
     values = {'x': points[:, 0], 'y': points[:, 1], 'z': points[:, 2],
               'normal_x': normals[:, 0], 'normal_y': normals[:, 1], 'normal_z': normals[:, 2],
               'grasp_id': np.repeat(np.arange(height), width)}
@@ -259,7 +233,7 @@ def test_height_greater_than_one_with_padded_rows():
 def test_grasp_id_integer_types(datatype, big_endian):
     info = np.iinfo(np.dtype(NUMPY_CODES[datatype]))
     ids = np.array([info.min, 0, 1, info.max, info.max - 1, info.min + 1])
-    points, normals = _random_contacts(ids.size)
+    points, normals = random_contacts(ids.size)
     values = {'x': points[:, 0], 'y': points[:, 1], 'z': points[:, 2],
               'normal_x': normals[:, 0], 'normal_y': normals[:, 1], 'normal_z': normals[:, 2],
               'grasp_id': ids}
@@ -274,7 +248,7 @@ def test_grasp_id_integer_types(datatype, big_endian):
 
 
 def test_builder_grasp_id_types():
-    points, normals = _random_contacts(4)
+    points, normals = random_contacts(4)
     unsigned = contacts_to_cloud(points, normals, grasp_ids=[0, 1, 2, 4294967295])
     assert unsigned.fields[6].datatype == PointField.UINT32
     assert cloud_to_contacts(unsigned).grasp_ids[-1] == 4294967295
@@ -542,74 +516,8 @@ def test_random_clouds_parse_or_raise(case):
 
 
 # ---------------------------------------------------------------------------------------------
-# Grouping
-
-
-def test_group_unsorted_ids_keeps_contact_order():
-    points = np.arange(21, dtype=np.float64).reshape(7, 3)
-    normals = -points
-    ids = np.array([5, -2, 5, 0, -2, 5, 0])
-    friction = np.arange(7) / 10
-    cloud = cloud_to_contacts(contacts_to_cloud(points, normals, grasp_ids=ids,
-                                                friction=friction, dtype=np.float64))
-    grouped = group_contacts(cloud)
-    np.testing.assert_array_equal(grouped.ids, [-2, 0, 5])
-    np.testing.assert_array_equal(grouped.counts, [2, 2, 3])
-    for g, gid in enumerate(grouped.ids):
-        rows = np.flatnonzero(ids == gid)
-        np.testing.assert_array_equal(grouped.points[g], points[rows])
-        np.testing.assert_array_equal(grouped.normals[g], normals[rows])
-        np.testing.assert_array_equal(grouped.friction[g], friction[rows])
-    assert not grouped.uniform and grouped.stacked() is None
-    assert grouped.frame_id == 'object' and len(grouped) == 3
-
-
-@settings(max_examples=100, deadline=None)
-@given(st.lists(st.sampled_from([-2 ** 61, -7, 0, 1, 2, 3, 2 ** 31, 2 ** 61]), min_size=1,
-                max_size=30), st.booleans())
-def test_group_matches_masks(ids, huge):
-    ids = np.array(ids if huge else [i % 5 for i in ids], dtype=np.int64)
-    points = np.arange(ids.size * 3, dtype=np.float64).reshape(-1, 3)
-    cloud = ContactCloud(
-        points=points, normals=points + 0.5, grasp_ids=ids, friction=points[:, 0] / 7,
-        frame_id='o', stamp=(0, 0), has_grasp_ids=True)
-    grouped = group_contacts(cloud)
-    np.testing.assert_array_equal(grouped.ids, np.unique(ids))
-    for g, gid in enumerate(grouped.ids):
-        rows = np.flatnonzero(ids == gid)
-        assert grouped.counts[g] == rows.size
-        np.testing.assert_array_equal(grouped.points[g], points[rows])
-        np.testing.assert_array_equal(grouped.normals[g], points[rows] + 0.5)
-        np.testing.assert_array_equal(grouped.friction[g], points[rows, 0] / 7)
-
-
-def test_group_without_ids_is_one_grasp():
-    points, normals = _random_contacts(4)
-    grouped = group_contacts(cloud_to_contacts(contacts_to_cloud(points, normals)))
-    np.testing.assert_array_equal(grouped.ids, [0])
-    assert grouped.points[0].shape == (4, 3) and grouped.friction is None
-
-
-def test_group_uniform_stacks():
-    rng = np.random.default_rng(1)
-    points, normals = rng.normal(size=(6, 4, 3)), rng.normal(size=(6, 4, 3))
-    cloud = cloud_to_contacts(grasps_to_cloud(points, normals, friction=np.arange(6) / 10,
-                                              dtype=np.float64))
-    grouped = group_contacts(cloud)
-    assert grouped.uniform
-    stacked_points, stacked_normals, stacked_friction = grouped.stacked()
-    np.testing.assert_array_equal(stacked_points, points)
-    np.testing.assert_array_equal(stacked_normals, normals)
-    np.testing.assert_array_equal(stacked_friction, np.repeat(np.arange(6) / 10, 4)
-                                  .reshape(6, 4))
-
-
-def test_group_empty_cloud():
-    empty = ContactCloud(points=np.empty((0, 3)), normals=np.empty((0, 3)),
-                         grasp_ids=np.empty(0, dtype=np.int64), friction=None,
-                         frame_id='o', stamp=(0, 0))
-    grouped = group_contacts(empty)
-    assert len(grouped) == 0 and grouped.points == [] and not grouped.uniform
+# ---------------------------------------------------------------------------------------------
+# Batch clouds
 
 
 def test_batch_cloud_ragged_list_and_friction_forms():
@@ -676,145 +584,3 @@ def test_large_cloud_is_vectorised():
     grouped = group_contacts(cloud)
     assert len(grouped) == 25_000 and grouped.uniform
     np.testing.assert_array_equal(grouped.points[-1], points[-1].astype(np.float32))
-
-
-# ---------------------------------------------------------------------------------------------
-# MarkerArray
-
-
-def _marker_query():
-    points = [np.array([[0.1, 0.0, 0.0], [-0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]]),
-              np.array([[0.2, 0.0, 0.0], [-0.2, 0.0, 0.0], [0.0, 0.2, 0.0]]),
-              np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])]
-    normals = [p / np.linalg.norm(p, axis=1, keepdims=True) for p in points]
-    normals[2] = normals[2].copy()
-    normals[2][1] = 0.0  # a zero normal: drawn as a point only
-    msg = grasps_to_cloud(points, normals, grasp_ids=[3, 5, 8], frame_id='box',
-                          stamp=(5, 6), dtype=np.float64)
-    grouped = group_contacts(cloud_to_contacts(msg))
-    results = [
-        GraspResult(method='p3', force_closure=True, quality=0.5, friction=0.5,
-                    cone_edges=6, n_contacts=4),
-        GraspResult(method='p3', force_closure=False, quality=math.inf,
-                    friction=(0.5, 0.0, 0.5), cone_edges=4, n_contacts=3),
-        GraspResult.invalid('p3', Code.NORMAL_ZERO, 1, n_contacts=4),
-    ]
-    return points, normals, grouped, results
-
-
-def test_marker_array_structure_and_colours():
-    points, normals, grouped, results = _marker_query()
-    msg = results_to_marker_array(grouped, results, friction=0.3, cone_edges=5)
-    assert isinstance(msg, MarkerArray)
-    first = msg.markers[0]
-    assert first.action == Marker.DELETEALL
-    assert all(m.header.frame_id == 'box' and m.header.stamp.sec == 5 for m in msg.markers)
-    rest = msg.markers[1:]
-    assert all(m.action == Marker.ADD for m in rest)
-    by_ns = {}
-    for m in rest:
-        by_ns.setdefault(m.ns, []).append(m)
-    assert list(by_ns) == ['grasp_quality/grasp/3', 'grasp_quality/grasp/5',
-                           'grasp_quality/grasp/8']
-    colours = {'grasp_quality/grasp/3': (0.1, 0.8, 0.1), 'grasp_quality/grasp/5': (0.9, 0.15, 0.1),
-               'grasp_quality/grasp/8': (0.55, 0.55, 0.55)}
-    for ns, markers in by_ns.items():
-        assert len({(m.ns, m.id) for m in markers}) == len(markers)
-        for m in markers:
-            assert (m.color.r, m.color.g, m.color.b) == pytest.approx(colours[ns], abs=1e-6)
-            assert m.color.a > 0
-            assert m.pose.orientation.w == 1.0
-    green, red, grey = by_ns.values()
-    # grasp 3: spheres, cones (4 contacts x 6 edges, edges + rims), 4 arrows
-    assert [m.type for m in green] == [Marker.SPHERE_LIST, Marker.LINE_LIST] + [Marker.ARROW] * 4
-    assert len(green[0].points) == 4
-    assert len(green[1].points) == 2 * (4 * 6 + 4 * 6)
-    assert [m.id for m in green] == [0, 1, 2, 3, 4, 5]
-    # grasp 5: contact 1 frictionless -> one edge, no rim; m = 4
-    assert len(red[1].points) == 2 * (2 * 4 + 1 + 2 * 4)
-    # grasp 8: invalid, contact 1 has a zero normal: no arrow, no cone; default friction and m
-    assert [m.id for m in grey] == [0, 1, 2, 4, 5]
-    assert len(grey[0].points) == 4
-    assert len(grey[1].points) == 2 * (3 * 5 + 3 * 5)
-    for m in rest:
-        if m.type == Marker.LINE_LIST:
-            assert len(m.points) % 2 == 0
-        if m.type == Marker.ARROW:
-            assert len(m.points) == 2
-
-
-def test_marker_scale_follows_grasp_size():
-    points, normals, grouped, results = _marker_query()
-    msg = results_to_marker_array(grouped, results)
-    spheres = [m for m in msg.markers if m.type == Marker.SPHERE_LIST]
-    small, large = spheres[0].scale.x, spheres[1].scale.x
-    assert small > 0 and large > 0
-    # grasp 5's contacts lie about twice as far from their centroid as grasp 3's
-    size_3 = np.max(np.linalg.norm(points[0] - points[0].mean(0), axis=1))
-    size_5 = np.max(np.linalg.norm(points[1] - points[1].mean(0), axis=1))
-    assert large / small == pytest.approx(size_5 / size_3)
-
-
-@pytest.mark.parametrize('direction', ['outward', 'inward'])
-def test_cone_edges_follow_conventions(direction):
-    c = np.array([[0.0, 0.0, 0.1], [0.1, 0.0, 0.0], [0.0, -0.1, 0.0]])
-    outward = c / np.linalg.norm(c, axis=1, keepdims=True)
-    given_normals = outward if direction == 'outward' else -outward
-    grouped = group_contacts(cloud_to_contacts(
-        contacts_to_cloud(c, given_normals, dtype=np.float64)))
-    mu, m = 0.4, 6
-    result = GraspResult(method='p3', force_closure=True, quality=1.0, friction=mu,
-                         cone_edges=m)
-    msg = results_to_marker_array(grouped, [result], normal_direction=direction)
-    cones = [mk for mk in msg.markers if mk.type == Marker.LINE_LIST][0]
-    segs = np.array([[p.x, p.y, p.z] for p in cones.points]).reshape(-1, 2, 3)
-    edges = segs[:3 * m]  # the edges come first, contact by contact, then the rims
-    for i in range(3):
-        z = -outward[i]  # inward normal
-        a = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
-        x = np.cross(a, z)
-        x /= np.linalg.norm(x)
-        y = np.cross(z, x)
-        for j in range(m):
-            tail, head = edges[i * m + j]
-            np.testing.assert_allclose(head, c[i], atol=1e-12)
-            v = head - tail
-            v /= v @ z  # edges are scaled so that v . z = 1
-            angle = 2 * np.pi * j / m
-            expected = mu * np.cos(angle) * x + mu * np.sin(angle) * y + z
-            np.testing.assert_allclose(v, expected, atol=1e-12)
-            assert (tail - c[i]) @ outward[i] > 0  # drawn outside the object
-    arrows = [mk for mk in msg.markers[1:] if mk.type == Marker.ARROW]
-    for i, arrow in enumerate(arrows):
-        tail, head = (np.array([p.x, p.y, p.z]) for p in arrow.points)
-        np.testing.assert_allclose(head, c[i], atol=1e-12)
-        direction_vector = (head - tail) / np.linalg.norm(head - tail)
-        np.testing.assert_allclose(direction_vector, -outward[i], atol=1e-12)
-
-
-def test_marker_cap_and_errors():
-    _, _, grouped, results = _marker_query()
-    capped = results_to_marker_array(grouped, results, max_grasps=1)
-    assert {m.ns for m in capped.markers[1:]} == {GRASP_PREFIX + '3'}
-    only_delete = results_to_marker_array(grouped, results, max_grasps=0)
-    assert [m.action for m in only_delete.markers] == [Marker.DELETEALL]
-    header = stamp_to_header('other', (9, 9))
-    assert results_to_marker_array(grouped, results, header=header).markers[1].header \
-        .frame_id == 'other'
-    with pytest.raises(ValueError, match='2 results but 3 grasps'):
-        results_to_marker_array(grouped, results[:2])
-    with pytest.raises(ValueError, match='normal_direction'):
-        results_to_marker_array(grouped, results, normal_direction='sideways')
-    serialize_message(results_to_marker_array(grouped, results))
-
-
-def test_marker_non_finite_points_are_skipped():
-    points = np.array([[np.nan, 0, 0], [0.1, 0, 0], [0, 0.1, 0]])
-    normals = np.array([[1.0, 0, 0], [1.0, 0, 0], [np.nan, 1, 0]])
-    grouped = group_contacts(cloud_to_contacts(contacts_to_cloud(points, normals)))
-    msg = results_to_marker_array(grouped, [GraspResult.invalid('p3', Code.POINTS_NAN, 0)])
-    spheres, cones, *arrows = msg.markers[1:]
-    assert len(spheres.points) == 2
-    assert [a.id for a in arrows] == [3]
-    assert len(cones.points) == 2 * (12 + 12)
-    assert all(math.isfinite(v) for p in cones.points for v in (p.x, p.y, p.z))
