@@ -6,7 +6,7 @@ import sys
 
 from answer_rows import untimed_bytes
 from diagnostic_msgs.msg import DiagnosticStatus
-from grasp_quality import evaluate
+from grasp_quality import evaluate, evaluate_batch
 from grasp_quality.core.codes import Code, describe
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.ros.contact_cloud import contacts_to_cdr
@@ -18,7 +18,7 @@ from grasp_quality.ros.result_cloud import cdr_to_answer, outcome_to_cdr
 from grasp_quality.service.answer import row_result, rows_batch
 from grasp_quality.service.evaluation import evaluate_query
 from hypothesis import given, HealthCheck, settings, strategies as st
-from node_harness import contacts_cloud, grasps_cloud, Harness
+from node_harness import Answer, contacts_cloud, grasps_cloud, Harness
 import numpy as np
 import pytest
 import rclpy
@@ -293,6 +293,24 @@ def test_many_grasps_in_one_message(harness):
         expected = evaluate(p, n, friction=0.4)
         assert (row['status'] == 0) == expected.force_closure
         assert (row['code'], row['detail']) == (expected.code, expected.detail)
+
+
+def test_a_burst_is_answered_once_each_in_order(harness):
+    # The callback takes the messages waiting behind its query itself: none may be lost,
+    # answered twice or out of order.
+    rng = np.random.default_rng(7)
+    grasps = [spheroid_grasps(rng, 20) for _ in range(8)]  # within qos_depth (10)
+    harness.query(grasps_cloud(*grasps[0], friction=0.4, dtype=np.float64))
+    before = len(harness.results)
+    stamps = [harness.send(grasps_cloud(p, n, friction=0.4, dtype=np.float64))
+              for p, n in grasps]
+    harness.spin_until(lambda: len(harness.results) - before >= len(stamps), timeout=30)
+    answers = [Answer.read(data) for data in harness.results[before:]]
+    assert [a.stamp[0] for a in answers] == stamps
+    for answer, (points, normals) in zip(answers, grasps):
+        expected = evaluate_batch(points, normals, friction=0.4)
+        assert answer.rows['grasp_id'].tolist() == list(range(20))
+        assert ((answer.rows['status'] == 0) == expected.force_closure).all()
 
 
 def test_params_file_is_accepted(tmp_path):

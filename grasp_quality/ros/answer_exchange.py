@@ -106,8 +106,6 @@ class AnswerExchange:
                 future.cancel()
             self._pending.clear()
 
-    # Discovery ---------------------------------------------------------------------------
-
     @property
     def connected(self) -> bool:
         """Tell whether a node subscribes to the contacts and publishes the results."""
@@ -146,8 +144,6 @@ class AnswerExchange:
             f"— is it running? ({' and '.join(missing)}; the node and this client need the "
             'same ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE)', self.contacts_topic,
             timeout)
-
-    # Answers -----------------------------------------------------------------------------
 
     def new_stamp(self) -> Tuple[int, int]:
         """Return ``(sec, nanosec)`` of the node's clock, unique within this process."""

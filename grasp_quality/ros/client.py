@@ -150,8 +150,6 @@ class GraspQualityClient:
             self.close()
             raise
 
-    # Context manager -------------------------------------------------------------------
-
     def __enter__(self) -> 'GraspQualityClient':
         return self
 
@@ -185,8 +183,6 @@ class GraspQualityClient:
             executor.shutdown()
         if self._owned_context is not None:
             rclpy.try_shutdown(context=self._owned_context)
-
-    # Discovery -------------------------------------------------------------------------
 
     def _timeout(self, timeout: Optional[float]) -> float:
         return self.timeout if timeout is None else float(timeout)
@@ -411,8 +407,6 @@ class GraspQualityClient:
             for index in differ.tolist():
                 batch.friction[index] = tuple(grouped.friction[positions[index]].tolist())
         return batch
-
-    # Services --------------------------------------------------------------------------
 
     def _call(self, client: Any, request: Any, timeout: float, what: str) -> Any:
         deadline = time.monotonic() + timeout
