@@ -25,7 +25,8 @@ DEFAULT_MAX_QUEUE = 1000
 
 #: Seconds the writer thread waits after a batch's first message before writing the batch.
 #: One wake-up per message, each taking the GIL from the evaluating thread for its write, cost
-#: the node 7-10 % of its evaluation rate, one per 20 ms 2-5 % (``recording_cost`` in bench).
+#: an evaluating thread 8-10 % of its rate, one per 20 ms 3-5 % (the node: ``recording_cost``
+#: in bench, 5-9 % against 1-4 %).
 DEFAULT_BATCH_WINDOW_S = 0.02
 
 _STOP = object()
