@@ -17,8 +17,11 @@ Two engines evaluate the same samples:
   primary method does not rule out (a sample the primary method calls not force closure,
   away from its boundary, is not force closure by the exact test either: the central-axis
   tests and ray shooting are exact tests too, and the tests check the agreement), so a
-  sample costs one LP (p3) plus one more for each force-closure sample.  What the kernels
-  leave undecided goes to the reference functions, sample by sample.
+  sample costs one LP (p3) plus one more for each force-closure sample.  For p3 and exact,
+  :mod:`.robust_kernel` draws and decides each grasp's samples in one compiled loop, where
+  they share work: a separating plane of the grasp certifies most of its samples that are
+  not force closure, and after a clearly force-closure sample the exact test runs first.
+  What the kernels leave undecided goes to the reference functions, sample by sample.
 * ``engine='reference'``: per sample, :func:`.contacts.make_grasp` and the scipy functions
   of the primary method and of the exact test, on every sample.
 """
