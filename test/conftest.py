@@ -1,4 +1,4 @@
-"""Session-wide test set-up: ROS 2 discovery confined to this machine, Hypothesis profiles."""
+"""Session-wide set-up: ROS 2 discovery on this machine, Hypothesis profiles, fresh kernels."""
 
 import os
 
@@ -8,6 +8,7 @@ import os
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 102))
 
+from grasp_quality.files.kernel_cache import drop_stale_caches  # noqa: E402
 from hypothesis import settings  # noqa: E402
 
 # 'ci' (the default) is deterministic: the same examples on every run, no example database,
@@ -17,3 +18,7 @@ settings.register_profile('ci', deadline=None, derandomize=True, database=None, 
 settings.register_profile('dev', deadline=None, derandomize=False, max_examples=500,
                           print_blob=True)
 settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'ci'))
+
+
+# numba keys a cached kernel on its own file only; the suite tests the sources as they are.
+drop_stale_caches()

@@ -6,7 +6,8 @@ finds it there loads it in milliseconds.  This command evaluates the node's warm
 with every primary method, epsilon and every planner measure, and with frictionless contacts
 (:func:`grasp_quality.ros.warm_up.every_kernel_settings`), printing one line per setting and
 its time.  ``make install`` runs it, so that neither a node's start nor a parameter changed at
-run time waits for the compiler.  It needs rclpy (the queries are message bytes).
+run time waits for the compiler.  Cache files older than a core module are deleted first
+(:mod:`grasp_quality.files.kernel_cache`).  It needs rclpy (the queries are message bytes).
 """
 
 import argparse
@@ -52,7 +53,11 @@ def run(args: argparse.Namespace) -> int:
         0.
 
     """
+    from ..files.kernel_cache import drop_stale_caches
     from ..ros.warm_up import every_kernel_settings, warm_up
+    dropped = drop_stale_caches()
+    if dropped:
+        print(f'deleted {dropped} numba cache files older than the sources', flush=True)
     print("compiling the kernels into numba's cache (a minute or two the first time, "
           'then a second)', flush=True)
     started = time.monotonic()
