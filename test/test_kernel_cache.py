@@ -2,7 +2,7 @@
 
 import os
 
-from grasp_quality.files.kernel_cache import drop_stale_caches
+from grasp_quality.files.kernel_cache import CORE_DIR, drop_stale_caches
 import pytest
 
 
@@ -44,3 +44,16 @@ def test_a_cache_kept_elsewhere_is_left_to_its_owner(tmp_path, monkeypatch):
     core, caches = _core(tmp_path, cache_age_s=60.0)
     assert drop_stale_caches(core) == 0
     assert all(path.exists() for path in caches)
+
+
+def test_one_old_cache_among_new_ones_drops_them_all(tmp_path, monkeypatch):
+    # A new cache of one kernel says nothing of an old one that calls into the same modules.
+    monkeypatch.delenv('NUMBA_CACHE_DIR', raising=False)
+    core, caches = _core(tmp_path, cache_age_s=-60.0)
+    os.utime(caches[0], (1_600_000_000.0, 1_600_000_000.0))
+    assert drop_stale_caches(core) == 2
+    assert not any(path.exists() for path in caches)
+
+
+def test_the_package_keeps_its_caches_beside_its_core_modules():
+    assert (CORE_DIR / 'kernels.py').exists() and (CORE_DIR / 'robust_kernel.py').exists()

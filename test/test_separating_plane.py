@@ -6,6 +6,7 @@ from grasp_quality.core.kernels import cone_edges_into, cone_table, moments_abou
 from grasp_quality.core.random_grasps import ellipsoid_contacts, spheroid_grasps
 from grasp_quality.core.robustness import robustness
 from grasp_quality.core.separating_plane import plane_separates, widest_plane
+from grasp_quality.core.simplex import INFEASIBLE, solve_standard_lp, tableau_workspace
 from grasp_quality.core.uncertainty import perturb, Uncertainty
 from grasp_strategies import grasps
 from hypothesis import given, settings
@@ -45,6 +46,17 @@ def _closure(grasp):
     return exact(primitive_wrenches(grasp)).force_closure
 
 
+def _lp11_status(grasp):
+    """Return the compiled simplex's status on Alg. 1's LP (11) of a grasp, as P3 solves it."""
+    lp = _lp11(grasp)
+    rows, columns = lp.shape
+    target = np.zeros(rows)
+    target[:grasp.points.shape[1]] = -grasp.normals[0]
+    status, _ = solve_standard_lp(lp, target, tableau_workspace(rows, columns),
+                                  np.empty(rows, dtype=np.int64), np.empty(columns))
+    return status
+
+
 @settings(max_examples=60, deadline=None)
 @given(grasps())
 def test_a_separated_grasp_or_sample_is_not_force_closure_by_the_exact_lp(drawn):
@@ -68,6 +80,7 @@ def test_a_separated_grasp_or_sample_is_not_force_closure_by_the_exact_lp(drawn)
                              drawn.cone_edges)
         if _separates(sampled, plane):
             assert not _closure(sampled)
+            assert _lp11_status(sampled) == INFEASIBLE
 
 
 def test_three_fingers_pushing_up_from_below_are_separated():
@@ -123,3 +136,18 @@ def test_shared_work_keeps_the_reference_answers_sample_by_sample():
         assert (fast.p_force_closure == 0).any() and 0 < fast.p_force_closure.mean() < 1
     spatial_p = robustness(*spatial, 0.4, NOISE).p_force_closure
     assert (spatial_p == 1).any()
+
+
+def test_samples_whose_friction_underflows_to_zero_keep_the_reference_answers():
+    # friction_sigma = 1000 turns some contacts' friction into exactly 0 and others' into
+    # huge or invalid values: samples of another layout than their grasp, which the grasp's
+    # plane must be found in the grasp's own layout for.
+    points, normals = ellipsoid_contacts(np.random.default_rng(9), 3, (2.0, 1.0, 1.0), 6)
+    wild = Uncertainty(samples=30, position_sigma=0.02, normal_sigma_deg=5.0,
+                       friction_sigma=1000.0, seed=4)
+    fast = robustness(points, normals, 0.5, wild)
+    reference = robustness(points, normals, 0.5, wild, engine='reference')
+    assert np.array_equal(fast.verdicts, reference.verdicts)
+    assert np.allclose(fast.margins, reference.margins, rtol=1e-9, atol=0)
+    _, _, friction = perturb(points, normals, np.full((6, 3), 0.5), -1.0, wild)
+    assert (friction == 0).all(axis=2).any()      # some samples are wholly frictionless

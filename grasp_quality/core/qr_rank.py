@@ -203,25 +203,19 @@ def frobenius(matrix):
 
 
 @numba.njit(cache=True, nogil=True)
-def basis_proves_full_rank(matrix, basis, scale):
+def basis_inverse_norm(matrix, basis):
     """
-    Tell whether D columns of a (D, N) matrix prove the SVD rank D of any matrix holding them.
+    Return ``||B^-1||_F`` of D columns of a (D, N) matrix, or inf where B proves nothing.
 
-    B = ``matrix[:, basis]`` (an LP's final basis; an index >= N is an artificial: no
-    proof).  Any matrix M holding B's columns, or B's columns times signs, or those of a
-    matrix ``W P`` with P a projector (``W - c 1'`` is ``W (I - 1 1' / N)``), has
-    ``s_D(M) >= s_D(B) >= 1 / ||B^-1||_F``.  True only when that bound clears the SVD's
-    threshold ``RANK_TOL * max(1, scale)`` (``scale`` at least ``||M||_F``) by the factor
-    ``RANK_CERTAINTY`` of :func:`certain_rank` and ten more for the rounding of B^-1 (its
-    relative error is below 1e-9 at the condition numbers accepted), so the SVD counts D.
-    The rank (a QR and an SVD) is then not computed, which buys 12 % of p3_grasps_per_s
-    (Prop. 5's completion takes 0.8 us a feasible grasp instead of 1.9) and about 20 % of
-    robust_p3_grasps_per_s (its exact test's rank).
+    B = ``matrix[:, basis]`` (an LP's final basis; an index >= N is an artificial: inf).
+    Any matrix M holding B's columns, or B's columns times signs, or those of a matrix
+    ``W P`` with P a projector (``W - c 1'`` is ``W (I - 1 1' / N)``), has
+    ``s_D(M) >= s_D(B) >= 1 / ||B^-1||_F``.
     """
     rows, columns = matrix.shape
     for i in range(rows):
         if basis[i] >= columns:
-            return False
+            return np.inf
     # Gauss-Jordan elimination with partial pivoting on [B | I]; the last row holds a copy
     # of the pivot row, as the simplex's pivots do.
     width = 2 * rows
@@ -237,7 +231,7 @@ def basis_proves_full_rank(matrix, basis, scale):
             if abs(work[a, step]) > size:
                 pivot, size = a, abs(work[a, step])
         if not size > 0.0:
-            return False
+            return np.inf
         factor = 1.0 / work[pivot, step]
         for k in range(width):
             copy[k] = work[pivot, k] * factor
@@ -253,6 +247,34 @@ def basis_proves_full_rank(matrix, basis, scale):
     for a in range(rows):
         for k in range(rows, width):
             inverse2 += work[a, k] * work[a, k]
-    if not (np.isfinite(inverse2) and np.isfinite(scale)):
+    if not np.isfinite(inverse2):
+        return np.inf
+    return np.sqrt(inverse2)
+
+
+@numba.njit(cache=True, nogil=True)
+def norm_proves_full_rank(inverse_norm, scale):
+    """
+    Tell whether a basis with ``||B^-1||_F`` = ``inverse_norm`` proves the SVD rank D.
+
+    True only when ``1 / ||B^-1||_F`` (:func:`basis_inverse_norm`) clears the SVD's threshold
+    ``RANK_TOL * max(1, scale)`` (``scale`` at least ``||M||_F``) by the factor
+    ``RANK_CERTAINTY`` of :func:`certain_rank` and ten more for the rounding of B^-1 (its
+    relative error is below 1e-9 at the condition numbers accepted), so the SVD counts D.
+    """
+    if not np.isfinite(scale):
         return False
-    return 1.0 >= (10.0 * RANK_CERTAINTY * RANK_TOL * max(1.0, scale) * np.sqrt(inverse2))
+    return 1.0 >= (10.0 * RANK_CERTAINTY * RANK_TOL * max(1.0, scale) * inverse_norm)
+
+
+@numba.njit(cache=True, nogil=True)
+def basis_proves_full_rank(matrix, basis, scale):
+    """
+    Tell whether D columns of a (D, N) matrix prove the SVD rank D of any matrix holding them.
+
+    :func:`basis_inverse_norm` judged by :func:`norm_proves_full_rank`.  The rank (a QR and
+    an SVD) is then not computed, which buys 12 % of p3_grasps_per_s (Prop. 5's completion
+    takes 0.8 us a feasible grasp instead of 1.9) and about 20 % of robust_p3_grasps_per_s
+    (its exact test's rank).
+    """
+    return norm_proves_full_rank(basis_inverse_norm(matrix, basis), scale)

@@ -19,13 +19,14 @@ The samples of one grasp share work where the answer is certain:
   (:func:`.separating_plane.plane_separates`) is not force closure without its cone edges,
   wrenches or LPs.  About 87 % of the not-force-closure samples of grasps with
   ``p_force_closure`` 0 are certified so at the speed figure's noise.
-* After a sample with ``N t* > CLEAR_MARGIN`` the next sample runs the exact test first; a
-  margin above CLEAR_MARGIN settles P3's verdict as force closure (Alg. 1 is an exact test
-  on the same wrenches, and such a sample is far from its tolerances), so P3's LP and
+* After a sample with ``N t* > CLEAR_MARGIN`` the next sample runs the exact test first.
+  Its margin, with the LP basis's bound on the wrenches' smallest singular value, can prove
+  that Prop. 5's completion finds the wrenches on both sides of every hyperplane beyond its
+  band (:func:`_settles_p3`); P3 would then call the sample force closure, so its LP and
   completion are not run.  Anything else goes on to P3 as above.
 
-Without the planes ``robust_p3_grasps_per_s`` is 21 % lower, without the margin-first order
-17 % (interleaved on 1,000 grasps).  The verdicts and margins are those of the plain order of
+Without the planes ``robust_p3_grasps_per_s`` is 19 % lower, without the margin-first order
+16 % (interleaved on 1,000 grasps).  The verdicts and margins are those of the plain order of
 tests; the few samples the plain order leaves to the reference functions and these decide
 get the reference's answers.
 
@@ -40,15 +41,15 @@ import numba
 import numpy as np
 
 from .kernels import (CLOSURE, complete, cone_edges_into, cone_table, moments_about,
-                      NEEDS_REFERENCE, workspace)
-from .qr_rank import basis_proves_full_rank, fast_rank, frobenius
+                      NEEDS_REFERENCE, NOT_CLOSURE, workspace)
+from .qr_rank import basis_inverse_norm, fast_rank, frobenius, norm_proves_full_rank
 from .separating_plane import plane_separates, widest_plane
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
-from .tolerances import MAGNITUDE_LIMIT, MARGIN_TOL
+from .tolerances import MAGNITUDE_LIMIT, MARGIN_TOL, SETTLING_FACTOR
 from .uncertainty import contact_frames, DRAWS_PER_CONTACT, perturb_sample, sample_draws
 
-#: A sample whose exact margin N t* exceeds this is clearly force closure: ten thousand times
-#: MARGIN_TOL, where P3's LP (11) is feasible by far more than its tolerances.
+#: A sample whose exact margin N t* exceeds this is clearly force closure (ten thousand times
+#: MARGIN_TOL): the next sample of its grasp runs the exact test first.
 CLEAR_MARGIN = 1e-3
 
 
@@ -97,7 +98,7 @@ def _prepare(points, normals, friction, sign, origin, object_radius, unit):
 
 @numba.njit(cache=True, nogil=True)
 def _p3(points, unit, friction, radius, edges, lp, contact_of, tableau, basis, x, target):
-    """Run Alg. 1 on a sample with its cone edges: 1 force closure, 0 not, -1 undecided."""
+    """Run Alg. 1 on a sample with its cone edges: CLOSURE, NOT_CLOSURE or NEEDS_REFERENCE."""
     rows = lp.shape[0]
     dimension = points.shape[1]
     moments_about(points, edges, contact_of, points[0], radius, lp, 0)
@@ -105,21 +106,29 @@ def _p3(points, unit, friction, radius, edges, lp, contact_of, tableau, basis, x
         target[a] = -unit[0, a] if a < dimension else 0.0
     status, _ = solve_standard_lp(lp, target, tableau, basis, x)
     if status == INFEASIBLE:
-        return 0
+        return NOT_CLOSURE
     if status != OPTIMAL:
-        return -1
+        return NEEDS_REFERENCE
     code, _ = complete(lp, x, 0, contact_of, dimension, friction[0] > 0.0, basis)
-    if code == NEEDS_REFERENCE:
-        return -1
-    return 1 if code == CLOSURE else 0
+    if code == CLOSURE or code == NEEDS_REFERENCE:
+        return code
+    return NOT_CLOSURE
 
 
 @numba.njit(cache=True, nogil=True)
 def _margin(points, radius, origin, edges, matrix, lp, contact_of, tableau, basis, x, target):
     """
-    Run the exact test on a sample with its cone edges; return (closure, N t*).
+    Run the exact test on a sample with its cone edges.
 
-    closure is 1 for force closure, 0 for not (N t* is then 0), -1 for undecided.
+    Returns
+    -------
+    code : int
+        CLOSURE, NOT_CLOSURE (N t* is then 0) or NEEDS_REFERENCE.
+    margin : float
+        N t*.
+    inverse_norm : float
+        ``||B^-1||_F`` of the LP's final basis (:func:`.qr_rank.basis_inverse_norm`).
+
     """
     rows, columns = matrix.shape
     moments_about(points, edges, contact_of, origin, radius, matrix, -1)
@@ -130,14 +139,46 @@ def _margin(points, radius, origin, edges, matrix, lp, contact_of, tableau, basi
             lp[a, j] = matrix[a, j] - centroid
     status, objective = solve_standard_lp(lp, target, tableau, basis, x)
     if status == INFEASIBLE:
-        return 0, 0.0
+        return NOT_CLOSURE, 0.0, np.inf
     if status != OPTIMAL:
-        return -1, 0.0
+        return NEEDS_REFERENCE, 0.0, np.inf
     gap = 1.0 - objective                        # N t* = 1 - z*
-    if gap > MARGIN_TOL and (basis_proves_full_rank(lp, basis, frobenius(matrix))
+    inverse_norm = basis_inverse_norm(lp, basis)
+    if gap > MARGIN_TOL and (norm_proves_full_rank(inverse_norm, frobenius(matrix))
                              or fast_rank(matrix) == rows):
-        return 1, gap
-    return 0, 0.0
+        return CLOSURE, gap, inverse_norm
+    return NOT_CLOSURE, 0.0, inverse_norm
+
+
+@numba.njit(cache=True, nogil=True)
+def _settles_p3(margin, inverse_norm, points, origin, radius, matrix):
+    """
+    Tell whether an exact margin proves that Alg. 1 calls a sample force closure itself.
+
+    With N t* = ``margin``, the weights ``lambda_j >= t* = margin / N`` (summing to 1) of
+    ``W lambda = 0`` give every hyperplane through the origin, of unit normal n, columns on
+    both of its sides by at least ``t* max_j |n . w_j| >= t* s_D(W') / sqrt(N)`` in P3's
+    wrenches W' (torques about contact 0; ``s_D(W') >= s_D(W) / (1 + delta)`` and
+    ``|w'_j| <= (1 + delta) |w_j|``, delta = ``|p_0 - o| / r``; ``s_D(W) >= 1 /
+    ||B^-1||_F``).  So when that bound, over P3's column scale, exceeds
+    ``SETTLING_FACTOR * MARGIN_TOL``, Prop. 5's one-sided test finds both sides beyond its
+    band, and LP (11) is feasible (``-z_0`` is a positive combination of the columns): P3
+    cannot return anything but force closure, except by deferring to the reference
+    functions, which are the same tests.
+    """
+    rows, columns = matrix.shape
+    largest = 0.0
+    for j in range(columns):
+        size = 0.0
+        for a in range(rows):
+            size += matrix[a, j] * matrix[a, j]
+        largest = max(largest, size)
+    distance = 0.0
+    for a in range(points.shape[1]):
+        distance += (points[0, a] - origin[a]) ** 2
+    stretch = 1.0 + np.sqrt(distance) / radius
+    bound = margin / columns / (inverse_norm * stretch * stretch * np.sqrt(columns * largest))
+    return bound > SETTLING_FACTOR * MARGIN_TOL
 
 
 @numba.njit(cache=True, nogil=True)
@@ -148,42 +189,52 @@ def _decide(points, unit, friction, radius, origin, cone_edges, cosines, sines, 
 
     The workspaces are :func:`.kernels.workspace`'s for the sample's width N.  With
     ``margin_first`` (the grasp's last sample was clearly force closure) the exact test runs
-    first, and a margin above ``CLEAR_MARGIN`` settles P3's verdict too: Alg. 1 is an
-    exact test on the same wrenches, so it calls such a sample force closure.
+    first, and a margin that :func:`_settles_p3` settles P3's verdict as force closure.
     """
     rows, columns = matrix.shape
     cone_edges_into(unit, friction, cone_edges, cosines, sines, edges, contact_of)
     if columns < rows + 1:
         return False, 0.0, False                 # too few wrenches: neither test passes
     if primary_exact:
-        closure, margin = _margin(points, radius, origin, edges, matrix, lp, contact_of,
+        code, margin, _ = _margin(points, radius, origin, edges, matrix, lp, contact_of,
                                   tableau, basis, x, target)
-        return closure == 1, margin, closure < 0
-    if margin_first:                             # buys 17 % of robust_p3_grasps_per_s
-        closure, margin = _margin(points, radius, origin, edges, matrix, lp, contact_of,
-                                  tableau, basis, x, target)
-        if closure == 1 and margin > CLEAR_MARGIN:
+        return code == CLOSURE, margin, code == NEEDS_REFERENCE
+    measured = False
+    if margin_first:                             # buys 16 % of robust_p3_grasps_per_s
+        code, margin, inverse_norm = _margin(points, radius, origin, edges, matrix, lp,
+                                             contact_of, tableau, basis, x, target)
+        if code == CLOSURE and _settles_p3(margin, inverse_norm, points, origin, radius,
+                                           matrix):
             return True, margin, False
+        measured = True
     verdict = _p3(points, unit, friction, radius, edges, lp, contact_of, tableau, basis, x,
                   target)
-    if verdict != 1:
-        return False, 0.0, verdict < 0
-    closure, margin = _margin(points, radius, origin, edges, matrix, lp, contact_of, tableau,
-                              basis, x, target)
-    return True, margin, closure < 0
+    if verdict != CLOSURE:
+        return False, 0.0, verdict == NEEDS_REFERENCE
+    if not measured:
+        code, margin, _ = _margin(points, radius, origin, edges, matrix, lp, contact_of,
+                                  tableau, basis, x, target)
+    return True, margin, code == NEEDS_REFERENCE
 
 
 @numba.njit(cache=True, nogil=True)
 def _nominal_plane(points, normals, friction, sign, origin, object_radius, cone_edges,
-                   cosines, sines, unit, plane, edges, matrix, lp, contact_of, tableau, basis,
-                   x, target):
-    """Find the widest separating plane of a grasp as given (:mod:`.separating_plane`)."""
+                   cosines, sines, unit, plane, cone, bare):
+    """
+    Find the widest separating plane of a grasp as given (:mod:`.separating_plane`).
+
+    ``cone`` and ``bare`` are the frictional and frictionless workspaces: the grasp's own
+    layout picks one, which may not be its sample's (friction can underflow to 0).
+    """
+    dimension = points.shape[1]
     layout, radius = _prepare(points, normals, friction, sign, origin, object_radius, unit)
-    if layout < 0:
+    if layout < 0 or (dimension == 3 and layout == 1 and cone_edges < 3):
         return False
+    work = cone if layout == 1 else bare
+    edges, lp, contact_of = work[0], work[2], work[3]
     cone_edges_into(unit, friction, cone_edges, cosines, sines, edges, contact_of)
     moments_about(points, edges, contact_of, points[0], radius, lp, 0)
-    return widest_plane(lp, radius, points.shape[1], plane)
+    return widest_plane(lp, radius, dimension, plane)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -263,7 +314,7 @@ def robust_kernel(points, normals, friction, sign, states, samples, position_sig
                 undecided[b, s] = True
                 clear = False
                 continue
-            # The plane buys 21 % of robust_p3_grasps_per_s (module docstring).
+            # The plane buys 19 % of robust_p3_grasps_per_s (module docstring).
             if found and not clear and plane_separates(sample_points, unit, sample_friction,
                                                        radius, plane):
                 continue                            # not force closure, m_s = 0
@@ -276,5 +327,5 @@ def robust_kernel(points, normals, friction, sign, states, samples, position_sig
                 sought = True
                 found = _nominal_plane(points[b], normals[b], friction[b], sign, origin,
                                        object_radius, cone_edges, cosines, sines,
-                                       nominal_unit, plane, *work)
+                                       nominal_unit, plane, cone, bare)
     return verdict, margin, undecided

@@ -16,7 +16,8 @@ wrench of a force f has ``y'w = f . v_c`` with ``v_c = y_f + y_t x (p_c - p_0)``
     min over the cone of f . v_c  >=  v_c . z_c - mu_c |v_c - (v_c . z_c) z_c|
 
 (planar: ``v_c . z_c - mu_c |v_c . t_c|``), which :func:`plane_separates` requires to be at
-least ``PLANE_CLEARANCE |v_c|`` for every contact, far above the rounding of the edges.
+least ``PLANE_CLEARANCE (|y_f| + |y_t| |p_c - p_0|)`` for every contact (the sizes v_c is
+made of, as v_c itself can cancel), far above the rounding of the edges and of v_c.
 
 Why the cold LPs agree.  LP (11) of Alg. 1 (``A x = b``, b = (-z_0, 0) in the kernels'
 scaling) is then infeasible by a certain amount: for x >= 0, ``y'(b - A x) <= y'b < 0``, so
@@ -24,7 +25,8 @@ scaling) is then infeasible by a certain amount: for x >= 0, ``y'(b - A x) <= y'
 r), and the plane is accepted only when that bound exceeds ``CERTAIN_INFEASIBILITY *
 FEASIBILITY_TOL``, where the cold solver finds the LP infeasible too (:mod:`.warm_start`).
 The exact test's LP cannot find a margin either: ``sum x_j w_j = -(1 - 1'x) c`` with c the
-wrenches' centroid and ``y'c > 0`` forces ``1 - 1'x <= 0``.
+wrenches' centroid and ``y'c > 0`` forces ``1 - 1'x <= 0`` (in exact arithmetic; every
+wrench clears the plane by PLANE_CLEARANCE of its sizes, far above the LP's rounding).
 
 :func:`widest_plane` finds the plane of the nominal grasp by Gilbert's algorithm on its
 normalised wrenches (the nearest point of their convex hull to the origin is the normal of
@@ -34,11 +36,9 @@ the widest plane), for ``GILBERT_STEPS`` steps at most, keeping the widest plane
 import numba
 import numpy as np
 
-from .tolerances import FEASIBILITY_TOL
+from .tolerances import FEASIBILITY_TOL, PLANE_CLEARANCE
 from .warm_start import CERTAIN_INFEASIBILITY
 
-#: A contact's cone must clear the plane by this share of |v_c|.
-PLANE_CLEARANCE = 1e-6
 #: Steps of Gilbert's algorithm per nominal grasp.
 GILBERT_STEPS = 64
 
@@ -147,37 +147,49 @@ def plane_separates(points, unit, friction, radius, plane):
     Returns
     -------
     bool
+        True when every contact's cone clears the plane and LP (11) is infeasible by more
+        than the cold solver's threshold: the sample is not force closure.
 
     """
     count, dimension = points.shape
-    v = np.empty(dimension)
+    force = 0.0
+    torque = 0.0
+    for a in range(plane.shape[0]):
+        if a < dimension:
+            force += plane[a] * plane[a]
+        else:
+            torque += plane[a] * plane[a]
+    force, torque = np.sqrt(force), np.sqrt(torque)
+    first = 0.0                                  # y_f . z_0
     for c in range(count):
         dx = points[c, 0] - points[0, 0]
         dy = points[c, 1] - points[0, 1]
+        z0, z1 = unit[c, 0], unit[c, 1]
         if dimension == 3:
             dz = points[c, 2] - points[0, 2]
-            v[0] = plane[0] + plane[4] * dz - plane[5] * dy
-            v[1] = plane[1] + plane[5] * dx - plane[3] * dz
-            v[2] = plane[2] + plane[3] * dy - plane[4] * dx
+            z2 = unit[c, 2]
+            v0 = plane[0] + plane[4] * dz - plane[5] * dy
+            v1 = plane[1] + plane[5] * dx - plane[3] * dz
+            v2 = plane[2] + plane[3] * dy - plane[4] * dx
+            along = v0 * z0 + v1 * z1 + v2 * z2
+            # |v x z|, not sqrt(|v|^2 - along^2), which cancels for v near z.
+            c0 = v1 * z2 - v2 * z1
+            c1 = v2 * z0 - v0 * z2
+            c2 = v0 * z1 - v1 * z0
+            across = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+            distance = np.sqrt(dx * dx + dy * dy + dz * dz)
         else:
-            v[0] = plane[0] - plane[2] * dy
-            v[1] = plane[1] + plane[2] * dx
-        along = 0.0
-        size2 = 0.0
-        for a in range(dimension):
-            along += v[a] * unit[c, a]
-            size2 += v[a] * v[a]
-        if dimension == 3:
-            across = np.sqrt(max(size2 - along * along, 0.0))
-        else:
-            across = abs(unit[c, 0] * v[1] - unit[c, 1] * v[0])
-        if not along - friction[c] * across >= PLANE_CLEARANCE * np.sqrt(size2):
+            v0 = plane[0] - plane[2] * dy
+            v1 = plane[1] + plane[2] * dx
+            along = v0 * z0 + v1 * z1
+            across = abs(z0 * v1 - z1 * v0)
+            distance = np.sqrt(dx * dx + dy * dy)
+        # v's own size can cancel; the clearance is against the sizes it is made of.
+        if not along - friction[c] * across >= PLANE_CLEARANCE * (force + torque * distance):
             return False
+        if c == 0:
+            first = along
     largest = 0.0
-    along = 0.0
     for a in range(plane.shape[0]):
-        scaled = plane[a] * radius if a >= dimension else plane[a]
-        largest = max(largest, abs(scaled))
-    for a in range(dimension):
-        along += plane[a] * unit[0, a]
-    return along >= CERTAIN_INFEASIBILITY * FEASIBILITY_TOL * largest
+        largest = max(largest, abs(plane[a] * radius if a >= dimension else plane[a]))
+    return first >= CERTAIN_INFEASIBILITY * FEASIBILITY_TOL * largest

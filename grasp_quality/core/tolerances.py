@@ -69,3 +69,12 @@ DEGENERATE_TOL = 1e-14
 #: the origin lies beyond a facet) is clear of ``MARGIN_TOL`` times the scale by this
 #: fraction; nearer, qhull decides, so rounding cannot put the two paths on different sides.
 DECISION_CLEARANCE = 1e-6
+
+#: The robustness sampler's separating plane (:mod:`.separating_plane`) certifies a sample
+#: only when every contact's friction cone clears it by this fraction of the sizes the
+#: plane's contact vector is made of.
+PLANE_CLEARANCE = 1e-6
+#: The robustness sampler takes P3's verdict from the exact margin only when its bound on
+#: the moments of Prop. 5's one-sided test exceeds MARGIN_TOL by this factor (for the
+#: rounding of the bound and of the span's normal).
+SETTLING_FACTOR = 10.0

@@ -1,8 +1,7 @@
 """
 The node's process: :func:`main` runs a :class:`~.node.GraspQualityNode` until SIGINT or SIGTERM.
 
-``grasp_quality_node`` (``ros2 run grasp_quality grasp_quality_node``) and ``grasp-quality
-node`` run :func:`main`.
+``grasp-quality node`` and ``grasp_quality_node`` (``ros2 run grasp_quality ...``) run it.
 """
 
 import signal
@@ -18,6 +17,7 @@ from rclpy.signals import SignalHandlerOptions
 from .environment import configure_fastdds
 from .node import GraspQualityNode, NODE_NAME
 from .parameters import ParameterError
+from ..files.kernel_cache import drop_stale_caches
 
 __all__ = ['main', 'SPIN_PERIOD_S', 'DRAIN_SPINS']
 
@@ -68,10 +68,9 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     spin loop checks between callbacks (at least every :data:`SPIN_PERIOD_S`), so a query
     being evaluated stops between two steps; the queries not yet evaluated are answered
     with code INTERRUPTED (:meth:`GraspQualityNode.interrupt_queries`); then the node is
-    destroyed, which closes
-    the bag (summary, indexes, metadata.yaml), and the process exits with status 0.  A
-    second SIGINT interrupts a callback that is still running; signals that arrive while
-    the bag is being closed are ignored.
+    destroyed, which closes the bag (summary, indexes, metadata.yaml), and the process exits
+    with status 0.  A second SIGINT interrupts a callback that is still running; signals that
+    arrive while the bag is being closed are ignored.  Stale kernel caches go first.
 
     Parameters
     ----------
@@ -92,6 +91,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     status = 0
     try:
         configure_fastdds()
+        drop_stale_caches()
         rclpy.init(args=list(args) if args is not None else sys.argv,
                    signal_handler_options=SignalHandlerOptions.NO)
         node = GraspQualityNode()
