@@ -297,9 +297,8 @@ def robust_kernel(points, normals, friction, sign, states, samples, position_sig
     plane = np.empty(rows)
     for b in range(grasps):
         contact_frames(normals[b], sign, frames, lengths)
-        # The nominal grasp's plane is sought when one of its samples is found not force
-        # closure (a rejected sample's own plane, sought where the nominal has none, certified
-        # too few later samples to pay for its search).
+        # The nominal grasp's plane is sought once one of its samples is found not force
+        # closure: grasps whose samples all close never pay for the search.
         sought = False
         found = False
         clear = False                 # the last sample was force closure by a clear margin

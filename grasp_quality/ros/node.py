@@ -335,7 +335,7 @@ class GraspQualityNode(Node):
                 self._queue_query(data)
                 if self._queries.pending or time.perf_counter() - started > TAKE_AHEAD_S:
                     break
-                # The next message, taken here, skips the executor's pass over all entities: +16 %.
+                # Taken here, it skips the executor's pass: +16 % node_recording_grasps_per_s.
                 contacts = self._contacts
                 with contacts.handle:
                     data, info = (contacts.handle.take_message(contacts.msg_type, contacts.raw)
