@@ -55,15 +55,6 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
     return parser
 
 
-def _drop_stale_caches() -> None:
-    """Measure the sources as they are, not kernels cached from older ones."""
-    from ..files.kernel_cache import drop_stale_caches
-    dropped = drop_stale_caches()
-    if dropped:
-        print(f'deleted {dropped} stale numba cache files: the kernels compile first',
-              file=sys.stderr, flush=True)
-
-
 def run(args: argparse.Namespace) -> int:
     """
     Run ``grasp-quality bench``, re-executing once with every thread count pinned to 1.
@@ -85,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
     from ..bench import engine
     if engine.pin_threads():
         os.execv(sys.executable, [sys.executable, '-m', 'grasp_quality.cli'] + sys.argv[1:])
-    _drop_stale_caches()
+    from .compile import drop_and_report_stale_caches
+    drop_and_report_stale_caches()     # measure the sources as they are
     if args.suite == 'paper':
         from ..bench import paper
         out = args.out or Path('docs/results')

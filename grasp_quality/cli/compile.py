@@ -11,9 +11,10 @@ run time waits for the compiler.  Cache files older than a core module are delet
 """
 
 import argparse
+import sys
 import time
 
-__all__ = ['add_parser', 'run']
+__all__ = ['add_parser', 'drop_and_report_stale_caches', 'run']
 
 
 def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentParser:
@@ -38,6 +39,15 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
     return parser
 
 
+def drop_and_report_stale_caches() -> None:
+    """Drop stale kernel caches (:mod:`grasp_quality.files.kernel_cache`), saying so."""
+    from ..files.kernel_cache import drop_stale_caches
+    dropped = drop_stale_caches()
+    if dropped:
+        print(f'deleted {dropped} numba cache files older than the core sources: the kernels '
+              'compile first', file=sys.stderr, flush=True)
+
+
 def run(args: argparse.Namespace) -> int:
     """
     Run ``grasp-quality compile``.
@@ -53,11 +63,8 @@ def run(args: argparse.Namespace) -> int:
         0.
 
     """
-    from ..files.kernel_cache import drop_stale_caches
     from ..ros.warm_up import every_kernel_settings, warm_up
-    dropped = drop_stale_caches()
-    if dropped:
-        print(f'deleted {dropped} numba cache files older than the sources', flush=True)
+    drop_and_report_stale_caches()
     print("compiling the kernels into numba's cache (a minute or two the first time, "
           'then a second)', flush=True)
     started = time.monotonic()

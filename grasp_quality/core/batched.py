@@ -2,13 +2,13 @@
 The batched engine's entry points: validate a group of grasps, run one method's kernel on it.
 
 :func:`prepare_group` checks and normalises a group of grasps of one shape (B, n, d) as
-:func:`.contacts.make_grasp` does and :func:`friction_layout` tells each grasp's cone layout;
-:func:`run_group` runs one method's kernel of :mod:`.kernels` on the grasps of one cone
-layout; :func:`one_grasp` does both for a single grasp in one compiled call.  Their
-verdicts are the reference path's.  What they leave undecided the caller sends to the
-reference functions grasp by grasp: the kernels' NEEDS_REFERENCE, grasps
-:func:`prepare_group` rejects (make_grasp then says why), and contacts mixing frictional
-and frictionless cones.
+:func:`.contacts.make_grasp` does (:func:`prepare_grasp` one grasp) and :func:`friction_layout`
+tells each grasp's cone layout; :func:`run_group` runs one method's kernel of :mod:`.kernels`
+on the grasps of one cone layout; :func:`one_grasp` does both for a single grasp in one
+compiled call.  Their verdicts are the reference path's.  What they leave undecided the caller
+sends to the reference functions grasp by grasp: the kernels' NEEDS_REFERENCE, grasps
+:func:`prepare_group` rejects (make_grasp then says why), and contacts mixing frictional and
+frictionless cones.
 """
 
 import numba
@@ -17,6 +17,71 @@ import numpy as np
 from .epsilon_kernel import epsilon_kernel, first_capacity
 from .kernels import margin_kernel, p3_kernel, p4_kernel, TOO_FEW
 from .tolerances import MAGNITUDE_LIMIT
+
+
+# Inlined into its callers: called as a function, it makes prepare_group 1.6 times as slow.
+@numba.njit(cache=True, nogil=True, inline='always')
+def prepare_grasp(points, normals, friction, sign, origin, object_radius, unit):
+    """
+    Validate, normalise and scale one grasp, as :func:`.contacts.make_grasp` does.
+
+    Parameters
+    ----------
+    points, normals : (n, d) float64 ndarray
+        Contact points and normals as given.
+    friction : (n,) float64 ndarray
+        Friction coefficients.
+    sign : float
+        -1 for outward normals (they are flipped), +1 for inward ones.
+    origin : (d,) float64 ndarray
+        Torque origin (already validated).
+    object_radius : float
+        Torque scale, or 0 for the largest contact distance from the origin.
+    unit : (n, d) float64 ndarray
+        Output: unit inward normals.
+
+    Returns
+    -------
+    valid : bool
+        Whether the grasp passes make_grasp's checks of its numbers.
+    frictional : int
+        How many contacts have a coefficient > 0.
+    radius : float
+        Torque scale.
+
+    """
+    count, dimension = points.shape
+    valid = True
+    largest = 0.0
+    frictional = 0
+    for i in range(count):
+        length = 0.0
+        distance = 0.0
+        for a in range(dimension):
+            # The test is false for NaN too.
+            if not (abs(points[i, a]) <= MAGNITUDE_LIMIT
+                    and abs(normals[i, a]) <= MAGNITUDE_LIMIT):
+                valid = False
+            length += normals[i, a] * normals[i, a]
+            offset = points[i, a] - origin[a]
+            distance += offset * offset
+        length = np.sqrt(length)
+        if not length >= 1e-12:
+            valid = False
+            length = 1.0         # the row is rejected; avoid dividing by zero
+        mu = friction[i]
+        if not (0.0 <= mu <= MAGNITUDE_LIMIT):
+            valid = False
+        if mu > 0.0:
+            frictional += 1
+        for a in range(dimension):
+            unit[i, a] = sign * (normals[i, a] / length)
+        largest = max(largest, distance)
+    if object_radius > 0.0:
+        radius = object_radius
+    else:
+        radius = np.sqrt(largest) if largest > 0.0 else 1.0
+    return valid, frictional, radius
 
 
 @numba.njit(cache=True, nogil=True)
@@ -54,36 +119,9 @@ def prepare_group(points, normals, friction, cone_edges, sign, origin, object_ra
     unit = np.empty_like(normals)
     radius = np.empty(batch)
     for b in range(batch):
-        largest = 0.0
-        frictional = False
-        for i in range(count):
-            length = 0.0
-            distance = 0.0
-            for a in range(dimension):
-                # The test is false for NaN too.
-                if not (abs(points[b, i, a]) <= MAGNITUDE_LIMIT
-                        and abs(normals[b, i, a]) <= MAGNITUDE_LIMIT):
-                    valid[b] = False
-                length += normals[b, i, a] * normals[b, i, a]
-                offset = points[b, i, a] - origin[a]
-                distance += offset * offset
-            length = np.sqrt(length)
-            if not length >= 1e-12:
-                valid[b] = False
-                length = 1.0         # the row is rejected; avoid dividing by zero
-            mu = friction[b, i]
-            if not (0.0 <= mu <= MAGNITUDE_LIMIT):
-                valid[b] = False
-            frictional = frictional or mu > 0.0
-            for a in range(dimension):
-                unit[b, i, a] = sign * (normals[b, i, a] / length)
-            largest = max(largest, distance)
-        if dimension == 3 and cone_edges < 3 and frictional:
-            valid[b] = False
-        if object_radius > 0.0:
-            radius[b] = object_radius
-        else:
-            radius[b] = np.sqrt(largest) if largest > 0.0 else 1.0
+        good, frictional, radius[b] = prepare_grasp(points[b], normals[b], friction[b], sign,
+                                                    origin, object_radius, unit[b])
+        valid[b] = good and not (dimension == 3 and cone_edges < 3 and frictional > 0)
     return valid, unit, radius
 
 

@@ -40,12 +40,13 @@ verdict is *not force closure* and ``m_s = 0`` whatever the band's further class
 import numba
 import numpy as np
 
+from .batched import prepare_grasp
 from .kernels import (CLOSURE, complete, cone_edges_into, cone_table, moments_about,
                       NEEDS_REFERENCE, NOT_CLOSURE, workspace)
 from .qr_rank import basis_inverse_norm, fast_rank, frobenius, norm_proves_full_rank
 from .separating_plane import plane_separates, widest_plane
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp
-from .tolerances import MAGNITUDE_LIMIT, MARGIN_TOL, SETTLING_FACTOR
+from .tolerances import MARGIN_TOL, SETTLING_FACTOR
 from .uncertainty import contact_frames, DRAWS_PER_CONTACT, perturb_sample, sample_draws
 
 #: A sample whose exact margin N t* exceeds this is clearly force closure (ten thousand times
@@ -56,40 +57,16 @@ CLEAR_MARGIN = 1e-3
 @numba.njit(cache=True, nogil=True)
 def _prepare(points, normals, friction, sign, origin, object_radius, unit):
     """
-    Validate and normalise one sample as :func:`.batched.prepare_group`.
+    Validate and normalise one sample (:func:`.batched.prepare_grasp`).
 
     Returns (layout, radius): layout 1 all frictional, 0 all frictionless, -1 for the
     reference (mixed, or rejected).
     """
-    count, dimension = points.shape
-    largest = 0.0
-    frictional = 0
-    for i in range(count):
-        length = 0.0
-        distance = 0.0
-        for a in range(dimension):
-            if not (abs(points[i, a]) <= MAGNITUDE_LIMIT
-                    and abs(normals[i, a]) <= MAGNITUDE_LIMIT):
-                return -1, 1.0
-            length += normals[i, a] * normals[i, a]
-            offset = points[i, a] - origin[a]
-            distance += offset * offset
-        length = np.sqrt(length)
-        if not length >= 1e-12:
-            return -1, 1.0
-        mu = friction[i]
-        if not (0.0 <= mu <= MAGNITUDE_LIMIT):
-            return -1, 1.0
-        if mu > 0.0:
-            frictional += 1
-        for a in range(dimension):
-            unit[i, a] = sign * (normals[i, a] / length)
-        largest = max(largest, distance)
-    if object_radius > 0.0:
-        radius = object_radius
-    else:
-        radius = np.sqrt(largest) if largest > 0.0 else 1.0
-    if frictional == count:
+    valid, frictional, radius = prepare_grasp(points, normals, friction, sign, origin,
+                                              object_radius, unit)
+    if not valid:
+        return -1, radius
+    if frictional == points.shape[0]:
         return 1, radius
     if frictional == 0:
         return 0, radius
