@@ -55,19 +55,20 @@ CLEAR_MARGIN = 1e-3
 
 
 @numba.njit(cache=True, nogil=True)
-def _prepare(points, normals, friction, sign, origin, object_radius, unit):
+def _prepare(points, normals, friction, sign, origin, object_radius, cone_edges, unit):
     """
     Validate and normalise one sample (:func:`.batched.prepare_grasp`).
 
     Returns (layout, radius): layout 1 all frictional, 0 all frictionless, -1 for the
-    reference (mixed, or rejected).
+    reference (mixed, or rejected as :func:`.batched.prepare_group` rejects it).
     """
+    count, dimension = points.shape
     valid, frictional, radius = prepare_grasp(points, normals, friction, sign, origin,
                                               object_radius, unit)
     if not valid:
         return -1, radius
-    if frictional == points.shape[0]:
-        return 1, radius
+    if frictional == count:
+        return (-1 if dimension == 3 and cone_edges < 3 else 1), radius
     if frictional == 0:
         return 0, radius
     return -1, radius
@@ -203,15 +204,15 @@ def _nominal_plane(points, normals, friction, sign, origin, object_radius, cone_
     ``cone`` and ``bare`` are the frictional and frictionless workspaces: the grasp's own
     layout picks one, which may not be its sample's (friction can underflow to 0).
     """
-    dimension = points.shape[1]
-    layout, radius = _prepare(points, normals, friction, sign, origin, object_radius, unit)
-    if layout < 0 or (dimension == 3 and layout == 1 and cone_edges < 3):
+    layout, radius = _prepare(points, normals, friction, sign, origin, object_radius,
+                              cone_edges, unit)
+    if layout < 0:
         return False
     work = cone if layout == 1 else bare
     edges, lp, contact_of = work[0], work[2], work[3]
     cone_edges_into(unit, friction, cone_edges, cosines, sines, edges, contact_of)
     moments_about(points, edges, contact_of, points[0], radius, lp, 0)
-    return widest_plane(lp, radius, dimension, plane)
+    return widest_plane(lp, radius, points.shape[1], plane)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -285,8 +286,8 @@ def robust_kernel(points, normals, friction, sign, states, samples, position_sig
                            position_sigma, normal_sigma_rad, friction_sigma, sample_points,
                            sample_normals, sample_friction)
             layout, radius = _prepare(sample_points, sample_normals, sample_friction, sign,
-                                      origin, object_radius, unit)
-            if layout < 0 or (dimension == 3 and layout == 1 and cone_edges < 3):
+                                      origin, object_radius, cone_edges, unit)
+            if layout < 0:
                 undecided[b, s] = True
                 clear = False
                 continue
