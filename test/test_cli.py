@@ -10,6 +10,7 @@ import sys
 
 from grasp_quality import cli
 from grasp_quality.cli import progress as cli_progress
+from grasp_quality.cli.label import LabelProgress
 from grasp_quality.cli.progress import Progress
 from grasp_quality.core.codes import Code
 from grasp_quality.core.results import GraspResult, METHODS
@@ -500,6 +501,31 @@ def test_progress_is_silent_before_its_delay():
     progress(30, 30)
     progress.finish()
     assert stream.getvalue() == ''
+
+
+def test_label_progress_in_a_log_writes_whole_lines_first_and_last():
+    stream = io.StringIO()
+    progress = LabelProgress(stream)
+    for done in (0, 10, 20, 30):      # well inside the log's interval: only the ends show
+        progress(done, 30)
+    progress.finish()
+    lines = stream.getvalue().split('\n')
+    assert len(lines) == 3 and lines[2] == ''
+    assert lines[0].startswith('label: 0/30 grasps   0.0% 0 grasps/s --:-- left')
+    assert lines[1].startswith('label: 30/30 grasps 100.0% ')
+    assert '\r' not in stream.getvalue() and '[' not in stream.getvalue()
+
+
+def test_label_progress_on_a_terminal_draws_a_bar_in_place():
+    stream = Terminal()
+    progress = LabelProgress(stream)
+    progress(0, 30)
+    progress(30, 30)
+    progress.finish()
+    text = stream.getvalue()
+    assert text.startswith('\r[' + '.' * LabelProgress.WIDTH + '] label: 0/30 grasps')
+    assert '\r[' + '#' * LabelProgress.WIDTH + '] label: 30/30 grasps 100.0%' in text
+    assert text.count('\r') == 2 and text.endswith('\n')
 
 
 def test_no_progress_when_fast(capsys):

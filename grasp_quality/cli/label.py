@@ -13,7 +13,7 @@ from typing import Optional, TextIO
 
 from . import arguments, PROG
 from .measures import add_measure_arguments, measures_from_arguments
-from .progress import INTERVAL_LOG_S, INTERVAL_TTY_S
+from .progress import ProgressLine
 from ..dataset import DEFAULT_PARTITION_GRASPS, label, LabelSummary
 
 __all__ = ['add_parser', 'run', 'LabelProgress']
@@ -104,9 +104,9 @@ class LabelProgress:
     """
     A progress bar of grasps done, rate and time left, on ``stream``.
 
-    On a terminal one line is rewritten in place every :data:`INTERVAL_TTY_S` seconds; on
-    anything else (a log, a pipe) a plain line is written every :data:`INTERVAL_LOG_S`
-    seconds.  The rate counts only the grasps labelled by this run, not those skipped.
+    Written through a :class:`.progress.ProgressLine`: rewritten in place on a terminal,
+    whole lines elsewhere.  The rate counts only the grasps labelled by this run, not those
+    skipped.
 
     Parameters
     ----------
@@ -118,40 +118,29 @@ class LabelProgress:
     WIDTH = 24
 
     def __init__(self, stream: TextIO) -> None:
-        self.stream = stream
-        self.tty = bool(getattr(stream, 'isatty', lambda: False)())
-        self.interval_s = INTERVAL_TTY_S if self.tty else INTERVAL_LOG_S
-        self._start = time.monotonic()
+        self._line = ProgressLine(stream)
         self._first: Optional[int] = None
-        self._last: Optional[float] = None
 
     def __call__(self, done: int, total: int) -> None:
         """Take the grasps done so far (skipped ones included) and the total."""
-        now = time.monotonic()
         if self._first is None:
             self._first = done
-        if self._last is not None and now - self._last < self.interval_s and done < total:
+        if not self._line.due(done, total):
             return
-        self._last = now
-        elapsed = now - self._start
+        elapsed = time.monotonic() - self._line.start
         rate = (done - self._first) / elapsed if elapsed > 0 else 0.0
         left = f'{_duration((total - done) / rate)} left' if rate > 0 else '--:-- left'
         share = done / total if total else 1.0
-        filled = int(round(share * self.WIDTH))
         text = (f'label: {done:,}/{total:,} grasps {share:6.1%} '
                 f'{rate:,.0f} grasps/s {left}')
-        if self.tty:
-            bar = '#' * filled + '.' * (self.WIDTH - filled)
-            self.stream.write(f'\r[{bar}] {text}\x1b[K')
-        else:
-            self.stream.write(text + '\n')
-        self.stream.flush()
+        if self._line.tty:
+            filled = int(round(share * self.WIDTH))
+            text = f'[{"#" * filled}{"." * (self.WIDTH - filled)}] {text}'
+        self._line.write(text)
 
     def finish(self) -> None:
         """End the bar's line on a terminal."""
-        if self.tty and self._last is not None:
-            self.stream.write('\n')
-            self.stream.flush()
+        self._line.finish()
 
 
 def _summary_line(summary: LabelSummary) -> str:
