@@ -157,6 +157,17 @@ def test_a_header_is_read_from_the_raw_bytes(frame_id):
     assert read_header(b'\x00\x07junk') is None
 
 
+def test_a_header_is_read_as_the_cloud_reader_reads_it():
+    stamp = struct.pack('<iII', 5, 6, 0)              # an empty frame id written as length 0
+    cloud = b'\x00\x01\x00\x00' + stamp + bytes(64)
+    assert read_header(cloud) == (5, 6, '') == (*read_point_cloud2(cloud).stamp, '')
+    unterminated = b'\x00\x01\x00\x00' + struct.pack('<iII', 5, 6, 3) + b'abc' + bytes(64)
+    assert read_header(unterminated) is None
+    with pytest.raises(CdrError):
+        read_point_cloud2(unterminated)
+    assert read_header(b'\x00\x01\x00\x00' + struct.pack('<iII', 5, 6, 9) + b'ab') is None
+
+
 @settings(max_examples=300)
 @given(msg=clouds(), position=st.integers(0, 10_000), value=st.integers(0, 255))
 def test_damaged_clouds_read_as_rclpy_reads_them_or_raise(msg, position, value):

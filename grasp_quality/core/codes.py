@@ -30,8 +30,8 @@ from enum import IntEnum
 import math
 from typing import Dict, Iterable, Tuple
 
-__all__ = ['Code', 'TEXTS', 'describe', 'status_text', 'is_refusal', 'uses_detail', 'fields_mask',
-           'FIELD_NAMES', 'DATATYPE_NAMES', 'VALUE_LABELS']
+__all__ = ['Code', 'TEXTS', 'describe', 'status_text', 'summary_text', 'is_refusal',
+           'uses_detail', 'fields_mask', 'FIELD_NAMES', 'DATATYPE_NAMES', 'VALUE_LABELS']
 
 
 #: The contact cloud's field names, in the order a ``field`` detail counts them (and a
@@ -405,3 +405,27 @@ def status_text(status: int, method: str, quality: float, marginal: bool, code: 
     flag = ' (marginal)' if marginal else ''
     return (f'{NOT_FORCE_CLOSURE_PREFIX}{flag}: {why}' if why
             else f'{NOT_FORCE_CLOSURE_PREFIX}{flag} ({method})')
+
+
+def summary_text(grasps: int, force_closure: int, invalid: int, marginal: int = 0) -> str:
+    """
+    Write the counts of a set of answers as one sentence.
+
+    Parameters
+    ----------
+    grasps : int
+        Answers in all.
+    force_closure, invalid : int
+        Those force closure, and those invalid or refused; the rest are not force closure.
+    marginal : int
+        Valid answers whose verdict lay within tolerance of the boundary.
+
+    Returns
+    -------
+    str
+        E.g. ``'3 grasps: 1 force closure, 1 not force closure, 1 invalid (1 marginal)'``.
+
+    """
+    text = (f'{grasps} grasp{"" if grasps == 1 else "s"}: {force_closure} force closure, '
+            f'{grasps - force_closure - invalid} not force closure, {invalid} invalid')
+    return text + (f' ({marginal} marginal)' if marginal else '')

@@ -40,6 +40,7 @@ import json
 import math
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
+from ..core.codes import summary_text
 from ..core.results import GraspResult, MEASURE_FIELDS, METHODS, VALUE_FIELDS
 
 __all__ = ['json_number', 'result_to_dict', 'results_document', 'to_json',
@@ -284,9 +285,4 @@ def format_summary(results: Iterable[Tuple[GraspId, GraspResult]]) -> str:
             continue
         closure += bool(result.force_closure)
         marginal += bool(result.marginal)
-    not_closure = total - closure - invalid
-    text = (f'{total} grasp{"" if total == 1 else "s"}: {closure} force closure, '
-            f'{not_closure} not force closure, {invalid} invalid')
-    if marginal:
-        text += f' ({marginal} marginal)'
-    return text
+    return summary_text(total, closure, invalid, marginal)

@@ -235,16 +235,14 @@ def read_header(data: bytes) -> Optional[Tuple[int, int, str]]:
     """
     Read ``(sec, nanosec, frame_id)`` from a serialized message that starts with a Header.
 
-    None when the bytes are not plain CDR or end early.
+    The header is read as :func:`read_point_cloud2` reads it; None when the bytes are not
+    plain CDR, end early or hold a frame id that is not NUL-terminated UTF-8.
     """
     order = _BYTE_ORDERS.get(bytes(data[:2]))
-    if order is None or len(data) < 16:
-        return None
-    sec, nanosec, length = struct.unpack_from(order + 'iII', data, 4)
-    if length == 0 or 16 + length > len(data):
+    if order is None:
         return None
     try:
-        frame_id = bytes(data[16:16 + length - 1]).decode('utf-8')
-    except UnicodeDecodeError:
+        sec, nanosec, length = _FORMATS[order][0].unpack_from(data, 4)
+        return sec, nanosec, _text(bytes(data[:16 + length]), 16, 16 + length)
+    except (struct.error, CdrError):
         return None
-    return sec, nanosec, frame_id

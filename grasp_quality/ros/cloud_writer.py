@@ -106,7 +106,7 @@ def contacts_to_cdr(points: Any, normals: Any, grasp_ids: Any = None, friction: 
     if friction is not None:
         array['friction'] = mu
     dense = bool(np.isfinite(pts).all() and np.isfinite(nrm).all())
-    return write_point_cloud2(_stamp_pair(stamp), str(frame_id), 1, count, fields, big_endian,
+    return write_point_cloud2(stamp_to_tuple(stamp), str(frame_id), 1, count, fields, big_endian,
                               packed.itemsize, packed.itemsize * count, array.tobytes(), dense)
 
 
@@ -127,14 +127,6 @@ def _layout(order: str, code: str, id_code: str, friction: bool) -> Tuple[np.dty
 #: The little-endian field lists this writer writes (readers know them by their bytes).
 WRITTEN_FIELDS = tuple(_layout('<', code, ids, mu)[1] for code in ('f4', 'f8')
                        for ids in ('', 'u4', 'i4') for mu in (False, True))
-
-
-def _stamp_pair(stamp: StampLike) -> Tuple[int, int]:
-    if stamp is None:
-        return 0, 0
-    if isinstance(stamp, tuple):
-        return int(stamp[0]), int(stamp[1])
-    return stamp_to_tuple(stamp)
 
 
 def _flatten_grasps(value: Any, name: str) -> Tuple[np.ndarray, np.ndarray]:

@@ -12,8 +12,18 @@ StampLike = Union[Time, Tuple[int, int], None]
 
 
 def stamp_to_tuple(stamp: Any) -> Tuple[int, int]:
-    """Return a ``builtin_interfaces/Time`` (or anything with sec, nanosec) as a tuple."""
-    return int(stamp.sec), int(stamp.nanosec)
+    """
+    Return a stamp as ``(sec, nanosec)``.
+
+    ``stamp`` is a :data:`StampLike`: a ``builtin_interfaces/Time`` (or anything with sec
+    and nanosec), a (sec, nanosec) pair, or None for zero.
+    """
+    if stamp is None:
+        return 0, 0
+    if hasattr(stamp, 'sec'):
+        return int(stamp.sec), int(stamp.nanosec)
+    sec, nanosec = stamp
+    return int(sec), int(nanosec)
 
 
 def stamp_to_header(frame_id: str = 'object', stamp: StampLike = None) -> Header:
@@ -32,11 +42,5 @@ def stamp_to_header(frame_id: str = 'object', stamp: StampLike = None) -> Header
     std_msgs.msg.Header
 
     """
-    if stamp is None:
-        time = Time()
-    elif isinstance(stamp, Time):
-        time = Time(sec=stamp.sec, nanosec=stamp.nanosec)
-    else:
-        sec, nanosec = stamp
-        time = Time(sec=int(sec), nanosec=int(nanosec))
-    return Header(frame_id=str(frame_id), stamp=time)
+    sec, nanosec = stamp_to_tuple(stamp)
+    return Header(frame_id=str(frame_id), stamp=Time(sec=sec, nanosec=nanosec))

@@ -11,6 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 
 from .header import stamp_to_header
+from ..core.codes import summary_text
 from ..service.answer import FORCE_CLOSURE, INVALID, row_text
 from ..service.outcome import QueryOutcome
 
@@ -54,9 +55,8 @@ def outcome_to_statuses(outcome: QueryOutcome, max_grasps: int) -> DiagnosticArr
         name=SUMMARY_NAME, hardware_id=outcome.frame_id,
         level=(DiagnosticStatus.ERROR if invalid else DiagnosticStatus.WARN
                if closure < count else DiagnosticStatus.OK),
-        message=(row_text(rows[0]) if refusal is not None else
-                 f'{count} grasps: {closure} force closure, {count - closure - invalid} not '
-                 f'force closure, {invalid} invalid'),
+        message=(row_text(rows[0]) if refusal is not None else summary_text(
+            count, closure, invalid, int(np.count_nonzero(rows['marginal'][status != INVALID])))),
         values=[KeyValue(key=key, value=str(value)) for key, value in (
             ('grasps', count), ('force_closure', closure),
             ('not_force_closure', count - closure - invalid), ('invalid', invalid),
