@@ -105,3 +105,25 @@ def test_colcon_build_installs_package(tmp_path):
     helped = _run([str(script), '--help'], cwd=tmp_path, env=run_env, timeout=RUN_TIMEOUT)
     assert helped.returncode == 0, 'grasp-quality --help failed\n' + _describe(helped)
     assert 'usage' in helped.stdout.lower(), _describe(helped)
+
+
+def test_every_ros_package_imported_is_an_exec_depend():
+    import ast
+    import xml.etree.ElementTree as ElementTree
+
+    declared = {e.text.strip() for e in ElementTree.parse(REPO_ROOT / 'package.xml').getroot()
+                if e.tag in ('exec_depend', 'depend')}
+    imported = set()
+    for path in (REPO_ROOT / PACKAGE).rglob('*.py'):
+        for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+            if isinstance(node, ast.ImportFrom) and node.level == 0:
+                names = [node.module]
+            elif isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            else:
+                continue
+            imported.update(name.split('.')[0] for name in names)
+    ros = {name for name in imported
+           if name == 'rclpy' or name.endswith(('_msgs', '_srvs', '_interfaces'))}
+    assert 'sensor_msgs' in ros and 'rclpy' in ros          # the scan sees the node's imports
+    assert ros <= declared, f'imported but not in package.xml: {sorted(ros - declared)}'

@@ -31,8 +31,8 @@ is refused, naming the file and row.
 
 OUTPUT is a directory of Parquet files, part-NNNNNN.parquet, one per partition of at most
 --partition-grasps grasps (default {DEFAULT_PARTITION_GRASPS}), one row per grasp: grasp_id,
-valid, error, force_closure, quality, marginal, n_contacts, each method's value and the
-planner measures asked for. Each
+valid, error, force_closure, quality, marginal, n_contacts, code, detail, each method's value
+and the planner measures asked for. Each
 file is written under a temporary name and renamed when complete; _manifest.json records
 the options, the input and the plan. Running the same command again after a crash resumes:
 finished partitions are skipped, and every grasp ends up in exactly one row. A run with

@@ -1,8 +1,9 @@
 """
 Numerical tolerances of the force-closure tests, kept in one place.
 
-Every decision the core takes near zero goes through one of these values, so the
-documentation (README, section *Tolerances*) and the tests refer to the same numbers.
+Every decision of the force-closure tests near zero goes through one of these values, so the
+documentation (``docs/conventions.md``, section *Tolerances*) and the tests refer to the
+same numbers.
 """
 
 #: Relative singular-value threshold for rank decisions: a singular value below

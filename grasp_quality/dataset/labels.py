@@ -188,7 +188,7 @@ def contacts_to_labels(contacts: pa.Table, options: LabelOptions,
     -------
     pyarrow.Table
         One row per grasp, in grasp-id order, with ``options.schema()``.  A grasp whose rows
-        are bad (NaN, a zero normal, a negative friction, too few contacts) is a row with
+        are bad (NaN, a zero normal, a negative friction) is a row with
         ``valid`` false and its ``error``, not an exception.
 
     Raises
