@@ -4,6 +4,7 @@ import json
 import os
 
 from grasp_quality.bench import engine
+from grasp_quality.dataset.cluster import THREAD_VARIABLES
 import pytest
 
 ORIGINAL_ENVIRONMENT = dict(os.environ)
@@ -44,15 +45,15 @@ def test_quick_benchmark_writes_every_figure(tmp_path):
 
 
 def test_threads_are_pinned(monkeypatch):
-    for variable in engine.THREAD_VARIABLES:
+    for variable in THREAD_VARIABLES:
         monkeypatch.setenv(variable, '4')       # recorded, so the undo restores the original
         monkeypatch.delenv(variable)
     assert engine.pin_threads(monkeypatch.setenv) is True
-    assert all(os.environ[variable] == '1' for variable in engine.THREAD_VARIABLES)
+    assert all(os.environ[variable] == '1' for variable in THREAD_VARIABLES)
     assert engine.pin_threads(monkeypatch.setenv) is False
 
 
 def test_pinned_threads_do_not_outlive_their_test():
     # Runs after test_threads_are_pinned: monkeypatch has restored what the process had.
     assert all(os.environ.get(variable) == ORIGINAL_ENVIRONMENT.get(variable)
-               for variable in engine.THREAD_VARIABLES)
+               for variable in THREAD_VARIABLES)

@@ -38,9 +38,8 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 from .engine_report import markdown, plot_growth
 from .machine import cpu_name
 from .strict_json import to_strict_json
+from ..dataset.cluster import THREAD_VARIABLES
 
-THREAD_VARIABLES = ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS',
-                    'NUMEXPR_NUM_THREADS', 'NUMBA_NUM_THREADS')
 
 #: The engine's targets: (figure key, comparison, threshold, unit).
 TARGETS = [

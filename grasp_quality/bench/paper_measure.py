@@ -14,8 +14,8 @@ from typing import Any, Callable, Dict, List, Sequence
 
 import numpy as np
 
-from .engine import THREAD_VARIABLES
 from .machine import cpu_name
+from ..dataset.cluster import THREAD_VARIABLES
 
 #: Seed of every random draw of the benchmark.
 SEED = 2008

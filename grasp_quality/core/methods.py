@@ -21,8 +21,6 @@ METHOD_FUNCTIONS: Dict[str, Callable] = {
     'ray_shooting': ray_shooting,
     'epsilon': epsilon,
 }
-#: Position of each method in METHODS order.
-METHOD_INDEX: Dict[str, int] = {method: k for k, method in enumerate(METHODS)}
 #: The result field of each METHODS entry's value, in METHODS order.
 VALUE_COLUMNS: Tuple[str, ...] = tuple(VALUE_FIELDS[method] for method in METHODS)
 

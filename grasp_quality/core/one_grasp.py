@@ -22,8 +22,8 @@ import numpy as np
 
 from . import batched, kernels
 from .decisions import decision_code
-from .methods import METHOD_INDEX, VALUE_COLUMNS
-from .results import construct, GraspResult, METHODS, NO_MEASURES, VALUE_FIELDS
+from .methods import VALUE_COLUMNS
+from .results import construct, GraspResult, METHOD_INDEX, METHODS, NO_MEASURES, VALUE_FIELDS
 from .shared_arguments import SharedArguments
 
 

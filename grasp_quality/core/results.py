@@ -18,6 +18,8 @@ from .codes import describe
 
 #: Every method, in the order ``--method all`` computes them.
 METHODS: Tuple[str, ...] = ('p3', 'p4', 'exact', 'ray_shooting', 'epsilon')
+#: Position of each method in METHODS order (also its number in the answer's ``method``).
+METHOD_INDEX: Mapping[str, int] = {method: k for k, method in enumerate(METHODS)}
 
 #: The result attribute that holds each method's own value.
 VALUE_FIELDS: Mapping[str, str] = {

@@ -10,17 +10,20 @@ from contextlib import contextmanager
 import os
 from typing import Any, Callable, Iterator, List, Optional, Sequence, Tuple, TypeVar
 
-__all__ = ['WORKER_ENVIRONMENT', 'machine_cores', 'dask_client', 'finished_tasks',
-           'cluster_map']
+__all__ = ['THREAD_VARIABLES', 'WORKER_ENVIRONMENT', 'machine_cores', 'dask_client',
+           'finished_tasks', 'cluster_map']
+
+#: The variables that set how many threads BLAS, numexpr and numba start.
+THREAD_VARIABLES = ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS',
+                    'NUMEXPR_NUM_THREADS', 'NUMBA_NUM_THREADS')
 
 Item = TypeVar('Item')
 Outcome = TypeVar('Outcome')
 
-#: Set in every embedded worker process before it imports numpy: one thread each for BLAS
-#: and numba, so that N workers use N cores and not N times the machine.  ``dask worker``
+#: Set in every embedded worker process before it imports numpy: one thread each for BLAS,
+#: numexpr and numba, so that N workers use N cores and not N times the machine.  ``dask worker``
 #: sets the BLAS variables itself (``distributed.nanny.pre-spawn-environ``).
-WORKER_ENVIRONMENT = {'OMP_NUM_THREADS': '1', 'OPENBLAS_NUM_THREADS': '1',
-                      'MKL_NUM_THREADS': '1', 'NUMBA_NUM_THREADS': '1'}
+WORKER_ENVIRONMENT = dict.fromkeys(THREAD_VARIABLES, '1')
 _TRIM_THRESHOLD = 'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_'
 
 

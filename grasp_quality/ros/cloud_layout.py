@@ -13,11 +13,8 @@ from typing import Mapping, Tuple
 import numpy as np
 from sensor_msgs.msg import PointField
 
-__all__ = ['DEFAULT_MAX_POINTS', 'REQUIRED_FIELDS', 'DATATYPE_CODES', 'DATATYPE_SIZES',
+__all__ = ['REQUIRED_FIELDS', 'DATATYPE_CODES', 'DATATYPE_SIZES',
            'FLOAT_TYPES', 'INT_TYPES', 'SIGNED_TYPES']
-
-#: Default cap on ``height * width`` (the node's ``max_points_per_message``).
-DEFAULT_MAX_POINTS = 1_000_000
 
 #: Fields every contact cloud must carry, FLOAT32 or FLOAT64, count 1.
 REQUIRED_FIELDS: Tuple[str, ...] = ('x', 'y', 'z', 'normal_x', 'normal_y', 'normal_z')

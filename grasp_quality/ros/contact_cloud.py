@@ -14,13 +14,14 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from .cdr import CdrError, known_fields, read_point_cloud2
-from .cloud_layout import (DATATYPE_CODES, DATATYPE_SIZES, DEFAULT_MAX_POINTS, FLOAT_TYPES,
-                           INT_TYPES, REQUIRED_FIELDS, SIGNED_TYPES)
+from .cloud_layout import (DATATYPE_CODES, DATATYPE_SIZES, FLOAT_TYPES, INT_TYPES,
+                           REQUIRED_FIELDS, SIGNED_TYPES)
 from .cloud_writer import contacts_to_cdr, grasps_to_cdr, WRITTEN_FIELDS
 from ..core.codes import Code, describe, FIELD_NAMES, fields_mask
 from ..service.contact_cloud import ContactCloud
+from ..service.limits import QueryLimits
 
-__all__ = ['CloudFormatError', 'ContactCloud', 'DEFAULT_MAX_POINTS', 'REQUIRED_FIELDS',
+__all__ = ['CloudFormatError', 'ContactCloud', 'REQUIRED_FIELDS',
            'cdr_to_contacts', 'contacts_to_cdr', 'grasps_to_cdr']
 
 
@@ -154,7 +155,7 @@ def _read_contacts(found: Mapping[str, Any], buffer: Any, height: int, width: in
 
 
 def cdr_to_contacts(data: bytes,
-                    max_points: Optional[int] = DEFAULT_MAX_POINTS) -> ContactCloud:
+                    max_points: Optional[int] = QueryLimits.max_points) -> ContactCloud:
     """
     Read the contacts of a serialized contact PointCloud2.
 

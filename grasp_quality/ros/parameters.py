@@ -19,7 +19,7 @@ from rclpy.parameter import Parameter
 from ..bag import DEFAULT_MAX_QUEUE
 from ..core import METHODS
 from ..core.contacts import NORMAL_DIRECTIONS
-from ..service.limits import QueryLimits
+from ..service.limits import LIMIT_NAMES, QueryLimits
 from ..service.settings import EvaluationSettings
 
 #: Values of the ``record_compression`` parameter.
@@ -159,12 +159,8 @@ def settings_from_parameters(values: Mapping[str, Any]) -> EvaluationSettings:
         uncertainty_seed=int(value('uncertainty_seed')),
         compute_min_friction=bool(value('compute_min_friction')),
         task_wrench=tuple(float(v) for v in value('task_wrench')),
-        limits=QueryLimits(max_points=int(value('max_points_per_message')),
-                           max_contacts=int(value('max_contacts_per_grasp')),
-                           max_lp_columns=int(value('max_lp_columns')),
-                           max_hull_points=int(value('max_hull_points')),
-                           max_work=int(value('max_query_work')),
-                           max_reference_seconds=float(value('max_reference_seconds'))))
+        limits=QueryLimits(**{field: type(getattr(_LIMITS, field))(value(name))
+                              for field, name in LIMIT_NAMES.items()}))
 
 
 def default_settings() -> EvaluationSettings:

@@ -16,27 +16,26 @@ the whole query) was refused, as :mod:`grasp_quality.core.codes` tabulates them.
 """
 
 import math
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, List, Optional, Tuple
 
 import numpy as np
 
 from ..core.codes import status_text
-from ..core.results import (BatchResult, construct, GraspResult, MEASURE_FIELDS, METHODS,
-                            VALUE_FIELDS)
+from ..core.results import (BatchResult, construct, GraspResult, MEASURE_FIELDS,
+                            METHOD_INDEX, METHODS, VALUE_FIELDS)
 
 __all__ = ['ANSWER_FIELDS', 'ROW_BYTES', 'FORCE_CLOSURE', 'NOT_FORCE_CLOSURE', 'INVALID',
            'answer_dtype', 'new_rows', 'refusal_rows', 'fill_results', 'fill_refused',
-           'result_row', 'row_result', 'rows_batch', 'row_text', 'METHOD_NUMBERS']
+           'result_row', 'row_result', 'rows_batch', 'row_text']
 
 #: ``status`` of a grasp: force closure, not force closure, invalid input or refused.
 FORCE_CLOSURE, NOT_FORCE_CLOSURE, INVALID = 0, 1, 2
 
-#: Each method's number in ``method``: its place in :data:`~grasp_quality.core.METHODS`.
-METHOD_NUMBERS: Dict[str, int] = {method: number for number, method in enumerate(METHODS)}
 
 #: The methods whose value a row carries besides ``quality``, in their columns
 #: (``margin`` is the exact test's t*; z* of ray shooting is its quality only).
-VALUE_COLUMNS = {method: VALUE_FIELDS[method] for method in ('p3', 'p4', 'epsilon', 'exact')}
+ROW_VALUE_COLUMNS = {method: VALUE_FIELDS[method]
+                     for method in ('p3', 'p4', 'epsilon', 'exact')}
 
 #: The fields of a row: name, numpy type, and what it holds.  ``grasp_id`` is ``<i4`` when
 #: the query's ids are a signed type (:func:`answer_dtype`).
@@ -121,7 +120,7 @@ def refusal_rows(code: int, detail: int, method: str, cone_edges: int,
     ``detail``, and the ``method`` and ``cone_edges`` the query would have had.
     """
     rows = new_rows(1, signed_ids)
-    after = (detail, math.nan, code, cone_edges, INVALID, 0, METHOD_NUMBERS[method])
+    after = (detail, math.nan, code, cone_edges, INVALID, 0, METHOD_INDEX[method])
     rows[0] = _BLANK[:_INDEX['detail']] + after
     return rows
 
@@ -152,7 +151,7 @@ def fill_results(rows: np.ndarray, positions: np.ndarray, results: BatchResult) 
     valid = results.valid
     selected['status'] = _status(valid, results.force_closure)
     selected['quality'] = results.quality
-    for method, name in VALUE_COLUMNS.items():
+    for method, name in ROW_VALUE_COLUMNS.items():
         if method in results.methods:
             selected[name] = getattr(results, name)
     selected['friction'] = np.where(valid, _common_frictions(results.friction), math.nan)
@@ -166,7 +165,7 @@ def fill_results(rows: np.ndarray, positions: np.ndarray, results: BatchResult) 
     selected['code'] = results.code
     selected['cone_edges'] = results.cone_edges
     selected['marginal'] = results.marginal
-    selected['method'] = METHOD_NUMBERS[results.method]
+    selected['method'] = METHOD_INDEX[results.method]
     np.put(rows.view(whole), positions, selected.view(whole))
 
 
@@ -177,7 +176,7 @@ def fill_refused(rows: np.ndarray, positions: Any, code: int, detail: int, n_con
     rows['code'][positions] = code
     rows['detail'][positions] = detail
     rows['n_contacts'][positions] = n_contacts
-    rows['method'][positions] = METHOD_NUMBERS[method]
+    rows['method'][positions] = METHOD_INDEX[method]
     rows['cone_edges'][positions] = cone_edges
 
 
@@ -201,7 +200,7 @@ def result_row(result: GraspResult, grasp_id: int, centroid: Tuple[float, float,
                _number(result.epsilon), _number(result.margin), friction,
                *(_number(getattr(result, name)) for name in MEASURE_FIELDS),
                result.n_contacts, result.detail, result.eval_time_us, result.code,
-               result.cone_edges, status, result.marginal, METHOD_NUMBERS[result.method])
+               result.cone_edges, status, result.marginal, METHOD_INDEX[result.method])
     return rows
 
 
