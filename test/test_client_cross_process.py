@@ -16,6 +16,7 @@ import time
 
 from grasp_quality import cli, evaluate
 from grasp_quality.core.codes import Code, fields_mask
+from grasp_quality.files.cloud_grasps import cloud_grasps
 from grasp_quality.files.contact_file import load_contact_file
 from grasp_quality.files.report import result_to_dict
 from grasp_quality.ros import GraspQualityClient
@@ -124,21 +125,6 @@ def client(node):
     return node.client
 
 
-def _as_cloud_arrays(contact_file):
-    """Turn a file's spatial grasps into what goes over ROS: outward normals, friction."""
-    positions, points, normals, friction = [], [], [], []
-    sign = -1.0 if contact_file.normals == 'inward' else 1.0
-    for position, spec in enumerate(contact_file.grasps):
-        if spec.points.ndim != 2 or spec.points.shape[1:] != (3,) or spec.error:
-            continue
-        positions.append(position)
-        points.append(spec.points)
-        normals.append(sign * spec.normals)
-        mu = contact_file.friction if spec.friction is None else spec.friction
-        friction.append(np.full(len(spec.points), mu))
-    return positions, points, normals, friction
-
-
 def _evaluate_json(capsys, path, *argv):
     assert cli.main(['evaluate', str(path), '--json', *argv]) == 0
     return json.loads(capsys.readouterr().out)
@@ -162,7 +148,7 @@ def _assert_entries_equal(got, expected, label):
 def test_examples_through_the_node_equal_evaluate(path, client, capsys):
     contact_file = load_contact_file(path)
     expected = {entry['id']: entry for entry in _evaluate_json(capsys, path)['results']}
-    positions, points, normals, friction = _as_cloud_arrays(contact_file)
+    positions, points, normals, friction, _ = cloud_grasps(contact_file)
     planar = [spec.id for spec in contact_file.grasps if spec.points.shape[1:] == (2,)]
     assert len(positions) + len(planar) == len(contact_file.grasps)
     if not positions:

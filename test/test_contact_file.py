@@ -4,6 +4,7 @@ import json
 import math
 import textwrap
 
+from grasp_quality.files.cloud_grasps import cloud_grasps
 from grasp_quality.files.contact_file import (ContactFileError, DEFAULT_CONE_EDGES,
                                               DEFAULT_FRICTION, evaluate_contact_file,
                                               load_contact_file, parse_contact_document)
@@ -394,3 +395,31 @@ def test_evaluate_contact_file_progress_counts_every_valid_grasp():
     evaluate_contact_file(contact_file, progress=lambda done, total: calls.append((done, total)))
     assert calls and calls[-1] == (4, 4)  # 'mixed' is rejected before the core
     assert [done for done, _ in calls] == sorted(done for done, _ in calls)
+
+
+def test_cloud_grasps_carry_3d_grasps_outward_with_friction_per_contact():
+    contact_file = parse_contact_document(textwrap.dedent("""\
+        friction: 0.7
+        normals: inward
+        grasps:
+          - id: own
+            friction: 0.2
+            contacts:
+              - {point: [1, 0, 0], normal: [-1, 0, 0]}
+              - {point: [-1, 0, 0], normal: [1, 0, 0]}
+          - id: flat
+            contacts:
+              - {point: [1, 0], normal: [-1, 0]}
+          - id: filed
+            contacts:
+              - {point: [0, 1, 0], normal: [0, -2, 0]}
+        """))
+    carried = cloud_grasps(contact_file)
+    assert carried.positions == [0, 2]
+    np.testing.assert_array_equal(carried.normals[0], [[1, 0, 0], [-1, 0, 0]])
+    np.testing.assert_array_equal(carried.normals[1], [[0, 2, 0]])   # negated, not normalised
+    np.testing.assert_array_equal(carried.points[1], [[0, 1, 0]])
+    np.testing.assert_array_equal(carried.friction[0], [0.2, 0.2])
+    np.testing.assert_array_equal(carried.friction[1], [0.7])
+    ((position, why),) = carried.skipped
+    assert position == 1 and why.startswith('is planar (2-D contacts)')

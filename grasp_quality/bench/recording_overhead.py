@@ -43,6 +43,7 @@ from typing import Any, Dict, List, Optional, Sequence
 import numpy as np
 
 from ..ros.environment import configure_fastdds, keep_discovery_local
+from ..ros.interface import CONTACTS_TOPIC, interface_name, NODE_NAME, RESULT_TOPIC
 
 __all__ = ['run', 'main', 'GRASPS_PER_MESSAGE', 'BURST', 'SEQUENTIAL']
 
@@ -57,6 +58,7 @@ SEQUENTIAL = 5
 START_TIMEOUT_S = 60.0
 ANSWER_TIMEOUT_S = 60.0
 _NAMESPACES = {'off': '/bench_off', 'on': '/bench_on'}
+_KILL_NAMESPACE = '/bench_kill'
 
 
 class _Endpoint:
@@ -68,8 +70,9 @@ class _Endpoint:
 
         from ..ros.cdr import read_header
         qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
-        self.prefix = f'{namespace}/grasp_quality'
-        self.publisher = node.create_publisher(PointCloud2, self.prefix + '/contacts', qos)
+        self.prefix = interface_name(namespace, NODE_NAME)
+        self.publisher = node.create_publisher(
+            PointCloud2, interface_name(self.prefix, CONTACTS_TOPIC), qos)
         self.answered: Dict[tuple, float] = {}
         self.sizes: Dict[tuple, int] = {}
 
@@ -79,7 +82,7 @@ class _Endpoint:
             self.sizes[key] = len(data)
 
         self.subscription = node.create_subscription(
-            PointCloud2, self.prefix + '/result', on_result, qos, raw=True)
+            PointCloud2, interface_name(self.prefix, RESULT_TOPIC), on_result, qos, raw=True)
 
     @property
     def connected(self) -> bool:
@@ -213,8 +216,8 @@ def _measure_throughput(rounds: int, seed: int, workdir: str,
     sent = 2 + rounds * (BURST + SEQUENTIAL)   # to each node: warm-up, then the rounds
     info = bag_info(bag)
     counts = {t.name: t.message_count for t in info.topics}
-    expected = {f'{_NAMESPACES["on"]}/grasp_quality/contacts': sent,
-                f'{_NAMESPACES["on"]}/grasp_quality/result': sent}
+    on = interface_name(_NAMESPACES['on'], NODE_NAME)
+    expected = {interface_name(on, CONTACTS_TOPIC): sent, interface_name(on, RESULT_TOPIC): sent}
     complete = all(counts.get(name) == count for name, count in expected.items())
 
     def summary(mode: str) -> Dict[str, Any]:
@@ -255,7 +258,7 @@ def _measure_sigkill(seconds: float, seed: int, workdir: str) -> Dict[str, Any]:
     from ..bag import read_bag, recover
 
     bag = os.path.join(workdir, 'killed_bag')
-    process = _node_process('/bench_kill', [f'record_bag:={bag}'])
+    process = _node_process(_KILL_NAMESPACE, [f'record_bag:={bag}'])
     rng = np.random.default_rng(seed)
     clouds = [_cloud(*spheroid_grasps(rng, 100)) for _ in range(10)]
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
@@ -265,7 +268,7 @@ def _measure_sigkill(seconds: float, seed: int, workdir: str) -> Dict[str, Any]:
         node = rclpy.create_node('grasp_quality_bench_sigkill')
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        endpoint = _Endpoint(node, '/bench_kill')
+        endpoint = _Endpoint(node, _KILL_NAMESPACE)
         _spin_until(executor, lambda: endpoint.connected, START_TIMEOUT_S, 'the node')
         _spin_for(executor, 0.5)
         end = time.monotonic() + seconds
@@ -290,7 +293,7 @@ def _measure_sigkill(seconds: float, seed: int, workdir: str) -> Dict[str, Any]:
         rclpy.try_shutdown()
     report = recover(bag)
     kept = {deserialize_message(m.data, PointCloud2).header.stamp.sec
-            for m in read_bag(bag, topics=['/bench_kill/grasp_quality/contacts'])}
+            for m in read_bag(bag, topics=[interface_name(endpoint.prefix, CONTACTS_TOPIC)])}
     lost = [(stamp, at) for stamp, at in sent if stamp not in kept]
     older = [stamp for stamp, at in sent if at < killed_at - 1.0]
     return {

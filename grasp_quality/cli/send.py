@@ -9,16 +9,18 @@ printed.  ROS is imported only when something is sent.
 
 import argparse
 import sys
-from typing import Any, List, Optional, Sequence, Tuple
+from typing import Any, List, Sequence, Tuple
 
 import numpy as np
 
 from . import arguments, PROG
 from .evaluate import heading, needs_ascii
 from ..core import GraspResult
+from ..files.cloud_grasps import cloud_grasps
 from ..files.contact_file import (ContactFile, ContactFileError, DEFAULT_CONE_EDGES,
-                                  DEFAULT_FRICTION, GraspSpec, load_contact_file)
+                                  DEFAULT_FRICTION, load_contact_file)
 from ..files.report import format_summary, format_table, results_document, to_json
+from ..ros.interface import DEFAULT_NAMESPACE
 
 __all__ = ['add_parser', 'run', 'SEND_TIMEOUT_S']
 
@@ -81,26 +83,11 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
         '--timeout', type=arguments.positive_seconds, default=SEND_TIMEOUT_S, metavar='S',
         help=f'seconds to wait for the node, for the query and for the service each '
              f'(default {SEND_TIMEOUT_S:g})')
-    parser.add_argument('--namespace', default='/grasp_quality', metavar='NS',
+    parser.add_argument('--namespace', default=DEFAULT_NAMESPACE, metavar='NS',
                         help="the node's namespace: topics NS/contacts, NS/result, service "
-                             'NS/evaluate (default /grasp_quality)')
+                             f'NS/evaluate (default {DEFAULT_NAMESPACE})')
     parser.set_defaults(handler=run)
     return parser
-
-
-def _send_problem(spec: GraspSpec) -> Optional[str]:
-    """Say why a grasp cannot go into a contacts cloud, or return None if it can."""
-    if spec.error is not None:
-        return f'cannot be sent: {spec.error}'
-    if spec.points.shape[0] == 0:
-        return 'has no contacts: a PointCloud2 cannot carry an empty grasp'
-    if spec.points.shape[1] == 2 and spec.normals.shape[1] == 2:
-        return ('is planar (2-D contacts): skipped, the node evaluates spatial contacts '
-                'only (grasp-quality evaluate handles planar grasps)')
-    if spec.points.shape[1] != 3 or spec.normals.shape[1] != 3:
-        return (f'has {spec.points.shape[1]}-D points and {spec.normals.shape[1]}-D '
-                'normals: a contacts cloud needs 3-D points and normals')
-    return None
 
 
 def _file_settings(contact_file: ContactFile) -> List[Tuple[str, str, str]]:
@@ -159,18 +146,10 @@ def run(args: argparse.Namespace) -> int:
         print(f'{name}: {error}', file=sys.stderr)
         return 2
 
-    positions, points, normals, friction = [], [], [], []
-    sign = -1.0 if contact_file.normals == 'inward' else 1.0
-    for position, spec in enumerate(contact_file.grasps):
-        problem = _send_problem(spec)
-        if problem is not None:
-            print(f'{name}: {contact_file.path}: grasp {spec.id!r} {problem}', file=sys.stderr)
-            continue
-        mu = contact_file.friction if spec.friction is None else spec.friction
-        positions.append(position)
-        points.append(spec.points)
-        normals.append(sign * spec.normals)  # inward -> outward, exactly (a sign flip)
-        friction.append(np.full(spec.points.shape[0], float(mu)))
+    positions, points, normals, friction, skipped = cloud_grasps(contact_file)
+    for position, problem in skipped:
+        print(f'{name}: {contact_file.path}: grasp {contact_file.grasps[position].id!r} '
+              f'{problem}', file=sys.stderr)
 
     ascii_only = needs_ascii(sys.stdout)
     if not positions:

@@ -26,6 +26,7 @@ from .offline import compare_answer, new_report, no_result
 from .recorded import (Key, load_bag, parameters_to_settings, read_result, RecordedQuery,
                        ResultRead)
 from ..ros.environment import configure_fastdds
+from ..ros.interface import CONTACTS_TOPIC, interface_name, PARAMETERS_TOPIC, RESULT_TOPIC
 from ..service.settings import EvaluationSettings
 
 __all__ = ['DEFAULT_TIMEOUT_S', 'NodeNotAnsweringError', 'replay_bag_publish']
@@ -181,12 +182,13 @@ def _play_on(node: Any, executor: Any, queries: Sequence[RecordedQuery], rate: f
             live[namespace] = None
 
     for namespace in namespaces:
-        publishers[namespace] = node.create_publisher(PointCloud2, namespace + '/contacts', qos)
+        publishers[namespace] = node.create_publisher(
+            PointCloud2, interface_name(namespace, CONTACTS_TOPIC), qos)
         subscriptions.append(node.create_subscription(
-            PointCloud2, namespace + '/result',
+            PointCloud2, interface_name(namespace, RESULT_TOPIC),
             lambda data, ns=namespace: on_result(ns, data), qos, raw=True))
         subscriptions.append(node.create_subscription(
-            String, namespace + '/parameters',
+            String, interface_name(namespace, PARAMETERS_TOPIC),
             lambda data, ns=namespace: on_parameters(ns, data), latched, raw=True))
 
     deadline = time.monotonic() + timeout

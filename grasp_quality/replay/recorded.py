@@ -48,24 +48,23 @@ from .compare import Mismatch
 from ..bag import BagError, BagMessage, BagNotClosedError, read_bag, recover
 from ..core.codes import Code
 from ..ros.cdr import read_header
+from ..ros.interface import (CONTACTS_TOPIC, CONTACTS_TYPE, DEFAULT_NAMESPACE, PARAMETERS_TOPIC,
+                             PARAMETERS_TYPE, RESULT_TOPIC, RESULT_TYPE)
 from ..ros.result_cloud import cdr_to_answer
 from ..service.answer import is_refused_query
 from ..service.limits import LIMIT_NAMES
 from ..service.settings import EvaluationSettings
 
-__all__ = ['CONTACTS_TYPE', 'DEFAULT_NAMESPACE', 'PARAMETERS_TYPE', 'RESULT_TYPE',
-           'PredatesResultCloudError', 'RecordedAnswer', 'RecordedBag', 'RecordedQuery',
+__all__ = ['PredatesResultCloudError', 'RecordedAnswer', 'RecordedBag', 'RecordedQuery',
            'ResultRead', 'UnreadableBagError', 'is_interrupted', 'load_bag',
            'parameters_to_settings', 'read_result']
 
-CONTACTS_TYPE = 'sensor_msgs/msg/PointCloud2'
-RESULT_TYPE = 'sensor_msgs/msg/PointCloud2'
 #: The type of the results of the node's versions before the result cloud.
 OLD_RESULT_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
-PARAMETERS_TYPE = 'std_msgs/msg/String'
-#: The node's namespace when none is given.
-DEFAULT_NAMESPACE = '/grasp_quality'
-_TYPES = {'/contacts': CONTACTS_TYPE, '/result': RESULT_TYPE, '/parameters': PARAMETERS_TYPE}
+# The suffixes of the node's recorded topics after its namespace, and their types.
+_CONTACTS, _RESULT, _PARAMETERS = (
+    '/' + name for name in (CONTACTS_TOPIC, RESULT_TOPIC, PARAMETERS_TOPIC))
+_TYPES = {_CONTACTS: CONTACTS_TYPE, _RESULT: RESULT_TYPE, _PARAMETERS: PARAMETERS_TYPE}
 # A limit the recording node did not have: as large as a limit can be.
 _NO_LIMIT = 2 ** 32 - 1
 
@@ -280,8 +279,8 @@ def _query_key(namespace: str, data: bytes) -> Optional[Key]:
 def _namespaces(messages: List[BagMessage]) -> Dict[str, str]:
     """Map each of the node's topics in the bag to its namespace (module docstring)."""
     spaces = {DEFAULT_NAMESPACE}
-    spaces.update(m.topic[:-len('/contacts')] for m in messages
-                  if m.type_name == CONTACTS_TYPE and m.topic.endswith('/contacts'))
+    spaces.update(m.topic[:-len(_CONTACTS)] for m in messages
+                  if m.type_name == CONTACTS_TYPE and m.topic.endswith(_CONTACTS))
     return {space + suffix: space for space in spaces for suffix in _TYPES}
 
 
@@ -378,7 +377,7 @@ def load_bag(path: Any) -> RecordedBag:
         namespace = ours.get(message.topic)
         if namespace is None:
             continue
-        if message.type_name == OLD_RESULT_TYPE and message.topic == namespace + '/result':
+        if message.type_name == OLD_RESULT_TYPE and message.topic == namespace + _RESULT:
             raise PredatesResultCloudError(
                 f'the bag {path} predates the result cloud: its {message.topic} answers are '
                 f'{OLD_RESULT_TYPE} messages of an earlier version of the node, which this '
@@ -387,9 +386,9 @@ def load_bag(path: Any) -> RecordedBag:
         suffix = message.topic[len(namespace):]
         if message.type_name != _TYPES[suffix]:
             foreign[message.topic] = foreign.get(message.topic, 0) + 1
-        elif suffix == '/contacts':
+        elif suffix == _CONTACTS:
             pairing.query(namespace, message)
-        elif suffix == '/parameters':
+        elif suffix == _PARAMETERS:
             pairing.parameters(namespace, message)
         else:
             pairing.result(namespace, message)

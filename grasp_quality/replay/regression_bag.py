@@ -59,23 +59,6 @@ RECORDING_MAX_QUERY_WORK = 1_000_000_000
 _TIMEOUT_S = 20.0
 
 
-def _spatial_grasps(path: str) -> Any:
-    """Load a contact file; return it and the (position, points, outward normals, mu)."""
-    from ..files.contact_file import load_contact_file
-    contact_file = load_contact_file(path)
-    sign = -1.0 if contact_file.normals == 'inward' else 1.0
-    sendable = []
-    for position, spec in enumerate(contact_file.grasps):
-        if spec.error is not None or spec.points.shape[0] == 0:
-            continue
-        if spec.points.shape[1] != 3 or spec.normals.shape[1] != 3:
-            continue
-        mu = contact_file.friction if spec.friction is None else spec.friction
-        sendable.append((position, spec.points, sign * spec.normals,
-                         np.full(spec.points.shape[0], float(mu))))
-    return contact_file, sendable
-
-
 def _is_bag_directory(path: str) -> bool:
     names = os.listdir(path)
     return bool(names) and all(n == 'metadata.yaml' or n.endswith('.mcap') for n in names)
@@ -160,9 +143,12 @@ def _record(target: str, paths: List[str], seed: int,
 
     from ..core.codes import Code
     from ..core.random_grasps import ellipsoid_contacts, spheroid_grasps
+    from ..files.cloud_grasps import cloud_grasps
+    from ..files.contact_file import load_contact_file
     from ..ros.client import GraspQualityClient, QueryError
     from ..ros.contact_cloud import contacts_to_cdr
     from ..ros.environment import configure_fastdds, keep_discovery_local
+    from ..ros.interface import CONTACTS_TOPIC, DEFAULT_NAMESPACE, interface_name, RESULT_TOPIC
     from ..ros.node import GraspQualityNode
     from ..ros.result_cloud import cdr_to_answer
 
@@ -180,7 +166,7 @@ def _record(target: str, paths: List[str], seed: int,
     executor.add_node(node)
     client = GraspQualityClient(node=peer, executor=executor, timeout=_TIMEOUT_S)
     results: List[Any] = []
-    peer.create_subscription(PointCloud2, '/grasp_quality/result',
+    peer.create_subscription(PointCloud2, interface_name(DEFAULT_NAMESPACE, RESULT_TOPIC),
                              lambda data: results.append(cdr_to_answer(data)[2]),
                              QoSProfile(depth=100), raw=True)
     path = node.bag_path
@@ -202,8 +188,9 @@ def _record(target: str, paths: List[str], seed: int,
 
     try:
         for file_path in paths:
-            contact_file, sendable = _spatial_grasps(file_path)
-            if not sendable:
+            contact_file = load_contact_file(file_path)
+            carried = cloud_grasps(contact_file)
+            if not carried.positions:
                 log(f'{os.path.basename(file_path)}: no spatial grasp, skipped')
                 continue
             origin = (contact_file.torque_origin if contact_file.torque_origin is not None
@@ -213,9 +200,8 @@ def _record(target: str, paths: List[str], seed: int,
                      cone_edges=int(contact_file.cone_edges),
                      torque_origin=[float(v) for v in origin],
                      object_radius=float(contact_file.object_radius or 0.0))
-            answer(os.path.basename(file_path), [s[1] for s in sendable],
-                   [s[2] for s in sendable], friction=[s[3] for s in sendable],
-                   grasp_ids=[s[0] for s in sendable])
+            answer(os.path.basename(file_path), carried.points, carried.normals,
+                   friction=carried.friction, grasp_ids=carried.positions)
             client.trigger()
 
         rng = np.random.default_rng(seed)
@@ -263,7 +249,7 @@ def _record(target: str, paths: List[str], seed: int,
             client.evaluate_cloud(short)
         except QueryError as error:
             log(f'short cloud: rejected ({error})')
-        raw = peer.create_publisher(PointCloud2, '/grasp_quality/contacts',
+        raw = peer.create_publisher(PointCloud2, interface_name(DEFAULT_NAMESPACE, CONTACTS_TOPIC),
                                     QoSProfile(depth=10))
         deadline = time.monotonic() + _TIMEOUT_S
 

@@ -25,6 +25,7 @@ from sensor_msgs.msg import PointCloud2
 from .answer_auth import AnswerAuthenticationError, verify_answer
 from .cdr import read_header
 from .client_errors import ForeignPublisherError, NodeNotFoundError, ResultTimeoutError
+from .interface import CONTACTS_TOPIC, interface_name, RESULT_TOPIC
 from .spinning import spin_until_done
 
 __all__ = ['AnswerExchange']
@@ -82,8 +83,8 @@ class AnswerExchange:
         self.node = node
         self.executor = executor
         self.namespace = namespace
-        self.contacts_topic = f'{namespace}/contacts'
-        self.result_topic = f'{namespace}/result'
+        self.contacts_topic = interface_name(namespace, CONTACTS_TOPIC)
+        self.result_topic = interface_name(namespace, RESULT_TOPIC)
         self._key = key
         self._pending: Dict[Tuple[int, int, str], Future] = {}
         self._lock = threading.Lock()

@@ -29,10 +29,10 @@ __all__ = ['CdrError', 'PointFieldLayout', 'PointCloud2Layout', 'KnownFields', '
            'read_point_cloud2', 'write_point_cloud2', 'encode_fields', 'read_header']
 
 _BYTE_ORDERS = {b'\x00\x00': '>', b'\x00\x01': '<'}
-# Read in each byte order: the header's stamp and frame length, the shape, a PointField
-# after its name (offset, datatype, 3 bytes of padding, count), the steps and data length.
-_FORMATS = {order: tuple(struct.Struct(order + text) for text in ('iII', 'II', 'IB3xI', 'I'))
-            for order in '<>'}
+# In each byte order: the header's stamp and frame length, the shape, a PointField after its
+# name (offset, datatype, 3 bytes of padding, count), a length, the steps and data length.
+_FORMATS = {order: tuple(struct.Struct(order + text)
+                         for text in ('iII', 'II', 'IB3xI', 'I', 'III')) for order in '<>'}
 _PADDING = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
 
 
@@ -103,7 +103,7 @@ def _text(data: bytes, start: int, end: int) -> str:
 def _read_fields(data: bytes, position: int,
                  order: str) -> Tuple[Tuple[PointFieldLayout, ...], int]:
     """Read a ``PointField[]`` whose count starts at ``position``; return it and its end."""
-    _, _, tail, u32 = _FORMATS[order]
+    _, _, tail, u32, _ = _FORMATS[order]
     total = u32.unpack_from(data, position)[0]
     position += 4
     fields = []
@@ -156,7 +156,7 @@ def read_point_cloud2(data: bytes, known: KnownFields = ()) -> PointCloud2Layout
     order = _BYTE_ORDERS.get(data[:2])
     if order is None or size < 4:
         raise CdrError(Code.CLOUD_NOT_CDR)
-    header, shape, _, u32 = _FORMATS[order]
+    header, shape, _, _, steps = _FORMATS[order]
     # Alignment counts from the end of the 4-byte encapsulation header, so a position is
     # 4-aligned when it is a multiple of 4: (-position) & 3 bytes of padding.
     try:
@@ -176,7 +176,7 @@ def read_point_cloud2(data: bytes, known: KnownFields = ()) -> PointCloud2Layout
             fields, position = _read_fields(data, position, order)
         is_bigendian = data[position] != 0
         position += 1 + (-(position + 1) & 3)
-        point_step, row_step, length = struct.unpack_from(order + 'III', data, position)
+        point_step, row_step, length = steps.unpack_from(data, position)
         start = position + 12
         if start + length >= size:
             raise CdrError(Code.CLOUD_TRUNCATED, size)
@@ -224,11 +224,8 @@ def write_point_cloud2(stamp: Tuple[int, int], frame_id: str, height: int, width
                      b'\x01' if is_dense else b'\x00'))
 
 
-_U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
-_SHAPE = struct.Struct('<II')
-_STEPS = struct.Struct('<III')
-_FIELD_TAIL = _FORMATS['<'][2]
+_, _SHAPE, _FIELD_TAIL, _U32, _STEPS = _FORMATS['<']
 
 
 def read_header(data: bytes) -> Optional[Tuple[int, int, str]]:
@@ -238,11 +235,9 @@ def read_header(data: bytes) -> Optional[Tuple[int, int, str]]:
     The header is read as :func:`read_point_cloud2` reads it; None when the bytes are not
     plain CDR, end early or hold a frame id that is not NUL-terminated UTF-8.
     """
-    order = _BYTE_ORDERS.get(bytes(data[:2]))
-    if order is None:
-        return None
     try:
-        sec, nanosec, length = _FORMATS[order][0].unpack_from(data, 4)
+        header = _FORMATS[_BYTE_ORDERS[bytes(data[:2])]][0]
+        sec, nanosec, length = header.unpack_from(data, 4)
         return sec, nanosec, _text(bytes(data[:16 + length]), 16, 16 + length)
-    except (struct.error, CdrError):
+    except (KeyError, struct.error, CdrError):      # not CDR, too short, a bad frame id
         return None

@@ -47,6 +47,7 @@ from .client_errors import (ClientTimeoutError, ForeignPublisherError, NodeNotFo
                             QueryError, ResponseError, ResultTimeoutError)
 from .contact_cloud import cdr_to_contacts, contacts_to_cdr, grasps_to_cdr
 from .environment import configure_fastdds
+from .interface import DEFAULT_NAMESPACE, EVALUATE_SERVICE, interface_name
 from .result_cloud import AnswerFormatError, cdr_to_answer
 from .spinning import spin_until_done
 from ..core.codes import describe
@@ -58,8 +59,6 @@ __all__ = ['GraspQualityClient', 'ClientTimeoutError', 'NodeNotFoundError',
            'ResultTimeoutError', 'QueryError', 'ResponseError', 'ForeignPublisherError',
            'AnswerAuthenticationError', 'DEFAULT_NAMESPACE', 'DEFAULT_TIMEOUT']
 
-#: Namespace of the node's topics and services (the node's fully qualified name).
-DEFAULT_NAMESPACE = '/grasp_quality'
 #: Seconds a call waits, unless the constructor or the call says otherwise.
 DEFAULT_TIMEOUT = 5.0
 
@@ -109,9 +108,7 @@ class GraspQualityClient:
         key = None if key_file is None else read_key_file(key_file)
         self.dtype = np.dtype(dtype)
         self.namespace = '/' + namespace.strip('/')
-        self.contacts_topic = f'{self.namespace}/contacts'
-        self.result_topic = f'{self.namespace}/result'
-        self.evaluate_service = f'{self.namespace}/evaluate'
+        self.evaluate_service = interface_name(self.namespace, EVALUATE_SERVICE)
         self.last_stamp: Optional[Tuple[int, int]] = None
         self._owned_context: Optional[Context] = None
         self._owns_node = node is None

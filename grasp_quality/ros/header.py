@@ -12,17 +12,10 @@ StampLike = Union[Time, Tuple[int, int], None]
 
 
 def stamp_to_tuple(stamp: Any) -> Tuple[int, int]:
-    """
-    Return a stamp as ``(sec, nanosec)``.
-
-    ``stamp`` is a :data:`StampLike`: a ``builtin_interfaces/Time`` (or anything with sec
-    and nanosec), a (sec, nanosec) pair, or None for zero.
-    """
+    """Return a :data:`StampLike` (or anything with sec and nanosec) as (sec, nanosec)."""
     if stamp is None:
         return 0, 0
-    if hasattr(stamp, 'sec'):
-        return int(stamp.sec), int(stamp.nanosec)
-    sec, nanosec = stamp
+    sec, nanosec = (stamp.sec, stamp.nanosec) if hasattr(stamp, 'sec') else stamp
     return int(sec), int(nanosec)
 
 

@@ -1,11 +1,8 @@
 """
 The grasp_quality ROS 2 node: contacts in, answers, statuses, markers and health out.
 
-Interface (README's table): ``~/contacts`` (PointCloud2 in, one query per message),
-``~/result`` (PointCloud2, the answer's rows: :mod:`.result_cloud`), ``~/statuses``
-(DiagnosticArray text, built only for subscribers), ``~/evaluate`` (std_srvs/Trigger, the
-latest query as JSON, with service introspection), ``~/markers``, ``~/parameters`` (the
-settings as JSON, transient local) and ``/diagnostics`` (health, once a second).
+Interface: the names of :mod:`.interface`, what each carries in README's table (the answer's
+rows are :mod:`.result_cloud`'s), and ``/diagnostics`` (health, once a second).
 
 Every query gets exactly one answer within the limits of :mod:`grasp_quality.service.limits`,
 in arrival order: a small one in the callback that received it (which then takes the messages
@@ -46,6 +43,9 @@ from visualization_msgs.msg import MarkerArray
 
 from .answer_auth import read_key_file
 from .health import health_status
+from .interface import (CONTACTS_TOPIC, CONTACTS_TYPE, EVALUATE_EVENT_TYPE, EVALUATE_SERVICE,
+                        MARKERS_TOPIC, NODE_NAME, PARAMETERS_TOPIC, PARAMETERS_TYPE,
+                        RESULT_TOPIC, RESULT_TYPE, STATUSES_TOPIC)
 from .markers import outcome_to_markers
 from .parameters import (parameter_to_json, ParameterError, PARAMETERS,
                          settings_from_parameters, validate_parameter)
@@ -61,7 +61,6 @@ from ..service.evaluation import STEP_WORK
 from ..service.outcome import QueryOutcome
 from ..service.query_queue import Answered, QueryQueue
 
-NODE_NAME = 'grasp_quality'
 #: Seconds between two warnings about dropped bag messages.
 DROP_WARNING_PERIOD_S = 5.0
 #: Seconds a contacts callback goes on taking the messages waiting behind its query (each
@@ -120,9 +119,10 @@ class GraspQualityNode(Node):
         latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._result_publisher = self.create_publisher(PointCloud2, '~/result', qos, **QUIET)
-        self._statuses_publisher = self.create_publisher(DiagnosticArray, '~/statuses', qos,
-                                                         **QUIET)
+        self._result_publisher = self.create_publisher(
+            PointCloud2, '~/' + RESULT_TOPIC, qos, **QUIET)
+        self._statuses_publisher = self.create_publisher(
+            DiagnosticArray, '~/' + STATUSES_TOPIC, qos, **QUIET)
         self._max_status_grasps = int(self.get_parameter('max_status_grasps').value)
         # Queries wait here in arrival order and are worked through in steps, one step per
         # call of the guard's callback, other callbacks between them.
@@ -131,18 +131,19 @@ class GraspQualityNode(Node):
         self._writer = ThreadPoolExecutor(max_workers=1, thread_name_prefix='grasp_quality')
         self._writing: List[Tuple[concurrent.futures.Future, Future]] = []
         self._work_guard = self.create_guard_condition(self._work)
-        self._marker_publisher = self.create_publisher(MarkerArray, '~/markers', qos, **QUIET)
+        self._marker_publisher = self.create_publisher(
+            MarkerArray, '~/' + MARKERS_TOPIC, qos, **QUIET)
         self._parameters_publisher = self.create_publisher(
-            String, '~/parameters', latched, **QUIET)
+            String, '~/' + PARAMETERS_TOPIC, latched, **QUIET)
         self._health_publisher = self.create_publisher(
             DiagnosticArray, '/diagnostics', 10, **QUIET)
         # Raw bytes: the message is decoded here, so a malformed one is an answered query,
         # and the exact bytes received stay available for recording.
-        self._contacts = self.create_subscription(PointCloud2, '~/contacts',
+        self._contacts = self.create_subscription(PointCloud2, '~/' + CONTACTS_TOPIC,
                                                   self._on_contacts, qos, raw=True)
         # A call that waits for a re-evaluation holds its callback group until answered: a
         # group of its own keeps the node's other callbacks (the steps among them) running.
-        self._service = self.create_service(Trigger, '~/evaluate', self._on_evaluate,
+        self._service = self.create_service(Trigger, '~/' + EVALUATE_SERVICE, self._on_evaluate,
                                             callback_group=ReentrantCallbackGroup())
         # rcl publishes each call's REQUEST_RECEIVED and RESPONSE_SENT events, with the
         # client's GID, on <service>/_service_event.
@@ -154,7 +155,7 @@ class GraspQualityNode(Node):
         self._health_timer = self.create_timer(1.0, self._publish_health)
         self.get_logger().info(
             f'ready: {self._contacts.topic_name} -> {self._result_publisher.topic_name}, '
-            f"service {self.resolve_service_name('~/evaluate')}, "
+            f"service {self.resolve_service_name('~/' + EVALUATE_SERVICE)}, "
             f'method {self._settings.methods[0]}')
 
     # Recording --------------------------------------------------------------------------
@@ -185,10 +186,10 @@ class GraspQualityNode(Node):
                                       on_drop=self._on_recorder_drop)
         try:
             for topic, type_name, profile in (
-                    (self._contacts.topic_name, 'sensor_msgs/msg/PointCloud2', qos),
-                    (self._result_publisher.topic_name, 'sensor_msgs/msg/PointCloud2', qos),
-                    (self._parameters_publisher.topic_name, 'std_msgs/msg/String', latched),
-                    (self._event_topic, 'std_srvs/srv/Trigger_Event', self._service.qos_profile)):
+                    (self._contacts.topic_name, CONTACTS_TYPE, qos),
+                    (self._result_publisher.topic_name, RESULT_TYPE, qos),
+                    (self._parameters_publisher.topic_name, PARAMETERS_TYPE, latched),
+                    (self._event_topic, EVALUATE_EVENT_TYPE, self._service.qos_profile)):
                 recorder.add_topic(topic, type_name, profile)
         except (OSError, BagError, LookupError, ValueError) as error:
             recorder.close()

@@ -15,7 +15,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from .environment import configure_fastdds
-from .node import GraspQualityNode, NODE_NAME
+from .interface import NODE_NAME
+from .node import GraspQualityNode
 from .parameters import ParameterError
 from ..files.kernel_cache import drop_stale_caches
 

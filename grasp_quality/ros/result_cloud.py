@@ -20,15 +20,14 @@ from sensor_msgs.msg import PointField
 
 from .answer_auth import MAC_PLACEHOLDER, sign_answer
 from .cdr import CdrError, encode_fields, known_fields, read_point_cloud2, write_point_cloud2
-from .cloud_layout import DATATYPE_CODES
+from .cloud_layout import DATATYPE_CODES, SIGNED_TYPES
 from ..service.answer import answer_dtype, ANSWER_FIELDS
 from ..service.outcome import QueryOutcome
 
 __all__ = ['AnswerFormatError', 'answer_to_cdr', 'cdr_to_answer', 'outcome_to_cdr',
            'answer_fields']
 
-_DATATYPES = {'<f4': PointField.FLOAT32, '<f8': PointField.FLOAT64, '<u4': PointField.UINT32,
-              '<i4': PointField.INT32, '<u2': PointField.UINT16, '|u1': PointField.UINT8}
+_DATATYPES = {np.dtype('<' + code).str: datatype for datatype, code in DATATYPE_CODES.items()}
 _NAMES = tuple(name for name, _, _ in ANSWER_FIELDS)
 
 
@@ -147,8 +146,7 @@ def cdr_to_answer(data: bytes) -> Tuple[Tuple[int, int], str, np.ndarray]:
                                      for name in _NAMES],
                          'offsets': [fields[name].offset for name in _NAMES],
                          'itemsize': step})
-    signed = fields['grasp_id'].datatype in (PointField.INT8, PointField.INT16,
-                                             PointField.INT32)
+    signed = fields['grasp_id'].datatype in SIGNED_TYPES
     view = np.ndarray((height, width), laid_out, cloud.data, strides=(row_step, step))
     rows = np.zeros(height * width, answer_dtype(signed))     # padding zero, as written
     for name in _NAMES:
