@@ -21,7 +21,6 @@ import os
 from pathlib import Path
 import signal
 import subprocess
-import sys
 import time
 from typing import NamedTuple, Tuple
 import uuid
@@ -31,6 +30,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality.ros.cdr import read_header
 from grasp_quality.ros.contact_cloud import contacts_to_cdr, grasps_to_cdr
 from grasp_quality.ros.node import GraspQualityNode
+from grasp_quality.ros.node_process import node_command
 from grasp_quality.ros.result_cloud import cdr_to_answer
 import numpy as np
 import rclpy
@@ -242,10 +242,7 @@ class NodeProcess:
     """
 
     def __init__(self, *parameters, env=None, log_dir=None, command=None, ros_args=()):
-        script = Path(sys.executable).parent / 'grasp_quality_node'
-        command = list(command) if command else (
-            [str(script)] if script.exists()
-            else [sys.executable, '-m', 'grasp_quality.ros.node_main'])
+        command = list(command) if command else node_command()
         command += ['--ros-args', *ros_args]
         for parameter in parameters:
             command += ['-p', parameter]

@@ -10,6 +10,7 @@ import sys
 
 from grasp_quality import cli
 from grasp_quality.cli import progress as cli_progress
+from grasp_quality.cli.demo import cli_command
 from grasp_quality.cli.label import LabelProgress
 from grasp_quality.cli.progress import Progress
 from grasp_quality.core.codes import Code
@@ -108,13 +109,6 @@ def test_examples_table_through_the_console_script(capsys):
 
 # --------------------------------------------------------------------------- subprocess
 
-def _command():
-    script = Path(sys.executable).parent / 'grasp-quality'
-    if script.exists():
-        return [str(script)]
-    return [sys.executable, '-m', 'grasp_quality.cli']
-
-
 def _env():
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get('PYTHONPATH')]))
@@ -123,7 +117,7 @@ def _env():
 
 def test_subprocess_json():
     done = subprocess.run(
-        _command() + ['evaluate', 'msg_examples/fig2_mu05.yaml', '--method', 'all', '--json'],
+        cli_command() + ['evaluate', 'msg_examples/fig2_mu05.yaml', '--method', 'all', '--json'],
         cwd=REPO_ROOT, env=_env(), capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     document = strict_json(done.stdout)

@@ -23,6 +23,7 @@ from grasp_quality.ros import GraspQualityClient
 from grasp_quality.ros.client import (AnswerAuthenticationError, ClientTimeoutError,
                                       ForeignPublisherError, NodeNotFoundError, QueryError,
                                       ResultTimeoutError)
+from grasp_quality.ros.node_process import console_command
 from grasp_quality.ros.result_cloud import answer_to_cdr
 from grasp_quality.service.answer import new_rows
 from node_harness import contacts_cloud, fresh_domain, NodeProcess
@@ -42,7 +43,6 @@ EXAMPLES = sorted((REPO_ROOT / 'msg_examples').glob('*.yaml'))
 FIG2_MU05 = REPO_ROOT / 'msg_examples' / 'fig2_mu05.yaml'
 PLANAR = REPO_ROOT / 'msg_examples' / 'planar.yaml'
 CONFIG = REPO_ROOT / 'config' / 'grasp_quality.yaml'
-BIN = Path(sys.executable).parent
 
 FIG2_POINTS = np.array([(2.0, 0.0, 0.0), (0.0, 1.5, 0.0), (0.0, 0.0, 2.0), (1.2, -2.0, 0.0)])
 FIG2_OUTWARD = np.array([(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, -1.0, 0.0)])
@@ -63,13 +63,8 @@ def _env(domain):
     return env
 
 
-def _script(name, module):
-    script = BIN / name
-    return [str(script)] if script.exists() else [sys.executable, '-m', module]
-
-
 def _send(*argv, domain, timeout=120):
-    command = _script('grasp-quality', 'grasp_quality.cli') + ['send', *map(str, argv)]
+    command = console_command('grasp-quality', 'grasp_quality.cli') + ['send', *map(str, argv)]
     return subprocess.run(command, cwd=REPO_ROOT, env=_env(domain), capture_output=True,
                           text=True, timeout=timeout)
 
@@ -303,7 +298,7 @@ def test_send_unreadable_file_exits_2(node, tmp_path):
 # --------------------------------------------------------------------------- other nodes
 
 def test_node_subcommand_with_method_exact(tmp_path):
-    command = _script('grasp-quality', 'grasp_quality.cli') + ['node']
+    command = console_command('grasp-quality', 'grasp_quality.cli') + ['node']
     other = ClientOfNode(tmp_path, 'method:=exact', command=command)
     try:
         expected = evaluate(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, method='exact')

@@ -38,6 +38,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence
 from .engine_report import markdown, plot_growth
 from .machine import cpu_name
 from .strict_json import to_strict_json
+from .timing import latency, rate
 from ..dataset.cluster import THREAD_VARIABLES
 
 
@@ -89,29 +90,6 @@ def pin_threads(setenv: Callable[[str, str], None] = os.environ.__setitem__) -> 
     return bool(missing)
 
 
-def _rate(function: Callable[[], Any], count: int, repeats: int) -> Dict[str, float]:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    times.sort()
-    median = times[len(times) // 2]
-    return {'median_s': median, 'best_s': times[0], 'grasps_per_s': count / median,
-            'grasps': count, 'repeats': repeats}
-
-
-def _latency(function: Callable[[int], Any], calls: int) -> Dict[str, float]:
-    samples = []
-    for index in range(calls):
-        start = time.perf_counter()
-        function(index)
-        samples.append(time.perf_counter() - start)
-    samples.sort()
-    return {'median_us': samples[len(samples) // 2] * 1e6,
-            'p99_us': samples[int(0.99 * (len(samples) - 1))] * 1e6, 'calls': calls}
-
-
 def measure_engine(batch: int, sample: int, repeats: int, seed: int,
                    progress: Callable[[str], None]) -> Dict[str, Any]:
     """
@@ -134,12 +112,12 @@ def measure_engine(batch: int, sample: int, repeats: int, seed: int,
     results: Dict[str, Any] = {}
     for method in ('p3', 'p4', 'exact', 'ray_shooting'):
         progress(f'{method}: fast engine, {batch:,} grasps')
-        fast = _rate(lambda: evaluate_batch(points, normals, friction=0.4, method=method),
-                     batch, repeats)
+        fast = rate(lambda: evaluate_batch(points, normals, friction=0.4, method=method),
+                    batch, repeats)
         progress(f'{method}: scipy reference, {sample:,} grasps')
-        reference = _rate(lambda: evaluate_batch(points[:sample], normals[:sample],
-                                                 friction=0.4, method=method,
-                                                 engine='reference'), sample, 1)
+        reference = rate(lambda: evaluate_batch(points[:sample], normals[:sample],
+                                                friction=0.4, method=method,
+                                                engine='reference'), sample, 1)
         fast_sample = evaluate_batch(points[:sample], normals[:sample], friction=0.4,
                                      method=(method, 'exact'))
         reference_sample = evaluate_batch(points[:sample], normals[:sample], friction=0.4,
@@ -157,9 +135,9 @@ def measure_engine(batch: int, sample: int, repeats: int, seed: int,
     evaluate(points[0], normals[0], friction=0.4)
     calls = min(batch, 3000)
     results['single_p3'] = {
-        'fast': _latency(lambda i: evaluate(points[i], normals[i], friction=0.4), calls),
-        'reference': _latency(lambda i: evaluate(points[i], normals[i], friction=0.4,
-                                                 engine='reference'), min(calls, 300))}
+        'fast': latency(lambda i: evaluate(points[i], normals[i], friction=0.4), calls),
+        'reference': latency(lambda i: evaluate(points[i], normals[i], friction=0.4,
+                                                engine='reference'), min(calls, 300))}
     results['single_p3']['speedup'] = (results['single_p3']['reference']['median_us']
                                        / results['single_p3']['fast']['median_us'])
     return results
@@ -179,8 +157,8 @@ def measure_p3_again(batch: int, repeats: int, seed: int) -> Dict[str, float]:
     from ..core.random_grasps import spheroid_grasps
 
     points, normals = spheroid_grasps(np.random.default_rng(seed), batch)
-    return _rate(lambda: evaluate_batch(points, normals, friction=0.4, method='p3'), batch,
-                 repeats)
+    return rate(lambda: evaluate_batch(points, normals, friction=0.4, method='p3'), batch,
+                repeats)
 
 
 def _qhull_epsilon(points, normals, friction: float, cone_edges: int):
@@ -250,9 +228,9 @@ def measure_epsilon(batch: int, compared: int, sample_m24: int, repeats: int, se
                        method='epsilon')
         count = batch if cone_edges == 12 else max(sample, min(batch, 20 * sample))
         progress(f'epsilon m = {cone_edges}: fast engine, {count:,} grasps')
-        fast = _rate(lambda: evaluate_batch(points[:count], normals[:count], friction=0.4,
-                                            cone_edges=cone_edges, method='epsilon'),
-                     count, repeats)
+        fast = rate(lambda: evaluate_batch(points[:count], normals[:count], friction=0.4,
+                                           cone_edges=cone_edges, method='epsilon'),
+                    count, repeats)
         progress(f'epsilon m = {cone_edges}: qhull, {sample:,} grasps')
         seconds, outcomes = _qhull_epsilon(points[:sample], normals[:sample], 0.4, cone_edges)
         qhull = {'median_s': seconds, 'grasps_per_s': sample / seconds, 'grasps': sample,
@@ -299,17 +277,17 @@ def measure_growth(counts: Sequence[int], edges: Sequence[int], grasps: int, sam
     def row(count: int, cone_edges: int) -> Dict[str, float]:
         points, normals = spheroid_grasps(np.random.default_rng(seed), grasps, count)
         evaluate_batch(points[:8], normals[:8], friction=0.4, cone_edges=cone_edges)
-        fast = _rate(lambda: evaluate_batch(points, normals, friction=0.4,
-                                            cone_edges=cone_edges), grasps, 3)
-        reference = _rate(lambda: evaluate_batch(points[:sample], normals[:sample],
-                                                 friction=0.4, cone_edges=cone_edges,
-                                                 engine='reference'), sample, 1)
+        fast = rate(lambda: evaluate_batch(points, normals, friction=0.4,
+                                           cone_edges=cone_edges), grasps, 3)
+        reference = rate(lambda: evaluate_batch(points[:sample], normals[:sample],
+                                                friction=0.4, cone_edges=cone_edges,
+                                                engine='reference'), sample, 1)
         few = max(1, grasps // 8)
         evaluate_batch(points[:8], normals[:8], friction=0.4, cone_edges=cone_edges,
                        method='epsilon')
-        epsilon = _rate(lambda: evaluate_batch(points[:few], normals[:few], friction=0.4,
-                                               cone_edges=cone_edges, method='epsilon'),
-                        few, 3)
+        epsilon = rate(lambda: evaluate_batch(points[:few], normals[:few], friction=0.4,
+                                              cone_edges=cone_edges, method='epsilon'),
+                       few, 3)
         return {'n': count, 'm': cone_edges, 'fast_us': 1e6 / fast['grasps_per_s'],
                 'reference_us': 1e6 / reference['grasps_per_s'],
                 'epsilon_us': 1e6 / epsilon['grasps_per_s']}
@@ -386,9 +364,9 @@ def summary_figures(report: Dict[str, Any]) -> Dict[str, float]:
     if 'roundtrip' in node:
         figures['node_roundtrip_ratio'] = node['roundtrip']['roundtrip']['ratio_median']
         if 'client_batch' in node['roundtrip']:
-            rate = node['roundtrip']['client_batch']['grasps_per_second']
-            figures['client_batch_grasps_per_s'] = rate
-            figures['client_batch_per_p3'] = rate / p3
+            batch_rate = node['roundtrip']['client_batch']['grasps_per_second']
+            figures['client_batch_grasps_per_s'] = batch_rate
+            figures['client_batch_per_p3'] = batch_rate / p3
         largest = max(node['roundtrip']['throughput'], key=lambda row: row['grasps_per_message'])
         figures['answer_bytes_per_grasp'] = largest['answer_bytes_per_grasp']
     return figures

@@ -24,6 +24,8 @@ from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from .timing import rate
+
 Progress = Callable[[str], None]
 
 #: Seed of every random draw (the paper benchmark's).
@@ -46,18 +48,6 @@ RANKING_LEVEL = 2
 HAND_NOISE = {'position_sigma': 0.002, 'normal_sigma_deg': 5.0, 'friction_sigma': 0.2}
 #: Gravity on a unit weight, object frame (z up), torque about the centroid.
 GRAVITY = (0.0, 0.0, -1.0, 0.0, 0.0, 0.0)
-
-
-def _rate(function: Callable[[], Any], count: int, repeats: int) -> Dict[str, float]:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    times.sort()
-    median = times[len(times) // 2]
-    return {'median_s': median, 'grasps_per_s': count / median, 'grasps': count,
-            'repeats': repeats}
 
 
 def _pair(fast: Dict[str, float], reference: Dict[str, float]) -> Dict[str, Any]:
@@ -116,21 +106,21 @@ def measure_speed(quick: bool, seed: int, progress: Progress) -> Dict[str, Any]:
     count, few = sizes['robust'], sizes['robust_reference']
     progress(f'speed: robust p3, {count:,} grasps x 100 samples')
     result['robust_p3'] = _pair(
-        _rate(lambda: robustness(points[:count], normals[:count], 0.4, noise), count, repeats),
-        _rate(lambda: robustness(points[:few], normals[:few], 0.4, noise, engine='reference'),
-              few, 1))
+        rate(lambda: robustness(points[:count], normals[:count], 0.4, noise), count, repeats),
+        rate(lambda: robustness(points[:few], normals[:few], 0.4, noise, engine='reference'),
+             few, 1))
     count, few = sizes['friction'], sizes['friction_reference']
     progress(f'speed: min_friction, {count:,} grasps')
     result['min_friction'] = _pair(
-        _rate(lambda: min_friction(points[:count], normals[:count]), count, repeats),
-        _rate(lambda: min_friction(points[:few], normals[:few], engine='reference'), few, 1))
+        rate(lambda: min_friction(points[:count], normals[:count]), count, repeats),
+        rate(lambda: min_friction(points[:few], normals[:few], engine='reference'), few, 1))
     count, few = sizes['task'], sizes['task_reference']
     progress(f'speed: task_force, {count:,} grasps')
     result['task_force'] = _pair(
-        _rate(lambda: task_force(points[:count], normals[:count], 0.4, GRAVITY), count,
-              repeats),
-        _rate(lambda: task_force(points[:few], normals[:few], 0.4, GRAVITY,
-                                 engine='reference'), few, 1))
+        rate(lambda: task_force(points[:count], normals[:count], 0.4, GRAVITY), count,
+             repeats),
+        rate(lambda: task_force(points[:few], normals[:few], 0.4, GRAVITY,
+                                engine='reference'), few, 1))
     return result
 
 

@@ -15,7 +15,6 @@ Discovery stays on this machine: ``ROS_AUTOMATIC_DISCOVERY_RANGE`` defaults to
 
 import argparse
 import os
-from pathlib import Path
 import subprocess
 import sys
 import time
@@ -32,19 +31,9 @@ DEFAULT_BAG = os.path.join('bench-out', 'demo_bag')
 
 
 def cli_command() -> List[str]:
-    """
-    Return the command that runs ``grasp-quality``, beside the interpreter if installed.
-
-    Returns
-    -------
-    list of str
-        The console script, or ``python -m grasp_quality.cli``.
-
-    """
-    script = Path(sys.executable).parent / 'grasp-quality'
-    if script.exists():
-        return [str(script)]
-    return [sys.executable, '-m', 'grasp_quality.cli']
+    """Return the command that runs ``grasp-quality`` (the console script if installed)."""
+    from ..ros.node_process import console_command
+    return console_command('grasp-quality', 'grasp_quality.cli')
 
 
 def _wait_for_node(process: 'subprocess.Popen', timeout: float) -> Optional[str]:

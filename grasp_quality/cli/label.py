@@ -14,7 +14,9 @@ from typing import Optional, TextIO
 from . import arguments, PROG
 from .measures import add_measure_arguments, measures_from_arguments
 from .progress import ProgressLine
+from ..core.contacts import NORMAL_DIRECTIONS
 from ..dataset import DEFAULT_PARTITION_GRASPS, label, LabelSummary
+from ..files.contact_file import DEFAULT_NORMALS
 
 __all__ = ['add_parser', 'run', 'LabelProgress']
 
@@ -72,7 +74,7 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
                         help='friction of contacts without a friction column (default 0.5)')
     parser.add_argument('--cone-edges', type=arguments.cone_edges, default=12, metavar='M',
                         help='edges of each linearised friction cone (default 12)')
-    parser.add_argument('--normals', choices=('outward', 'inward'), default='outward',
+    parser.add_argument('--normals', choices=NORMAL_DIRECTIONS, default=DEFAULT_NORMALS,
                         help='direction of the normals (default outward)')
     parser.add_argument('--partition-grasps', type=arguments.positive_int,
                         default=DEFAULT_PARTITION_GRASPS, metavar='K',

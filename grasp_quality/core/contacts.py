@@ -18,7 +18,14 @@ from .codes import Code
 from .results import InvalidGraspError
 from .tolerances import MAGNITUDE_LIMIT
 
+#: How a grasp's normals point: out of the object or into it.
 NORMAL_DIRECTIONS = ('outward', 'inward')
+
+
+def inward_sign(normal_direction: str) -> float:
+    """Return what turns normals of ``normal_direction`` inward, as the tests use them: -1 or 1."""
+    return -1.0 if normal_direction == 'outward' else 1.0
+
 
 #: A normal shorter than this is a zero vector, not a direction.
 _ZERO_NORMAL = 1e-12
@@ -254,9 +261,7 @@ def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
     zero = np.flatnonzero(lengths < _ZERO_NORMAL)
     if zero.size:
         raise InvalidGraspError(Code.NORMAL_ZERO, int(zero[0]))
-    unit_normals = normals / lengths[:, None]
-    if normal_direction == 'outward':
-        unit_normals = -unit_normals
+    unit_normals = inward_sign(normal_direction) * normals / lengths[:, None]
 
     if isinstance(friction, (float, int)) and math.isfinite(friction):
         friction = np.full(n, float(friction))

@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import batched
-from .contacts import make_grasp, validate_group, validate_shared_arguments
+from .contacts import inward_sign, make_grasp, validate_group, validate_shared_arguments
 from .exact import exact
 from .kernels import grasp_wrenches, moments_about, workspace
 from .qr_rank import basis_proves_full_rank, fast_rank, frobenius
@@ -425,7 +425,7 @@ def min_friction(points: ArrayLike, normals: ArrayLike, cone_edges: int = 12,
                                         origin, radius) for b in range(count)])
     if engine != 'fast':
         raise ValueError(f"engine must be 'fast' or 'reference', got {engine!r}")
-    sign = -1.0 if normal_direction == 'outward' else 1.0
+    sign = inward_sign(normal_direction)
     good, unit, scale = batched.prepare_group(points, normals, np.ones((count, n)), cone_edges,
                                               sign, origin, radius)
     result = np.full(count, np.nan)

@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import batched
-from .contacts import (InvalidGraspError, make_grasp, validate_group,
+from .contacts import (InvalidGraspError, inward_sign, make_grasp, validate_group,
                        validate_shared_arguments)
 from .exact import exact
 from .groups import arrays_to_grasp
@@ -268,7 +268,7 @@ def robustness(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
     friction = np.ascontiguousarray(np.broadcast_to(friction, (grasps, count)))
     cone_edges, origin, radius = validate_shared_arguments(cone_edges, torque_origin,
                                                            object_radius, dimension)
-    sign = -1.0 if normal_direction == 'outward' else 1.0
+    sign = inward_sign(normal_direction)
     samples = uncertainty.samples
     verdicts = np.zeros((grasps, samples), dtype=bool)
     margins = np.zeros((grasps, samples))

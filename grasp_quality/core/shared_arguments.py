@@ -9,8 +9,8 @@ from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
-from .contacts import (Grasp, InvalidGraspError, make_grasp, validate_cone_edges,
-                       validate_shared_arguments)
+from .contacts import (Grasp, InvalidGraspError, inward_sign, make_grasp,
+                       validate_cone_edges, validate_shared_arguments)
 from .reference import evaluate_grasp
 from .results import GraspResult
 
@@ -54,8 +54,7 @@ class SharedArguments:
         self.torque_origin = torque_origin
         self.object_radius = object_radius
         self.methods = methods
-        #: -1 flips outward normals to the inward ones the tests use.
-        self.sign = -1.0 if normal_direction == 'outward' else 1.0
+        self.sign = inward_sign(normal_direction)
         self.result_fields = arguments_to_fields(cone_edges, torque_origin)
         self._validated: Dict[int, Optional[tuple]] = {}
 

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 from scipy.optimize import linprog
 
 from . import batched
-from .contacts import (InvalidGraspError, make_grasp, validate_group,
+from .contacts import (InvalidGraspError, inward_sign, make_grasp, validate_group,
                        validate_shared_arguments)
 from .kernels import grasp_wrenches
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp, tableau_workspace
@@ -237,7 +237,7 @@ def task_force(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
         return (result, errors) if return_errors else result
     if engine != 'fast':
         raise ValueError(f"engine must be 'fast' or 'reference', got {engine!r}")
-    sign = -1.0 if normal_direction == 'outward' else 1.0
+    sign = inward_sign(normal_direction)
     good, unit, _ = batched.prepare_group(points, normals, friction, cone_edges, sign, origin,
                                           1.0)
     result = np.full(count, np.nan)

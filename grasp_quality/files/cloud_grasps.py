@@ -11,6 +11,7 @@ from typing import List, NamedTuple, Optional, Tuple
 import numpy as np
 
 from .contact_file import ContactFile, GraspSpec
+from ..core.contacts import inward_sign
 
 __all__ = ['CloudGrasps', 'cloud_grasps']
 
@@ -58,7 +59,7 @@ def cloud_grasps(contact_file: ContactFile) -> CloudGrasps:
 
     """
     carried = CloudGrasps([], [], [], [], [])
-    sign = -1.0 if contact_file.normals == 'inward' else 1.0
+    sign = -inward_sign(contact_file.normals)        # to outward
     for position, spec in enumerate(contact_file.grasps):
         problem = _problem(spec)
         if problem is not None:

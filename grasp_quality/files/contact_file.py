@@ -49,10 +49,11 @@ import numpy as np
 from .document_text import DocumentSyntaxError, load_text, yaml_line
 from ..core import evaluate_batch, GraspResult, resolve_methods
 from ..core.codes import Code, describe
+from ..core.contacts import NORMAL_DIRECTIONS
 
 __all__ = ['ContactFile', 'ContactFileError', 'GraspSpec', 'evaluate_contact_file',
            'load_contact_file', 'parse_contact_document', 'DEFAULT_FRICTION', 'DEFAULT_CONE_EDGES',
-           'DEFAULT_NORMALS', 'NORMAL_DIRECTIONS']
+           'DEFAULT_NORMALS']
 
 #: Friction coefficient used when neither the file nor the command line gives one.
 DEFAULT_FRICTION = 0.5
@@ -61,7 +62,6 @@ DEFAULT_CONE_EDGES = 12
 #: Normal direction used when the file does not say.
 DEFAULT_NORMALS = 'outward'
 #: Accepted values of the file-level ``normals`` key.
-NORMAL_DIRECTIONS = ('outward', 'inward')
 
 GraspId = Union[int, str]
 _Path = Tuple[Union[str, int], ...]

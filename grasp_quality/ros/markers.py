@@ -12,6 +12,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from .header import stamp_to_header
 from .statuses import GRASP_PREFIX
 from ..core import wrenches
+from ..core.contacts import inward_sign, NORMAL_DIRECTIONS
 from ..core.results import BatchResult, GraspResult
 from ..service.answer import row_result
 from ..service.grouping import GroupedContacts
@@ -178,12 +179,12 @@ def results_to_marker_array(grasps: GroupedContacts, results: ResultsLike,
     results = list(results)
     if len(results) != len(grasps):
         raise ValueError(f'{len(results)} results but {len(grasps)} grasps')
-    if normal_direction not in ('outward', 'inward'):
+    if normal_direction not in NORMAL_DIRECTIONS:
         raise ValueError(
             f"normal_direction must be 'outward' or 'inward', not {normal_direction!r}")
     if header is None:
         header = stamp_to_header(grasps.frame_id, grasps.stamp)
-    sign = -1.0 if normal_direction == 'outward' else 1.0
+    sign = inward_sign(normal_direction)
     markers = [Marker(header=header, action=Marker.DELETEALL)]
     for g in range(min(max(int(max_grasps), 0), len(grasps))):
         result = results[g]

@@ -11,27 +11,21 @@ import subprocess
 import sys
 from typing import List
 
-__all__ = ['STOP_TIMEOUT_S', 'node_command', 'stop_process']
+__all__ = ['STOP_TIMEOUT_S', 'console_command', 'node_command', 'stop_process']
 
 #: Seconds a process gets to exit after SIGINT before it is killed.
 STOP_TIMEOUT_S = 10.0
 
 
+def console_command(script: str, module: str) -> List[str]:
+    """Return console ``script`` beside the interpreter (``make install``), else ``-m module``."""
+    path = Path(sys.executable).parent / script
+    return [str(path)] if path.exists() else [sys.executable, '-m', module]
+
+
 def node_command() -> List[str]:
-    """
-    Return the command that starts the node: ``grasp_quality_node`` beside the interpreter.
-
-    Returns
-    -------
-    list of str
-        The console script (``make install`` puts it in ``.venv/bin``), or ``python -m
-        grasp_quality.ros.node_main`` when it is not installed.
-
-    """
-    script = Path(sys.executable).parent / 'grasp_quality_node'
-    if script.exists():
-        return [str(script)]
-    return [sys.executable, '-m', 'grasp_quality.ros.node_main']
+    """Return the command that starts the node (:func:`console_command`)."""
+    return console_command('grasp_quality_node', 'grasp_quality.ros.node_main')
 
 
 def stop_process(process: 'subprocess.Popen', timeout: float = STOP_TIMEOUT_S) -> int:
