@@ -17,9 +17,10 @@ from mcap.records import Channel, Schema
 import yaml
 
 from .errors import BagError
+from ..files.atomic import fsync_directory
 
 __all__ = ['FileStats', 'METADATA_FILE', 'METADATA_VERSION', 'ROS_DISTRO', 'TopicStats',
-           'bag_metadata', 'default_qos', 'fsync_dir', 'load_metadata_yaml', 'merge_topics',
+           'bag_metadata', 'default_qos', 'load_metadata_yaml', 'merge_topics',
            'offered_qos_profiles', 'serialized_metadata', 'stage_metadata_yaml',
            'topic_from_channel', 'write_metadata_yaml']
 
@@ -226,20 +227,6 @@ def _metadata_yaml(metadata: Dict[str, Any]) -> str:
     return '\n'.join([_TOP_KEY + ':'] + _emit(metadata, 2)) + '\n'
 
 
-def fsync_dir(path: str) -> None:
-    """Make a directory's entries (new, renamed, removed files) durable."""
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:  # pragma: no cover - platforms without directory handles
-        return
-    try:
-        os.fsync(fd)
-    except OSError:  # pragma: no cover
-        pass
-    finally:
-        os.close(fd)
-
-
 def stage_metadata_yaml(directory: str, metadata: Dict[str, Any]) -> str:
     """
     Write metadata.yaml's content to a temporary file beside it, fsynced; return its path.
@@ -271,7 +258,7 @@ def write_metadata_yaml(directory: str, metadata: Dict[str, Any]) -> None:
     """Write metadata.yaml atomically (temporary file, fsync, rename)."""
     os.replace(stage_metadata_yaml(directory, metadata),
                os.path.join(directory, METADATA_FILE))
-    fsync_dir(directory)
+    fsync_directory(directory)
 
 
 def load_metadata_yaml(directory: str) -> Optional[Dict[str, Any]]:

@@ -21,10 +21,11 @@ import yaml
 from .errors import BagError, BagInUseError
 from .format import (DEFAULT_CHUNK_SIZE, is_closed, METADATA_KEY, METADATA_RECORD, natural_key,
                      PROFILE)
-from .metadata import (bag_metadata, FileStats, fsync_dir, load_metadata_yaml, merge_topics,
+from .metadata import (bag_metadata, FileStats, load_metadata_yaml, merge_topics,
                        METADATA_FILE, serialized_metadata, stage_metadata_yaml,
                        topic_from_channel, TopicStats)
 from .reader import closed_file_stats, describe_error
+from ..files.atomic import fsync_directory
 
 try:  # POSIX: tells a killed writer from one that is still running
     import fcntl
@@ -282,7 +283,7 @@ def recover(directory: Any) -> RecoveryReport:
                        os.path.join(directory, METADATA_FILE)))
     except BaseException as error:  # any failure, an interrupt too: undo, then say why
         _remove([temporary for temporary, _ in staged])
-        fsync_dir(directory)
+        fsync_directory(directory)
         if not isinstance(error, Exception):
             raise
         raise BagError(f'could not recover {directory}: {step} failed '
@@ -290,9 +291,9 @@ def recover(directory: Any) -> RecoveryReport:
                        f'partial output removed') from error
     for temporary, final in staged:
         os.replace(temporary, final)
-    fsync_dir(directory)
+    fsync_directory(directory)
     _remove([path + _ORIGINAL_SUFFIX for path in paths])
-    fsync_dir(directory)
+    fsync_directory(directory)
     for item in results:
         if item.rewritten:
             log.info('recovered %s: %d messages kept%s', item.path, item.messages_kept,

@@ -5,7 +5,8 @@ Nothing lost, nothing twice:
 
 * a partition's labels are written under a temporary name in the output directory
   (``.part-000012.<random>.tmp``), flushed to disk, then renamed to ``part-000012.parquet``
-  with :func:`os.replace`, which is atomic on one file system: a partition file either does
+  (:func:`grasp_quality.files.atomic.write_atomically`; the rename is atomic on one file
+  system, and the directory is synced after it): a partition file either does
   not exist or is complete.  A task that Dask runs twice (its worker was lost) replaces the
   file with the same rows.
 * the manifest (``_manifest.json``, written the same way, before any partition) records the
@@ -22,16 +23,15 @@ import json
 import os
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Set
-import uuid
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .schema import DatasetError
+from ..files.atomic import write_atomically
 
-__all__ = ['MANIFEST', 'FORMAT', 'partition_name', 'partition_path', 'write_atomically',
-           'write_partition', 'read_manifest', 'write_manifest', 'prepare_output',
-           'finished_partitions']
+__all__ = ['MANIFEST', 'FORMAT', 'partition_name', 'partition_path', 'write_partition',
+           'read_manifest', 'write_manifest', 'prepare_output', 'finished_partitions']
 
 MANIFEST = '_manifest.json'
 #: The manifest's ``format``; a manifest of another format is not this package's.
@@ -48,34 +48,6 @@ def partition_name(index: int) -> str:
 def partition_path(output: Path, index: int) -> Path:
     """Return the path of partition ``index``'s file in ``output``."""
     return output / partition_name(index)
-
-
-def _temporary(target: Path) -> Path:
-    return target.with_name(f'.{target.stem}.{uuid.uuid4().hex}.tmp')
-
-
-def write_atomically(target: Path, write) -> None:
-    """
-    Write a file so that it appears complete or not at all.
-
-    Parameters
-    ----------
-    target : pathlib.Path
-        The final path.
-    write : callable(file)
-        Writes the content to a binary file object.
-
-    """
-    temporary = _temporary(target)
-    try:
-        with open(temporary, 'wb') as stream:
-            write(stream)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(temporary, target)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
 
 
 def write_partition(output: Path, index: int, table: pa.Table) -> Path:

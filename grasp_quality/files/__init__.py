@@ -1,1 +1,1 @@
-"""Contact files in, result documents (tables and JSON) out, the kernels' cache; no ROS."""
+"""Contact files in, result documents (tables and JSON) out, atomic writes, the kernels' cache."""
