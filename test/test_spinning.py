@@ -1,6 +1,8 @@
-"""spin_until_done: waits like spin_until_future_complete, without its task leak."""
+"""spin_until: waits like spin_until_future_complete, without its task leak."""
 
-from grasp_quality.ros.spinning import spin_until_done
+import time
+
+from grasp_quality.ros.spinning import spin_until
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -29,10 +31,10 @@ def service_pair():
 
 def test_many_calls_leave_no_tasks_behind(service_pair):
     executor, client = service_pair
-    assert spin_until_done(executor, _ready(executor, client), 10.0)
+    assert spin_until(executor, time.monotonic() + 10.0, _ready(executor, client).done)
     for _ in range(200):
         future = client.call_async(Trigger.Request())
-        assert spin_until_done(executor, future, 10.0)
+        assert spin_until(executor, time.monotonic() + 10.0, future.done)
         assert future.result().success
     # Executor._tasks is private, but it is where rclpy 7.1's spin_until_future_complete
     # leaves one task per spin (ros2/rclpy#1374); the service client's own clean-up task
@@ -43,10 +45,19 @@ def test_many_calls_leave_no_tasks_behind(service_pair):
 def test_times_out_and_returns_false(service_pair):
     executor, _ = service_pair
     future = Future()
-    assert not spin_until_done(executor, future, 0.05)
-    assert not spin_until_done(executor, future, 0.0)
+    assert not spin_until(executor, time.monotonic() + 0.05, future.done)
+    assert not spin_until(executor, time.monotonic() + 0.0, future.done)
     future.set_result(1)
-    assert spin_until_done(executor, future, 0.0)
+    assert spin_until(executor, time.monotonic() + 0.0, future.done)
+
+
+def test_waits_for_a_condition_or_the_deadline(service_pair):
+    executor, client = service_pair
+    assert spin_until(executor, time.monotonic() + 10.0, client.service_is_ready)
+    start = time.monotonic()
+    assert spin_until(executor, start + 0.05)              # no condition: to the deadline
+    assert time.monotonic() - start >= 0.05
+    assert not spin_until(executor, time.monotonic() + 0.02, lambda: False)
 
 
 def _ready(executor, client) -> Future:

@@ -44,6 +44,7 @@ import numpy as np
 
 from ..ros.environment import configure_fastdds, keep_discovery_local
 from ..ros.interface import CONTACTS_TOPIC, interface_name, NODE_NAME, RESULT_TOPIC
+from ..ros.spinning import spin_until
 
 __all__ = ['run', 'main', 'GRASPS_PER_MESSAGE', 'BURST', 'SEQUENTIAL']
 
@@ -102,17 +103,12 @@ class _Stamps:
 
 
 def _spin_until(executor: Any, condition: Any, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise RuntimeError(f'timed out waiting for {what}')
-        executor.spin_once(timeout_sec=0.001)
+    if not spin_until(executor, time.monotonic() + timeout, condition):
+        raise RuntimeError(f'timed out waiting for {what}')
 
 
 def _spin_for(executor: Any, seconds: float) -> None:
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.01)
+    spin_until(executor, time.monotonic() + seconds)
 
 
 def _cloud(points: np.ndarray, normals: np.ndarray) -> Any:

@@ -10,7 +10,7 @@ returns success, each in a subprocess; then, from one client node and one execut
   (outward normals, mu = 0.5 sent per contact; cloud building and result parsing included),
   interleaved call by call with an empty Trigger call (``call_async``, then the executor
   spun until the answer is in, as the client waits:
-  :func:`grasp_quality.ros.spinning.spin_until_done`, because rclpy's
+  :func:`grasp_quality.ros.spinning.spin_until`, because rclpy's
   ``spin_until_future_complete`` slows down call after call), ``--calls`` of each after a
   warm-up, in each of ``--rounds`` rounds (3) with a node and a Trigger server started for
   it: where the OS places the three processes on the cores moves the ratio from one start
@@ -106,7 +106,7 @@ def _measure_roundtrip(client: Any, trigger: Any, executor: Any, calls: int,
                        warmup: int) -> Dict[str, Any]:
     from std_srvs.srv import Trigger
 
-    from ..ros.spinning import spin_until_done
+    from ..ros.spinning import spin_until
     request = Trigger.Request()
     evaluate_s: List[float] = []
     trigger_s: List[float] = []
@@ -116,7 +116,7 @@ def _measure_roundtrip(client: Any, trigger: Any, executor: Any, calls: int,
         result = client.evaluate(FIG2_POINTS, FIG2_OUTWARD, friction=FIG2_FRICTION)
         middle = clock()
         future = trigger.call_async(request)
-        spin_until_done(executor, future, 10.0)
+        spin_until(executor, time.monotonic() + 10.0, future.done)
         end = clock()
         if not result.force_closure:
             raise RuntimeError(f'Fig. 2 at mu = {FIG2_FRICTION} must be force closure: {result}')
@@ -272,14 +272,13 @@ def _environment() -> Dict[str, Any]:
 def _wait_until(condition: Callable[[], bool], executor: Any, what: str,
                 failed: Callable[[], bool]) -> None:
     """Spin until ``condition()``; RuntimeError when ``failed()`` or after START_TIMEOUT_S."""
-    deadline = time.monotonic() + START_TIMEOUT_S
-    while not condition():
-        if failed():
-            raise RuntimeError('the node or the Trigger server exited during start-up')
-        if time.monotonic() > deadline:
-            raise RuntimeError(f'the node or the Trigger server did not {what} within '
-                               f'{START_TIMEOUT_S:g} s')
-        executor.spin_once(timeout_sec=0.05)
+    from ..ros.spinning import spin_until
+    spin_until(executor, time.monotonic() + START_TIMEOUT_S, lambda: condition() or failed())
+    if failed():
+        raise RuntimeError('the node or the Trigger server exited during start-up')
+    if not condition():
+        raise RuntimeError(f'the node or the Trigger server did not {what} within '
+                           f'{START_TIMEOUT_S:g} s')
 
 
 def _pooled(rounds: List[Dict[str, Any]]) -> Dict[str, Any]:

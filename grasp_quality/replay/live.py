@@ -27,6 +27,7 @@ from .recorded import (Key, load_bag, parameters_to_settings, read_result, Recor
                        ResultRead)
 from ..ros.environment import configure_fastdds
 from ..ros.interface import CONTACTS_TOPIC, interface_name, PARAMETERS_TOPIC, RESULT_TOPIC
+from ..ros.spinning import spin_until
 from ..service.settings import EvaluationSettings
 
 __all__ = ['DEFAULT_TIMEOUT_S', 'NodeNotAnsweringError', 'replay_bag_publish']
@@ -34,7 +35,7 @@ __all__ = ['DEFAULT_TIMEOUT_S', 'NodeNotAnsweringError', 'replay_bag_publish']
 #: Seconds :func:`replay_bag_publish` waits for the node, and for its last answer.
 DEFAULT_TIMEOUT_S = 10.0
 
-_POLL_S = 0.01
+# Once the topics have matched, the nodes' side of each match completes within this, s.
 _SETTLE_S = 0.2
 
 
@@ -191,42 +192,30 @@ def _play_on(node: Any, executor: Any, queries: Sequence[RecordedQuery], rate: f
             String, interface_name(namespace, PARAMETERS_TOPIC),
             lambda data, ns=namespace: on_parameters(ns, data), latched, raw=True))
 
-    deadline = time.monotonic() + timeout
-    while not all(publishers[ns].get_subscription_count() > 0
-                  and subscriptions[2 * i].get_publisher_count() > 0
-                  for i, ns in enumerate(namespaces)):
-        if time.monotonic() > deadline:
-            raise NodeNotAnsweringError(
-                f"no grasp_quality node answered on {', '.join(namespaces)} within "
-                f'{timeout:g} s — is it running, with the same ROS_DOMAIN_ID and '
-                'ROS_AUTOMATIC_DISCOVERY_RANGE?')
-        executor.spin_once(timeout_sec=_POLL_S)
-    _spin_until(executor, time.monotonic() + _SETTLE_S)
+    if not spin_until(executor, time.monotonic() + timeout, lambda: all(
+            publishers[ns].get_subscription_count() > 0
+            and subscriptions[2 * i].get_publisher_count() > 0
+            for i, ns in enumerate(namespaces))):
+        raise NodeNotAnsweringError(
+            f"no grasp_quality node answered on {', '.join(namespaces)} within "
+            f'{timeout:g} s — is it running, with the same ROS_DOMAIN_ID and '
+            'ROS_AUTOMATIC_DISCOVERY_RANGE?')
+    spin_until(executor, time.monotonic() + _SETTLE_S)
 
     start = time.monotonic()
     first_ns = queries[0].log_time_ns
     for query in queries:
         if rate > 0:
-            _spin_until(executor, start + (query.log_time_ns - first_ns) / 1e9 / rate)
+            spin_until(executor, start + (query.log_time_ns - first_ns) / 1e9 / rate)
         if query.key is not None:
             pending.setdefault(query.key, deque()).append(query.index)
         if query.headless:
             headless[query.namespace].append(query.index)
         publishers[query.namespace].publish(query.data)
         executor.spin_once(timeout_sec=0)
-    deadline = time.monotonic() + timeout
-    while len(answers) < len(queries) and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=_POLL_S)
+    spin_until(executor, time.monotonic() + timeout, lambda: len(answers) >= len(queries))
     for subscription in subscriptions:
         node.destroy_subscription(subscription)
     for publisher in publishers.values():
         node.destroy_publisher(publisher)
     return answers, live
-
-
-def _spin_until(executor: Any, until: float) -> None:
-    while True:
-        remaining = until - time.monotonic()
-        if remaining <= 0:
-            return
-        executor.spin_once(timeout_sec=min(_POLL_S, remaining))

@@ -151,6 +151,7 @@ def _record(target: str, paths: List[str], seed: int,
     from ..ros.interface import CONTACTS_TOPIC, DEFAULT_NAMESPACE, interface_name, RESULT_TOPIC
     from ..ros.node import GraspQualityNode
     from ..ros.result_cloud import cdr_to_answer
+    from ..ros.spinning import spin_until
 
     keep_discovery_local()
     configure_fastdds()
@@ -257,15 +258,10 @@ def _record(target: str, paths: List[str], seed: int,
             return any(len(rows) == 1 and rows['code'][0] == Code.CLOUD_TRUNCATED
                        for rows in results)
 
-        while raw.get_subscription_count() == 0 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.01)
-        settle = time.monotonic() + 0.3  # let the node's side of the match complete
-        while time.monotonic() < settle:
-            executor.spin_once(timeout_sec=0.01)
+        spin_until(executor, deadline, lambda: raw.get_subscription_count() > 0)
+        spin_until(executor, time.monotonic() + 0.3)  # the node's side of the match completes
         raw.publish(b'\x00\x01\x00\x00not a point cloud')
-        while not undecodable_answered() and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.01)
-        if not undecodable_answered():
+        if not spin_until(executor, deadline, undecodable_answered):
             raise RuntimeError('the node did not answer the bytes that are no PointCloud2')
         log('bytes that are no PointCloud2: answered')
         sent += 2

@@ -26,12 +26,10 @@ from .answer_auth import AnswerAuthenticationError, verify_answer
 from .cdr import read_header
 from .client_errors import ForeignPublisherError, NodeNotFoundError, ResultTimeoutError
 from .interface import CONTACTS_TOPIC, interface_name, RESULT_TOPIC
-from .spinning import spin_until_done
+from .spinning import POLL_S, spin_until
 
 __all__ = ['AnswerExchange']
 
-# Longest single executor wait while polling for discovery, seconds.
-POLL_S = 0.01
 # Longest wait for the graph to name a result writer DDS has matched, seconds (the node's
 # name reaches the graph a little after its endpoints).
 GRAPH_NAME_S = 1.0
@@ -118,19 +116,12 @@ class AnswerExchange:
         if self.connected:
             return True
         self._settled = False
-        while not self.connected:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                return False
-            self.executor.spin_once(timeout_sec=min(POLL_S, remaining))
-        return True
+        return spin_until(self.executor, deadline, lambda: self.connected)
 
     def settle(self, deadline: float) -> None:
         """Once after each new match, let the node's side of it complete."""
         if not self._settled:
-            end = min(time.monotonic() + _SETTLE_S, deadline)
-            while (remaining := end - time.monotonic()) > 0:
-                self.executor.spin_once(timeout_sec=min(POLL_S, remaining))
+            spin_until(self.executor, min(time.monotonic() + _SETTLE_S, deadline))
             self._settled = True
 
     def not_found(self, timeout: float) -> NodeNotFoundError:
@@ -235,7 +226,7 @@ class AnswerExchange:
         self._rejected_error = None
         try:
             self.publisher.publish(query)
-            spin_until_done(self.executor, future, deadline - time.monotonic())
+            spin_until(self.executor, deadline, future.done)
         finally:
             with self._lock:
                 self._pending.pop(key, None)

@@ -41,7 +41,7 @@ from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import Trigger
 
 from .answer_auth import AnswerAuthenticationError, read_key_file
-from .answer_exchange import AnswerExchange, POLL_S
+from .answer_exchange import AnswerExchange
 from .cdr import encode_fields, write_point_cloud2
 from .client_errors import (ClientTimeoutError, ForeignPublisherError, NodeNotFoundError,
                             QueryError, ResponseError, ResultTimeoutError)
@@ -49,7 +49,7 @@ from .contact_cloud import cdr_to_contacts, contacts_to_cdr, grasps_to_cdr
 from .environment import configure_fastdds
 from .interface import DEFAULT_NAMESPACE, EVALUATE_SERVICE, interface_name
 from .result_cloud import AnswerFormatError, cdr_to_answer
-from .spinning import spin_until_done
+from .spinning import spin_until
 from ..core.codes import describe
 from ..core.results import BatchResult, GraspResult
 from ..service.answer import is_refused_query, new_rows, row_result, rows_batch
@@ -407,15 +407,12 @@ class GraspQualityClient:
 
     def _call(self, client: Any, request: Any, timeout: float, what: str) -> Any:
         deadline = time.monotonic() + timeout
-        while not client.service_is_ready():
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                raise NodeNotFoundError(
-                    f'no grasp_quality node answered on {what} within {timeout:g} s '
-                    '(service not available) — is it running?', what, timeout)
-            self._executor.spin_once(timeout_sec=min(POLL_S, remaining))
+        if not spin_until(self._executor, deadline, client.service_is_ready):
+            raise NodeNotFoundError(
+                f'no grasp_quality node answered on {what} within {timeout:g} s '
+                '(service not available) — is it running?', what, timeout)
         future = client.call_async(request)
-        if not spin_until_done(self._executor, future, deadline - time.monotonic()):
+        if not spin_until(self._executor, deadline, future.done):
             client.remove_pending_request(future)
             raise ResultTimeoutError(
                 f'no grasp_quality node answered on {what} within {timeout:g} s '
