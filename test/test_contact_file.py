@@ -4,9 +4,9 @@ import json
 import math
 import textwrap
 
+from grasp_quality.core.defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION
 from grasp_quality.files.cloud_grasps import cloud_grasps
-from grasp_quality.files.contact_file import (ContactFileError, DEFAULT_CONE_EDGES,
-                                              DEFAULT_FRICTION, evaluate_contact_file,
+from grasp_quality.files.contact_file import (ContactFileError, evaluate_contact_file,
                                               load_contact_file, parse_contact_document)
 import numpy as np
 import pytest

@@ -13,8 +13,9 @@ from . import arguments, PROG
 from .measures import add_measure_arguments, measures_from_arguments
 from .progress import DELAY_S, notice_when_slow, Progress
 from ..core import METHODS
-from ..files.contact_file import (ContactFile, ContactFileError, DEFAULT_CONE_EDGES,
-                                  DEFAULT_FRICTION, evaluate_contact_file, load_contact_file)
+from ..core.defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD
+from ..files.contact_file import (ContactFile, ContactFileError, evaluate_contact_file,
+                                  load_contact_file)
 from ..files.report import format_summary, format_table, results_document, to_json
 
 __all__ = ['add_parser', 'run', 'heading', 'needs_ascii']
@@ -79,7 +80,7 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('files', nargs='+', metavar='FILE', help='contact file (YAML or JSON)')
     parser.add_argument(
-        '--method', type=arguments.methods, default=('p3',), metavar='M[,M...]',
+        '--method', type=arguments.methods, default=(DEFAULT_METHOD,), metavar='M[,M...]',
         help="method, comma-separated methods (the first is the primary one) or 'all'; "
              'default p3')
     parser.add_argument(

@@ -15,8 +15,9 @@ from . import arguments, PROG
 from .measures import add_measure_arguments, measures_from_arguments
 from .progress import ProgressLine
 from ..core.contacts import NORMAL_DIRECTIONS
+from ..core.defaults import (DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD,
+                             DEFAULT_NORMALS)
 from ..dataset import DEFAULT_PARTITION_GRASPS, label, LabelSummary
-from ..files.contact_file import DEFAULT_NORMALS
 
 __all__ = ['add_parser', 'run', 'LabelProgress']
 
@@ -67,13 +68,15 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
     parser.add_argument('input', metavar='INPUT', help='a Parquet file or directory of them')
     parser.add_argument('output', metavar='OUTPUT', help='the output directory')
     parser.add_argument(
-        '--method', type=arguments.methods, default=('p3',), metavar='M[,M...]',
+        '--method', type=arguments.methods, default=(DEFAULT_METHOD,), metavar='M[,M...]',
         help="method, comma-separated methods (the first is the primary one) or 'all'; "
              'default p3')
-    parser.add_argument('--friction', type=arguments.friction, default=0.5, metavar='F',
-                        help='friction of contacts without a friction column (default 0.5)')
-    parser.add_argument('--cone-edges', type=arguments.cone_edges, default=12, metavar='M',
-                        help='edges of each linearised friction cone (default 12)')
+    parser.add_argument('--friction', type=arguments.friction, default=DEFAULT_FRICTION,
+                        metavar='F', help='friction of contacts without a friction column '
+                                          f'(default {DEFAULT_FRICTION})')
+    parser.add_argument('--cone-edges', type=arguments.cone_edges, default=DEFAULT_CONE_EDGES,
+                        metavar='M', help='edges of each linearised friction cone '
+                                          f'(default {DEFAULT_CONE_EDGES})')
     parser.add_argument('--normals', choices=NORMAL_DIRECTIONS, default=DEFAULT_NORMALS,
                         help='direction of the normals (default outward)')
     parser.add_argument('--partition-grasps', type=arguments.positive_int,

@@ -16,9 +16,9 @@ import numpy as np
 from . import arguments, PROG
 from .evaluate import heading, needs_ascii
 from ..core import GraspResult
+from ..core.defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION
 from ..files.cloud_grasps import cloud_grasps
-from ..files.contact_file import (ContactFile, ContactFileError, DEFAULT_CONE_EDGES,
-                                  DEFAULT_FRICTION, load_contact_file)
+from ..files.contact_file import ContactFile, ContactFileError, load_contact_file
 from ..files.report import format_summary, format_table, results_document, to_json
 from ..ros.interface import DEFAULT_NAMESPACE
 

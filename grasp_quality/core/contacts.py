@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .codes import Code
+from .defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_NORMALS
 from .results import InvalidGraspError
 from .tolerances import MAGNITUDE_LIMIT
 
@@ -206,8 +207,8 @@ def validate_shared_arguments(cone_edges: int, torque_origin: Optional[ArrayLike
     return cone_edges, origin, radius
 
 
-def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
-               cone_edges: int = 12, normal_direction: str = 'outward',
+def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = DEFAULT_FRICTION,
+               cone_edges: int = DEFAULT_CONE_EDGES, normal_direction: str = DEFAULT_NORMALS,
                torque_origin: Optional[ArrayLike] = None,
                object_radius: Optional[float] = None) -> Grasp:
     """

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .contacts import InvalidGraspError, make_grasp
+from .defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD, DEFAULT_NORMALS
 from .evaluator import BatchEvaluator, DEFAULT_SLICE, ENGINES, ProgressCallback
 from .measures import PlannerMeasures
 from .methods import MethodSpec, resolve_methods
@@ -24,9 +25,9 @@ from .uncertainty import Uncertainty
 
 def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
                    normals: Union[ArrayLike, Sequence[ArrayLike]],
-                   friction: Union[ArrayLike, Sequence[ArrayLike]] = 0.5,
-                   cone_edges: int = 12, method: MethodSpec = 'p3',
-                   normal_direction: str = 'outward',
+                   friction: Union[ArrayLike, Sequence[ArrayLike]] = DEFAULT_FRICTION,
+                   cone_edges: int = DEFAULT_CONE_EDGES, method: MethodSpec = DEFAULT_METHOD,
+                   normal_direction: str = DEFAULT_NORMALS,
                    torque_origin: Optional[ArrayLike] = None,
                    object_radius: Optional[float] = None,
                    progress: Optional[ProgressCallback] = None, engine: str = 'fast',
@@ -74,9 +75,9 @@ def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
     return evaluator(points, normals, friction, progress)
 
 
-def evaluate(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = 0.5,
-             cone_edges: int = 12, method: MethodSpec = 'p3',
-             normal_direction: str = 'outward', torque_origin: Optional[ArrayLike] = None,
+def evaluate(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = DEFAULT_FRICTION,
+             cone_edges: int = DEFAULT_CONE_EDGES, method: MethodSpec = DEFAULT_METHOD,
+             normal_direction: str = DEFAULT_NORMALS, torque_origin: Optional[ArrayLike] = None,
              object_radius: Optional[float] = None, engine: str = 'fast', *,
              uncertainty: Optional[Uncertainty] = None, min_friction: bool = False,
              task_wrench: Optional[ArrayLike] = None) -> GraspResult:

@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike
 from .codes import Code
 from .columns import BatchColumns
 from .contacts import InvalidGraspError, NORMAL_DIRECTIONS
+from .defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD, DEFAULT_NORMALS
 from .groups import batch_to_groups, evaluate_group, per_grasp
 from .measures import PlannerMeasures, stack_measures
 from .methods import MethodSpec, resolve_methods
@@ -59,8 +60,9 @@ class BatchEvaluator:
 
     """
 
-    def __init__(self, cone_edges: int = 12, method: MethodSpec = 'p3',
-                 normal_direction: str = 'outward', torque_origin: Optional[ArrayLike] = None,
+    def __init__(self, cone_edges: int = DEFAULT_CONE_EDGES, method: MethodSpec = DEFAULT_METHOD,
+                 normal_direction: str = DEFAULT_NORMALS,
+                 torque_origin: Optional[ArrayLike] = None,
                  object_radius: Optional[float] = None, engine: str = 'fast',
                  slice_size: int = DEFAULT_SLICE, *, uncertainty: Optional[Uncertainty] = None,
                  min_friction: bool = False, task_wrench: Optional[ArrayLike] = None) -> None:
@@ -80,7 +82,7 @@ class BatchEvaluator:
                                          object_radius, engine)
 
     def evaluate_one(self, points: ArrayLike, normals: ArrayLike,
-                     friction: ArrayLike = 0.5) -> GraspResult:
+                     friction: ArrayLike = DEFAULT_FRICTION) -> GraspResult:
         """
         Evaluate one grasp: ``self([points], [normals], [friction])[0]``, built directly.
 
@@ -128,7 +130,7 @@ class BatchEvaluator:
 
     def __call__(self, points: Union[ArrayLike, Sequence[ArrayLike]],
                  normals: Union[ArrayLike, Sequence[ArrayLike]],
-                 friction: Union[ArrayLike, Sequence[ArrayLike]] = 0.5,
+                 friction: Union[ArrayLike, Sequence[ArrayLike]] = DEFAULT_FRICTION,
                  progress: Optional[ProgressCallback] = None) -> BatchResult:
         """
         Evaluate many grasps, as :func:`~.evaluate.evaluate_batch` (same arguments and result).

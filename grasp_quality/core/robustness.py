@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike
 from . import batched
 from .contacts import (InvalidGraspError, inward_sign, make_grasp, validate_group,
                        validate_shared_arguments)
+from .defaults import DEFAULT_CONE_EDGES, DEFAULT_METHOD, DEFAULT_NORMALS
 from .exact import exact
 from .groups import arrays_to_grasp
 from .kernels import CLOSURE, NEEDS_REFERENCE
@@ -223,8 +224,9 @@ def _fused_samples(points, normals, friction, uncertainty, method, cone_edges, s
 
 
 def robustness(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
-               uncertainty: Uncertainty, method: str = 'p3', cone_edges: int = 12,
-               normal_direction: str = 'outward', torque_origin: Optional[ArrayLike] = None,
+               uncertainty: Uncertainty, method: str = DEFAULT_METHOD,
+               cone_edges: int = DEFAULT_CONE_EDGES, normal_direction: str = DEFAULT_NORMALS,
+               torque_origin: Optional[ArrayLike] = None,
                object_radius: Optional[float] = None, engine: str = 'fast') -> Robustness:
     """
     Evaluate the perturbed samples of a group of valid grasps of one shape.

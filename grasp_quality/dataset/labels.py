@@ -21,6 +21,7 @@ import pyarrow as pa
 from .schema import (check_contact_schema, DatasetError, FRICTION, GRASP_ID, label_schema,
                      MEASURE_COLUMNS, NORMAL_COLUMNS, POINT_COLUMNS)
 from ..core import BatchEvaluator, resolve_methods
+from ..core.defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD, DEFAULT_NORMALS
 from ..core.results import VALUE_FIELDS
 
 __all__ = ['LabelOptions', 'contacts_to_labels', 'label_table', 'METADATA_KEY']
@@ -70,8 +71,9 @@ class LabelOptions:
     measures: Tuple[Tuple[str, Any], ...] = ()
 
     @classmethod
-    def build(cls, method: Union[str, Tuple[str, ...]] = 'p3', friction: float = 0.5,
-              cone_edges: int = 12, normal_direction: str = 'outward',
+    def build(cls, method: Union[str, Tuple[str, ...]] = DEFAULT_METHOD,
+              friction: float = DEFAULT_FRICTION, cone_edges: int = DEFAULT_CONE_EDGES,
+              normal_direction: str = DEFAULT_NORMALS,
               **measures: Any) -> 'LabelOptions':
         """
         Check the options and build them; the evaluator is made once here to check them.
@@ -256,8 +258,9 @@ def _as_arrow(table: Any) -> pa.Table:
                        f'got {type(table).__name__}')
 
 
-def label_table(table: Any, *, method: Union[str, Tuple[str, ...]] = 'p3',
-                friction: float = 0.5, cone_edges: int = 12, normal_direction: str = 'outward',
+def label_table(table: Any, *, method: Union[str, Tuple[str, ...]] = DEFAULT_METHOD,
+                friction: float = DEFAULT_FRICTION, cone_edges: int = DEFAULT_CONE_EDGES,
+                normal_direction: str = DEFAULT_NORMALS,
                 uncertainty: Optional[Any] = None, min_friction: bool = False,
                 task_wrench: Optional[Any] = None) -> pa.Table:
     """

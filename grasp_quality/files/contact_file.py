@@ -50,18 +50,11 @@ from .document_text import DocumentSyntaxError, load_text, yaml_line
 from ..core import evaluate_batch, GraspResult, resolve_methods
 from ..core.codes import Code, describe
 from ..core.contacts import NORMAL_DIRECTIONS
+from ..core.defaults import (DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD,
+                             DEFAULT_NORMALS)
 
 __all__ = ['ContactFile', 'ContactFileError', 'GraspSpec', 'evaluate_contact_file',
-           'load_contact_file', 'parse_contact_document', 'DEFAULT_FRICTION', 'DEFAULT_CONE_EDGES',
-           'DEFAULT_NORMALS']
-
-#: Friction coefficient used when neither the file nor the command line gives one.
-DEFAULT_FRICTION = 0.5
-#: Cone edges used when neither the file nor the command line gives them.
-DEFAULT_CONE_EDGES = 12
-#: Normal direction used when the file does not say.
-DEFAULT_NORMALS = 'outward'
-#: Accepted values of the file-level ``normals`` key.
+           'load_contact_file', 'parse_contact_document']
 
 GraspId = Union[int, str]
 _Path = Tuple[Union[str, int], ...]
@@ -471,7 +464,8 @@ def load_contact_file(path: Union[str, 'os.PathLike[str]']) -> ContactFile:
     return parse_contact_document(text, name)
 
 
-def evaluate_contact_file(contact_file: ContactFile, method: Union[str, Sequence[str]] = 'p3',
+def evaluate_contact_file(contact_file: ContactFile,
+                          method: Union[str, Sequence[str]] = DEFAULT_METHOD,
                           friction: Optional[float] = None, cone_edges: Optional[int] = None,
                           progress: Optional[Callable[[int, int], None]] = None,
                           **measures) -> List[Tuple[GraspId, GraspResult]]:

@@ -13,6 +13,7 @@ from .header import stamp_to_header
 from .statuses import GRASP_PREFIX
 from ..core import wrenches
 from ..core.contacts import inward_sign, NORMAL_DIRECTIONS
+from ..core.defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_NORMALS
 from ..core.results import BatchResult, GraspResult
 from ..service.answer import row_result
 from ..service.grouping import GroupedContacts
@@ -131,8 +132,9 @@ def _grasp_markers(header: Header, ns: str, rgb: Tuple[float, float, float],
 
 def results_to_marker_array(grasps: GroupedContacts, results: ResultsLike,
                             header: Optional[Header] = None, max_grasps: int = 50,
-                            normal_direction: str = 'outward', friction: float = 0.5,
-                            cone_edges: int = 12) -> MarkerArray:
+                            normal_direction: str = DEFAULT_NORMALS,
+                            friction: float = DEFAULT_FRICTION,
+                            cone_edges: int = DEFAULT_CONE_EDGES) -> MarkerArray:
     """
     Draw a query's grasps for RViz or Foxglove.
 

@@ -19,6 +19,8 @@ from rclpy.parameter import Parameter
 from ..bag import DEFAULT_MAX_QUEUE
 from ..core import METHODS
 from ..core.contacts import NORMAL_DIRECTIONS
+from ..core.defaults import (DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD,
+                             DEFAULT_NORMALS)
 from ..service.limits import LIMIT_NAMES, QueryLimits
 from ..service.settings import EvaluationSettings
 
@@ -42,15 +44,15 @@ def _descriptor(description: str, read_only: bool = False,
 
 #: name -> (default, descriptor).  The type of each parameter is that of its default.
 PARAMETERS = {
-    'friction_coefficient': (0.5, _descriptor(
+    'friction_coefficient': (DEFAULT_FRICTION, _descriptor(
         'Coulomb friction coefficient of contacts whose cloud has no friction field',
         floating=(0.0, 10.0))),
-    'cone_edges': (12, _descriptor('Edges of each linearised friction cone',
-                                   integer=(3, 256))),
-    'method': ('p3', _descriptor(f"Primary method: {' | '.join(METHODS)}")),
+    'cone_edges': (DEFAULT_CONE_EDGES, _descriptor('Edges of each linearised friction cone',
+                                                   integer=(3, 256))),
+    'method': (DEFAULT_METHOD, _descriptor(f"Primary method: {' | '.join(METHODS)}")),
     'compute_epsilon': (False, _descriptor(
         'Also compute Ferrari-Canny epsilon (about 30x the cost of p3)')),
-    'normal_direction': ('outward', _descriptor(
+    'normal_direction': (DEFAULT_NORMALS, _descriptor(
         'Whether the cloud normals point out of the object (default) or into it')),
     'torque_origin': ([0.0, 0.0, 0.0], _descriptor(
         'Torque reference point [x, y, z] in the object frame (the centre of mass)')),
