@@ -28,7 +28,6 @@ import uuid
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality.ros.cdr import read_header
-from grasp_quality.ros.contact_cloud import contacts_to_cdr, grasps_to_cdr
 from grasp_quality.ros.node import GraspQualityNode
 from grasp_quality.ros.node_process import node_command
 from grasp_quality.ros.result_cloud import cdr_to_answer
@@ -38,7 +37,6 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
-from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import Trigger
@@ -62,16 +60,6 @@ class Answer(NamedTuple):
     def read(cls, data):
         stamp, frame_id, rows = cdr_to_answer(data)
         return cls(bytes(data), stamp, frame_id, rows)
-
-
-def contacts_cloud(*args, **kwargs):
-    """Return :func:`contacts_to_cdr` of the arguments as a message (a test may change it)."""
-    return deserialize_message(contacts_to_cdr(*args, **kwargs), PointCloud2)
-
-
-def grasps_cloud(*args, **kwargs):
-    """Return :func:`grasps_to_cdr` of the arguments as a message."""
-    return deserialize_message(grasps_to_cdr(*args, **kwargs), PointCloud2)
 
 
 def fresh_domain():

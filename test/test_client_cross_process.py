@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 
+from cloud_helpers import contacts_to_cloud
 from grasp_quality import cli, evaluate
 from grasp_quality.core.codes import Code, fields_mask
 from grasp_quality.files.cloud_grasps import cloud_grasps
@@ -26,7 +27,7 @@ from grasp_quality.ros.client import (AnswerAuthenticationError, ClientTimeoutEr
 from grasp_quality.ros.node_process import console_command
 from grasp_quality.ros.result_cloud import answer_to_cdr
 from grasp_quality.service.answer import new_rows
-from node_harness import contacts_cloud, fresh_domain, NodeProcess
+from node_harness import fresh_domain, NodeProcess
 import numpy as np
 import pytest
 import rclpy
@@ -204,7 +205,7 @@ def test_batch_keeps_the_callers_order_and_ids(client):
 
 
 def test_unparseable_cloud_raises_query_error_and_node_keeps_answering(client):
-    cloud = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)
+    cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)
     broken = PointCloud2(header=cloud.header, height=1, width=4,
                          fields=[f for f in cloud.fields if f.name != 'normal_z'],
                          point_step=cloud.point_step, row_step=cloud.row_step,
@@ -382,7 +383,7 @@ def test_result_matching_and_result_timeout_with_a_fake_node(lonely_context):
                              QoSProfile(depth=10))
     try:
         with GraspQualityClient(node=peer, executor=executor, timeout=5.0) as fake:
-            cloud = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)
+            cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
             assert fake.evaluate_cloud(cloud) == []  # the matching (empty) result
             mode['answer'] = False
             with pytest.raises(ResultTimeoutError, match='/grasp_quality/result within 0.3 s'):

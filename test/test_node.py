@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 from answer_rows import untimed_bytes
+from cloud_helpers import contacts_to_cloud, grasps_to_cloud
 from diagnostic_msgs.msg import DiagnosticStatus
 from grasp_quality import evaluate, evaluate_batch
 from grasp_quality.core.codes import Code, describe
@@ -18,7 +19,7 @@ from grasp_quality.ros.result_cloud import cdr_to_answer, outcome_to_cdr
 from grasp_quality.service.answer import row_result, rows_batch
 from grasp_quality.service.evaluation import evaluate_query
 from hypothesis import given, HealthCheck, settings, strategies as st
-from node_harness import Answer, contacts_cloud, grasps_cloud, Harness
+from node_harness import Answer, Harness
 import numpy as np
 import pytest
 import rclpy
@@ -47,8 +48,8 @@ def _values(status: DiagnosticStatus) -> dict:
 
 
 def test_fig2_query_gets_one_row_with_all_values(harness):
-    cloud = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
-                           frame_id='mug', dtype=np.float64)
+    cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
+                              frame_id='mug', dtype=np.float64)
     answer = harness.query(cloud)
     assert answer.frame_id == 'mug'
     (row,) = answer.rows
@@ -65,8 +66,8 @@ def test_fig2_query_gets_one_row_with_all_values(harness):
 def test_not_force_closure_and_batch_ids_are_kept(harness):
     points = np.stack([FIG2_POINTS, FIG2_POINTS])
     normals = np.stack([FIG2_OUTWARD, FIG2_OUTWARD])
-    rows = harness.query(grasps_cloud(points, normals, friction=[0.5, 0.3], grasp_ids=[7, 3],
-                                      dtype=np.float64)).rows
+    rows = harness.query(grasps_to_cloud(points, normals, friction=[0.5, 0.3], grasp_ids=[7, 3],
+                                         dtype=np.float64)).rows
     assert rows['grasp_id'].tolist() == [3, 7]
     assert rows['status'].tolist() == [1, 0]
     assert rows['code'][0] == Code.P3_LP_INFEASIBLE
@@ -76,8 +77,8 @@ def test_statuses_say_it_in_words_while_someone_listens(harness):
     points = np.stack([FIG2_POINTS] * 3)
     normals = np.stack([FIG2_OUTWARD] * 3)
     normals[2, 1] = 0.0
-    answer = harness.query(grasps_cloud(points, normals, friction=[0.5, 0.3, 0.5],
-                                        grasp_ids=[1, 2, 3]))
+    answer = harness.query(grasps_to_cloud(points, normals, friction=[0.5, 0.3, 0.5],
+                                           grasp_ids=[1, 2, 3]))
     harness.spin_until(lambda: harness.statuses)
     array = harness.statuses[-1]
     assert (array.header.stamp.sec, array.header.stamp.nanosec) == answer.stamp
@@ -98,7 +99,7 @@ def test_statuses_are_capped_and_not_built_without_subscribers():
     capped = Harness(max_status_grasps=2)
     try:
         points, normals = spheroid_grasps(np.random.default_rng(3), 5)
-        capped.query(grasps_cloud(points, normals))
+        capped.query(grasps_to_cloud(points, normals))
         capped.spin_until(lambda: capped.statuses)
         assert len(capped.statuses[-1].status) == 1 + 2
         assert capped.grasp_node.count_subscribers('/grasp_quality/statuses') == 1
@@ -107,7 +108,7 @@ def test_statuses_are_capped_and_not_built_without_subscribers():
 
 
 def test_markers_follow_the_verdict(harness):
-    harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+    harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
     harness.spin_until(lambda: harness.markers)
     markers = harness.markers[-1].markers
     assert markers[0].action == Marker.DELETEALL
@@ -125,7 +126,7 @@ def test_service_before_any_query_says_so_with_every_key(harness):
 
 
 def test_service_answers_latest_query_and_reevaluates_on_parameter_change(harness):
-    harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+    harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
     success, answer = harness.trigger()
     assert success is True and answer['sequence'] == 1
     first = answer['results'][0]
@@ -146,7 +147,7 @@ def test_a_large_querys_service_answer_is_written_off_the_executor(harness):
     from grasp_quality.service.evaluation import STEP_WORK
     count = int(STEP_WORK / JSON_WORK_PER_GRASP) + 10        # written on the node's thread
     points, normals = spheroid_grasps(np.random.default_rng(9), count)
-    rows = harness.query(grasps_cloud(points, normals, dtype=np.float64), timeout=60.0).rows
+    rows = harness.query(grasps_to_cloud(points, normals, dtype=np.float64), timeout=60.0).rows
     success, answer = harness.trigger(timeout=60.0)
     assert success is bool((rows['status'] == 0).all())
     assert [entry['id'] for entry in answer['results']] == rows['grasp_id'].tolist()
@@ -176,7 +177,7 @@ def test_bad_parameter_is_refused_and_changes_nothing(harness, name, value, reas
 def test_method_and_epsilon_parameters_apply(harness):
     harness.grasp_node.set_parameters([Parameter('method', value='exact'),
                                        Parameter('compute_epsilon', value=True)])
-    rows = harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)).rows
+    rows = harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64)).rows
     result = row_result(rows)
     expected = evaluate(FIG2_POINTS, FIG2_OUTWARD, method='exact,epsilon')
     assert result.method == 'exact' and result.epsilon == expected.epsilon > 0
@@ -186,12 +187,12 @@ def test_method_and_epsilon_parameters_apply(harness):
 
 def test_inward_normal_parameter(harness):
     harness.grasp_node.set_parameters([Parameter('normal_direction', value='inward')])
-    rows = harness.query(contacts_cloud(FIG2_POINTS, -FIG2_OUTWARD, dtype=np.float64)).rows
+    rows = harness.query(contacts_to_cloud(FIG2_POINTS, -FIG2_OUTWARD, dtype=np.float64)).rows
     assert rows['status'].tolist() == [0]
 
 
 def test_health_is_published_on_diagnostics(harness):
-    harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+    harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
     harness.spin_until(lambda: any(a.status and a.status[0].name == 'grasp_quality: node'
                                    and _values(a.status[0])['queries'] == '1'
                                    for a in harness.health), timeout=3.0)
@@ -204,7 +205,7 @@ def test_invalid_grasps_get_their_code_and_valid_ones_still_answered(harness):
     normals = np.stack([FIG2_OUTWARD] * 3)
     normals[0, 1] = 0.0                      # zero normal
     points[1, 2, 0] = math.nan               # NaN point
-    rows = harness.query(grasps_cloud(points, normals, dtype=np.float64)).rows
+    rows = harness.query(grasps_to_cloud(points, normals, dtype=np.float64)).rows
     assert rows['status'].tolist() == [2, 2, 0]
     assert rows['code'][:2].tolist() == [Code.NORMAL_ZERO, Code.POINTS_NAN]
     assert rows['detail'][:2].tolist() == [1, 2]
@@ -214,7 +215,7 @@ def test_invalid_grasps_get_their_code_and_valid_ones_still_answered(harness):
 def test_too_many_points_is_refused_in_one_row():
     limited = Harness(max_points_per_message=3)
     try:
-        (row,) = limited.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)).rows
+        (row,) = limited.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)).rows
         assert (row['status'], row['n_contacts']) == (2, 0)
         assert (row['code'], row['detail']) == (Code.TOO_MANY_POINTS, 3)
         assert describe(row['code'], row['detail']) == (
@@ -224,10 +225,10 @@ def test_too_many_points_is_refused_in_one_row():
 
 
 def _malformed_clouds():
-    valid = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)
+    valid = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
 
     def mutate(kind, amount):
-        cloud = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)
+        cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
         if kind == 'truncate':
             cloud.data = bytes(valid.data)[:max(0, len(valid.data) - 1 - amount)]
         elif kind == 'drop_field':
@@ -267,7 +268,7 @@ def test_malformed_clouds_are_refused_and_node_keeps_answering(shared_harness, c
     (row,) = shared_harness.query(cloud).rows
     assert (row['status'], row['n_contacts']) == (2, 0)
     assert 400 <= row['code'] < 500 and describe(row['code'], row['detail'])
-    good = shared_harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)).rows
+    good = shared_harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)).rows
     assert good['status'].tolist() == [0]
 
 
@@ -287,7 +288,7 @@ def test_undecodable_bytes_are_answered(harness):
 
 def test_many_grasps_in_one_message(harness):
     points, normals = spheroid_grasps(np.random.default_rng(1), 50)
-    rows = harness.query(grasps_cloud(points, normals, friction=0.4, dtype=np.float64)).rows
+    rows = harness.query(grasps_to_cloud(points, normals, friction=0.4, dtype=np.float64)).rows
     assert rows['grasp_id'].tolist() == list(range(50))
     for row, p, n in zip(rows[:10], points, normals):
         expected = evaluate(p, n, friction=0.4)
@@ -300,9 +301,9 @@ def test_a_burst_is_answered_once_each_in_order(harness):
     # answered twice or out of order.
     rng = np.random.default_rng(7)
     grasps = [spheroid_grasps(rng, 20) for _ in range(8)]  # within qos_depth (10)
-    harness.query(grasps_cloud(*grasps[0], friction=0.4, dtype=np.float64))
+    harness.query(grasps_to_cloud(*grasps[0], friction=0.4, dtype=np.float64))
     before = len(harness.results)
-    stamps = [harness.send(grasps_cloud(p, n, friction=0.4, dtype=np.float64))
+    stamps = [harness.send(grasps_to_cloud(p, n, friction=0.4, dtype=np.float64))
               for p, n in grasps]
     harness.spin_until(lambda: len(harness.results) - before >= len(stamps), timeout=30)
     answers = [Answer.read(data) for data in harness.results[before:]]
@@ -368,7 +369,7 @@ def test_node_process_exits_2_on_bad_start_up_parameters(setting, reason):
 
 
 def test_truncated_message_is_answered_with_its_own_header(harness):
-    cloud = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='cup')
+    cloud = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, frame_id='cup')
     cloud.header.stamp.sec, cloud.header.stamp.nanosec = 4242, 17
     data = serialize_message(cloud)[:40]             # header intact, the rest cut off
     raw_publisher = harness.node.create_publisher(

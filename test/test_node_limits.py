@@ -14,6 +14,7 @@ import sys
 import threading
 import time
 
+from cloud_helpers import grasps_to_cloud
 from grasp_quality import evaluate
 from grasp_quality.bag import bag_info, read_bag
 from grasp_quality.core.codes import Code, describe
@@ -22,7 +23,7 @@ from grasp_quality.ros.cdr import read_header
 from grasp_quality.ros.result_cloud import cdr_to_answer
 from grasp_quality.service.limits import grasp_work, MeasureWork
 from hypothesis import given, settings, strategies as st
-from node_harness import grasps_cloud, NodeProcess
+from node_harness import NodeProcess
 import numpy as np
 import pytest
 from rclpy.duration import Duration
@@ -39,8 +40,8 @@ def _grasps(sizes, seed=0):
     """Return a batch cloud of grasps with the given numbers of contacts (on an ellipsoid)."""
     rng = np.random.default_rng(seed)
     points, normals = zip(*(ellipsoid_contacts(rng, n) for n in sizes))
-    return grasps_cloud([p.reshape(-1, 3) for p in points],
-                        [n.reshape(-1, 3) for n in normals], friction=0.5, dtype=np.float64)
+    return grasps_to_cloud([p.reshape(-1, 3) for p in points],
+                           [n.reshape(-1, 3) for n in normals], friction=0.5, dtype=np.float64)
 
 
 def _text(row):
@@ -140,7 +141,7 @@ def test_locked_parameters_refuse_every_change(tmp_path):
 def _heaviest_query():
     """Return the largest query the defaults admit: 1,000,000 points of 4-contact grasps."""
     points, normals = spheroid_grasps(np.random.default_rng(3), 250_000)
-    return points, normals, grasps_cloud(points, normals, friction=0.5, dtype=np.float64)
+    return points, normals, grasps_to_cloud(points, normals, friction=0.5, dtype=np.float64)
 
 
 #: A second process: connects, says "ready", and on "go" calls ~/evaluate and sends a small
@@ -150,7 +151,7 @@ import json, sys
 sys.path.insert(0, sys.argv[1])
 from node_harness import Peer
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
-from node_harness import contacts_cloud
+from cloud_helpers import contacts_to_cloud
 import numpy as np
 peer = Peer(domain_id=int(sys.argv[2]))
 peer.wait_connected(timeout=60.0)
@@ -161,7 +162,7 @@ success, answer = peer.trigger(timeout=60.0)
 print('service', json.dumps({'stamp': answer['stamp'], 'first': answer['results'][0]}),
       flush=True)
 peer.stamp_sec = 7000
-stamp = peer.send(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
+stamp = peer.send(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, dtype=np.float64))
 # Closed only once the node has the query: a writer destroyed right after publishing can
 # take its sample with it.
 from rclpy.duration import Duration

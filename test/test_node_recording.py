@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 
+from cloud_helpers import contacts_to_cloud, grasps_to_cloud
 from grasp_quality.bag import bag_info, message_definition, read_bag, type_description_hash
 from grasp_quality.core.random_grasps import spheroid_grasps
 from grasp_quality.replay import replay_bag
@@ -17,7 +18,7 @@ from grasp_quality.ros.result_cloud import answer_fields
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
-from node_harness import contacts_cloud, grasps_cloud, Harness, NodeProcess
+from node_harness import Harness, NodeProcess
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
@@ -45,7 +46,7 @@ REQUEST_SENT, REQUEST_RECEIVED, RESPONSE_SENT, RESPONSE_RECEIVED = 0, 1, 2, 3
 
 def _batch(seed, count, friction=0.4):
     points, normals = spheroid_grasps(np.random.default_rng(seed), count)
-    return grasps_cloud(points, normals, friction=friction, dtype=np.float64)
+    return grasps_to_cloud(points, normals, friction=friction, dtype=np.float64)
 
 
 def _environment():
@@ -61,10 +62,10 @@ def recorded(tmp_path_factory):
     harness = Harness(record_bag=str(path), qos_depth=20)
     sent = {'stamps': [], 'clouds': [], 'calls': 0, 'answers': 0}
     try:
-        clouds = [contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
-                                 frame_id='mug', dtype=np.float64),
+        clouds = [contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=np.full(4, 0.5),
+                                    frame_id='mug', dtype=np.float64),
                   _batch(1, 40), _batch(2, 25, friction=None)]
-        bad = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)
+        bad = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
         bad.data = bytes(bad.data)[:-3]
         clouds.append(bad)
         for cloud in clouds:
@@ -275,7 +276,7 @@ def test_diagnostics_report_the_recorder(recorded):
 def test_recording_is_off_by_default():
     harness = Harness()
     try:
-        harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD))
+        harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD))
         harness.spin_until(lambda: harness.health, timeout=3.0)
         values = {kv.key: kv.value for kv in harness.health[-1].status[0].values}
         assert values['recorder'] == 'off' and values['recorded_messages'] == '0'
@@ -290,7 +291,7 @@ def test_existing_directory_is_kept_and_a_fresh_name_used(tmp_path):
     harness = Harness(record_bag=str(tmp_path / 'bag'))
     try:
         assert harness.grasp_node.bag_path == str(tmp_path / 'bag_1')
-        harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD))
+        harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD))
     finally:
         harness.close()
     assert os.listdir(tmp_path / 'bag') == ['keep.txt']
@@ -302,7 +303,7 @@ def test_unusable_bag_path_is_reported_and_queries_still_answered(tmp_path):
     blocker.write_text('not a directory')
     harness = Harness(record_bag=str(blocker / 'bag'))
     try:
-        rows = harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)).rows
+        rows = harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)).rows
         assert rows['status'].tolist() == [0]
         harness.spin_until(lambda: harness.health, timeout=3.0)
         status = harness.health[-1].status[0]
@@ -445,7 +446,7 @@ def test_sigkill_mid_stream_then_recover_keeps_everything_older_than_one_second(
 def test_offered_qos_follows_the_qos_depth_parameter(tmp_path):
     harness = Harness(record_bag=str(tmp_path / 'qos'), qos_depth=3)
     try:
-        harness.query(contacts_cloud(FIG2_POINTS, FIG2_OUTWARD))
+        harness.query(contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD))
     finally:
         harness.close()
     topics = {t.name: t for t in bag_info(tmp_path / 'qos').topics}

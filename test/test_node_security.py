@@ -7,12 +7,13 @@ process reads its answers' bytes as received.  The client's side (a keyed
 test_client_cross_process.py.
 """
 
+from cloud_helpers import contacts_to_cloud, grasps_to_cloud
 from grasp_quality.core.codes import Code
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from grasp_quality.ros.answer_auth import (AnswerAuthenticationError, MAC_FIELD_PREFIX,
                                            read_key_file, verify_answer)
 from grasp_quality.ros.result_cloud import answer_to_cdr
-from node_harness import contacts_cloud, grasps_cloud, NodeProcess
+from node_harness import NodeProcess
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
@@ -27,11 +28,11 @@ def _queries():
     """Return one grasp, a batch with an invalid grasp, and a cloud the node cannot use."""
     invalid = FIG2_OUTWARD.copy()
     invalid[1] = 0.0
-    batch = grasps_cloud(np.stack([FIG2_POINTS] * 2), np.stack([FIG2_OUTWARD, invalid]),
-                         friction=0.5, dtype=np.float64)
-    unusable = contacts_cloud(FIG2_POINTS, FIG2_OUTWARD)
+    batch = grasps_to_cloud(np.stack([FIG2_POINTS] * 2), np.stack([FIG2_OUTWARD, invalid]),
+                            friction=0.5, dtype=np.float64)
+    unusable = contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD)
     unusable.point_step = 3
-    return [contacts_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
+    return [contacts_to_cloud(FIG2_POINTS, FIG2_OUTWARD, friction=0.5, dtype=np.float64),
             batch, unusable]
 
 

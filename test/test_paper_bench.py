@@ -8,8 +8,8 @@ from grasp_quality.bench import paper
 from grasp_quality.bench.barrett import BarrettHand, generate_grasps
 from grasp_quality.bench.objects import (Box, Cylinder, paper_objects, ProfilePiece,
                                          SurfaceOfRevolution)
-from grasp_quality.bench.paper_measure import METHODS
 from grasp_quality.bench.paper_report import PAPER, SECTIONS
+from grasp_quality.core.results import METHODS
 import numpy as np
 import pytest
 

@@ -7,6 +7,7 @@ from pathlib import Path
 import shutil
 import threading
 
+from cloud_helpers import grasps_to_cloud
 from grasp_quality import cli
 from grasp_quality.bag import bag_info, BagWriter, read_bag
 from grasp_quality.core.random_grasps import spheroid_grasps
@@ -17,7 +18,7 @@ from grasp_quality.ros.result_cloud import answer_to_cdr, cdr_to_answer
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
-from node_harness import grasps_cloud, Harness
+from node_harness import Harness
 import numpy as np
 import pytest
 import rclpy
@@ -267,7 +268,7 @@ def default_bag(tmp_path_factory):
     try:
         for seed in range(4):
             points, normals = spheroid_grasps(np.random.default_rng(seed), 15)
-            harness.query(grasps_cloud(points, normals, dtype=np.float64))
+            harness.query(grasps_to_cloud(points, normals, dtype=np.float64))
     finally:
         harness.close()
     return path

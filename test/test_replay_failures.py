@@ -228,19 +228,20 @@ def test_refusals_for_a_limit_are_compared_with_the_recorded_limits(tmp_path):
 
 @pytest.mark.ros
 def test_a_recording_of_a_live_node_with_refusals_replays_clean(tmp_path, capsys):
-    from node_harness import grasps_cloud, Harness
+    from cloud_helpers import grasps_to_cloud
+    from node_harness import Harness
 
     path = tmp_path / 'live'
     harness = Harness(record_bag=str(path), max_contacts_per_grasp=3)
     try:
         points, normals = spheroid_grasps(np.random.default_rng(3), 4)
-        mixed = grasps_cloud([points[0], points[1][:3], points[2], points[3][:3]],
-                             [normals[0], normals[1][:3], normals[2], normals[3][:3]],
-                             dtype=np.float64)
+        mixed = grasps_to_cloud([points[0], points[1][:3], points[2], points[3][:3]],
+                                [normals[0], normals[1][:3], normals[2], normals[3][:3]],
+                                dtype=np.float64)
         rows = harness.query(mixed).rows
         assert rows['code'][[0, 2]].tolist() == [Code.TOO_MANY_CONTACTS] * 2
         assert (rows['status'][[1, 3]] != 2).all()
-        short = grasps_cloud(points, normals, dtype=np.float64)
+        short = grasps_to_cloud(points, normals, dtype=np.float64)
         short.data = bytes(short.data)[:-5]
         harness.query(short)
     finally:

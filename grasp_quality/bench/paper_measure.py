@@ -15,12 +15,12 @@ from typing import Any, Callable, Dict, List, Sequence
 import numpy as np
 
 from .machine import cpu_name
+from ..core.results import METHODS
 from ..dataset.cluster import THREAD_VARIABLES
 
 #: Seed of every random draw of the benchmark.
 SEED = 2008
 
-METHODS = ('p3', 'p4', 'exact', 'ray_shooting', 'epsilon')
 LABELS = {'p3': 'Alg. 1 (CA, Q_P3)', 'p4': 'Alg. 2 (Q_P4)', 'exact': 'exact LP',
           'ray_shooting': 'ray shooting (RS)', 'epsilon': 'convex hull (CH, epsilon)'}
 ENGINE_NAMES = {'reference': 'per-grasp path', 'fast': 'batched engine'}

@@ -5,15 +5,16 @@ A contact cloud is a ``sensor_msgs/msg/PointCloud2`` with the :data:`REQUIRED_FI
 contact point and its normal) and, optionally, ``grasp_id`` (an integer type) and
 ``friction`` (FLOAT32 or FLOAT64); the reader
 (:mod:`grasp_quality.ros.contact_cloud`) and the writer
-(:mod:`grasp_quality.ros.cloud_writer`) share these tables.
+(:mod:`grasp_quality.ros.cloud_writer`) share these tables, and both cloud readers view the
+point data through :func:`field_records`.
 """
 
-from typing import Mapping, Tuple
+from typing import Any, Mapping, Tuple
 
 import numpy as np
 from sensor_msgs.msg import PointField
 
-__all__ = ['REQUIRED_FIELDS', 'DATATYPE_CODES', 'DATATYPE_SIZES',
+__all__ = ['field_records', 'REQUIRED_FIELDS', 'DATATYPE_CODES', 'DATATYPE_SIZES',
            'FLOAT_TYPES', 'INT_TYPES', 'SIGNED_TYPES']
 
 #: Fields every contact cloud must carry, FLOAT32 or FLOAT64, count 1.
@@ -35,3 +36,15 @@ INT_TYPES = frozenset((PointField.INT8, PointField.UINT8, PointField.INT16,
                        PointField.UINT16, PointField.INT32, PointField.UINT32))
 #: The signed ones among them (a query with such ids is answered with INT32 ids).
 SIGNED_TYPES = frozenset((PointField.INT8, PointField.INT16, PointField.INT32))
+
+
+def field_records(fields: Mapping[str, Any], buffer: Any, height: int, width: int,
+                  point_step: int, row_step: int, order: str) -> np.ndarray:
+    """View a cloud's checked point data as (height, width) records of ``fields``: no copy."""
+    names = list(fields)
+    dtype = np.dtype({'names': names,
+                      'formats': [order + DATATYPE_CODES[fields[n].datatype] for n in names],
+                      'offsets': [int(fields[n].offset) for n in names],
+                      'itemsize': point_step})
+    return np.ndarray(shape=(height, width), dtype=dtype, buffer=buffer,
+                      strides=(row_step, point_step))

@@ -14,8 +14,8 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from .cdr import CdrError, known_fields, read_point_cloud2
-from .cloud_layout import (DATATYPE_CODES, DATATYPE_SIZES, FLOAT_TYPES, INT_TYPES,
-                           REQUIRED_FIELDS, SIGNED_TYPES)
+from .cloud_layout import (DATATYPE_CODES, DATATYPE_SIZES, field_records, FLOAT_TYPES,
+                           INT_TYPES, REQUIRED_FIELDS, SIGNED_TYPES)
 from .cloud_writer import contacts_to_cdr, grasps_to_cdr, WRITTEN_FIELDS
 from ..core.codes import Code, describe, FIELD_NAMES, fields_mask
 from ..service.contact_cloud import ContactCloud
@@ -106,19 +106,6 @@ def _run(fields: Mapping[str, Any], names: Sequence[str], order: str) -> Optiona
     return int(first.offset), order + DATATYPE_CODES[first.datatype], size
 
 
-def _records(found: Mapping[str, Any], buffer: Any, height: int, width: int, point_step: int,
-             row_step: int, order: str) -> np.ndarray:
-    """View the cloud as (height, width) records of the used fields: no copy."""
-    names = list(found)
-    dtype = np.dtype({
-        'names': names,
-        'formats': [order + DATATYPE_CODES[found[n].datatype] for n in names],
-        'offsets': [int(found[n].offset) for n in names],
-        'itemsize': point_step})
-    return np.ndarray(shape=(height, width), dtype=dtype, buffer=buffer,
-                      strides=(row_step, point_step))
-
-
 def _read_contacts(found: Mapping[str, Any], buffer: Any, height: int, width: int,
                    point_step: int, row_step: int, big_endian: bool, frame_id: str,
                    stamp: Tuple[int, int]) -> ContactCloud:
@@ -127,7 +114,7 @@ def _read_contacts(found: Mapping[str, Any], buffer: Any, height: int, width: in
     n_points = height * width
 
     def records() -> np.ndarray:
-        return _records(found, buffer, height, width, point_step, row_step, order)
+        return field_records(found, buffer, height, width, point_step, row_step, order)
 
     def columns(keys: Sequence[str]) -> np.ndarray:
         # A run of one float type is read through a strided view in one copy; every

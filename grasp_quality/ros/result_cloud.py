@@ -20,7 +20,7 @@ from sensor_msgs.msg import PointField
 
 from .answer_auth import MAC_PLACEHOLDER, sign_answer
 from .cdr import CdrError, encode_fields, known_fields, read_point_cloud2, write_point_cloud2
-from .cloud_layout import DATATYPE_CODES, SIGNED_TYPES
+from .cloud_layout import DATATYPE_CODES, field_records, SIGNED_TYPES
 from ..service.answer import answer_dtype, ANSWER_FIELDS
 from ..service.outcome import QueryOutcome
 
@@ -141,13 +141,9 @@ def cdr_to_answer(data: bytes) -> Tuple[Tuple[int, int], str, np.ndarray]:
             f'not a result cloud: its fields end at byte {extent} of a point_step of {step}, '
             f'or its {len(cloud.data)} bytes are not height*row_step = {height}*{row_step} '
             f'rows of width*point_step = {width}*{step}')
-    laid_out = np.dtype({'names': list(_NAMES),
-                         'formats': [order + DATATYPE_CODES[fields[name].datatype]
-                                     for name in _NAMES],
-                         'offsets': [fields[name].offset for name in _NAMES],
-                         'itemsize': step})
+    view = field_records({name: fields[name] for name in _NAMES}, cloud.data, height, width,
+                         step, row_step, order)
     signed = fields['grasp_id'].datatype in SIGNED_TYPES
-    view = np.ndarray((height, width), laid_out, cloud.data, strides=(row_step, step))
     rows = np.zeros(height * width, answer_dtype(signed))     # padding zero, as written
     for name in _NAMES:
         rows[name] = view[name].reshape(-1)
