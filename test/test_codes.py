@@ -5,7 +5,7 @@ import math
 from grasp_quality import evaluate, evaluate_batch
 from grasp_quality.core import kernels
 from grasp_quality.core.codes import (Code, describe, fields_mask, is_refusal, status_text,
-                                      TEXTS)
+                                      summary_text, TEXTS)
 from grasp_quality.core.decisions import CODE_TABLES, decision_code, decision_codes
 from grasp_quality.core.fig2 import FIG2_OUTWARD, FIG2_POINTS
 from hypothesis import given, settings, strategies as st
@@ -91,3 +91,9 @@ def test_both_engines_give_one_code_for_one_decision(engine):
                            'epsilon': Code.EPSILON_CLOSURE}
     assert alone.details['exact'] == 48        # N, the primitive wrenches: 4 contacts x 12
     assert batch.reasons['exact'][0] == alone.reasons['exact']
+
+
+def test_the_summary_sentence_counts_each_kind_once():
+    assert summary_text(1, 1, 0) == '1 grasp: 1 force closure, 0 not force closure, 0 invalid'
+    assert summary_text(5, 2, 1, marginal=2) == (
+        '5 grasps: 2 force closure, 2 not force closure, 1 invalid (2 marginal)')
