@@ -188,7 +188,7 @@ def _assert_engines_agree(points, normals, friction, cone_edges, methods=LP_METH
             a = getattr(fast, VALUES[method])[index]
             b = getattr(reference, VALUES[method])[index]
             if math.isfinite(b) and not marginal:
-                assert a == pytest.approx(b, rel=1e-6, abs=1e-9), (index, method)
+                assert a == pytest.approx(b, rel=1e-9, abs=1e-9), (index, method)
         assert fast.marginal[index] == marginal
     return fast
 

@@ -19,14 +19,17 @@ QUALITATIVE = ('p3', 'p4', 'ray_shooting', 'epsilon')
 
 
 def _evaluate_all(grasp):
-    return evaluate(grasp.points, grasp.normals, friction=grasp.friction,
-                    cone_edges=grasp.cone_edges, method=('exact',) + QUALITATIVE)
+    """Return every method by the compiled engine, and the ground truth: scipy's exact LP."""
+    arrays = (grasp.points, grasp.normals)
+    options = {'friction': grasp.friction, 'cone_edges': grasp.cone_edges}
+    return (evaluate(*arrays, method=('exact',) + QUALITATIVE, **options),
+            evaluate(*arrays, method='exact', engine='reference', **options))
 
 
-def _check_agreement(result):
-    exact_says = result.verdicts['exact']
-    for method in QUALITATIVE:
-        assert result.verdicts[method] == exact_says, (method, result.reasons)
+def _check_agreement(result, truth):
+    exact_says = truth.verdicts['exact']
+    for method in ('exact',) + QUALITATIVE:
+        assert result.verdicts[method] == exact_says, (method, result.reasons, truth.reasons)
     if exact_says:
         assert result.epsilon > 0 and math.isfinite(result.q_p3)
         assert math.isfinite(result.q_p4) and result.z_star < 1
@@ -37,25 +40,25 @@ def _check_agreement(result):
 @settings(max_examples=300)
 @given(grasps())
 def test_methods_agree_with_exact(grasp):
-    result = _evaluate_all(grasp)
-    if not result.marginal:
-        _check_agreement(result)
+    result, truth = _evaluate_all(grasp)
+    if not truth.marginal:
+        _check_agreement(result, truth)
 
 
 @settings(max_examples=150)
 @given(grasps(planar=True))
 def test_planar_methods_agree_with_exact(grasp):
-    result = _evaluate_all(grasp)
-    if not result.marginal:
-        _check_agreement(result)
+    result, truth = _evaluate_all(grasp)
+    if not truth.marginal:
+        _check_agreement(result, truth)
 
 
 @settings(max_examples=100)
 @given(grasps(frictionless=True))
 def test_frictionless_methods_agree_with_exact(grasp):
-    result = _evaluate_all(grasp)
-    if not result.marginal:
-        _check_agreement(result)
+    result, truth = _evaluate_all(grasp)
+    if not truth.marginal:
+        _check_agreement(result, truth)
 
 
 @settings(max_examples=200)
@@ -68,7 +71,7 @@ def test_ray_shooting_is_dual_of_exact(grasp):
     if result.margin == -math.inf:
         assert result.z_star == math.inf
     else:
-        assert result.z_star == pytest.approx(1.0 - count * result.margin, abs=1e-6)
+        assert result.z_star == pytest.approx(1.0 - count * result.margin, abs=1e-9)
 
 
 def test_spheroid_data_set_has_both_verdicts_and_full_agreement():
@@ -78,8 +81,9 @@ def test_spheroid_data_set_has_both_verdicts_and_full_agreement():
     for p, n in zip(points, normals):
         result = evaluate(p, n, friction=0.4, cone_edges=12,
                           method=('exact',) + QUALITATIVE)
-        assert not result.marginal
-        _check_agreement(result)
+        truth = evaluate(p, n, friction=0.4, cone_edges=12, method='exact', engine='reference')
+        assert not truth.marginal
+        _check_agreement(result, truth)
         verdicts[result.force_closure] += 1
     assert verdicts[True] >= 40 and verdicts[False] >= 40, verdicts
 
@@ -115,8 +119,10 @@ def test_m_ball_branch_decides_antipodal_grasps(third_point, third_normal, closu
     torque_rank = result.details['p3']
     assert torque_rank < 2, result.reasons['p3']
     assert f'rank(M) = {torque_rank}' in result.reasons['p3']
-    assert not result.marginal
-    _check_agreement(result)
+    truth = evaluate(points, normals, friction=friction, cone_edges=cone_edges,
+                     method='exact', engine='reference')
+    assert not truth.marginal
+    _check_agreement(result, truth)
     if np.ndim(friction) == 0:
         # rank(M) < 2 leaves a complement of dimension 2 or more: m_ball decides.
         assert result.codes['p3'] == (Code.P3_SPANS if closure else Code.P3_NOT_INSIDE)

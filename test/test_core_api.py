@@ -418,7 +418,8 @@ def test_epsilon_survives_qhull_duplicate_ridges():
     normals = [[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0]]
     result = evaluate(points, normals, friction=1.0, method='epsilon,exact')
     assert result.verdicts == {'epsilon': True, 'exact': True}, result.reasons
-    assert result.epsilon == pytest.approx(0.2010335054255239, rel=1e-6)
+    reference = evaluate(points, normals, friction=1.0, method='epsilon', engine='reference')
+    assert result.epsilon == pytest.approx(reference.epsilon, rel=1e-9) and reference.epsilon > 0
 
 
 def test_construct_builds_what_init_builds_and_wants_every_field():

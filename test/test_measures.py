@@ -164,6 +164,10 @@ def test_min_friction_agrees_with_reference_bisection():
     fast = min_friction(points, normals)
     reference = min_friction(points, normals, engine='reference')
     assert np.isfinite(fast).all()
+    # 1e-6, not the search's 1e-7: HiGHS's default feasibility tolerance leaves the
+    # reference's N t* up to ~1e-7 off near its zero, which moves the bisection's threshold
+    # by up to 1.6e-6 relative where N t* grows slowly with mu (with tight HiGHS tolerances
+    # its N t* there agrees with the compiled LP's to 1e-15).
     assert np.allclose(fast, reference, rtol=1e-6, atol=0)
 
 

@@ -16,7 +16,7 @@ from .measures import add_measure_arguments, measures_from_arguments
 from .progress import ProgressLine
 from ..core.contacts import NORMAL_DIRECTIONS
 from ..core.defaults import (DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD,
-                             DEFAULT_NORMALS)
+                             DEFAULT_NORMAL_DIRECTION)
 from ..dataset import DEFAULT_PARTITION_GRASPS, label, LabelSummary
 
 __all__ = ['add_parser', 'run', 'LabelProgress']
@@ -77,7 +77,7 @@ def add_parser(subparsers: 'argparse._SubParsersAction') -> argparse.ArgumentPar
     parser.add_argument('--cone-edges', type=arguments.cone_edges, default=DEFAULT_CONE_EDGES,
                         metavar='M', help='edges of each linearised friction cone '
                                           f'(default {DEFAULT_CONE_EDGES})')
-    parser.add_argument('--normals', choices=NORMAL_DIRECTIONS, default=DEFAULT_NORMALS,
+    parser.add_argument('--normals', choices=NORMAL_DIRECTIONS, default=DEFAULT_NORMAL_DIRECTION,
                         help='direction of the normals (default outward)')
     parser.add_argument('--partition-grasps', type=arguments.positive_int,
                         default=DEFAULT_PARTITION_GRASPS, metavar='K',

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .codes import Code
-from .defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_NORMALS
+from .defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_NORMAL_DIRECTION
 from .results import InvalidGraspError
 from .tolerances import MAGNITUDE_LIMIT
 
@@ -208,7 +208,8 @@ def validate_shared_arguments(cone_edges: int, torque_origin: Optional[ArrayLike
 
 
 def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = DEFAULT_FRICTION,
-               cone_edges: int = DEFAULT_CONE_EDGES, normal_direction: str = DEFAULT_NORMALS,
+               cone_edges: int = DEFAULT_CONE_EDGES,
+               normal_direction: str = DEFAULT_NORMAL_DIRECTION,
                torque_origin: Optional[ArrayLike] = None,
                object_radius: Optional[float] = None) -> Grasp:
     """

@@ -14,7 +14,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .contacts import InvalidGraspError, make_grasp
-from .defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD, DEFAULT_NORMALS
+from .defaults import (DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD,
+                       DEFAULT_NORMAL_DIRECTION)
 from .evaluator import BatchEvaluator, DEFAULT_SLICE, ENGINES, ProgressCallback
 from .measures import PlannerMeasures
 from .methods import MethodSpec, resolve_methods
@@ -27,7 +28,7 @@ def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
                    normals: Union[ArrayLike, Sequence[ArrayLike]],
                    friction: Union[ArrayLike, Sequence[ArrayLike]] = DEFAULT_FRICTION,
                    cone_edges: int = DEFAULT_CONE_EDGES, method: MethodSpec = DEFAULT_METHOD,
-                   normal_direction: str = DEFAULT_NORMALS,
+                   normal_direction: str = DEFAULT_NORMAL_DIRECTION,
                    torque_origin: Optional[ArrayLike] = None,
                    object_radius: Optional[float] = None,
                    progress: Optional[ProgressCallback] = None, engine: str = 'fast',
@@ -77,7 +78,8 @@ def evaluate_batch(points: Union[ArrayLike, Sequence[ArrayLike]],
 
 def evaluate(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = DEFAULT_FRICTION,
              cone_edges: int = DEFAULT_CONE_EDGES, method: MethodSpec = DEFAULT_METHOD,
-             normal_direction: str = DEFAULT_NORMALS, torque_origin: Optional[ArrayLike] = None,
+             normal_direction: str = DEFAULT_NORMAL_DIRECTION,
+             torque_origin: Optional[ArrayLike] = None,
              object_radius: Optional[float] = None, engine: str = 'fast', *,
              uncertainty: Optional[Uncertainty] = None, min_friction: bool = False,
              task_wrench: Optional[ArrayLike] = None) -> GraspResult:

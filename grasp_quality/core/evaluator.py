@@ -21,7 +21,8 @@ from numpy.typing import ArrayLike
 from .codes import Code
 from .columns import BatchColumns
 from .contacts import InvalidGraspError, NORMAL_DIRECTIONS
-from .defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD, DEFAULT_NORMALS
+from .defaults import (DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD,
+                       DEFAULT_NORMAL_DIRECTION)
 from .groups import batch_to_groups, evaluate_group, per_grasp
 from .measures import PlannerMeasures, stack_measures
 from .methods import MethodSpec, resolve_methods
@@ -61,7 +62,7 @@ class BatchEvaluator:
     """
 
     def __init__(self, cone_edges: int = DEFAULT_CONE_EDGES, method: MethodSpec = DEFAULT_METHOD,
-                 normal_direction: str = DEFAULT_NORMALS,
+                 normal_direction: str = DEFAULT_NORMAL_DIRECTION,
                  torque_origin: Optional[ArrayLike] = None,
                  object_radius: Optional[float] = None, engine: str = 'fast',
                  slice_size: int = DEFAULT_SLICE, *, uncertainty: Optional[Uncertainty] = None,

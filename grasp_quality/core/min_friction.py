@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 
 from . import batched
 from .contacts import inward_sign, make_grasp, validate_group, validate_shared_arguments
-from .defaults import DEFAULT_CONE_EDGES, DEFAULT_NORMALS
+from .defaults import DEFAULT_CONE_EDGES, DEFAULT_NORMAL_DIRECTION
 from .exact import exact
 from .kernels import grasp_wrenches, moments_about, workspace
 from .qr_rank import basis_proves_full_rank, fast_rank, frobenius
@@ -391,7 +391,7 @@ def _reference_one(points, normals, cone_edges, normal_direction, torque_origin,
 
 
 def min_friction(points: ArrayLike, normals: ArrayLike, cone_edges: int = DEFAULT_CONE_EDGES,
-                 normal_direction: str = DEFAULT_NORMALS,
+                 normal_direction: str = DEFAULT_NORMAL_DIRECTION,
                  torque_origin: Optional[ArrayLike] = None,
                  object_radius: Optional[float] = None, engine: str = 'fast') -> np.ndarray:
     """

@@ -26,7 +26,7 @@ The samples of one grasp share work where the answer is certain:
   completion are not run.  Anything else goes on to P3 as above.
 
 Without the planes ``robust_p3_grasps_per_s`` is 19 % lower, without the margin-first order
-16 % (interleaved on 1,000 grasps).  The verdicts and margins are those of the plain order of
+16 %.  The verdicts and margins are those of the plain order of
 tests; the few samples the plain order leaves to the reference functions and these decide
 get the reference's answers.
 

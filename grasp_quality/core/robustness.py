@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike
 from . import batched
 from .contacts import (InvalidGraspError, inward_sign, make_grasp, validate_group,
                        validate_shared_arguments)
-from .defaults import DEFAULT_CONE_EDGES, DEFAULT_METHOD, DEFAULT_NORMALS
+from .defaults import DEFAULT_CONE_EDGES, DEFAULT_METHOD, DEFAULT_NORMAL_DIRECTION
 from .exact import exact
 from .groups import arrays_to_grasp
 from .kernels import CLOSURE, NEEDS_REFERENCE
@@ -225,7 +225,8 @@ def _fused_samples(points, normals, friction, uncertainty, method, cone_edges, s
 
 def robustness(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
                uncertainty: Uncertainty, method: str = DEFAULT_METHOD,
-               cone_edges: int = DEFAULT_CONE_EDGES, normal_direction: str = DEFAULT_NORMALS,
+               cone_edges: int = DEFAULT_CONE_EDGES,
+               normal_direction: str = DEFAULT_NORMAL_DIRECTION,
                torque_origin: Optional[ArrayLike] = None,
                object_radius: Optional[float] = None, engine: str = 'fast') -> Robustness:
     """

@@ -28,7 +28,7 @@ from scipy.optimize import linprog
 from . import batched
 from .contacts import (InvalidGraspError, inward_sign, make_grasp, validate_group,
                        validate_shared_arguments)
-from .defaults import DEFAULT_CONE_EDGES, DEFAULT_NORMALS
+from .defaults import DEFAULT_CONE_EDGES, DEFAULT_NORMAL_DIRECTION
 from .kernels import grasp_wrenches
 from .simplex import INFEASIBLE, OPTIMAL, solve_standard_lp, tableau_workspace
 from .wrenches import cone_edges as grasp_cone_edges, torques
@@ -181,7 +181,7 @@ def _reference_one(points, normals, friction, cone_edges, normal_direction, orig
 
 def task_force(points: ArrayLike, normals: ArrayLike, friction: ArrayLike,
                task_wrench: ArrayLike, cone_edges: int = DEFAULT_CONE_EDGES,
-               normal_direction: str = DEFAULT_NORMALS,
+               normal_direction: str = DEFAULT_NORMAL_DIRECTION,
                torque_origin: Optional[ArrayLike] = None, engine: str = 'fast',
                return_errors: bool = False
                ) -> Union[np.ndarray, Tuple[np.ndarray, List[str]]]:

@@ -25,7 +25,8 @@ from .partitions import (assemble_plan, fingerprint, input_files, PartitionPlan,
                          read_partition, Segment)
 from .schema import DatasetError
 from .store import finished_partitions, prepare_output, write_manifest, write_partition
-from ..core.defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD, DEFAULT_NORMALS
+from ..core.defaults import (DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD,
+                             DEFAULT_NORMAL_DIRECTION)
 
 __all__ = ['DEFAULT_PARTITION_GRASPS', 'LabelSummary', 'PartitionTask', 'label',
            'label_partition']
@@ -154,7 +155,7 @@ def _task(index: int, partition: PartitionPlan, files: Sequence[Path],
 def label(input: PathLike, output: PathLike, *,  # noqa: A002 (the documented name)
           method: Union[str, Sequence[str]] = DEFAULT_METHOD,
           friction: float = DEFAULT_FRICTION, cone_edges: int = DEFAULT_CONE_EDGES,
-          normal_direction: str = DEFAULT_NORMALS,
+          normal_direction: str = DEFAULT_NORMAL_DIRECTION,
           partition_grasps: int = DEFAULT_PARTITION_GRASPS, workers: Optional[int] = None,
           scheduler: Optional[str] = None, client: Optional[Any] = None,
           progress: Optional[Callable[[int, int], None]] = None, overwrite: bool = False,

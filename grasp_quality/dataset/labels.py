@@ -21,7 +21,8 @@ import pyarrow as pa
 from .schema import (check_contact_schema, DatasetError, FRICTION, GRASP_ID, label_schema,
                      MEASURE_COLUMNS, NORMAL_COLUMNS, POINT_COLUMNS)
 from ..core import BatchEvaluator, resolve_methods
-from ..core.defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD, DEFAULT_NORMALS
+from ..core.defaults import (DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD,
+                             DEFAULT_NORMAL_DIRECTION)
 from ..core.results import VALUE_FIELDS
 
 __all__ = ['LabelOptions', 'contacts_to_labels', 'label_table', 'METADATA_KEY']
@@ -73,7 +74,7 @@ class LabelOptions:
     @classmethod
     def build(cls, method: Union[str, Tuple[str, ...]] = DEFAULT_METHOD,
               friction: float = DEFAULT_FRICTION, cone_edges: int = DEFAULT_CONE_EDGES,
-              normal_direction: str = DEFAULT_NORMALS,
+              normal_direction: str = DEFAULT_NORMAL_DIRECTION,
               **measures: Any) -> 'LabelOptions':
         """
         Check the options and build them; the evaluator is made once here to check them.
@@ -260,7 +261,7 @@ def _as_arrow(table: Any) -> pa.Table:
 
 def label_table(table: Any, *, method: Union[str, Tuple[str, ...]] = DEFAULT_METHOD,
                 friction: float = DEFAULT_FRICTION, cone_edges: int = DEFAULT_CONE_EDGES,
-                normal_direction: str = DEFAULT_NORMALS,
+                normal_direction: str = DEFAULT_NORMAL_DIRECTION,
                 uncertainty: Optional[Any] = None, min_friction: bool = False,
                 task_wrench: Optional[Any] = None) -> pa.Table:
     """

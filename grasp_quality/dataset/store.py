@@ -53,8 +53,8 @@ def partition_path(output: Path, index: int) -> Path:
 def write_partition(output: Path, index: int, table: pa.Table) -> Path:
     """Write partition ``index``'s labels atomically; return the file's path."""
     target = partition_path(output, index)
-    # Dictionary encoding only for the errors, which repeat: measured values hardly do, and
-    # trying a dictionary on them first made the write 3x slower and the file 20 % larger.
+    # Dictionary encoding only for the errors, which repeat; measured values hardly do, and
+    # a dictionary tried on them first costs write time and file size.
     write_atomically(target, lambda stream: pq.write_table(table, stream,
                                                            use_dictionary=['error']))
     return target

@@ -51,7 +51,7 @@ from ..core import evaluate_batch, GraspResult, resolve_methods
 from ..core.codes import Code, describe
 from ..core.contacts import NORMAL_DIRECTIONS
 from ..core.defaults import (DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD,
-                             DEFAULT_NORMALS)
+                             DEFAULT_NORMAL_DIRECTION)
 
 __all__ = ['ContactFile', 'ContactFileError', 'GraspSpec', 'evaluate_contact_file',
            'load_contact_file', 'parse_contact_document']
@@ -173,7 +173,7 @@ class ContactFile:
     path: str
     friction: float = DEFAULT_FRICTION
     cone_edges: int = DEFAULT_CONE_EDGES
-    normals: str = DEFAULT_NORMALS
+    normals: str = DEFAULT_NORMAL_DIRECTION
     torque_origin: Optional[np.ndarray] = None
     object_radius: Optional[float] = None
     grasps: List[GraspSpec] = field(default_factory=list)

@@ -13,7 +13,7 @@ from .header import stamp_to_header
 from .statuses import GRASP_PREFIX
 from ..core import wrenches
 from ..core.contacts import inward_sign, NORMAL_DIRECTIONS
-from ..core.defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_NORMALS
+from ..core.defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_NORMAL_DIRECTION
 from ..core.results import BatchResult, GraspResult
 from ..service.answer import row_result
 from ..service.grouping import GroupedContacts
@@ -132,7 +132,7 @@ def _grasp_markers(header: Header, ns: str, rgb: Tuple[float, float, float],
 
 def results_to_marker_array(grasps: GroupedContacts, results: ResultsLike,
                             header: Optional[Header] = None, max_grasps: int = 50,
-                            normal_direction: str = DEFAULT_NORMALS,
+                            normal_direction: str = DEFAULT_NORMAL_DIRECTION,
                             friction: float = DEFAULT_FRICTION,
                             cone_edges: int = DEFAULT_CONE_EDGES) -> MarkerArray:
     """

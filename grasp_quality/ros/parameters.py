@@ -20,7 +20,7 @@ from ..bag import DEFAULT_MAX_QUEUE
 from ..core import METHODS
 from ..core.contacts import NORMAL_DIRECTIONS
 from ..core.defaults import (DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_METHOD,
-                             DEFAULT_NORMALS)
+                             DEFAULT_NORMAL_DIRECTION)
 from ..service.limits import LIMIT_NAMES, QueryLimits
 from ..service.settings import EvaluationSettings
 
@@ -52,7 +52,7 @@ PARAMETERS = {
     'method': (DEFAULT_METHOD, _descriptor(f"Primary method: {' | '.join(METHODS)}")),
     'compute_epsilon': (False, _descriptor(
         'Also compute Ferrari-Canny epsilon (about 30x the cost of p3)')),
-    'normal_direction': (DEFAULT_NORMALS, _descriptor(
+    'normal_direction': (DEFAULT_NORMAL_DIRECTION, _descriptor(
         'Whether the cloud normals point out of the object (default) or into it')),
     'torque_origin': ([0.0, 0.0, 0.0], _descriptor(
         'Torque reference point [x, y, z] in the object frame (the centre of mass)')),

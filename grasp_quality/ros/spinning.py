@@ -4,11 +4,10 @@ Spin an executor until a future is done or a condition holds, without rclpy's le
 rclpy 7.1 (Jazzy, also the version on PyPI) adds a new done callback to the future on every
 pass of ``Executor.spin_until_future_complete``; when the future completes, each callback
 becomes a task that wakes the executor, and the executor walks its whole task list on every
-later pass (ros2/rclpy#1374).  The cost of a call therefore grows with the number of calls
-before it: 300 back-to-back empty Trigger calls left about 900 tasks behind, and the median
-call went from 0.4 ms to 86 ms within 1,200 calls.  :func:`spin_until` spins the executor
-one callback at a time until ``future.done()`` (or any condition: a match, a count) holds,
-and registers nothing.
+later pass (ros2/rclpy#1374), so the cost of a call grows with the number of calls before
+it (tens of milliseconds after a thousand empty Trigger calls).  :func:`spin_until` spins the
+executor one callback at a time until ``future.done()`` (or any condition: a match, a count)
+holds, and registers nothing.
 """
 
 import time
