@@ -8,7 +8,7 @@ bounded; whatever the kernels leave undecided goes to the reference functions.
 """
 
 import time
-from typing import Callable, Dict, List
+from typing import Any, Callable, Dict, List, Tuple
 
 import numpy as np
 
@@ -22,8 +22,8 @@ from .shared_arguments import SharedArguments
 from .wrenches import primitive_wrenches
 
 
-def per_grasp(value, count: int, name: str) -> list:
-    """Broadcast a batch argument to one entry per grasp."""
+def per_grasp(value: Any, count: int, name: str) -> list:
+    """Broadcast a batch argument (one value, or a sequence of ``count``) to one per grasp."""
     # Test for sequences first: np.ndim cannot look at a ragged list of arrays.
     if not isinstance(value, (list, tuple, np.ndarray)):
         return [value] * count
@@ -34,9 +34,19 @@ def per_grasp(value, count: int, name: str) -> list:
     return list(value)
 
 
-def batch_to_groups(points, normals, friction, count: int):
+def batch_to_groups(points: Any, normals: Any, friction: Any,
+                    count: int) -> Tuple[List[tuple], List[int]]:
     """
     Split the batch into groups of equal shape, and grasps that fit no array.
+
+    Parameters
+    ----------
+    points, normals : (B, n, d) array-like, or a sequence of B (n_b, d) arrays
+        The batch as the caller gave it.
+    friction : float, (B,) or (B, n) array-like, or a sequence of B values or (n_b,) arrays
+        Its friction, as :func:`per_grasp` broadcasts it.
+    count : int
+        B.
 
     Returns
     -------
@@ -89,8 +99,14 @@ def batch_to_groups(points, normals, friction, count: int):
     return groups, irregular
 
 
-def arrays_to_grasp(points, unit_normals, friction, cone_edges, origin, radius) -> Grasp:
-    """Wrap arrays already validated and normalised by :func:`.batched.prepare_group`."""
+def arrays_to_grasp(points: np.ndarray, unit_normals: np.ndarray, friction: np.ndarray,
+                    cone_edges: int, origin: np.ndarray, radius: float) -> Grasp:
+    """
+    Wrap one grasp's arrays, validated and normalised by :func:`.batched.prepare_group`.
+
+    ``points`` and ``unit_normals`` are (n, d), ``friction`` (n,), ``origin`` (d,); the
+    :class:`.contacts.Grasp` holds read-only float64 copies.
+    """
     arrays = [np.array(a, dtype=np.float64)
               for a in (points, unit_normals, friction, origin)]
     for array in arrays:
@@ -149,7 +165,8 @@ def _evaluate_slice(columns: BatchColumns, indices, points, unit_normals, fricti
         columns.eval_time_us[indices[row]] += (time.perf_counter() - started) * 1e6
 
 
-def evaluate_group(columns: BatchColumns, indices, points, normals, friction,
+def evaluate_group(columns: BatchColumns, indices: np.ndarray, points: np.ndarray,
+                   normals: np.ndarray, friction: np.ndarray,
                    arguments: SharedArguments, slice_size: int,
                    report: Callable[[int], None]) -> None:
     """

@@ -211,6 +211,13 @@ def complete(matrix, x, reference, contact_of, force_rows, frictional, basis=Non
 
 @numba.njit(cache=True, nogil=True)
 def workspace(rows, columns, dimension):
+    """
+    Return the arrays one grasp's tests write into, for D = ``rows``, N = ``columns``.
+
+    (edges (N, d), wrench matrix (D, N), LP matrix (D, N), contact of each column (N,) int,
+    simplex tableau (D + 2, N + 1), basis (D,) int, solution (N,), right-hand side (D,)),
+    uninitialised; d = ``dimension``.
+    """
     return (np.empty((columns, dimension)), np.empty((rows, columns)),
             np.empty((rows, columns)), np.empty(columns, dtype=np.int64),
             tableau_workspace(rows, columns), np.empty(rows, dtype=np.int64),

@@ -144,7 +144,7 @@ def _friction_wrenches(mu, normal, tangent, matrix):
 
 @numba.njit(cache=True, nogil=True)
 def root_workspace(rows):
-    """Return :func:`_basis_root`'s arrays for D = ``rows``."""
+    """Return :func:`_basis_root`'s arrays for D = ``rows``: three (D, D), three (D,), (D,) int."""
     return (np.empty((rows, rows)), np.empty((rows, rows)), np.empty((rows, rows)),
             np.empty(rows), np.empty(rows), np.empty(rows), np.empty(rows, dtype=np.int64))
 

@@ -21,7 +21,7 @@ from .tolerances import MARGIN_TOL, RANK_TOL
 
 
 def singular_values(matrix: np.ndarray) -> np.ndarray:
-    """Return the singular values of ``matrix``, largest first."""
+    """Return the singular values of a (D, k) ``matrix``, largest first: (min(D, k),)."""
     if matrix.size == 0:
         return np.zeros(0)
     return np.linalg.svd(matrix, compute_uv=False)

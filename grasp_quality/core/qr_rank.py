@@ -27,6 +27,7 @@ def count_nonzero(values):
 
 @numba.njit(cache=True, nogil=True)
 def svd_rank(matrix):
+    """Return the SVD rank of a (D, k) matrix, as :func:`count_nonzero` counts it."""
     if matrix.shape[1] == 0:
         return 0
     _, values, _ = np.linalg.svd(matrix, full_matrices=False)

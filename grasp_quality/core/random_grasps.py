@@ -49,7 +49,7 @@ def ellipsoid_contacts(rng: np.random.Generator, count: int, semi_axes=(2.0, 1.0
 
 def spheroid_grasps(rng: np.random.Generator, batch: int, count: int = 4
                     ) -> Tuple[np.ndarray, np.ndarray]:
-    """Sample the paper's Fig. 3 grasps: contacts on the spheroid with semi-axes 2, 1, 1."""
+    """Sample the paper's Fig. 3 grasps on the spheroid of semi-axes 2, 1, 1: (B, n, 3) twice."""
     return ellipsoid_contacts(rng, count, (2.0, 1.0, 1.0), batch)
 
 

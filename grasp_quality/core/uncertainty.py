@@ -128,8 +128,9 @@ def _canonical(array: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(array, dtype=np.float64) + 0.0
 
 
-def canonical_group(points, normals, friction) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return a group's arrays as the perturbation reads them: float64, -0.0 as 0.0."""
+def canonical_group(points: np.ndarray, normals: np.ndarray,
+                    friction: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return a group's (G, n, d), (G, n, d), (G, n) arrays as the draws read them (-0.0 as 0)."""
     return _canonical(points), _canonical(normals), _canonical(friction)
 
 
