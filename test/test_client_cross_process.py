@@ -33,6 +33,7 @@ import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.time import Time
 from sensor_msgs.msg import PointCloud2, PointField
@@ -401,8 +402,9 @@ def test_query_stamps_follow_simulated_time_when_it_is_on(lonely_context):
         before = time.time_ns()
         sec, nanosec = client._exchange.new_stamp()
         assert before <= sec * 1_000_000_000 + nanosec <= time.time_ns()
+        client.node.set_parameters([Parameter('use_sim_time', value=True)])   # no /clock here
         clock = client.node.get_clock()
-        clock._set_ros_time_is_active(True)     # what use_sim_time does, without a /clock
+        assert clock.ros_time_is_active
         clock.set_ros_time_override(Time(seconds=123, nanoseconds=5))
         first, second = client._exchange.new_stamp(), client._exchange.new_stamp()
         # Stamps stay unique in the process: never below the last one handed out.

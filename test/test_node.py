@@ -471,11 +471,12 @@ def test_the_kernels_are_ready_before_the_first_query():
 import rclpy
 from grasp_quality.core import batched, simplex
 from grasp_quality.ros.node import GraspQualityNode
+from grasp_quality.ros.parameters import default_settings
 assert not any(compiled((batched, simplex)).values())
 rclpy.init()
 node = GraspQualityNode()
 after_start = compiled((batched, simplex))
-answer_every_layout(node._settings)
+answer_every_layout(default_settings())     # the node's: it runs with its defaults
 report(after_start, compiled((batched, simplex)))
 node.destroy_node()
 rclpy.shutdown()
