@@ -16,7 +16,7 @@ import numpy as np
 
 from .epsilon_kernel import epsilon_kernel, first_capacity
 from .kernels import margin_kernel, p3_kernel, p4_kernel, TOO_FEW
-from .tolerances import MAGNITUDE_LIMIT
+from .tolerances import MAGNITUDE_LIMIT, ZERO_NORMAL_TOL
 
 
 # Inlined into its callers: as a call it makes prepare_group 1.6 times as slow (32 ns a grasp).
@@ -66,7 +66,7 @@ def prepare_grasp(points, normals, friction, sign, origin, object_radius, unit):
             offset = points[i, a] - origin[a]
             distance += offset * offset
         length = np.sqrt(length)
-        if not length >= 1e-12:
+        if not length >= ZERO_NORMAL_TOL:
             valid = False
             length = 1.0         # the row is rejected; avoid dividing by zero
         mu = friction[i]

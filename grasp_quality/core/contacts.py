@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 from .codes import Code
 from .defaults import DEFAULT_CONE_EDGES, DEFAULT_FRICTION, DEFAULT_NORMAL_DIRECTION
 from .results import InvalidGraspError
-from .tolerances import MAGNITUDE_LIMIT
+from .tolerances import MAGNITUDE_LIMIT, ZERO_NORMAL_TOL
 
 #: How a grasp's normals point: out of the object or into it.
 NORMAL_DIRECTIONS = ('outward', 'inward')
@@ -26,10 +26,6 @@ NORMAL_DIRECTIONS = ('outward', 'inward')
 def inward_sign(normal_direction: str) -> float:
     """Return what turns normals of ``normal_direction`` inward, as the tests use them: -1 or 1."""
     return -1.0 if normal_direction == 'outward' else 1.0
-
-
-#: A normal shorter than this is a zero vector, not a direction.
-_ZERO_NORMAL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -260,7 +256,7 @@ def make_grasp(points: ArrayLike, normals: ArrayLike, friction: ArrayLike = DEFA
     _check_magnitude(normals, 'normals')
 
     lengths = np.sqrt((normals * normals).sum(axis=1))
-    zero = np.flatnonzero(lengths < _ZERO_NORMAL)
+    zero = np.flatnonzero(lengths < ZERO_NORMAL_TOL)
     if zero.size:
         raise InvalidGraspError(Code.NORMAL_ZERO, int(zero[0]))
     unit_normals = inward_sign(normal_direction) * normals / lengths[:, None]

@@ -6,6 +6,9 @@ documentation (``docs/conventions.md``, section *Tolerances*) and the tests refe
 same numbers.
 """
 
+#: A contact normal shorter than this is a zero vector, not a direction (invalid input).
+ZERO_NORMAL_TOL = 1e-12
+
 #: Relative singular-value threshold for rank decisions: a singular value below
 #: ``RANK_TOL * max(1, largest singular value)`` counts as zero.
 RANK_TOL = 1e-9

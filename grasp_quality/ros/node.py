@@ -155,7 +155,7 @@ class GraspQualityNode(Node):
         self._health_timer = self.create_timer(1.0, self._publish_health)
         self.get_logger().info(
             f'ready: {self._contacts.topic_name} -> {self._result_publisher.topic_name}, '
-            f"service {self.resolve_service_name('~/' + EVALUATE_SERVICE)}, "
+            f'service {self._service.service_name}, '
             f'method {self._settings.methods[0]}')
 
     # Recording --------------------------------------------------------------------------
